@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Stage 0 for GRID: data/{train,dev,test} from a corpus root with video/<id>.mp4 and align/<id>.align.
+# Each data dir gets video.scp, wav.scp (16 kHz mono wav files extracted once with PyAV), text
+# (the .align words without sil/sp), utt2spk, spk2utt and words.ctm (the corpus word alignments).
+# Bad utterances (missing or corrupt files, no audio, words that disagree with the id) are named
+# and skipped; the stage fails if fewer than 95% come through.
+set -euo pipefail
+
+nj=4
+cmd=utils/run_local.sh
+speaker=s1
+test_list=local/grid/test_ids.txt   # the fixed 50 test utterances
+dev_fraction=0.1                     # share of the rest that goes to dev
+seed=0                               # seed of the dev selection
+min_fraction=0.95                    # fewest share of utterances that must come through
+
+echo "$0 $*"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -ne 2 ]; then
+  echo "Usage: $0 [options] <grid-root> <data-dir>"
+  echo "e.g.: $0 --nj 4 downloads/grid data"
+  echo "Options: --nj <n> --cmd <cmd> --speaker <id> --test-list <file> --dev-fraction <f> --seed <n>"
+  exit 1
+fi
+root=$1
+data=$2
+local_dir=$data/local/grid
+
+[ -d "$root/video" ] || { echo "$0: expected directory $root/video to exist" >&2; exit 1; }
+[ -d "$root/align" ] || { echo "$0: expected directory $root/align to exist" >&2; exit 1; }
+[ -f "$test_list" ] || { echo "$0: expected file $test_list to exist" >&2; exit 1; }
+
+if [ -f "$local_dir/.done" ] && [ -z "$(find "$root/video" "$root/align" "$test_list" -newer "$local_dir/.done" -print -quit)" ]; then
+  echo "$0: $data/{train,dev,test} are up to date with $root; nothing to do"
+  exit 0
+fi
+
+mkdir -p "$local_dir/log"
+python3 -m vsynth.bin.grid_prepare --speaker "$speaker" --test-list "$test_list" \
+  --dev-fraction "$dev_fraction" --seed "$seed" "$root" "$local_dir" 2> >(tee "$local_dir/log/prepare.log" >&2)
+
+all=$local_dir/all
+num_utts=$(wc -l < "$all/utt2spk")
+[ "$num_utts" -gt 0 ] || { echo "$0: no usable utterance in $root" >&2; exit 1; }
+[ "$nj" -gt "$num_utts" ] && nj=$num_utts
+utils/split_data.sh "$all" "$nj"
+
+echo "$0: checking $num_utts videos and extracting their audio with $nj jobs"
+$cmd JOB=1:"$nj" "$local_dir/log/extract_audio.JOB.log" \
+  python3 -m vsynth.bin.extract_audio --wav-dir "$local_dir/wav" \
+    "$all/split$nj/JOB/video.scp" "$local_dir/wav.JOB.scp" "$local_dir/bad_utts.extract.JOB"
+
+for n in $(seq "$nj"); do cat "$local_dir/wav.$n.scp"; done > "$all/wav.scp.tmp"
+mv "$all/wav.scp.tmp" "$all/wav.scp"
+for n in $(seq "$nj"); do cat "$local_dir/bad_utts.extract.$n"; done > "$local_dir/bad_utts.extract"
+utils/fix_data_dir.sh "$all"
+
+python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
+  "$local_dir/candidates.list" "$all/utt2spk" "$local_dir/bad_utts.prep" "$local_dir/bad_utts.extract"
+
+for x in train dev test; do
+  rm -rf "$data/$x.tmp"
+  utils/subset_data_dir.sh --utt-list "$local_dir/$x.list" "$all" "$data/$x.tmp"
+  utils/validate_data_dir.sh "$data/$x.tmp"
+  rm -rf "${data:?}/$x"
+  mv "$data/$x.tmp" "$data/$x"
+done
+echo "$root" > "$local_dir/corpus_root"
+touch "$local_dir/.done"
+echo "$0: train/dev/test = $(wc -l < "$data/train/utt2spk")/$(wc -l < "$data/dev/utt2spk")/$(wc -l < "$data/test/utt2spk") utterances"

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Fetch GRID speaker s1 (normal-quality video with audio, and word alignments) into <dir>, in the
+# layout the data prep reads: <dir>/video/<id>.mpg and <dir>/align/<id>.align.
+# A local mirror (--mirror, e.g. a shared copy of the corpus) is linked instead of downloaded.
+# Fails with a clear message when neither a mirror nor the network is available.
+set -euo pipefail
+
+speaker=s1
+mirror=                 # a directory already holding video/ and align/; linked, never copied
+base_url=https://zenodo.org/records/3625687/files
+
+echo "$0 $*"
+. utils/parse_options.sh
+
+if [ $# -ne 1 ]; then
+  echo "Usage: $0 [--speaker s1] [--mirror <dir>] <dir>"
+  echo "e.g.: $0 downloads/grid"
+  exit 1
+fi
+dir=$1
+
+if [ -d "$dir/video" ] && [ -d "$dir/align" ]; then
+  echo "$0: $dir already holds the corpus; nothing to do"
+  exit 0
+fi
+if [ -n "$mirror" ] && [ -d "$mirror/video" ] && [ -d "$mirror/align" ]; then
+  mkdir -p "$(dirname "$dir")"
+  ln -sfn "$(cd "$mirror" && pwd)" "$dir"
+  echo "$0: linked $dir -> $mirror"
+  exit 0
+fi
+
+command -v curl >/dev/null || { echo "$0: curl is needed to download GRID" >&2; exit 1; }
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/grid.XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+for f in "$speaker.tar" alignments.zip; do
+  if ! curl -fL --retry 2 --connect-timeout 20 -o "$tmp/$f" "$base_url/$f"; then
+    echo "$0: could not download $base_url/$f: no network access to the GRID distribution." >&2
+    echo "$0: fetch GRID $speaker by hand (https://spandh.dcs.shef.ac.uk/gridcorpus/) and set GRID=<dir> in db.sh or the environment." >&2
+    exit 1
+  fi
+done
+mkdir -p "$tmp/x/video" "$tmp/x/align"
+tar -xf "$tmp/$speaker.tar" -C "$tmp"
+find "$tmp" -path "$tmp/x" -prune -o -name '*.mpg' -exec mv {} "$tmp/x/video/" \;
+python3 -c "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])" "$tmp/alignments.zip" "$tmp/al"
+find "$tmp/al" -path "*$speaker*" -name '*.align' -exec mv {} "$tmp/x/align/" \;
+[ -n "$(ls "$tmp/x/video")" ] && [ -n "$(ls "$tmp/x/align")" ] \
+  || { echo "$0: the downloaded archives did not hold $speaker's videos and alignments" >&2; exit 1; }
+mkdir -p "$(dirname "$dir")"
+rm -rf "$dir.partial"
+mv "$tmp/x" "$dir.partial"
+mv "$dir.partial" "$dir"
+echo "$0: GRID $speaker is in $dir"

@@ -1,0 +1,59 @@
+"""Time-marked conversation files: ``<utt> <channel> <start-s> <dur-s> <symbol>`` per line."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Iterable
+
+from vsynth.utils.fileio import atomic_write
+
+
+@dataclass(frozen=True)
+class Segment:
+    start: float  # seconds
+    end: float  # seconds
+    symbol: str
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+
+class CtmError(ValueError):
+    """A malformed CTM; the message names the file, line and utterance."""
+
+
+def read_ctm(path: str | os.PathLike) -> dict[str, list[Segment]]:
+    """Read a CTM into ``{utt: [Segment, ...]}``, keeping file order within each utterance."""
+    out: dict[str, list[Segment]] = {}
+    with open(path, encoding="utf-8") as f:
+        for lineno, line in enumerate(f, 1):
+            parts = line.split()
+            if len(parts) != 5:
+                raise CtmError(f"{path}:{lineno}: expected 5 fields '<utt> <channel> <start> <dur> <symbol>', got {len(parts)}")
+            utt, _channel, start_s, dur_s, symbol = parts
+            try:
+                start, dur = float(start_s), float(dur_s)
+            except ValueError:
+                raise CtmError(f"{path}:{lineno}: utterance {utt}: start/duration are not numbers") from None
+            if start < 0 or dur <= 0:
+                raise CtmError(f"{path}:{lineno}: utterance {utt}: negative start or non-positive duration")
+            out.setdefault(utt, []).append(Segment(start, start + dur, symbol))
+    return out
+
+
+def format_ctm_lines(utt: str, segments: Iterable[Segment], decimals: int = 2) -> list[str]:
+    lines = []
+    for seg in segments:
+        start = round(seg.start, decimals)
+        dur = round(seg.end, decimals) - start
+        lines.append(f"{utt} 1 {start:.{decimals}f} {dur:.{decimals}f} {seg.symbol}\n")
+    return lines
+
+
+def write_ctm(path: str | os.PathLike, ctm: dict[str, list[Segment]], decimals: int = 2) -> None:
+    """Write a CTM atomically, utterances in C order, segments in time order."""
+    with atomic_write(path) as f:
+        for utt in sorted(ctm, key=lambda u: u.encode("utf-8")):
+            f.writelines(format_ctm_lines(utt, sorted(ctm[utt], key=lambda s: s.start), decimals))

@@ -1,0 +1,113 @@
+"""Video and audio I/O through PyAV: probing, integrity checks, audio extraction to wav."""
+
+from __future__ import annotations
+
+import os
+import wave
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vsynth.utils.fileio import atomic_path
+
+
+class MediaError(RuntimeError):
+    """A video or audio file that cannot be used; the message names the file."""
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    path: str
+    num_frames: int  # frames actually decoded (or the container's count without decoding)
+    stream_frames: int  # frames the container declares, 0 where unknown
+    frame_rate: float
+    width: int
+    height: int
+    has_audio: bool
+    audio_rate: int | None
+
+
+def probe_video(path: str | os.PathLike, decode: bool = True) -> VideoInfo:
+    """Open a video, check it has a video stream and (with ``decode``) decode every frame.
+
+    Decoding finds truncated and corrupt files whose container still opens; the error names the file.
+    """
+    import av
+
+    path = str(path)
+    if not os.path.isfile(path):
+        raise MediaError(f"{path}: file does not exist")
+    try:
+        with av.open(path) as container:
+            if not container.streams.video:
+                raise MediaError(f"{path}: no video stream")
+            stream = container.streams.video[0]
+            rate = float(stream.average_rate or stream.guessed_rate or 0)
+            if rate <= 0:
+                raise MediaError(f"{path}: video stream has no frame rate")
+            audio = container.streams.audio[0] if container.streams.audio else None
+            num_frames = stream_frames = int(stream.frames or 0)
+            if decode:
+                num_frames = 0
+                for _frame in container.decode(stream):
+                    num_frames += 1
+            info = VideoInfo(path, num_frames, stream_frames, rate, stream.codec_context.width, stream.codec_context.height,
+                             audio is not None, audio.rate if audio is not None else None)
+    except MediaError:
+        raise
+    except (av.error.FFmpegError, UnicodeDecodeError, ValueError) as e:
+        raise MediaError(f"{path}: cannot decode video: {e}") from e
+    if decode and info.num_frames == 0:
+        raise MediaError(f"{path}: no video frame could be decoded")
+    return info
+
+
+def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
+    """Decode the first audio stream of a media file to mono int16 at ``sample_rate``."""
+    import av
+
+    path = str(path)
+    try:
+        with av.open(path) as container:
+            if not container.streams.audio:
+                raise MediaError(f"{path}: no audio stream")
+            resampler = av.AudioResampler(format="s16", layout="mono", rate=sample_rate)
+            chunks = []
+            for frame in container.decode(container.streams.audio[0]):
+                for out in resampler.resample(frame):
+                    chunks.append(out.to_ndarray().reshape(-1))
+            for out in resampler.resample(None):
+                chunks.append(out.to_ndarray().reshape(-1))
+    except MediaError:
+        raise
+    except (av.error.FFmpegError, ValueError) as e:
+        raise MediaError(f"{path}: cannot decode audio: {e}") from e
+    if not chunks:
+        raise MediaError(f"{path}: the audio stream holds no samples")
+    return np.concatenate(chunks).astype(np.int16)
+
+
+def write_wav(path: str | os.PathLike, samples: np.ndarray, sample_rate: int) -> None:
+    """Write mono int16 PCM atomically."""
+    with atomic_path(path) as tmp:
+        with wave.open(str(tmp), "wb") as w:
+            w.setnchannels(1)
+            w.setsampwidth(2)
+            w.setframerate(sample_rate)
+            w.writeframes(np.asarray(samples, dtype=np.int16).tobytes())
+
+
+def read_wav(path: str | os.PathLike) -> tuple[np.ndarray, int]:
+    """Read a mono int16 wav; the error names the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise MediaError(f"{path}: file does not exist")
+    try:
+        with wave.open(str(path), "rb") as w:
+            if w.getnchannels() != 1 or w.getsampwidth() != 2:
+                raise MediaError(f"{path}: expected mono 16-bit PCM")
+            data = np.frombuffer(w.readframes(w.getnframes()), dtype=np.int16)
+            return data, w.getframerate()
+    except (wave.Error, EOFError) as e:
+        raise MediaError(f"{path}: not a valid wav file: {e}") from e

@@ -1,0 +1,107 @@
+"""Atomic writes and Kaldi-style text tables (``<key> <value>`` per line)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def _mkstemp_public(**kwargs) -> str:
+    """mkstemp with the permissions an ordinary open() would give (mkstemp makes 0600 files)."""
+    fd, tmp = tempfile.mkstemp(**kwargs)
+    os.fchmod(fd, 0o666 & ~_UMASK)
+    os.close(fd)
+    return tmp
+from typing import Iterable, Iterator
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator:
+    """Open a temporary file beside ``path`` and rename it into place only on success.
+
+    A crash or exception leaves ``path`` as it was (absent or the previous version).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _mkstemp_public(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        if "b" not in mode:
+            kwargs.setdefault("encoding", "utf-8")
+        with open(tmp, mode, **kwargs) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_path(path: str | os.PathLike) -> "contextlib.AbstractContextManager[Path]":
+    """Yield a temporary path beside ``path`` for writers that need a file name; rename on success."""
+    return _atomic_path(Path(path))
+
+
+@contextlib.contextmanager
+def _atomic_path(path: Path) -> Iterator[Path]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _mkstemp_public(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+class TableError(ValueError):
+    """A malformed line in a Kaldi-style table; the message names the file and line."""
+
+
+def read_table(path: str | os.PathLike, allow_empty_value: bool = False) -> list[tuple[str, str]]:
+    """Read ``<key> <value>`` lines in file order (duplicates and order are the caller's to check)."""
+    rows: list[tuple[str, str]] = []
+    with open(path, encoding="utf-8") as f:
+        for lineno, line in enumerate(f, 1):
+            line = line.rstrip("\n")
+            if not line.strip():
+                raise TableError(f"{path}:{lineno}: empty line")
+            parts = line.split(maxsplit=1)
+            key = parts[0]
+            value = parts[1].strip() if len(parts) > 1 else ""
+            if not value and not allow_empty_value:
+                raise TableError(f"{path}:{lineno}: key '{key}' has no value")
+            rows.append((key, value))
+    return rows
+
+
+def read_dict(path: str | os.PathLike, allow_empty_value: bool = False) -> dict[str, str]:
+    """Read a table into a dict, rejecting duplicate keys (the error names file and key)."""
+    out: dict[str, str] = {}
+    for key, value in read_table(path, allow_empty_value):
+        if key in out:
+            raise TableError(f"{path}: duplicate key '{key}'")
+        out[key] = value
+    return out
+
+
+def write_table(path: str | os.PathLike, rows: Iterable[tuple[str, str]], sort: bool = True) -> None:
+    """Write ``<key> <value>`` lines atomically, sorted in C (byte) order by default."""
+    rows = list(rows)
+    if sort:
+        rows.sort(key=lambda kv: kv[0].encode("utf-8"))
+    with atomic_write(path) as f:
+        for key, value in rows:
+            f.write(f"{key} {value}\n" if value != "" else f"{key}\n")
+
+
+def c_sorted(keys: Iterable[str]) -> list[str]:
+    """Sort strings in C (byte) order, the order LC_ALL=C sort gives."""
+    return sorted(keys, key=lambda k: k.encode("utf-8"))

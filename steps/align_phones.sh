@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Stage 1: phone forced alignment with pocketsphinx (en-us model), constrained to the transcript.
+# Writes <data>/phones.ctm (41-symbol set, 10 ms) and <exp>/words.ctm, and, where the data dir has the
+# corpus word alignments (words.ctm), the word-boundary agreement in <exp>/word_boundaries.json.
+# Utterances that fail are named and dropped from the data dir; the stage fails under 95%.
+# A data dir without wav.scp whose corpus ships phone timings (phones.ctm) is left as it is.
+set -euo pipefail
+
+nj=4
+cmd=utils/run_local.sh
+min_fraction=0.95
+
+echo "$0 $*"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -ne 2 ]; then
+  echo "Usage: $0 [options] <data-dir> <exp-dir>"
+  echo "e.g.: $0 --nj 4 data/train exp/align/train"
+  echo "Options: --nj <n> --cmd <cmd> --min-fraction <f>"
+  exit 1
+fi
+data=$1
+dir=$2
+
+if [ ! -f "$data/wav.scp" ] && [ -f "$data/phones.ctm" ]; then
+  echo "$0: $data has no audio and its corpus ships phone timings (phones.ctm); skipping alignment"
+  exit 0
+fi
+for f in "$data/wav.scp" "$data/text" "$data/utt2spk"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+if [ -f "$dir/.done" ] && [ -f "$data/phones.ctm" ] \
+   && [ -z "$(find "$data/wav.scp" "$data/text" -newer "$dir/.done" -print -quit)" ]; then
+  echo "$0: $data/phones.ctm is up to date; nothing to do"
+  exit 0
+fi
+# Missing wav files are left to the jobs, which skip and name each; the 95% rule then decides.
+utils/validate_data_dir.sh --check-files false "$data"
+
+mkdir -p "$dir/log"
+num_utts=$(wc -l < "$data/utt2spk")
+[ "$nj" -gt "$num_utts" ] && nj=$num_utts
+echo "$nj" > "$dir/num_jobs"
+utils/split_data.sh "$data" "$nj"
+sdata=$data/split$nj
+
+$cmd JOB=1:"$nj" "$dir/log/align.JOB.log" \
+  python3 -m vsynth.bin.align_phones "$sdata/JOB/wav.scp" "$sdata/JOB/text" \
+    "$dir/phones.JOB.ctm" "$dir/words.JOB.ctm" "$dir/bad_utts.JOB"
+
+# Jobs hold contiguous runs of the sorted utterances, so concatenating in job order stays sorted.
+for n in $(seq "$nj"); do cat "$dir/phones.$n.ctm"; done > "$dir/phones.ctm"
+for n in $(seq "$nj"); do cat "$dir/words.$n.ctm"; done > "$dir/words.ctm"
+for n in $(seq "$nj"); do cat "$dir/bad_utts.$n"; done > "$dir/bad_utts"
+rm -f "$dir"/phones.*.ctm "$dir"/words.*.ctm "$dir"/bad_utts.*
+cut -d' ' -f1 "$dir/phones.ctm" | uniq > "$dir/aligned_utts"
+python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
+  "$data/utt2spk" "$dir/aligned_utts" "$dir/bad_utts"
+
+if [ -f "$data/words.ctm" ]; then
+  python3 -m vsynth.bin.compare_word_boundaries "$data/words.ctm" "$dir/words.ctm" "$dir/word_boundaries.json" \
+    | tee "$dir/log/word_boundaries.log"
+fi
+cp "$dir/phones.ctm" "$data/phones.ctm.tmp"
+mv "$data/phones.ctm.tmp" "$data/phones.ctm"
+utils/fix_data_dir.sh "$data"
+utils/validate_data_dir.sh "$data"
+touch "$dir/.done"

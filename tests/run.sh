@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The test command: set up .venv (pinned requirements), then run pytest, which also runs shellcheck
+# on every shell script. Extra arguments go to pytest, e.g. tests/run.sh -k synth
+# GRID-dependent tests use the corpus where db.sh or ../shared/corpora/grid_s1 has it, else skip.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+utils/setup_env.sh
+. ./path.sh
+. ./db.sh
+exec python -m pytest -q -rs tests "$@"

@@ -1,0 +1,52 @@
+"""The recipe as a user runs it: help, shellcheck, and stage windows on the synthetic corpus."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+from conftest import ROOT, run
+
+from vsynth.data.datadir import validate_data_dir
+from vsynth.utils.fileio import read_table
+
+
+def shell_scripts() -> list[Path]:
+    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard", "*.sh", ".ci/run"],
+                           cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    return [ROOT / f for f in files if (ROOT / f).is_file()]
+
+
+def test_shellcheck_every_shell_script():
+    scripts = shell_scripts()
+    assert len(scripts) >= 15
+    shellcheck = shutil.which("shellcheck") or str(ROOT / ".venv/bin/shellcheck")
+    proc = subprocess.run([shellcheck, "-x", *map(str, scripts)], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_help_lists_every_stage():
+    proc = run(["./run.sh", "--help"], ROOT)
+    for n in range(12):
+        assert any(line.strip().startswith(f"{n} ") for line in proc.stderr.splitlines()), n
+    assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
+
+
+def test_synth_recipe_stages_0_1_and_rerun(recipe):
+    env = {"GRID": str(recipe / "no-grid"), "GRID_MIRROR": str(recipe / "no-mirror"),
+           "SYNTH_CACHE": str(recipe / "cache")}
+    proc = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synth-num-utts", "12"], recipe, env=env)
+    lines = proc.stdout.splitlines()
+    assert any("falling back to the embedded synthetic corpus" in line for line in lines[:6])
+    assert "ships phone timings" in proc.stdout and "Successfully finished" in proc.stdout
+    counts = {x: len(read_table(recipe / "data" / x / "utt2spk")) for x in ("train", "dev", "test")}
+    assert sum(counts.values()) == 12 and all(counts.values())
+    for x in counts:
+        assert validate_data_dir(recipe / "data" / x).ok
+        assert (recipe / "data" / x / "phones.ctm").is_file() and not (recipe / "data" / x / "wav.scp").exists()
+    previews = list((recipe / "cache").glob("*/preview.png"))
+    assert len(previews) == 1 and previews[0].stat().st_size > 10000
+    again = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synth-num-utts", "12"], recipe, env=env)
+    assert "already generated" in again.stdout and "nothing to do" in again.stdout
+    # Asking for GRID while data/ holds the synthetic corpus stops, saying why.
+    other = run(["./run.sh", "--stop-stage", "0", "--corpus", "grid"], recipe, env=env, check=False)
+    assert other.returncode != 0 and "data/ holds the synth corpus" in other.stdout

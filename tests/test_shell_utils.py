@@ -1,0 +1,77 @@
+"""utils/parse_options.sh and the local job runner utils/run_local.sh."""
+
+import re
+
+from conftest import ROOT, run
+
+RUNNER = str(ROOT / "utils" / "run_local.sh")
+
+
+def _options_script(tmp_path):
+    script = tmp_path / "opts.sh"
+    script.write_text(
+        "#!/usr/bin/env bash\nset -euo pipefail\nnj=1\nuse_gpu=false\nfoo_bar=abc\nhelp_message='usage: opts.sh'\n"
+        f". {ROOT}/utils/parse_options.sh\n"
+        'echo "nj=$nj use_gpu=$use_gpu foo_bar=$foo_bar rest=$*"\n'
+    )
+    return script
+
+
+def test_parse_options_sets_variables(tmp_path):
+    s = _options_script(tmp_path)
+    out = run(["bash", str(s), "--nj", "4", "--use-gpu", "true", "--foo-bar", "x y", "a", "b"], tmp_path).stdout
+    assert out.strip() == "nj=4 use_gpu=true foo_bar=x y rest=a b"
+
+
+def test_parse_options_rejects_bad_input(tmp_path):
+    s = _options_script(tmp_path)
+    for args, message in ((["--unknown", "1"], "invalid option --unknown"),
+                          (["--use-gpu", "yes"], "takes true or false"),
+                          (["--nj"], "needs a value"),
+                          (["--nj=3"], "not '--name=value'")):
+        proc = run(["bash", str(s), *args], tmp_path, check=False)
+        assert proc.returncode != 0 and message in proc.stderr, (args, proc.stderr)
+    assert "usage: opts.sh" in run(["bash", str(s), "--help"], tmp_path).stderr
+
+
+def test_parse_options_config_file(tmp_path):
+    s = _options_script(tmp_path)
+    conf = tmp_path / "x.conf"
+    conf.write_text("nj=7\n")
+    assert "nj=7 " in run(["bash", str(s), "--config", str(conf)], tmp_path).stdout
+
+
+def test_runner_substitutes_job_and_writes_logs(tmp_path):
+    run([RUNNER, "JOB=1:3", str(tmp_path / "log/t.JOB.log"), "echo", "job", "JOB", "a b", "|", "tr", "a-z", "A-Z"],
+        tmp_path)
+    for j in (1, 2, 3):
+        lines = (tmp_path / f"log/t.{j}.log").read_text().splitlines()
+        assert lines[0] == f"# echo job {j} a\\ b | tr a-z A-Z"
+        assert lines[1].startswith("# Started at ")
+        assert f"JOB {j} A B" in lines
+        assert re.match(r"# Ended \(code 0\) at .*, elapsed time \d+ seconds", lines[-1])
+
+
+def test_runner_reports_failures_with_log_tail(tmp_path):
+    proc = run([RUNNER, "JOB=1:3", str(tmp_path / "f.JOB.log"), "if [ JOB = 2 ]; then echo boom-JOB; exit 3; fi"],
+               tmp_path, check=False)
+    assert proc.returncode == 1
+    assert "job 2 failed" in proc.stderr and "boom-2" in proc.stderr and "1 / 3 failed" in proc.stderr
+    assert "# Ended (code 3)" in (tmp_path / "f.2.log").read_text()
+    assert "# Ended (code 0)" in (tmp_path / "f.1.log").read_text()
+
+
+def test_runner_single_job_without_range(tmp_path):
+    run([RUNNER, str(tmp_path / "one.log"), "true"], tmp_path)
+    assert "# Ended (code 0)" in (tmp_path / "one.log").read_text()
+
+
+def test_runner_max_jobs_run_limits_concurrency(tmp_path):
+    # Each job records how many jobs were running when it started.
+    cmd = (f"mkdir -p {tmp_path}/run; touch {tmp_path}/run/JOB; ls {tmp_path}/run | wc -l > {tmp_path}/count.JOB; "
+           f"sleep 0.3; rm {tmp_path}/run/JOB")
+    run([RUNNER, "--max-jobs-run", "2", "JOB=1:6", str(tmp_path / "c.JOB.log"), cmd], tmp_path)
+    counts = [int((tmp_path / f"count.{j}").read_text()) for j in range(1, 7)]
+    assert max(counts) <= 2
+    proc = run([RUNNER, "--max-jobs-run", "0", "JOB=1:2", str(tmp_path / "z.JOB.log"), "true"], tmp_path, check=False)
+    assert proc.returncode != 0 and "positive integer" in proc.stderr
