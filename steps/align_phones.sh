@@ -10,7 +10,8 @@ nj=4
 cmd=utils/run_local.sh
 min_fraction=0.95
 
-echo "$0 $*"
+cmdline="$0 $*"  # recorded in the output dir, with the number of jobs
+echo "$cmdline"
 . ./path.sh
 . utils/parse_options.sh
 
@@ -42,6 +43,7 @@ mkdir -p "$dir/log"
 num_utts=$(wc -l < "$data/utt2spk")
 [ "$nj" -gt "$num_utts" ] && nj=$num_utts
 echo "$nj" > "$dir/num_jobs"
+echo "$cmdline" > "$dir/cmdline"
 utils/split_data.sh "$data" "$nj"
 sdata=$data/split$nj
 

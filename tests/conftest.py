@@ -17,8 +17,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def grid_root() -> Path | None:
     """GRID s1 as the recipe finds it: $GRID, else the mirror db.sh names."""
-    for candidate in (os.environ.get("GRID"), os.environ.get("GRID_MIRROR"), ROOT / "downloads" / "grid",
-                      ROOT.parent / "shared" / "corpora" / "grid_s1"):
+    for candidate in (
+        os.environ.get("GRID"),
+        os.environ.get("GRID_MIRROR"),
+        ROOT / "downloads" / "grid",
+        ROOT.parent / "shared" / "corpora" / "grid_s1",
+    ):
         if candidate and (Path(candidate) / "video").is_dir() and (Path(candidate) / "align").is_dir():
             return Path(candidate).resolve()
     return None
@@ -58,7 +62,7 @@ def make_video(path: Path, seconds: float = 1.0, fps: int = 25, with_audio: bool
             t = np.arange(int(seconds * 44100)) / 44100
             samples = (0.2 * np.sin(2 * np.pi * 220 * t)).astype(np.float32)
             for i in range(0, len(samples), 1024):
-                chunk = samples[i:i + 1024]
+                chunk = samples[i : i + 1024]
                 af = av.AudioFrame.from_ndarray(chunk[None, :], format="fltp", layout="mono")
                 af.sample_rate = 44100
                 af.pts = i
@@ -75,8 +79,20 @@ def recipe(tmp_path: Path) -> Path:
     """A recipe directory (like a Kaldi egs dir) whose scripts link to the project's."""
     d = tmp_path / "recipe"
     d.mkdir()
-    for name in ("run.sh", "path.sh", "cmd.sh", "db.sh", "utils", "steps", "local", "conf", ".venv",
-                 "requirements.txt", "pyproject.toml", "src"):
+    for name in (
+        "run.sh",
+        "path.sh",
+        "cmd.sh",
+        "db.sh",
+        "utils",
+        "steps",
+        "local",
+        "conf",
+        ".venv",
+        "requirements.txt",
+        "pyproject.toml",
+        "src",
+    ):
         if (ROOT / name).exists():
             os.symlink(ROOT / name, d / name)
     return d
@@ -89,8 +105,16 @@ def run(cmd, cwd: Path, check: bool = True, env: dict | None = None, timeout: in
     full_env.setdefault("PYTHONUNBUFFERED", "1")
     bin_dir = str(Path(sys.executable).parent)
     full_env["PATH"] = bin_dir + os.pathsep + full_env.get("PATH", "")
-    proc = subprocess.run(cmd, cwd=cwd, shell=isinstance(cmd, str), capture_output=True, text=True,
-                          env=full_env, timeout=timeout, executable="/bin/bash" if isinstance(cmd, str) else None)
+    proc = subprocess.run(
+        cmd,
+        cwd=cwd,
+        shell=isinstance(cmd, str),
+        capture_output=True,
+        text=True,
+        env=full_env,
+        timeout=timeout,
+        executable="/bin/bash" if isinstance(cmd, str) else None,
+    )
     if check and proc.returncode != 0:
         raise AssertionError(f"{cmd} failed ({proc.returncode}):\nSTDOUT:\n{proc.stdout}\nSTDERR:\n{proc.stderr}")
     return proc

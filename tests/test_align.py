@@ -16,9 +16,14 @@ from vsynth.utils.fileio import read_table
 
 
 def test_silences_map_to_sil_and_sp():
-    entries = [("<sil>", 0, 30, [("SIL", 0, 30)]), ("bin", 30, 20, [("B", 30, 5), ("IH", 35, 5), ("N", 40, 10)]),
-               ("<sil>", 50, 10, [("SIL", 50, 10)]), ("a(2)", 60, 10, [("EY", 60, 10)]),
-               ("[NOISE]", 70, 5, [("+NSN+", 70, 5)]), ("<sil>", 75, 20, [("SIL", 75, 20)])]
+    entries = [
+        ("<sil>", 0, 30, [("SIL", 0, 30)]),
+        ("bin", 30, 20, [("B", 30, 5), ("IH", 35, 5), ("N", 40, 10)]),
+        ("<sil>", 50, 10, [("SIL", 50, 10)]),
+        ("a(2)", 60, 10, [("EY", 60, 10)]),
+        ("[NOISE]", 70, 5, [("+NSN+", 70, 5)]),
+        ("<sil>", 75, 20, [("SIL", 75, 20)]),
+    ]
     al = PhoneAligner._to_segments("u", entries, ["bin", "a"], num_frames=100)
     assert [s.symbol for s in al.phones] == ["sil", "b", "ih", "n", "sp", "ey", "sil"]
     assert al.phones[-1] == Segment(0.70, 1.00, "sil")  # noise + silence merged, padded to the end

@@ -22,8 +22,9 @@ def make_data_dir(d: Path, utts=("s1-a", "s1-b", "s1-c", "s1-d"), with_ctm=True)
     (d / "utt2num_frames").write_text("".join(f"{u} 300\n" for u in utts))
     (d / "frame_rate").write_text("100\n")
     if with_ctm:
-        (d / "phones.ctm").write_text("".join(f"{u} 1 0.00 0.50 sil\n{u} 1 0.50 0.10 b\n{u} 1 0.60 0.40 sil\n"
-                                              for u in utts))
+        (d / "phones.ctm").write_text(
+            "".join(f"{u} 1 0.00 0.50 sil\n{u} 1 0.50 0.10 b\n{u} 1 0.60 0.40 sil\n" for u in utts)
+        )
     return d
 
 
@@ -98,16 +99,18 @@ def test_frame_rate_num_frames_and_ctm_checks(tmp_path):
     (d / "phones.ctm").write_text((d / "phones.ctm").read_text().replace("0.10 b", "0.10 q"))
     assert "symbol 'q' is not in the 41-phone set" in errors_of(d)
     d = make_data_dir(tmp_path / "data5")
-    (d / "phones.ctm").write_text("".join(line for line in (d / "phones.ctm").read_text().splitlines(True)
-                                          if not line.startswith("s1-d")))
+    (d / "phones.ctm").write_text(
+        "".join(line for line in (d / "phones.ctm").read_text().splitlines(True) if not line.startswith("s1-d"))
+    )
     assert "phones.ctm: 1 utterance(s) of utt2spk have no segments, e.g. s1-d" in errors_of(d)
 
 
 def test_fix_keeps_intersection_and_sorts(tmp_path):
     d = make_data_dir(tmp_path / "data")
     (d / "text").write_text("s1-d bin\ns1-a bin\ns1-b bin\n")  # unsorted, s1-c missing
-    (d / "phones.ctm").write_text("".join(line for line in (d / "phones.ctm").read_text().splitlines(True)
-                                          if not line.startswith("s1-a")))
+    (d / "phones.ctm").write_text(
+        "".join(line for line in (d / "phones.ctm").read_text().splitlines(True) if not line.startswith("s1-a"))
+    )
     kept, removed = fix_data_dir(d)
     assert (kept, removed) == (2, 2)
     assert [k for k, _ in read_table(d / "video.scp")] == ["s1-b", "s1-d"]

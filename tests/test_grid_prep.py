@@ -1,5 +1,6 @@
 """Stage 0 for GRID: id spelling, alignment files, splits, bad-input handling and the 95% rule."""
 
+import re
 import shutil
 from pathlib import Path
 
@@ -81,7 +82,7 @@ def test_corrupt_truncated_and_silent_videos(tmp_path):
 
 def _fake_corpus(root: Path, num_good: int, bad: set[str]) -> list[str]:
     """A GRID-layout corpus of generated clips; ``bad`` picks which faults to plant."""
-    ids = [f"bba{letter}{digit}n" for letter in "abcdefghij" for digit in "123456789"][:num_good + 4]
+    ids = [f"bba{letter}{digit}n" for letter in "abcdefghij" for digit in "123456789"][: num_good + 4]
     for i, sid in enumerate(ids[:num_good]):
         make_video(root / "video" / f"{sid}.mp4", seconds=0.4, seed=i)
         write_align(root / "align" / f"{sid}.align", words_from_id(sid))
@@ -109,8 +110,11 @@ def _prep(recipe: Path, root: Path, test_ids, nj=2, check=True):
     content = "".join(f"s1-{t}\n" for t in test_ids)
     if not test_list.is_file() or test_list.read_text() != content:
         test_list.write_text(content)
-    return run(["local/grid/data_prep.sh", "--nj", str(nj), "--test-list", str(test_list), str(root), "data"],
-               recipe, check=check)
+    return run(
+        ["local/grid/data_prep.sh", "--nj", str(nj), "--test-list", str(test_list), str(root), "data"],
+        recipe,
+        check=check,
+    )
 
 
 def test_data_prep_skips_one_bad_utterance_and_names_it(recipe, tmp_path):
@@ -161,3 +165,24 @@ def test_data_prep_on_real_grid_subset(recipe, tmp_path, grid):
     with wave.open(wav) as w:
         assert (w.getnchannels(), w.getframerate(), w.getsampwidth()) == (1, 16000, 2)
         assert 2.9 < w.getnframes() / 16000 < 3.1
+
+
+def test_data_prep_same_bytes_for_any_nj(recipe, tmp_path):
+    root = tmp_path / "grid"
+    ids = _fake_corpus(root, 9, set())
+    test_list = recipe / "test_ids.txt"
+    test_list.write_text(f"s1-{ids[0]}\n")
+    outputs = {}
+    for nj in (1, 3):
+        run(["local/grid/data_prep.sh", "--nj", str(nj), "--test-list", str(test_list), str(root), f"data{nj}"], recipe)
+        outputs[nj] = {
+            str(p.relative_to(recipe / f"data{nj}")): p.read_bytes().replace(f"/data{nj}/".encode(), b"/data/")
+            for p in sorted((recipe / f"data{nj}").rglob("*"))
+            if p.is_file()
+            and "split" not in str(p)
+            and "/log/" not in str(p)
+            and not re.match(r"(wav|bad_utts\.extract)\.\d+|num_jobs$|cmdline$", p.name)  # per-job bookkeeping
+        }
+    assert outputs[1] == outputs[3]
+    assert sum(k.endswith(".wav") for k in outputs[1]) == 9
+    assert {"train/wav.scp", "dev/wav.scp", "test/wav.scp", "train/words.ctm", "local/grid/all/text"} <= set(outputs[1])

@@ -11,8 +11,13 @@ from vsynth.utils.fileio import read_table
 
 
 def shell_scripts() -> list[Path]:
-    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard", "*.sh", ".ci/run"],
-                           cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "*.sh", ".ci/run"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     return [ROOT / f for f in files if (ROOT / f).is_file()]
 
 
@@ -32,8 +37,11 @@ def test_help_lists_every_stage():
 
 
 def test_synth_recipe_stages_0_1_and_rerun(recipe):
-    env = {"GRID": str(recipe / "no-grid"), "GRID_MIRROR": str(recipe / "no-mirror"),
-           "SYNTH_CACHE": str(recipe / "cache")}
+    env = {
+        "GRID": str(recipe / "no-grid"),
+        "GRID_MIRROR": str(recipe / "no-mirror"),
+        "SYNTH_CACHE": str(recipe / "cache"),
+    }
     proc = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synth-num-utts", "12"], recipe, env=env)
     lines = proc.stdout.splitlines()
     assert any("falling back to the embedded synthetic corpus" in line for line in lines[:6])
@@ -50,3 +58,9 @@ def test_synth_recipe_stages_0_1_and_rerun(recipe):
     # Asking for GRID while data/ holds the synthetic corpus stops, saying why.
     other = run(["./run.sh", "--stop-stage", "0", "--corpus", "grid"], recipe, env=env, check=False)
     assert other.returncode != 0 and "data/ holds the synth corpus" in other.stdout
+
+
+def test_python_lint():
+    ruff = shutil.which("ruff") or str(ROOT / ".venv/bin/ruff")
+    proc = subprocess.run([ruff, "check", "src", "tests"], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr

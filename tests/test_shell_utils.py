@@ -25,10 +25,12 @@ def test_parse_options_sets_variables(tmp_path):
 
 def test_parse_options_rejects_bad_input(tmp_path):
     s = _options_script(tmp_path)
-    for args, message in ((["--unknown", "1"], "invalid option --unknown"),
-                          (["--use-gpu", "yes"], "takes true or false"),
-                          (["--nj"], "needs a value"),
-                          (["--nj=3"], "not '--name=value'")):
+    for args, message in (
+        (["--unknown", "1"], "invalid option --unknown"),
+        (["--use-gpu", "yes"], "takes true or false"),
+        (["--nj"], "needs a value"),
+        (["--nj=3"], "not '--name=value'"),
+    ):
         proc = run(["bash", str(s), *args], tmp_path, check=False)
         assert proc.returncode != 0 and message in proc.stderr, (args, proc.stderr)
     assert "usage: opts.sh" in run(["bash", str(s), "--help"], tmp_path).stderr
@@ -42,8 +44,10 @@ def test_parse_options_config_file(tmp_path):
 
 
 def test_runner_substitutes_job_and_writes_logs(tmp_path):
-    run([RUNNER, "JOB=1:3", str(tmp_path / "log/t.JOB.log"), "echo", "job", "JOB", "a b", "|", "tr", "a-z", "A-Z"],
-        tmp_path)
+    run(
+        [RUNNER, "JOB=1:3", str(tmp_path / "log/t.JOB.log"), "echo", "job", "JOB", "a b", "|", "tr", "a-z", "A-Z"],
+        tmp_path,
+    )
     for j in (1, 2, 3):
         lines = (tmp_path / f"log/t.{j}.log").read_text().splitlines()
         assert lines[0] == f"# echo job {j} a\\ b | tr a-z A-Z"
@@ -53,8 +57,11 @@ def test_runner_substitutes_job_and_writes_logs(tmp_path):
 
 
 def test_runner_reports_failures_with_log_tail(tmp_path):
-    proc = run([RUNNER, "JOB=1:3", str(tmp_path / "f.JOB.log"), "if [ JOB = 2 ]; then echo boom-JOB; exit 3; fi"],
-               tmp_path, check=False)
+    proc = run(
+        [RUNNER, "JOB=1:3", str(tmp_path / "f.JOB.log"), "if [ JOB = 2 ]; then echo boom-JOB; exit 3; fi"],
+        tmp_path,
+        check=False,
+    )
     assert proc.returncode == 1
     assert "job 2 failed" in proc.stderr and "boom-2" in proc.stderr and "1 / 3 failed" in proc.stderr
     assert "# Ended (code 3)" in (tmp_path / "f.2.log").read_text()
@@ -68,8 +75,10 @@ def test_runner_single_job_without_range(tmp_path):
 
 def test_runner_max_jobs_run_limits_concurrency(tmp_path):
     # Each job records how many jobs were running when it started.
-    cmd = (f"mkdir -p {tmp_path}/run; touch {tmp_path}/run/JOB; ls {tmp_path}/run | wc -l > {tmp_path}/count.JOB; "
-           f"sleep 0.3; rm {tmp_path}/run/JOB")
+    cmd = (
+        f"mkdir -p {tmp_path}/run; touch {tmp_path}/run/JOB; ls {tmp_path}/run | wc -l > {tmp_path}/count.JOB; "
+        f"sleep 0.3; rm {tmp_path}/run/JOB"
+    )
     run([RUNNER, "--max-jobs-run", "2", "JOB=1:6", str(tmp_path / "c.JOB.log"), cmd], tmp_path)
     counts = [int((tmp_path / f"count.{j}").read_text()) for j in range(1, 7)]
     assert max(counts) <= 2

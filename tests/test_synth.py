@@ -75,8 +75,12 @@ def test_open_vowels_open_the_lips(planned):
 
 def test_coarticulation_same_phone_differs_by_context():
     def centre_of_s(next_vowel):
-        phones = [Segment(0.0, 0.3, "sil"), Segment(0.3, 0.39, "s"), Segment(0.39, 0.52, next_vowel),
-                  Segment(0.52, 0.8, "sil")]
+        phones = [
+            Segment(0.0, 0.3, "sil"),
+            Segment(0.3, 0.39, "s"),
+            Segment(0.39, 0.52, next_vowel),
+            Segment(0.52, 0.8, "sil"),
+        ]
         return articulate(phones, np.array([0.345]))[0]
 
     before_uw, before_iy = centre_of_s("uw"), centre_of_s("iy")
@@ -96,8 +100,19 @@ def test_bad_configuration_is_rejected(tmp_path):
     conf.write_text("num_utts: 3\nframes_per_second: 25\n")
     with pytest.raises(SynthConfigError, match="unknown setting\\(s\\) frames_per_second"):
         load_config(conf)
-    proc = run([str(ROOT / ".venv/bin/python"), "-m", "vsynth.bin.synth_corpus", "plan", "--num-utts", "0",
-                str(tmp_path / "c")], tmp_path, check=False)
+    proc = run(
+        [
+            str(ROOT / ".venv/bin/python"),
+            "-m",
+            "vsynth.bin.synth_corpus",
+            "plan",
+            "--num-utts",
+            "0",
+            str(tmp_path / "c"),
+        ],
+        tmp_path,
+        check=False,
+    )
     assert proc.returncode == 1 and "num_utts must be a positive integer" in proc.stderr
 
 
@@ -142,8 +157,9 @@ def test_inner_lip_gap_follows_aperture(planned):
 
 
 def _digest(d: Path) -> dict[str, str]:
-    return {str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(d.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.rglob("*")) if p.is_file()
+    }
 
 
 def test_same_seed_same_bytes_whatever_the_split(tmp_path):

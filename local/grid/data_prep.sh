@@ -14,7 +14,8 @@ dev_fraction=0.1                     # share of the rest that goes to dev
 seed=0                               # seed of the dev selection
 min_fraction=0.95                    # fewest share of utterances that must come through
 
-echo "$0 $*"
+cmdline="$0 $*"  # recorded in the output dir, with the number of jobs
+echo "$cmdline"
 . ./path.sh
 . utils/parse_options.sh
 
@@ -38,6 +39,7 @@ if [ -f "$local_dir/.done" ] && [ -z "$(find "$root/video" "$root/align" "$test_
 fi
 
 mkdir -p "$local_dir/log"
+echo "$cmdline" > "$local_dir/cmdline"
 python3 -m vsynth.bin.grid_prepare --speaker "$speaker" --test-list "$test_list" \
   --dev-fraction "$dev_fraction" --seed "$seed" "$root" "$local_dir" 2> >(tee "$local_dir/log/prepare.log" >&2)
 
@@ -46,6 +48,7 @@ num_utts=$(wc -l < "$all/utt2spk")
 [ "$num_utts" -gt 0 ] || { echo "$0: no usable utterance in $root" >&2; exit 1; }
 [ "$nj" -gt "$num_utts" ] && nj=$num_utts
 utils/split_data.sh "$all" "$nj"
+echo "$nj" > "$local_dir/num_jobs"
 
 echo "$0: checking $num_utts videos and extracting their audio with $nj jobs"
 $cmd JOB=1:"$nj" "$local_dir/log/extract_audio.JOB.log" \

@@ -7,7 +7,7 @@ set -euo pipefail
 
 speaker=s1
 mirror=                 # a directory already holding video/ and align/; linked, never copied
-base_url=https://zenodo.org/records/3625687/files
+base_url=https://spandh.dcs.shef.ac.uk/gridcorpus  # the corpus' own distribution
 
 echo "$0 $*"
 . utils/parse_options.sh
@@ -33,18 +33,25 @@ fi
 command -v curl >/dev/null || { echo "$0: curl is needed to download GRID" >&2; exit 1; }
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/grid.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
-for f in "$speaker.tar" alignments.zip; do
-  if ! curl -fL --retry 2 --connect-timeout 20 -o "$tmp/$f" "$base_url/$f"; then
-    echo "$0: could not download $base_url/$f: no network access to the GRID distribution." >&2
+# Normal-quality MPEG-1 video (with audio) and the word alignments.
+for f in "video/$speaker.mpg_vcd.zip" "align/$speaker.tar"; do
+  if ! curl -fL --retry 2 --connect-timeout 20 -o "$tmp/${f##*/}" "$base_url/$speaker/$f"; then
+    echo "$0: could not download $base_url/$speaker/$f: no network access to the GRID distribution." >&2
     echo "$0: fetch GRID $speaker by hand (https://spandh.dcs.shef.ac.uk/gridcorpus/) and set GRID=<dir> in db.sh or the environment." >&2
     exit 1
   fi
 done
-mkdir -p "$tmp/x/video" "$tmp/x/align"
-tar -xf "$tmp/$speaker.tar" -C "$tmp"
-find "$tmp" -path "$tmp/x" -prune -o -name '*.mpg' -exec mv {} "$tmp/x/video/" \;
-python3 -c "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])" "$tmp/alignments.zip" "$tmp/al"
-find "$tmp/al" -path "*$speaker*" -name '*.align' -exec mv {} "$tmp/x/align/" \;
+python3 - "$tmp" "$speaker" <<'PY'
+import pathlib, shutil, sys, tarfile, zipfile
+tmp, speaker = pathlib.Path(sys.argv[1]), sys.argv[2]
+zipfile.ZipFile(tmp / f"{speaker}.mpg_vcd.zip").extractall(tmp / "v")
+with tarfile.open(tmp / f"{speaker}.tar") as t:
+    t.extractall(tmp / "a", filter="data")
+for sub, pattern, sources in (("video", "*.mpg", tmp / "v"), ("align", "*.align", tmp / "a")):
+    (tmp / "x" / sub).mkdir(parents=True, exist_ok=True)
+    for f in sources.rglob(pattern):
+        shutil.move(str(f), tmp / "x" / sub / f.name)
+PY
 [ -n "$(ls "$tmp/x/video")" ] && [ -n "$(ls "$tmp/x/align")" ] \
   || { echo "$0: the downloaded archives did not hold $speaker's videos and alignments" >&2; exit 1; }
 mkdir -p "$(dirname "$dir")"

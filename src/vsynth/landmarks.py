@@ -19,8 +19,10 @@ INNER_LIP = slice(12, 20)
 JAW = slice(20, 29)
 NOSTRILS = slice(29, 34)
 NAMES: tuple[str, ...] = (
-    tuple(f"outer_lip_{i}" for i in range(12)) + tuple(f"inner_lip_{i}" for i in range(8))
-    + tuple(f"jaw_{i}" for i in range(9)) + tuple(f"nostril_{i}" for i in range(5))
+    tuple(f"outer_lip_{i}" for i in range(12))
+    + tuple(f"inner_lip_{i}" for i in range(8))
+    + tuple(f"jaw_{i}" for i in range(9))
+    + tuple(f"nostril_{i}" for i in range(5))
 )
 
 

@@ -52,8 +52,16 @@ def probe_video(path: str | os.PathLike, decode: bool = True) -> VideoInfo:
                 num_frames = 0
                 for _frame in container.decode(stream):
                     num_frames += 1
-            info = VideoInfo(path, num_frames, stream_frames, rate, stream.codec_context.width, stream.codec_context.height,
-                             audio is not None, audio.rate if audio is not None else None)
+            info = VideoInfo(
+                path,
+                num_frames,
+                stream_frames,
+                rate,
+                stream.codec_context.width,
+                stream.codec_context.height,
+                audio is not None,
+                audio.rate if audio is not None else None,
+            )
     except MediaError:
         raise
     except (av.error.FFmpegError, UnicodeDecodeError, ValueError) as e:

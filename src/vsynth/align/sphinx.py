@@ -98,8 +98,9 @@ class PhoneAligner:
     def _to_segments(utt, entries, words, num_frames) -> Alignment:
         got = [_VARIANT.sub("", name).lower() for name, *_ in entries if not _is_filler(name)]
         if got != words:
-            raise AlignError(f"utterance {utt}: aligned words '{' '.join(got)}' do not match the transcript "
-                             f"'{' '.join(words)}'")
+            raise AlignError(
+                f"utterance {utt}: aligned words '{' '.join(got)}' do not match the transcript '{' '.join(words)}'"
+            )
         word_positions = [i for i, (name, *_) in enumerate(entries) if not _is_filler(name)]
         first, last = word_positions[0], word_positions[-1]
         word_segs: list[Segment] = []
@@ -118,11 +119,15 @@ class PhoneAligner:
             if _is_filler(name):
                 add_phone(SILENCE if i < first or i > last else SHORT_PAUSE, start, dur)
                 continue
-            word_segs.append(Segment(start / FRAMES_PER_SECOND, (start + dur) / FRAMES_PER_SECOND,
-                                     _VARIANT.sub("", name).lower()))
+            word_segs.append(
+                Segment(start / FRAMES_PER_SECOND, (start + dur) / FRAMES_PER_SECOND, _VARIANT.sub("", name).lower())
+            )
             for pname, pstart, pdur in phones:
-                symbol = normalise_phone(pname) if pname.lower() in CMUDICT_PHONES else (
-                    SILENCE if i < first or i > last else SHORT_PAUSE)
+                symbol = (
+                    normalise_phone(pname)
+                    if pname.lower() in CMUDICT_PHONES
+                    else (SILENCE if i < first or i > last else SHORT_PAUSE)
+                )
                 add_phone(symbol, pstart, pdur)
         # Cover the whole utterance: a leading gap or trailing remainder is silence.
         if phone_segs and phone_segs[0].start > 0:
@@ -136,8 +141,9 @@ class PhoneAligner:
         return Alignment(word_segs, phone_segs)
 
 
-def boundary_agreement(ref: dict[str, list[Segment]], hyp: dict[str, list[Segment]],
-                       tolerance_s: float = 0.04) -> dict[str, float]:
+def boundary_agreement(
+    ref: dict[str, list[Segment]], hyp: dict[str, list[Segment]], tolerance_s: float = 0.04
+) -> dict[str, float]:
     """Compare word boundaries (each word's start and end) of two word alignments.
 
     Silences and pauses in ``ref`` are ignored; utterances whose word sequences differ are skipped.

@@ -34,13 +34,17 @@ def main(argv=None) -> int:
                     reasons.setdefault(utt, reason)
     lost = [u for u in expected if u not in kept]
     for utt in lost:
-        print(f"{args.what}: utterance {utt} did not come through: {reasons.get(utt, 'no reason recorded')}",
-              file=sys.stderr)
+        print(
+            f"{args.what}: utterance {utt} did not come through: {reasons.get(utt, 'no reason recorded')}",
+            file=sys.stderr,
+        )
     share = (len(expected) - len(lost)) / len(expected) if expected else 0.0
     print(f"{args.what}: {len(expected) - len(lost)} of {len(expected)} utterances came through ({100 * share:.1f}%)")
     if share < args.min_fraction:
-        print(f"{args.what}: ERROR: fewer than {100 * args.min_fraction:.0f}% of the utterances came through",
-              file=sys.stderr)
+        print(
+            f"{args.what}: ERROR: fewer than {100 * args.min_fraction:.0f}% of the utterances came through",
+            file=sys.stderr,
+        )
         return 1
     return 0
 

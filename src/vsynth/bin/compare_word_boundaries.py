@@ -25,9 +25,11 @@ def main(argv=None) -> int:
     with atomic_write(args.json_out) as f:
         json.dump(stats, f, indent=2, sort_keys=True)
         f.write("\n")
-    print(f"word boundaries vs {args.ref_ctm}: {stats['utterances']} utterances, {stats['boundaries']} boundaries, "
-          f"mean |diff| = {stats['mean_abs_diff_ms']:.1f} ms, "
-          f"{100 * stats['within_tolerance']:.1f}% within {args.tolerance_ms:.0f} ms")
+    print(
+        f"word boundaries vs {args.ref_ctm}: {stats['utterances']} utterances, {stats['boundaries']} boundaries, "
+        f"mean |diff| = {stats['mean_abs_diff_ms']:.1f} ms, "
+        f"{100 * stats['within_tolerance']:.1f}% within {args.tolerance_ms:.0f} ms"
+    )
     return 0
 
 

@@ -1,8 +1,8 @@
 """The embedded synthetic talking-face corpus: plan it, render it, preview it.
 
-  synth_corpus plan   [--config conf/synth.yaml] [--num-utts N] [--seed S] [--frame-rate F] <corpus-dir>
-  synth_corpus render [--utt-list FILE] <corpus-dir>
-  synth_corpus preview <corpus-dir> <png>
+synth_corpus plan   [--config conf/synth.yaml] [--num-utts N] [--seed S] [--frame-rate F] <corpus-dir>
+synth_corpus render [--utt-list FILE] <corpus-dir>
+synth_corpus preview <corpus-dir> <png>
 """
 
 import argparse

@@ -8,18 +8,20 @@ from vsynth.data.datadir import validate_data_dir
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--check-files", default="true", choices=["true", "false"],
-                        help="check that the files named in scp tables exist")
-    parser.add_argument("--need-video", default="true", choices=["true", "false"],
-                        help="require video.scp")
+    parser.add_argument(
+        "--check-files",
+        default="true",
+        choices=["true", "false"],
+        help="check that the files named in scp tables exist",
+    )
+    parser.add_argument("--need-video", default="true", choices=["true", "false"], help="require video.scp")
     parser.add_argument("data", help="data directory, e.g. data/train")
     return parser
 
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
-    report = validate_data_dir(args.data, check_files=args.check_files == "true",
-                               need_video=args.need_video == "true")
+    report = validate_data_dir(args.data, check_files=args.check_files == "true", need_video=args.need_video == "true")
     for w in report.warnings:
         print(f"validate_data_dir: WARNING: {w}", file=sys.stderr)
     if not report.ok:

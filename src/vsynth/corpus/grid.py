@@ -17,8 +17,18 @@ ALIGN_UNITS_PER_SECOND = 25000.0
 COMMANDS = {"b": "bin", "l": "lay", "p": "place", "s": "set"}
 COLOURS = {"b": "blue", "g": "green", "r": "red", "w": "white"}
 PREPOSITIONS = {"a": "at", "b": "by", "i": "in", "w": "with"}
-DIGITS = {"z": "zero", "1": "one", "2": "two", "3": "three", "4": "four", "5": "five",
-          "6": "six", "7": "seven", "8": "eight", "9": "nine"}
+DIGITS = {
+    "z": "zero",
+    "1": "one",
+    "2": "two",
+    "3": "three",
+    "4": "four",
+    "5": "five",
+    "6": "six",
+    "7": "seven",
+    "8": "eight",
+    "9": "nine",
+}
 ADVERBS = {"a": "again", "n": "now", "p": "please", "s": "soon"}
 NON_WORDS = ("sil", "sp")
 

@@ -11,8 +11,14 @@ from vsynth.data.datadir import utt2spk_to_spk2utt
 from vsynth.utils.fileio import atomic_write, write_table
 
 
-def prepare_grid(root: str | os.PathLike, out_dir: str | os.PathLike, speaker: str, test_ids: list[str],
-                 dev_fraction: float, seed: int) -> tuple[list[str], list[tuple[str, str]]]:
+def prepare_grid(
+    root: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    speaker: str,
+    test_ids: list[str],
+    dev_fraction: float,
+    seed: int,
+) -> tuple[list[str], list[tuple[str, str]]]:
     """Write ``<out>/all/{video.scp,text,utt2spk,spk2utt,words.ctm}``, ``<out>/{train,dev,test}.list``
     and ``<out>/candidates.list``. Returns (good utterance ids, [(utt, reason) for bad ones])."""
     root, out = Path(root).resolve(), Path(out_dir)

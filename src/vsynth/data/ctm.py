@@ -31,7 +31,9 @@ def read_ctm(path: str | os.PathLike) -> dict[str, list[Segment]]:
         for lineno, line in enumerate(f, 1):
             parts = line.split()
             if len(parts) != 5:
-                raise CtmError(f"{path}:{lineno}: expected 5 fields '<utt> <channel> <start> <dur> <symbol>', got {len(parts)}")
+                raise CtmError(
+                    f"{path}:{lineno}: expected 5 fields '<utt> <channel> <start> <dur> <symbol>', got {len(parts)}"
+                )
             utt, _channel, start_s, dur_s, symbol = parts
             try:
                 start, dur = float(start_s), float(dur_s)

@@ -214,7 +214,7 @@ def subset_data_dir(src: str | os.PathLike, dst: str | os.PathLike, keep: set[st
     if src.resolve() == dst.resolve():
         raise ValueError(f"{src}: source and destination are the same")
     _copy_subset(src, dst, keep)
-    return len(read_table(dst / "utt2spk")) if (dst / "utt2spk").stat().st_size else 0
+    return len(read_table(dst / "utt2spk"))
 
 
 def fix_data_dir(data: str | os.PathLike) -> tuple[int, int]:

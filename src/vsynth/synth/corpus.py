@@ -30,9 +30,16 @@ import yaml
 from vsynth.data.ctm import Segment, read_ctm, write_ctm
 from vsynth.landmarks import write_pts
 from vsynth.synth.articulation import articulate
-from vsynth.synth.face import FaceGeometry, FaceRenderer, apply_similarity, landmarks_from_parameters, similarity_matrix
-from vsynth.synth.text import (DEFAULT_SLOTS, DEFAULT_TEMPLATES, Lexicon, SynthConfigError, Utterance,
-                               assign_durations, make_sentences)
+from vsynth.synth.face import FaceRenderer, apply_similarity, landmarks_from_parameters, similarity_matrix
+from vsynth.synth.text import (
+    DEFAULT_SLOTS,
+    DEFAULT_TEMPLATES,
+    Lexicon,
+    SynthConfigError,
+    Utterance,
+    assign_durations,
+    make_sentences,
+)
 from vsynth.utils.fileio import atomic_path, atomic_write, read_dict, write_table
 
 SPEAKER = "synth"
@@ -61,7 +68,9 @@ class SynthConfig:
         if not isinstance(self.num_utts, int) or self.num_utts < 1:
             raise SynthConfigError(f"num_utts must be a positive integer, got {self.num_utts!r}")
         if not (isinstance(self.frame_rate, (int, float)) and self.frame_rate > 0 and math.isfinite(self.frame_rate)):
-            raise SynthConfigError(f"frame_rate must be a positive number of frames per second, got {self.frame_rate!r}")
+            raise SynthConfigError(
+                f"frame_rate must be a positive number of frames per second, got {self.frame_rate!r}"
+            )
         for name in ("test_fraction", "dev_fraction", "pause_probability"):
             v = getattr(self, name)
             if not 0 <= v < 1:
@@ -97,8 +106,15 @@ def plan_corpus(config: SynthConfig, corpus_dir: str | os.PathLike) -> list[Utte
     out = Path(corpus_dir)
     out.mkdir(parents=True, exist_ok=True)
     lexicon = Lexicon()
-    utts = make_sentences(config.num_utts, config.seed, lexicon, config.slots, config.templates,
-                          config.pause_probability, utt_prefix=f"{SPEAKER}-u")
+    utts = make_sentences(
+        config.num_utts,
+        config.seed,
+        lexicon,
+        config.slots,
+        config.templates,
+        config.pause_probability,
+        utt_prefix=f"{SPEAKER}-u",
+    )
     rng = random.Random(config.seed + 1)
     for u in utts:
         assign_durations(u, rng, jitter=config.duration_jitter)
@@ -120,7 +136,9 @@ def plan_corpus(config: SynthConfig, corpus_dir: str | os.PathLike) -> list[Utte
     return utts
 
 
-def _smooth_random(rng: np.random.Generator, times: np.ndarray, amplitude: float, num_components: int = 3) -> np.ndarray:
+def _smooth_random(
+    rng: np.random.Generator, times: np.ndarray, amplitude: float, num_components: int = 3
+) -> np.ndarray:
     """A slow random signal: a sum of sinusoids of random frequency (0.1-0.8 Hz) and phase."""
     freqs = rng.uniform(0.1, 0.8, num_components)
     phases = rng.uniform(0, 2 * np.pi, num_components)
@@ -136,9 +154,12 @@ class RenderedUtterance:
     articulation: np.ndarray  # (T, 5)
 
 
-def render_frames(phones: list[Segment], config: SynthConfig, index: int, clean: bool = False,
-                  renderer: FaceRenderer | None = None) -> RenderedUtterance:
+def render_frames(
+    phones: list[Segment], config: SynthConfig, index: int, clean: bool = False, renderer: FaceRenderer | None = None
+) -> RenderedUtterance:
     """Render one utterance. ``clean`` turns off head motion, lighting drift and noise (for tests)."""
+    import cv2
+
     renderer = renderer or FaceRenderer()
     geom = renderer.geom
     rng = np.random.default_rng([config.seed, index])
@@ -154,8 +175,6 @@ def render_frames(phones: list[Segment], config: SynthConfig, index: int, clean:
     gain = 1.0 + _smooth_random(rng, times, config.lighting_drift * motion)
     frames = np.empty((num_frames, geom.height, geom.width, 3), np.uint8)
     landmarks = np.empty((num_frames, 34, 2), np.float32)
-    import cv2
-
     centre = geom.face_centre
     noise = np.empty((geom.height, geom.width, 3), np.float32)
     # OpenCV's generator is several times faster than numpy's for per-pixel noise; it is seeded
@@ -259,7 +278,9 @@ def write_preview(corpus_dir: str | os.PathLike, png: str | os.PathLike, num_utt
                 colour = (0, 255, 0) if j < 20 else (255, 200, 0) if j < 29 else (0, 200, 255)
                 cv2.circle(drawn, (int(round(x * 4)), int(round(y * 4))), 8, colour, -1, cv2.LINE_AA, 2)
             for img in (plain, drawn):
-                cv2.putText(img, f"{utt} #{k}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+                cv2.putText(
+                    img, f"{utt} #{k}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA
+                )
             tiles.append(np.vstack([plain, drawn]))
         rows.append(np.hstack(tiles))
     sheet = np.vstack(rows)
@@ -279,8 +300,9 @@ def write_data_dirs(corpus_dir: str | os.PathLike, data_dir: str | os.PathLike) 
     text = read_dict(corpus / "text")
     missing = [u for u in text if not (corpus / "video" / f"{u}.mp4").is_file()]
     if missing:
-        raise FileNotFoundError(f"{corpus}: {len(missing)} video(s) missing, e.g. {corpus}/video/{missing[0]}.mp4; "
-                                "rerun the rendering")
+        raise FileNotFoundError(
+            f"{corpus}: {len(missing)} video(s) missing, e.g. {corpus}/video/{missing[0]}.mp4; rerun the rendering"
+        )
     staging = Path(data_dir) / "local" / "synth" / "all"
     if staging.exists():
         shutil.rmtree(staging)

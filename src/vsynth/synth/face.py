@@ -59,7 +59,7 @@ def landmarks_from_parameters(params: np.ndarray, geom: FaceGeometry = FaceGeome
     tl = geom.lower_thickness * (1.0 + 0.35 * prot)
 
     def outer_upper(u):
-        bow = 0.12 * tu * np.exp(-((np.abs(u) - 0.3) / 0.15) ** 2)  # Cupid's bow peaks
+        bow = 0.12 * tu * np.exp(-(((np.abs(u) - 0.3) / 0.15) ** 2))  # Cupid's bow peaks
         return my - up_inner * _profile(u * hw / hwi) - tu * (0.35 + 0.65 * _profile(u)) - bow
 
     def outer_lower(u):
@@ -109,11 +109,9 @@ def _catmull_rom_basis(n: int, closed: bool, samples: int) -> np.ndarray:
     rows = []
     segs = n if closed else n - 1
     for i in range(segs):
-        idx = [(i - 1) % n if closed else max(i - 1, 0), i, (i + 1) % n,
-               (i + 2) % n if closed else min(i + 2, n - 1)]
+        idx = [(i - 1) % n if closed else max(i - 1, 0), i, (i + 1) % n, (i + 2) % n if closed else min(i + 2, n - 1)]
         for t in np.linspace(0, 1, samples, endpoint=False):
-            w = 0.5 * np.array([-t + 2 * t**2 - t**3, 2 - 5 * t**2 + 3 * t**3,
-                                t + 4 * t**2 - 3 * t**3, -(t**2) + t**3])
+            w = 0.5 * np.array([-t + 2 * t**2 - t**3, 2 - 5 * t**2 + 3 * t**3, t + 4 * t**2 - 3 * t**3, -(t**2) + t**3])
             row = np.zeros(n)
             np.add.at(row, idx, w)
             rows.append(row)
@@ -138,7 +136,9 @@ class FaceRenderer:
         self.geom = geom
         h, w = geom.height, geom.width
         ramp = np.linspace(0, 1, h, dtype=np.float32)[:, None, None]
-        self.background = ((BACKGROUND_TOP * (1 - ramp) + BACKGROUND_BOTTOM * ramp) * np.ones((h, w, 1))).astype(np.float32)
+        self.background = ((BACKGROUND_TOP * (1 - ramp) + BACKGROUND_BOTTOM * ramp) * np.ones((h, w, 1))).astype(
+            np.float32
+        )
         yy, xx = np.mgrid[0:h, 0:w]
         cx, cy = geom.face_centre
         ax, ay = geom.face_axes
@@ -169,8 +169,9 @@ class FaceRenderer:
         img[ys, xs] = roi
         return img
 
-    def _draw_lower_face(self, img: np.ndarray, skin: np.ndarray, params: np.ndarray, landmarks: np.ndarray,
-                         offset: np.ndarray) -> None:
+    def _draw_lower_face(
+        self, img: np.ndarray, skin: np.ndarray, params: np.ndarray, landmarks: np.ndarray, offset: np.ndarray
+    ) -> None:
         lm = landmarks - offset
         _fill(img, self.neck - offset, NECK)
         face_mask = np.zeros(img.shape[:2], np.float32)
@@ -210,12 +211,28 @@ class FaceRenderer:
         # The nose: a ridge shadow down to the alae, and its base through the nostril landmarks.
         ridge = np.array([[cx - 6, 125], [cx - 12, 158], nostrils[0] + (-3, -2)])
         cv2.polylines(img, [_poly(ridge)], False, tuple(float(c) for c in SKIN * 0.8), 2, cv2.LINE_AA, SUBPIXEL_SHIFT)
-        cv2.polylines(img, [_poly(_smooth_contour(nostrils, closed=False, samples=4))], False,
-                      tuple(float(c) for c in SKIN * 0.55), 2, cv2.LINE_AA, SUBPIXEL_SHIFT)
+        cv2.polylines(
+            img,
+            [_poly(_smooth_contour(nostrils, closed=False, samples=4))],
+            False,
+            tuple(float(c) for c in SKIN * 0.55),
+            2,
+            cv2.LINE_AA,
+            SUBPIXEL_SHIFT,
+        )
         for i in (1, 3):
             centre = nostrils[i] + (0, -2.5)
-            cv2.ellipse(img, (int(round(centre[0])), int(round(centre[1]))), (4, 2), 0, 0, 360,
-                        tuple(float(c) for c in SKIN * 0.35), -1, cv2.LINE_AA)
+            cv2.ellipse(
+                img,
+                (int(round(centre[0])), int(round(centre[1]))),
+                (4, 2),
+                0,
+                0,
+                360,
+                tuple(float(c) for c in SKIN * 0.35),
+                -1,
+                cv2.LINE_AA,
+            )
 
 
 def similarity_matrix(dx: float, dy: float, angle_deg: float, scale: float, centre: tuple[float, float]) -> np.ndarray:

@@ -18,12 +18,60 @@ FRAMES_PER_SECOND = 100  # timings are quantised to 10 ms frames
 
 DEFAULT_SLOTS: dict[str, list[str]] = {
     "det": ["the", "a", "this", "that", "each"],
-    "adj": ["big", "small", "young", "cheap", "good", "huge", "rough", "thick", "loyal", "pleasant",
-            "joyful", "red", "quiet", "old"],
-    "noun": ["boy", "girl", "house", "book", "fish", "vision", "measure", "king", "shoe", "voice",
-             "mouth", "thing", "bird", "father", "water", "judge", "cow", "garage", "treasure", "wolf"],
-    "verb": ["saw", "found", "wants", "moved", "took", "pushed", "showed", "brought", "heard", "liked",
-             "chose", "played", "washed", "kept"],
+    "adj": [
+        "big",
+        "small",
+        "young",
+        "cheap",
+        "good",
+        "huge",
+        "rough",
+        "thick",
+        "loyal",
+        "pleasant",
+        "joyful",
+        "red",
+        "quiet",
+        "old",
+    ],
+    "noun": [
+        "boy",
+        "girl",
+        "house",
+        "book",
+        "fish",
+        "vision",
+        "measure",
+        "king",
+        "shoe",
+        "voice",
+        "mouth",
+        "thing",
+        "bird",
+        "father",
+        "water",
+        "judge",
+        "cow",
+        "garage",
+        "treasure",
+        "wolf",
+    ],
+    "verb": [
+        "saw",
+        "found",
+        "wants",
+        "moved",
+        "took",
+        "pushed",
+        "showed",
+        "brought",
+        "heard",
+        "liked",
+        "chose",
+        "played",
+        "washed",
+        "kept",
+    ],
     "prep": ["with", "near", "behind", "under", "beside"],
     "adv": ["today", "again", "quickly", "now", "usually", "there", "yesterday"],
 }
@@ -106,9 +154,15 @@ class Lexicon:
         return Word(word.lower(), phones, stress)
 
 
-def make_sentences(num_utts: int, seed: int, lexicon: Lexicon, slots: dict[str, list[str]] | None = None,
-                   templates: list[list[str]] | None = None, pause_probability: float = 0.3,
-                   utt_prefix: str = "synth-u") -> list[Utterance]:
+def make_sentences(
+    num_utts: int,
+    seed: int,
+    lexicon: Lexicon,
+    slots: dict[str, list[str]] | None = None,
+    templates: list[list[str]] | None = None,
+    pause_probability: float = 0.3,
+    utt_prefix: str = "synth-u",
+) -> list[Utterance]:
     """Draw ``num_utts`` sentences; words with phones not yet covered are preferred."""
     if num_utts < 1:
         raise SynthConfigError(f"num_utts must be at least 1, got {num_utts}")
@@ -144,10 +198,16 @@ def make_sentences(num_utts: int, seed: int, lexicon: Lexicon, slots: dict[str, 
     return out
 
 
-def assign_durations(utt: Utterance, rng: random.Random, jitter: float = 0.2,
-                     phrase_final_lengthening: float = 1.4, stress_lengthening: float = 1.25,
-                     edge_silence: tuple[float, float] = (0.3, 0.6), pause: tuple[float, float] = (0.15, 0.35),
-                     min_duration: float = 0.03) -> None:
+def assign_durations(
+    utt: Utterance,
+    rng: random.Random,
+    jitter: float = 0.2,
+    phrase_final_lengthening: float = 1.4,
+    stress_lengthening: float = 1.25,
+    edge_silence: tuple[float, float] = (0.3, 0.6),
+    pause: tuple[float, float] = (0.15, 0.35),
+    min_duration: float = 0.03,
+) -> None:
     """Fill ``utt.phones`` and ``utt.word_segments`` with times quantised to 10 ms frames."""
     frames: list[tuple[str, int]] = []
     word_spans: list[tuple[str, int, int]] = []
@@ -182,8 +242,9 @@ def assign_durations(utt: Utterance, rng: random.Random, jitter: float = 0.2,
     prev_end = 0
     for word, s, e in word_spans:
         if s > prev_end:
-            utt.word_segments.append(Segment(prev_end / FRAMES_PER_SECOND, s / FRAMES_PER_SECOND,
-                                             SILENCE if prev_end == 0 else SHORT_PAUSE))
+            utt.word_segments.append(
+                Segment(prev_end / FRAMES_PER_SECOND, s / FRAMES_PER_SECOND, SILENCE if prev_end == 0 else SHORT_PAUSE)
+            )
         utt.word_segments.append(Segment(s / FRAMES_PER_SECOND, e / FRAMES_PER_SECOND, word))
         prev_end = e
     utt.word_segments.append(Segment(prev_end / FRAMES_PER_SECOND, t / FRAMES_PER_SECOND, SILENCE))

@@ -6,7 +6,9 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
+from typing import Iterable, Iterator
 
+# The process umask, read once (os.umask can only be read by setting it).
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
@@ -17,7 +19,6 @@ def _mkstemp_public(**kwargs) -> str:
     os.fchmod(fd, 0o666 & ~_UMASK)
     os.close(fd)
     return tmp
-from typing import Iterable, Iterator
 
 
 @contextlib.contextmanager
