@@ -16,6 +16,7 @@ speaker=s1           # GRID speaker
 synth_num_utts=300   # size of the synthetic corpus
 synth_seed=1         # seed of the synthetic corpus
 synth_conf=conf/synth.yaml  # generator settings of the synthetic corpus
+aam_conf=conf/aam.yaml      # AAM settings (stages 2-3)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -29,12 +30,13 @@ Options (defaults as set now):
   --synth-num-utts <n>  utterances of the synthetic corpus ($synth_num_utts)
   --synth-seed <n>      seed of the synthetic corpus ($synth_seed)
   --synth-conf <file>   generator settings of the synthetic corpus ($synth_conf)
+  --aam-conf <file>     AAM settings ($aam_conf)
 Stages:
   0  data preparation        corpus root (db.sh)            -> data/{train,dev,test}/
   1  phone forced alignment  data/*/{wav.scp,text}          -> data/*/phones.ctm, exp/align/*
                              (skipped for corpora that ship phone timings)
-  2  AAM landmarks + model   data/train/video.scp           -> exp/aam/model        (not yet implemented)
-  3  AAM tracking, 100 fps   data/*/video.scp, exp/aam      -> feats archives       (not yet implemented)
+  2  AAM landmarks + model   data/train/video.scp           -> exp/aam/{landmarks,model}
+  3  AAM tracking, 100 fps   data/*/video.scp, exp/aam      -> data/*/feats.scp, exp/aam/track/*
   4  dynamic visemes         AAM features                   -> exp/dv, data/*/dv.ctm (not yet implemented)
   5  contextual labels       phones, DVs, text              -> label archives       (not yet implemented)
   6  feature dumping         labels, AAM features           -> dump/*               (not yet implemented)
@@ -52,7 +54,7 @@ if [ $# -ne 0 ]; then
   printf '%s\n' "$help_message" >&2
   exit 1
 fi
-last_implemented_stage=1
+last_implemented_stage=3
 
 utils/setup_env.sh
 . ./path.sh
@@ -104,6 +106,21 @@ if [ "$stage" -le 1 ] && [ "$stop_stage" -ge 1 ]; then
   for x in $sets; do
     steps/align_phones.sh --nj "$nj" --cmd "$train_cmd" "data/$x" "exp/align/$x"
   done
+fi
+
+if [ "$stage" -le 2 ] && [ "$stop_stage" -ge 2 ]; then
+  log "Stage 2: AAM landmark bootstrap and model: data/train/video.scp -> exp/aam/model"
+  annotations=
+  [ -f data/local/synth/corpus_root ] && annotations=$(cat data/local/synth/corpus_root)/pts
+  steps/aam_build.sh --aam-config "$aam_conf" --annotations "$annotations" data/train exp/aam
+fi
+
+if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
+  log "Stage 3: AAM tracking at 100 fps: data/{train,dev,test}/video.scp -> data/*/feats.scp, exp/aam/track/*"
+  for x in $sets; do
+    steps/aam_track.sh --nj "$nj" --cmd "$train_cmd" --aam-config "$aam_conf" "data/$x" exp/aam/model "exp/aam/track/$x"
+  done
+  steps/aam_report.sh data/test exp/aam/model exp/aam/track/test exp/aam/report/test
 fi
 
 if [ "$stop_stage" -gt "$last_implemented_stage" ]; then

@@ -60,6 +60,44 @@ def test_synth_recipe_stages_0_1_and_rerun(recipe):
     assert other.returncode != 0 and "data/ holds the synth corpus" in other.stdout
 
 
+def test_synth_recipe_aam_stages(recipe):
+    """Stages 0-3 on the synthetic corpus: the AAM is built from the corpus' own .pts files."""
+    import kaldiio
+    import numpy as np
+
+    env = {
+        "GRID": str(recipe / "no-grid"),
+        "GRID_MIRROR": str(recipe / "no-mirror"),
+        "SYNTH_CACHE": str(recipe / "cache"),
+    }
+    conf = str(ROOT / "tests/data/aam_tiny.yaml")
+    proc = run(
+        ["./run.sh", "--stop-stage", "3", "--nj", "2", "--synth-num-utts", "12", "--aam-conf", conf], recipe, env=env
+    )
+    num_train = len(read_table(recipe / "data/train/utt2spk"))
+    shipped = 3 * num_train  # three .pts per training utterance
+    assert f"annotated {shipped}, selected 0, landmarked 0" in proc.stdout
+    assert len(list((recipe / "exp/aam/landmarks").glob("*.pts"))) == shipped
+    for x in ("train", "dev", "test"):
+        d = recipe / "data" / x
+        assert validate_data_dir(d).ok
+        assert (d / "frame_rate").read_text().strip() == "100.0"
+        feats = dict(kaldiio.load_scp(str(d / "feats.scp")))
+        frames = dict(read_table(d / "utt2num_frames"))
+        for utt, mat in feats.items():
+            assert mat.shape == (int(frames[utt]), 10) and np.isfinite(mat).all()
+    # The tracked landmarks follow the corpus' ground truth.
+    corpus = Path((recipe / "data/local/synth/corpus_root").read_text().strip())
+    lms = dict(kaldiio.load_scp(str(recipe / "exp/aam/track/test/landmarks.scp")))
+    for utt, mat in lms.items():
+        truth = np.load(corpus / "landmarks" / f"{utt}.npy")
+        at_video_frames = mat.reshape(-1, 34, 2)[2::4][: len(truth)]  # 100 fps frame 4k + 2 ~ video frame k
+        assert np.linalg.norm(at_video_frames - truth[: len(at_video_frames)], axis=2).mean() < 1.5
+    assert (recipe / "exp/aam/report/test/RESULTS.md").is_file()
+    again = run(["./run.sh", "--stage", "2", "--stop-stage", "3", "--nj", "2", "--aam-conf", conf], recipe, env=env)
+    assert again.stdout.count("nothing to do") == 5  # model, three track sets, report
+
+
 def test_python_lint():
     ruff = shutil.which("ruff") or str(ROOT / ".venv/bin/ruff")
     proc = subprocess.run([ruff, "check", "src", "tests"], cwd=ROOT, capture_output=True, text=True)

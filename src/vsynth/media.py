@@ -119,3 +119,32 @@ def read_wav(path: str | os.PathLike) -> tuple[np.ndarray, int]:
             return data, w.getframerate()
     except (wave.Error, EOFError) as e:
         raise MediaError(f"{path}: not a valid wav file: {e}") from e
+
+
+def read_video(path: str | os.PathLike) -> list[np.ndarray]:
+    """Decode every frame of a video as BGR uint8 arrays; the error names the file."""
+    import av
+
+    path = str(path)
+    if not os.path.isfile(path):
+        raise MediaError(f"{path}: file does not exist")
+    try:
+        with av.open(path) as container:
+            if not container.streams.video:
+                raise MediaError(f"{path}: no video stream")
+            frames = [f.to_ndarray(format="bgr24") for f in container.decode(container.streams.video[0])]
+    except MediaError:
+        raise
+    except (av.error.FFmpegError, ValueError) as e:
+        raise MediaError(f"{path}: cannot decode video: {e}") from e
+    if not frames:
+        raise MediaError(f"{path}: no video frame could be decoded")
+    return frames
+
+
+def video_frame_rate(path: str | os.PathLike) -> float:
+    import av
+
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        return float(stream.average_rate or stream.guessed_rate)

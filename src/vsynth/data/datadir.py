@@ -16,7 +16,7 @@ from pathlib import Path
 
 from vsynth.data.ctm import CtmError, read_ctm
 from vsynth.phones import PHONE_TO_ID
-from vsynth.utils.fileio import TableError, atomic_write, c_sorted, read_table, write_table
+from vsynth.utils.fileio import TableError, c_sorted, read_table, write_table, write_text_if_changed
 
 REQUIRED = ("video.scp", "text", "utt2spk", "spk2utt")
 # Utterance-indexed tables that are not scp files.
@@ -200,8 +200,7 @@ def _copy_subset(src: Path, dst: Path, keep: set[str]) -> None:
         with open(src / name, encoding="utf-8") as fin:
             lines = [line for line in fin if line.split(maxsplit=1)[0] in keep]
         lines.sort(key=lambda line: line.split(maxsplit=1)[0].encode())  # stable: time order kept
-        with atomic_write(dst / name) as fout:
-            fout.writelines(lines)
+        write_text_if_changed(dst / name, "".join(lines))
     if (src / "frame_rate").is_file() and src != dst:
         shutil.copyfile(src / "frame_rate", dst / "frame_rate")
     utt2spk = {k: v for k, v in read_table(dst / "utt2spk")}

@@ -93,14 +93,24 @@ def read_dict(path: str | os.PathLike, allow_empty_value: bool = False) -> dict[
     return out
 
 
+def write_text_if_changed(path: str | os.PathLike, text: str) -> bool:
+    """Atomically write ``text`` unless the file already holds exactly it (its mtime then stays,
+    so that completion markers of later stages stay valid). Returns whether it wrote."""
+    path = Path(path)
+    if path.is_file() and path.stat().st_size == len(text.encode("utf-8")) and path.read_text(encoding="utf-8") == text:
+        return False
+    with atomic_write(path) as f:
+        f.write(text)
+    return True
+
+
 def write_table(path: str | os.PathLike, rows: Iterable[tuple[str, str]], sort: bool = True) -> None:
-    """Write ``<key> <value>`` lines atomically, sorted in C (byte) order by default."""
+    """Write ``<key> <value>`` lines atomically, sorted in C (byte) order by default; a file that
+    already holds the same lines is left untouched."""
     rows = list(rows)
     if sort:
         rows.sort(key=lambda kv: kv[0].encode("utf-8"))
-    with atomic_write(path) as f:
-        for key, value in rows:
-            f.write(f"{key} {value}\n" if value != "" else f"{key}\n")
+    write_text_if_changed(path, "".join(f"{key} {value}\n" if value != "" else f"{key}\n" for key, value in rows))
 
 
 def c_sorted(keys: Iterable[str]) -> list[str]:

@@ -1,0 +1,126 @@
+"""Stage 2, landmark bootstrap: choose diverse training frames and landmark them with dlib.
+
+Frames are chosen by k-means (seeded, with restarts) on small grey thumbnails of the mouth region
+of candidate frames (every ``frame_step``-th frame of a seeded subset of the training videos); the
+frame nearest each centroid is kept. ``.pts`` files already in the landmarks dir (hand-made, or
+shipped by the corpus) take precedence: when there are at least ``num_frames`` of them, no frame is
+chosen or landmarked at all.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import re
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vsynth.aam.detect import NoFaceError, landmarks68, to34
+from vsynth.landmarks import write_pts
+from vsynth.media import read_video
+
+PTS_NAME = re.compile(r"^(?P<utt>.+)_(?P<frame>\d+)\.pts$")
+
+
+def pts_path(landmark_dir: Path, utt: str, frame: int) -> Path:
+    return landmark_dir / f"{utt}_{frame:04d}.pts"
+
+
+def existing_annotations(landmark_dir: Path, utts: set[str]) -> list[tuple[str, int]]:
+    out = []
+    if landmark_dir.is_dir():
+        for p in sorted(landmark_dir.iterdir()):
+            m = PTS_NAME.match(p.name)
+            if m and m.group("utt") in utts:
+                out.append((m.group("utt"), int(m.group("frame"))))
+    return out
+
+
+def _mouth_box(pts68: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
+    lo, hi = pts68[48:68].min(0), pts68[48:68].max(0)
+    c, half = (lo + hi) / 2, (hi - lo) / 2 * np.array([1.4, 2.2]) + 4
+    x0, y0 = np.maximum(np.floor(c - half), 0).astype(int)
+    x1, y1 = np.minimum(np.ceil(c + half), [width, height]).astype(int)
+    return int(x0), int(y0), int(x1), int(y1)
+
+
+def candidate_thumbnails(videos: list[tuple[str, str]], frame_step: int, size=(24, 12), log=sys.stderr):
+    """Thumbnails (N, 288) and their (utt, frame) of every ``frame_step``-th frame of each video."""
+    thumbs, where = [], []
+    for utt, path in videos:
+        frames = read_video(path)
+        pts = landmarks68(frames[len(frames) // 2])
+        if pts is None:
+            print(f"aam_bootstrap: WARNING: no face in the middle frame of {utt} ({path}); video not used", file=log)
+            continue
+        x0, y0, x1, y1 = _mouth_box(pts, frames[0].shape[1], frames[0].shape[0])
+        for k in range(0, len(frames), frame_step):
+            crop = cv2.cvtColor(frames[k][y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
+            t = cv2.resize(crop, size, interpolation=cv2.INTER_AREA).astype(np.float32).ravel()
+            thumbs.append((t - t.mean()) / (t.std() + 1e-6))
+            where.append((utt, k))
+    return np.array(thumbs), where
+
+
+def kmeans_select(features: np.ndarray, k: int, seed: int, restarts: int = 5) -> list[int]:
+    """Indices of the samples nearest to each of k centroids (k-means++, best of ``restarts``)."""
+    from scipy.cluster.vq import kmeans2
+
+    k = min(k, len(features))
+    best, best_inertia = None, np.inf
+    for r in range(restarts):
+        centroids, labels = kmeans2(features, k, minit="++", seed=np.random.default_rng([seed, r]))
+        inertia = float(((features - centroids[labels]) ** 2).sum())
+        if inertia < best_inertia:
+            best, best_inertia = (centroids, labels), inertia
+    centroids, labels = best
+    chosen = []
+    for j in range(k):
+        members = np.nonzero(labels == j)[0]
+        if len(members) == 0:
+            continue
+        d = ((features[members] - centroids[j]) ** 2).sum(1)
+        chosen.append(int(members[np.argmin(d)]))
+    return sorted(set(chosen))
+
+
+def bootstrap(
+    videos: dict[str, str],
+    landmark_dir: str | os.PathLike,
+    num_frames: int,
+    frame_step: int,
+    max_videos: int,
+    seed: int,
+    log=sys.stderr,
+) -> dict[str, int]:
+    """Fill ``landmark_dir`` with .pts files for the model; returns counts of what was done."""
+    landmark_dir = Path(landmark_dir)
+    landmark_dir.mkdir(parents=True, exist_ok=True)
+    have = existing_annotations(landmark_dir, set(videos))
+    if len(have) >= num_frames:
+        return {"annotated": len(have), "selected": 0, "landmarked": 0, "failed": 0}
+    utts = sorted(videos)
+    subset = sorted(random.Random(seed).sample(utts, min(max_videos, len(utts))))
+    features, where = candidate_thumbnails([(u, videos[u]) for u in subset], frame_step, log=log)
+    if len(features) == 0:
+        raise NoFaceError(f"no face found in any of {len(subset)} training videos (e.g. {videos[subset[0]]})")
+    chosen = [where[i] for i in kmeans_select(features, num_frames, seed)]
+    landmarked = failed = 0
+    by_utt: dict[str, list[int]] = {}
+    for utt, k in chosen:
+        if not pts_path(landmark_dir, utt, k).is_file():
+            by_utt.setdefault(utt, []).append(k)
+    for utt, ks in sorted(by_utt.items()):
+        frames = read_video(videos[utt])
+        for k in ks:
+            pts = landmarks68(frames[k])
+            if pts is None:
+                print(f"aam_bootstrap: WARNING: no face in frame {k} of {utt}; frame skipped", file=log)
+                failed += 1
+                continue
+            write_pts(pts_path(landmark_dir, utt, k), to34(pts))
+            landmarked += 1
+    return {"annotated": len(have), "selected": len(chosen), "landmarked": landmarked, "failed": failed}

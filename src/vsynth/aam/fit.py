@@ -1,0 +1,119 @@
+"""Fitting an AAM to images: inverse-compositional, project-out (Matthews & Baker 2004), with a
+global similarity transform for head motion, on grey textures.
+
+Precomputed once per model: the steepest-descent images of the mean grey texture for the 4
+similarity and ns shape parameters, with the appearance subspace (and gain and bias) projected out,
+and the matrix R = H^-1 SD^T. Each iteration then warps the image onto the reference frame (one
+gather and one cv2.remap), takes R @ (I(W) - A0), and composes the inverse increment with the current
+warp at the mesh vertices (the first-order vertex composition of Matthews & Baker, section 4.1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from vsynth.aam.model import AAM
+
+
+@dataclass
+class FitResult:
+    shape: np.ndarray  # (34, 2) image coordinates
+    p: np.ndarray  # shape parameters
+    q: np.ndarray  # pose (a, b, tx, ty)
+    error: float  # RMS of the appearance residual (grey levels) after projecting out appearance
+    iterations: int
+
+
+class Fitter:
+    def __init__(self, model: AAM, max_iterations: int = 20, tolerance: float = 0.02):
+        self.model = model
+        self.max_iterations = max_iterations
+        self.tolerance = tolerance  # stop when the mean vertex update is below this (pixels)
+        warp = model.warp
+        self.warp = warp
+        n = len(model.mean_shape)
+        s0 = model.mean_shape
+        c = s0 - s0.mean(0)
+        # Similarity basis in the (a, b, tx, ty) parameterisation: d shape / d q at q = 0.
+        sim = np.stack(
+            [c.ravel(), np.column_stack([-c[:, 1], c[:, 0]]).ravel(), np.tile([1.0, 0.0], n), np.tile([0.0, 1.0], n)]
+        )
+        self.basis = np.vstack([sim, model.shape_modes])  # (4 + ns, 68): d shape / d (q, p)
+        self.num_params = len(self.basis)
+        vert_basis = np.stack([model.margin @ b.reshape(-1, 2) for b in self.basis])  # (K, V, 2)
+        # Jacobian of the warp at each reference pixel: barycentric blend of the vertex fields.
+        jac = np.einsum("pk,jpkd->pjd", warp.pixel_weights, vert_basis[:, warp.pixel_vertices])  # (P, K, 2)
+        a0 = model.grey_mean
+        a0_img = warp.texture_image(a0)
+        gx = cv2.Sobel(a0_img, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+        gy = cv2.Sobel(a0_img, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+        grad = np.stack([gx[warp.pixel_rows, warp.pixel_cols], gy[warp.pixel_rows, warp.pixel_cols]], 1)
+        sd = np.einsum("pd,pkd->pk", grad, jac)  # (P, K)
+        # Project out appearance variation, gain (A0) and bias (constant).
+        span = np.column_stack([model.grey_modes.T, a0, np.ones_like(a0)])
+        u, _ = np.linalg.qr(span)
+        sd = sd - u @ (u.T @ sd)
+        self.appearance_basis = u.astype(np.float32)
+        hessian = sd.T @ sd
+        self.update_matrix = np.linalg.solve(hessian, sd.T).astype(np.float32)  # (K, P)
+        self.a0 = a0.astype(np.float32)
+        # Vertex -> incident triangles, for the per-vertex affine of the composition.
+        tri = model.triangles
+        incident = (tri[None, :, :] == np.arange(n)[:, None, None]).any(2).astype(float)  # (n, T)
+        self.vertex_average = incident / incident.sum(1, keepdims=True)
+        ref_v = warp.ref_vertices
+        self.ref_tri_inv = np.array(
+            [np.linalg.pinv(np.array([ref_v[b] - ref_v[a], ref_v[cc] - ref_v[a]]).T) for a, b, cc in tri]
+        )  # (T, 2, 2)
+
+    def _vertex_affines(self, verts: np.ndarray) -> np.ndarray:
+        """Linear part (n, 2, 2) of the current warp at each of the 34 points (mean over triangles)."""
+        tri = self.model.triangles
+        d = np.stack([verts[tri[:, 1]] - verts[tri[:, 0]], verts[tri[:, 2]] - verts[tri[:, 0]]], 2)  # (T, 2, 2)
+        lin = (d @ self.ref_tri_inv).reshape(len(tri), 4)  # image = lin @ ref
+        return (self.vertex_average @ lin).reshape(-1, 2, 2)
+
+    def residual(self, grey: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        return self.model.sample(grey, shape).astype(np.float32) - self.a0
+
+    def error(self, grey: np.ndarray, shape: np.ndarray) -> float:
+        e = self.residual(grey, shape)
+        e = e - self.appearance_basis @ (self.appearance_basis.T @ e)
+        return float(np.sqrt(np.mean(e**2)))
+
+    def fit(self, grey: np.ndarray, shape: np.ndarray) -> FitResult:
+        """Fit from an initial image shape (e.g. the previous frame's, or dlib's landmarks).
+
+        A fit that diverges (non-finite values, a shape leaving the image or collapsing) returns the
+        initial shape with an infinite error, so that the caller re-initialises.
+        """
+        model = self.model
+        p, q = model.params_from_shape(shape)
+        shape = model.shape_from_params(p, q)
+        start = (shape, p, q)
+        height, width = grey.shape[:2]
+        it = 0
+        for it in range(1, self.max_iterations + 1):
+            e = self.residual(grey, shape)
+            delta = self.update_matrix @ e  # increment of (q, p) in the reference frame
+            ref_step = (delta @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
+            lin = self._vertex_affines(model.vertices(shape))
+            # W_current o W(.; delta)^-1 at the vertices: s_k - A_k (step_k).
+            target = shape - np.einsum("nij,nj->ni", lin, ref_step)
+            p, q = model.params_from_shape(target)
+            new_shape = model.shape_from_params(p, q)
+            if (
+                not np.isfinite(new_shape).all()
+                or not 0.5 < 1 + q[0] < 2.0
+                or new_shape.min() < -width
+                or new_shape.max() > 2 * max(width, height)
+            ):
+                return FitResult(start[0], start[1], start[2], float("inf"), it)
+            moved = float(np.abs(new_shape - shape).mean())
+            shape = new_shape
+            if moved < self.tolerance:
+                break
+        return FitResult(shape, p, q, self.error(grey, shape), it)

@@ -1,0 +1,121 @@
+"""Rendering AAM vectors back to video: AAM vector + global pose -> shape and texture -> warped
+into a frame of the speaker and blended with a feathered mask; H.264 mp4 through PyAV, with audio
+muxed when given, and a side-by-side mode (reference | synthesis) with captions."""
+
+from __future__ import annotations
+
+import os
+from fractions import Fraction
+
+import cv2
+import numpy as np
+
+from vsynth.aam.model import AAM
+from vsynth.aam.warp import _cross2
+
+
+class Renderer:
+    def __init__(self, model: AAM, feather: float = 4.0):
+        self.model = model
+        self.feather = feather
+        w = model.warp
+        # Texture layout in the reference frame; outside the mesh, the mean texture extended outwards
+        # (pixels there are only reached by bilinear interpolation at the mesh edge).
+        self.base = w.texture_image(model.texture_mean.reshape(w.num_pixels, model.channels)).astype(np.float32)
+        if self.base.ndim == 2:
+            self.base = self.base[:, :, None]
+
+    def paint(self, c: np.ndarray, pose: np.ndarray, background: np.ndarray) -> np.ndarray:
+        """Render AAM vector ``c`` at ``pose`` over a BGR ``background`` frame."""
+        model, w = self.model, self.model.warp
+        p, b_a = model.decode(np.asarray(c, float))
+        shape = model.shape_from_params(p, np.asarray(pose, float))
+        tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels)
+        ref = self.base.copy()
+        ref[w.pixel_rows, w.pixel_cols] = tex
+        h, wd = background.shape[:2]
+        verts = model.vertices(shape)
+        tri_map = np.full((h, wd), -1, np.int32)
+        for t, tri in enumerate(model.triangles):
+            cv2.fillConvexPoly(tri_map, np.round(verts[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
+        ys, xs = np.nonzero(tri_map >= 0)
+        tris = tri_map[ys, xs]
+        # Per-triangle affine maps from image to reference coordinates, applied per pixel.
+        src = verts[model.triangles]  # (T, 3, 2)
+        dst = w.ref_vertices[model.triangles]
+        maps = np.zeros((len(model.triangles), 2, 3))
+        for t in np.unique(tris):
+            if abs(_cross2(src[t, 1] - src[t, 0], src[t, 2] - src[t, 0])) > 1e-6:
+                maps[t] = cv2.getAffineTransform(np.float32(src[t]), np.float32(dst[t]))
+        m = maps[tris]  # (N, 2, 3)
+        rx = m[:, 0, 0] * xs + m[:, 0, 1] * ys + m[:, 0, 2]
+        ry = m[:, 1, 0] * xs + m[:, 1, 1] * ys + m[:, 1, 2]
+        map_x = np.full((h, wd), -1.0, np.float32)
+        map_y = np.full((h, wd), -1.0, np.float32)
+        map_x[ys, xs], map_y[ys, xs] = rx, ry
+        painted = cv2.remap(ref, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        if painted.ndim == 2:
+            painted = painted[:, :, None]
+        if painted.shape[2] == 1 and background.ndim == 3:
+            painted = np.repeat(painted, 3, axis=2)
+        mask = (tri_map >= 0).astype(np.float32)
+        if self.feather > 0:
+            k = int(2 * round(self.feather) + 1)
+            mask = cv2.erode(mask, np.ones((k, k), np.uint8))
+            mask = cv2.GaussianBlur(mask, (0, 0), self.feather / 2)
+        out = background.astype(np.float32) * (1 - mask[..., None]) + painted * mask[..., None]
+        return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+def caption(frame: np.ndarray, text: str) -> np.ndarray:
+    out = frame.copy()
+    cv2.rectangle(out, (0, 0), (out.shape[1], 20), (0, 0, 0), -1)
+    cv2.putText(out, text, (5, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def write_video(
+    path: str | os.PathLike,
+    frames: list[np.ndarray],
+    frame_rate: float,
+    audio: np.ndarray | None = None,
+    sample_rate: int = 16000,
+    crf: int = 18,
+) -> None:
+    """H.264 mp4 (even width and height) with optional mono int16 audio as AAC."""
+    import av
+
+    from vsynth.utils.fileio import atomic_path
+
+    h, w = frames[0].shape[:2]
+    h2, w2 = h + h % 2, w + w % 2
+    with atomic_path(path) as tmp:
+        with av.open(str(tmp), "w", format="mp4") as container:
+            vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
+            vs.width, vs.height, vs.pix_fmt = w2, h2, "yuv420p"
+            vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": "mbtree=0"}
+            astream = None
+            if audio is not None:
+                astream = container.add_stream("aac", rate=sample_rate)
+                astream.layout = "mono"
+            for k, f in enumerate(frames):
+                if (h2, w2) != (h, w):
+                    f = cv2.copyMakeBorder(f, 0, h2 - h, 0, w2 - w, cv2.BORDER_REPLICATE)
+                vf = av.VideoFrame.from_ndarray(np.ascontiguousarray(f), format="bgr24")
+                vf.pts = k
+                for packet in vs.encode(vf):
+                    container.mux(packet)
+            for packet in vs.encode():
+                container.mux(packet)
+            if astream is not None:
+                samples = np.asarray(audio, np.int16)
+                for i in range(0, len(samples), 1024):
+                    chunk = samples[i : i + 1024]
+                    af = av.AudioFrame.from_ndarray(chunk[None, :], format="s16", layout="mono")
+                    af.sample_rate = sample_rate
+                    af.pts = i
+                    af.time_base = Fraction(1, sample_rate)
+                    for packet in astream.encode(af):
+                        container.mux(packet)
+                for packet in astream.encode():
+                    container.mux(packet)

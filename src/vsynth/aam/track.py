@@ -1,0 +1,118 @@
+"""Tracking a video with an AAM: fit every frame from the previous one, re-initialise from the
+face detector when the fit error jumps, and upsample the per-frame features to 100 fps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from vsynth.aam.detect import NoFaceError, landmarks68, to34
+from vsynth.aam.fit import FitResult, Fitter
+from vsynth.aam.model import AAM
+
+
+@dataclass
+class Track:
+    features: np.ndarray  # (T, dim) AAM vectors
+    landmarks: np.ndarray  # (T, 34, 2)
+    pose: np.ndarray  # (T, 4) similarity (a, b, tx, ty)
+    error: np.ndarray  # (T,) fit residual
+    reinits: int  # re-initialisations after the first frame
+    lost: int  # frames where no fit succeeded and the previous frame's fit was kept
+
+
+def track_frames(
+    frames: list[np.ndarray],
+    model: AAM,
+    fitter: Fitter,
+    name: str,
+    reinit_factor: float = 2.0,
+    reinit_floor: float = 4.0,
+) -> Track:
+    """Track BGR frames. The track starts at the first frame where the detector finds a face and
+    runs forwards to the end, then backwards to the start (some GRID clips open with blank frames).
+    A video where no frame shows a face raises NoFaceError naming ``name``."""
+    greys = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
+    first, start_shape = None, None
+    for k, frame in enumerate(frames):
+        pts = landmarks68(frame)
+        if pts is not None:
+            first, start_shape = k, to34(pts)
+            break
+    if first is None:
+        raise NoFaceError(f"{name}: no detectable face in any of its {len(frames)} frames")
+    n = len(frames)
+    feats = np.zeros((n, model.dim), np.float32)
+    shapes = np.zeros((n, 34, 2), np.float32)
+    poses = np.zeros((n, 4), np.float32)
+    errors = np.zeros(n, np.float32)
+    counts = {"reinits": 0, "lost": 0}
+
+    def run(order: list[int], shape: np.ndarray, prev: FitResult | None) -> FitResult:
+        history: list[float] = []
+        for k in order:
+            r = fitter.fit(greys[k], shape)
+            typical = float(np.median(history[-25:])) if history else reinit_floor
+            if not np.isfinite(r.error) or (prev is not None and r.error > max(reinit_factor * typical, reinit_floor)):
+                pts = landmarks68(frames[k])
+                if pts is not None:
+                    r2 = fitter.fit(greys[k], to34(pts))
+                    if r2.error < r.error:
+                        r = r2
+                        counts["reinits"] += prev is not None
+            if not np.isfinite(r.error):
+                if prev is None:
+                    raise NoFaceError(f"{name}: frame {k} shows a face that the model cannot fit")
+                # Neither the previous shape nor the detector gives a fit: keep the previous fit.
+                r = prev
+                counts["lost"] += 1
+            prev = r
+            history.append(r.error)
+            shape = r.shape
+            tex = model.texture(frames[k], r.shape)
+            feats[k] = model.encode(r.p, model.texture_params(tex))
+            shapes[k], poses[k], errors[k] = r.shape, r.q, r.error
+        return prev
+
+    anchor = run(list(range(first, n)), start_shape, None)
+    del anchor
+    if first > 0:
+        first_fit = FitResult(
+            shapes[first].astype(float), *model.params_from_shape(shapes[first].astype(float)), float(errors[first]), 0
+        )
+        run(list(range(first - 1, -1, -1)), first_fit.shape, first_fit)
+    return Track(feats, shapes, poses, errors, counts["reinits"], counts["lost"])
+
+
+def upsample(values: np.ndarray, video_rate: float, target_rate: float = 100.0) -> np.ndarray:
+    """Resample per-video-frame values to ``target_rate`` by cubic-spline interpolation.
+
+    Video frame k stands for the time (k + 0.5) / video_rate (its centre); output frame n for
+    (n + 0.5) / target_rate; the output covers the video's duration, round(T * target / video_rate)
+    frames; times before the first or after the last frame centre take the end values.
+    """
+    from scipy.interpolate import CubicSpline
+
+    values = np.asarray(values, float)
+    num_in = len(values)
+    num_out = int(round(num_in * target_rate / video_rate))
+    t_in = (np.arange(num_in) + 0.5) / video_rate
+    t_out = np.clip((np.arange(num_out) + 0.5) / target_rate, t_in[0], t_in[-1])
+    if num_in == 1:
+        return np.repeat(values, num_out, axis=0)
+    flat = values.reshape(num_in, -1)
+    spline = CubicSpline(t_in, flat, axis=0, bc_type="not-a-knot" if num_in > 3 else "natural")
+    return spline(t_out).reshape((num_out,) + values.shape[1:])
+
+
+def downsample(values: np.ndarray, source_rate: float, video_rate: float, num_frames: int) -> np.ndarray:
+    """The inverse of :func:`upsample`: values at the centres of ``num_frames`` video frames."""
+    from scipy.interpolate import CubicSpline
+
+    values = np.asarray(values, float)
+    t_in = (np.arange(len(values)) + 0.5) / source_rate
+    t_out = np.clip((np.arange(num_frames) + 0.5) / video_rate, t_in[0], t_in[-1])
+    flat = values.reshape(len(values), -1)
+    return CubicSpline(t_in, flat, axis=0)(t_out).reshape((num_frames,) + values.shape[1:])

@@ -1,0 +1,163 @@
+"""Piecewise-affine warping between a reference frame (the mean shape) and images.
+
+The mesh is a Delaunay triangulation of the 34 landmarks plus a margin: points on the landmarks'
+convex hull pushed outwards from the centroid, so the warped region covers a little skin around the
+lips and jaw. Margin points are linear in the landmarks, so a mesh is a linear function of a shape.
+Every reference pixel inside the mesh stores its triangle and barycentric weights; warping an image
+onto the reference is one gather of vertex coordinates and one cv2.remap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+def _cross2(u: np.ndarray, v: np.ndarray) -> float:
+    """z of the cross product of two 2-D vectors (twice the signed triangle area)."""
+    return float(u[0] * v[1] - u[1] * v[0])
+
+
+def margin_operator(shape: np.ndarray, margin: float) -> np.ndarray:
+    """Matrix L (V, 34) with L @ s = mesh vertices (the 34 points, then the margin points) of shape s."""
+    from scipy.spatial import ConvexHull
+
+    n = len(shape)
+    hull = ConvexHull(shape).vertices
+    rows = [np.eye(n)]
+    centroid = np.full((1, n), 1.0 / n)
+    for h in hull:
+        e = np.zeros((1, n))
+        e[0, h] = 1.0
+        rows.append((1.0 + margin) * e - margin * centroid)
+    return np.vstack(rows)
+
+
+@dataclass
+class PiecewiseAffineWarp:
+    """The reference frame: a mask of pixels inside the mesh of the reference mesh vertices."""
+
+    ref_vertices: np.ndarray  # (V, 2) mesh vertices in the reference frame
+    triangles: np.ndarray  # (T, 3) vertex indices
+    height: int
+    width: int
+    pixel_rows: np.ndarray  # (P,) row of each masked pixel
+    pixel_cols: np.ndarray  # (P,) column of each masked pixel
+    pixel_vertices: np.ndarray  # (P, 3) vertices of each pixel's triangle
+    pixel_weights: np.ndarray  # (P, 3) barycentric weights
+
+    @classmethod
+    def build(cls, ref_vertices: np.ndarray, triangles: np.ndarray | None = None) -> "PiecewiseAffineWarp":
+        from scipy.spatial import Delaunay
+
+        ref_vertices = np.asarray(ref_vertices, float)
+        if triangles is None:
+            triangles = Delaunay(ref_vertices).simplices
+        triangles = np.asarray(triangles, np.int64)
+        height = int(np.ceil(ref_vertices[:, 1].max())) + 2
+        width = int(np.ceil(ref_vertices[:, 0].max())) + 2
+        yy, xx = np.mgrid[0:height, 0:width]
+        points = np.stack([xx.ravel(), yy.ravel()], 1).astype(float)
+        tri_of_pixel = np.full(len(points), -1)
+        weights = np.zeros((len(points), 3))
+        for t, (a, b, c) in enumerate(triangles):
+            pa, pb, pc = ref_vertices[a], ref_vertices[b], ref_vertices[c]
+            m = np.array([pb - pa, pc - pa]).T
+            if abs(np.linalg.det(m)) < 1e-9:
+                continue
+            lam = np.linalg.solve(m, (points - pa).T).T  # (N, 2)
+            w = np.column_stack([1 - lam.sum(1), lam])
+            inside = (w >= -1e-9).all(1) & (tri_of_pixel < 0)
+            tri_of_pixel[inside] = t
+            weights[inside] = w[inside]
+        keep = tri_of_pixel >= 0
+        return cls(
+            ref_vertices,
+            triangles,
+            height,
+            width,
+            yy.ravel()[keep],
+            xx.ravel()[keep],
+            triangles[tri_of_pixel[keep]],
+            weights[keep],
+        )
+
+    @property
+    def num_pixels(self) -> int:
+        return len(self.pixel_rows)
+
+    def mask(self) -> np.ndarray:
+        m = np.zeros((self.height, self.width), bool)
+        m[self.pixel_rows, self.pixel_cols] = True
+        return m
+
+    def sample_points(self, vertices: np.ndarray) -> np.ndarray:
+        """Image coordinates (P, 2) of every reference pixel for mesh ``vertices`` (V, 2) in an image."""
+        v = vertices[self.pixel_vertices]  # (P, 3, 2)
+        return np.einsum("pk,pkd->pd", self.pixel_weights, v)
+
+    def warp_to_reference(self, image: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+        """Sample ``image`` (H, W) or (H, W, C) at the mesh: (P,) or (P, C) float32 texture."""
+        pts = self.sample_points(vertices).astype(np.float32)
+        sampled = cv2.remap(
+            image, pts[:, 0].reshape(-1, 1), pts[:, 1].reshape(-1, 1), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        )
+        return (
+            sampled.reshape(self.num_pixels, -1).squeeze(-1).astype(np.float32)
+            if image.ndim == 2
+            else sampled.reshape(self.num_pixels, image.shape[2]).astype(np.float32)
+        )
+
+    def texture_image(self, texture: np.ndarray, fill: float | None = None) -> np.ndarray:
+        """A texture vector laid out in the reference frame; outside the mesh, ``fill`` or inpainting."""
+        channels = 1 if texture.ndim == 1 else texture.shape[1]
+        img = np.zeros((self.height, self.width, channels), np.float32)
+        img[self.pixel_rows, self.pixel_cols] = texture.reshape(self.num_pixels, channels)
+        if fill is not None:
+            outside = ~self.mask()
+            img[outside] = fill
+        else:
+            # Extend the texture outwards so that gradients and interpolation at the edge stay sane.
+            outside = (~self.mask()).astype(np.uint8)
+            lo, hi = float(img.min()), float(img.max())
+            scale = 255.0 / max(hi - lo, 1e-6)
+            for c in range(channels):
+                u8 = np.clip((img[:, :, c] - lo) * scale, 0, 255).astype(np.uint8)
+                filled = cv2.inpaint(u8, outside, 3, cv2.INPAINT_TELEA).astype(np.float32) / scale + lo
+                img[:, :, c] = np.where(outside.astype(bool), filled, img[:, :, c])
+        return img[:, :, 0] if channels == 1 else img
+
+    def warp_to_image(
+        self, texture: np.ndarray, vertices: np.ndarray, shape_hw: tuple[int, int]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Paint a texture onto an image canvas of size ``shape_hw`` at mesh ``vertices``.
+
+        Returns (canvas float32 (H, W[, C]), coverage mask float32 (H, W)).
+        """
+        h, w = shape_hw
+        ref_img = self.texture_image(texture)
+        tri_map = np.full((h, w), -1, np.int32)
+        for t, tri in enumerate(self.triangles):
+            cv2.fillConvexPoly(tri_map, np.round(vertices[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
+        map_x = np.full((h, w), -1.0, np.float32)
+        map_y = np.full((h, w), -1.0, np.float32)
+        ys, xs = np.nonzero(tri_map >= 0)
+        tris = tri_map[ys, xs]
+        # Affine map of each triangle from image to reference coordinates.
+        for t in np.unique(tris):
+            a, b, c = self.triangles[t]
+            src = np.float32(vertices[[a, b, c]])
+            dst = np.float32(self.ref_vertices[[a, b, c]])
+            if abs(_cross2(src[1] - src[0], src[2] - src[0])) < 1e-6:
+                continue
+            m = cv2.getAffineTransform(src, dst)
+            sel = tris == t
+            px = np.stack([xs[sel], ys[sel], np.ones(sel.sum())], 0).astype(np.float32)
+            ref = m @ px
+            map_x[ys[sel], xs[sel]] = ref[0]
+            map_y[ys[sel], xs[sel]] = ref[1]
+        canvas = cv2.remap(ref_img, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        coverage = (map_x >= 0).astype(np.float32)
+        return canvas, coverage

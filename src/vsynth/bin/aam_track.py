@@ -1,0 +1,114 @@
+"""Stage 3: track every frame of the videos of a video.scp with an AAM, and write 100 fps streams.
+
+Per utterance the result is cached in <work-dir>/utt/<utt>.npz (atomically), so a killed job resumes
+where it stopped. At the end the job writes Kaldi archives (kaldiio):
+  feats.ark/scp      the AAM vector at --frame-rate (default 100 fps), cubic-spline upsampled
+  landmarks.ark/scp  the 34 landmarks (68 values, x0 y0 x1 y1 ...) at the same rate
+  pose.ark/scp       the similarity pose (a, b, tx, ty) at the same rate
+  utt2num_frames, reinits ('<utt> <count>'), and bad ('<utt> <reason>') for skipped utterances.
+"""
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from vsynth.aam.config import load_aam_config  # noqa: E402
+from vsynth.aam.detect import NoFaceError  # noqa: E402
+from vsynth.aam.fit import Fitter  # noqa: E402
+from vsynth.aam.model import AAM  # noqa: E402
+from vsynth.aam.track import track_frames, upsample  # noqa: E402
+from vsynth.media import MediaError, read_video, video_frame_rate  # noqa: E402
+from vsynth.utils.fileio import atomic_path, atomic_write, read_table  # noqa: E402
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", help="AAM settings (conf/aam.yaml)")
+    parser.add_argument("model", help="aam.npz from stage 2")
+    parser.add_argument("video_scp")
+    parser.add_argument("work_dir", help="output dir of this job")
+    return parser
+
+
+def track_utterance(utt: str, video: str, model: AAM, fitter: Fitter, config, cache: Path) -> dict:
+    if cache.is_file():
+        with np.load(cache) as z:
+            return {k: z[k] for k in z.files}
+    frames = read_video(video)
+    track = track_frames(frames, model, fitter, f"utterance {utt} ({video})", config.reinit_factor, config.reinit_floor)
+    result = {
+        "features": track.features,
+        "landmarks": track.landmarks,
+        "pose": track.pose,
+        "error": track.error,
+        "reinits": np.array(track.reinits),
+        "lost": np.array(track.lost),
+        "video_rate": np.array(video_frame_rate(video)),
+    }
+    with atomic_path(cache) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, **result)
+    return result
+
+
+def main(argv=None) -> int:
+    import cv2
+    import kaldiio
+
+    cv2.setNumThreads(1)
+    args = get_parser().parse_args(argv)
+    config = load_aam_config(args.config)
+    model = AAM.load(args.model)
+    fitter = Fitter(model, config.max_iterations, config.tolerance)
+    work = Path(args.work_dir)
+    (work / "utt").mkdir(parents=True, exist_ok=True)
+    done, bad = [], []
+    for utt, video in tqdm(read_table(args.video_scp), desc="aam_track", mininterval=5):
+        try:
+            r = track_utterance(utt, video, model, fitter, config, work / "utt" / f"{utt}.npz")
+        except (MediaError, NoFaceError) as e:
+            print(f"aam_track: WARNING: skipping {utt}: {e}", file=sys.stderr)
+            bad.append((utt, str(e)))
+            continue
+        done.append((utt, r))
+    streams = {"feats": [], "landmarks": [], "pose": []}
+    lines_frames, lines_reinit = [], []
+    for utt, r in done:
+        rate = float(r["video_rate"])
+        feats = upsample(r["features"], rate, config.frame_rate).astype(np.float32)
+        streams["feats"].append((utt, feats))
+        streams["landmarks"].append(
+            (utt, upsample(r["landmarks"], rate, config.frame_rate).reshape(len(feats), -1).astype(np.float32))
+        )
+        streams["pose"].append((utt, upsample(r["pose"], rate, config.frame_rate).astype(np.float32)))
+        lines_frames.append(f"{utt} {len(feats)}\n")
+        lines_reinit.append(f"{utt} {int(r['reinits'])}\n")
+    for name, items in streams.items():
+        ark, scp = work / f"{name}.ark", work / f"{name}.scp"
+        with atomic_path(ark) as tmp_ark, atomic_path(scp) as tmp_scp:
+            with kaldiio.WriteHelper(f"ark,scp:{tmp_ark},{tmp_scp}") as writer:
+                for utt, mat in items:
+                    writer(utt, mat)
+            # kaldiio writes the temporary ark's name into the scp; point it at the final one.
+            text = tmp_scp.read_text().replace(str(tmp_ark), str(ark.resolve()))
+            tmp_scp.write_text(text)
+    for name, lines in (
+        ("utt2num_frames", lines_frames),
+        ("reinits", lines_reinit),
+        ("bad", [f"{u} {r}\n" for u, r in bad]),
+    ):
+        with atomic_write(work / name) as f:
+            f.writelines(lines)
+    print(f"aam_track: tracked {len(done)} utterances, skipped {len(bad)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

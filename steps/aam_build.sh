@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Stage 2: AAM landmark bootstrap and model building.
+# Chooses diverse training frames (k-means on mouth thumbnails), landmarks them with dlib (68 -> 34
+# points, conf/landmarks.txt) unless .pts files are already in <exp>/landmarks (hand-made ones, or
+# those a corpus ships, given with --annotations, take precedence), then builds the AAM:
+# <exp>/model/{aam.npz,aam.json,montage.png}.
+set -euo pipefail
+
+aam_config=conf/aam.yaml
+annotations=      # a dir of <utt>_<frame>.pts files to use as the annotations (e.g. the synthetic corpus')
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -ne 2 ]; then
+  echo "Usage: $0 [options] <train-data-dir> <exp-dir>"
+  echo "e.g.: $0 data/train exp/aam"
+  echo "Options: --aam-config <yaml> --annotations <pts-dir>"
+  exit 1
+fi
+data=$1
+dir=$2
+for f in "$data/video.scp" "$aam_config"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+if [ -f "$dir/model/.done" ] && [ -z "$(find "$data/video.scp" "$aam_config" -newer "$dir/model/.done" -print -quit)" ]; then
+  echo "$0: $dir/model is up to date; nothing to do"
+  exit 0
+fi
+mkdir -p "$dir/log" "$dir/landmarks"
+echo "$cmdline" > "$dir/cmdline"
+cp "$aam_config" "$dir/aam.yaml"
+cp conf/landmarks.txt "$dir/landmarks.txt"
+if [ -n "$annotations" ]; then
+  [ -d "$annotations" ] || { echo "$0: expected directory $annotations to exist" >&2; exit 1; }
+  # Link the shipped annotations of training utterances into the landmarks dir (existing files stay).
+  cut -d' ' -f1 "$data/utt2spk" | while read -r utt; do
+    for p in "$annotations/${utt}"_*.pts; do
+      [ -e "$p" ] || continue
+      [ -e "$dir/landmarks/$(basename "$p")" ] || ln -s "$(cd "$(dirname "$p")" && pwd)/$(basename "$p")" "$dir/landmarks/"
+    done
+  done
+fi
+python3 -m vsynth.bin.aam_build --config "$aam_config" "$data/video.scp" "$dir/landmarks" "$dir/model" \
+  2>&1 | tee "$dir/log/build.log"
+touch "$dir/model/.done"

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Stage 3: AAM tracking of every frame of a data dir's videos, upsampled to 100 fps.
+# Writes <exp>/{feats,landmarks,pose}.scp (ark/scp through kaldiio) and, into the data dir,
+# feats.scp (the AAM vectors), utt2num_frames and frame_rate. Utterances whose video cannot be
+# decoded, or that show no face, are named and dropped; the stage fails under 95%.
+# A killed run resumes: each utterance's track is kept as soon as it is done.
+set -euo pipefail
+
+nj=4
+cmd=utils/run_local.sh
+aam_config=conf/aam.yaml
+min_fraction=0.95
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -ne 3 ]; then
+  echo "Usage: $0 [options] <data-dir> <aam-model-dir> <exp-dir>"
+  echo "e.g.: $0 --nj 4 data/test exp/aam/model exp/aam/track/test"
+  echo "Options: --nj <n> --cmd <cmd> --aam-config <yaml> --min-fraction <f>"
+  exit 1
+fi
+data=$1
+model=$2/aam.npz
+dir=$3
+for f in "$data/video.scp" "$model" "$aam_config"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+if [ -f "$dir/.done" ] && [ -f "$data/feats.scp" ] \
+   && [ -z "$(find "$data/video.scp" "$model" "$aam_config" -newer "$dir/.done" -print -quit)" ]; then
+  echo "$0: $data/feats.scp is up to date; nothing to do"
+  exit 0
+fi
+utils/validate_data_dir.sh --check-files false "$data"
+mkdir -p "$dir/log"
+num_utts=$(wc -l < "$data/utt2spk")
+[ "$nj" -gt "$num_utts" ] && nj=$num_utts
+echo "$nj" > "$dir/num_jobs"
+echo "$cmdline" > "$dir/cmdline"
+cp "$aam_config" "$dir/aam.yaml"
+utils/split_data.sh "$data" "$nj"
+sdata=$data/split$nj
+
+$cmd JOB=1:"$nj" "$dir/log/track.JOB.log" \
+  python3 -m vsynth.bin.aam_track --config "$aam_config" "$model" "$sdata/JOB/video.scp" "$dir/job.JOB"
+
+# Jobs hold contiguous runs of the sorted utterances: concatenating in job order stays sorted.
+for name in feats.scp landmarks.scp pose.scp utt2num_frames reinits bad; do
+  for n in $(seq "$nj"); do cat "$dir/job.$n/$name"; done > "$dir/$name.tmp"
+  mv "$dir/$name.tmp" "$dir/$name"
+done
+python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
+  "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
+echo "$0: $(awk '{s += $2} END {print s + 0}' "$dir/reinits") re-initialisations over $(wc -l < "$dir/reinits") utterances"
+
+cp "$dir/feats.scp" "$data/feats.scp.tmp" && mv "$data/feats.scp.tmp" "$data/feats.scp"
+cp "$dir/utt2num_frames" "$data/utt2num_frames.tmp" && mv "$data/utt2num_frames.tmp" "$data/utt2num_frames"
+python3 -c "import sys; from vsynth.aam.config import load_aam_config; print(load_aam_config(sys.argv[1]).frame_rate)" \
+  "$aam_config" > "$data/frame_rate"
+utils/fix_data_dir.sh "$data"
+utils/validate_data_dir.sh "$data"
+touch "$dir/.done"

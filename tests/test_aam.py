@@ -1,0 +1,170 @@
+"""The AAM: shape/appearance models, warping, fitting, tracking, resuming and rendering, on the
+project's own synthetic faces (exact landmarks)."""
+
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, make_video, run
+
+from vsynth.aam.detect import NoFaceError
+from vsynth.aam.fit import Fitter
+from vsynth.aam.model import build_aam
+from vsynth.aam.render import Renderer
+from vsynth.aam.track import downsample, track_frames, upsample
+from vsynth.synth.corpus import encode_video, load_config, render_frames
+from vsynth.synth.text import Lexicon, assign_durations, make_sentences
+
+
+@pytest.fixture(scope="module")
+def synth_clips():
+    """Four rendered synthetic utterances: (frames, true landmarks) each."""
+    config = load_config(num_utts=4, seed=11)
+    utts = make_sentences(4, seed=11, lexicon=Lexicon())
+    rng = random.Random(12)
+    clips = []
+    for i, u in enumerate(utts):
+        assign_durations(u, rng)
+        r = render_frames(u.phones, config, index=i)
+        clips.append((list(r.frames), r.landmarks.astype(float)))
+    return clips
+
+
+@pytest.fixture(scope="module")
+def model(synth_clips):
+    images, shapes = [], []
+    for frames, lms in synth_clips[:3]:
+        for k in range(0, len(frames), 4):
+            images.append(frames[k])
+            shapes.append(lms[k])
+    return build_aam(images, shapes, colour=True, dim=20)
+
+
+def test_shape_model_keeps_the_variance_asked_for(synth_clips):
+    images = [f for frames, _ in synth_clips[:2] for f in frames[::3]]
+    shapes = [s for _, lms in synth_clips[:2] for s in lms[::3]]
+    loose = build_aam(images, shapes, shape_variance=0.90, dim=5)
+    tight = build_aam(images, shapes, shape_variance=0.99, dim=5)
+    assert loose.variance_kept["shape"] >= 0.90 and tight.variance_kept["shape"] >= 0.99
+    assert loose.num_shape < tight.num_shape
+    modes = tight.shape_modes
+    assert np.allclose(modes @ modes.T, np.eye(len(modes)), atol=1e-8)
+    # Shape modes carry no similarity motion (that is the pose's job).
+    c = (tight.mean_shape - tight.mean_shape.mean(0)).ravel()
+    assert np.abs(modes @ c).max() < 1e-6 and np.abs(modes @ np.tile([1.0, 0.0], 34)).max() < 1e-6
+
+
+def test_params_shape_round_trip(model, synth_clips):
+    shape = synth_clips[3][1][10]
+    p, q = model.params_from_shape(shape)
+    again = model.params_from_shape(model.shape_from_params(p, q))
+    assert np.allclose(again[0], p, atol=1e-6) and np.allclose(again[1], q, atol=1e-9)
+    c = np.random.default_rng(0).normal(size=model.dim) * np.sqrt(model.combined_eigenvalues)
+    p2, b2 = model.decode(c)
+    assert np.allclose(model.encode(p2, b2), c, atol=1e-6)
+
+
+def test_warp_unwarp_round_trip(model, synth_clips):
+    frames, lms = synth_clips[3]
+    image, shape = frames[20], lms[20]
+    texture = model.texture(image, shape).reshape(model.warp.num_pixels, 3)
+    canvas, cover = model.warp.warp_to_image(texture, model.vertices(shape), image.shape[:2])
+    import cv2
+
+    inner = cv2.erode(cover, np.ones((5, 5), np.uint8)) > 0.5
+    assert inner.sum() > 1500
+    diff = np.abs(canvas[inner] - image[inner].astype(np.float32))
+    assert diff.mean() < 3.0
+
+
+def test_fit_recovers_a_known_instance(model, synth_clips):
+    rng = np.random.default_rng(3)
+    background = synth_clips[3][0][0]
+    renderer = Renderer(model, feather=0)
+    fitter = Fitter(model)
+    for trial in range(3):
+        c = rng.normal(size=model.dim) * np.sqrt(model.combined_eigenvalues) * 0.7
+        pose = np.array([0.02 * rng.normal(), 0.02 * rng.normal(), 3 * rng.normal(), 3 * rng.normal()])
+        image = renderer.paint(c, pose, background)
+        p_true, _ = model.decode(c)
+        truth = model.shape_from_params(p_true, pose)
+        import cv2
+
+        start = truth + rng.normal(0, 1.0, size=2)  # the whole shape shifted by about a pixel
+        r = fitter.fit(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), start)
+        err = np.linalg.norm(r.shape - truth, axis=1).mean()
+        assert err < 0.5, (trial, err)
+        assert np.linalg.norm(start - truth, axis=1).mean() > 0.5  # the fit did move it
+
+
+def test_tracking_follows_true_landmarks(model, synth_clips):
+    frames, lms = synth_clips[3]  # not used to build the model
+    track = track_frames(frames, model, Fitter(model), "synthetic clip")
+    err = np.linalg.norm(track.landmarks - lms, axis=2).mean()
+    assert err < 1.0
+    assert track.features.shape == (len(frames), model.dim) and np.isfinite(track.features).all()
+
+
+def test_video_without_a_face_fails_naming_it(model, tmp_path):
+    from vsynth.media import read_video
+
+    video = make_video(tmp_path / "noface.mp4", seconds=0.4)
+    with pytest.raises(NoFaceError, match="utterance x \\(.*noface.mp4\\): no detectable face in any of its 10 frames"):
+        track_frames(read_video(video), model, Fitter(model), f"utterance x ({video})")
+
+
+def test_upsampling_to_100_fps():
+    t = np.arange(75) / 25.0
+    values = np.stack([np.sin(2 * np.pi * 1.3 * t), np.cos(2 * np.pi * 0.7 * t)], 1)
+    up = upsample(values, 25.0, 100.0)
+    assert up.shape == (300, 2)
+    # Frame n at 100 fps stands for time (n + 0.5) / 100; video frame k for (k + 0.5) / 25.
+    t_up = (np.arange(300) + 0.5) / 100 - 0.5 / 25
+    truth = np.stack([np.sin(2 * np.pi * 1.3 * t_up), np.cos(2 * np.pi * 0.7 * t_up)], 1)
+    inner = slice(4, 296)  # the first and last 20 ms hold the end values
+    assert np.abs(up[inner] - truth[inner]).max() < 0.01
+    assert np.allclose(up[0], values[0]) and np.allclose(up[-1], values[-1])
+    back = downsample(up, 100.0, 25.0, 75)
+    assert np.abs(back[1:-1] - values[1:-1]).max() < 1e-3
+    assert np.abs(back - values).max() < 0.02  # the held end values bend the spline a little
+
+
+def _write_synth_scp(tmp_path: Path, synth_clips, n: int) -> Path:
+    lines = []
+    for i, (frames, _) in enumerate(synth_clips[:n]):
+        path = tmp_path / "videos" / f"synth-u{i:04d}.mp4"
+        encode_video(path, np.stack(frames), 25.0)
+        lines.append(f"synth-u{i:04d} {path}\n")
+    scp = tmp_path / "video.scp"
+    scp.write_text("".join(lines))
+    return scp
+
+
+def test_track_tool_resumes_to_identical_output(model, synth_clips, tmp_path):
+    import kaldiio
+
+    model_path = tmp_path / "aam.npz"
+    model.save(model_path)
+    scp = _write_synth_scp(tmp_path, synth_clips, 3)
+    python = str(ROOT / ".venv/bin/python")
+    run([python, "-m", "vsynth.bin.aam_track", str(model_path), str(scp), str(tmp_path / "whole")], tmp_path)
+    # A "killed" run: only the first utterance was done, and a temporary file was left behind.
+    partial = tmp_path / "partial.scp"
+    partial.write_text(scp.read_text().splitlines(True)[0])
+    run([python, "-m", "vsynth.bin.aam_track", str(model_path), str(partial), str(tmp_path / "resumed")], tmp_path)
+    (tmp_path / "resumed" / "utt" / ".synth-u0001.junk.tmp.npz").write_bytes(b"half written")
+    run([python, "-m", "vsynth.bin.aam_track", str(model_path), str(scp), str(tmp_path / "resumed")], tmp_path)
+    for name in ("feats.ark", "landmarks.ark", "pose.ark", "utt2num_frames"):
+        assert (tmp_path / "whole" / name).read_bytes() == (tmp_path / "resumed" / name).read_bytes(), name
+    feats = dict(kaldiio.load_scp(str(tmp_path / "resumed" / "feats.scp")))
+    assert sorted(feats) == ["synth-u0000", "synth-u0001", "synth-u0002"]
+    frames = len(synth_clips[0][0])
+    assert feats["synth-u0000"].shape == (frames * 4, model.dim)
+
+
+def test_model_dimension_is_checked(synth_clips):
+    images = [synth_clips[0][0][k] for k in range(0, 12, 3)]
+    shapes = [synth_clips[0][1][k] for k in range(0, 12, 3)]
+    with pytest.raises(ValueError, match="AAM vector of 30 dimensions needs more annotated frames"):
+        build_aam(images, shapes, dim=30)
