@@ -42,6 +42,13 @@ echo "$cmdline" > "$dir/cmdline"
 cp "$aam_config" "$dir/aam.yaml"
 utils/split_data.sh "$data" "$nj"
 sdata=$data/split$nj
+# Per-utterance tracks are kept for resuming a killed run; they are only valid for the same model,
+# settings and split, so any change clears them.
+key=$( { sha256sum < "$model"; cat "$aam_config"; echo "nj=$nj"; } | sha256sum | cut -d' ' -f1)
+if [ ! -f "$dir/cache_key" ] || [ "$(cat "$dir/cache_key")" != "$key" ]; then
+  rm -rf "$dir"/job.*
+  echo "$key" > "$dir/cache_key"
+fi
 
 $cmd JOB=1:"$nj" "$dir/log/track.JOB.log" \
   python3 -m vsynth.bin.aam_track --config "$aam_config" "$model" "$sdata/JOB/video.scp" "$dir/job.JOB"

@@ -96,6 +96,15 @@ def test_synth_recipe_aam_stages(recipe):
     assert (recipe / "exp/aam/report/test/RESULTS.md").is_file()
     again = run(["./run.sh", "--stage", "2", "--stop-stage", "3", "--nj", "2", "--aam-conf", conf], recipe, env=env)
     assert again.stdout.count("nothing to do") == 5  # model, three track sets, report
+    # Other settings invalidate the cached per-utterance tracks (they are kept only to resume a killed run).
+    key = (recipe / "exp/aam/track/test/cache_key").read_text()
+    cached = sorted((recipe / "exp/aam/track/test").glob("job.*/utt/*.npz"))
+    before = {p: p.stat().st_mtime_ns for p in cached}
+    other = recipe / "other.yaml"
+    other.write_text(Path(conf).read_text() + "tolerance: 0.05\n")
+    run(["./run.sh", "--stage", "3", "--stop-stage", "3", "--nj", "2", "--aam-conf", str(other)], recipe, env=env)
+    assert (recipe / "exp/aam/track/test/cache_key").read_text() != key
+    assert all(p.stat().st_mtime_ns > before[p] for p in cached)
 
 
 def test_python_lint():
