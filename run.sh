@@ -17,6 +17,7 @@ synth_num_utts=300   # size of the synthetic corpus
 synth_seed=1         # seed of the synthetic corpus
 synth_conf=conf/synth.yaml  # generator settings of the synthetic corpus
 aam_conf=conf/aam.yaml      # AAM settings (stages 2-3)
+dv_conf=conf/dv.yaml        # dynamic viseme settings (stage 4)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -31,15 +32,16 @@ Options (defaults as set now):
   --synth-seed <n>      seed of the synthetic corpus ($synth_seed)
   --synth-conf <file>   generator settings of the synthetic corpus ($synth_conf)
   --aam-conf <file>     AAM settings ($aam_conf)
+  --dv-conf <file>      dynamic viseme settings ($dv_conf)
 Stages:
   0  data preparation        corpus root (db.sh)            -> data/{train,dev,test}/
   1  phone forced alignment  data/*/{wav.scp,text}          -> data/*/phones.ctm, exp/align/*
                              (skipped for corpora that ship phone timings)
   2  AAM landmarks + model   data/train/video.scp           -> exp/aam/{landmarks,model}
   3  AAM tracking, 100 fps   data/*/video.scp, exp/aam      -> data/*/feats.scp, exp/aam/track/*
-  4  dynamic visemes         AAM features                   -> exp/dv, data/*/dv.ctm (not yet implemented)
-  5  contextual labels       phones, DVs, text              -> label archives       (not yet implemented)
-  6  feature dumping         labels, AAM features           -> dump/*               (not yet implemented)
+  4  dynamic visemes         data/*/feats.scp, phones.ctm   -> exp/dv, data/*/dv.ctm
+  5  contextual labels       data/*/{text,phones.ctm,dv.ctm} -> exp/labels/*/labels.scp (HTS style)
+  6  feature dumping         labels, DVs, data/*/feats.scp  -> dump/*/{ids,numerics,outputs}.scp, dump/stats.npz
   7  DNN training            dump/                          -> exp/dnn_<config>     (not yet implemented)
   8  HSMM baseline           labels, AAM features           -> exp/hsmm             (not yet implemented)
   9  synthesis (fwd + MLPG)  model, test inputs             -> exp/*/synth          (not yet implemented)
@@ -54,7 +56,7 @@ if [ $# -ne 0 ]; then
   printf '%s\n' "$help_message" >&2
   exit 1
 fi
-last_implemented_stage=3
+last_implemented_stage=6
 
 utils/setup_env.sh
 . ./path.sh
@@ -121,6 +123,34 @@ if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
     steps/aam_track.sh --nj "$nj" --cmd "$train_cmd" --aam-config "$aam_conf" "data/$x" exp/aam/model "exp/aam/track/$x"
   done
   steps/aam_report.sh data/test exp/aam/model exp/aam/track/test exp/aam/report/test
+fi
+
+if [ "$stage" -le 4 ] && [ "$stop_stage" -ge 4 ]; then
+  log "Stage 4: dynamic visemes: data/train/feats.scp -> exp/dv, data/{train,dev,test}/dv.ctm"
+  steps/dv_train.sh --dv-config "$dv_conf" data/train exp/dv data/dev data/test
+fi
+
+if [ "$stage" -le 5 ] && [ "$stop_stage" -ge 5 ]; then
+  log "Stage 5: contextual labels: data/*/{text,phones.ctm,dv.ctm} -> exp/labels/*/labels.scp"
+  for x in $sets; do
+    words=data/$x/words.ctm
+    [ -f "exp/align/$x/words.ctm" ] && words=exp/align/$x/words.ctm  # the aligner's, consistent with its phones
+    steps/make_labels.sh "data/$x" "$words" "exp/labels/$x"
+  done
+fi
+
+if [ "$stage" -le 6 ] && [ "$stop_stage" -ge 6 ]; then
+  log "Stage 6: feature archives: labels, DVs, data/*/feats.scp -> dump/{train,dev,test}, dump/stats.npz"
+  for x in $sets; do
+    words=data/$x/words.ctm
+    [ -f "exp/align/$x/words.ctm" ] && words=exp/align/$x/words.ctm
+    steps/dump_features.sh "data/$x" "$words" exp/dv "dump/$x"
+  done
+  python3 -m vsynth.bin.dump_features stats dump/train dump/stats.npz
+  num_dvs=$(python3 -c "import sys, numpy as np; print(len(np.load(sys.argv[1])['centroids']))" exp/dv/dv_model.npz)
+  mkdir -p exp/features
+  python3 -m vsynth.bin.dump_features dims "$num_dvs" exp/features/dims.json conf/features/*.yaml \
+    | tee exp/features/dims.log
 fi
 
 if [ "$stop_stage" -gt "$last_implemented_stage" ]; then

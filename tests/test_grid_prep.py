@@ -186,3 +186,12 @@ def test_data_prep_same_bytes_for_any_nj(recipe, tmp_path):
     assert outputs[1] == outputs[3]
     assert sum(k.endswith(".wav") for k in outputs[1]) == 9
     assert {"train/wav.scp", "dev/wav.scp", "test/wav.scp", "train/words.ctm", "local/grid/all/text"} <= set(outputs[1])
+
+
+def test_frame_rate_of_grid_clips(grid):
+    # The shared copies stamp every frame at time 0; the nominal rate must win over the average.
+    from vsynth.media import probe_video, video_frame_rate
+
+    clip = sorted((grid / "video").glob("*.mp4"))[0]
+    assert video_frame_rate(clip) == 25.0
+    assert probe_video(clip, decode=False).frame_rate == 25.0

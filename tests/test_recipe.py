@@ -107,6 +107,42 @@ def test_synth_recipe_aam_stages(recipe):
     assert all(p.stat().st_mtime_ns > before[p] for p in cached)
 
 
+def test_synth_recipe_dv_label_feature_stages(recipe):
+    """Stages 0-6 on the synthetic corpus: DVs, labels and feature archives fit together."""
+    import json
+
+    import kaldiio
+    import numpy as np
+
+    env = {"GRID": str(recipe / "no-grid"), "GRID_MIRROR": str(recipe / "no-mirror"),
+           "SYNTH_CACHE": str(recipe / "cache")}
+    args = ["--nj", "2", "--synth-num-utts", "12", "--aam-conf", str(ROOT / "tests/data/aam_tiny.yaml"),
+            "--dv-conf", str(ROOT / "tests/data/dv_tiny.yaml")]
+    run(["./run.sh", "--stop-stage", "6", *args], recipe, env=env)
+    for x in ("train", "dev", "test"):
+        dv = (recipe / "data" / x / "dv.ctm").read_text().split("\n")
+        assert all(line.split()[4].startswith("dv") for line in dv if line)
+        labels = dict(read_table(recipe / "exp/labels" / x / "labels.scp"))
+        utts = [k for k, _ in read_table(recipe / "data" / x / "utt2spk")]
+        assert sorted(labels) == utts
+        first = Path(labels[utts[0]]).read_text().splitlines()
+        assert "/A:" in first[1] and "-dv" in first[1].split("/A:")[1].split("/B:")[0]
+        ids = dict(kaldiio.load_scp(str(recipe / "dump" / x / "ids.scp")))
+        outs = dict(kaldiio.load_scp(str(recipe / "dump" / x / "outputs.scp")))
+        feats = dict(kaldiio.load_scp(str(recipe / "data" / x / "feats.scp")))
+        for utt in utts:
+            assert ids[utt].shape[0] == outs[utt].shape[0] == feats[utt].shape[0]
+            assert outs[utt].shape[1] == 3 * feats[utt].shape[1]
+            assert np.allclose(outs[utt][:, :10], feats[utt])
+    stats = np.load(recipe / "dump/stats.npz")
+    assert stats["outputs_mean"].shape == (30,) and (stats["outputs_std"] > 0).all()
+    dims = json.loads((recipe / "exp/features/dims.json").read_text())
+    assert dims["PH"]["dimension"] == 33 * 41 + 41 * 5 + 57 + 5 + 13
+    assert dims["DV"]["dimension"] == 33 * 7 + 7 * 5 + 6 + 4 + 9
+    again = run(["./run.sh", "--stage", "4", "--stop-stage", "6", *args], recipe, env=env)
+    assert again.stdout.count("nothing to do") == 1 + 3 + 3
+
+
 def test_python_lint():
     ruff = shutil.which("ruff") or str(ROOT / ".venv/bin/ruff")
     proc = subprocess.run([ruff, "check", "src", "tests"], cwd=ROOT, capture_output=True, text=True)

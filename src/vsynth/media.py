@@ -28,6 +28,16 @@ class VideoInfo:
     audio_rate: int | None
 
 
+def stream_frame_rate(stream) -> float:
+    """Frame rate of a video stream. The container's nominal rate (r_frame_rate) comes first: the
+    average rate is computed from timestamps, which some files get wrong (the shared GRID copies
+    stamp every frame at 0, giving an "average" of 1875 fps)."""
+    for rate in (stream.guessed_rate, stream.base_rate, stream.average_rate):
+        if rate:
+            return float(rate)
+    return 0.0
+
+
 def probe_video(path: str | os.PathLike, decode: bool = True) -> VideoInfo:
     """Open a video, check it has a video stream and (with ``decode``) decode every frame.
 
@@ -43,7 +53,7 @@ def probe_video(path: str | os.PathLike, decode: bool = True) -> VideoInfo:
             if not container.streams.video:
                 raise MediaError(f"{path}: no video stream")
             stream = container.streams.video[0]
-            rate = float(stream.average_rate or stream.guessed_rate or 0)
+            rate = stream_frame_rate(stream)
             if rate <= 0:
                 raise MediaError(f"{path}: video stream has no frame rate")
             audio = container.streams.audio[0] if container.streams.audio else None
@@ -146,5 +156,4 @@ def video_frame_rate(path: str | os.PathLike) -> float:
     import av
 
     with av.open(str(path)) as container:
-        stream = container.streams.video[0]
-        return float(stream.average_rate or stream.guessed_rate)
+        return stream_frame_rate(container.streams.video[0])

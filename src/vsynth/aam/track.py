@@ -32,7 +32,8 @@ def track_frames(
     reinit_floor: float = 4.0,
 ) -> Track:
     """Track BGR frames. The track starts at the first frame where the detector finds a face and
-    runs forwards to the end, then backwards to the start (some GRID clips open with blank frames).
+    runs forwards to the end; earlier frames (some GRID clips open with blank or fading-in frames)
+    hold the first fit and count as lost.
     A video where no frame shows a face raises NoFaceError naming ``name``."""
     greys = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
     first, start_shape = None, None
@@ -55,17 +56,19 @@ def track_frames(
         for k in order:
             r = fitter.fit(greys[k], shape)
             typical = float(np.median(history[-25:])) if history else reinit_floor
-            if not np.isfinite(r.error) or (prev is not None and r.error > max(reinit_factor * typical, reinit_floor)):
+            threshold = max(reinit_factor * typical, reinit_floor)
+            if not np.isfinite(r.error) or (prev is not None and r.error > threshold):
                 pts = landmarks68(frames[k])
                 if pts is not None:
                     r2 = fitter.fit(greys[k], to34(pts))
                     if r2.error < r.error:
                         r = r2
                         counts["reinits"] += prev is not None
-            if not np.isfinite(r.error):
+            if not np.isfinite(r.error) or (prev is not None and r.error > threshold):
                 if prev is None:
                     raise NoFaceError(f"{name}: frame {k} shows a face that the model cannot fit")
-                # Neither the previous shape nor the detector gives a fit: keep the previous fit.
+                # Neither the previous shape nor the detector gives an acceptable fit (a blank or
+                # fading frame, a face out of view): hold the previous frame's fit.
                 r = prev
                 counts["lost"] += 1
             prev = r
@@ -76,13 +79,11 @@ def track_frames(
             shapes[k], poses[k], errors[k] = r.shape, r.q, r.error
         return prev
 
-    anchor = run(list(range(first, n)), start_shape, None)
-    del anchor
-    if first > 0:
-        first_fit = FitResult(
-            shapes[first].astype(float), *model.params_from_shape(shapes[first].astype(float)), float(errors[first]), 0
-        )
-        run(list(range(first - 1, -1, -1)), first_fit.shape, first_fit)
+    run(list(range(first, n)), start_shape, None)
+    # Frames before the first detectable face (blank or fading-in frames) hold the first fit.
+    for stream in (feats, shapes, poses, errors):
+        stream[:first] = stream[first]
+    counts["lost"] += first
     return Track(feats, shapes, poses, errors, counts["reinits"], counts["lost"])
 
 

@@ -80,8 +80,9 @@ def main(argv=None) -> int:
         done.append((utt, r))
     streams = {"feats": [], "landmarks": [], "pose": []}
     lines_frames, lines_reinit = [], []
+    videos = dict(read_table(args.video_scp))
     for utt, r in done:
-        rate = float(r["video_rate"])
+        rate = video_frame_rate(videos[utt])
         feats = upsample(r["features"], rate, config.frame_rate).astype(np.float32)
         streams["feats"].append((utt, feats))
         streams["landmarks"].append(

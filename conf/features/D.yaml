@@ -1,0 +1,13 @@
+# system D: B + C, every PH feature of Table 1
+# Feature groups: src/vsynth/features/frames.py (ALL_GROUPS).
+groups:
+  - ph_window
+  - ph_position
+  - ph_number
+  - ph_span
+  - ph_acoustic
+  - ph_context
+  - syl_ph
+  - word
+  - phrase
+  - utterance

@@ -1,0 +1,69 @@
+"""Stage 6: compact inputs (unit ids + numerics), outputs (AAM + deltas + delta-deltas) to ark/scp,
+normalisation statistics from the training set, and the dense input dimension of every system.
+
+  dump_features dump <data-dir> <word-ctm> <dv-model.npz|none> <out-dir>
+  dump_features stats <train-dump-dir> <stats.npz>
+  dump_features dims <num-dvs> <out.json> <system.yaml>...
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from vsynth.features.dump import compute_stats, dump_set
+from vsynth.features.frames import dimension
+from vsynth.utils.fileio import atomic_write
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("dump")
+    d.add_argument("--tolerance", type=int, default=5, help="frames two streams of an utterance may differ by")
+    d.add_argument("--pause-threshold", type=float, default=0.1)
+    d.add_argument("data_dir")
+    d.add_argument("words_ctm")
+    d.add_argument("dv_model", help="dv_model.npz of stage 4, or 'none'")
+    d.add_argument("out_dir")
+    s = sub.add_parser("stats")
+    s.add_argument("dump_dir")
+    s.add_argument("stats")
+    m = sub.add_parser("dims")
+    m.add_argument("num_dvs", type=int)
+    m.add_argument("out_json")
+    m.add_argument("systems", nargs="+")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    if args.command == "dump":
+        names = []
+        if args.dv_model != "none":
+            from vsynth.dv.learn import dv_symbol, load_dv_model
+
+            names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
+        counts = dump_set(args.data_dir, args.words_ctm, names, args.out_dir, args.tolerance, args.pause_threshold)
+        print(f"dump_features: {args.data_dir}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    elif args.command == "stats":
+        stats = compute_stats(args.dump_dir, args.stats)
+        print(f"dump_features: statistics of {int(stats['outputs_frames'])} frames of {args.dump_dir} -> {args.stats}")
+    else:
+        dims = {}
+        for path in args.systems:
+            with open(path, encoding="utf-8") as f:
+                groups = yaml.safe_load(f)["groups"]
+            dims[Path(path).stem] = {"groups": groups, "dimension": dimension(groups, args.num_dvs)}
+        with atomic_write(args.out_json) as f:
+            json.dump(dims, f, indent=2)
+            f.write("\n")
+        for name, d in dims.items():
+            print(f"dump_features: system {name}: input dimension {d['dimension']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

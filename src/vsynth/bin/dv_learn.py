@@ -1,0 +1,68 @@
+"""Stage 4: learn dynamic visemes from the training set's AAM trajectories and label every given
+data dir with them (<data>/dv.ctm). Writes <exp>/{dv_model.npz,inventory.json,report.md,montage.png}."""
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
+from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model  # noqa: E402
+
+
+def _feats(data: Path) -> tuple[dict, float]:
+    import kaldiio
+
+    rate = float((data / "frame_rate").read_text().split()[0])
+    return {k: np.asarray(v) for k, v in kaldiio.load_scp(str(data / "feats.scp")).items()}, rate
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--config", help="DV settings (conf/dv.yaml)")
+    parser.add_argument("--aam", help="aam.npz, to draw the montage")
+    parser.add_argument("--label", nargs="*", default=[], help="more data dirs to label (dev, test)")
+    parser.add_argument("train_dir")
+    parser.add_argument("exp_dir")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    config = load_dv_config(args.config)
+    train = Path(args.train_dir)
+    for f in ("feats.scp", "frame_rate", "phones.ctm"):
+        if not (train / f).is_file():
+            print(f"dv_learn: ERROR: expected file {train / f} (stages 1 and 3)", file=sys.stderr)
+            return 1
+    feats, rate = _feats(train)
+    aam = None
+    if args.aam:
+        from vsynth.aam.model import AAM
+
+        aam = AAM.load(args.aam)
+    try:
+        _, ctm, stats = learn_dvs(feats, read_ctm(train / "phones.ctm"), config, rate, args.exp_dir, aam)
+    except ValueError as e:
+        print(f"dv_learn: ERROR: {e}", file=sys.stderr)
+        return 1
+    write_ctm(train / "dv.ctm", ctm)
+    print(
+        f"dv_learn: {stats['gestures']} gestures ({stats['gestures_per_second']:.2f}/s, mean "
+        f"{stats['mean_frames']:.1f} frames) in {config.num_classes} DVs; sizes {stats['cluster_size']}"
+    )
+    model = load_dv_model(Path(args.exp_dir) / "dv_model.npz")
+    for d in map(Path, args.label):
+        feats, rate = _feats(d)
+        write_ctm(d / "dv.ctm", label_utterances(feats, model, config, rate))
+        print(f"dv_learn: labelled {len(feats)} utterances of {d}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

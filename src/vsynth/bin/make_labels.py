@@ -1,0 +1,60 @@
+"""Stage 5: HTS-style full-context labels (phone level, with phone and DV context) from the phone
+CTM, a word CTM, the transcript and the DV CTM. Writes <out>/lab/<utt>.lab, <out>/labels.scp and
+<out>/bad ('<utt> <reason>' for utterances whose alignments do not fit together)."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from vsynth.data.ctm import read_ctm
+from vsynth.labels.context import LabelError, StressLexicon, build_structure, full_context_labels
+from vsynth.utils.fileio import atomic_write, read_dict
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--pause-threshold", type=float, default=0.1, help="pauses (sp) this long split phrases, s")
+    parser.add_argument("--dv-ctm", help="DV CTM (default: <data>/dv.ctm if present)")
+    parser.add_argument("data_dir")
+    parser.add_argument("words_ctm")
+    parser.add_argument("out_dir")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    data, out = Path(args.data_dir), Path(args.out_dir)
+    phones = read_ctm(data / "phones.ctm")
+    words = read_ctm(args.words_ctm)
+    text = read_dict(data / "text")
+    dv_path = Path(args.dv_ctm) if args.dv_ctm else data / "dv.ctm"
+    dvs = read_ctm(dv_path) if dv_path.is_file() else {}
+    lexicon = StressLexicon()
+    (out / "lab").mkdir(parents=True, exist_ok=True)
+    scp, bad = [], []
+    for utt in tqdm(sorted(text), desc="make_labels", mininterval=5):
+        try:
+            if utt not in phones or utt not in words:
+                raise LabelError(f"utterance {utt}: no phone or word alignment")
+            st = build_structure(utt, phones[utt], words[utt], text[utt].split(), lexicon, args.pause_threshold)
+            lines = full_context_labels(st, dvs.get(utt))
+        except LabelError as e:
+            print(f"make_labels: WARNING: skipping {utt}: {e}", file=sys.stderr)
+            bad.append(f"{utt} {e}\n")
+            continue
+        path = (out / "lab" / f"{utt}.lab").resolve()
+        with atomic_write(path) as f:
+            f.write("\n".join(lines) + "\n")
+        scp.append(f"{utt} {path}\n")
+    with atomic_write(out / "labels.scp") as f:
+        f.writelines(scp)
+    with atomic_write(out / "bad") as f:
+        f.writelines(bad)
+    print(f"make_labels: {len(scp)} utterances labelled, {len(bad)} skipped")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""Normalising gestures and clustering them into dynamic visemes.
+
+A gesture (its frames of AAM vectors) is resampled to a fixed number of frames by linear
+interpolation and flattened; its log duration (in frames), weighted, is appended. Each dimension is
+z-normalised with statistics of the training gestures. Clustering is seeded k-means (k-means++
+initialisation, the best of several restarts by inertia); a gesture's DV is its nearest centroid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def resample(gesture: np.ndarray, length: int) -> np.ndarray:
+    g = np.asarray(gesture, float)
+    if len(g) == 1:
+        return np.repeat(g, length, axis=0)
+    src = np.linspace(0, len(g) - 1, length)
+    lo = np.floor(src).astype(int)
+    hi = np.minimum(lo + 1, len(g) - 1)
+    w = (src - lo)[:, None]
+    return g[lo] * (1 - w) + g[hi] * w
+
+
+def gesture_vector(gesture: np.ndarray, length: int, num_params: int, duration_weight: float) -> np.ndarray:
+    r = resample(np.asarray(gesture)[:, :num_params], length).ravel()
+    return np.concatenate([r, [duration_weight * np.log(len(gesture))]])
+
+
+@dataclass
+class DvModel:
+    centroids: np.ndarray  # (N, D) in normalised units
+    mean: np.ndarray  # (D,)
+    std: np.ndarray  # (D,)
+    length: int
+    num_params: int
+    duration_weight: float
+
+    def vectors(self, gestures: list[np.ndarray]) -> np.ndarray:
+        v = np.stack([gesture_vector(g, self.length, self.num_params, self.duration_weight) for g in gestures])
+        return (v - self.mean) / self.std
+
+    def assign(self, gestures: list[np.ndarray]) -> np.ndarray:
+        v = self.vectors(gestures)
+        d = ((v[:, None, :] - self.centroids[None]) ** 2).sum(2)
+        return d.argmin(1)
+
+    def centroid_trajectory(self, index: int) -> np.ndarray:
+        """(length, num_params) mean AAM trajectory of a DV, and its duration in frames."""
+        v = self.centroids[index] * self.std + self.mean
+        return v[:-1].reshape(self.length, self.num_params)
+
+    def centroid_frames(self, index: int) -> float:
+        v = self.centroids[index] * self.std + self.mean
+        return float(np.exp(v[-1] / self.duration_weight)) if self.duration_weight else float("nan")
+
+
+def kmeans(vectors: np.ndarray, k: int, seed: int, restarts: int = 5, iterations: int = 50):
+    """Seeded k-means: (centroids, labels, inertia) of the best of ``restarts`` runs."""
+    from scipy.cluster.vq import kmeans2
+
+    if len(vectors) < k:
+        raise ValueError(f"cannot make {k} dynamic visemes from {len(vectors)} gestures")
+    best = None
+    for r in range(restarts):
+        centroids, labels = kmeans2(vectors, k, iter=iterations, minit="++", seed=np.random.default_rng([seed, r]))
+        inertia = float(((vectors - centroids[labels]) ** 2).sum())
+        if best is None or inertia < best[2]:
+            best = (centroids, labels, inertia)
+    return best
+
+
+def learn(
+    gestures: list[np.ndarray],
+    num_classes: int,
+    seed: int,
+    length: int = 10,
+    num_params: int = 30,
+    duration_weight: float = 3.0,
+    restarts: int = 5,
+) -> tuple[DvModel, np.ndarray]:
+    raw = np.stack([gesture_vector(g, length, num_params, duration_weight) for g in gestures])
+    mean, std = raw.mean(0), raw.std(0) + 1e-8
+    centroids, labels, _ = kmeans((raw - mean) / std, num_classes, seed, restarts)
+    return DvModel(centroids, mean, std, length, num_params, duration_weight), labels

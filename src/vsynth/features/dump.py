@@ -1,0 +1,116 @@
+"""Stage 6: dump the compact inputs and the outputs of every utterance to Kaldi archives.
+
+Streams of one utterance must agree in length: the labels end (phones.ctm) and the AAM feature
+frames may differ by at most ``tolerance`` frames, and are then cut or padded to the AAM frames (the
+difference is logged); a larger mismatch is an error that names the utterance.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vsynth.data.ctm import read_ctm
+from vsynth.features.frames import compact_features
+from vsynth.features.outputs import RunningStats, with_deltas
+from vsynth.labels.context import LabelError, StressLexicon, build_structure
+from vsynth.utils.fileio import atomic_path, read_dict
+
+
+class StreamLengthError(ValueError):
+    pass
+
+
+def check_lengths(utt: str, label_frames: int, feat_frames: int, tolerance: int) -> int:
+    """Returns the difference; raises beyond the tolerance."""
+    diff = label_frames - feat_frames
+    if abs(diff) > tolerance:
+        raise StreamLengthError(
+            f"utterance {utt}: labels cover {label_frames} frames but the AAM stream has "
+            f"{feat_frames} (tolerance {tolerance})"
+        )
+    return diff
+
+
+def _write_ark(path_stem: Path, items) -> None:
+    import kaldiio
+
+    ark, scp = path_stem.with_suffix(".ark"), path_stem.with_suffix(".scp")
+    with atomic_path(ark) as tmp_ark, atomic_path(scp) as tmp_scp:
+        with kaldiio.WriteHelper(f"ark,scp:{tmp_ark},{tmp_scp}") as writer:
+            for utt, mat in items:
+                writer(utt, mat)
+        tmp_scp.write_text(tmp_scp.read_text().replace(str(tmp_ark), str(ark.resolve())))
+
+
+def dump_set(
+    data_dir: str | os.PathLike,
+    words_ctm: str | os.PathLike,
+    dv_names: list[str],
+    out_dir,
+    tolerance: int = 5,
+    pause_threshold: float = 0.1,
+    log=sys.stderr,
+) -> dict:
+    import kaldiio
+
+    data, out = Path(data_dir), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rate = float((data / "frame_rate").read_text().split()[0])
+    feats = kaldiio.load_scp(str(data / "feats.scp"))
+    phones = read_ctm(data / "phones.ctm")
+    words = read_ctm(words_ctm)
+    dvs = read_ctm(data / "dv.ctm") if (data / "dv.ctm").is_file() else {}
+    text = read_dict(data / "text")
+    dv_index = {n: i for i, n in enumerate(dv_names)}
+    lexicon = StressLexicon()
+    ids, nums, outs, bad, trims = [], [], [], [], []
+    for utt in sorted(feats.keys()):
+        try:
+            y = np.asarray(feats[utt])
+            if utt not in phones or utt not in words or utt not in text:
+                raise LabelError(f"utterance {utt}: no phone/word alignment or transcript")
+            st = build_structure(utt, phones[utt], words[utt], text[utt].split(), lexicon, pause_threshold)
+            label_frames = int(round(phones[utt][-1].end * rate))
+            diff = check_lengths(utt, label_frames, len(y), tolerance)
+            if diff:
+                trims.append(f"{utt} {diff}\n")
+            if utt in dvs:
+                dv_frames = int(round(dvs[utt][-1].end * rate))
+                check_lengths(utt, dv_frames, len(y), tolerance)
+            c = compact_features(st, dvs.get(utt), len(y), dv_index, rate)
+        except (LabelError, StreamLengthError, KeyError) as e:
+            print(f"dump_features: WARNING: skipping {utt}: {e}", file=log)
+            bad.append(f"{utt} {e}\n")
+            continue
+        ids.append((utt, c.ids.astype(np.float32)))
+        nums.append((utt, c.numerics))
+        outs.append((utt, with_deltas(y)))
+    _write_ark(out / "ids", ids)
+    _write_ark(out / "numerics", nums)
+    _write_ark(out / "outputs", outs)
+    for name, lines in (("bad", bad), ("length_adjusted", trims)):
+        (out / name).write_text("".join(lines))
+    (out / "utt2num_frames").write_text("".join(f"{u} {len(m)}\n" for u, m in outs))
+    return {"utterances": len(outs), "skipped": len(bad), "length_adjusted": len(trims)}
+
+
+def compute_stats(dump_dir: str | os.PathLike, out_path: str | os.PathLike) -> dict:
+    """Mean and standard deviation of the numerics and outputs of a (training) dump."""
+    import kaldiio
+
+    d = Path(dump_dir)
+    stats = {}
+    for name in ("numerics", "outputs"):
+        acc = RunningStats()
+        for _, m in kaldiio.load_scp(str(d / f"{name}.scp")).items():
+            acc.add(m)
+        stats[f"{name}_mean"], stats[f"{name}_std"] = acc.mean_std()
+        stats[f"{name}_frames"] = np.array(acc.n)
+    with atomic_path(out_path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, **stats)
+    return stats

@@ -1,0 +1,277 @@
+"""Frame-level input features (the seed's Table 1) in a compact form, and their dense expansion.
+
+Compact form of an utterance at 100 fps (T frames):
+- ``ids`` (T, 12) int: phone id of the frame, its phone context (LL L C R RR, ids of the phone
+  segments around), and the same for DVs (DV ids offset by 1; 0 is padding);
+- ``numerics`` (T, len(NUMERIC_NAMES)) float: positions, counts and spans (names below).
+The K=33 window of unit identities (16 frames before and after, padded with sil / no DV) and the
+57 acoustic classes of the current phone are derived from ``ids`` at expansion, so nothing sparse
+is ever stored. :func:`expand` builds the exact dense vector of a system, :func:`dimension` says
+its size, and :func:`active_indices` lists the non-zero one-hot positions (for a sparse first
+layer that gathers weight rows).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsynth.data.ctm import Segment
+from vsynth.labels.classes import ACOUSTIC_CLASSES
+from vsynth.labels.context import Structure
+from vsynth.phones import PHONE_TO_ID, PHONES, SILENCE
+
+NUM_PHONES = len(PHONES)
+WINDOW = 16  # frames each side: K = 33
+ID_COLUMNS = ("ph", "ph_ll", "ph_l", "ph_c", "ph_r", "ph_rr", "dv", "dv_ll", "dv_l", "dv_c", "dv_r", "dv_rr")
+NUMERIC_NAMES = (
+    "ph_start",
+    "ph_middle",
+    "ph_end",
+    "ph_frames",
+    "ph_span",
+    "dv_start",
+    "dv_middle",
+    "dv_end",
+    "dv_frames",
+    "dv_span",
+    "dv_phones",
+    "syl_start",
+    "syl_middle",
+    "syl_end",
+    "syl_phones",
+    "syl_dv_start",
+    "syl_dv_middle",
+    "syl_dv_end",
+    "syl_dvs",
+    "word_syl_pos",
+    "word_syls",
+    "phrase_syl_pos",
+    "phrase_syls",
+    "phrase_word_pos",
+    "phrase_words",
+    "utt_syl_pos",
+    "utt_word_pos",
+    "utt_phrase_pos",
+)
+NUM_INDEX = {n: i for i, n in enumerate(NUMERIC_NAMES)}
+ACOUSTIC_TABLE = np.array([[p in members for members in ACOUSTIC_CLASSES.values()] for p in PHONES], np.float32)
+
+# Feature groups: name -> (kind, size or columns). One-hot groups are sized by their unit count.
+ONE_HOT_GROUPS = {
+    "ph_centre": ("ph", 1),
+    "ph_window": ("ph", 2 * WINDOW + 1),
+    "ph_context": ("ph_ctx", 5),
+    "dv_centre": ("dv", 1),
+    "dv_window": ("dv", 2 * WINDOW + 1),
+    "dv_context": ("dv_ctx", 5),
+}
+NUMERIC_GROUPS = {
+    "ph_position": ["ph_start", "ph_middle", "ph_end"],
+    "ph_number": ["ph_frames"],
+    "ph_span": ["ph_span"],
+    "dv_position": ["dv_start", "dv_middle", "dv_end"],
+    "dv_number": ["dv_frames"],
+    "dv_span": ["dv_span"],
+    "dv_phones": ["dv_phones"],
+    "syl_ph": ["syl_start", "syl_middle", "syl_end", "syl_phones"],
+    "syl_dv": ["syl_dv_start", "syl_dv_middle", "syl_dv_end", "syl_dvs"],
+    "word": ["word_syl_pos", "word_syls"],
+    "phrase": ["phrase_syl_pos", "phrase_syls", "phrase_word_pos", "phrase_words"],
+    "utterance": ["utt_syl_pos", "utt_word_pos", "utt_phrase_pos"],
+}
+ALL_GROUPS = tuple(ONE_HOT_GROUPS) + ("ph_acoustic",) + tuple(NUMERIC_GROUPS)
+
+
+@dataclass
+class Compact:
+    ids: np.ndarray  # (T, 12) int32
+    numerics: np.ndarray  # (T, N) float32
+
+
+def _segments_per_frame(segs: list[Segment], num_frames: int, rate: float) -> np.ndarray:
+    """Index of the segment covering each frame centre (the last one past the end)."""
+    ends = np.array([s.end for s in segs])
+    centres = (np.arange(num_frames) + 0.5) / rate
+    return np.minimum(np.searchsorted(ends, centres, side="right"), len(segs) - 1)
+
+
+def _position(idx: np.ndarray):
+    """Per frame: start/middle/end flags within runs of equal idx, run length, frames to the run end."""
+    n = len(idx)
+    change = np.r_[True, idx[1:] != idx[:-1]]
+    starts = np.nonzero(change)[0]
+    lengths = np.diff(np.r_[starts, n])
+    run = np.cumsum(change) - 1
+    offset = np.arange(n) - starts[run]
+    length = lengths[run]
+    first = offset == 0
+    last = offset == length - 1
+    middle = ~first & ~last
+    return first, middle, last, length, length - offset
+
+
+def compact_features(
+    st: Structure, dvs: list[Segment] | None, num_frames: int, dv_index: dict[str, int], rate: float = 100.0
+) -> Compact:
+    phones = st.phones
+    ph_ids = np.array([PHONE_TO_ID[p.symbol] for p in phones])
+    pf = _segments_per_frame(phones, num_frames, rate)
+    ids = np.zeros((num_frames, len(ID_COLUMNS)), np.int32)
+    sil = PHONE_TO_ID[SILENCE]
+
+    def ctx(seq, i, pad):
+        return seq[i] if 0 <= i < len(seq) else pad
+
+    ids[:, 0] = ph_ids[pf]
+    for j, off in enumerate((-2, -1, 0, 1, 2)):
+        ids[:, 1 + j] = [ctx(ph_ids, i + off, sil) for i in pf]
+    num = np.zeros((num_frames, len(NUMERIC_NAMES)), np.float32)
+    first, middle, last, length, span = _position(pf)
+    num[:, NUM_INDEX["ph_start"]], num[:, NUM_INDEX["ph_middle"]], num[:, NUM_INDEX["ph_end"]] = first, middle, last
+    num[:, NUM_INDEX["ph_frames"]], num[:, NUM_INDEX["ph_span"]] = length, span
+    if dvs:
+        dv_ids = np.array([dv_index[d.symbol] + 1 for d in dvs])
+        df = _segments_per_frame(dvs, num_frames, rate)
+        ids[:, 6] = dv_ids[df]
+        for j, off in enumerate((-2, -1, 0, 1, 2)):
+            ids[:, 7 + j] = [ctx(dv_ids, i + off, 0) for i in df]
+        first, middle, last, length, span = _position(df)
+        num[:, NUM_INDEX["dv_start"]], num[:, NUM_INDEX["dv_middle"]], num[:, NUM_INDEX["dv_end"]] = first, middle, last
+        num[:, NUM_INDEX["dv_frames"]], num[:, NUM_INDEX["dv_span"]] = length, span
+        overlap = [sum(1 for p in phones if p.end > d.start + 1e-9 and p.start < d.end - 1e-9) for d in dvs]
+        num[:, NUM_INDEX["dv_phones"]] = np.array(overlap)[df]
+    # Syllable and higher levels, per phone, then spread to frames.
+    per_phone = np.zeros((len(phones), len(NUMERIC_NAMES)), np.float32)
+    syl_count = sum(len(w.syllables) for w in st.words)
+    syl_index = {}
+    k = 0
+    for w, word in enumerate(st.words):
+        for s in range(len(word.syllables)):
+            syl_index[(w, s)] = k
+            k += 1
+    for i, loc in enumerate(st.phone_syllable):
+        if loc is None:
+            continue
+        w, s = loc
+        word = st.words[w]
+        syl = word.syllables[s]
+        j = syl.phones.index(i)
+        row = per_phone[i]
+        row[NUM_INDEX["syl_start"]] = j == 0
+        row[NUM_INDEX["syl_end"]] = j == len(syl.phones) - 1
+        row[NUM_INDEX["syl_middle"]] = 0 < j < len(syl.phones) - 1
+        row[NUM_INDEX["syl_phones"]] = len(syl.phones)
+        if dvs:
+            s0, s1 = phones[syl.phones[0]].start, phones[syl.phones[-1]].end
+            in_syl = [d for d in range(len(dvs)) if dvs[d].end > s0 + 1e-9 and dvs[d].start < s1 - 1e-9]
+            row[NUM_INDEX["syl_dvs"]] = len(in_syl)
+        row[NUM_INDEX["word_syl_pos"]] = s + 1
+        row[NUM_INDEX["word_syls"]] = len(word.syllables)
+        sylls = st.syllables_in_phrase(word.phrase)
+        words = st.words_in_phrase(word.phrase)
+        row[NUM_INDEX["phrase_syl_pos"]] = sylls.index((w, s)) + 1
+        row[NUM_INDEX["phrase_syls"]] = len(sylls)
+        row[NUM_INDEX["phrase_word_pos"]] = words.index(w) + 1
+        row[NUM_INDEX["phrase_words"]] = len(words)
+        row[NUM_INDEX["utt_syl_pos"]] = (syl_index[(w, s)] + 1) / syl_count
+        row[NUM_INDEX["utt_word_pos"]] = (w + 1) / len(st.words)
+        row[NUM_INDEX["utt_phrase_pos"]] = (word.phrase + 1) / st.num_phrases
+    levels = [NUM_INDEX[n] for n in NUMERIC_NAMES if not n.startswith(("ph_", "dv_", "syl_dv_"))]
+    num[:, levels] = per_phone[pf][:, levels]
+    if dvs:
+        # Position of the frame's DV among the DVs of its syllable.
+        df = _segments_per_frame(dvs, num_frames, rate)
+        for t in range(num_frames):
+            loc = st.phone_syllable[pf[t]]
+            if loc is None:
+                continue
+            syl = st.words[loc[0]].syllables[loc[1]]
+            s0, s1 = phones[syl.phones[0]].start, phones[syl.phones[-1]].end
+            in_syl = [d for d in range(len(dvs)) if dvs[d].end > s0 + 1e-9 and dvs[d].start < s1 - 1e-9]
+            if df[t] in in_syl:
+                j = in_syl.index(df[t])
+                num[t, NUM_INDEX["syl_dv_start"]] = j == 0
+                num[t, NUM_INDEX["syl_dv_end"]] = j == len(in_syl) - 1
+                num[t, NUM_INDEX["syl_dv_middle"]] = 0 < j < len(in_syl) - 1
+    return Compact(ids, num)
+
+
+def _unit_count(kind: str, num_dvs: int) -> int:
+    return NUM_PHONES if kind.startswith("ph") else num_dvs + 1  # DV id 0 is padding
+
+
+def dimension(groups: list[str], num_dvs: int) -> int:
+    """Size of the dense input vector of a feature-group list."""
+    d = 0
+    for g in groups:
+        if g in ONE_HOT_GROUPS:
+            kind, width = ONE_HOT_GROUPS[g]
+            d += width * _unit_count(kind, num_dvs)
+        elif g == "ph_acoustic":
+            d += ACOUSTIC_TABLE.shape[1]
+        elif g in NUMERIC_GROUPS:
+            d += len(NUMERIC_GROUPS[g])
+        else:
+            raise ValueError(f"unknown feature group '{g}' (known: {', '.join(ALL_GROUPS)})")
+    return d
+
+
+def _window_ids(column: np.ndarray, pad: int) -> np.ndarray:
+    """(T, 33) unit ids at frame offsets -16..+16, padded."""
+    padded = np.r_[np.full(WINDOW, pad), column, np.full(WINDOW, pad)]
+    idx = np.arange(len(column))[:, None] + np.arange(2 * WINDOW + 1)[None, :]
+    return padded[idx]
+
+
+def _one_hot_ids(c: Compact, group: str) -> np.ndarray:
+    """(T, width) unit ids whose one-hot blocks make up a one-hot group."""
+    kind, _ = ONE_HOT_GROUPS[group]
+    if group == "ph_centre":
+        return c.ids[:, :1]
+    if group == "dv_centre":
+        return c.ids[:, 6:7]
+    if group == "ph_window":
+        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE])
+    if group == "dv_window":
+        return _window_ids(c.ids[:, 6], 0)
+    if group == "ph_context":
+        return c.ids[:, 1:6]
+    return c.ids[:, 7:12]
+
+
+def active_indices(c: Compact, groups: list[str], num_dvs: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T, n_active) positions of the ones of the one-hot groups in the dense vector, and (T, n_dense)
+    the dense part (acoustic classes and numerics), laid out as :func:`expand` lays them out."""
+    offset = 0
+    active, dense_cols, dense_pos = [], [], []
+    for g in groups:
+        if g in ONE_HOT_GROUPS:
+            kind, width = ONE_HOT_GROUPS[g]
+            n = _unit_count(kind, num_dvs)
+            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g))
+            offset += width * n
+        elif g == "ph_acoustic":
+            dense_cols.append(ACOUSTIC_TABLE[c.ids[:, 0]])
+            dense_pos.append(offset + np.arange(ACOUSTIC_TABLE.shape[1]))
+            offset += ACOUSTIC_TABLE.shape[1]
+        else:
+            cols = [NUM_INDEX[n] for n in NUMERIC_GROUPS[g]]
+            dense_cols.append(c.numerics[:, cols])
+            dense_pos.append(offset + np.arange(len(cols)))
+            offset += len(cols)
+    t = len(c.ids)
+    act = np.hstack(active) if active else np.zeros((t, 0), np.int64)
+    dense = np.hstack(dense_cols) if dense_cols else np.zeros((t, 0), np.float32)
+    pos = np.concatenate(dense_pos) if dense_pos else np.zeros(0, np.int64)
+    return act.astype(np.int64), dense.astype(np.float32), pos
+
+
+def expand(c: Compact, groups: list[str], num_dvs: int) -> np.ndarray:
+    """The exact dense input vectors (T, dimension) of a system."""
+    act, dense, pos = active_indices(c, groups, num_dvs)
+    out = np.zeros((len(c.ids), dimension(groups, num_dvs)), np.float32)
+    np.put_along_axis(out, act, 1.0, axis=1)
+    out[:, pos] = dense
+    return out

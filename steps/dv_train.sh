@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Stage 4: dynamic visemes. Cuts the training set's 100 fps AAM trajectories into gestures where the
+# acceleration changes sign, clusters them into N classes (conf/dv.yaml), and labels the training
+# set and every other given data dir with its DV sequence (<data>/dv.ctm; dev and test get DVs
+# from their own video, the oracle). Writes <exp>/{dv_model.npz,inventory.json,report.md,montage.png}.
+set -euo pipefail
+
+dv_config=conf/dv.yaml
+aam_dir=exp/aam/model   # for the montage of each DV's mean lip-shape trajectory
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -lt 2 ]; then
+  echo "Usage: $0 [options] <train-data-dir> <exp-dir> [<data-dir-to-label> ...]"
+  echo "e.g.: $0 data/train exp/dv data/dev data/test"
+  echo "Options: --dv-config <yaml> --aam-dir <dir>"
+  exit 1
+fi
+train=$1
+dir=$2
+shift 2
+for f in "$train/feats.scp" "$train/phones.ctm" "$dv_config"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+inputs=("$train/feats.scp" "$train/phones.ctm" "$dv_config")
+for d in "$@"; do
+  [ -f "$d/feats.scp" ] || { echo "$0: expected file $d/feats.scp to exist" >&2; exit 1; }
+  inputs+=("$d/feats.scp")
+done
+if [ -f "$dir/.done" ] && [ -z "$(find "${inputs[@]}" -newer "$dir/.done" -print -quit)" ]; then
+  echo "$0: $dir and the DV labels are up to date; nothing to do"
+  exit 0
+fi
+mkdir -p "$dir/log"
+echo "$cmdline" > "$dir/cmdline"
+cp "$dv_config" "$dir/dv.yaml"
+aam=()
+[ -f "$aam_dir/aam.npz" ] && aam=(--aam "$aam_dir/aam.npz")
+python3 -m vsynth.bin.dv_learn --config "$dv_config" "${aam[@]}" --label "$@" -- "$train" "$dir" \
+  2>&1 | tee "$dir/log/dv_learn.log"
+for d in "$train" "$@"; do
+  utils/validate_data_dir.sh "$d"
+done
+touch "$dir/.done"

@@ -1,0 +1,102 @@
+"""Stage 4: gesture segmentation, DV clustering and labelling."""
+
+import numpy as np
+import pytest
+
+from vsynth.data.ctm import Segment
+from vsynth.dv.cluster import resample
+from vsynth.dv.learn import DvConfig, label_utterances, learn_dvs, load_dv_model, phone_cooccurrence
+from vsynth.dv.segment import boundaries
+
+
+def piecewise(lengths, dims=5, seed=0):
+    """A trajectory of movements between random targets, each with a smooth velocity profile that
+    is zero at both ends (the articulators stop, then change direction)."""
+    rng = np.random.default_rng(seed)
+    points = rng.normal(0, 3, (len(lengths) + 1, dims))
+    parts = []
+    for i, n in enumerate(lengths):
+        t = (1 - np.cos(np.pi * np.arange(n) / n)) / 2
+        parts.append(points[i] + t[:, None] * (points[i + 1] - points[i]))
+    return np.vstack(parts)
+
+
+def test_segmentation_finds_the_movement_boundaries():
+    lengths = [12, 20, 15, 25, 18, 30]
+    traj = piecewise(lengths)
+    cuts = boundaries(traj, signal="speed", num_params=5, smooth=1.0, min_length=4)
+    truth = np.cumsum(lengths)[:-1]
+    assert cuts[0] == 0 and cuts[-1] == len(traj)
+    found = cuts[1:-1]
+    assert len(found) == len(truth)
+    assert np.abs(found - truth).max() <= 1
+
+
+def test_minimum_gesture_length_is_enforced():
+    traj = piecewise([3, 3, 3, 20, 3, 20])
+    cuts = boundaries(traj, smooth=0.5, min_length=5)
+    assert np.diff(cuts).min() >= 5
+    with pytest.raises(ValueError, match="unknown segmentation signal"):
+        boundaries(traj, signal="jerk")
+
+
+def test_parameter_signal():
+    t = np.arange(200)
+    x = np.sin(2 * np.pi * t / 50)[:, None]  # acceleration changes sign at every zero crossing
+    cuts = boundaries(x, signal="parameter", parameter=0, smooth=0.5, min_length=4)
+    assert np.abs(np.diff(cuts[1:-1]) - 25).max() <= 1
+
+
+def test_resample_keeps_the_ends():
+    g = np.arange(7, dtype=float)[:, None] * [1.0, -2.0]
+    r = resample(g, 10)
+    assert r.shape == (10, 2) and np.allclose(r[0], g[0]) and np.allclose(r[-1], g[-1])
+
+
+def _corpus(num_utts=30, seed=0):
+    rng = np.random.default_rng(seed)
+    feats, phones = {}, {}
+    for u in range(num_utts):
+        lengths = rng.integers(8, 30, 8)
+        feats[f"s1-u{u:02d}"] = piecewise(list(lengths), dims=6, seed=seed * 100 + u)
+        ends = np.cumsum(lengths) / 100
+        starts = np.concatenate([[0], ends[:-1]])
+        phones[f"s1-u{u:02d}"] = [Segment(s, e, "aa" if i % 2 else "m") for i, (s, e) in enumerate(zip(starts, ends))]
+    return feats, phones
+
+
+def test_dvs_are_deterministic_and_label_every_frame(tmp_path):
+    feats, phones = _corpus()
+    config = DvConfig(num_classes=6, smooth=1.0, num_params=6, restarts=2)
+    m1, ctm1, stats = learn_dvs(feats, phones, config, 100.0, tmp_path / "a")
+    m2, ctm2, _ = learn_dvs(feats, phones, config, 100.0, tmp_path / "b")
+    assert ctm1 == ctm2 and np.array_equal(m1.centroids, m2.centroids)
+    assert (tmp_path / "a" / "dv_model.npz").read_bytes() == (tmp_path / "b" / "dv_model.npz").read_bytes()
+    other = DvConfig(num_classes=6, smooth=1.0, num_params=6, restarts=2, seed=1)
+    _, ctm3, _ = learn_dvs(feats, phones, other, 100.0, tmp_path / "c")
+    assert ctm3 != ctm1
+    for utt, segs in ctm1.items():
+        assert segs[0].start == 0 and segs[-1].end == pytest.approx(len(feats[utt]) / 100)
+        assert all(a.end == pytest.approx(b.start) for a, b in zip(segs, segs[1:]))
+        assert all(s.symbol.startswith("dv") and 1 <= int(s.symbol[2:]) <= 6 for s in segs)
+    assert stats["gestures"] == sum(len(s) for s in ctm1.values())
+    assert stats["cluster_size"]["empty"] == 0
+    # Labelling the training set again with the saved model gives the training labels.
+    again = label_utterances(feats, load_dv_model(tmp_path / "a" / "dv_model.npz"), config, 100.0)
+    assert again == ctm1
+    assert (tmp_path / "a" / "report.md").read_text().startswith("# Dynamic visemes")
+
+
+def test_too_few_gestures_for_the_classes(tmp_path):
+    feats, phones = _corpus(num_utts=2)
+    with pytest.raises(ValueError, match="cannot make 160 dynamic visemes from"):
+        learn_dvs(feats, phones, DvConfig(num_classes=160, num_params=6), 100.0, tmp_path)
+
+
+def test_phone_cooccurrence_full_and_partial():
+    where = [("u", 0, 30), ("u", 30, 60)]
+    phones = {"u": [Segment(0.0, 0.1, "m"), Segment(0.1, 0.4, "aa"), Segment(0.4, 0.6, "p")]}
+    full, partial, per = phone_cooccurrence(where, np.array([0, 1]), phones, 100.0, 2)
+    assert full[0] == {"m": 1} and partial[0] == {"aa": 1}
+    assert full[1] == {"p": 1} and partial[1] == {"aa": 1}
+    assert list(per) == [2, 2]

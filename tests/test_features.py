@@ -1,0 +1,188 @@
+"""Stage 6: compact frame features, their dense expansion, outputs with deltas, length checks."""
+
+import random
+
+import numpy as np
+import pytest
+import yaml
+from conftest import ROOT
+from test_labels import _three_words
+
+from vsynth.data.ctm import Segment
+from vsynth.features.dump import StreamLengthError, check_lengths
+from vsynth.features.frames import (
+    NUM_INDEX,
+    NUMERIC_GROUPS,
+    ONE_HOT_GROUPS,
+    WINDOW,
+    active_indices,
+    compact_features,
+    dimension,
+    expand,
+)
+from vsynth.features.outputs import with_deltas
+from vsynth.labels.classes import ACOUSTIC_CLASSES
+from vsynth.labels.context import StressLexicon, build_structure
+from vsynth.phones import PHONE_TO_ID, PHONES
+from vsynth.synth.text import Lexicon, assign_durations, make_sentences
+
+NUM_DVS = 7
+ALL = [g for g in ONE_HOT_GROUPS] + ["ph_acoustic"] + list(NUMERIC_GROUPS)
+
+
+def _random_utterances(n=3, seed=0):
+    utts = make_sentences(n, seed=seed, lexicon=Lexicon())
+    rng = random.Random(seed)
+    out = []
+    lexicon = StressLexicon()
+    for u in utts:
+        assign_durations(u, rng)
+        st = build_structure(u.utt, u.phones, u.word_segments, u.text.split(), lexicon)
+        frames = int(round(u.phones[-1].end * 100))
+        cuts = sorted(rng.sample(range(3, frames - 3), frames // 12))
+        bounds = [0] + cuts + [frames]
+        dvs = [Segment(a / 100, b / 100, f"dv{rng.randrange(NUM_DVS) + 1:03d}") for a, b in zip(bounds, bounds[1:])]
+        out.append((st, dvs, frames))
+    return out
+
+
+def _direct(st, dvs, frames, groups):
+    """A naive, frame-by-frame construction of the dense vector, written independently of frames.py."""
+    phones = st.phones
+
+    def seg_at(segs, t):
+        c = (t + 0.5) / 100
+        for i, s in enumerate(segs):
+            if c < s.end:
+                return i
+        return len(segs) - 1
+
+    def run(segs, t):
+        i = seg_at(segs, t)
+        ts = [u for u in range(frames) if seg_at(segs, u) == i]
+        return ts.index(t), len(ts)
+
+    rows = []
+    for t in range(frames):
+        pi, di = seg_at(phones, t), seg_at(dvs, t)
+        parts = []
+        for g in groups:
+            if g == "ph_centre":
+                v = np.zeros(41)
+                v[PHONE_TO_ID[phones[pi].symbol]] = 1
+                parts.append(v)
+            elif g == "ph_window":
+                for o in range(-WINDOW, WINDOW + 1):
+                    v = np.zeros(41)
+                    u = t + o
+                    v[PHONE_TO_ID[phones[seg_at(phones, u)].symbol] if 0 <= u < frames else PHONE_TO_ID["sil"]] = 1
+                    parts.append(v)
+            elif g == "ph_context":
+                for o in range(-2, 3):
+                    v = np.zeros(41)
+                    j = pi + o
+                    v[PHONE_TO_ID[phones[j].symbol] if 0 <= j < len(phones) else PHONE_TO_ID["sil"]] = 1
+                    parts.append(v)
+            elif g == "dv_centre":
+                v = np.zeros(NUM_DVS + 1)
+                v[int(dvs[di].symbol[2:])] = 1
+                parts.append(v)
+            elif g == "dv_window":
+                for o in range(-WINDOW, WINDOW + 1):
+                    v = np.zeros(NUM_DVS + 1)
+                    u = t + o
+                    v[int(dvs[seg_at(dvs, u)].symbol[2:]) if 0 <= u < frames else 0] = 1
+                    parts.append(v)
+            elif g == "dv_context":
+                for o in range(-2, 3):
+                    v = np.zeros(NUM_DVS + 1)
+                    j = di + o
+                    v[int(dvs[j].symbol[2:]) if 0 <= j < len(dvs) else 0] = 1
+                    parts.append(v)
+            elif g == "ph_acoustic":
+                parts.append(np.array([phones[pi].symbol in m for m in ACOUSTIC_CLASSES.values()], float))
+            elif g in ("ph_position", "ph_number", "ph_span", "dv_position", "dv_number", "dv_span"):
+                segs = phones if g.startswith("ph") else dvs
+                k, n = run(segs, t)
+                if g.endswith("position"):
+                    parts.append(np.array([k == 0, 0 < k < n - 1, k == n - 1], float))
+                elif g.endswith("number"):
+                    parts.append(np.array([n], float))
+                else:
+                    parts.append(np.array([n - k], float))
+            elif g == "dv_phones":
+                d = dvs[di]
+                parts.append(np.array([sum(p.end > d.start + 1e-9 and p.start < d.end - 1e-9 for p in phones)], float))
+            else:
+                parts.append(None)  # syllable and higher levels: compared through the numerics below
+        rows.append(parts)
+    return rows
+
+
+def test_compact_form_expands_to_the_direct_dense_vector():
+    for st, dvs, frames in _random_utterances():
+        dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
+        c = compact_features(st, dvs, frames, dv_index)
+        groups = [g for g in ALL if g not in ("syl_ph", "syl_dv", "word", "phrase", "utterance")]
+        dense = expand(c, groups, NUM_DVS)
+        assert dense.shape == (frames, dimension(groups, NUM_DVS))
+        direct = np.array([np.concatenate(r) for r in _direct(st, dvs, frames, groups)])
+        assert np.array_equal(dense, direct)
+        # The sparse form names exactly the ones of the one-hot part.
+        act, dense_part, pos = active_indices(c, groups, NUM_DVS)
+        rebuilt = np.zeros_like(dense)
+        np.put_along_axis(rebuilt, act, 1.0, axis=1)
+        rebuilt[:, pos] = dense_part
+        assert np.array_equal(rebuilt, dense)
+
+
+def test_higher_levels_on_a_three_word_utterance():
+    phones, words, dvs = _three_words()
+    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon())
+    c = compact_features(st, dvs, 140, {f"dv{k:03d}": k - 1 for k in range(1, 5)})
+    n = c.numerics
+    # 'ih' of 'bin' (frames 36-43): first and last frames flag the phone's start and end.
+    assert n[36, NUM_INDEX["ph_start"]] == 1 and n[36, NUM_INDEX["ph_end"]] == 0
+    assert n[43, NUM_INDEX["ph_end"]] == 1 and n[43, NUM_INDEX["ph_start"]] == 0
+    assert n[40, NUM_INDEX["ph_middle"]] == 1 and n[40, NUM_INDEX["ph_frames"]] == 8
+    assert n[36, NUM_INDEX["ph_span"]] == 8 and n[43, NUM_INDEX["ph_span"]] == 1
+    assert n[36, NUM_INDEX["syl_middle"]] == 1 and n[36, NUM_INDEX["syl_phones"]] == 3
+    assert n[30, NUM_INDEX["syl_start"]] == 1 and n[45, NUM_INDEX["syl_end"]] == 1
+    assert n[36, NUM_INDEX["phrase_words"]] == 2 and n[100, NUM_INDEX["phrase_words"]] == 1
+    assert n[100, NUM_INDEX["utt_phrase_pos"]] == 1.0 and n[36, NUM_INDEX["utt_phrase_pos"]] == 0.5
+    assert n[100, NUM_INDEX["utt_word_pos"]] == 1.0 and n[55, NUM_INDEX["utt_word_pos"]] == pytest.approx(2 / 3)
+    assert (n[:30, NUM_INDEX["syl_phones"]] == 0).all()  # silence has no syllable
+    assert c.ids[36, 0] == PHONE_TO_ID["ih"] and list(c.ids[36, 1:6]) == [
+        PHONE_TO_ID[p] for p in ("sil", "b", "ih", "n", "b")
+    ]
+
+
+def test_system_dimensions_match_the_seed():
+    dims = {}
+    for name in ("A", "B", "C", "D", "E", "PH", "DV", "PHDV"):
+        groups = yaml.safe_load((ROOT / "conf/features" / f"{name}.yaml").read_text())["groups"]
+        dims[name] = dimension(groups, 160)
+    higher = 4 + 2 + 4 + 3  # syllable, word, phrase and utterance numerics
+    assert dims["D"] == 33 * 41 + 41 * 5 + 57 + 3 + 1 + 1 + higher == dims["PH"]
+    assert dims["A"] == 41 + 57 + 41 * 5 + higher
+    assert dims["E"] == dims["D"] - 57 and dims["B"] == dims["A"] + 4 and dims["C"] == dims["A"] - 41 + 33 * 41 + 1
+    assert dims["DV"] == 33 * 161 + 161 * 5 + 3 + 1 + 1 + 1 + 4 + 2 + 4 + 3
+    assert dims["PHDV"] == dims["PH"] + dims["DV"] - (2 + 4 + 3)
+    with pytest.raises(ValueError, match="unknown feature group 'ph_magic'"):
+        dimension(["ph_magic"], 160)
+
+
+def test_deltas_by_hand():
+    x = np.array([[0.0], [1.0], [4.0], [9.0]])
+    y = with_deltas(x)
+    assert y.shape == (4, 3)
+    assert np.allclose(y[:, 0], [0, 1, 4, 9])
+    assert np.allclose(y[:, 1], [0.5, 2.0, 4.0, 2.5])
+    assert np.allclose(y[:, 2], [1.0, 2.0, 2.0, -5.0])
+
+
+def test_stream_length_check():
+    assert check_lengths("s1-a", 300, 298, 5) == 2
+    with pytest.raises(StreamLengthError, match="utterance s1-b: labels cover 300 frames but the AAM stream has 290"):
+        check_lengths("s1-b", 300, 290, 5)
+    assert len(PHONES) == 41
