@@ -18,6 +18,8 @@ synth_seed=1         # seed of the synthetic corpus
 synth_conf=conf/synth.yaml  # generator settings of the synthetic corpus
 aam_conf=conf/aam.yaml      # AAM settings (stages 2-3)
 dv_conf=conf/dv.yaml        # dynamic viseme settings (stage 4)
+dnn_conf_dir=conf/dnn       # DNN system configs (stage 7): <dir>/<system>.yaml
+dnn_systems="A B C D E DV PHDV"  # systems trained, synthesised and scored (PH is D)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -33,6 +35,8 @@ Options (defaults as set now):
   --synth-conf <file>   generator settings of the synthetic corpus ($synth_conf)
   --aam-conf <file>     AAM settings ($aam_conf)
   --dv-conf <file>      dynamic viseme settings ($dv_conf)
+  --dnn-conf-dir <dir>  DNN system configs ($dnn_conf_dir)
+  --dnn-systems <list>  systems of stages 7-11 ($dnn_systems)
 Stages:
   0  data preparation        corpus root (db.sh)            -> data/{train,dev,test}/
   1  phone forced alignment  data/*/{wav.scp,text}          -> data/*/phones.ctm, exp/align/*
@@ -42,11 +46,11 @@ Stages:
   4  dynamic visemes         data/*/feats.scp, phones.ctm   -> exp/dv, data/*/dv.ctm
   5  contextual labels       data/*/{text,phones.ctm,dv.ctm} -> exp/labels/*/labels.scp (HTS style)
   6  feature dumping         labels, DVs, data/*/feats.scp  -> dump/*/{ids,numerics,outputs}.scp, dump/stats.npz
-  7  DNN training            dump/                          -> exp/dnn_<config>     (not yet implemented)
+  7  DNN training            dump/                          -> exp/dnn_<system>/best.pt
   8  HSMM baseline           labels, AAM features           -> exp/hsmm             (not yet implemented)
-  9  synthesis (fwd + MLPG)  model, test inputs             -> exp/*/synth          (not yet implemented)
-  10 scoring and reports     synth, reference               -> RESULTS.md           (not yet implemented)
-  11 rendering               synth, AAM model               -> exp/*/video          (not yet implemented)
+  9  synthesis (fwd + MLPG)  exp/dnn_*, dump/test           -> exp/dnn_*/synth/test/feats.scp
+  10 scoring and reports     synth, data/test/feats.scp     -> exp/results/{RESULTS.md,figure1.png}, RESULTS.md
+  11 rendering               best system's synth, AAM model -> exp/results/video/*.mp4, contact_sheet.png
 EOM
 )
 
@@ -56,7 +60,7 @@ if [ $# -ne 0 ]; then
   printf '%s\n' "$help_message" >&2
   exit 1
 fi
-last_implemented_stage=6
+last_implemented_stage=11
 
 utils/setup_env.sh
 . ./path.sh
@@ -151,6 +155,49 @@ if [ "$stage" -le 6 ] && [ "$stop_stage" -ge 6 ]; then
   mkdir -p exp/features
   python3 -m vsynth.bin.dump_features dims "$num_dvs" exp/features/dims.json conf/features/*.yaml \
     | tee exp/features/dims.log
+fi
+
+if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
+  log "Stage 7: DNN training: dump/ -> exp/dnn_{$(echo "$dnn_systems" | tr ' ' ',')}"
+  mkdir -p exp/log
+  # shellcheck disable=SC2086 # one system per line
+  printf '%s\n' $dnn_systems > exp/dnn_systems.list
+  n=$(wc -l < exp/dnn_systems.list)
+  # One job per system, --nj at a time; each job runs steps/train_dnn.sh on its line of the list.
+  $train_cmd --max-jobs-run "$nj" JOB=1:"$n" exp/log/train_dnn.JOB.log \
+    "s=\$(sed -n JOBp exp/dnn_systems.list); steps/train_dnn.sh $dnn_conf_dir/\$s.yaml dump exp/dv exp/dnn_\$s"
+  for s in $dnn_systems; do grep -h "^dnn_train:" "exp/dnn_$s/log/train.log" | tail -n 1 | sed "s/^/$s: /"; done
+fi
+
+if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
+  log "Stage 8: the HSMM baseline is not implemented yet (a later issue); skipped"
+fi
+
+if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
+  log "Stage 9: synthesis of the test set (forward + MLPG): exp/dnn_*/best.pt -> exp/dnn_*/synth/test/feats.scp"
+  for s in $dnn_systems; do
+    steps/synth_dnn.sh "exp/dnn_$s" dump test exp/dv
+  done
+fi
+
+if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
+  log "Stage 10: scoring: exp/dnn_*/synth/test vs data/test/feats.scp -> exp/results/{RESULTS.md,*.json,figure1.png}"
+  systems=()
+  for s in $dnn_systems; do systems+=("$s=exp/dnn_$s/synth/test/feats.scp"); done
+  # PH is system D (every PH feature of Table 1): it is scored under both names.
+  [ -f exp/dnn_D/synth/test/feats.scp ] && systems+=("PH=exp/dnn_D/synth/test/feats.scp")
+  python3 -m vsynth.bin.dnn_score --phones-ctm data/test/phones.ctm --figure-systems B,C,PHDV \
+    data/test/feats.scp exp/results "${systems[@]}"
+  cp exp/results/RESULTS.md RESULTS.md
+fi
+
+if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
+  # shellcheck disable=SC2086 # the systems are separate arguments
+  best=$(python3 -m vsynth.bin.best_system exp/results $dnn_systems)
+  log "Stage 11: rendering the test set of the best system ($best) side by side with the real video -> exp/results/video"
+  steps/render.sh --nj "$nj" --caption "DNN $best" --pose-scp exp/aam/track/test/pose.scp \
+    data/test "exp/dnn_$best/synth/test/feats.scp" exp/aam/model exp/results/video
+  python3 -m vsynth.bin.contact_sheet exp/results/video exp/results/contact_sheet.png
 fi
 
 if [ "$stop_stage" -gt "$last_implemented_stage" ]; then

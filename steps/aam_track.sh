@@ -54,13 +54,14 @@ $cmd JOB=1:"$nj" "$dir/log/track.JOB.log" \
   python3 -m vsynth.bin.aam_track --config "$aam_config" "$model" "$sdata/JOB/video.scp" "$dir/job.JOB"
 
 # Jobs hold contiguous runs of the sorted utterances: concatenating in job order stays sorted.
-for name in feats.scp landmarks.scp pose.scp utt2num_frames reinits bad; do
+for name in feats.scp landmarks.scp pose.scp utt2num_frames reinits bridged bad; do
   for n in $(seq "$nj"); do cat "$dir/job.$n/$name"; done > "$dir/$name.tmp"
   mv "$dir/$name.tmp" "$dir/$name"
 done
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
-echo "$0: $(awk '{s += $2} END {print s + 0}' "$dir/reinits") re-initialisations over $(wc -l < "$dir/reinits") utterances"
+echo "$0: $(awk '{s += $2} END {print s + 0}' "$dir/reinits") re-initialisations over $(wc -l < "$dir/reinits") utterances;" \
+  "$(awk '{s += $2} END {print s + 0}' "$dir/bridged") badly fitting frames bridged by interpolation"
 
 cp "$dir/feats.scp" "$data/feats.scp.tmp" && mv "$data/feats.scp.tmp" "$data/feats.scp"
 cp "$dir/utt2num_frames" "$data/utt2num_frames.tmp" && mv "$data/utt2num_frames.tmp" "$data/utt2num_frames"

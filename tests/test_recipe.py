@@ -114,10 +114,21 @@ def test_synth_recipe_dv_label_feature_stages(recipe):
     import kaldiio
     import numpy as np
 
-    env = {"GRID": str(recipe / "no-grid"), "GRID_MIRROR": str(recipe / "no-mirror"),
-           "SYNTH_CACHE": str(recipe / "cache")}
-    args = ["--nj", "2", "--synth-num-utts", "12", "--aam-conf", str(ROOT / "tests/data/aam_tiny.yaml"),
-            "--dv-conf", str(ROOT / "tests/data/dv_tiny.yaml")]
+    env = {
+        "GRID": str(recipe / "no-grid"),
+        "GRID_MIRROR": str(recipe / "no-mirror"),
+        "SYNTH_CACHE": str(recipe / "cache"),
+    }
+    args = [
+        "--nj",
+        "2",
+        "--synth-num-utts",
+        "12",
+        "--aam-conf",
+        str(ROOT / "tests/data/aam_tiny.yaml"),
+        "--dv-conf",
+        str(ROOT / "tests/data/dv_tiny.yaml"),
+    ]
     run(["./run.sh", "--stop-stage", "6", *args], recipe, env=env)
     for x in ("train", "dev", "test"):
         dv = (recipe / "data" / x / "dv.ctm").read_text().split("\n")

@@ -31,6 +31,21 @@ from vsynth.utils.fileio import atomic_path, atomic_write, read_table  # noqa: E
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", help="AAM settings (conf/aam.yaml)")
+    parser.add_argument(
+        "--max-bad-share",
+        type=float,
+        default=0.25,
+        help="drop an utterance when more than this share of its frames is bad",
+    )
+    parser.add_argument(
+        "--bad-sigma",
+        type=float,
+        default=8.0,
+        help="a frame is bad when an AAM coefficient lies beyond this many standard deviations",
+    )
+    parser.add_argument(
+        "--bad-error", type=float, default=8.0, help="... or when its fit residual exceeds this RMS (grey levels)"
+    )
     parser.add_argument("model", help="aam.npz from stage 2")
     parser.add_argument("video_scp")
     parser.add_argument("work_dir", help="output dir of this job")
@@ -69,7 +84,7 @@ def main(argv=None) -> int:
     fitter = Fitter(model, config.max_iterations, config.tolerance)
     work = Path(args.work_dir)
     (work / "utt").mkdir(parents=True, exist_ok=True)
-    done, bad = [], []
+    done, bad, bridged = [], [], []
     for utt, video in tqdm(read_table(args.video_scp), desc="aam_track", mininterval=5):
         try:
             r = track_utterance(utt, video, model, fitter, config, work / "utt" / f"{utt}.npz")
@@ -77,6 +92,30 @@ def main(argv=None) -> int:
             print(f"aam_track: WARNING: skipping {utt}: {e}", file=sys.stderr)
             bad.append((utt, str(e)))
             continue
+        # Frames that fit badly (a coefficient far outside the model, or a large residual) are
+        # bridged by interpolating between the good frames around them; a clip where they are more
+        # than --max-bad-share (corrupt or interlaced video, a face out of view) would poison the
+        # statistics of every later stage, so it is named and dropped.
+        outlying = np.abs(r["features"] / np.sqrt(model.combined_eigenvalues)).max(1) > args.bad_sigma
+        bad_frames = outlying | (r["error"] > args.bad_error)
+        bad_share = float(np.mean(bad_frames))
+        if bad_share > args.max_bad_share:
+            reason = (
+                f"unreliable track of {video}: {100 * bad_share:.0f}% of its frames fit badly "
+                f"(residual > {args.bad_error} or a coefficient beyond {args.bad_sigma} sd)"
+            )
+            print(f"aam_track: WARNING: skipping {utt}: {reason}", file=sys.stderr)
+            bad.append((utt, reason))
+            continue
+        if bad_frames.any():
+            r = dict(r)
+            good = np.nonzero(~bad_frames)[0]
+            for key in ("features", "landmarks", "pose"):
+                flat = r[key].reshape(len(bad_frames), -1).astype(np.float64)
+                for j in range(flat.shape[1]):
+                    flat[bad_frames, j] = np.interp(np.nonzero(bad_frames)[0], good, flat[good, j])
+                r[key] = flat.reshape(r[key].shape).astype(np.float32)
+            bridged.append(f"{utt} {int(bad_frames.sum())}\n")
         done.append((utt, r))
     streams = {"feats": [], "landmarks": [], "pose": []}
     lines_frames, lines_reinit = [], []
@@ -103,6 +142,7 @@ def main(argv=None) -> int:
     for name, lines in (
         ("utt2num_frames", lines_frames),
         ("reinits", lines_reinit),
+        ("bridged", bridged),
         ("bad", [f"{u} {r}\n" for u, r in bad]),
     ):
         with atomic_write(work / name) as f:

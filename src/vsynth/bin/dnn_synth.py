@@ -1,0 +1,64 @@
+"""Stage 9: synthesis of a dumped set with a trained system: forward pass, de-normalisation, MLPG
+with the per-dimension variances of the training outputs. Writes <out>/feats.{ark,scp} (static AAM
+trajectories at the archives' frame rate)."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from vsynth.bin.dnn_train import dense_positions, num_dvs_of, system_groups
+from vsynth.dnn.data import load_frames, load_stats
+from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.train import load_trained
+from vsynth.features.dump import _write_ark
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--features-dir", default="conf/features")
+    parser.add_argument("exp_dir", help="trained system (best.pt, input.json)")
+    parser.add_argument("dump_dir", help="dump/ with stats.npz")
+    parser.add_argument("set_name", help="e.g. test")
+    parser.add_argument("dv_model")
+    parser.add_argument("out_dir")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    exp = Path(args.exp_dir)
+    info = json.loads((exp / "input.json").read_text())
+    groups = system_groups(args.features_dir, info["features"])
+    num_dvs = num_dvs_of(args.dv_model)
+    stats = load_stats(Path(args.dump_dir) / "stats.npz")
+    data = load_frames(Path(args.dump_dir) / args.set_name, groups, num_dvs, stats)
+    if data.dim != info["input_dim"]:
+        print(
+            f"dnn_synth: ERROR: {exp} was trained on inputs of {info['input_dim']} dimensions, but "
+            f"{args.dump_dir}/{args.set_name} gives {data.dim} for system {info['features']}",
+            file=sys.stderr,
+        )
+        return 1
+    try:
+        model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs), data.targets.shape[1])
+    except ValueError as e:
+        print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
+        return 1
+    mean, std = stats["outputs_mean"], stats["outputs_std"]
+    items = []
+    with torch.no_grad():
+        for k, utt in enumerate(data.utts):
+            s, e = data.offsets[k], data.offsets[k + 1]
+            pred = model(torch.from_numpy(data.active[s:e]), torch.from_numpy(data.dense[s:e])).numpy()
+            items.append((utt, mlpg(pred * std + mean, std**2).astype(np.float32)))
+    _write_ark(Path(args.out_dir) / "feats", items)
+    print(f"dnn_synth: synthesised {len(items)} utterances of {args.set_name} with {exp}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

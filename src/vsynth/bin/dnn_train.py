@@ -1,0 +1,88 @@
+"""Stage 7: train one DNN system on the stage-6 archives (dump/{train,dev}).
+
+Writes <exp>/{config.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png}; --resume true
+continues from the last epoch checkpoint."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from vsynth.dnn.data import load_frames, load_stats
+from vsynth.dnn.train import load_dnn_config, train
+from vsynth.features.frames import Compact, active_indices
+from vsynth.utils.fileio import atomic_write
+
+
+def system_groups(features_dir: str, name: str) -> list[str]:
+    path = Path(features_dir) / f"{name}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such feature system")
+    return yaml.safe_load(path.read_text())["groups"]
+
+
+def dense_positions(groups: list[str], num_dvs: int) -> np.ndarray:
+    from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES
+
+    c = Compact(np.zeros((1, len(ID_COLUMNS)), np.int32), np.zeros((1, len(NUMERIC_NAMES)), np.float32))
+    return active_indices(c, groups, num_dvs)[2]
+
+
+def num_dvs_of(dv_model: str) -> int:
+    if dv_model == "none":
+        return 0
+    with np.load(dv_model) as z:
+        return len(z["centroids"])
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--config", required=True, help="conf/dnn/<system>.yaml")
+    parser.add_argument("--features-dir", default="conf/features")
+    parser.add_argument("--resume", default="false", choices=["true", "false"])
+    parser.add_argument("dump_dir", help="dump/ with train/, dev/ and stats.npz")
+    parser.add_argument("dv_model", help="exp/dv/dv_model.npz, or none")
+    parser.add_argument("exp_dir")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    config = load_dnn_config(args.config)
+    groups = system_groups(args.features_dir, config.features)
+    num_dvs = num_dvs_of(args.dv_model)
+    stats = load_stats(Path(args.dump_dir) / "stats.npz")
+    train_set = load_frames(Path(args.dump_dir) / "train", groups, num_dvs, stats)
+    dev_set = load_frames(Path(args.dump_dir) / "dev", groups, num_dvs, stats)
+    out = Path(args.exp_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(out / "config.yaml") as f:
+        yaml.safe_dump(vars(config), f, sort_keys=True)
+    with atomic_write(out / "input.json") as f:
+        json.dump(
+            {
+                "features": config.features,
+                "groups": groups,
+                "num_dvs": num_dvs,
+                "input_dim": train_set.dim,
+                "output_dim": int(train_set.targets.shape[1]),
+                "train_frames": len(train_set),
+                "dev_frames": len(dev_set),
+            },
+            f,
+            indent=2,
+        )
+    print(
+        f"dnn_train: system {config.features}: input dimension {train_set.dim}, {train_set.active.shape[1]} "
+        f"active one-hot positions per frame, {len(train_set)} train / {len(dev_set)} dev frames"
+    )
+    history = train(config, train_set, dev_set, dense_positions(groups, num_dvs), out, args.resume == "true")
+    print(f"dnn_train: {len(history['dev'])} epochs, best dev loss {min(history['dev']):.4f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

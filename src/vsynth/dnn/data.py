@@ -1,0 +1,71 @@
+"""Training data from the stage-6 archives: per-frame one-hot positions (for the sparse first layer),
+the dense part (acoustic classes and z-normalised numerics) and z-normalised outputs."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vsynth.features.frames import NUMERIC_NAMES, Compact, active_indices, dimension
+
+
+@dataclass
+class FrameSet:
+    utts: list[str]
+    offsets: np.ndarray  # (U + 1,) frame offsets of the utterances
+    active: np.ndarray  # (N, n_active) int64 positions of ones
+    dense: np.ndarray  # (N, n_dense) float32
+    targets: np.ndarray  # (N, n_out) float32, z-normalised
+    dim: int  # dense input dimension of the system
+
+    def __len__(self) -> int:
+        return len(self.active)
+
+
+def load_stats(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def load_frames(
+    dump_dir: str | os.PathLike,
+    groups: list[str],
+    num_dvs: int,
+    stats: dict[str, np.ndarray],
+    utts: list[str] | None = None,
+) -> FrameSet:
+    import kaldiio
+
+    d = Path(dump_dir)
+    ids = kaldiio.load_scp(str(d / "ids.scp"))
+    nums = kaldiio.load_scp(str(d / "numerics.scp"))
+    outs = kaldiio.load_scp(str(d / "outputs.scp"))
+    utts = sorted(ids.keys()) if utts is None else utts
+    num_mean, num_std = stats["numerics_mean"], stats["numerics_std"]
+    if len(num_mean) != len(NUMERIC_NAMES):
+        raise ValueError(f"{d}: statistics of {len(num_mean)} numerics, the features have {len(NUMERIC_NAMES)}")
+    out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
+    actives, denses, targets, offsets = [], [], [], [0]
+    for utt in utts:
+        c = Compact(np.asarray(ids[utt]).astype(np.int32), (np.asarray(nums[utt]) - num_mean) / num_std)
+        act, dense, _ = active_indices(c, groups, num_dvs)
+        y = np.asarray(outs[utt])
+        if len(y) != len(act):
+            raise ValueError(f"{d}: utterance {utt}: {len(act)} input frames but {len(y)} output frames")
+        if y.shape[1] != len(out_mean):
+            raise ValueError(f"{d}: utterance {utt}: outputs of {y.shape[1]} dimensions, statistics of {len(out_mean)}")
+        actives.append(act)
+        denses.append(dense)
+        targets.append(((y - out_mean) / out_std).astype(np.float32))
+        offsets.append(offsets[-1] + len(y))
+    return FrameSet(
+        utts,
+        np.array(offsets),
+        np.vstack(actives),
+        np.vstack(denses).astype(np.float32),
+        np.vstack(targets),
+        dimension(groups, num_dvs),
+    )

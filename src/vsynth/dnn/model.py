@@ -1,0 +1,57 @@
+"""The feed-forward DNN of the seed (section 5): tanh hidden layers, dropout, a linear output.
+
+The first layer is an exact sparse gather-and-sum: the one-hot part of the input is given as the
+positions of its ones, and nn.EmbeddingBag(mode="sum") adds the matching weight rows, which is
+exactly a linear layer over the one-hot vector; the dense part (acoustic classes and numerics)
+goes through an ordinary linear layer. :meth:`DNN.dense_first_layer` gives the same network as one
+nn.Linear over the full dense vector (for tests and the benchmark).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+
+class DNN(nn.Module):
+    def __init__(
+        self,
+        dim: int,
+        dense_positions: np.ndarray,
+        out_dim: int,
+        hidden_layers: int = 3,
+        hidden_units: int = 512,
+        dropout: float = 0.5,
+    ):
+        super().__init__()
+        self.dim = dim
+        self.register_buffer("dense_positions", torch.as_tensor(np.asarray(dense_positions), dtype=torch.long))
+        self.sparse = nn.EmbeddingBag(dim, hidden_units, mode="sum")
+        self.dense = nn.Linear(len(dense_positions), hidden_units)
+        layers: list[nn.Module] = [nn.Tanh(), nn.Dropout(dropout)]
+        for _ in range(hidden_layers - 1):
+            layers += [nn.Linear(hidden_units, hidden_units), nn.Tanh(), nn.Dropout(dropout)]
+        layers.append(nn.Linear(hidden_units, out_dim))
+        self.body = nn.Sequential(*layers)
+        with torch.no_grad():  # the same initial scale as a dense nn.Linear over all inputs
+            bound = 1.0 / np.sqrt(dim)
+            self.sparse.weight.uniform_(-bound, bound)
+            self.dense.weight.uniform_(-bound, bound)
+            self.dense.bias.uniform_(-bound, bound)
+
+    def first_layer(self, active: torch.Tensor, dense: torch.Tensor) -> torch.Tensor:
+        return self.sparse(active) + self.dense(dense)
+
+    def forward(self, active: torch.Tensor, dense: torch.Tensor) -> torch.Tensor:
+        return self.body(self.first_layer(active, dense))
+
+    def dense_first_layer(self) -> nn.Linear:
+        """The first layer as one nn.Linear over the dense input vector."""
+        lin = nn.Linear(self.dim, self.sparse.weight.shape[1])
+        with torch.no_grad():
+            w = self.sparse.weight.detach().clone().T  # (H, dim)
+            w[:, self.dense_positions] = self.dense.weight  # those rows of the bag are never gathered
+            lin.weight.copy_(w)
+            lin.bias.copy_(self.dense.bias)
+        return lin

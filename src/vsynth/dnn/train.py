@@ -1,0 +1,179 @@
+"""Stage 7: training (mini-batch SGD with momentum, dropout, early stopping on dev), checkpoints
+per epoch plus the best, resuming, a training curve and a log."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from vsynth.dnn.data import FrameSet
+from vsynth.dnn.model import DNN
+
+
+@dataclass
+class DnnConfig:
+    features: str = "PHDV"  # a system of conf/features/<name>.yaml
+    hidden_layers: int = 3
+    hidden_units: int = 512
+    dropout: float = 0.5
+    learning_rate: float = 0.1
+    momentum: float = 0.9
+    batch_size: int = 100
+    max_epochs: int = 100
+    patience: int = 5  # epochs without a better dev loss before stopping
+    min_delta: float = 1e-4  # what counts as better
+    seed: int = 0
+    threads: int = 1
+
+
+def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
+    with open(path, encoding="utf-8") as f:
+        values = yaml.safe_load(f) or {}
+    unknown = sorted(set(values) - {f.name for f in fields(DnnConfig)})
+    if unknown:
+        raise ValueError(f"{path}: unknown setting(s) {', '.join(unknown)}")
+    return DnnConfig(**values)
+
+
+def build_model(config: DnnConfig, data: FrameSet, dense_positions: np.ndarray) -> DNN:
+    torch.manual_seed(config.seed)
+    return DNN(
+        data.dim, dense_positions, data.targets.shape[1], config.hidden_layers, config.hidden_units, config.dropout
+    )
+
+
+def evaluate(model: DNN, data: FrameSet, batch: int = 4096) -> float:
+    model.eval()
+    total = 0.0
+    with torch.no_grad():
+        for i in range(0, len(data), batch):
+            a = torch.from_numpy(data.active[i : i + batch])
+            d = torch.from_numpy(data.dense[i : i + batch])
+            y = torch.from_numpy(data.targets[i : i + batch])
+            total += float(((model(a, d) - y) ** 2).sum())
+    return total / (len(data) * data.targets.shape[1])
+
+
+def train(
+    config: DnnConfig,
+    train_set: FrameSet,
+    dev_set: FrameSet,
+    dense_positions: np.ndarray,
+    out_dir,
+    resume: bool = False,
+    log=print,
+) -> dict:
+    """Train, writing <out>/epoch-N.pt, best.pt, history.json and curve.png; returns the history."""
+    torch.set_num_threads(config.threads)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model = build_model(config, train_set, dense_positions)
+    opt = torch.optim.SGD(model.parameters(), lr=config.learning_rate, momentum=config.momentum)
+    history = {"train": [], "dev": [], "seconds": []}
+    start_epoch, best, since_best = 1, float("inf"), 0
+    checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
+    if resume and checkpoints:
+        state = torch.load(checkpoints[-1], weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        history, best, since_best = state["history"], state["best"], state["since_best"]
+        start_epoch = state["epoch"] + 1
+        log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
+    rng = np.random.default_rng(config.seed)
+    for _ in range(1, start_epoch):
+        rng.permutation(len(train_set))  # the same shuffles as an uninterrupted run
+    for epoch in range(start_epoch, config.max_epochs + 1):
+        if since_best >= config.patience:
+            break
+        t0 = time.time()
+        model.train()
+        torch.manual_seed(config.seed * 1000003 + epoch)  # dropout masks: deterministic per epoch
+        order = rng.permutation(len(train_set))
+        total = 0.0
+        for i in range(0, len(order), config.batch_size):
+            idx = order[i : i + config.batch_size]
+            a = torch.from_numpy(train_set.active[idx])
+            d = torch.from_numpy(train_set.dense[idx])
+            y = torch.from_numpy(train_set.targets[idx])
+            loss = ((model(a, d) - y) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+        dev_loss = evaluate(model, dev_set)
+        history["train"].append(total / len(order))
+        history["dev"].append(dev_loss)
+        history["seconds"].append(time.time() - t0)
+        improved = dev_loss < best - config.min_delta
+        if improved:
+            best, since_best = dev_loss, 0
+        else:
+            since_best += 1
+        state = {
+            "model": model.state_dict(),
+            "optimizer": opt.state_dict(),
+            "epoch": epoch,
+            "history": history,
+            "best": best,
+            "since_best": since_best,
+            "config": asdict(config),
+        }
+        _save(state, out / f"epoch-{epoch}.pt")
+        if improved:
+            _save(state, out / "best.pt")
+        log(
+            f"epoch {epoch}: train {history['train'][-1]:.4f} dev {dev_loss:.4f} "
+            f"({history['seconds'][-1]:.1f} s, {len(order) / history['seconds'][-1]:.0f} frames/s)"
+            + (" *" if improved else "")
+        )
+    with open(out / "history.json", "w", encoding="utf-8") as f:
+        json.dump(history, f, indent=1)
+    plot_curve(history, out / "curve.png")
+    return history
+
+
+def _save(state: dict, path: Path) -> None:
+    from vsynth.utils.fileio import atomic_path
+
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
+
+
+def plot_curve(history: dict, png) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    epochs = np.arange(1, len(history["train"]) + 1)
+    ax.plot(epochs, history["train"], label="train")
+    ax.plot(epochs, history["dev"], label="dev")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("MSE (z-normalised outputs)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+
+
+def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> tuple[DNN, DnnConfig]:
+    state = torch.load(path, weights_only=False)
+    config = DnnConfig(**state["config"])
+    model = DNN(data_dim, dense_positions, out_dim, config.hidden_layers, config.hidden_units, config.dropout)
+    try:
+        model.load_state_dict(state["model"])
+    except RuntimeError as e:
+        raise ValueError(
+            f"{path}: the model does not fit inputs of {data_dim} and outputs of {out_dim} "
+            f"dimensions ({str(e).splitlines()[0]})"
+        ) from None
+    model.eval()
+    return model, config

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Stage 9: synthesis of a dumped set with a trained system (forward pass + MLPG):
+# <exp>/synth/<set>/feats.scp, static AAM trajectories at 100 fps.
+set -euo pipefail
+
+features_dir=conf/features
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -ne 4 ]; then
+  echo "Usage: $0 [options] <dnn-exp-dir> <dump-dir> <set> <dv-exp-dir>"
+  echo "e.g.: $0 exp/dnn_PHDV dump test exp/dv"
+  exit 1
+fi
+dir=$1
+dump=$2
+set_name=$3
+dv=$4/dv_model.npz
+for f in "$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+dv_model=none
+[ -f "$dv" ] && dv_model=$dv
+out=$dir/synth/$set_name
+if [ -f "$out/.done" ] && [ -z "$(find "$dir/best.pt" "$dump/$set_name/ids.scp" -newer "$out/.done" -print -quit)" ]; then
+  echo "$0: $out is up to date; nothing to do"
+  exit 0
+fi
+mkdir -p "$out/log"
+python3 -m vsynth.bin.dnn_synth --features-dir "$features_dir" "$dir" "$dump" "$set_name" "$dv_model" "$out" \
+  2>&1 | tee "$out/log/synth.log"
+touch "$out/.done"

@@ -1,0 +1,146 @@
+"""Stages 7-10: the sparse first layer, training, resuming, MLPG, scoring."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from conftest import ROOT, run
+
+from vsynth.dnn.data import FrameSet
+from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.model import DNN
+from vsynth.dnn.score import system_scores, utterance_scores
+from vsynth.dnn.train import DnnConfig, evaluate, load_trained, train
+from vsynth.features.frames import Compact, active_indices, dimension, expand
+from vsynth.features.outputs import with_deltas
+
+GROUPS = ["ph_window", "ph_context", "ph_acoustic", "ph_position", "ph_span", "dv_window", "syl_ph", "word"]
+NUM_DVS = 5
+
+
+def _random_compact(n, rng):
+    ids = np.zeros((n, 12), np.int32)
+    ph = np.repeat(rng.integers(0, 41, n // 5 + 1), 5)[:n]
+    dv = np.repeat(rng.integers(1, NUM_DVS + 1, n // 7 + 1), 7)[:n]
+    ids[:, 0], ids[:, 6] = ph, dv
+    ids[:, 1:6] = rng.integers(0, 41, (n, 5))
+    ids[:, 7:12] = rng.integers(0, NUM_DVS + 1, (n, 5))
+    return Compact(ids, rng.normal(size=(n, 28)).astype(np.float32))
+
+
+def test_sparse_first_layer_equals_dense_one_hot_layer():
+    rng = np.random.default_rng(0)
+    c = _random_compact(60, rng)
+    act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
+    x = expand(c, GROUPS, NUM_DVS)
+    torch.manual_seed(0)
+    model = DNN(dimension(GROUPS, NUM_DVS), pos, 9, hidden_layers=2, hidden_units=32, dropout=0.0).eval()
+    lin = model.dense_first_layer()
+    with torch.no_grad():
+        sparse_out = model.first_layer(torch.from_numpy(act), torch.from_numpy(dense))
+        dense_out = lin(torch.from_numpy(x))
+        assert torch.allclose(sparse_out, dense_out, atol=1e-5)
+        full = model.body(dense_out)
+        assert torch.allclose(model(torch.from_numpy(act), torch.from_numpy(dense)), full, atol=1e-5)
+
+
+def _frame_set(n, rng, w):
+    c = _random_compact(n, rng)
+    act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
+    x = expand(c, GROUPS, NUM_DVS)
+    y = np.tanh(x @ w).astype(np.float32)  # a learnable mapping
+    return FrameSet(["u"], np.array([0, n]), act, dense, y, x.shape[1]), pos
+
+
+def test_tiny_training_lowers_dev_loss_and_resumes(tmp_path):
+    rng = np.random.default_rng(1)
+    w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS), 4))
+    tr, pos = _frame_set(600, rng, w)
+    dev, _ = _frame_set(200, rng, w)
+    config = DnnConfig(
+        features="x",
+        hidden_layers=2,
+        hidden_units=16,
+        dropout=0.0,
+        learning_rate=0.05,
+        batch_size=32,
+        max_epochs=4,
+        patience=10,
+    )
+    torch.manual_seed(config.seed)
+    untrained = DNN(tr.dim, pos, 4, 2, 16, 0.0)
+    start = evaluate(untrained, dev)
+    history = train(config, tr, dev, pos, tmp_path / "full", log=lambda *_: None)
+    assert history["dev"][-1] < 0.7 * start
+    assert (tmp_path / "full" / "curve.png").is_file() and (tmp_path / "full" / "best.pt").is_file()
+    # "Killed" after two epochs, then resumed: the same history and weights as the full run.
+    two = DnnConfig(**{**config.__dict__, "max_epochs": 2})
+    train(two, tr, dev, pos, tmp_path / "resumed", log=lambda *_: None)
+    messages = []
+    resumed = train(config, tr, dev, pos, tmp_path / "resumed", resume=True, log=messages.append)
+    assert any("resuming from" in m and "epoch 2" in m for m in messages)
+    assert np.allclose(resumed["dev"], history["dev"], atol=1e-7)
+    a = torch.load(tmp_path / "full" / "epoch-4.pt", weights_only=False)["model"]
+    b = torch.load(tmp_path / "resumed" / "epoch-4.pt", weights_only=False)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="does not fit inputs of 99"):
+        load_trained(tmp_path / "full" / "best.pt", 99, pos, 4)
+
+
+def test_mlpg_recovers_the_static_path():
+    t = np.arange(120) / 100
+    static = np.stack([np.sin(2 * np.pi * 1.5 * t), 0.3 * np.cos(2 * np.pi * 0.8 * t) + t], 1)
+    means = with_deltas(static)
+    out = mlpg(means, np.ones(6))
+    assert np.abs(out - static).max() < 1e-6
+    # With noisy statics but exact deltas, MLPG follows the deltas: the result is smoother.
+    noisy = means.copy()
+    noisy[:, :2] += np.random.default_rng(0).normal(0, 0.2, (120, 2))
+    smooth = mlpg(noisy, np.array([1.0, 1.0, 0.01, 0.01, 0.01, 0.01]))
+    assert np.abs(smooth - static).mean() < 0.5 * np.abs(noisy[:, :2] - static).mean()
+
+
+def test_scores_match_hand_computed_values():
+    ref = np.zeros((4, 6))
+    ref[:, 0] = [1, 2, 3, 4]
+    ref[:, 1] = [1, 0, 1, 0]
+    syn = ref.copy()
+    syn[:, 0] = [2, 4, 6, 8]  # perfectly correlated, RMSE sqrt(mean([1,4,9,16])) = sqrt(7.5)
+    syn[:, 1] = [0, 1, 0, 1]  # anti-correlated, RMSE 1
+    s = utterance_scores(ref, syn, num_coefficients=2)
+    assert s["correlation"] == pytest.approx(0.0)
+    assert s["rmse"] == pytest.approx((np.sqrt(7.5) + 1) / 2)
+    assert s["gv_ratio"] == pytest.approx((4.0 + 1.0) / 2)
+    total = system_scores({"a": ref, "b": ref}, {"a": syn, "b": ref}, num_coefficients=2)
+    assert total["rmse"]["mean"] == pytest.approx((np.sqrt(7.5) + 1) / 4)
+    assert total["correlation"]["mean"] == pytest.approx(0.5) and total["correlation"]["std"] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="no synthesis for 1 reference utterance"):
+        system_scores({"a": ref, "c": ref}, {"a": syn})
+
+
+def test_score_tool_writes_results(tmp_path):
+    import kaldiio
+
+    rng = np.random.default_rng(0)
+    ref = {f"u{i}": rng.normal(size=(50, 6)).astype(np.float32) for i in range(3)}
+    with kaldiio.WriteHelper(f"ark,scp:{tmp_path}/ref.ark,{tmp_path}/ref.scp") as w:
+        for k, v in ref.items():
+            w(k, v)
+    with kaldiio.WriteHelper(f"ark,scp:{tmp_path}/syn.ark,{tmp_path}/syn.scp") as w:
+        for k, v in ref.items():
+            w(k, v + rng.normal(0, 0.1, v.shape).astype(np.float32))
+    run(
+        [
+            str(ROOT / ".venv/bin/python"),
+            "-m",
+            "vsynth.bin.dnn_score",
+            f"{tmp_path}/ref.scp",
+            str(tmp_path / "out"),
+            f"D={tmp_path}/syn.scp",
+        ],
+        tmp_path,
+    )
+    d = json.loads((tmp_path / "out" / "D.json").read_text())
+    assert d["correlation"]["mean"] > 0.98 and d["utterances"] == 3
+    assert "| D | 0.9" in (tmp_path / "out" / "RESULTS.md").read_text()
