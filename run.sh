@@ -60,7 +60,6 @@ if [ $# -ne 0 ]; then
   printf '%s\n' "$help_message" >&2
   exit 1
 fi
-last_implemented_stage=11
 
 utils/setup_env.sh
 . ./path.sh
@@ -200,7 +199,4 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
   python3 -m vsynth.bin.contact_sheet exp/results/video exp/results/contact_sheet.png
 fi
 
-if [ "$stop_stage" -gt "$last_implemented_stage" ]; then
-  log "stages after $last_implemented_stage are not implemented yet; stopped after stage $last_implemented_stage"
-fi
 log "Successfully finished. [elapsed=${SECONDS}s]"

@@ -152,6 +152,19 @@ def test_synth_recipe_dv_label_feature_stages(recipe):
     assert dims["DV"]["dimension"] == 33 * 7 + 7 * 5 + 6 + 4 + 9
     again = run(["./run.sh", "--stage", "4", "--stop-stage", "6", *args], recipe, env=env)
     assert again.stdout.count("nothing to do") == 1 + 3 + 3
+    # Stages 7-11 with tiny networks: training, synthesis, scores, figure, videos.
+    dnn = ["--dnn-conf-dir", str(ROOT / "tests/data/dnn_tiny"), "--dnn-systems", "PH DV PHDV"]
+    proc = run(["./run.sh", "--stage", "7", "--stop-stage", "11", *args, *dnn], recipe, env=env)
+    assert "HSMM baseline is not implemented yet" in proc.stdout
+    for system in ("PH", "DV", "PHDV"):
+        scores = json.loads((recipe / "exp/results" / f"{system}.json").read_text())
+        assert -1 <= scores["correlation"]["mean"] <= 1 and scores["rmse"]["mean"] > 0
+        assert (recipe / f"exp/dnn_{system}/curve.png").is_file()
+    assert "| PHDV |" in (recipe / "RESULTS.md").read_text()
+    assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
+    videos = sorted((recipe / "exp/results/video").glob("*.mp4"))
+    assert len(videos) == len(read_table(recipe / "data/test/utt2spk"))
+    assert (recipe / "exp/results/contact_sheet.png").is_file()
 
 
 def test_python_lint():

@@ -70,6 +70,23 @@ def main() -> None:
     act_t, dense_t, x_t = torch.from_numpy(act), torch.from_numpy(dense), torch.from_numpy(x)
     fps_sparse = run(lambda s: sparse_model(act_t[s], dense_t[s]), sparse_model.parameters())
     fps_dense = run(lambda s: dense_model(x_t[s]), dense_model.parameters())
+    # The first layer alone: forward and backward (gradients of its weights), no optimiser step.
+    def layer_only(forward, params):
+        t0 = time.perf_counter()
+        for i in range(steps):
+            s = slice(i * batch, (i + 1) * batch)
+            for p in params:
+                p.grad = None
+            forward(s).sum().backward()
+        return n / (time.perf_counter() - t0)
+
+    bag_sparse = torch.nn.EmbeddingBag(dim, hidden, mode="sum", sparse=True)
+    lin_dense = torch.nn.Linear(len(pos), hidden)
+    fps_layer_sparse = layer_only(
+        lambda s: bag_sparse(act_t[s]) + lin_dense(dense_t[s]),
+        list(bag_sparse.parameters()) + list(lin_dense.parameters()),
+    )
+    fps_layer_dense = layer_only(lambda s: dense_first(x_t[s]), list(dense_first.parameters()))
     print(
         f"PH+DV input: {dim} dimensions, {act.shape[1]} active one-hot positions + {dense.shape[1]} dense values "
         f"per frame; 3 x {hidden} tanh, batch {batch}, one thread"
@@ -78,7 +95,10 @@ def main() -> None:
     print("|---|---|")
     print(f"| sparse (EmbeddingBag gather-and-sum) | {fps_sparse:.0f} |")
     print(f"| dense one-hot nn.Linear | {fps_dense:.0f} |")
-    print(f"| speed-up | {fps_sparse / fps_dense:.1f}x |")
+    print(f"| speed-up, whole network with SGD + momentum | {fps_sparse / fps_dense:.1f}x |")
+    print(f"| first layer alone, forward + backward: sparse gradients | {fps_layer_sparse:.0f} |")
+    print(f"| first layer alone, forward + backward: dense nn.Linear | {fps_layer_dense:.0f} |")
+    print(f"| speed-up, first layer alone | {fps_layer_sparse / fps_layer_dense:.1f}x |")
 
 
 if __name__ == "__main__":

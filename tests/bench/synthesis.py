@@ -1,0 +1,80 @@
+"""Benchmark (not a test): synthesis speed. The real-time factor from aligned labels (phone, word and
+DV CTMs) to the smooth AAM trajectory (linguistic structure, compact features, sparse inputs, DNN
+forward pass, MLPG), and rendering frames/s of the AAM renderer, on one thread.
+  python tests/bench/synthesis.py exp/dnn_PHDV data/test dump/stats.npz exp/dv/dv_model.npz exp/aam/model/aam.npz
+"""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import kaldiio
+import numpy as np
+import torch
+
+from vsynth.aam.model import AAM
+from vsynth.aam.render import Renderer
+from vsynth.aam.track import downsample
+from vsynth.bin.dnn_train import dense_positions, system_groups
+from vsynth.data.ctm import read_ctm
+from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.train import load_trained
+from vsynth.dv.learn import dv_symbol
+from vsynth.features.frames import Compact, active_indices, compact_features
+from vsynth.labels.context import StressLexicon, build_structure
+from vsynth.media import read_video
+from vsynth.utils.fileio import read_dict
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    exp, data = Path(sys.argv[1]), Path(sys.argv[2])
+    stats = dict(np.load(sys.argv[3]))
+    num_dvs = len(np.load(sys.argv[4])["centroids"])
+    aam = AAM.load(sys.argv[5])
+    info = json.loads((exp / "input.json").read_text())
+    groups = system_groups("conf/features", info["features"])
+    pos = dense_positions(groups, num_dvs)
+    model, _ = load_trained(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
+    phones, dvs = read_ctm(data / "phones.ctm"), read_ctm(data / "dv.ctm")
+    words = read_ctm(Path("exp/align") / data.name / "words.ctm")
+    text = read_dict(data / "text")
+    dv_index = {dv_symbol(k): k for k in range(num_dvs)}
+    lexicon = StressLexicon()
+    utts = sorted(set(phones) & set(dvs) & set(text))
+    seconds = 0.0
+    t0 = time.perf_counter()
+    outputs = {}
+    for utt in utts:
+        frames = int(round(phones[utt][-1].end * 100))
+        seconds += frames / 100
+        st = build_structure(utt, phones[utt], words[utt], text[utt].split(), lexicon)
+        c = compact_features(st, dvs[utt], frames, dv_index)
+        c = Compact(c.ids, (c.numerics - stats["numerics_mean"]) / stats["numerics_std"])
+        act, dense, _ = active_indices(c, groups, num_dvs)
+        with torch.no_grad():
+            pred = model(torch.from_numpy(act), torch.from_numpy(dense)).numpy()
+        outputs[utt] = mlpg(pred * stats["outputs_std"] + stats["outputs_mean"], stats["outputs_std"] ** 2)
+    compute = time.perf_counter() - t0
+    print(f"{len(utts)} utterances, {seconds:.1f} s of speech, system {info['features']} ({info['input_dim']} inputs)")
+    print(f"labels -> AAM trajectory: {compute:.2f} s, real-time factor {compute / seconds:.4f} "
+          f"({seconds / compute:.0f}x faster than real time)")
+    renderer = Renderer(aam)
+    poses = kaldiio.load_scp("exp/aam/track/test/pose.scp")
+    videos = read_dict(data / "video.scp")
+    n, t_render = 0, 0.0
+    for utt in utts[:5]:
+        frames = read_video(videos[utt])
+        c = downsample(outputs[utt], 100.0, 25.0, len(frames))
+        pose = downsample(np.asarray(poses[utt]), 100.0, 25.0, len(frames))
+        t0 = time.perf_counter()
+        for k, f in enumerate(frames):
+            renderer.paint(c[k], pose[k], f)
+        t_render += time.perf_counter() - t0
+        n += len(frames)
+    print(f"rendering: {n} frames in {t_render:.2f} s = {n / t_render:.0f} frames/s")
+
+
+if __name__ == "__main__":
+    main()
