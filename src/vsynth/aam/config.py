@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, fields
-
-import yaml
+from dataclasses import asdict, dataclass
 
 
 class AamConfigError(ValueError):
@@ -45,13 +43,8 @@ class AamConfig:
 
 
 def load_aam_config(path: str | os.PathLike | None) -> AamConfig:
-    values = {}
-    if path:
-        with open(path, encoding="utf-8") as f:
-            values = yaml.safe_load(f) or {}
-        unknown = sorted(set(values) - {f.name for f in fields(AamConfig)})
-        if unknown:
-            raise AamConfigError(f"{path}: unknown setting(s) {', '.join(unknown)}")
-    config = AamConfig(**values)
+    from vsynth.utils.config import load_dataclass
+
+    config = load_dataclass(AamConfig, path, AamConfigError)
     config.validate()
     return config

@@ -26,6 +26,7 @@ from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.track import track_frames, upsample  # noqa: E402
 from vsynth.media import MediaError, read_video, video_frame_rate  # noqa: E402
 from vsynth.utils.fileio import atomic_path, atomic_write, read_table  # noqa: E402
+from vsynth.utils.kaldi_io import write_ark  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -75,7 +76,6 @@ def track_utterance(utt: str, video: str, model: AAM, fitter: Fitter, config, ca
 
 def main(argv=None) -> int:
     import cv2
-    import kaldiio
 
     cv2.setNumThreads(1)
     args = get_parser().parse_args(argv)
@@ -131,14 +131,7 @@ def main(argv=None) -> int:
         lines_frames.append(f"{utt} {len(feats)}\n")
         lines_reinit.append(f"{utt} {int(r['reinits'])}\n")
     for name, items in streams.items():
-        ark, scp = work / f"{name}.ark", work / f"{name}.scp"
-        with atomic_path(ark) as tmp_ark, atomic_path(scp) as tmp_scp:
-            with kaldiio.WriteHelper(f"ark,scp:{tmp_ark},{tmp_scp}") as writer:
-                for utt, mat in items:
-                    writer(utt, mat)
-            # kaldiio writes the temporary ark's name into the scp; point it at the final one.
-            text = tmp_scp.read_text().replace(str(tmp_ark), str(ark.resolve()))
-            tmp_scp.write_text(text)
+        write_ark(work / name, items)
     for name, lines in (
         ("utt2num_frames", lines_frames),
         ("reinits", lines_reinit),

@@ -14,7 +14,7 @@ from vsynth.bin.dnn_train import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.mlpg import mlpg
 from vsynth.dnn.train import load_trained
-from vsynth.features.dump import _write_ark
+from vsynth.utils.kaldi_io import write_ark
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
             s, e = data.offsets[k], data.offsets[k + 1]
             pred = model(torch.from_numpy(data.active[s:e]), torch.from_numpy(data.dense[s:e])).numpy()
             items.append((utt, mlpg(pred * std + mean, std**2).astype(np.float32)))
-    _write_ark(Path(args.out_dir) / "feats", items)
+    write_ark(Path(args.out_dir) / "feats", items)
     print(f"dnn_synth: synthesised {len(items)} utterances of {args.set_name} with {exp}")
     return 0
 

@@ -6,12 +6,11 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.model import DNN
@@ -34,12 +33,9 @@ class DnnConfig:
 
 
 def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
-    with open(path, encoding="utf-8") as f:
-        values = yaml.safe_load(f) or {}
-    unknown = sorted(set(values) - {f.name for f in fields(DnnConfig)})
-    if unknown:
-        raise ValueError(f"{path}: unknown setting(s) {', '.join(unknown)}")
-    return DnnConfig(**values)
+    from vsynth.utils.config import load_dataclass
+
+    return load_dataclass(DnnConfig, path)
 
 
 def build_model(config: DnnConfig, data: FrameSet, dense_positions: np.ndarray) -> DNN:

@@ -11,11 +11,10 @@ from __future__ import annotations
 import json
 import os
 from collections import Counter
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from vsynth.data.ctm import Segment
 from vsynth.dv.cluster import DvModel, learn
@@ -38,14 +37,9 @@ class DvConfig:
 
 
 def load_dv_config(path: str | os.PathLike | None) -> DvConfig:
-    values = {}
-    if path:
-        with open(path, encoding="utf-8") as f:
-            values = yaml.safe_load(f) or {}
-        unknown = sorted(set(values) - {f.name for f in fields(DvConfig)})
-        if unknown:
-            raise ValueError(f"{path}: unknown setting(s) {', '.join(unknown)}")
-    config = DvConfig(**values)
+    from vsynth.utils.config import load_dataclass
+
+    config = load_dataclass(DvConfig, path)
     if config.num_classes < 2 or config.min_length < 1 or config.length < 2:
         raise ValueError("num_classes must be >= 2, min_length >= 1 and length >= 2")
     return config

@@ -18,6 +18,7 @@ from vsynth.features.frames import compact_features
 from vsynth.features.outputs import RunningStats, with_deltas
 from vsynth.labels.context import LabelError, StressLexicon, build_structure
 from vsynth.utils.fileio import atomic_path, read_dict
+from vsynth.utils.kaldi_io import write_ark
 
 
 class StreamLengthError(ValueError):
@@ -33,17 +34,6 @@ def check_lengths(utt: str, label_frames: int, feat_frames: int, tolerance: int)
             f"{feat_frames} (tolerance {tolerance})"
         )
     return diff
-
-
-def _write_ark(path_stem: Path, items) -> None:
-    import kaldiio
-
-    ark, scp = path_stem.with_suffix(".ark"), path_stem.with_suffix(".scp")
-    with atomic_path(ark) as tmp_ark, atomic_path(scp) as tmp_scp:
-        with kaldiio.WriteHelper(f"ark,scp:{tmp_ark},{tmp_scp}") as writer:
-            for utt, mat in items:
-                writer(utt, mat)
-        tmp_scp.write_text(tmp_scp.read_text().replace(str(tmp_ark), str(ark.resolve())))
 
 
 def dump_set(
@@ -89,9 +79,9 @@ def dump_set(
         ids.append((utt, c.ids.astype(np.float32)))
         nums.append((utt, c.numerics))
         outs.append((utt, with_deltas(y)))
-    _write_ark(out / "ids", ids)
-    _write_ark(out / "numerics", nums)
-    _write_ark(out / "outputs", outs)
+    write_ark(out / "ids", ids)
+    write_ark(out / "numerics", nums)
+    write_ark(out / "outputs", outs)
     for name, lines in (("bad", bad), ("length_adjusted", trims)):
         (out / name).write_text("".join(lines))
     (out / "utt2num_frames").write_text("".join(f"{u} {len(m)}\n" for u, m in outs))

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import os
 import random
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
@@ -85,18 +85,9 @@ class SynthConfig:
 
 def load_config(path: str | os.PathLike | None = None, **overrides) -> SynthConfig:
     """Read a YAML config (unknown keys are errors), apply overrides that are not None, validate."""
-    values = {}
-    if path is not None:
-        with open(path, encoding="utf-8") as f:
-            values = yaml.safe_load(f) or {}
-        if not isinstance(values, dict):
-            raise SynthConfigError(f"{path}: expected a mapping of settings")
-        known = {f.name for f in fields(SynthConfig)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise SynthConfigError(f"{path}: unknown setting(s) {', '.join(unknown)}")
-    values.update({k: v for k, v in overrides.items() if v is not None})
-    config = SynthConfig(**values)
+    from vsynth.utils.config import load_dataclass
+
+    config = load_dataclass(SynthConfig, path, SynthConfigError, **overrides)
     config.validate()
     return config
 
