@@ -70,6 +70,7 @@ def main() -> None:
     act_t, dense_t, x_t = torch.from_numpy(act), torch.from_numpy(dense), torch.from_numpy(x)
     fps_sparse = run(lambda s: sparse_model(act_t[s], dense_t[s]), sparse_model.parameters())
     fps_dense = run(lambda s: dense_model(x_t[s]), dense_model.parameters())
+
     # The first layer alone: forward and backward (gradients of its weights), no optimiser step.
     def layer_only(forward, params):
         t0 = time.perf_counter()

@@ -16,9 +16,9 @@ import torch
 from vsynth.aam.model import AAM
 from vsynth.aam.render import Renderer
 from vsynth.aam.track import downsample
-from vsynth.bin.dnn_train import dense_positions, system_groups
 from vsynth.data.ctm import read_ctm
 from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.systems import dense_positions, system_groups
 from vsynth.dnn.train import load_trained
 from vsynth.dv.learn import dv_symbol
 from vsynth.features.frames import Compact, active_indices, compact_features
@@ -58,8 +58,10 @@ def main() -> None:
         outputs[utt] = mlpg(pred * stats["outputs_std"] + stats["outputs_mean"], stats["outputs_std"] ** 2)
     compute = time.perf_counter() - t0
     print(f"{len(utts)} utterances, {seconds:.1f} s of speech, system {info['features']} ({info['input_dim']} inputs)")
-    print(f"labels -> AAM trajectory: {compute:.2f} s, real-time factor {compute / seconds:.4f} "
-          f"({seconds / compute:.0f}x faster than real time)")
+    print(
+        f"labels -> AAM trajectory: {compute:.2f} s, real-time factor {compute / seconds:.4f} "
+        f"({seconds / compute:.0f}x faster than real time)"
+    )
     renderer = Renderer(aam)
     poses = kaldiio.load_scp("exp/aam/track/test/pose.scp")
     videos = read_dict(data / "video.scp")

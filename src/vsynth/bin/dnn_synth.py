@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vsynth.bin.dnn_train import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_trained
 from vsynth.utils.kaldi_io import write_ark
 

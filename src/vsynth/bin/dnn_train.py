@@ -8,34 +8,12 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from vsynth.dnn.data import load_frames, load_stats
+from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_dnn_config, train
-from vsynth.features.frames import Compact, active_indices
 from vsynth.utils.fileio import atomic_write
-
-
-def system_groups(features_dir: str, name: str) -> list[str]:
-    path = Path(features_dir) / f"{name}.yaml"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such feature system")
-    return yaml.safe_load(path.read_text())["groups"]
-
-
-def dense_positions(groups: list[str], num_dvs: int) -> np.ndarray:
-    from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES
-
-    c = Compact(np.zeros((1, len(ID_COLUMNS)), np.int32), np.zeros((1, len(NUMERIC_NAMES)), np.float32))
-    return active_indices(c, groups, num_dvs)[2]
-
-
-def num_dvs_of(dv_model: str) -> int:
-    if dv_model == "none":
-        return 0
-    with np.load(dv_model) as z:
-        return len(z["centroids"])
 
 
 def get_parser() -> argparse.ArgumentParser:
