@@ -25,7 +25,7 @@ dir=$2
 for f in "$data/video.scp" "$aam_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$dir/model/.done" ] && [ -z "$(find "$data/video.scp" "$aam_config" -newer "$dir/model/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$dir/model/.done" "$data/video.scp" "$aam_config"; then
   echo "$0: $dir/model is up to date; nothing to do"
   exit 0
 fi

@@ -24,7 +24,7 @@ dir=$4
 for f in "$data/video.scp" "$model" "$track/.done"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$dir/.done" ] && [ -z "$(find "$model" "$track/.done" -newer "$dir/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$dir/.done" "$model" "$track/.done"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -28,8 +28,7 @@ dir=$3
 for f in "$data/video.scp" "$model" "$aam_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$dir/.done" ] && [ -f "$data/feats.scp" ] \
-   && [ -z "$(find "$data/video.scp" "$model" "$aam_config" -newer "$dir/.done" -print -quit)" ]; then
+if [ -f "$data/feats.scp" ] && utils/up_to_date.sh "$dir/.done" "$data/video.scp" "$model" "$aam_config"; then
   echo "$0: $data/feats.scp is up to date; nothing to do"
   exit 0
 fi

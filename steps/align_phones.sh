@@ -31,8 +31,7 @@ fi
 for f in "$data/wav.scp" "$data/text" "$data/utt2spk"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$dir/.done" ] && [ -f "$data/phones.ctm" ] \
-   && [ -z "$(find "$data/wav.scp" "$data/text" -newer "$dir/.done" -print -quit)" ]; then
+if [ -f "$data/phones.ctm" ] && utils/up_to_date.sh "$dir/.done" "$data/wav.scp" "$data/text"; then
   echo "$0: $data/phones.ctm is up to date; nothing to do"
   exit 0
 fi

@@ -31,7 +31,7 @@ dv_model=none
 [ -f "$dv" ] && dv_model=$dv
 inputs=("$data/feats.scp" "$data/phones.ctm" "$data/text" "$words")
 [ -f "$data/dv.ctm" ] && inputs+=("$data/dv.ctm")
-if [ -f "$dir/.done" ] && [ -z "$(find "${inputs[@]}" -newer "$dir/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -30,7 +30,7 @@ for d in "$@"; do
   [ -f "$d/feats.scp" ] || { echo "$0: expected file $d/feats.scp to exist" >&2; exit 1; }
   inputs+=("$d/feats.scp")
 done
-if [ -f "$dir/.done" ] && [ -z "$(find "${inputs[@]}" -newer "$dir/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir and the DV labels are up to date; nothing to do"
   exit 0
 fi

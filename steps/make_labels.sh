@@ -28,7 +28,7 @@ for f in "$data/text" "$data/phones.ctm" "$words" "$questions"; do
 done
 inputs=("$data/text" "$data/phones.ctm" "$words" "$questions")
 [ -f "$data/dv.ctm" ] && inputs+=("$data/dv.ctm")
-if [ -f "$dir/.done" ] && [ -z "$(find "${inputs[@]}" -newer "$dir/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/labels.scp is up to date; nothing to do"
   exit 0
 fi

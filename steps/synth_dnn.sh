@@ -25,7 +25,7 @@ done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
 out=$dir/synth/$set_name
-if [ -f "$out/.done" ] && [ -z "$(find "$dir/best.pt" "$dump/$set_name/ids.scp" -newer "$out/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$out/.done" "$dir/best.pt" "$dump/$set_name/ids.scp"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi

@@ -27,7 +27,7 @@ for f in "$config" "$dump/stats.npz" "$dump/train/ids.scp" "$dump/dev/ids.scp"; 
 done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
-if [ -f "$dir/.done" ] && [ -z "$(find "$config" "$dump/stats.npz" "$dump/train/ids.scp" -newer "$dir/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$dir/.done" "$config" "$dump/stats.npz" "$dump/train/ids.scp"; then
   echo "$0: $dir is trained; nothing to do"
   exit 0
 fi

@@ -84,3 +84,18 @@ def test_runner_max_jobs_run_limits_concurrency(tmp_path):
     assert max(counts) <= 2
     proc = run([RUNNER, "--max-jobs-run", "0", "JOB=1:2", str(tmp_path / "z.JOB.log"), "true"], tmp_path, check=False)
     assert proc.returncode != 0 and "positive integer" in proc.stderr
+
+
+def test_up_to_date_marker(tmp_path):
+    import os
+
+    script = str(ROOT / "utils" / "up_to_date.sh")
+    inp = tmp_path / "input"
+    inp.write_text("x")
+    marker = tmp_path / ".done"
+    assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 1  # no marker yet
+    marker.touch()
+    os.utime(inp, (marker.stat().st_mtime - 10, marker.stat().st_mtime - 10))
+    assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 0
+    os.utime(inp, (marker.stat().st_mtime + 10, marker.stat().st_mtime + 10))
+    assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 1  # an input changed

@@ -33,7 +33,7 @@ local_dir=$data/local/grid
 [ -d "$root/align" ] || { echo "$0: expected directory $root/align to exist" >&2; exit 1; }
 [ -f "$test_list" ] || { echo "$0: expected file $test_list to exist" >&2; exit 1; }
 
-if [ -f "$local_dir/.done" ] && [ -z "$(find "$root/video" "$root/align" "$test_list" -newer "$local_dir/.done" -print -quit)" ]; then
+if utils/up_to_date.sh "$local_dir/.done" "$root/video" "$root/align" "$test_list"; then
   echo "$0: $data/{train,dev,test} are up to date with $root; nothing to do"
   exit 0
 fi
