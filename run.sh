@@ -185,9 +185,16 @@ if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
   for s in $dnn_systems; do systems+=("$s=exp/dnn_$s/synth/test/feats.scp"); done
   # PH is system D (every PH feature of Table 1): it is scored under both names.
   [ -f exp/dnn_D/synth/test/feats.scp ] && systems+=("PH=exp/dnn_D/synth/test/feats.scp")
-  python3 -m vsynth.bin.dnn_score --phones-ctm data/test/phones.ctm --figure-systems B,C,PHDV \
-    data/test/feats.scp exp/results "${systems[@]}"
-  cp exp/results/RESULTS.md RESULTS.md
+  scps=()
+  for s in $dnn_systems; do scps+=("exp/dnn_$s/synth/test/feats.scp"); done
+  if utils/up_to_date.sh exp/results/.done data/test/feats.scp "${scps[@]}"; then
+    log "exp/results is up to date; nothing to do"
+  else
+    python3 -m vsynth.bin.dnn_score --phones-ctm data/test/phones.ctm --figure-systems B,C,PHDV \
+      data/test/feats.scp exp/results "${systems[@]}"
+    cp exp/results/RESULTS.md RESULTS.md
+    touch exp/results/.done
+  fi
 fi
 
 if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
@@ -196,7 +203,8 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
   log "Stage 11: rendering the test set of the best system ($best) side by side with the real video -> exp/results/video"
   steps/render.sh --nj "$nj" --caption "DNN $best" --pose-scp exp/aam/track/test/pose.scp \
     data/test "exp/dnn_$best/synth/test/feats.scp" exp/aam/model exp/results/video
-  python3 -m vsynth.bin.contact_sheet exp/results/video exp/results/contact_sheet.png
+  [ exp/results/contact_sheet.png -nt exp/results/video/.done ] \
+    || python3 -m vsynth.bin.contact_sheet exp/results/video exp/results/contact_sheet.png
 fi
 
 log "Successfully finished. [elapsed=${SECONDS}s]"

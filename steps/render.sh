@@ -28,6 +28,10 @@ dir=$4
 for f in "$data/video.scp" "$feats" "$model"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
+if utils/up_to_date.sh "$dir/.done" "$feats" "$model" "$data/video.scp"; then
+  echo "$0: $dir is up to date; nothing to do"
+  exit 0
+fi
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 num_utts=$(wc -l < "$feats")
@@ -43,3 +47,4 @@ $cmd JOB=1:"$nj" "$dir/log/render.JOB.log" \
   python3 -m vsynth.bin.render_video --side-by-side "$side_by_side" --caption "$caption" "${extra[@]}" \
     "$model" "$dir/log/feats.JOB.scp" "$data/video.scp" "$dir"
 echo "$0: $(find "$dir" -maxdepth 1 -name '*.mp4' | wc -l) videos in $dir"
+touch "$dir/.done"
