@@ -11,7 +11,6 @@ import cv2
 import numpy as np
 
 from vsynth.aam.model import AAM
-from vsynth.aam.warp import _cross2
 
 
 class Renderer:
@@ -33,26 +32,7 @@ class Renderer:
         tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels)
         ref = self.base.copy()
         ref[w.pixel_rows, w.pixel_cols] = tex
-        h, wd = background.shape[:2]
-        verts = model.vertices(shape)
-        tri_map = np.full((h, wd), -1, np.int32)
-        for t, tri in enumerate(model.triangles):
-            cv2.fillConvexPoly(tri_map, np.round(verts[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
-        ys, xs = np.nonzero(tri_map >= 0)
-        tris = tri_map[ys, xs]
-        # Per-triangle affine maps from image to reference coordinates, applied per pixel.
-        src = verts[model.triangles]  # (T, 3, 2)
-        dst = w.ref_vertices[model.triangles]
-        maps = np.zeros((len(model.triangles), 2, 3))
-        for t in np.unique(tris):
-            if abs(_cross2(src[t, 1] - src[t, 0], src[t, 2] - src[t, 0])) > 1e-6:
-                maps[t] = cv2.getAffineTransform(np.float32(src[t]), np.float32(dst[t]))
-        m = maps[tris]  # (N, 2, 3)
-        rx = m[:, 0, 0] * xs + m[:, 0, 1] * ys + m[:, 0, 2]
-        ry = m[:, 1, 0] * xs + m[:, 1, 1] * ys + m[:, 1, 2]
-        map_x = np.full((h, wd), -1.0, np.float32)
-        map_y = np.full((h, wd), -1.0, np.float32)
-        map_x[ys, xs], map_y[ys, xs] = rx, ry
+        map_x, map_y, tri_map = w.reference_maps(model.vertices(shape), background.shape[:2])
         painted = cv2.remap(ref, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if painted.ndim == 2:
             painted = painted[:, :, None]

@@ -129,6 +129,33 @@ class PiecewiseAffineWarp:
                 img[:, :, c] = np.where(outside.astype(bool), filled, img[:, :, c])
         return img[:, :, 0] if channels == 1 else img
 
+    def reference_maps(self, vertices: np.ndarray, shape_hw: tuple[int, int]):
+        """For each pixel of an image of size ``shape_hw`` covered by the mesh at ``vertices``, its
+        reference-frame coordinates: (map_x, map_y, triangle map), -1 outside the mesh and in
+        degenerate triangles (the triangle map still marks those as covered)."""
+        h, w = shape_hw
+        tri_map = np.full((h, w), -1, np.int32)
+        for t, tri in enumerate(self.triangles):
+            cv2.fillConvexPoly(tri_map, np.round(vertices[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
+        ys, xs = np.nonzero(tri_map >= 0)
+        tris = tri_map[ys, xs]
+        # Per-triangle affine maps from image to reference coordinates, applied per pixel.
+        src = vertices[self.triangles]  # (T, 3, 2)
+        dst = self.ref_vertices[self.triangles]
+        maps = np.zeros((len(self.triangles), 2, 3))
+        valid = np.zeros(len(self.triangles), bool)
+        for t in np.unique(tris):
+            if abs(_cross2(src[t, 1] - src[t, 0], src[t, 2] - src[t, 0])) >= 1e-6:
+                maps[t] = cv2.getAffineTransform(np.float32(src[t]), np.float32(dst[t]))
+                valid[t] = True
+        keep = valid[tris]
+        ys, xs, m = ys[keep], xs[keep], maps[tris[keep]]  # m: (N, 2, 3)
+        map_x = np.full((h, w), -1.0, np.float32)
+        map_y = np.full((h, w), -1.0, np.float32)
+        map_x[ys, xs] = m[:, 0, 0] * xs + m[:, 0, 1] * ys + m[:, 0, 2]
+        map_y[ys, xs] = m[:, 1, 0] * xs + m[:, 1, 1] * ys + m[:, 1, 2]
+        return map_x, map_y, tri_map
+
     def warp_to_image(
         self, texture: np.ndarray, vertices: np.ndarray, shape_hw: tuple[int, int]
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -136,28 +163,8 @@ class PiecewiseAffineWarp:
 
         Returns (canvas float32 (H, W[, C]), coverage mask float32 (H, W)).
         """
-        h, w = shape_hw
-        ref_img = self.texture_image(texture)
-        tri_map = np.full((h, w), -1, np.int32)
-        for t, tri in enumerate(self.triangles):
-            cv2.fillConvexPoly(tri_map, np.round(vertices[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
-        map_x = np.full((h, w), -1.0, np.float32)
-        map_y = np.full((h, w), -1.0, np.float32)
-        ys, xs = np.nonzero(tri_map >= 0)
-        tris = tri_map[ys, xs]
-        # Affine map of each triangle from image to reference coordinates.
-        for t in np.unique(tris):
-            a, b, c = self.triangles[t]
-            src = np.float32(vertices[[a, b, c]])
-            dst = np.float32(self.ref_vertices[[a, b, c]])
-            if abs(_cross2(src[1] - src[0], src[2] - src[0])) < 1e-6:
-                continue
-            m = cv2.getAffineTransform(src, dst)
-            sel = tris == t
-            px = np.stack([xs[sel], ys[sel], np.ones(sel.sum())], 0).astype(np.float32)
-            ref = m @ px
-            map_x[ys[sel], xs[sel]] = ref[0]
-            map_y[ys[sel], xs[sel]] = ref[1]
-        canvas = cv2.remap(ref_img, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        coverage = (map_x >= 0).astype(np.float32)
-        return canvas, coverage
+        map_x, map_y, _ = self.reference_maps(vertices, shape_hw)
+        canvas = cv2.remap(
+            self.texture_image(texture), map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
+        return canvas, (map_x >= 0).astype(np.float32)
