@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import wave
 from dataclasses import dataclass
@@ -28,6 +29,21 @@ class VideoInfo:
     audio_rate: int | None
 
 
+@contextlib.contextmanager
+def _decoding(path: str, what: str):
+    """Turn a missing file and PyAV's decoding errors into a MediaError that names the file."""
+    import av
+
+    if not os.path.isfile(path):
+        raise MediaError(f"{path}: file does not exist")
+    try:
+        yield
+    except MediaError:
+        raise
+    except (av.error.FFmpegError, UnicodeDecodeError, ValueError) as e:
+        raise MediaError(f"{path}: cannot decode {what}: {e}") from e
+
+
 def stream_frame_rate(stream) -> float:
     """Frame rate of a video stream. The container's nominal rate (r_frame_rate) comes first: the
     average rate is computed from timestamps, which some files get wrong (the shared GRID copies
@@ -46,36 +62,29 @@ def probe_video(path: str | os.PathLike, decode: bool = True) -> VideoInfo:
     import av
 
     path = str(path)
-    if not os.path.isfile(path):
-        raise MediaError(f"{path}: file does not exist")
-    try:
-        with av.open(path) as container:
-            if not container.streams.video:
-                raise MediaError(f"{path}: no video stream")
-            stream = container.streams.video[0]
-            rate = stream_frame_rate(stream)
-            if rate <= 0:
-                raise MediaError(f"{path}: video stream has no frame rate")
-            audio = container.streams.audio[0] if container.streams.audio else None
-            num_frames = stream_frames = int(stream.frames or 0)
-            if decode:
-                num_frames = 0
-                for _frame in container.decode(stream):
-                    num_frames += 1
-            info = VideoInfo(
-                path,
-                num_frames,
-                stream_frames,
-                rate,
-                stream.codec_context.width,
-                stream.codec_context.height,
-                audio is not None,
-                audio.rate if audio is not None else None,
-            )
-    except MediaError:
-        raise
-    except (av.error.FFmpegError, UnicodeDecodeError, ValueError) as e:
-        raise MediaError(f"{path}: cannot decode video: {e}") from e
+    with _decoding(path, "video"), av.open(path) as container:
+        if not container.streams.video:
+            raise MediaError(f"{path}: no video stream")
+        stream = container.streams.video[0]
+        rate = stream_frame_rate(stream)
+        if rate <= 0:
+            raise MediaError(f"{path}: video stream has no frame rate")
+        audio = container.streams.audio[0] if container.streams.audio else None
+        num_frames = stream_frames = int(stream.frames or 0)
+        if decode:
+            num_frames = 0
+            for _frame in container.decode(stream):
+                num_frames += 1
+        info = VideoInfo(
+            path,
+            num_frames,
+            stream_frames,
+            rate,
+            stream.codec_context.width,
+            stream.codec_context.height,
+            audio is not None,
+            audio.rate if audio is not None else None,
+        )
     if decode and info.num_frames == 0:
         raise MediaError(f"{path}: no video frame could be decoded")
     return info
@@ -86,21 +95,16 @@ def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
     import av
 
     path = str(path)
-    try:
-        with av.open(path) as container:
-            if not container.streams.audio:
-                raise MediaError(f"{path}: no audio stream")
-            resampler = av.AudioResampler(format="s16", layout="mono", rate=sample_rate)
-            chunks = []
-            for frame in container.decode(container.streams.audio[0]):
-                for out in resampler.resample(frame):
-                    chunks.append(out.to_ndarray().reshape(-1))
-            for out in resampler.resample(None):
+    with _decoding(path, "audio"), av.open(path) as container:
+        if not container.streams.audio:
+            raise MediaError(f"{path}: no audio stream")
+        resampler = av.AudioResampler(format="s16", layout="mono", rate=sample_rate)
+        chunks = []
+        for frame in container.decode(container.streams.audio[0]):
+            for out in resampler.resample(frame):
                 chunks.append(out.to_ndarray().reshape(-1))
-    except MediaError:
-        raise
-    except (av.error.FFmpegError, ValueError) as e:
-        raise MediaError(f"{path}: cannot decode audio: {e}") from e
+        for out in resampler.resample(None):
+            chunks.append(out.to_ndarray().reshape(-1))
     if not chunks:
         raise MediaError(f"{path}: the audio stream holds no samples")
     return np.concatenate(chunks).astype(np.int16)
@@ -136,17 +140,10 @@ def read_video(path: str | os.PathLike) -> list[np.ndarray]:
     import av
 
     path = str(path)
-    if not os.path.isfile(path):
-        raise MediaError(f"{path}: file does not exist")
-    try:
-        with av.open(path) as container:
-            if not container.streams.video:
-                raise MediaError(f"{path}: no video stream")
-            frames = [f.to_ndarray(format="bgr24") for f in container.decode(container.streams.video[0])]
-    except MediaError:
-        raise
-    except (av.error.FFmpegError, ValueError) as e:
-        raise MediaError(f"{path}: cannot decode video: {e}") from e
+    with _decoding(path, "video"), av.open(path) as container:
+        if not container.streams.video:
+            raise MediaError(f"{path}: no video stream")
+        frames = [f.to_ndarray(format="bgr24") for f in container.decode(container.streams.video[0])]
     if not frames:
         raise MediaError(f"{path}: no video frame could be decoded")
     return frames

@@ -4,33 +4,9 @@ onset, the rest close the previous syllable."""
 
 from __future__ import annotations
 
-from vsynth.phones import VOWELS
+from vsynth.phones import CMUDICT_PHONES, VOWELS
 
-_SINGLE = {
-    "b",
-    "ch",
-    "d",
-    "dh",
-    "f",
-    "g",
-    "hh",
-    "jh",
-    "k",
-    "l",
-    "m",
-    "n",
-    "p",
-    "r",
-    "s",
-    "sh",
-    "t",
-    "th",
-    "v",
-    "w",
-    "y",
-    "z",
-    "zh",
-}  # every consonant but ng
+_SINGLE = set(CMUDICT_PHONES) - VOWELS - {"ng"}  # every consonant but ng
 _CLUSTERS = {
     ("p", "l"),
     ("p", "r"),
