@@ -45,6 +45,45 @@ def test_sparse_first_layer_equals_dense_one_hot_layer():
         assert torch.allclose(model(torch.from_numpy(act), torch.from_numpy(dense)), full, atol=1e-5)
 
 
+def test_lazy_sgd_trains_exactly_like_sgd_on_the_dense_one_hot_network():
+    import copy
+
+    from vsynth.dnn.sparse import LazySGD
+
+    rng = np.random.default_rng(3)
+    c = _random_compact(400, rng)
+    act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
+    act, dense, x = torch.from_numpy(act), torch.from_numpy(dense), torch.from_numpy(expand(c, GROUPS, NUM_DVS))
+    y = torch.from_numpy(rng.normal(size=(400, 6)).astype(np.float32))
+    torch.manual_seed(0)
+    model = DNN(x.shape[1], pos, 6, hidden_layers=2, hidden_units=24, dropout=0.0)
+    reference = torch.nn.Sequential(model.dense_first_layer(), *copy.deepcopy(model.body))
+    dense_params = [p for name, p in model.named_parameters() if name != "sparse.weight"]
+    opt = torch.optim.SGD(dense_params, lr=0.1, momentum=0.9)
+    lazy = LazySGD(model.sparse, 0.1, 0.9)
+    ref_opt = torch.optim.SGD(reference.parameters(), lr=0.1, momentum=0.9)
+    for step in range(60):  # batches of 20: rows go unused for many steps, then are used again
+        s = slice(20 * (step % 20), 20 * (step % 20 + 1))
+        loss = ((model(act[s], dense[s]) - y[s]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        lazy.step()
+        ref_loss = ((reference(x[s]) - y[s]) ** 2).mean()
+        ref_opt.zero_grad()
+        ref_loss.backward()
+        ref_opt.step()
+        assert abs(float(loss.detach()) - float(ref_loss.detach())) < 1e-5 * max(1.0, float(ref_loss.detach()))
+    model.eval()
+    with torch.no_grad():
+        assert torch.allclose(model(act, dense), reference(x), atol=1e-5)
+    first = model.dense_first_layer()
+    assert torch.allclose(first.weight, reference[0].weight, atol=1e-5)
+    momentum = lazy.state_dict()["momentum_buffer"].T.clone()
+    momentum[:, model.dense_positions] = opt.state[model.dense.weight]["momentum_buffer"]
+    assert torch.allclose(momentum, ref_opt.state[reference[0].weight]["momentum_buffer"], atol=1e-6)
+
+
 def _frame_set(n, rng, w):
     c = _random_compact(n, rng)
     act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
@@ -144,3 +183,19 @@ def test_score_tool_writes_results(tmp_path):
     d = json.loads((tmp_path / "out" / "D.json").read_text())
     assert d["correlation"]["mean"] > 0.98 and d["utterances"] == 3
     assert "| D | 0.9" in (tmp_path / "out" / "RESULTS.md").read_text()
+
+
+def test_dropout_keeps_about_half_scaled_and_is_identity_in_eval():
+    from vsynth.dnn.model import Dropout
+
+    drop = Dropout(0.5)
+    x = torch.ones(200, 300)
+    torch.manual_seed(0)
+    y = drop(x)
+    assert set(torch.unique(y).tolist()) == {0.0, 2.0}
+    assert abs(float((y > 0).float().mean()) - 0.5) < 0.01
+    torch.manual_seed(0)
+    assert torch.equal(drop(x), y)  # deterministic given the seed
+    assert torch.equal(drop.eval()(x), x)
+    with pytest.raises(ValueError, match="dropout"):
+        Dropout(1.0)

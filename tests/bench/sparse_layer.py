@@ -1,17 +1,25 @@
-"""Benchmark (not a test): training frames/s of the DNN with the sparse first layer (EmbeddingBag
-gather-and-sum over the active one-hot positions) against the same network with a dense first
-layer over the full one-hot input vector, same batches, one run, one thread.
-  python tests/bench/sparse_layer.py [hidden_units] [steps]
+"""Benchmark (not a test): training frames/s of the sparse first layer (gather-and-sum over the
+active one-hot positions, row-lazy exact SGD with momentum) against the dense one-hot formulation
+(one nn.Linear over the full input vector, torch.optim.SGD) of the same network, on the same
+batches, in one run, on one thread.
+
+  python tests/bench/sparse_layer.py [--dump dump/train --stats dump/stats.npz] [--hidden 256] [--steps 300]
+
+With --dump it uses the first 200 utterances of a stage-6 archive (system PH+DV), otherwise frames
+made up with the same shape. Besides frames/s it prints how many weight rows a batch uses: exact
+SGD with momentum must rewrite at least those rows at every step, which bounds the speed-up.
 """
 
-import sys
+import argparse
+import copy
 import time
 
 import numpy as np
 import torch
 
 from vsynth.dnn.model import DNN
-from vsynth.features.frames import Compact, active_indices, dimension, expand
+from vsynth.dnn.sparse import LazySGD
+from vsynth.features.frames import Compact, active_indices, dimension
 
 GROUPS = [
     "ph_window",
@@ -32,74 +40,144 @@ GROUPS = [
     "dv_phones",
     "syl_dv",
 ]
+NUM_DVS, BATCH, OUT = 160, 100, 90
+
+
+def made_up_frames(n: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(0)
+    ids = np.zeros((n, 12), np.int32)
+    ids[:, 0] = np.repeat(rng.integers(0, 41, n // 8 + 1), 8)[:n]
+    ids[:, 6] = np.repeat(rng.integers(1, NUM_DVS + 1, n // 14 + 1), 14)[:n]
+    ids[:, 1:6] = rng.integers(0, 41, (n, 5))
+    ids[:, 7:12] = rng.integers(0, NUM_DVS + 1, (n, 5))
+    act, dense, _ = active_indices(Compact(ids, rng.normal(size=(n, 28)).astype(np.float32)), GROUPS, NUM_DVS)
+    return act, dense
+
+
+def archive_frames(dump: str, stats: str) -> tuple[np.ndarray, np.ndarray]:
+    import kaldiio
+
+    from vsynth.dnn.data import load_frames, load_stats
+
+    utts = sorted(kaldiio.load_scp(f"{dump}/ids.scp"))[:200]
+    fs = load_frames(dump, GROUPS, NUM_DVS, load_stats(stats), utts)
+    return fs.active, fs.dense
+
+
+def timed(step, steps: int) -> float:
+    """Frames/s of step(i) over batches 0..steps-1 (after two warm-up batches, not counted)."""
+    step(0)
+    step(1)
+    t0 = time.perf_counter()
+    for i in range(2, steps + 2):
+        step(i)
+    return steps * BATCH / (time.perf_counter() - t0)
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dump", help="a stage-6 archive dir (ids.scp, numerics.scp, outputs.scp)")
+    ap.add_argument("--stats", default="dump/stats.npz")
+    ap.add_argument("--hidden", type=int, default=256)
+    ap.add_argument("--steps", type=int, default=300)
+    args = ap.parse_args()
     torch.set_num_threads(1)
-    hidden = int(sys.argv[1]) if len(sys.argv) > 1 else 512
-    steps = int(sys.argv[2]) if len(sys.argv) > 2 else 30
-    num_dvs, batch = 160, 100
-    rng = np.random.default_rng(0)
-    n = batch * steps
-    ids = np.zeros((n, 12), np.int32)
-    ids[:, 0] = np.repeat(rng.integers(0, 41, n // 8 + 1), 8)[:n]
-    ids[:, 6] = np.repeat(rng.integers(1, num_dvs + 1, n // 14 + 1), 14)[:n]
-    ids[:, 1:6] = rng.integers(0, 41, (n, 5))
-    ids[:, 7:12] = rng.integers(0, num_dvs + 1, (n, 5))
-    c = Compact(ids, rng.normal(size=(n, 28)).astype(np.float32))
-    act, dense, pos = active_indices(c, GROUPS, num_dvs)
-    x = expand(c, GROUPS, num_dvs)
-    y = rng.normal(size=(n, 90)).astype(np.float32)
-    dim = dimension(GROUPS, num_dvs)
-    torch.manual_seed(0)
-    sparse_model = DNN(dim, pos, 90, 3, hidden, 0.5)
-    dense_first = sparse_model.dense_first_layer()
-    dense_model = torch.nn.Sequential(dense_first, *[m for m in sparse_model.body])
-
-    def run(forward, params):
-        opt = torch.optim.SGD(params, lr=0.1, momentum=0.9)
-        t0 = time.perf_counter()
-        for i in range(steps):
-            s = slice(i * batch, (i + 1) * batch)
-            loss = ((forward(s) - torch.from_numpy(y[s])) ** 2).mean()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        return n / (time.perf_counter() - t0)
-
+    n = BATCH * (args.steps + 2)
+    act, dense = archive_frames(args.dump, args.stats) if args.dump else made_up_frames(n)
+    order = np.random.default_rng(1).permutation(len(act))[:n]
+    act, dense = act[np.resize(order, n)], dense[np.resize(order, n)]
+    dim = dimension(GROUPS, NUM_DVS)
+    pos = active_indices(Compact(np.zeros((1, 12), np.int32), np.zeros((1, 28), np.float32)), GROUPS, NUM_DVS)[2]
+    x = np.zeros((n, dim), np.float32)  # the dense one-hot formulation of the same inputs
+    np.put_along_axis(x, act, 1.0, axis=1)
+    x[:, pos] = dense
+    rng = np.random.default_rng(2)
+    y = torch.from_numpy(rng.normal(size=(n, OUT)).astype(np.float32))
+    upstream = torch.from_numpy(rng.normal(0, 0.01, (n, args.hidden)).astype(np.float32))
     act_t, dense_t, x_t = torch.from_numpy(act), torch.from_numpy(dense), torch.from_numpy(x)
-    fps_sparse = run(lambda s: sparse_model(act_t[s], dense_t[s]), sparse_model.parameters())
-    fps_dense = run(lambda s: dense_model(x_t[s]), dense_model.parameters())
+    batch = [slice(i * BATCH, (i + 1) * BATCH) for i in range(args.steps + 2)]
+    rows = [len(np.unique(act[s])) for s in batch]
 
-    # The first layer alone: forward and backward (gradients of its weights), no optimiser step.
-    def layer_only(forward, params):
-        t0 = time.perf_counter()
-        for i in range(steps):
-            s = slice(i * batch, (i + 1) * batch)
-            for p in params:
-                p.grad = None
-            forward(s).sum().backward()
-        return n / (time.perf_counter() - t0)
+    def make(hidden_layers: int):
+        torch.manual_seed(0)
+        sparse = DNN(dim, pos, OUT, hidden_layers, args.hidden, 0.5)
+        dense_net = torch.nn.Sequential(sparse.dense_first_layer(), *copy.deepcopy(sparse.body))
+        params = [p for name, p in sparse.named_parameters() if name != "sparse.weight"]
+        opt = torch.optim.SGD(params, lr=0.1, momentum=0.9)
+        lazy = LazySGD(sparse.sparse, 0.1, 0.9)
+        dense_opt = torch.optim.SGD(dense_net.parameters(), lr=0.1, momentum=0.9)
+        return sparse, opt, lazy, dense_net, dense_opt
 
-    bag_sparse = torch.nn.EmbeddingBag(dim, hidden, mode="sum", sparse=True)
-    lin_dense = torch.nn.Linear(len(pos), hidden)
-    fps_layer_sparse = layer_only(
-        lambda s: bag_sparse(act_t[s]) + lin_dense(dense_t[s]),
-        list(bag_sparse.parameters()) + list(lin_dense.parameters()),
-    )
-    fps_layer_dense = layer_only(lambda s: dense_first(x_t[s]), list(dense_first.parameters()))
+    # 1. The first layer alone: forward, backward of a given upstream gradient, SGD-momentum update.
+    sparse, opt, lazy, dense_net, dense_opt = make(1)
+    first = dense_net[0]
+
+    def sparse_layer(i):
+        s = batch[i]
+        h = sparse.first_layer(act_t[s], dense_t[s])
+        opt.zero_grad()
+        h.backward(upstream[s])
+        opt.step()
+        lazy.step()
+
+    def dense_layer(i):
+        s = batch[i]
+        h = first(x_t[s])
+        dense_opt.zero_grad()
+        h.backward(upstream[s])
+        dense_opt.step()
+
+    layer_sparse, layer_dense = timed(sparse_layer, args.steps), timed(dense_layer, args.steps)
+    sparse.eval()
+    with torch.no_grad():
+        layer_diff = float((sparse.first_layer(act_t, dense_t) - first(x_t)).abs().max())
+
+    # 2. The whole network (3 hidden layers, dropout 0.5, MSE): one training step.
+    sparse, opt, lazy, dense_net, dense_opt = make(3)
+
+    def sparse_net(i):
+        s = batch[i]
+        loss = ((sparse(act_t[s], dense_t[s]) - y[s]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        lazy.step()
+
+    def dense_step(i):
+        s = batch[i]
+        loss = ((dense_net(x_t[s]) - y[s]) ** 2).mean()
+        dense_opt.zero_grad()
+        loss.backward()
+        dense_opt.step()
+
+    net_sparse, net_dense = timed(sparse_net, args.steps), timed(dense_step, args.steps)
+
+    # 3. The first layer's forward pass alone (inference).
+    with torch.no_grad():
+        fwd_sparse = timed(lambda i: sparse.first_layer(act_t[batch[i]], dense_t[batch[i]]), args.steps)
+        fwd_dense = timed(lambda i: first(x_t[batch[i]]), args.steps)
+
     print(
-        f"PH+DV input: {dim} dimensions, {act.shape[1]} active one-hot positions + {dense.shape[1]} dense values "
-        f"per frame; 3 x {hidden} tanh, batch {batch}, one thread"
+        f"{'archive ' + args.dump if args.dump else 'made-up frames'}, PH+DV input: {dim} dimensions, "
+        f"{act.shape[1]} active one-hot positions + {dense.shape[1]} dense values per frame; "
+        f"{args.hidden} units, batch {BATCH}, one thread, {args.steps} batches"
     )
-    print("| first layer | training frames/s |")
-    print("|---|---|")
-    print(f"| sparse (EmbeddingBag gather-and-sum) | {fps_sparse:.0f} |")
-    print(f"| dense one-hot nn.Linear | {fps_dense:.0f} |")
-    print(f"| speed-up, whole network with SGD + momentum | {fps_sparse / fps_dense:.1f}x |")
-    print(f"| first layer alone, forward + backward: sparse gradients | {fps_layer_sparse:.0f} |")
-    print(f"| first layer alone, forward + backward: dense nn.Linear | {fps_layer_dense:.0f} |")
-    print(f"| speed-up, first layer alone | {fps_layer_sparse / fps_layer_dense:.1f}x |")
+    print(
+        f"weight rows used per batch: {np.mean(rows):.0f} of {dim} ({100 * np.mean(rows) / dim:.0f}%); "
+        f"first-layer outputs after training, sparse vs dense: max |diff| {layer_diff:.1e}"
+    )
+    print()
+    print("| frames/s | sparse first layer | dense one-hot nn.Linear | speed-up |")
+    print("|---|---|---|---|")
+    print(
+        f"| first layer: forward + backward + SGD-momentum update | {layer_sparse:.0f} | {layer_dense:.0f} | "
+        f"{layer_sparse / layer_dense:.1f}x |"
+    )
+    print(f"| first layer: forward only | {fwd_sparse:.0f} | {fwd_dense:.0f} | {fwd_sparse / fwd_dense:.1f}x |")
+    print(
+        f"| whole network (3 x {args.hidden}): training step | {net_sparse:.0f} | {net_dense:.0f} | "
+        f"{net_sparse / net_dense:.1f}x |"
+    )
 
 
 if __name__ == "__main__":

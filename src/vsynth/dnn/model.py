@@ -1,9 +1,10 @@
 """The feed-forward DNN of the seed (section 5): tanh hidden layers, dropout, a linear output.
 
 The first layer is an exact sparse gather-and-sum: the one-hot part of the input is given as the
-positions of its ones, and nn.EmbeddingBag(mode="sum") adds the matching weight rows, which is
-exactly a linear layer over the one-hot vector; the dense part (acoustic classes and numerics)
-goes through an ordinary linear layer. :meth:`DNN.dense_first_layer` gives the same network as one
+positions of its ones, and :class:`~vsynth.dnn.sparse.SparseBag` adds the matching weight rows,
+which is exactly a linear layer over the one-hot vector (trained by the row-lazy but exact SGD of
+:class:`~vsynth.dnn.sparse.LazySGD`); the dense part (acoustic classes and numerics) goes through an
+ordinary linear layer. :meth:`DNN.dense_first_layer` gives the same network as one
 nn.Linear over the full dense vector (for tests and the benchmark).
 """
 
@@ -12,6 +13,28 @@ from __future__ import annotations
 import numpy as np
 import torch
 from torch import nn
+
+from vsynth.dnn.sparse import SparseBag
+
+
+class Dropout(nn.Module):
+    """Inverted dropout as nn.Dropout, with the mask drawn as ``uniform >= p``: torch's CPU
+    bernoulli_ takes a fifth of a whole training step of the default network."""
+
+    def __init__(self, p: float):
+        super().__init__()
+        if not 0.0 <= p < 1.0:
+            raise ValueError(f"dropout {p}: must be in [0, 1)")
+        self.p = p
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.training or self.p == 0.0:
+            return x
+        keep = (torch.rand_like(x) >= self.p).to(x.dtype).mul_(1.0 / (1.0 - self.p))
+        return x * keep
+
+    def extra_repr(self) -> str:
+        return f"p={self.p}"
 
 
 class DNN(nn.Module):
@@ -27,11 +50,11 @@ class DNN(nn.Module):
         super().__init__()
         self.dim = dim
         self.register_buffer("dense_positions", torch.as_tensor(np.asarray(dense_positions), dtype=torch.long))
-        self.sparse = nn.EmbeddingBag(dim, hidden_units, mode="sum")
+        self.sparse = SparseBag(dim, hidden_units)
         self.dense = nn.Linear(len(dense_positions), hidden_units)
-        layers: list[nn.Module] = [nn.Tanh(), nn.Dropout(dropout)]
+        layers: list[nn.Module] = [nn.Tanh(), Dropout(dropout)]
         for _ in range(hidden_layers - 1):
-            layers += [nn.Linear(hidden_units, hidden_units), nn.Tanh(), nn.Dropout(dropout)]
+            layers += [nn.Linear(hidden_units, hidden_units), nn.Tanh(), Dropout(dropout)]
         layers.append(nn.Linear(hidden_units, out_dim))
         self.body = nn.Sequential(*layers)
         with torch.no_grad():  # the same initial scale as a dense nn.Linear over all inputs

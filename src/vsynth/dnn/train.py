@@ -14,6 +14,7 @@ import torch
 
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.model import DNN
+from vsynth.dnn.sparse import LazySGD
 
 
 @dataclass
@@ -71,14 +72,21 @@ def train(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = build_model(config, train_set, dense_positions)
-    opt = torch.optim.SGD(model.parameters(), lr=config.learning_rate, momentum=config.momentum)
+    # One SGD with momentum: torch's for the dense parameters, the row-lazy equivalent for the sparse
+    # first layer (its weight never gets a dense gradient).
+    dense_params = [p for name, p in model.named_parameters() if name != "sparse.weight"]
+    opt = torch.optim.SGD(dense_params, lr=config.learning_rate, momentum=config.momentum)
+    lazy = LazySGD(model.sparse, config.learning_rate, config.momentum)
     history = {"train": [], "dev": [], "seconds": []}
     start_epoch, best, since_best = 1, float("inf"), 0
     checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
     if resume and checkpoints:
         state = torch.load(checkpoints[-1], weights_only=False)
+        if not isinstance(state.get("optimizer"), dict) or "sparse" not in state["optimizer"]:
+            raise ValueError(f"{checkpoints[-1]}: not a checkpoint of this trainer; remove {out} to train afresh")
         model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
+        opt.load_state_dict(state["optimizer"]["dense"])
+        lazy.load_state_dict(state["optimizer"]["sparse"])
         history, best, since_best = state["history"], state["best"], state["since_best"]
         start_epoch = state["epoch"] + 1
         log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
@@ -92,17 +100,21 @@ def train(
         model.train()
         torch.manual_seed(config.seed * 1000003 + epoch)  # dropout masks: deterministic per epoch
         order = rng.permutation(len(train_set))
+        # Shuffled copies once per epoch, so that every batch is a contiguous slice.
+        active = torch.from_numpy(train_set.active[order])
+        dense = torch.from_numpy(train_set.dense[order])
+        targets = torch.from_numpy(train_set.targets[order])
         total = 0.0
         for i in range(0, len(order), config.batch_size):
-            idx = order[i : i + config.batch_size]
-            a = torch.from_numpy(train_set.active[idx])
-            d = torch.from_numpy(train_set.dense[idx])
-            y = torch.from_numpy(train_set.targets[idx])
-            loss = ((model(a, d) - y) ** 2).mean()
+            s = slice(i, i + config.batch_size)
+            loss = ((model(active[s], dense[s]) - targets[s]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss.detach()) * len(idx)
+            lazy.step()
+            total += float(loss.detach()) * len(targets[s])
+        del active, dense, targets
+        lazy.flush()
         dev_loss = evaluate(model, dev_set)
         history["train"].append(total / len(order))
         history["dev"].append(dev_loss)
@@ -114,7 +126,7 @@ def train(
             since_best += 1
         state = {
             "model": model.state_dict(),
-            "optimizer": opt.state_dict(),
+            "optimizer": {"dense": opt.state_dict(), "sparse": lazy.state_dict()},
             "epoch": epoch,
             "history": history,
             "best": best,

@@ -1,0 +1,186 @@
+"""The sparse first layer and its exact, row-lazy SGD with momentum.
+
+A frame's one-hot input is given as the positions of its ones (``active``, (B, K) ints), so the
+first layer is a gather-and-sum of weight rows: exactly ``x @ W`` for the one-hot vector ``x``.
+
+Training it with torch.optim.SGD (``buf = m * buf + g; w -= lr * buf``) would touch every row of
+``W`` and of its momentum buffer at every step, although a batch's gradient is non-zero on the
+rows the batch uses only. :class:`LazySGD` gives the same arithmetic while touching only those
+rows: a row that got no gradient for ``n`` steps is brought up to date in closed form when it is
+next used (or at :meth:`LazySGD.flush`)::
+
+    w -= lr * m * (1 - m**n) / (1 - m) * buf;   buf *= m**n
+
+The kernels are numba loops that walk the batch column by column: a column of ``active`` holds
+one feature (one window position, say), whose rows lie together, so they stay in cache.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from numba import njit
+from torch import nn
+
+
+@njit(cache=True, boundscheck=False)
+def _catch_up(weight, buf, last, r, t, lr, m):
+    """Apply the zero-gradient steps last[r]+1 .. t to row r."""
+    n = t - last[r]
+    if n > 0:
+        mn = m**n
+        s = lr * m * (1.0 - mn) / (1.0 - m)
+        w = weight[r]
+        v = buf[r]
+        for h in range(w.shape[0]):
+            w[h] -= s * v[h]
+            v[h] *= mn
+        last[r] = t
+
+
+@njit(cache=True, boundscheck=False)
+def _gather_sum(weight, active, out):
+    batch, width = active.shape
+    out[:] = 0.0
+    for k in range(width):
+        for b in range(batch):
+            w = weight[active[b, k]]
+            o = out[b]
+            for h in range(w.shape[0]):
+                o[h] += w[h]
+
+
+@njit(cache=True, boundscheck=False)
+def _catch_up_and_gather_sum(weight, buf, last, t, active, out, lr, m):
+    """Bring each row of the batch up to date with steps 1 .. t-1 and add it to its frame's sum."""
+    batch, width = active.shape
+    out[:] = 0.0
+    for k in range(width):
+        for b in range(batch):
+            r = active[b, k]
+            w = weight[r]
+            n = t - 1 - last[r]
+            if n > 0:  # as _catch_up, written out: numba does not inline it
+                v = buf[r]
+                mn = m**n
+                s = lr * m * (1.0 - mn) / (1.0 - m)
+                for h in range(w.shape[0]):
+                    w[h] -= s * v[h]
+                    v[h] *= mn
+                last[r] = t - 1
+            o = out[b]
+            for h in range(w.shape[0]):
+                o[h] += w[h]
+
+
+@njit(cache=True, boundscheck=False)
+def _step(weight, buf, last, t, active, grad, lr, m, touched):
+    """Step t on the rows of the batch: buf = m * buf + (sum of the batch's gradients); w -= lr * buf."""
+    batch, width = active.shape
+    n = 0
+    for k in range(width):
+        for b in range(batch):
+            r = active[b, k]
+            v = buf[r]
+            if last[r] != t:
+                for h in range(v.shape[0]):
+                    v[h] *= m
+                last[r] = t
+                touched[n] = r
+                n += 1
+            g = grad[b]
+            for h in range(v.shape[0]):
+                v[h] += g[h]
+    for i in range(n):
+        w = weight[touched[i]]
+        v = buf[touched[i]]
+        for h in range(w.shape[0]):
+            w[h] -= lr * v[h]
+
+
+@njit(cache=True, boundscheck=False)
+def _flush(weight, buf, last, t, lr, m):
+    for r in range(weight.shape[0]):
+        _catch_up(weight, buf, last, r, t, lr, m)
+
+
+class _LazyGatherSum(torch.autograd.Function):
+    """Forward: catch up and gather-sum; backward: hand the output gradient to the optimiser
+    (the weight's gradient is never materialised)."""
+
+    @staticmethod
+    def forward(ctx, weight, active, opt):
+        active = np.ascontiguousarray(active.numpy())
+        out = np.empty((active.shape[0], weight.shape[1]), np.float32)
+        opt._forward(active, out)
+        ctx.opt, ctx.active = opt, active
+        return torch.from_numpy(out)
+
+    @staticmethod
+    def backward(ctx, grad):
+        ctx.opt._pending = (ctx.active, np.ascontiguousarray(grad.numpy(), dtype=np.float32))
+        return None, None, None
+
+
+class SparseBag(nn.Module):
+    """A linear layer without bias over a one-hot vector of ``dim`` entries, given as its active
+    positions. In training with a :class:`LazySGD` attached, that optimiser updates the weight
+    from the backward pass (``weight.grad`` stays None); otherwise it is an ordinary
+    EmbeddingBag(mode="sum") with dense autograd gradients."""
+
+    def __init__(self, dim: int, out_dim: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(dim, out_dim))
+        self.opt: LazySGD | None = None
+
+    def forward(self, active: torch.Tensor) -> torch.Tensor:
+        if self.opt is not None:
+            if self.training:
+                return _LazyGatherSum.apply(self.weight, active, self.opt)
+            self.opt.flush()
+        return nn.functional.embedding_bag(active, self.weight, mode="sum")
+
+
+class LazySGD:
+    """torch.optim.SGD(lr, momentum) for the weight of a :class:`SparseBag`, row by row.
+
+    Use: ``loss.backward(); lazy.step()`` after each batch; :meth:`flush` brings every row up to
+    date (forward passes outside training flush by themselves). :meth:`state_dict` holds the
+    momentum buffer as torch.optim.SGD's would be, so a run resumes exactly.
+    """
+
+    def __init__(self, bag: SparseBag, lr: float, momentum: float):
+        self.bag, self.lr, self.momentum = bag, float(lr), float(momentum)
+        bag.opt = self
+        self.weight = bag.weight.detach().numpy()  # shares memory with the parameter
+        self.buf = np.zeros_like(self.weight)
+        self.last = np.zeros(len(self.weight), np.int64)  # the step each row is up to date with
+        self.t = 0  # steps taken
+        self._pending = None
+
+    def _forward(self, active: np.ndarray, out: np.ndarray) -> None:
+        _catch_up_and_gather_sum(self.weight, self.buf, self.last, self.t + 1, active, out, self.lr, self.momentum)
+
+    def step(self) -> None:
+        if self._pending is None:
+            raise RuntimeError("LazySGD.step() without a training forward and backward pass of its layer")
+        active, grad = self._pending
+        self._pending = None
+        self.t += 1
+        touched = np.empty(active.size, np.int64)
+        _step(self.weight, self.buf, self.last, self.t, active, grad, self.lr, self.momentum, touched)
+
+    def flush(self) -> None:
+        _flush(self.weight, self.buf, self.last, self.t, self.lr, self.momentum)
+
+    def state_dict(self) -> dict:
+        self.flush()
+        return {"momentum_buffer": torch.from_numpy(self.buf.copy()), "step": self.t}
+
+    def load_state_dict(self, state: dict) -> None:
+        buf = np.asarray(state["momentum_buffer"].numpy(), np.float32)
+        if buf.shape != self.buf.shape:
+            raise ValueError(f"momentum buffer of shape {buf.shape}, the layer's weight is {self.buf.shape}")
+        self.buf[:] = buf
+        self.t = int(state["step"])
+        self.last[:] = self.t
