@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 import torch
+from numba import njit
 
 from vsynth.dnn.model import DNN
 from vsynth.dnn.sparse import LazySGD
@@ -62,6 +63,18 @@ def archive_frames(dump: str, stats: str) -> tuple[np.ndarray, np.ndarray]:
     utts = sorted(kaldiio.load_scp(f"{dump}/ids.scp"))[:200]
     fs = load_frames(dump, GROUPS, NUM_DVS, load_stats(stats), utts)
     return fs.active, fs.dense
+
+
+@njit(cache=True)
+def touch_rows(weight, buf, rows, a):
+    """The least any exact SGD with momentum must do per batch: read and rewrite the used rows of
+    the weight and of its momentum once."""
+    for r in rows:
+        w = weight[r]
+        v = buf[r]
+        for h in range(w.shape[0]):
+            v[h] *= a
+            w[h] -= a * v[h]
 
 
 def timed(step, steps: int) -> float:
@@ -130,7 +143,14 @@ def main() -> None:
     layer_sparse, layer_dense = timed(sparse_layer, args.steps), timed(dense_layer, args.steps)
     sparse.eval()
     with torch.no_grad():
-        layer_diff = float((sparse.first_layer(act_t, dense_t) - first(x_t)).abs().max())
+        reference = first(x_t)
+        layer_diff = float((sparse.first_layer(act_t, dense_t) - reference).abs().max() / reference.abs().max())
+
+    # The floor for the sparse side: the gather-and-sum of the forward pass plus one read and
+    # rewrite of the rows the batch uses, in the weight and in its momentum.
+    weight, buf = np.zeros((dim, args.hidden), np.float32), np.zeros((dim, args.hidden), np.float32)
+    used = [np.unique(act[s]) for s in batch]
+    floor = timed(lambda i: (sparse.sparse(act_t[batch[i]]), touch_rows(weight, buf, used[i], 1.0)), args.steps)
 
     # 2. The whole network (3 hidden layers, dropout 0.5, MSE): one training step.
     sparse, opt, lazy, dense_net, dense_opt = make(3)
@@ -164,7 +184,11 @@ def main() -> None:
     )
     print(
         f"weight rows used per batch: {np.mean(rows):.0f} of {dim} ({100 * np.mean(rows) / dim:.0f}%); "
-        f"first-layer outputs after training, sparse vs dense: max |diff| {layer_diff:.1e}"
+        f"first-layer outputs after these steps, sparse vs dense: max |diff| / max |output| = {layer_diff:.1e}"
+    )
+    print(
+        f"floor of any exact sparse first layer here (forward gather + one rewrite of the used rows): "
+        f"{floor:.0f} frames/s, i.e. at most {floor / layer_dense:.1f}x the dense one-hot layer"
     )
     print()
     print("| frames/s | sparse first layer | dense one-hot nn.Linear | speed-up |")
