@@ -23,7 +23,7 @@ from numba import njit
 from torch import nn
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, inline="always")
 def _catch_up(weight, buf, last, r, t, lr, m):
     """Apply the zero-gradient steps last[r]+1 .. t to row r."""
     n = t - last[r]
@@ -58,16 +58,8 @@ def _catch_up_and_gather_sum(weight, buf, last, t, active, out, lr, m):
     for k in range(width):
         for b in range(batch):
             r = active[b, k]
+            _catch_up(weight, buf, last, r, t - 1, lr, m)
             w = weight[r]
-            n = t - 1 - last[r]
-            if n > 0:  # as _catch_up, written out: numba does not inline it
-                v = buf[r]
-                mn = m**n
-                s = lr * m * (1.0 - mn) / (1.0 - m)
-                for h in range(w.shape[0]):
-                    w[h] -= s * v[h]
-                    v[h] *= mn
-                last[r] = t - 1
             o = out[b]
             for h in range(w.shape[0]):
                 o[h] += w[h]
