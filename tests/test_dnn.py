@@ -11,7 +11,7 @@ from vsynth.dnn.data import FrameSet
 from vsynth.dnn.mlpg import mlpg
 from vsynth.dnn.model import DNN
 from vsynth.dnn.score import system_scores, utterance_scores
-from vsynth.dnn.train import DnnConfig, evaluate, load_trained, train
+from vsynth.dnn.train import DnnConfig, evaluate, load_trained, optimisers, train
 from vsynth.features.frames import Compact, active_indices, dimension, expand
 from vsynth.features.outputs import with_deltas
 
@@ -48,8 +48,6 @@ def test_sparse_first_layer_equals_dense_one_hot_layer():
 def test_lazy_sgd_trains_exactly_like_sgd_on_the_dense_one_hot_network():
     import copy
 
-    from vsynth.dnn.sparse import LazySGD
-
     rng = np.random.default_rng(3)
     c = _random_compact(400, rng)
     act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
@@ -58,9 +56,7 @@ def test_lazy_sgd_trains_exactly_like_sgd_on_the_dense_one_hot_network():
     torch.manual_seed(0)
     model = DNN(x.shape[1], pos, 6, hidden_layers=2, hidden_units=24, dropout=0.0)
     reference = torch.nn.Sequential(model.dense_first_layer(), *copy.deepcopy(model.body))
-    dense_params = [p for name, p in model.named_parameters() if name != "sparse.weight"]
-    opt = torch.optim.SGD(dense_params, lr=0.1, momentum=0.9)
-    lazy = LazySGD(model.sparse, 0.1, 0.9)
+    opt, lazy = optimisers(model, 0.1, 0.9)
     ref_opt = torch.optim.SGD(reference.parameters(), lr=0.1, momentum=0.9)
     for step in range(60):  # batches of 20: rows go unused for many steps, then are used again
         s = slice(20 * (step % 20), 20 * (step % 20 + 1))

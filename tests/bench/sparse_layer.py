@@ -19,28 +19,11 @@ import torch
 from numba import njit
 
 from vsynth.dnn.model import DNN
-from vsynth.dnn.sparse import LazySGD
+from vsynth.dnn.systems import dense_positions, system_groups
+from vsynth.dnn.train import optimisers
 from vsynth.features.frames import Compact, active_indices, dimension
 
-GROUPS = [
-    "ph_window",
-    "ph_position",
-    "ph_number",
-    "ph_span",
-    "ph_acoustic",
-    "ph_context",
-    "syl_ph",
-    "word",
-    "phrase",
-    "utterance",
-    "dv_window",
-    "dv_position",
-    "dv_number",
-    "dv_span",
-    "dv_context",
-    "dv_phones",
-    "syl_dv",
-]
+GROUPS = system_groups("conf/features", "PHDV")
 NUM_DVS, BATCH, OUT = 160, 100, 90
 
 
@@ -100,7 +83,7 @@ def main() -> None:
     order = np.random.default_rng(1).permutation(len(act))[:n]
     act, dense = act[np.resize(order, n)], dense[np.resize(order, n)]
     dim = dimension(GROUPS, NUM_DVS)
-    pos = active_indices(Compact(np.zeros((1, 12), np.int32), np.zeros((1, 28), np.float32)), GROUPS, NUM_DVS)[2]
+    pos = dense_positions(GROUPS, NUM_DVS)
     x = np.zeros((n, dim), np.float32)  # the dense one-hot formulation of the same inputs
     np.put_along_axis(x, act, 1.0, axis=1)
     x[:, pos] = dense
@@ -115,9 +98,7 @@ def main() -> None:
         torch.manual_seed(0)
         sparse = DNN(dim, pos, OUT, hidden_layers, args.hidden, 0.5)
         dense_net = torch.nn.Sequential(sparse.dense_first_layer(), *copy.deepcopy(sparse.body))
-        params = [p for name, p in sparse.named_parameters() if name != "sparse.weight"]
-        opt = torch.optim.SGD(params, lr=0.1, momentum=0.9)
-        lazy = LazySGD(sparse.sparse, 0.1, 0.9)
+        opt, lazy = optimisers(sparse, 0.1, 0.9)
         dense_opt = torch.optim.SGD(dense_net.parameters(), lr=0.1, momentum=0.9)
         return sparse, opt, lazy, dense_net, dense_opt
 

@@ -39,18 +39,6 @@ def _catch_up(weight, buf, last, r, t, lr, m):
 
 
 @njit(cache=True, boundscheck=False)
-def _gather_sum(weight, active, out):
-    batch, width = active.shape
-    out[:] = 0.0
-    for k in range(width):
-        for b in range(batch):
-            w = weight[active[b, k]]
-            o = out[b]
-            for h in range(w.shape[0]):
-                o[h] += w[h]
-
-
-@njit(cache=True, boundscheck=False)
 def _catch_up_and_gather_sum(weight, buf, last, t, active, out, lr, m):
     """Bring each row of the batch up to date with steps 1 .. t-1 and add it to its frame's sum."""
     batch, width = active.shape

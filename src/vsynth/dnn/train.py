@@ -46,6 +46,13 @@ def build_model(config: DnnConfig, data: FrameSet, dense_positions: np.ndarray) 
     )
 
 
+def optimisers(model: DNN, lr: float, momentum: float) -> tuple[torch.optim.SGD, LazySGD]:
+    """One SGD with momentum: torch's for the dense parameters, the row-lazy equivalent for the
+    sparse first layer (its weight never gets a dense gradient). Step both after each backward."""
+    dense_params = [p for name, p in model.named_parameters() if name != "sparse.weight"]
+    return torch.optim.SGD(dense_params, lr=lr, momentum=momentum), LazySGD(model.sparse, lr, momentum)
+
+
 def evaluate(model: DNN, data: FrameSet, batch: int = 4096) -> float:
     model.eval()
     total = 0.0
@@ -72,11 +79,7 @@ def train(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = build_model(config, train_set, dense_positions)
-    # One SGD with momentum: torch's for the dense parameters, the row-lazy equivalent for the sparse
-    # first layer (its weight never gets a dense gradient).
-    dense_params = [p for name, p in model.named_parameters() if name != "sparse.weight"]
-    opt = torch.optim.SGD(dense_params, lr=config.learning_rate, momentum=config.momentum)
-    lazy = LazySGD(model.sparse, config.learning_rate, config.momentum)
+    opt, lazy = optimisers(model, config.learning_rate, config.momentum)
     history = {"train": [], "dev": [], "seconds": []}
     start_epoch, best, since_best = 1, float("inf"), 0
     checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
