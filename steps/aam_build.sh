@@ -25,13 +25,15 @@ dir=$2
 for f in "$data/video.scp" "$aam_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if utils/up_to_date.sh "$dir/model/.done" "$data/video.scp" "$aam_config"; then
+files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
+mapfile -t config_files <<< "$files"
+if utils/up_to_date.sh "$dir/model/.done" "$data/video.scp" "${config_files[@]}"; then
   echo "$0: $dir/model is up to date; nothing to do"
   exit 0
 fi
 mkdir -p "$dir/log" "$dir/landmarks"
 echo "$cmdline" > "$dir/cmdline"
-cp "$aam_config" "$dir/aam.yaml"
+python3 -m vsynth.bin.show_config "$aam_config" > "$dir/aam.yaml"
 cp conf/landmarks.txt "$dir/landmarks.txt"
 if [ -n "$annotations" ]; then
   [ -d "$annotations" ] || { echo "$0: expected directory $annotations to exist" >&2; exit 1; }

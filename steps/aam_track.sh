@@ -28,7 +28,9 @@ dir=$3
 for f in "$data/video.scp" "$model" "$aam_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$data/feats.scp" ] && utils/up_to_date.sh "$dir/.done" "$data/video.scp" "$model" "$aam_config"; then
+files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
+mapfile -t config_files <<< "$files"
+if [ -f "$data/feats.scp" ] && utils/up_to_date.sh "$dir/.done" "$data/video.scp" "$model" "${config_files[@]}"; then
   echo "$0: $data/feats.scp is up to date; nothing to do"
   exit 0
 fi
@@ -38,12 +40,12 @@ num_utts=$(wc -l < "$data/utt2spk")
 [ "$nj" -gt "$num_utts" ] && nj=$num_utts
 echo "$nj" > "$dir/num_jobs"
 echo "$cmdline" > "$dir/cmdline"
-cp "$aam_config" "$dir/aam.yaml"
+python3 -m vsynth.bin.show_config "$aam_config" > "$dir/aam.yaml"
 utils/split_data.sh "$data" "$nj"
 sdata=$data/split$nj
 # Per-utterance tracks are kept for resuming a killed run; they are only valid for the same model,
 # settings and split, so any change clears them.
-key=$( { sha256sum < "$model"; cat "$aam_config"; echo "nj=$nj"; } | sha256sum | cut -d' ' -f1)
+key=$( { sha256sum < "$model"; cat "$dir/aam.yaml"; echo "nj=$nj"; } | sha256sum | cut -d' ' -f1)
 if [ ! -f "$dir/cache_key" ] || [ "$(cat "$dir/cache_key")" != "$key" ]; then
   rm -rf "$dir"/job.*
   echo "$key" > "$dir/cache_key"

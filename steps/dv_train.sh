@@ -25,7 +25,9 @@ shift 2
 for f in "$train/feats.scp" "$train/phones.ctm" "$dv_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-inputs=("$train/feats.scp" "$train/phones.ctm" "$dv_config")
+files=$(python3 -m vsynth.bin.show_config --files "$dv_config")  # the config and its base chain
+mapfile -t config_files <<< "$files"
+inputs=("$train/feats.scp" "$train/phones.ctm" "${config_files[@]}")
 for d in "$@"; do
   [ -f "$d/feats.scp" ] || { echo "$0: expected file $d/feats.scp to exist" >&2; exit 1; }
   inputs+=("$d/feats.scp")
@@ -36,7 +38,7 @@ if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
 fi
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-cp "$dv_config" "$dir/dv.yaml"
+python3 -m vsynth.bin.show_config "$dv_config" > "$dir/dv.yaml"
 aam=()
 [ -f "$aam_dir/aam.npz" ] && aam=(--aam "$aam_dir/aam.npz")
 python3 -m vsynth.bin.dv_learn --config "$dv_config" "${aam[@]}" --label "$@" -- "$train" "$dir" \

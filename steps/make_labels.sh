@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Stage 5: contextual labels. Builds the linguistic layer (phrases, words, syllables by maximum onset,
-# CMUdict stress) from <data>/{text,phones.ctm} and a word CTM, adds the DV context of <data>/dv.ctm,
-# and writes HTS-style full-context labels <exp>/lab/<utt>.lab and <exp>/labels.scp. The question
-# file (conf/questions/*.hed) is checked with the project's parser and copied into <exp>.
+# CMUdict stress) from <data>/{text,phones.ctm} and a word CTM, adds the DV segments of <data>/dv.ctm,
+# and writes HTS-style full-context labels: the phone tier <exp>/lab/<utt>.lab (<exp>/labels.scp) and
+# the DV tier <exp>/lab/<utt>.dv.lab (<exp>/dv_labels.scp). These labels are the one input of the
+# stages after it: an edited label file changes what they see. The question file
+# (conf/questions/*.hed) is checked with the project's parser and copied into <exp>.
 set -euo pipefail
 
 questions=conf/questions/questions_vsynth.hed
@@ -15,14 +17,17 @@ echo "$cmdline"
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
-  echo "Usage: $0 [options] <data-dir> <word-ctm> <exp-dir>"
-  echo "e.g.: $0 data/test exp/align/test/words.ctm exp/labels/test"
+  echo "Usage: $0 [options] <data-dir> <align-dir> <exp-dir>"
+  echo "e.g.: $0 data/test exp/align/test exp/labels/test"
+  echo "Word timings: <align-dir>/words.ctm (stage 1's, consistent with its phones), else <data-dir>/words.ctm"
+  echo "(a corpus that ships its alignments)."
   echo "Options: --questions <hed> --pause-threshold <s>"
   exit 1
 fi
 data=$1
-words=$2
+words=$2/words.ctm
 dir=$3
+[ -f "$words" ] || words=$data/words.ctm
 for f in "$data/text" "$data/phones.ctm" "$words" "$questions"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Stage 7: train the DNN of one system config on the feature archives.
-# Writes <exp>/{config.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png,log/train.log}.
+# Stage 7: train the DNN of one system on the feature archives: the inputs of a feature system
+# (<features-dir>/<system>.yaml) and the network and training of a DNN config (conf/dnn/*.yaml).
+# Writes <exp>/{config.yaml (resolved),features.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png,log/train.log}.
 # A finished system is skipped; --resume true (default) continues a killed run from its last epoch.
 set -euo pipefail
 
@@ -12,29 +13,34 @@ echo "$cmdline"
 . ./path.sh
 . utils/parse_options.sh
 
-if [ $# -ne 4 ]; then
-  echo "Usage: $0 [options] <dnn-config> <dump-dir> <dv-exp-dir> <exp-dir>"
-  echo "e.g.: $0 conf/dnn/PHDV.yaml dump exp/dv exp/dnn_PHDV"
+if [ $# -ne 5 ]; then
+  echo "Usage: $0 [options] <system> <dnn-config> <dump-dir> <dv-exp-dir> <exp-dir>"
+  echo "e.g.: $0 PHDV conf/dnn/default.yaml dump exp/dv exp/dnn_PHDV"
   echo "Options: --resume true|false --features-dir <dir>"
   exit 1
 fi
-config=$1
-dump=$2
-dv=$3/dv_model.npz
-dir=$4
-for f in "$config" "$dump/stats.npz" "$dump/train/ids.scp" "$dump/dev/ids.scp"; do
+system=$1
+config=$2
+dump=$3
+dv=$4/dv_model.npz
+dir=$5
+for f in "$features_dir/$system.yaml" "$config" "$dump/stats.npz" "$dump/train/ids.scp" "$dump/dev/ids.scp"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
-if utils/up_to_date.sh "$dir/.done" "$config" "$dump/stats.npz" "$dump/train/ids.scp"; then
+files=$(python3 -m vsynth.bin.show_config --files "$config")  # the config and its base chain
+mapfile -t config_files <<< "$files"
+if utils/up_to_date.sh "$dir/.done" "$features_dir/$system.yaml" "${config_files[@]}" "$dump/stats.npz" \
+    "$dump/train/ids.scp"; then
   echo "$0: $dir is trained; nothing to do"
   exit 0
 fi
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-cp "$config" "$dir/$(basename "$config")"
-python3 -m vsynth.bin.dnn_train --config "$config" --features-dir "$features_dir" --resume "$resume" \
-  "$dump" "$dv_model" "$dir" > "$dir/log/train.log" 2>&1 || { tail -n 20 "$dir/log/train.log" >&2; exit 1; }
+cp "$features_dir/$system.yaml" "$dir/features.yaml"
+python3 -m vsynth.bin.dnn_train --config "$config" --features "$system" --features-dir "$features_dir" \
+  --resume "$resume" "$dump" "$dv_model" "$dir" > "$dir/log/train.log" 2>&1 \
+  || { tail -n 20 "$dir/log/train.log" >&2; exit 1; }
 grep -E "^dnn_train:" "$dir/log/train.log"
 touch "$dir/.done"

@@ -8,17 +8,25 @@ import numpy as np
 import pytest
 from conftest import ROOT, make_video, run
 
+from vsynth.aam.config import load_aam_config
 from vsynth.aam.detect import NoFaceError
 from vsynth.aam.fit import Fitter
 from vsynth.aam.model import build_aam
 from vsynth.aam.render import Renderer
 from vsynth.aam.track import downsample, track_frames, upsample
-from vsynth.synth.corpus import encode_video, load_config, render_frames
-from vsynth.synth.text import Lexicon, assign_durations, make_sentences
+from vsynth.synthetic.corpus import encode_video, load_config, render_frames
+from vsynth.synthetic.text import Lexicon, assign_durations, make_sentences
+
+
+def _settings(**changes) -> dict:
+    """build_aam's settings: the shipped conf/aam.yaml's, with changes."""
+    c = load_aam_config(ROOT / "conf/aam.yaml")
+    keys = ("colour", "shape_variance", "texture_variance", "dim", "margin")
+    return {**{k: getattr(c, k) for k in keys}, **changes}
 
 
 @pytest.fixture(scope="module")
-def synth_clips():
+def synthetic_clips():
     """Four rendered synthetic utterances: (frames, true landmarks) each."""
     config = load_config(num_utts=4, seed=11)
     utts = make_sentences(4, seed=11, lexicon=Lexicon())
@@ -32,20 +40,20 @@ def synth_clips():
 
 
 @pytest.fixture(scope="module")
-def model(synth_clips):
+def model(synthetic_clips):
     images, shapes = [], []
-    for frames, lms in synth_clips[:3]:
+    for frames, lms in synthetic_clips[:3]:
         for k in range(0, len(frames), 4):
             images.append(frames[k])
             shapes.append(lms[k])
-    return build_aam(images, shapes, colour=True, dim=20)
+    return build_aam(images, shapes, **_settings(dim=20))
 
 
-def test_shape_model_keeps_the_variance_asked_for(synth_clips):
-    images = [f for frames, _ in synth_clips[:2] for f in frames[::3]]
-    shapes = [s for _, lms in synth_clips[:2] for s in lms[::3]]
-    loose = build_aam(images, shapes, shape_variance=0.90, dim=5)
-    tight = build_aam(images, shapes, shape_variance=0.99, dim=5)
+def test_shape_model_keeps_the_variance_asked_for(synthetic_clips):
+    images = [f for frames, _ in synthetic_clips[:2] for f in frames[::3]]
+    shapes = [s for _, lms in synthetic_clips[:2] for s in lms[::3]]
+    loose = build_aam(images, shapes, **_settings(shape_variance=0.90, dim=5))
+    tight = build_aam(images, shapes, **_settings(shape_variance=0.99, dim=5))
     assert loose.variance_kept["shape"] >= 0.90 and tight.variance_kept["shape"] >= 0.99
     assert loose.num_shape < tight.num_shape
     modes = tight.shape_modes
@@ -55,8 +63,8 @@ def test_shape_model_keeps_the_variance_asked_for(synth_clips):
     assert np.abs(modes @ c).max() < 1e-6 and np.abs(modes @ np.tile([1.0, 0.0], 34)).max() < 1e-6
 
 
-def test_params_shape_round_trip(model, synth_clips):
-    shape = synth_clips[3][1][10]
+def test_params_shape_round_trip(model, synthetic_clips):
+    shape = synthetic_clips[3][1][10]
     p, q = model.params_from_shape(shape)
     again = model.params_from_shape(model.shape_from_params(p, q))
     assert np.allclose(again[0], p, atol=1e-6) and np.allclose(again[1], q, atol=1e-9)
@@ -65,8 +73,8 @@ def test_params_shape_round_trip(model, synth_clips):
     assert np.allclose(model.encode(p2, b2), c, atol=1e-6)
 
 
-def test_warp_unwarp_round_trip(model, synth_clips):
-    frames, lms = synth_clips[3]
+def test_warp_unwarp_round_trip(model, synthetic_clips):
+    frames, lms = synthetic_clips[3]
     image, shape = frames[20], lms[20]
     texture = model.texture(image, shape).reshape(model.warp.num_pixels, 3)
     canvas, cover = model.warp.warp_to_image(texture, model.vertices(shape), image.shape[:2])
@@ -78,9 +86,27 @@ def test_warp_unwarp_round_trip(model, synth_clips):
     assert diff.mean() < 3.0
 
 
-def test_fit_recovers_a_known_instance(model, synth_clips):
+def test_fit_converges_from_the_mean_shape_a_few_pixels_off_on_unseen_frames(model, synthetic_clips):
+    import cv2
+
+    frames, lms = synthetic_clips[3]  # not used to build the model
+    rng = np.random.default_rng(5)
+    fitter = Fitter(model)
+    for k in range(5, len(frames), max(1, len(frames) // 5)):
+        truth = lms[k]
+        p, pose = model.params_from_shape(truth)
+        angle = rng.uniform(0, 2 * np.pi)
+        # The mean shape at the true pose, shifted by 4 pixels: shape and position must both be found.
+        start = model.shape_from_params(np.zeros_like(p), pose) + 4.0 * np.array([np.cos(angle), np.sin(angle)])
+        r = fitter.fit(cv2.cvtColor(frames[k], cv2.COLOR_BGR2GRAY), start)
+        before = np.linalg.norm(start - truth, axis=1).mean()
+        after = np.linalg.norm(r.shape - truth, axis=1).mean()
+        assert before > 3.9 and after < 0.5, (k, before, after)
+
+
+def test_fit_recovers_a_known_instance(model, synthetic_clips):
     rng = np.random.default_rng(3)
-    background = synth_clips[3][0][0]
+    background = synthetic_clips[3][0][0]
     renderer = Renderer(model, feather=0)
     fitter = Fitter(model)
     for trial in range(3):
@@ -91,15 +117,15 @@ def test_fit_recovers_a_known_instance(model, synth_clips):
         truth = model.shape_from_params(p_true, pose)
         import cv2
 
-        start = truth + rng.normal(0, 1.0, size=2)  # the whole shape shifted by about a pixel
+        start = truth + 3.0 * rng.normal(0, 1.0, size=2)  # the whole shape shifted by a few pixels
         r = fitter.fit(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), start)
         err = np.linalg.norm(r.shape - truth, axis=1).mean()
         assert err < 0.5, (trial, err)
-        assert np.linalg.norm(start - truth, axis=1).mean() > 0.5  # the fit did move it
+        assert np.linalg.norm(start - truth, axis=1).mean() > 1.0  # the fit did move it
 
 
-def test_tracking_follows_true_landmarks(model, synth_clips):
-    frames, lms = synth_clips[3]  # not used to build the model
+def test_tracking_follows_true_landmarks(model, synthetic_clips):
+    frames, lms = synthetic_clips[3]  # not used to build the model
     track = track_frames(frames, model, Fitter(model), "synthetic clip")
     err = np.linalg.norm(track.landmarks - lms, axis=2).mean()
     assert err < 1.0
@@ -130,9 +156,9 @@ def test_upsampling_to_100_fps():
     assert np.abs(back - values).max() < 0.02  # the held end values bend the spline a little
 
 
-def _write_synth_scp(tmp_path: Path, synth_clips, n: int) -> Path:
+def _write_synthetic_scp(tmp_path: Path, synthetic_clips, n: int) -> Path:
     lines = []
-    for i, (frames, _) in enumerate(synth_clips[:n]):
+    for i, (frames, _) in enumerate(synthetic_clips[:n]):
         path = tmp_path / "videos" / f"synth-u{i:04d}.mp4"
         encode_video(path, np.stack(frames), 25.0)
         lines.append(f"synth-u{i:04d} {path}\n")
@@ -141,30 +167,30 @@ def _write_synth_scp(tmp_path: Path, synth_clips, n: int) -> Path:
     return scp
 
 
-def test_track_tool_resumes_to_identical_output(model, synth_clips, tmp_path):
+def test_track_tool_resumes_to_identical_output(model, synthetic_clips, tmp_path):
     import kaldiio
 
     model_path = tmp_path / "aam.npz"
     model.save(model_path)
-    scp = _write_synth_scp(tmp_path, synth_clips, 3)
-    python = str(ROOT / ".venv/bin/python")
-    run([python, "-m", "vsynth.bin.aam_track", str(model_path), str(scp), str(tmp_path / "whole")], tmp_path)
+    scp = _write_synthetic_scp(tmp_path, synthetic_clips, 3)
+    track = [str(ROOT / ".venv/bin/python"), "-m", "vsynth.bin.aam_track", "--config", str(ROOT / "conf/aam.yaml")]
+    run([*track, str(model_path), str(scp), str(tmp_path / "whole")], tmp_path)
     # A "killed" run: only the first utterance was done, and a temporary file was left behind.
     partial = tmp_path / "partial.scp"
     partial.write_text(scp.read_text().splitlines(True)[0])
-    run([python, "-m", "vsynth.bin.aam_track", str(model_path), str(partial), str(tmp_path / "resumed")], tmp_path)
+    run([*track, str(model_path), str(partial), str(tmp_path / "resumed")], tmp_path)
     (tmp_path / "resumed" / "utt" / ".synth-u0001.junk.tmp.npz").write_bytes(b"half written")
-    run([python, "-m", "vsynth.bin.aam_track", str(model_path), str(scp), str(tmp_path / "resumed")], tmp_path)
+    run([*track, str(model_path), str(scp), str(tmp_path / "resumed")], tmp_path)
     for name in ("feats.ark", "landmarks.ark", "pose.ark", "utt2num_frames"):
         assert (tmp_path / "whole" / name).read_bytes() == (tmp_path / "resumed" / name).read_bytes(), name
     feats = dict(kaldiio.load_scp(str(tmp_path / "resumed" / "feats.scp")))
     assert sorted(feats) == ["synth-u0000", "synth-u0001", "synth-u0002"]
-    frames = len(synth_clips[0][0])
+    frames = len(synthetic_clips[0][0])
     assert feats["synth-u0000"].shape == (frames * 4, model.dim)
 
 
-def test_model_dimension_is_checked(synth_clips):
-    images = [synth_clips[0][0][k] for k in range(0, 12, 3)]
-    shapes = [synth_clips[0][1][k] for k in range(0, 12, 3)]
+def test_model_dimension_is_checked(synthetic_clips):
+    images = [synthetic_clips[0][0][k] for k in range(0, 12, 3)]
+    shapes = [synthetic_clips[0][1][k] for k in range(0, 12, 3)]
     with pytest.raises(ValueError, match="AAM vector of 30 dimensions needs more annotated frames"):
-        build_aam(images, shapes, dim=30)
+        build_aam(images, shapes, **_settings(dim=30))

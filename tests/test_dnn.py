@@ -1,5 +1,6 @@
 """Stages 7-10: the sparse first layer, training, resuming, MLPG, scoring."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -11,9 +12,9 @@ from vsynth.dnn.data import FrameSet
 from vsynth.dnn.mlpg import mlpg
 from vsynth.dnn.model import DNN
 from vsynth.dnn.score import system_scores, utterance_scores
-from vsynth.dnn.train import DnnConfig, evaluate, load_trained, optimisers, train
+from vsynth.dnn.train import evaluate, load_dnn_config, load_trained, optimisers, train
 from vsynth.features.frames import Compact, active_indices, dimension, expand
-from vsynth.features.outputs import with_deltas
+from vsynth.features.outputs import DELTA_WINDOWS, with_deltas
 
 GROUPS = ["ph_window", "ph_context", "ph_acoustic", "ph_position", "ph_span", "dv_window", "syl_ph", "word"]
 NUM_DVS = 5
@@ -93,16 +94,7 @@ def test_tiny_training_lowers_dev_loss_and_resumes(tmp_path):
     w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS), 4))
     tr, pos = _frame_set(600, rng, w)
     dev, _ = _frame_set(200, rng, w)
-    config = DnnConfig(
-        features="x",
-        hidden_layers=2,
-        hidden_units=16,
-        dropout=0.0,
-        learning_rate=0.05,
-        batch_size=32,
-        max_epochs=4,
-        patience=10,
-    )
+    config = load_dnn_config(ROOT / "tests/data/dnn_tiny.yaml")
     torch.manual_seed(config.seed)
     untrained = DNN(tr.dim, pos, 4, 2, 16, 0.0)
     start = evaluate(untrained, dev)
@@ -110,7 +102,7 @@ def test_tiny_training_lowers_dev_loss_and_resumes(tmp_path):
     assert history["dev"][-1] < 0.7 * start
     assert (tmp_path / "full" / "curve.png").is_file() and (tmp_path / "full" / "best.pt").is_file()
     # "Killed" after two epochs, then resumed: the same history and weights as the full run.
-    two = DnnConfig(**{**config.__dict__, "max_epochs": 2})
+    two = dataclasses.replace(config, max_epochs=2)
     train(two, tr, dev, pos, tmp_path / "resumed", log=lambda *_: None)
     messages = []
     resumed = train(config, tr, dev, pos, tmp_path / "resumed", resume=True, log=messages.append)
@@ -134,6 +126,50 @@ def test_mlpg_recovers_the_static_path():
     noisy[:, :2] += np.random.default_rng(0).normal(0, 0.2, (120, 2))
     smooth = mlpg(noisy, np.array([1.0, 1.0, 0.01, 0.01, 0.01, 0.01]))
     assert np.abs(smooth - static).mean() < 0.5 * np.abs(noisy[:, :2] - static).mean()
+
+
+def test_mlpg_solves_the_normal_equations_of_all_three_windows():
+    """Against an independent dense solve of (W' P W) c = W' P mu, with W stacking the static, delta
+    and delta-delta windows of the paper's setup, on random means and frame-varying variances."""
+    rng = np.random.default_rng(4)
+    t, d = 40, 2
+    means = rng.normal(size=(t, 3 * d))
+    variances = rng.uniform(0.2, 2.0, size=(t, 3 * d))
+    out = mlpg(means, variances)
+    windows = {"static": [0.0, 1.0, 0.0], "delta": [-0.5, 0.0, 0.5], "delta-delta": [1.0, -2.0, 1.0]}
+    for j in range(d):
+        rows, mu, prec = [], [], []
+        for k, w in enumerate(windows.values()):
+            for n in range(t):
+                row = np.zeros(t)
+                for off, c in zip((-1, 0, 1), w):
+                    if 0 <= n + off < t:
+                        row[n + off] = c
+                rows.append(row)
+                mu.append(means[n, k * d + j])
+                edge = k > 0 and n in (0, t - 1)  # the delta windows run off the utterance there
+                prec.append(0.0 if edge else 1.0 / variances[n, k * d + j])
+        w_mat, p = np.array(rows), np.diag(prec)
+        expected = np.linalg.solve(w_mat.T @ p @ w_mat, w_mat.T @ p @ np.array(mu))
+        assert np.allclose(out[:, j], expected, atol=1e-6)
+    assert [list(w) for w in DELTA_WINDOWS] == list(windows.values())
+
+
+def test_the_papers_protocol_is_pinned():
+    """Scores over the first five coefficients (the paper's), K = 33 frame windows, 100 fps."""
+    from vsynth.features.frames import WINDOW
+
+    rng = np.random.default_rng(2)
+    ref = rng.normal(size=(60, 8))
+    syn = ref.copy()
+    syn[:, 5:] = rng.normal(size=(60, 3))  # coefficients 6-8 are wrong, 1-5 exact
+    s = utterance_scores(ref, syn)
+    assert s["correlation"] == pytest.approx(1.0) and s["rmse"] == pytest.approx(0.0)
+    syn[:, 4] = -ref[:, 4]  # the fifth counts
+    s = utterance_scores(ref, syn)
+    assert s["correlation"] == pytest.approx(0.6) and s["rmse"] > 0
+    assert system_scores({"u": ref}, {"u": syn})["coefficients"] == 5
+    assert 2 * WINDOW + 1 == 33
 
 
 def test_scores_match_hand_computed_values():

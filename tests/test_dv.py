@@ -1,11 +1,14 @@
 """Stage 4: gesture segmentation, DV clustering and labelling."""
 
+import dataclasses
+
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from vsynth.data.ctm import Segment
 from vsynth.dv.cluster import resample
-from vsynth.dv.learn import DvConfig, label_utterances, learn_dvs, load_dv_model, phone_cooccurrence
+from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model, phone_cooccurrence
 from vsynth.dv.segment import boundaries
 
 
@@ -65,14 +68,18 @@ def _corpus(num_utts=30, seed=0):
     return feats, phones
 
 
+def _config(**changes):
+    return dataclasses.replace(load_dv_config(ROOT / "conf/dv.yaml"), **changes)
+
+
 def test_dvs_are_deterministic_and_label_every_frame(tmp_path):
     feats, phones = _corpus()
-    config = DvConfig(num_classes=6, smooth=1.0, num_params=6, restarts=2)
+    config = _config(num_classes=6, smooth=1.0, num_params=6, restarts=2)
     m1, ctm1, stats = learn_dvs(feats, phones, config, 100.0, tmp_path / "a")
     m2, ctm2, _ = learn_dvs(feats, phones, config, 100.0, tmp_path / "b")
     assert ctm1 == ctm2 and np.array_equal(m1.centroids, m2.centroids)
     assert (tmp_path / "a" / "dv_model.npz").read_bytes() == (tmp_path / "b" / "dv_model.npz").read_bytes()
-    other = DvConfig(num_classes=6, smooth=1.0, num_params=6, restarts=2, seed=1)
+    other = dataclasses.replace(config, seed=1)
     _, ctm3, _ = learn_dvs(feats, phones, other, 100.0, tmp_path / "c")
     assert ctm3 != ctm1
     for utt, segs in ctm1.items():
@@ -90,7 +97,7 @@ def test_dvs_are_deterministic_and_label_every_frame(tmp_path):
 def test_too_few_gestures_for_the_classes(tmp_path):
     feats, phones = _corpus(num_utts=2)
     with pytest.raises(ValueError, match="cannot make 160 dynamic visemes from"):
-        learn_dvs(feats, phones, DvConfig(num_classes=160, num_params=6), 100.0, tmp_path)
+        learn_dvs(feats, phones, _config(num_classes=160, num_params=6), 100.0, tmp_path)
 
 
 def test_phone_cooccurrence_full_and_partial():

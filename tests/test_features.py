@@ -22,9 +22,9 @@ from vsynth.features.frames import (
 )
 from vsynth.features.outputs import with_deltas
 from vsynth.labels.classes import ACOUSTIC_CLASSES
-from vsynth.labels.context import StressLexicon, build_structure
+from vsynth.labels.context import StressLexicon, build_structure, dv_labels, full_context_labels, parse_labels
 from vsynth.phones import PHONE_TO_ID, PHONES
-from vsynth.synth.text import Lexicon, assign_durations, make_sentences
+from vsynth.synthetic.text import Lexicon, assign_durations, make_sentences
 
 NUM_DVS = 7
 ALL = [g for g in ONE_HOT_GROUPS] + ["ph_acoustic"] + list(NUMERIC_GROUPS)
@@ -42,6 +42,7 @@ def _random_utterances(n=3, seed=0):
         cuts = sorted(rng.sample(range(3, frames - 3), frames // 12))
         bounds = [0] + cuts + [frames]
         dvs = [Segment(a / 100, b / 100, f"dv{rng.randrange(NUM_DVS) + 1:03d}") for a, b in zip(bounds, bounds[1:])]
+        st.dvs = dvs
         out.append((st, dvs, frames))
     return out
 
@@ -122,7 +123,7 @@ def _direct(st, dvs, frames, groups):
 def test_compact_form_expands_to_the_direct_dense_vector():
     for st, dvs, frames in _random_utterances():
         dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
-        c = compact_features(st, dvs, frames, dv_index)
+        c = compact_features(st, frames, dv_index)
         groups = [g for g in ALL if g not in ("syl_ph", "syl_dv", "word", "phrase", "utterance")]
         dense = expand(c, groups, NUM_DVS)
         assert dense.shape == (frames, dimension(groups, NUM_DVS))
@@ -138,8 +139,8 @@ def test_compact_form_expands_to_the_direct_dense_vector():
 
 def test_higher_levels_on_a_three_word_utterance():
     phones, words, dvs = _three_words()
-    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon())
-    c = compact_features(st, dvs, 140, {f"dv{k:03d}": k - 1 for k in range(1, 5)})
+    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), dvs=dvs)
+    c = compact_features(st, 140, {f"dv{k:03d}": k - 1 for k in range(1, 5)})
     n = c.numerics
     # 'ih' of 'bin' (frames 36-43): first and last frames flag the phone's start and end.
     assert n[36, NUM_INDEX["ph_start"]] == 1 and n[36, NUM_INDEX["ph_end"]] == 0
@@ -186,3 +187,47 @@ def test_stream_length_check():
     with pytest.raises(StreamLengthError, match="utterance s1-b: labels cover 300 frames but the AAM stream has 290"):
         check_lengths("s1-b", 300, 290, 5)
     assert len(PHONES) == 41
+
+
+def test_features_from_parsed_labels_equal_those_of_the_structure():
+    dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
+    for st, _, frames in _random_utterances(seed=3):
+        back = parse_labels(st.utt, full_context_labels(st), dv_labels(st))
+        a, b = compact_features(st, frames, dv_index), compact_features(back, frames, dv_index)
+        assert np.array_equal(a.ids, b.ids) and np.array_equal(a.numerics, b.numerics)
+
+
+def test_stage_6_reads_the_labels_so_an_edited_label_file_changes_the_inputs(tmp_path):
+    import kaldiio
+
+    from vsynth.features.dump import dump_set
+    from vsynth.utils.kaldi_io import write_ark
+
+    phones, words, dvs = _three_words()
+    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), dvs=dvs)
+    data, labels = tmp_path / "data", tmp_path / "labels"
+    data.mkdir()
+    (labels / "lab").mkdir(parents=True)
+    write_ark(data / "feats", [("s1-x", np.random.default_rng(0).normal(size=(140, 4)).astype(np.float32))])
+    (data / "frame_rate").write_text("100\n")
+    lab, dv_lab = labels / "lab/s1-x.lab", labels / "lab/s1-x.dv.lab"
+    lab.write_text("\n".join(full_context_labels(st)) + "\n")
+    dv_lab.write_text("\n".join(dv_labels(st)) + "\n")
+    (labels / "labels.scp").write_text(f"s1-x {lab}\n")
+    (labels / "dv_labels.scp").write_text(f"s1-x {dv_lab}\n")
+    names = [f"dv{k:03d}" for k in range(1, 5)]
+    dump_set(labels, data, names, tmp_path / "before")
+    # The user renames the second DV everywhere it stands (both tiers stay consistent).
+    for f in (lab, dv_lab):
+        f.write_text(f.read_text().replace("dv002", "dv004"))
+    dump_set(labels, data, names, tmp_path / "after")
+    before = kaldiio.load_scp(str(tmp_path / "before/ids.scp"))["s1-x"]
+    after = kaldiio.load_scp(str(tmp_path / "after/ids.scp"))["s1-x"]
+    in_dv2 = slice(33, 58)
+    assert (before[in_dv2, 6] == 2).all() and (after[in_dv2, 6] == 4).all()
+    assert np.array_equal(before[:, :6], after[:, :6])  # the phone columns are untouched
+    # A label file that no longer agrees with itself is named, and the utterance skipped.
+    lab.write_text(lab.read_text().replace("/E:3-3-2", "/E:9-3-2", 1))
+    counts = dump_set(labels, data, names, tmp_path / "broken")
+    assert counts["skipped"] == 1
+    assert f"{lab}:1: utterance s1-x" in (tmp_path / "broken/bad").read_text()

@@ -5,7 +5,14 @@ from conftest import ROOT
 
 from vsynth.data.ctm import Segment
 from vsynth.labels.classes import ACOUSTIC_CLASSES, question_file_text
-from vsynth.labels.context import LabelError, StressLexicon, build_structure, full_context_labels
+from vsynth.labels.context import (
+    LabelError,
+    StressLexicon,
+    build_structure,
+    dv_labels,
+    full_context_labels,
+    parse_labels,
+)
 from vsynth.labels.questions import QuestionFileError, parse_questions
 from vsynth.labels.syllabify import syllabify
 
@@ -98,12 +105,12 @@ def _three_words():
 
 def test_structure_and_labels_of_a_three_word_utterance():
     phones, words, dvs = _three_words()
-    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), pause_threshold=0.1)
+    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), pause_threshold=0.1, dvs=dvs)
     assert [w.text for w in st.words] == ["bin", "blue", "now"]
     assert [w.phrase for w in st.words] == [0, 0, 1] and st.num_phrases == 2
     assert [len(w.syllables) for w in st.words] == [1, 1, 1]
     assert [w.syllables[0].stress for w in st.words] == [1, 1, 1]
-    lines = full_context_labels(st, dvs)
+    lines = full_context_labels(st)
     assert len(lines) == len(phones)
     assert lines[0].startswith("0 3000000 x^x-sil+b=ih@x_x/A:x^x-dv001+dv002=dv003@")
     ih = lines[2]
@@ -121,3 +128,64 @@ def test_short_pause_does_not_split_and_mismatch_is_named():
     assert st.num_phrases == 1
     with pytest.raises(LabelError, match="utterance s1-x: word alignment 'bin blue now' does not match"):
         build_structure("s1-x", phones, words, ["bin", "red", "now"], StressLexicon())
+
+
+def test_dv_tier_names_each_dv_its_context_and_overlapping_phones():
+    phones, words, dvs = _three_words()
+    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), dvs=dvs)
+    lines = dv_labels(st)
+    assert lines[0] == "0 3300000 x^x-dv001+dv002=dv003@2"  # sil, b
+    assert lines[1] == "3300000 5800000 x^dv001-dv002+dv003=dv004@5"  # b ih n b l
+    assert dv_labels(build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon())) == []
+
+
+def test_labels_parse_back_to_the_structure_they_were_written_from():
+    phones, words, dvs = _three_words()
+    for threshold in (0.1, 0.5):
+        st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), threshold, dvs)
+        back = parse_labels("s1-x", full_context_labels(st), dv_labels(st))
+        assert [(p.start, p.end, p.symbol) for p in back.phones] == [
+            (pytest.approx(p.start), pytest.approx(p.end), p.symbol) for p in st.phones
+        ]
+        assert back.dvs == [type(d)(pytest.approx(d.start), pytest.approx(d.end), d.symbol) for d in st.dvs]
+        assert back.num_phrases == st.num_phrases
+        assert [(w.phrase, [(x.phones, x.stress) for x in w.syllables]) for w in back.words] == [
+            (w.phrase, [(x.phones, x.stress) for x in w.syllables]) for w in st.words
+        ]
+        assert back.phone_syllable == st.phone_syllable and back.phone_phrase == st.phone_phrase
+        # Without the DV tier the phone tier must not claim DVs.
+        with pytest.raises(LabelError, match="disagrees with the utterance"):
+            parse_labels("s1-x", full_context_labels(st), None)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda lines: lines[:2] + ["garbage"] + lines[3:], "labels.lab:3: utterance s1-x: not a full-context label"),
+        (lambda lines: [lines[1]] + [lines[0]] + lines[2:], "labels.lab:2: utterance s1-x: segment times"),
+        # A stress mark changed on one phone of a three-phone syllable: the syllable disagrees.
+        (lambda lines: lines[:2] + [lines[2].replace("/B:1-3", "/B:0-3")] + lines[3:], "labels.lab:3: .*disagrees"),
+        # A phone count that does not hold.
+        (lambda lines: lines[:2] + [lines[2].replace("/E:3-3-2", "/E:4-3-2")] + lines[3:], "labels.lab:3: .*disagrees"),
+    ],
+)
+def test_bad_labels_are_named_by_file_line_and_utterance(edit, match):
+    phones, words, dvs = _three_words()
+    st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), dvs=dvs)
+    with pytest.raises(LabelError, match=match):
+        parse_labels("s1-x", edit(full_context_labels(st)), dv_labels(st), "labels.lab", "labels.dv.lab")
+    bad_dv = dv_labels(st)[:1] + ["1 2 dv?"]
+    with pytest.raises(LabelError, match="labels.dv.lab:2: utterance s1-x: not a DV label"):
+        parse_labels("s1-x", full_context_labels(st), bad_dv, "labels.lab", "labels.dv.lab")
+
+
+def test_a_phone_centre_on_a_dv_boundary_names_the_same_dv_after_a_round_trip():
+    # Times as a CTM gives them (start + duration): 0.1 + 0.2 is 0.30000000000000004, not 0.3.
+    phones = [Segment(0.0, 0.1, "sil"), Segment(0.1, 0.1 + 0.2, "b"), Segment(0.3, 0.4, "iy"), Segment(0.4, 0.5, "sil")]
+    words = [Segment(0.0, 0.1, "sil"), Segment(0.1, 0.4, "bee"), Segment(0.4, 0.5, "sil")]
+    dvs = [Segment(0.0, 0.2, "dv001"), Segment(0.2, 0.35, "dv002"), Segment(0.35, 0.5, "dv003")]
+    st = build_structure("s1-y", phones, words, ["bee"], StressLexicon(), dvs=dvs)
+    lines = full_context_labels(st)
+    assert "/A:x^dv001-dv002+dv003=x@" in lines[1]  # the centre 0.2 s is dv002's start
+    back = parse_labels("s1-y", lines, dv_labels(st))
+    assert full_context_labels(back) == lines

@@ -36,15 +36,20 @@ def test_help_lists_every_stage():
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
 
 
-def test_synth_recipe_stages_0_1_and_rerun(recipe):
-    env = {
+def _no_grid(recipe: Path) -> dict:
+    """The environment of a recipe dir where GRID can neither be found nor fetched."""
+    return {
         "GRID": str(recipe / "no-grid"),
         "GRID_MIRROR": str(recipe / "no-mirror"),
-        "SYNTH_CACHE": str(recipe / "cache"),
+        "SYNTHETIC_CACHE": str(recipe / "cache"),
     }
-    proc = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synth-num-utts", "12"], recipe, env=env)
-    lines = proc.stdout.splitlines()
-    assert any("falling back to the embedded synthetic corpus" in line for line in lines[:6])
+
+
+def test_synthetic_recipe_stages_0_1_and_rerun(recipe):
+    env = _no_grid(recipe)
+    proc = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synthetic-num-utts", "12"], recipe, env=env)
+    assert "falling back to the embedded synthetic corpus" in proc.stderr
+    assert "corpus: synthetic" in proc.stdout.splitlines()[1]
     assert "ships phone timings" in proc.stdout and "Successfully finished" in proc.stdout
     counts = {x: len(read_table(recipe / "data" / x / "utt2spk")) for x in ("train", "dev", "test")}
     assert sum(counts.values()) == 12 and all(counts.values())
@@ -53,26 +58,28 @@ def test_synth_recipe_stages_0_1_and_rerun(recipe):
         assert (recipe / "data" / x / "phones.ctm").is_file() and not (recipe / "data" / x / "wav.scp").exists()
     previews = list((recipe / "cache").glob("*/preview.png"))
     assert len(previews) == 1 and previews[0].stat().st_size > 10000
-    again = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synth-num-utts", "12"], recipe, env=env)
+    again = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synthetic-num-utts", "12"], recipe, env=env)
     assert "already generated" in again.stdout and "nothing to do" in again.stdout
     # Asking for GRID while data/ holds the synthetic corpus stops, saying why.
     other = run(["./run.sh", "--stop-stage", "0", "--corpus", "grid"], recipe, env=env, check=False)
-    assert other.returncode != 0 and "data/ holds the synth corpus" in other.stdout
+    assert other.returncode != 0 and "data/ holds the synthetic corpus" in other.stderr
+    assert not (recipe / "data/test/wav.scp").exists()  # nothing of GRID was written over it
+    # The corpus' old name is still accepted, with a deprecation message.
+    old = run(["./run.sh", "--stop-stage", "0", "--corpus", "synth", "--synthetic-num-utts", "12"], recipe, env=env)
+    assert "--corpus synth is deprecated" in old.stderr and "corpus: synthetic" in old.stdout
 
 
-def test_synth_recipe_aam_stages(recipe):
+def test_synthetic_recipe_aam_stages(recipe):
     """Stages 0-3 on the synthetic corpus: the AAM is built from the corpus' own .pts files."""
     import kaldiio
     import numpy as np
 
-    env = {
-        "GRID": str(recipe / "no-grid"),
-        "GRID_MIRROR": str(recipe / "no-mirror"),
-        "SYNTH_CACHE": str(recipe / "cache"),
-    }
+    env = _no_grid(recipe)
     conf = str(ROOT / "tests/data/aam_tiny.yaml")
     proc = run(
-        ["./run.sh", "--stop-stage", "3", "--nj", "2", "--synth-num-utts", "12", "--aam-conf", conf], recipe, env=env
+        ["./run.sh", "--stop-stage", "3", "--nj", "2", "--synthetic-num-utts", "12", "--aam-conf", conf],
+        recipe,
+        env=env,
     )
     num_train = len(read_table(recipe / "data/train/utt2spk"))
     shipped = 3 * num_train  # three .pts per training utterance
@@ -87,7 +94,7 @@ def test_synth_recipe_aam_stages(recipe):
         for utt, mat in feats.items():
             assert mat.shape == (int(frames[utt]), 10) and np.isfinite(mat).all()
     # The tracked landmarks follow the corpus' ground truth.
-    corpus = Path((recipe / "data/local/synth/corpus_root").read_text().strip())
+    corpus = Path((recipe / "data/local/synthetic/corpus_root").read_text().strip())
     lms = dict(kaldiio.load_scp(str(recipe / "exp/aam/track/test/landmarks.scp")))
     for utt, mat in lms.items():
         truth = np.load(corpus / "landmarks" / f"{utt}.npy")
@@ -101,28 +108,24 @@ def test_synth_recipe_aam_stages(recipe):
     cached = sorted((recipe / "exp/aam/track/test").glob("job.*/utt/*.npz"))
     before = {p: p.stat().st_mtime_ns for p in cached}
     other = recipe / "other.yaml"
-    other.write_text(Path(conf).read_text() + "tolerance: 0.05\n")
+    other.write_text(f"base: {conf}\ntolerance: 0.05\n")  # a variant of the tiny settings
     run(["./run.sh", "--stage", "3", "--stop-stage", "3", "--nj", "2", "--aam-conf", str(other)], recipe, env=env)
     assert (recipe / "exp/aam/track/test/cache_key").read_text() != key
     assert all(p.stat().st_mtime_ns > before[p] for p in cached)
 
 
-def test_synth_recipe_dv_label_feature_stages(recipe):
+def test_synthetic_recipe_dv_label_feature_stages(recipe):
     """Stages 0-6 on the synthetic corpus: DVs, labels and feature archives fit together."""
     import json
 
     import kaldiio
     import numpy as np
 
-    env = {
-        "GRID": str(recipe / "no-grid"),
-        "GRID_MIRROR": str(recipe / "no-mirror"),
-        "SYNTH_CACHE": str(recipe / "cache"),
-    }
+    env = _no_grid(recipe)
     args = [
         "--nj",
         "2",
-        "--synth-num-utts",
+        "--synthetic-num-utts",
         "12",
         "--aam-conf",
         str(ROOT / "tests/data/aam_tiny.yaml"),
@@ -151,16 +154,24 @@ def test_synth_recipe_dv_label_feature_stages(recipe):
     assert dims["PH"]["dimension"] == 33 * 41 + 41 * 5 + 57 + 5 + 13
     assert dims["DV"]["dimension"] == 33 * 7 + 7 * 5 + 6 + 4 + 9
     again = run(["./run.sh", "--stage", "4", "--stop-stage", "6", *args], recipe, env=env)
-    assert again.stdout.count("nothing to do") == 1 + 3 + 3
+    assert again.stdout.count("nothing to do") == 1 + 3 + 3 + 1
     # Stages 7-11 with tiny networks: training, synthesis, scores, figure, videos.
-    dnn = ["--dnn-conf-dir", str(ROOT / "tests/data/dnn_tiny"), "--dnn-systems", "PH DV PHDV"]
+    dnn = ["--dnn-conf", str(ROOT / "tests/data/dnn_tiny.yaml"), "--dnn-systems", "PH DV PHDV"]
     proc = run(["./run.sh", "--stage", "7", "--stop-stage", "11", *args, *dnn], recipe, env=env)
     assert "HSMM baseline is not implemented yet" in proc.stdout
+    # The networks learnt the mapping: each follows the reference far better than the training mean does.
+    refs = dict(kaldiio.load_scp(str(recipe / "data/test/feats.scp")))
+    mean_rmse = np.mean(
+        [np.sqrt(((np.asarray(m)[:, :5] - stats["outputs_mean"][:5]) ** 2).mean(0)).mean() for m in refs.values()]
+    )
+    results = (recipe / "RESULTS.md").read_text()
     for system in ("PH", "DV", "PHDV"):
         scores = json.loads((recipe / "exp/results" / f"{system}.json").read_text())
-        assert -1 <= scores["correlation"]["mean"] <= 1 and scores["rmse"]["mean"] > 0
-        assert (recipe / f"exp/dnn_{system}/curve.png").is_file()
-    assert "| PHDV |" in (recipe / "RESULTS.md").read_text()
+        assert scores["utterances"] == len(refs) and scores["coefficients"] == 5
+        assert scores["correlation"]["mean"] > 0.5, (system, scores["correlation"])
+        assert scores["rmse"]["mean"] < 0.8 * mean_rmse, (system, scores["rmse"], mean_rmse)
+        assert f"| {system} | {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
+        assert (recipe / f"exp/dnn_{system}_dnn_tiny/curve.png").is_file()
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
     videos = sorted((recipe / "exp/results/video").glob("*.mp4"))
     assert len(videos) == len(read_table(recipe / "data/test/utt2spk"))

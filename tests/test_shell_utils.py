@@ -99,3 +99,6 @@ def test_up_to_date_marker(tmp_path):
     assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 0
     os.utime(inp, (marker.stat().st_mtime + 10, marker.stat().st_mtime + 10))
     assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 1  # an input changed
+    # A missing input is never up to date (a stage must not skip on a vanished input).
+    os.utime(inp, (marker.stat().st_mtime - 10, marker.stat().st_mtime - 10))
+    assert run([script, str(marker), str(inp), str(tmp_path / "gone")], tmp_path, check=False).returncode == 1

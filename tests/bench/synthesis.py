@@ -1,7 +1,8 @@
-"""Benchmark (not a test): synthesis speed. The real-time factor from aligned labels (phone, word and
-DV CTMs) to the smooth AAM trajectory (linguistic structure, compact features, sparse inputs, DNN
-forward pass, MLPG), and rendering frames/s of the AAM renderer, on one thread.
+"""Benchmark (not a test): synthesis speed. The real-time factor from stage 5's labels (both tiers)
+to the smooth AAM trajectory (label parsing, compact features, sparse inputs, DNN forward pass,
+MLPG), and rendering frames/s of the AAM renderer, on one thread.
   python tests/bench/synthesis.py exp/dnn_PHDV data/test dump/stats.npz exp/dv/dv_model.npz exp/aam/model/aam.npz
+(the labels are read from exp/labels/<set>, the set being the data dir's name)
 """
 
 import json
@@ -16,13 +17,12 @@ import torch
 from vsynth.aam.model import AAM
 from vsynth.aam.render import Renderer
 from vsynth.aam.track import downsample
-from vsynth.data.ctm import read_ctm
 from vsynth.dnn.mlpg import mlpg
 from vsynth.dnn.systems import dense_positions, system_groups
 from vsynth.dnn.train import load_trained
 from vsynth.dv.learn import dv_symbol
 from vsynth.features.frames import Compact, active_indices, compact_features
-from vsynth.labels.context import StressLexicon, build_structure
+from vsynth.labels.context import load_labels, read_label_scps
 from vsynth.media import read_video
 from vsynth.utils.fileio import read_dict
 
@@ -37,20 +37,17 @@ def main() -> None:
     groups = system_groups("conf/features", info["features"])
     pos = dense_positions(groups, num_dvs)
     model, _ = load_trained(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
-    phones, dvs = read_ctm(data / "phones.ctm"), read_ctm(data / "dv.ctm")
-    words = read_ctm(Path("exp/align") / data.name / "words.ctm")
-    text = read_dict(data / "text")
+    labels = read_label_scps(Path("exp/labels") / data.name)
     dv_index = {dv_symbol(k): k for k in range(num_dvs)}
-    lexicon = StressLexicon()
-    utts = sorted(set(phones) & set(dvs) & set(text))
+    utts = sorted(u for u, (_, dv) in labels.items() if dv)
     seconds = 0.0
     t0 = time.perf_counter()
     outputs = {}
     for utt in utts:
-        frames = int(round(phones[utt][-1].end * 100))
+        st = load_labels(utt, *labels[utt])
+        frames = int(round(st.phones[-1].end * 100))
         seconds += frames / 100
-        st = build_structure(utt, phones[utt], words[utt], text[utt].split(), lexicon)
-        c = compact_features(st, dvs[utt], frames, dv_index)
+        c = compact_features(st, frames, dv_index)
         c = Compact(c.ids, (c.numerics - stats["numerics_mean"]) / stats["numerics_std"])
         act, dense, _ = active_indices(c, groups, num_dvs)
         with torch.no_grad():

@@ -21,6 +21,7 @@ import numpy as np
 from vsynth.aam.detect import NoFaceError, landmarks68, to34
 from vsynth.landmarks import write_pts
 from vsynth.media import read_video
+from vsynth.utils.kmeans import kmeans
 
 PTS_NAME = re.compile(r"^(?P<utt>.+)_(?P<frame>\d+)\.pts$")
 
@@ -67,16 +68,8 @@ def candidate_thumbnails(videos: list[tuple[str, str]], frame_step: int, size=(2
 
 def kmeans_select(features: np.ndarray, k: int, seed: int, restarts: int = 5) -> list[int]:
     """Indices of the samples nearest to each of k centroids (k-means++, best of ``restarts``)."""
-    from scipy.cluster.vq import kmeans2
-
     k = min(k, len(features))
-    best, best_inertia = None, np.inf
-    for r in range(restarts):
-        centroids, labels = kmeans2(features, k, minit="++", seed=np.random.default_rng([seed, r]))
-        inertia = float(((features - centroids[labels]) ** 2).sum())
-        if inertia < best_inertia:
-            best, best_inertia = (centroids, labels), inertia
-    centroids, labels = best
+    centroids, labels, _ = kmeans(features, k, seed, restarts, iterations=10)
     chosen = []
     for j in range(k):
         members = np.nonzero(labels == j)[0]

@@ -1,4 +1,5 @@
-"""Settings of the AAM stages (conf/aam.yaml)."""
+"""Settings of the AAM stages. conf/aam.yaml states and documents every value; there are no code
+defaults to disagree with it."""
 
 from __future__ import annotations
 
@@ -12,20 +13,22 @@ class AamConfigError(ValueError):
 
 @dataclass
 class AamConfig:
-    num_frames: int = 60
-    frame_step: int = 5
-    max_videos: int = 200
-    seed: int = 0
-    colour: bool = True
-    shape_variance: float = 0.98
-    texture_variance: float = 0.98
-    dim: int = 30
-    margin: float = 0.06
-    max_iterations: int = 20
-    tolerance: float = 0.02
-    reinit_factor: float = 2.0
-    reinit_floor: float = 4.0
-    frame_rate: float = 100.0
+    """conf/aam.yaml states and documents every value."""
+
+    num_frames: int
+    frame_step: int
+    max_videos: int
+    seed: int
+    colour: bool
+    shape_variance: float
+    texture_variance: float
+    dim: int
+    margin: float
+    max_iterations: int
+    tolerance: float
+    reinit_factor: float
+    reinit_floor: float
+    frame_rate: float
 
     def validate(self) -> None:
         if self.num_frames < 3:

@@ -224,13 +224,15 @@ class AAM:
 def build_aam(
     images: list[np.ndarray],
     shapes: list[np.ndarray],
-    colour: bool = True,
-    shape_variance: float = 0.98,
-    texture_variance: float = 0.98,
-    dim: int = 30,
-    margin: float = 0.12,
+    *,
+    colour: bool,
+    shape_variance: float,
+    texture_variance: float,
+    dim: int,
+    margin: float,
 ) -> AAM:
-    """Build an AAM from annotated BGR frames; ``dim`` is the size of the AAM vector."""
+    """Build an AAM from annotated BGR frames; ``dim`` is the size of the AAM vector. The settings
+    have no defaults here: conf/aam.yaml (:class:`~vsynth.aam.config.AamConfig`) states them."""
     import cv2
 
     shapes = np.asarray(shapes, float)

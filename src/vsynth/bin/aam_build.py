@@ -17,7 +17,7 @@ from vsynth.utils.fileio import read_dict  # noqa: E402
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--config", help="AAM settings (conf/aam.yaml)")
+    parser.add_argument("--config", required=True, help="AAM settings, e.g. conf/aam.yaml")
     parser.add_argument("video_scp", help="training videos")
     parser.add_argument("landmark_dir", help="dir of <utt>_<frame>.pts annotations (hand-made ones take precedence)")
     parser.add_argument("model_dir")

@@ -31,7 +31,7 @@ from vsynth.utils.kaldi_io import write_ark  # noqa: E402
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--config", help="AAM settings (conf/aam.yaml)")
+    parser.add_argument("--config", required=True, help="AAM settings, e.g. conf/aam.yaml")
     parser.add_argument(
         "--max-bad-share",
         type=float,

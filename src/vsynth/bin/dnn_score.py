@@ -1,7 +1,7 @@
 """Stage 10: score systems against the tracked reference and write the results.
 
   dnn_score <ref-feats.scp> <out-dir> <name>=<synth-feats.scp> ...
-Writes <out>/<name>.json per system, <out>/RESULTS.md (tables shaped as the seed's Tables 3 and 5)
+Writes <out>/<name>.json per system, <out>/RESULTS.md (tables shaped as Tables 3 and 5 of Thangthai et al. 2016)
 and, with --figure-utt and --phones-ctm, <out>/figure1.png: one coefficient over time, the reference
 against the systems, with phone boundaries as vertical lines."""
 

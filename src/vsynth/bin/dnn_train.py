@@ -1,4 +1,5 @@
-"""Stage 7: train one DNN system on the stage-6 archives (dump/{train,dev}).
+"""Stage 7: train one DNN system (a feature system of <features-dir>, a network of conf/dnn/) on
+the stage-6 archives (dump/{train,dev}).
 
 Writes <exp>/{config.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png}; --resume true
 continues from the last epoch checkpoint."""
@@ -18,7 +19,8 @@ from vsynth.utils.fileio import atomic_write
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--config", required=True, help="conf/dnn/<system>.yaml")
+    parser.add_argument("--config", required=True, help="the network and its training, e.g. conf/dnn/default.yaml")
+    parser.add_argument("--features", required=True, help="the feature system: <features-dir>/<name>.yaml")
     parser.add_argument("--features-dir", default="conf/features")
     parser.add_argument("--resume", default="false", choices=["true", "false"])
     parser.add_argument("dump_dir", help="dump/ with train/, dev/ and stats.npz")
@@ -30,7 +32,7 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     config = load_dnn_config(args.config)
-    groups = system_groups(args.features_dir, config.features)
+    groups = system_groups(args.features_dir, args.features)
     num_dvs = num_dvs_of(args.dv_model)
     stats = load_stats(Path(args.dump_dir) / "stats.npz")
     train_set = load_frames(Path(args.dump_dir) / "train", groups, num_dvs, stats)
@@ -42,7 +44,7 @@ def main(argv=None) -> int:
     with atomic_write(out / "input.json") as f:
         json.dump(
             {
-                "features": config.features,
+                "features": args.features,
                 "groups": groups,
                 "num_dvs": num_dvs,
                 "input_dim": train_set.dim,
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
             indent=2,
         )
     print(
-        f"dnn_train: system {config.features}: input dimension {train_set.dim}, {train_set.active.shape[1]} "
+        f"dnn_train: system {args.features}: input dimension {train_set.dim}, {train_set.active.shape[1]} "
         f"active one-hot positions per frame, {len(train_set)} train / {len(dev_set)} dev frames"
     )
     history = train(config, train_set, dev_set, dense_positions(groups, num_dvs), out, args.resume == "true")

@@ -1,9 +1,9 @@
 """Stage 6: compact inputs (unit ids + numerics), outputs (AAM + deltas + delta-deltas) to ark/scp,
 normalisation statistics from the training set, and the dense input dimension of every system.
 
-  dump_features dump <data-dir> <word-ctm> <dv-model.npz|none> <out-dir>
+  dump_features dump <label-dir> <data-dir> <dv-model.npz|none> <out-dir>
   dump_features stats <train-dump-dir> <stats.npz>
-  dump_features dims <num-dvs> <out.json> <system.yaml>...
+  dump_features dims <dv-model.npz|none> <out.json> <system.yaml>...
 """
 
 import argparse
@@ -23,16 +23,15 @@ def get_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     d = sub.add_parser("dump")
     d.add_argument("--tolerance", type=int, default=5, help="frames two streams of an utterance may differ by")
-    d.add_argument("--pause-threshold", type=float, default=0.1)
-    d.add_argument("data_dir")
-    d.add_argument("words_ctm")
+    d.add_argument("label_dir", help="stage 5's labels (labels.scp, dv_labels.scp)")
+    d.add_argument("data_dir", help="the data dir of the AAM features (feats.scp, frame_rate)")
     d.add_argument("dv_model", help="dv_model.npz of stage 4, or 'none'")
     d.add_argument("out_dir")
     s = sub.add_parser("stats")
     s.add_argument("dump_dir")
     s.add_argument("stats")
     m = sub.add_parser("dims")
-    m.add_argument("num_dvs", type=int)
+    m.add_argument("dv_model", help="dv_model.npz of stage 4, or 'none'")
     m.add_argument("out_json")
     m.add_argument("systems", nargs="+")
     return parser
@@ -46,17 +45,20 @@ def main(argv=None) -> int:
             from vsynth.dv.learn import dv_symbol, load_dv_model
 
             names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
-        counts = dump_set(args.data_dir, args.words_ctm, names, args.out_dir, args.tolerance, args.pause_threshold)
+        counts = dump_set(args.label_dir, args.data_dir, names, args.out_dir, args.tolerance)
         print(f"dump_features: {args.data_dir}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     elif args.command == "stats":
         stats = compute_stats(args.dump_dir, args.stats)
         print(f"dump_features: statistics of {int(stats['outputs_frames'])} frames of {args.dump_dir} -> {args.stats}")
     else:
+        from vsynth.dnn.systems import num_dvs_of
+
+        num_dvs = num_dvs_of(args.dv_model)
         dims = {}
         for path in args.systems:
             with open(path, encoding="utf-8") as f:
                 groups = yaml.safe_load(f)["groups"]
-            dims[Path(path).stem] = {"groups": groups, "dimension": dimension(groups, args.num_dvs)}
+            dims[Path(path).stem] = {"groups": groups, "dimension": dimension(groups, num_dvs)}
         with atomic_write(args.out_json) as f:
             json.dump(dims, f, indent=2)
             f.write("\n")

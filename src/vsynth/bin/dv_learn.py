@@ -24,7 +24,7 @@ def _feats(data: Path) -> tuple[dict, float]:
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--config", help="DV settings (conf/dv.yaml)")
+    parser.add_argument("--config", required=True, help="DV settings, e.g. conf/dv.yaml")
     parser.add_argument("--aam", help="aam.npz, to draw the montage")
     parser.add_argument("--label", nargs="*", default=[], help="more data dirs to label (dev, test)")
     parser.add_argument("train_dir")

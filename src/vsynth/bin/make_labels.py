@@ -1,6 +1,8 @@
 """Stage 5: HTS-style full-context labels (phone level, with phone and DV context) from the phone
-CTM, a word CTM, the transcript and the DV CTM. Writes <out>/lab/<utt>.lab, <out>/labels.scp and
-<out>/bad ('<utt> <reason>' for utterances whose alignments do not fit together)."""
+CTM, a word CTM, the transcript and the DV CTM. Writes the phone tier <out>/lab/<utt>.lab and
+<out>/labels.scp, the DV tier <out>/lab/<utt>.dv.lab and <out>/dv_labels.scp (utterances with DVs),
+and <out>/bad ('<utt> <reason>' for utterances whose alignments do not fit together). Every later
+stage reads these labels (vsynth.labels.context.load_labels), nothing else of the utterance's text."""
 
 import argparse
 import sys
@@ -9,7 +11,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from vsynth.data.ctm import read_ctm
-from vsynth.labels.context import LabelError, StressLexicon, build_structure, full_context_labels
+from vsynth.labels.context import LabelError, StressLexicon, build_structure, dv_labels, full_context_labels
 from vsynth.utils.fileio import atomic_write, read_dict
 
 
@@ -33,23 +35,29 @@ def main(argv=None) -> int:
     dvs = read_ctm(dv_path) if dv_path.is_file() else {}
     lexicon = StressLexicon()
     (out / "lab").mkdir(parents=True, exist_ok=True)
-    scp, bad = [], []
+    scp, dv_scp, bad = [], [], []
     for utt in tqdm(sorted(text), desc="make_labels", mininterval=5):
         try:
             if utt not in phones or utt not in words:
                 raise LabelError(f"utterance {utt}: no phone or word alignment")
-            st = build_structure(utt, phones[utt], words[utt], text[utt].split(), lexicon, args.pause_threshold)
-            lines = full_context_labels(st, dvs.get(utt))
+            st = build_structure(
+                utt, phones[utt], words[utt], text[utt].split(), lexicon, args.pause_threshold, dvs.get(utt)
+            )
         except LabelError as e:
             print(f"make_labels: WARNING: skipping {utt}: {e}", file=sys.stderr)
             bad.append(f"{utt} {e}\n")
             continue
-        path = (out / "lab" / f"{utt}.lab").resolve()
-        with atomic_write(path) as f:
-            f.write("\n".join(lines) + "\n")
-        scp.append(f"{utt} {path}\n")
-    with atomic_write(out / "labels.scp") as f:
-        f.writelines(scp)
+        for lines, suffix, table in ((full_context_labels(st), ".lab", scp), (dv_labels(st), ".dv.lab", dv_scp)):
+            path = (out / "lab" / f"{utt}{suffix}").resolve()
+            if not lines:
+                path.unlink(missing_ok=True)
+                continue
+            with atomic_write(path) as f:
+                f.write("\n".join(lines) + "\n")
+            table.append(f"{utt} {path}\n")
+    for name, table in (("labels.scp", scp), ("dv_labels.scp", dv_scp)):
+        with atomic_write(out / name) as f:
+            f.writelines(table)
     with atomic_write(out / "bad") as f:
         f.writelines(bad)
     print(f"make_labels: {len(scp)} utterances labelled, {len(bad)} skipped")

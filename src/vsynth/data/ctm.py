@@ -20,6 +20,11 @@ class Segment:
         return self.end - self.start
 
 
+def overlapping(segments: list[Segment], start: float, end: float, eps: float = 1e-9) -> list[int]:
+    """Indices of the segments that overlap [start, end) by more than ``eps`` seconds."""
+    return [i for i, s in enumerate(segments) if s.end > start + eps and s.start < end - eps]
+
+
 class CtmError(ValueError):
     """A malformed CTM; the message names the file, line and utterance."""
 

@@ -1,4 +1,4 @@
-"""The feed-forward DNN of the seed (section 5): tanh hidden layers, dropout, a linear output.
+"""The feed-forward DNN of Thangthai et al. (2016), section 5: tanh hidden layers, dropout, a linear output.
 
 The first layer is an exact sparse gather-and-sum: the one-hot part of the input is given as the
 positions of its ones, and :class:`~vsynth.dnn.sparse.SparseBag` adds the matching weight rows,

@@ -1,4 +1,5 @@
-"""The results table (shaped as the seed's Tables 3 and 5) and the seed's Figure 1."""
+"""The results table (shaped as Tables 3 and 5 of Thangthai, Milner & Taylor, Interspeech 2016) and
+that paper's Figure 1. Reports name the paper by its citation (``PAPER``); "seed" means a random seed."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ import numpy as np
 
 from vsynth.utils.fileio import atomic_write
 
-SEED = {  # the seed's figures, correlation and RMSE (mean, std), for the tables' reference columns
+PAPER = "Thangthai et al. 2016"
+PH_SYSTEM = "D"  # the paper's PH row of Table 5 is system D, every PH feature of Table 1
+PAPER_SCORES = {  # the paper's figures, correlation and RMSE (mean, std), for the tables' reference columns
     "A": (0.75, 0.07, 10.46, 2.17),
     "B": (0.75, 0.07, 10.43, 2.16),
     "C": (0.80, 0.07, 9.43, 2.24),
@@ -21,9 +24,13 @@ SEED = {  # the seed's figures, correlation and RMSE (mean, std), for the tables
 }
 
 
+def _paper_ref(name: str) -> str:
+    paper = PAPER_SCORES.get(name)
+    return f"{paper[0]:.2f} ({paper[1]:.2f}) | {paper[2]:.2f} ({paper[3]:.2f})" if paper else "- | -"
+
+
 def _row(name, s):
-    seed = SEED.get(name)
-    ref = f"{seed[0]:.2f} ({seed[1]:.2f}) | {seed[2]:.2f} ({seed[3]:.2f})" if seed else "- | -"
+    ref = _paper_ref(name)
     return (
         f"| {name} | {s['correlation']['mean']:.3f} ({s['correlation']['std']:.3f}) | {s['rmse']['mean']:.3f} "
         f"({s['rmse']['std']:.3f}) | {s['gv_ratio']['mean']:.2f} | {ref} |"
@@ -32,7 +39,7 @@ def _row(name, s):
 
 def write_results(scores: dict, path: Path, num_utts: int) -> None:
     header = [
-        "| system | correlation | RMSE | GV ratio | seed: correlation | seed: RMSE |",
+        f"| system | correlation | RMSE | GV ratio | {PAPER}: correlation | {PAPER}: RMSE |",
         "|---|---|---|---|---|---|",
     ]
     lines = [
@@ -41,15 +48,18 @@ def write_results(scores: dict, path: Path, num_utts: int) -> None:
         f"Test set: {num_utts} utterances. Correlation and RMSE between synthesised and tracked "
         "AAM coefficients, averaged over the first five coefficients, mean (std) over utterances. RMSE is in "
         "AAM-vector units (combined-model coefficients of this speaker's model), so it is not comparable in "
-        "scale with the seed's; GV ratio is synthesis variance over reference variance.",
+        f"scale with the figures of {PAPER}; GV ratio is synthesis variance over reference variance. The DV "
+        "and PHDV systems read their DV labels off each test utterance's own video (oracle DVs), as in that "
+        "paper's evaluation.",
         "",
-        "## Frame-level feature combinations (seed Table 3)",
+        f"## Frame-level feature combinations ({PAPER}, Table 3)",
         "",
     ] + header
     lines += [_row(n, scores[n]) for n in "ABCDE" if n in scores]
-    lines += ["", "## Speech units (seed Table 5)", ""] + header
-    lines += [_row(n, scores[n]) for n in ("PH", "DV", "PHDV") if n in scores]
-    lines += ["| HSMM | not yet built (stage 8) | | | 0.75 (0.08) | 10.82 (2.13) |", ""]
+    lines += ["", f"## Speech units ({PAPER}, Table 5)", ""] + header
+    units = {"PH": scores.get("PH", scores.get(PH_SYSTEM)), "DV": scores.get("DV"), "PHDV": scores.get("PHDV")}
+    lines += [_row(n, s) for n, s in units.items() if s is not None]
+    lines += [f"| HSMM | not yet built (stage 8) | | | {_paper_ref('HSMM')} |", ""]
     others = [n for n in scores if n not in "ABCDE" and n not in ("PH", "DV", "PHDV")]
     if others:
         lines += ["## Other systems", ""] + header + [_row(n, scores[n]) for n in others] + [""]

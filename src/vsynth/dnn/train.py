@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -19,18 +19,20 @@ from vsynth.dnn.sparse import LazySGD
 
 @dataclass
 class DnnConfig:
-    features: str = "PHDV"  # a system of conf/features/<name>.yaml
-    hidden_layers: int = 3
-    hidden_units: int = 512
-    dropout: float = 0.5
-    learning_rate: float = 0.1
-    momentum: float = 0.9
-    batch_size: int = 100
-    max_epochs: int = 100
-    patience: int = 5  # epochs without a better dev loss before stopping
-    min_delta: float = 1e-4  # what counts as better
-    seed: int = 0
-    threads: int = 1
+    """The network and its training. conf/dnn/default.yaml states and documents every value; the
+    feature system (conf/features/<name>.yaml) is chosen apart from it."""
+
+    hidden_layers: int
+    hidden_units: int
+    dropout: float
+    learning_rate: float
+    momentum: float
+    batch_size: int
+    max_epochs: int
+    patience: int  # epochs without a better dev loss before stopping
+    min_delta: float  # what counts as better
+    seed: int
+    threads: int
 
 
 def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
@@ -177,7 +179,8 @@ def plot_curve(history: dict, png) -> None:
 
 def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> tuple[DNN, DnnConfig]:
     state = torch.load(path, weights_only=False)
-    config = DnnConfig(**state["config"])
+    known = {f.name for f in fields(DnnConfig)}  # checkpoints from before the systems split hold "features"
+    config = DnnConfig(**{k: v for k, v in state["config"].items() if k in known})
     model = DNN(data_dim, dense_positions, out_dim, config.hidden_layers, config.hidden_units, config.dropout)
     try:
         model.load_state_dict(state["model"])

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsynth.utils.kmeans import kmeans
+
 
 def resample(gesture: np.ndarray, length: int) -> np.ndarray:
     g = np.asarray(gesture, float)
@@ -57,21 +59,6 @@ class DvModel:
         return float(np.exp(v[-1] / self.duration_weight)) if self.duration_weight else float("nan")
 
 
-def kmeans(vectors: np.ndarray, k: int, seed: int, restarts: int = 5, iterations: int = 50):
-    """Seeded k-means: (centroids, labels, inertia) of the best of ``restarts`` runs."""
-    from scipy.cluster.vq import kmeans2
-
-    if len(vectors) < k:
-        raise ValueError(f"cannot make {k} dynamic visemes from {len(vectors)} gestures")
-    best = None
-    for r in range(restarts):
-        centroids, labels = kmeans2(vectors, k, iter=iterations, minit="++", seed=np.random.default_rng([seed, r]))
-        inertia = float(((vectors - centroids[labels]) ** 2).sum())
-        if best is None or inertia < best[2]:
-            best = (centroids, labels, inertia)
-    return best
-
-
 def learn(
     gestures: list[np.ndarray],
     num_classes: int,
@@ -83,5 +70,8 @@ def learn(
 ) -> tuple[DvModel, np.ndarray]:
     raw = np.stack([gesture_vector(g, length, num_params, duration_weight) for g in gestures])
     mean, std = raw.mean(0), raw.std(0) + 1e-8
-    centroids, labels, _ = kmeans((raw - mean) / std, num_classes, seed, restarts)
+    try:
+        centroids, labels, _ = kmeans((raw - mean) / std, num_classes, seed, restarts)
+    except ValueError:
+        raise ValueError(f"cannot make {num_classes} dynamic visemes from {len(gestures)} gestures") from None
     return DvModel(centroids, mean, std, length, num_params, duration_weight), labels

@@ -16,24 +16,26 @@ from pathlib import Path
 
 import numpy as np
 
-from vsynth.data.ctm import Segment
+from vsynth.data.ctm import Segment, overlapping
 from vsynth.dv.cluster import DvModel, learn
 from vsynth.dv.segment import boundaries
 
 
 @dataclass
 class DvConfig:
-    num_classes: int = 160
-    signal: str = "speed"  # speed (of the leading parameters) | parameter (one parameter's acceleration)
-    speed_params: int = 5  # leading AAM parameters whose speed is the segmentation signal
-    parameter: int = 0  # the parameter, for signal: parameter
-    smooth: float = 2.0  # Gaussian smoothing of the signal, frames (at 100 fps)
-    min_length: int = 4  # shortest gesture, frames
-    length: int = 10  # frames a gesture is resampled to
-    num_params: int = 30  # AAM parameters describing a gesture
-    duration_weight: float = 3.0  # weight of the log duration among the normalised dimensions
-    seed: int = 0
-    restarts: int = 3
+    """conf/dv.yaml states and documents every value."""
+
+    num_classes: int
+    signal: str  # speed (of the leading parameters) | parameter (one parameter's acceleration)
+    speed_params: int  # leading AAM parameters whose speed is the segmentation signal
+    parameter: int  # the parameter, for signal: parameter
+    smooth: float  # Gaussian smoothing of the signal, frames (at 100 fps)
+    min_length: int  # shortest gesture, frames
+    length: int  # frames a gesture is resampled to
+    num_params: int  # AAM parameters describing a gesture
+    duration_weight: float  # weight of the log duration among the normalised dimensions
+    seed: int
+    restarts: int
 
 
 def load_dv_config(path: str | os.PathLike | None) -> DvConfig:
@@ -80,16 +82,14 @@ def phone_cooccurrence(where, labels, phones: dict[str, list[Segment]], frame_ra
     per_instance = []
     for (utt, s, e), lab in zip(where, labels):
         ds, de = s / frame_rate, e / frame_rate
-        n = 0
-        for p in phones.get(utt, []):
-            if p.end <= ds + 1e-9 or p.start >= de - 1e-9:
-                continue
-            n += 1
+        segs = phones.get(utt, [])
+        inside = overlapping(segs, ds, de)
+        for p in (segs[i] for i in inside):
             if p.start >= ds - 1e-9 and p.end <= de + 1e-9:
                 full[lab][p.symbol] += 1
             else:
                 partial[lab][p.symbol] += 1
-        per_instance.append(n)
+        per_instance.append(len(inside))
     return full, partial, np.array(per_instance)
 
 

@@ -1,6 +1,8 @@
 """Stage 6: dump the compact inputs and the outputs of every utterance to Kaldi archives.
 
-Streams of one utterance must agree in length: the labels end (phones.ctm) and the AAM feature
+The inputs come from stage 5's labels alone (both tiers, read back into a
+:class:`~vsynth.labels.context.Structure`); the outputs from the AAM features of the data dir.
+Streams of one utterance must agree in length: the labels' end and the AAM feature
 frames may differ by at most ``tolerance`` frames, and are then cut or padded to the AAM frames (the
 difference is logged); a larger mismatch is an error that names the utterance.
 """
@@ -13,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from vsynth.data.ctm import read_ctm
 from vsynth.features.frames import compact_features
 from vsynth.features.outputs import RunningStats, with_deltas
-from vsynth.labels.context import LabelError, StressLexicon, build_structure
-from vsynth.utils.fileio import atomic_path, read_dict
+from vsynth.labels.context import LabelError, load_labels, read_label_scps
+from vsynth.utils.fileio import atomic_path
 from vsynth.utils.kaldi_io import write_ark
 
 
@@ -37,41 +38,38 @@ def check_lengths(utt: str, label_frames: int, feat_frames: int, tolerance: int)
 
 
 def dump_set(
+    label_dir: str | os.PathLike,
     data_dir: str | os.PathLike,
-    words_ctm: str | os.PathLike,
     dv_names: list[str],
     out_dir,
     tolerance: int = 5,
-    pause_threshold: float = 0.1,
     log=sys.stderr,
 ) -> dict:
+    """Archives of every utterance of ``data_dir`` (its feats.scp, frame_rate) that stage 5 labelled
+    in ``label_dir``."""
     import kaldiio
 
     data, out = Path(data_dir), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rate = float((data / "frame_rate").read_text().split()[0])
     feats = kaldiio.load_scp(str(data / "feats.scp"))
-    phones = read_ctm(data / "phones.ctm")
-    words = read_ctm(words_ctm)
-    dvs = read_ctm(data / "dv.ctm") if (data / "dv.ctm").is_file() else {}
-    text = read_dict(data / "text")
+    labels = read_label_scps(label_dir)
     dv_index = {n: i for i, n in enumerate(dv_names)}
-    lexicon = StressLexicon()
     ids, nums, outs, bad, trims = [], [], [], [], []
     for utt in sorted(feats.keys()):
         try:
             y = np.asarray(feats[utt])
-            if utt not in phones or utt not in words or utt not in text:
-                raise LabelError(f"utterance {utt}: no phone/word alignment or transcript")
-            st = build_structure(utt, phones[utt], words[utt], text[utt].split(), lexicon, pause_threshold)
-            label_frames = int(round(phones[utt][-1].end * rate))
+            if utt not in labels:
+                raise LabelError(f"utterance {utt}: no labels in {label_dir}")
+            st = load_labels(utt, *labels[utt])
+            label_frames = int(round(st.phones[-1].end * rate))
             diff = check_lengths(utt, label_frames, len(y), tolerance)
             if diff:
                 trims.append(f"{utt} {diff}\n")
-            if utt in dvs:
-                dv_frames = int(round(dvs[utt][-1].end * rate))
+            if st.dvs:
+                dv_frames = int(round(st.dvs[-1].end * rate))
                 check_lengths(utt, dv_frames, len(y), tolerance)
-            c = compact_features(st, dvs.get(utt), len(y), dv_index, rate)
+            c = compact_features(st, len(y), dv_index, rate)
         except (LabelError, StreamLengthError, KeyError) as e:
             print(f"dump_features: WARNING: skipping {utt}: {e}", file=log)
             bad.append(f"{utt} {e}\n")

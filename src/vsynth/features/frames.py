@@ -1,4 +1,4 @@
-"""Frame-level input features (the seed's Table 1) in a compact form, and their dense expansion.
+"""Frame-level input features (Table 1 of Thangthai et al., 2016) in a compact form, and their dense expansion.
 
 Compact form of an utterance at 100 fps (T frames):
 - ``ids`` (T, 12) int: phone id of the frame, its phone context (LL L C R RR, ids of the phone
@@ -112,10 +112,9 @@ def _position(idx: np.ndarray):
     return first, middle, last, length, length - offset
 
 
-def compact_features(
-    st: Structure, dvs: list[Segment] | None, num_frames: int, dv_index: dict[str, int], rate: float = 100.0
-) -> Compact:
-    phones = st.phones
+def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], rate: float = 100.0) -> Compact:
+    """The compact inputs of an utterance's labels (its :class:`Structure`, DV tier included)."""
+    phones, dvs = st.phones, st.dvs
     ph_ids = np.array([PHONE_TO_ID[p.symbol] for p in phones])
     pf = _segments_per_frame(phones, num_frames, rate)
     ids = np.zeros((num_frames, len(ID_COLUMNS)), np.int32)
@@ -140,11 +139,10 @@ def compact_features(
         first, middle, last, length, span = _position(df)
         num[:, NUM_INDEX["dv_start"]], num[:, NUM_INDEX["dv_middle"]], num[:, NUM_INDEX["dv_end"]] = first, middle, last
         num[:, NUM_INDEX["dv_frames"]], num[:, NUM_INDEX["dv_span"]] = length, span
-        overlap = [sum(1 for p in phones if p.end > d.start + 1e-9 and p.start < d.end - 1e-9) for d in dvs]
-        num[:, NUM_INDEX["dv_phones"]] = np.array(overlap)[df]
+        num[:, NUM_INDEX["dv_phones"]] = np.array([len(st.phones_in_dv(k)) for k in range(len(dvs))])[df]
     # Syllable and higher levels, per phone, then spread to frames.
     per_phone = np.zeros((len(phones), len(NUMERIC_NAMES)), np.float32)
-    syl_count = sum(len(w.syllables) for w in st.words)
+    syl_count = st.num_syllables
     syl_index = {}
     k = 0
     for w, word in enumerate(st.words):
@@ -164,9 +162,7 @@ def compact_features(
         row[NUM_INDEX["syl_middle"]] = 0 < j < len(syl.phones) - 1
         row[NUM_INDEX["syl_phones"]] = len(syl.phones)
         if dvs:
-            s0, s1 = phones[syl.phones[0]].start, phones[syl.phones[-1]].end
-            in_syl = [d for d in range(len(dvs)) if dvs[d].end > s0 + 1e-9 and dvs[d].start < s1 - 1e-9]
-            row[NUM_INDEX["syl_dvs"]] = len(in_syl)
+            row[NUM_INDEX["syl_dvs"]] = len(st.dvs_in_syllable(w, s))
         row[NUM_INDEX["word_syl_pos"]] = s + 1
         row[NUM_INDEX["word_syls"]] = len(word.syllables)
         sylls = st.syllables_in_phrase(word.phrase)
@@ -187,9 +183,7 @@ def compact_features(
             loc = st.phone_syllable[pf[t]]
             if loc is None:
                 continue
-            syl = st.words[loc[0]].syllables[loc[1]]
-            s0, s1 = phones[syl.phones[0]].start, phones[syl.phones[-1]].end
-            in_syl = [d for d in range(len(dvs)) if dvs[d].end > s0 + 1e-9 and dvs[d].start < s1 - 1e-9]
+            in_syl = st.dvs_in_syllable(*loc)
             if df[t] in in_syl:
                 j = in_syl.index(df[t])
                 num[t, NUM_INDEX["syl_dv_start"]] = j == 0

@@ -1,11 +1,16 @@
 """The linguistic layer of an utterance and its HTS-style full-context labels.
 
 From the phone CTM (41-symbol set), a word CTM, the transcript and the DV CTM, an utterance is
-organised as phrases > words > syllables > phones. Syllables come from the maximum-onset
-syllabifier, lexical stress from CMUdict (the pronunciation whose phones match the aligned ones).
-Phrases are split at every silence and at pauses (sp) of at least ``pause_threshold`` seconds.
+organised as phrases > words > syllables > phones, with its DV segments beside the phones (the
+:class:`Structure`). Syllables come from the maximum-onset syllabifier, lexical stress from CMUdict
+(the pronunciation whose phones match the aligned ones). Phrases are split at every silence and at
+pauses (sp) of at least ``pause_threshold`` seconds.
 
-Label format (one line per phone segment, times in HTK units of 100 ns)::
+Stage 5 writes a structure as two label tiers, and every later stage reads them back with
+:func:`parse_labels`: the labels are the one description of an utterance's inputs, so an edited
+label file changes every stage that follows.
+
+Phone tier (one line per phone segment, times in HTK units of 100 ns)::
 
     start end LL^L-C+R=RR@pf_pb/A:DLL^DL-DC+DR=DRR@dn/B:stress-np@sf-sb&spf-spb/C:ns@wf-wb/D:ps-pw@pf-pb/E:us-uw-up
 
@@ -15,13 +20,22 @@ overlapping that DV; B: syllable stress, phones in the syllable, syllable positi
 phrase; C: syllables in the word, word position in phrase; D: syllables and words in the phrase,
 phrase position in the utterance; E: syllables, words and phrases in the utterance. Fields that
 do not apply (silences) are ``x``.
+
+DV tier (one line per DV segment, same time units)::
+
+    start end DLL^DL-DC+DR=DRR@dn
+
+the DV, its two neighbours each side and the number of phones it overlaps.
 """
 
 from __future__ import annotations
 
+import os
+import re
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from vsynth.data.ctm import Segment
+from vsynth.data.ctm import Segment, overlapping
 from vsynth.labels.syllabify import syllabify
 from vsynth.phones import SHORT_PAUSE, SILENCE, VOWELS
 
@@ -58,6 +72,7 @@ class Structure:
     phone_word: list[int | None] = field(default_factory=list)  # word of each phone (None: silence)
     phone_syllable: list[tuple[int, int] | None] = field(default_factory=list)  # (word, syllable)
     phone_phrase: list[int | None] = field(default_factory=list)
+    dvs: list[Segment] | None = None  # the DV segments, where the utterance has them
 
     def syllables_in_phrase(self, phrase: int) -> list[tuple[int, int]]:
         return [
@@ -66,6 +81,19 @@ class Structure:
 
     def words_in_phrase(self, phrase: int) -> list[int]:
         return [w for w, word in enumerate(self.words) if word.phrase == phrase]
+
+    @property
+    def num_syllables(self) -> int:
+        return sum(len(w.syllables) for w in self.words)
+
+    def phones_in_dv(self, k: int) -> list[int]:
+        """Phones that DV ``k`` overlaps."""
+        return overlapping(self.phones, self.dvs[k].start, self.dvs[k].end)
+
+    def dvs_in_syllable(self, w: int, s: int) -> list[int]:
+        """DVs that overlap syllable ``s`` of word ``w``."""
+        syl = self.words[w].syllables[s]
+        return overlapping(self.dvs, self.phones[syl.phones[0]].start, self.phones[syl.phones[-1]].end)
 
 
 class StressLexicon:
@@ -95,6 +123,7 @@ def build_structure(
     text: list[str],
     lexicon: StressLexicon,
     pause_threshold: float = 0.1,
+    dvs: list[Segment] | None = None,
 ) -> Structure:
     spoken = [w for w in words if w.symbol not in NON_SPEECH]
     if [w.symbol for w in spoken] != [t.lower() for t in text]:
@@ -162,33 +191,41 @@ def build_structure(
             for i in syl.phones:
                 phone_syllable[i] = (w, s)
     phone_phrase = [word_objs[w].phrase if w is not None else None for w in phone_word]
-    return Structure(utt, phones, word_objs, num_phrases, phone_word, phone_syllable, phone_phrase)
+    return Structure(utt, phones, word_objs, num_phrases, phone_word, phone_syllable, phone_phrase, dvs or None)
 
 
-def _dv_at(dvs: list[Segment], t: float) -> int:
+def _dv_at(dvs: list[Segment], p: Segment) -> int:
+    """The DV at the centre of phone ``p``, decided on the labels' integer time grid (HTK units), so
+    that labels read back from a file name the DV they were written with: a centre that falls on a
+    DV boundary belongs to the later DV."""
+    t2 = _htk(p.start) + _htk(p.end)  # twice the centre
     for i, d in enumerate(dvs):
-        if d.start <= t < d.end:
+        if 2 * _htk(d.start) <= t2 < 2 * _htk(d.end):
             return i
-    return len(dvs) - 1 if t >= dvs[-1].end else 0
+    return len(dvs) - 1 if t2 >= 2 * _htk(dvs[-1].end) else 0
 
 
-def full_context_labels(st: Structure, dvs: list[Segment] | None = None) -> list[str]:
+def _quin(seq: list[str], i: int) -> str:
+    def at(j):
+        return seq[j] if 0 <= j < len(seq) else "x"
+
+    return f"{at(i - 2)}^{at(i - 1)}-{seq[i]}+{at(i + 1)}={at(i + 2)}"
+
+
+def _htk(t: float) -> int:
+    return int(round(t * 1e7))
+
+
+def full_context_labels(st: Structure) -> list[str]:
     """HTS-style label lines of every phone segment (format in the module docstring)."""
     ph = [p.symbol for p in st.phones]
-
-    def at(seq, i):
-        return seq[i] if 0 <= i < len(seq) else "x"
-
-    syl_count = sum(len(w.syllables) for w in st.words)
+    syl_count = st.num_syllables
     lines = []
     for i, p in enumerate(st.phones):
-        quin = f"{at(ph, i - 2)}^{at(ph, i - 1)}-{ph[i]}+{at(ph, i + 1)}={at(ph, i + 2)}"
-        if dvs:
-            k = _dv_at(dvs, (p.start + p.end) / 2)
-            names = [d.symbol for d in dvs]
-            d = dvs[k]
-            overlap = sum(1 for q in st.phones if q.end > d.start + 1e-9 and q.start < d.end - 1e-9)
-            dv = f"{at(names, k - 2)}^{at(names, k - 1)}-{names[k]}+{at(names, k + 1)}={at(names, k + 2)}@{overlap}"
+        quin = _quin(ph, i)
+        if st.dvs:
+            k = _dv_at(st.dvs, p)
+            dv = f"{_quin([d.symbol for d in st.dvs], k)}@{len(st.phones_in_dv(k))}"
         else:
             dv = "x^x-x+x=x@x"
         loc = st.phone_syllable[i]
@@ -211,6 +248,123 @@ def full_context_labels(st: Structure, dvs: list[Segment] | None = None) -> list
             c = f"{len(word.syllables)}@{wp + 1}-{len(words) - wp}"
             dfield = f"{len(sylls)}-{len(words)}@{word.phrase + 1}-{st.num_phrases - word.phrase}"
         e = f"{syl_count}-{len(st.words)}-{st.num_phrases}"
-        start, end = int(round(p.start * 1e7)), int(round(p.end * 1e7))
-        lines.append(f"{start} {end} {quin}@{pos}/A:{dv}/B:{b}/C:{c}/D:{dfield}/E:{e}")
+        lines.append(f"{_htk(p.start)} {_htk(p.end)} {quin}@{pos}/A:{dv}/B:{b}/C:{c}/D:{dfield}/E:{e}")
     return lines
+
+
+def dv_labels(st: Structure) -> list[str]:
+    """Label lines of the DV tier (format in the module docstring); empty without DVs."""
+    names = [d.symbol for d in st.dvs or []]
+    return [
+        f"{_htk(d.start)} {_htk(d.end)} {_quin(names, k)}@{len(st.phones_in_dv(k))}" for k, d in enumerate(st.dvs or [])
+    ]
+
+
+_NUM = r"(\d+|x)"
+_PHONE_LINE = re.compile(
+    r"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<ph>[^\s+]+)\+[^\s=]+=[^\s@]+@"
+    rf"(?P<pf>{_NUM})_(?P<pb>{_NUM})/A:\S*/B:(?P<stress>{_NUM})-(?P<sylph>{_NUM})@(?P<sw>{_NUM})-(?P<swb>{_NUM})"
+    rf"&{_NUM}-{_NUM}/C:(?P<wsyl>{_NUM})@(?P<wp>{_NUM})-{_NUM}/D:{_NUM}-{_NUM}@(?P<phrase>{_NUM})-{_NUM}"
+    rf"/E:(?P<usyl>{_NUM})-(?P<uw>{_NUM})-(?P<uphr>{_NUM})$"
+)
+_DV_LINE = re.compile(r"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<dv>[^\s+]+)\+[^\s=]+=[^\s@]+@\d+$")
+
+
+def read_label_scps(label_dir: str | os.PathLike) -> dict[str, tuple[str, str | None]]:
+    """``{utt: (phone label path, DV label path or None)}`` of a stage-5 label dir."""
+    from vsynth.utils.fileio import read_dict
+
+    d = Path(label_dir)
+    if not (d / "labels.scp").is_file():
+        raise FileNotFoundError(f"{d / 'labels.scp'}: no labels (stage 5 writes them)")
+    dv = read_dict(d / "dv_labels.scp") if (d / "dv_labels.scp").is_file() else {}
+    return {u: (p, dv.get(u)) for u, p in read_dict(d / "labels.scp").items()}
+
+
+def load_labels(utt: str, phone_path: str, dv_path: str | None = None) -> Structure:
+    """:func:`parse_labels` of an utterance's label files."""
+    phone_lines = Path(phone_path).read_text(encoding="utf-8").splitlines()
+    dv_lines = Path(dv_path).read_text(encoding="utf-8").splitlines() if dv_path else None
+    return parse_labels(utt, phone_lines, dv_lines, phone_path, dv_path or "")
+
+
+def _times(m: re.Match) -> tuple[float, float]:
+    return int(m["start"]) / 1e7, int(m["end"]) / 1e7
+
+
+def parse_labels(
+    utt: str,
+    phone_lines: list[str],
+    dv_lines: list[str] | None = None,
+    where: str | os.PathLike = "",
+    dv_where: str | os.PathLike = "",
+) -> Structure:
+    """The :class:`Structure` that :func:`full_context_labels` and :func:`dv_labels` wrote.
+
+    Syllables, words and phrases are rebuilt from the position fields (a new syllable where the
+    syllable, word or phrase position changes) and checked against the counts the labels declare; a
+    line that does not parse, or counts that disagree, raise :class:`LabelError` naming ``where``
+    (or ``dv_where``: the file), the line and the utterance. Word spellings are not part of the labels (``text``
+    is empty)."""
+    files = {"phone": where or "phone labels", "DV": dv_where or "DV labels"}
+
+    def fail(lineno: int, why: str, tier: str = "phone"):
+        raise LabelError(f"{files[tier]}:{lineno}: utterance {utt}: {why}")
+
+    phones: list[Segment] = []
+    words: list[Word] = []
+    phone_syllable: list[tuple[int, int] | None] = []
+    last_key = None
+    num_phrases = 1
+    for lineno, line in enumerate(phone_lines, 1):
+        m = _PHONE_LINE.match(line.strip())
+        if not m:
+            fail(lineno, f"not a full-context label: '{line.strip()}'")
+        start, end = _times(m)
+        if end <= start or (phones and start < phones[-1].end - 1e-9):
+            fail(lineno, "segment times are not increasing")
+        phones.append(Segment(start, end, m["ph"]))
+        if m["uphr"] != "x":
+            num_phrases = int(m["uphr"])
+        if m["stress"] == "x":
+            phone_syllable.append(None)
+            continue
+        try:
+            key = (int(m["phrase"]) - 1, int(m["wp"]), int(m["sw"]) - 1)
+            stress = int(m["stress"])
+        except ValueError:
+            fail(lineno, "a speech phone with 'x' in its syllable, word or phrase fields")
+        if last_key is None or key[:2] != last_key[:2]:
+            words.append(Word("", [], key[0]))
+        if key != last_key:
+            words[-1].syllables.append(Syllable([], stress))
+        last_key = key
+        words[-1].syllables[-1].phones.append(len(phones) - 1)
+        phone_syllable.append((len(words) - 1, len(words[-1].syllables) - 1))
+    if not phones:
+        fail(0, "no label lines")
+    phone_word = [loc[0] if loc else None for loc in phone_syllable]
+    phone_phrase = [words[w].phrase if w is not None else None for w in phone_word]
+    dvs = []
+    for lineno, line in enumerate(dv_lines or [], 1):
+        m = _DV_LINE.match(line.strip())
+        if not m:
+            fail(lineno, f"not a DV label: '{line.strip()}'", "DV")
+        start, end = _times(m)
+        if end <= start or (dvs and start < dvs[-1].end - 1e-9):
+            fail(lineno, "DV segment times are not increasing", "DV")
+        dvs.append(Segment(start, end, m["dv"]))
+    st = Structure(utt, phones, words, num_phrases, phone_word, phone_syllable, phone_phrase, dvs or None)
+    # Every count and position the lines state must be the one the rebuilt structure implies.
+    for tier, given, implied in (
+        ("phone", phone_lines, full_context_labels(st)),
+        ("DV", dv_lines or [], dv_labels(st)),
+    ):
+        for lineno, (a, b) in enumerate(zip(given, implied), 1):
+            if a.strip() != b:
+                fail(
+                    lineno,
+                    f"the {tier} label '{a.strip()}' disagrees with the utterance its labels describe (expected '{b}')",
+                    tier,
+                )
+    return st

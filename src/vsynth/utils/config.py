@@ -1,9 +1,16 @@
-"""Dataclass settings read from YAML: unknown keys are errors that name the file."""
+"""Dataclass settings read from YAML.
+
+A settings file is a mapping of keys to values. ``base: <file>`` (a path relative to the file)
+takes every setting of another file first, so that variants state only what they change. Unknown
+keys are errors that name the file; so are settings that the dataclass has no default for and that
+no file gives (the stage configs under conf/ are the one place their defaults are stated).
+"""
 
 from __future__ import annotations
 
 import os
-from dataclasses import fields
+from dataclasses import MISSING, fields
+from pathlib import Path
 from typing import TypeVar
 
 import yaml
@@ -11,16 +18,49 @@ import yaml
 T = TypeVar("T")
 
 
-def load_dataclass(cls: type[T], path: str | os.PathLike | None, error: type[Exception] = ValueError, **overrides) -> T:
-    """``cls(**yaml values, **overrides)``; overrides that are None are ignored."""
-    values = {}
-    if path:
-        with open(path, encoding="utf-8") as f:
+def read_settings(path: str | os.PathLike, error: type[Exception] = ValueError, _seen: tuple = ()) -> dict:
+    """The settings of a file, its ``base`` chain merged in (the file's own settings win)."""
+    path = Path(path)
+    if path.resolve() in _seen:
+        raise error(f"{path}: 'base' chain loops back to this file")
+    with open(path, encoding="utf-8") as f:
+        values = yaml.safe_load(f) or {}
+    if not isinstance(values, dict):
+        raise error(f"{path}: expected a mapping of settings")
+    base = values.pop("base", None)
+    if base is None:
+        return values
+    base_path = path.parent / str(base)
+    if not base_path.is_file():
+        raise error(f"{path}: base '{base}' is not a file ({base_path})")
+    return {**read_settings(base_path, error, _seen + (path.resolve(),)), **values}
+
+
+def settings_files(path: str | os.PathLike) -> list[Path]:
+    """The file and its ``base`` chain, the file first."""
+    chain = [Path(path)]
+    while True:
+        with open(chain[-1], encoding="utf-8") as f:
             values = yaml.safe_load(f) or {}
-        if not isinstance(values, dict):
-            raise error(f"{path}: expected a mapping of settings")
-        unknown = sorted(set(values) - {f.name for f in fields(cls)})
-        if unknown:
-            raise error(f"{path}: unknown setting(s) {', '.join(unknown)}")
+        base = values.get("base") if isinstance(values, dict) else None
+        if base is None or len(chain) > 32:
+            return chain
+        chain.append(chain[-1].parent / str(base))
+
+
+def load_dataclass(cls: type[T], path: str | os.PathLike | None, error: type[Exception] = ValueError, **overrides) -> T:
+    """``cls(**settings of path, **overrides)``; overrides that are None are ignored."""
+    values = read_settings(path, error) if path else {}
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise error(f"{path}: unknown setting(s) {', '.join(unknown)}")
     values.update({k: v for k, v in overrides.items() if v is not None})
+    required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
+    missing = [k for k in required if k not in values]
+    if missing:
+        raise error(f"{path or cls.__name__}: missing setting(s) {', '.join(missing)}")
+    for f in fields(cls):  # YAML writes 100 for 100.0: a float setting takes an integer as the float
+        if f.type in (float, "float") and isinstance(values.get(f.name), int) and not isinstance(values[f.name], bool):
+            values[f.name] = float(values[f.name])
     return cls(**values)

@@ -1,8 +1,8 @@
-# Settings of the embedded synthetic corpus (local/synth). Every key is optional; the defaults are
-# those of src/vsynth/synth/corpus.py:SynthConfig. The word lists and templates can be replaced too
+# Settings of the embedded synthetic corpus (local/synthetic). Every key is optional; the defaults are
+# those of src/vsynth/synthetic/corpus.py:SyntheticConfig. The word lists and templates can be replaced too
 # (keys "slots" and "templates"); every word must be in CMUdict.
-num_utts: 300            # utterances (./run.sh --synth-num-utts overrides)
-seed: 1                  # seed of sentences, durations, motion and noise (--synth-seed overrides)
+num_utts: 300            # utterances (./run.sh --synthetic-num-utts overrides)
+seed: 1                  # seed of sentences, durations, motion and noise (--synthetic-seed overrides)
 frame_rate: 25.0         # video frames per second, like GRID
 pause_probability: 0.5   # chance of a pause at a template's phrase break (phrases exist)
 duration_jitter: 0.2     # sigma of the log-normal jitter of phone durations

@@ -1,9 +1,9 @@
-"""Write data/{train,dev,test} from a generated synthetic corpus (see vsynth.bin.synth_corpus)."""
+"""Write data/{train,dev,test} from a generated synthetic corpus (see vsynth.bin.synthetic_corpus)."""
 
 import argparse
 import sys
 
-from vsynth.synth.corpus import write_data_dirs
+from vsynth.synthetic.corpus import write_data_dirs
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -18,9 +18,9 @@ def main(argv=None) -> int:
     try:
         counts = write_data_dirs(args.corpus_dir, args.data_dir)
     except FileNotFoundError as e:
-        print(f"synth_data_dirs: ERROR: {e}", file=sys.stderr)
+        print(f"synthetic_data_dirs: ERROR: {e}", file=sys.stderr)
         return 1
-    print("synth_data_dirs: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    print("synthetic_data_dirs: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     return 0
 
 

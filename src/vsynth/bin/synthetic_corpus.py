@@ -1,22 +1,22 @@
 """The embedded synthetic talking-face corpus: plan it, render it, preview it.
 
-synth_corpus plan   [--config conf/synth.yaml] [--num-utts N] [--seed S] [--frame-rate F] <corpus-dir>
-synth_corpus render [--utt-list FILE] <corpus-dir>
-synth_corpus preview <corpus-dir> <png>
+synthetic_corpus plan   [--config conf/synthetic.yaml] [--num-utts N] [--seed S] [--frame-rate F] <corpus-dir>
+synthetic_corpus render [--utt-list FILE] <corpus-dir>
+synthetic_corpus preview <corpus-dir> <png>
 """
 
 import argparse
 import sys
 
-from vsynth.synth.corpus import load_config, plan_corpus, render_corpus, write_preview
-from vsynth.synth.text import SynthConfigError
+from vsynth.synthetic.corpus import load_config, plan_corpus, render_corpus, write_preview
+from vsynth.synthetic.text import SyntheticConfigError
 
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     plan = sub.add_parser("plan", help="write config.yaml, text, phones.ctm, words.ctm and the split lists")
-    plan.add_argument("--config", help="YAML settings (see conf/synth.yaml)")
+    plan.add_argument("--config", help="YAML settings (see conf/synthetic.yaml)")
     plan.add_argument("--num-utts", type=int, help="number of utterances")
     plan.add_argument("--seed", type=int, help="seed of the corpus")
     plan.add_argument("--frame-rate", type=float, help="video frames per second")
@@ -38,19 +38,19 @@ def main(argv=None) -> int:
         if args.command == "plan":
             config = load_config(args.config, num_utts=args.num_utts, seed=args.seed, frame_rate=args.frame_rate)
             utts = plan_corpus(config, args.corpus_dir)
-            print(f"synth_corpus: planned {len(utts)} utterances in {args.corpus_dir}")
+            print(f"synthetic_corpus: planned {len(utts)} utterances in {args.corpus_dir}")
         elif args.command == "render":
             utts = None
             if args.utt_list:
                 with open(args.utt_list, encoding="utf-8") as f:
                     utts = [line.split()[0] for line in f if line.strip()]
             n = render_corpus(args.corpus_dir, utts)
-            print(f"synth_corpus: rendered {n} utterances in {args.corpus_dir}")
+            print(f"synthetic_corpus: rendered {n} utterances in {args.corpus_dir}")
         else:
             write_preview(args.corpus_dir, args.png, args.num_utts, args.frames_per_utt)
-            print(f"synth_corpus: wrote {args.png}")
-    except SynthConfigError as e:
-        print(f"synth_corpus: ERROR: {e}", file=sys.stderr)
+            print(f"synthetic_corpus: wrote {args.png}")
+    except SyntheticConfigError as e:
+        print(f"synthetic_corpus: ERROR: {e}", file=sys.stderr)
         return 1
     return 0
 

@@ -10,10 +10,10 @@ from conftest import ROOT, run
 from vsynth.data.ctm import Segment, read_ctm
 from vsynth.landmarks import read_pts
 from vsynth.phones import CMUDICT_PHONES
-from vsynth.synth.articulation import APERTURE, PROTRUSION, SPREAD, articulate, phone_centre_values
-from vsynth.synth.corpus import load_config, plan_corpus, render_corpus, render_frames
-from vsynth.synth.face import LIP, SKIN
-from vsynth.synth.text import Lexicon, SynthConfigError, assign_durations, make_sentences
+from vsynth.synthetic.articulation import APERTURE, PROTRUSION, SPREAD, articulate, phone_centre_values
+from vsynth.synthetic.corpus import load_config, plan_corpus, render_corpus, render_frames
+from vsynth.synthetic.face import LIP, SKIN
+from vsynth.synthetic.text import Lexicon, SyntheticConfigError, assign_durations, make_sentences
 
 BILABIAL_MAX_APERTURE = 0.1  # lips closed at the centre of p, b, m
 OPEN_VOWEL_MIN_APERTURE = 0.5  # lips open at the centre of aa, ae, ao
@@ -89,22 +89,22 @@ def test_coarticulation_same_phone_differs_by_context():
 
 
 def test_bad_configuration_is_rejected(tmp_path):
-    with pytest.raises(SynthConfigError, match="word 'zzyzxq' is not in the CMUdict dictionary"):
+    with pytest.raises(SyntheticConfigError, match="word 'zzyzxq' is not in the CMUdict dictionary"):
         load_config(slots={"det": ["the"], "noun": ["zzyzxq"]}, templates=[["det", "noun"]])
-    with pytest.raises(SynthConfigError, match="num_utts must be a positive integer"):
+    with pytest.raises(SyntheticConfigError, match="num_utts must be a positive integer"):
         load_config(num_utts=0)
     for rate in (0, -25.0):
-        with pytest.raises(SynthConfigError, match="frame_rate must be a positive number"):
+        with pytest.raises(SyntheticConfigError, match="frame_rate must be a positive number"):
             load_config(frame_rate=rate)
     conf = tmp_path / "c.yaml"
     conf.write_text("num_utts: 3\nframes_per_second: 25\n")
-    with pytest.raises(SynthConfigError, match="unknown setting\\(s\\) frames_per_second"):
+    with pytest.raises(SyntheticConfigError, match="unknown setting\\(s\\) frames_per_second"):
         load_config(conf)
     proc = run(
         [
             str(ROOT / ".venv/bin/python"),
             "-m",
-            "vsynth.bin.synth_corpus",
+            "vsynth.bin.synthetic_corpus",
             "plan",
             "--num-utts",
             "0",
@@ -200,3 +200,7 @@ def test_rendered_corpus_files(tmp_path):
         k = int(pts[0].stem.rsplit("_", 1)[1])
         assert np.allclose(read_pts(pts[0]), lms[k], atol=1e-3)
     assert (d / "config.yaml").is_file() and (d / "words.ctm").is_file()
+
+
+def test_the_shipped_generator_settings_are_the_code_defaults():
+    assert load_config(ROOT / "conf/synthetic.yaml") == load_config()

@@ -107,7 +107,7 @@ def mean_duration(phone: str) -> float:
     return 0.06  # approximants l r w y
 
 
-class SynthConfigError(ValueError):
+class SyntheticConfigError(ValueError):
     """A configuration the generator cannot use; the message says which setting."""
 
 
@@ -146,7 +146,7 @@ class Lexicon:
     def lookup(self, word: str) -> Word:
         prons = self._dict.get(word.lower())
         if not prons:
-            raise SynthConfigError(f"word '{word}' is not in the CMUdict dictionary")
+            raise SyntheticConfigError(f"word '{word}' is not in the CMUdict dictionary")
         phones, stress = [], []
         for symbol in prons[0]:
             phones.append(normalise_phone(symbol))
@@ -165,17 +165,17 @@ def make_sentences(
 ) -> list[Utterance]:
     """Draw ``num_utts`` sentences; words with phones not yet covered are preferred."""
     if num_utts < 1:
-        raise SynthConfigError(f"num_utts must be at least 1, got {num_utts}")
+        raise SyntheticConfigError(f"num_utts must be at least 1, got {num_utts}")
     slots = slots or DEFAULT_SLOTS
     templates = templates or DEFAULT_TEMPLATES
     for t in templates:
         for slot in t:
             if slot != "|" and slot not in slots:
-                raise SynthConfigError(f"template {' '.join(t)} uses slot '{slot}' that has no word list")
+                raise SyntheticConfigError(f"template {' '.join(t)} uses slot '{slot}' that has no word list")
     words = {slot: [lexicon.lookup(w) for w in ws] for slot, ws in slots.items()}
     for slot, ws in words.items():
         if not ws:
-            raise SynthConfigError(f"slot '{slot}' has an empty word list")
+            raise SyntheticConfigError(f"slot '{slot}' has an empty word list")
     rng = random.Random(seed)
     uncovered = set(CMUDICT_PHONES)
     out = []

@@ -29,13 +29,13 @@ import yaml
 
 from vsynth.data.ctm import Segment, read_ctm, write_ctm
 from vsynth.landmarks import write_pts
-from vsynth.synth.articulation import articulate
-from vsynth.synth.face import FaceRenderer, apply_similarity, landmarks_from_parameters, similarity_matrix
-from vsynth.synth.text import (
+from vsynth.synthetic.articulation import articulate
+from vsynth.synthetic.face import FaceRenderer, apply_similarity, landmarks_from_parameters, similarity_matrix
+from vsynth.synthetic.text import (
     DEFAULT_SLOTS,
     DEFAULT_TEMPLATES,
     Lexicon,
-    SynthConfigError,
+    SyntheticConfigError,
     Utterance,
     assign_durations,
     make_sentences,
@@ -46,7 +46,7 @@ SPEAKER = "synth"
 
 
 @dataclass
-class SynthConfig:
+class SyntheticConfig:
     num_utts: int = 300
     seed: int = 1
     frame_rate: float = 25.0  # video frames per second
@@ -66,33 +66,33 @@ class SynthConfig:
 
     def validate(self) -> None:
         if not isinstance(self.num_utts, int) or self.num_utts < 1:
-            raise SynthConfigError(f"num_utts must be a positive integer, got {self.num_utts!r}")
+            raise SyntheticConfigError(f"num_utts must be a positive integer, got {self.num_utts!r}")
         if not (isinstance(self.frame_rate, (int, float)) and self.frame_rate > 0 and math.isfinite(self.frame_rate)):
-            raise SynthConfigError(
+            raise SyntheticConfigError(
                 f"frame_rate must be a positive number of frames per second, got {self.frame_rate!r}"
             )
         for name in ("test_fraction", "dev_fraction", "pause_probability"):
             v = getattr(self, name)
             if not 0 <= v < 1:
-                raise SynthConfigError(f"{name} must be in [0, 1), got {v!r}")
+                raise SyntheticConfigError(f"{name} must be in [0, 1), got {v!r}")
         if self.annotated_frames_per_utt < 0:
-            raise SynthConfigError("annotated_frames_per_utt must be >= 0")
+            raise SyntheticConfigError("annotated_frames_per_utt must be >= 0")
         lexicon = Lexicon()
         for slot, words in self.slots.items():
             for w in words:
                 lexicon.lookup(w)  # raises naming an unknown word
 
 
-def load_config(path: str | os.PathLike | None = None, **overrides) -> SynthConfig:
+def load_config(path: str | os.PathLike | None = None, **overrides) -> SyntheticConfig:
     """Read a YAML config (unknown keys are errors), apply overrides that are not None, validate."""
     from vsynth.utils.config import load_dataclass
 
-    config = load_dataclass(SynthConfig, path, SynthConfigError, **overrides)
+    config = load_dataclass(SyntheticConfig, path, SyntheticConfigError, **overrides)
     config.validate()
     return config
 
 
-def plan_corpus(config: SynthConfig, corpus_dir: str | os.PathLike) -> list[Utterance]:
+def plan_corpus(config: SyntheticConfig, corpus_dir: str | os.PathLike) -> list[Utterance]:
     """Write config.yaml, text, phones.ctm, words.ctm and the split lists."""
     out = Path(corpus_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -146,7 +146,11 @@ class RenderedUtterance:
 
 
 def render_frames(
-    phones: list[Segment], config: SynthConfig, index: int, clean: bool = False, renderer: FaceRenderer | None = None
+    phones: list[Segment],
+    config: SyntheticConfig,
+    index: int,
+    clean: bool = False,
+    renderer: FaceRenderer | None = None,
 ) -> RenderedUtterance:
     """Render one utterance. ``clean`` turns off head motion, lighting drift and noise (for tests)."""
     import cv2
@@ -230,7 +234,7 @@ def render_corpus(corpus_dir: str | os.PathLike, utt_ids: list[str] | None = Non
     utt_ids = order if utt_ids is None else utt_ids
     renderer = FaceRenderer()
     done = 0
-    for utt in tqdm(utt_ids, desc="synth render", disable=not progress, mininterval=5):
+    for utt in tqdm(utt_ids, desc="synthetic corpus render", disable=not progress, mininterval=5):
         if utt not in ctm:
             raise KeyError(f"{out}/phones.ctm: no timings for utterance {utt}")
         video = out / "video" / f"{utt}.mp4"
@@ -294,7 +298,7 @@ def write_data_dirs(corpus_dir: str | os.PathLike, data_dir: str | os.PathLike) 
         raise FileNotFoundError(
             f"{corpus}: {len(missing)} video(s) missing, e.g. {corpus}/video/{missing[0]}.mp4; rerun the rendering"
         )
-    staging = Path(data_dir) / "local" / "synth" / "all"
+    staging = Path(data_dir) / "local" / "synthetic" / "all"
     if staging.exists():
         shutil.rmtree(staging)
     staging.mkdir(parents=True)

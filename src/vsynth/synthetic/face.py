@@ -13,7 +13,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from vsynth.synth.articulation import APERTURE, JAW, PROTRUSION, SPREAD, TEETH
+from vsynth.synthetic.articulation import APERTURE, JAW, PROTRUSION, SPREAD, TEETH
 
 SKIN = np.array([120, 150, 205], float)
 NECK = np.array([100, 128, 180], float)

@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # Benchmark (not a test): wall time to generate the synthetic corpus (plan + render over nj jobs +
 # preview), as stage 0 does it. Goal: 300 utterances in <= 2 minutes on a 2-core machine.
-#   tests/bench/synth_corpus.sh [num-utts] [nj]
+#   tests/bench/synthetic_corpus.sh [num-utts] [nj]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 . ./path.sh
 num_utts=${1:-300}
 nj=${2:-$(nproc)}
-work=$(mktemp -d "${TMPDIR:-/tmp}/bench_synth.XXXXXX")
+work=$(mktemp -d "${TMPDIR:-/tmp}/bench_synthetic.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 start=$EPOCHREALTIME
-local/synth/data_prep.sh --nj "$nj" --num-utts "$num_utts" --seed 1 "$work/cache" "$work/data" > "$work/log" 2>&1 \
+local/synthetic/data_prep.sh --nj "$nj" --num-utts "$num_utts" --seed 1 "$work/cache" "$work/data" > "$work/log" 2>&1 \
   || { tail -n 20 "$work/log" >&2; exit 1; }
 end=$EPOCHREALTIME
 frames=$(python3 -c "import glob, numpy as np, sys; print(sum(np.load(f, mmap_mode='r').shape[0] for f in glob.glob(sys.argv[1] + '/cache/*/landmarks/*.npy')))" "$work")

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Stage 10: score synthesised AAM streams against the tracked reference of a data dir
+# (<data>/feats.scp): <out>/<system>.json per system, <out>/RESULTS.md (the tables of the paper's
+# Tables 3 and 5) and <out>/figure1.png (one coefficient over one utterance, with phone boundaries).
+set -euo pipefail
+
+figure_systems=B,C,PHDV   # systems drawn in figure1.png
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -lt 3 ]; then
+  echo "Usage: $0 [options] <data-dir> <out-dir> <system>=<feats.scp> ..."
+  echo "e.g.: $0 data/test exp/results PH=exp/dnn_PH/synth/test/feats.scp DV=exp/dnn_DV/synth/test/feats.scp"
+  echo "Options: --figure-systems <a,b,...>"
+  exit 1
+fi
+data=$1
+dir=$2
+shift 2
+scps=()
+for item in "$@"; do scps+=("${item#*=}"); done
+for f in "$data/feats.scp" "$data/phones.ctm" "${scps[@]}"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+if utils/up_to_date.sh "$dir/.done" "$data/feats.scp" "${scps[@]}"; then
+  echo "$0: $dir is up to date; nothing to do"
+  exit 0
+fi
+mkdir -p "$dir/log"
+echo "$cmdline" > "$dir/cmdline"
+python3 -m vsynth.bin.dnn_score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" \
+  "$data/feats.scp" "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
+touch "$dir/.done"
