@@ -143,7 +143,7 @@ def test_labels_parse_back_to_the_structure_they_were_written_from():
     phones, words, dvs = _three_words()
     for threshold in (0.1, 0.5):
         st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), threshold, dvs)
-        back = parse_labels("s1-x", full_context_labels(st), dv_labels(st))
+        back = parse_labels("s1-x", full_context_labels(st) + [""], dv_labels(st) + ["  "])  # blank lines: ignored
         assert [(p.start, p.end, p.symbol) for p in back.phones] == [
             (pytest.approx(p.start), pytest.approx(p.end), p.symbol) for p in st.phones
         ]

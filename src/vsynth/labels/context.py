@@ -260,12 +260,11 @@ def dv_labels(st: Structure) -> list[str]:
     ]
 
 
-_NUM = r"(\d+|x)"
-_PHONE_LINE = re.compile(
-    r"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<ph>[^\s+]+)\+[^\s=]+=[^\s@]+@"
-    rf"(?P<pf>{_NUM})_(?P<pb>{_NUM})/A:\S*/B:(?P<stress>{_NUM})-(?P<sylph>{_NUM})@(?P<sw>{_NUM})-(?P<swb>{_NUM})"
-    rf"&{_NUM}-{_NUM}/C:(?P<wsyl>{_NUM})@(?P<wp>{_NUM})-{_NUM}/D:{_NUM}-{_NUM}@(?P<phrase>{_NUM})-{_NUM}"
-    rf"/E:(?P<usyl>{_NUM})-(?P<uw>{_NUM})-(?P<uphr>{_NUM})$"
+_N = r"(?:\d+|x)"  # a count or position, or x where it does not apply
+_PHONE_LINE = re.compile(  # the fields parse_labels rebuilds from; the others are checked by rewriting
+    rf"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<ph>[^\s+]+)\+[^\s=]+=[^\s@]+@{_N}_{_N}/A:\S*"
+    rf"/B:(?P<stress>{_N})-{_N}@(?P<sw>{_N})-{_N}&{_N}-{_N}/C:{_N}@(?P<wp>{_N})-{_N}"
+    rf"/D:{_N}-{_N}@(?P<phrase>{_N})-{_N}/E:{_N}-{_N}-(?P<uphr>{_N})$"
 )
 _DV_LINE = re.compile(r"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<dv>[^\s+]+)\+[^\s=]+=[^\s@]+@\d+$")
 
@@ -302,10 +301,12 @@ def parse_labels(
     """The :class:`Structure` that :func:`full_context_labels` and :func:`dv_labels` wrote.
 
     Syllables, words and phrases are rebuilt from the position fields (a new syllable where the
-    syllable, word or phrase position changes) and checked against the counts the labels declare; a
-    line that does not parse, or counts that disagree, raise :class:`LabelError` naming ``where``
-    (or ``dv_where``: the file), the line and the utterance. Word spellings are not part of the labels (``text``
-    is empty)."""
+    syllable, word or phrase position changes); then every line must be the one the rebuilt
+    structure writes, so a count or context that disagrees is caught. Blank lines are ignored. A
+    line that does not parse or does not agree raises :class:`LabelError` naming the file
+    (``where``, ``dv_where``), the line and the utterance. Word spellings are not part of the
+    labels (``Word.text`` is empty).
+    """
     files = {"phone": where or "phone labels", "DV": dv_where or "DV labels"}
 
     def fail(lineno: int, why: str, tier: str = "phone"):
@@ -316,10 +317,12 @@ def parse_labels(
     phone_syllable: list[tuple[int, int] | None] = []
     last_key = None
     num_phrases = 1
-    for lineno, line in enumerate(phone_lines, 1):
-        m = _PHONE_LINE.match(line.strip())
+    phone_lines = [(n, line.strip()) for n, line in enumerate(phone_lines, 1) if line.strip()]
+    dv_lines = [(n, line.strip()) for n, line in enumerate(dv_lines or [], 1) if line.strip()]
+    for lineno, line in phone_lines:
+        m = _PHONE_LINE.match(line)
         if not m:
-            fail(lineno, f"not a full-context label: '{line.strip()}'")
+            fail(lineno, f"not a full-context label: '{line}'")
         start, end = _times(m)
         if end <= start or (phones and start < phones[-1].end - 1e-9):
             fail(lineno, "segment times are not increasing")
@@ -346,10 +349,10 @@ def parse_labels(
     phone_word = [loc[0] if loc else None for loc in phone_syllable]
     phone_phrase = [words[w].phrase if w is not None else None for w in phone_word]
     dvs = []
-    for lineno, line in enumerate(dv_lines or [], 1):
-        m = _DV_LINE.match(line.strip())
+    for lineno, line in dv_lines:
+        m = _DV_LINE.match(line)
         if not m:
-            fail(lineno, f"not a DV label: '{line.strip()}'", "DV")
+            fail(lineno, f"not a DV label: '{line}'", "DV")
         start, end = _times(m)
         if end <= start or (dvs and start < dvs[-1].end - 1e-9):
             fail(lineno, "DV segment times are not increasing", "DV")
@@ -358,13 +361,13 @@ def parse_labels(
     # Every count and position the lines state must be the one the rebuilt structure implies.
     for tier, given, implied in (
         ("phone", phone_lines, full_context_labels(st)),
-        ("DV", dv_lines or [], dv_labels(st)),
+        ("DV", dv_lines, dv_labels(st)),
     ):
-        for lineno, (a, b) in enumerate(zip(given, implied), 1):
-            if a.strip() != b:
+        for (lineno, a), b in zip(given, implied):
+            if a != b:
                 fail(
                     lineno,
-                    f"the {tier} label '{a.strip()}' disagrees with the utterance its labels describe (expected '{b}')",
+                    f"the {tier} label '{a}' disagrees with the utterance its labels describe (expected '{b}')",
                     tier,
                 )
     return st
