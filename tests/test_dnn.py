@@ -172,6 +172,24 @@ def test_the_papers_protocol_is_pinned():
     assert 2 * WINDOW + 1 == 33
 
 
+def test_a_constant_stream_scores_zero_correlation_and_stays_finite():
+    """A coefficient that does not move (in the synthesis or in the reference) has no correlation:
+    it scores 0, never NaN, and the GV ratio uses a floored reference variance."""
+    ref = np.stack([np.linspace(0, 1, 30), np.sin(np.arange(30.0))], 1)
+    flat_syn = ref.copy()
+    flat_syn[:, 1] = 0.5
+    s = utterance_scores(ref, flat_syn, num_coefficients=2)
+    assert s["correlation"] == pytest.approx(0.5)  # (1 + 0) / 2
+    flat_ref = ref.copy()
+    flat_ref[:, 1] = 0.0
+    s = utterance_scores(flat_ref, ref, num_coefficients=2)
+    assert s["correlation"] == pytest.approx(0.5) and np.isfinite(s["gv_ratio"])
+    both = utterance_scores(flat_ref[:, 1:], flat_ref[:, 1:], num_coefficients=1)
+    assert both["correlation"] == 0.0 and both["gv_ratio"] == 0.0
+    with pytest.raises(ValueError, match="no synthesis for 2 reference utterance\\(s\\), e.g. a$"):
+        system_scores({"a": ref, "b": ref, "c": ref}, {"c": ref})
+
+
 def test_scores_match_hand_computed_values():
     ref = np.zeros((4, 6))
     ref[:, 0] = [1, 2, 3, 4]

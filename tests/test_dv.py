@@ -9,7 +9,7 @@ from conftest import ROOT
 from vsynth.data.ctm import Segment
 from vsynth.dv.cluster import resample
 from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model, phone_cooccurrence
-from vsynth.dv.segment import boundaries
+from vsynth.dv.segment import boundaries, speed
 
 
 def piecewise(lengths, dims=5, seed=0):
@@ -107,3 +107,34 @@ def test_phone_cooccurrence_full_and_partial():
     assert full[0] == {"m": 1} and partial[0] == {"aa": 1}
     assert full[1] == {"p": 1} and partial[1] == {"aa": 1}
     assert list(per) == [2, 2]
+
+
+def test_each_boundary_sits_at_a_speed_minimum():
+    for seed in range(4):
+        traj = piecewise([14, 9, 22, 11, 17, 8, 25], dims=5, seed=seed)
+        s = speed(traj, 5, 1.0)
+        cuts = boundaries(traj, smooth=1.0, min_length=4)[1:-1]
+        assert len(cuts) >= 4
+        assert all(s[c] <= s[c - 1] and s[c] <= s[c + 1] for c in cuts), (seed, cuts)
+
+
+def test_speed_is_the_smoothed_norm_of_the_velocity():
+    from scipy.ndimage import gaussian_filter1d
+
+    traj = piecewise([10, 15, 12], dims=4, seed=2)
+    raw = np.sqrt((np.gradient(traj[:, :3], axis=0) ** 2).sum(1))
+    assert np.allclose(speed(traj, 3, 0.0), raw)
+    assert np.allclose(speed(traj, 3, 1.5), gaussian_filter1d(raw, 1.5))
+
+
+def test_boundaries_of_fixed_trajectories_are_pinned():
+    """Today's cuts on fixed inputs: short gestures merged (keeping the slower frame), the ends
+    kept clear by min_length. A change of the rule must change this test deliberately."""
+    traj = piecewise([9, 4, 3, 12, 5, 16, 3, 10], dims=3, seed=4)
+    assert boundaries(traj, smooth=1.0, min_length=4).tolist() == [0, 8, 12, 18, 27, 35, 47, 53, 62]
+    assert boundaries(traj, smooth=0.0, min_length=3).tolist() == [0, 8, 13, 17, 27, 34, 48, 53, 62]
+    x = np.sin(2 * np.pi * np.arange(120) / 37)[:, None] + 0.01 * np.arange(120)[:, None]
+    assert boundaries(x, signal="parameter", smooth=1.0, min_length=4).tolist() == [0, 19, 38, 56, 74, 93, 111, 120]
+    for bad in ("jerk", "zzz", "a"):  # not a prefix or ordering of a known name
+        with pytest.raises(ValueError, match="unknown segmentation signal"):
+            boundaries(traj, signal=bad)
