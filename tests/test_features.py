@@ -231,3 +231,51 @@ def test_stage_6_reads_the_labels_so_an_edited_label_file_changes_the_inputs(tmp
     counts = dump_set(labels, data, names, tmp_path / "broken")
     assert counts["skipped"] == 1
     assert f"{lab}:1: utterance s1-x" in (tmp_path / "broken/bad").read_text()
+
+
+def test_syllable_word_phrase_and_utterance_numerics_match_a_direct_count():
+    """Every frame's syllable, word, phrase and utterance numerics, counted directly from the
+    structure (independently of frames.py), on random utterances with random DVs."""
+    dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
+    for st, dvs, frames in _random_utterances(n=4, seed=7):
+        c = compact_features(st, frames, dv_index)
+        syllables = [(w, s) for w, word in enumerate(st.words) for s in range(len(word.syllables))]
+        for t in range(frames):
+            centre = (t + 0.5) / 100
+            pi = next((i for i, p in enumerate(st.phones) if centre < p.end), len(st.phones) - 1)
+            di = next((i for i, d in enumerate(dvs) if centre < d.end), len(dvs) - 1)
+            want = dict.fromkeys(NUM_INDEX, 0.0)
+            loc = st.phone_syllable[pi]
+            if loc is not None:
+                w, s = loc
+                word, syl = st.words[w], st.words[w].syllables[s]
+                j, n = syl.phones.index(pi), len(syl.phones)
+                want.update(syl_start=j == 0, syl_middle=0 < j < n - 1, syl_end=j == n - 1, syl_phones=n)
+                lo, hi = st.phones[syl.phones[0]].start, st.phones[syl.phones[-1]].end
+                in_syl = [k for k, d in enumerate(dvs) if d.end > lo + 1e-9 and d.start < hi - 1e-9]
+                want["syl_dvs"] = len(in_syl)
+                if di in in_syl:
+                    k = in_syl.index(di)
+                    want.update(syl_dv_start=k == 0, syl_dv_middle=0 < k < len(in_syl) - 1)
+                    want["syl_dv_end"] = k == len(in_syl) - 1
+                in_phrase = [x for x in syllables if st.words[x[0]].phrase == word.phrase]
+                words_in_phrase = sorted({x[0] for x in in_phrase})
+                want.update(word_syl_pos=s + 1, word_syls=len(word.syllables))
+                want.update(phrase_syl_pos=in_phrase.index((w, s)) + 1, phrase_syls=len(in_phrase))
+                want.update(phrase_word_pos=words_in_phrase.index(w) + 1, phrase_words=len(words_in_phrase))
+                want["utt_syl_pos"] = (syllables.index((w, s)) + 1) / len(syllables)
+                want["utt_word_pos"] = (w + 1) / len(st.words)
+                want["utt_phrase_pos"] = (word.phrase + 1) / st.num_phrases
+            for name in NUM_INDEX:
+                if name.startswith(("syl_", "word_", "phrase_", "utt_")):
+                    assert c.numerics[t, NUM_INDEX[name]] == pytest.approx(float(want[name])), (st.utt, t, name)
+
+
+def test_frames_past_the_labels_end_take_the_last_segments():
+    """Stage 6 pads an AAM stream up to the tolerance past the labels' end: those frames belong to
+    the last phone and the last DV."""
+    dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
+    st, _, frames = _random_utterances(n=1, seed=9)[0]
+    exact, padded = compact_features(st, frames, dv_index), compact_features(st, frames + 3, dv_index)
+    assert np.array_equal(padded.ids[:frames], exact.ids)
+    assert (padded.ids[frames:] == exact.ids[-1]).all()
