@@ -135,6 +135,12 @@ def test_boundaries_of_fixed_trajectories_are_pinned():
     assert boundaries(traj, smooth=0.0, min_length=3).tolist() == [0, 8, 13, 17, 27, 34, 48, 53, 62]
     x = np.sin(2 * np.pi * np.arange(120) / 37)[:, None] + 0.01 * np.arange(120)[:, None]
     assert boundaries(x, signal="parameter", smooth=1.0, min_length=4).tolist() == [0, 19, 38, 56, 74, 93, 111, 120]
+    # Boundaries closer than min_length: the one where the articulators move slowest is kept.
+    t = np.arange(90)
+    wobble = (np.sin(2 * np.pi * t / 7) * (1 + 0.5 * np.sin(2 * np.pi * t / 41)))[:, None]
+    assert boundaries(wobble, signal="parameter", smooth=0.0, min_length=5).tolist() == [0, 8, 36, 43, 50, 78, 85, 90]
+    short = piecewise([9, 2, 2, 9, 3, 2, 10, 2, 9], dims=3, seed=6)
+    assert boundaries(short, smooth=0.0, min_length=4).tolist() == [0, 8, 14, 21, 28, 36, 40, 48]
     for bad in ("jerk", "zzz", "a"):  # not a prefix or ordering of a known name
         with pytest.raises(ValueError, match="unknown segmentation signal"):
             boundaries(traj, signal=bad)
