@@ -27,7 +27,7 @@ def piecewise(lengths, dims=5, seed=0):
 def test_segmentation_finds_the_movement_boundaries():
     lengths = [12, 20, 15, 25, 18, 30]
     traj = piecewise(lengths)
-    cuts = boundaries(traj, signal="speed", num_params=5, smooth=1.0, min_length=4)
+    cuts = cut(traj, signal="speed", num_params=5, smooth=1.0, min_length=4)
     truth = np.cumsum(lengths)[:-1]
     assert cuts[0] == 0 and cuts[-1] == len(traj)
     found = cuts[1:-1]
@@ -37,16 +37,16 @@ def test_segmentation_finds_the_movement_boundaries():
 
 def test_minimum_gesture_length_is_enforced():
     traj = piecewise([3, 3, 3, 20, 3, 20])
-    cuts = boundaries(traj, smooth=0.5, min_length=5)
+    cuts = cut(traj, smooth=0.5, min_length=5)
     assert np.diff(cuts).min() >= 5
     with pytest.raises(ValueError, match="unknown segmentation signal"):
-        boundaries(traj, signal="jerk")
+        cut(traj, signal="jerk")
 
 
 def test_parameter_signal():
     t = np.arange(200)
     x = np.sin(2 * np.pi * t / 50)[:, None]  # acceleration changes sign at every zero crossing
-    cuts = boundaries(x, signal="parameter", parameter=0, smooth=0.5, min_length=4)
+    cuts = cut(x, signal="parameter", parameter=0, smooth=0.5, min_length=4)
     assert np.abs(np.diff(cuts[1:-1]) - 25).max() <= 1
 
 
@@ -70,6 +70,14 @@ def _corpus(num_utts=30, seed=0):
 
 def _config(**changes):
     return dataclasses.replace(load_dv_config(ROOT / "conf/dv.yaml"), **changes)
+
+
+def cut(feats, **changes):
+    """boundaries() with the shipped conf/dv.yaml settings, with changes."""
+    c = _config()
+    settings = {"signal": c.signal, "num_params": c.speed_params, "smooth": c.smooth, "parameter": c.parameter}
+    settings["min_length"] = c.min_length
+    return boundaries(feats, **{**settings, **changes})
 
 
 def test_dvs_are_deterministic_and_label_every_frame(tmp_path):
@@ -113,7 +121,7 @@ def test_each_boundary_sits_at_a_speed_minimum():
     for seed in range(4):
         traj = piecewise([14, 9, 22, 11, 17, 8, 25], dims=5, seed=seed)
         s = speed(traj, 5, 1.0)
-        cuts = boundaries(traj, smooth=1.0, min_length=4)[1:-1]
+        cuts = cut(traj, smooth=1.0, min_length=4)[1:-1]
         assert len(cuts) >= 4
         assert all(s[c] <= s[c - 1] and s[c] <= s[c + 1] for c in cuts), (seed, cuts)
 
@@ -131,16 +139,16 @@ def test_boundaries_of_fixed_trajectories_are_pinned():
     """Today's cuts on fixed inputs: short gestures merged (keeping the slower frame), the ends
     kept clear by min_length. A change of the rule must change this test deliberately."""
     traj = piecewise([9, 4, 3, 12, 5, 16, 3, 10], dims=3, seed=4)
-    assert boundaries(traj, smooth=1.0, min_length=4).tolist() == [0, 8, 12, 18, 27, 35, 47, 53, 62]
-    assert boundaries(traj, smooth=0.0, min_length=3).tolist() == [0, 8, 13, 17, 27, 34, 48, 53, 62]
+    assert cut(traj, smooth=1.0, min_length=4).tolist() == [0, 8, 12, 18, 27, 35, 47, 53, 62]
+    assert cut(traj, smooth=0.0, min_length=3).tolist() == [0, 8, 13, 17, 27, 34, 48, 53, 62]
     x = np.sin(2 * np.pi * np.arange(120) / 37)[:, None] + 0.01 * np.arange(120)[:, None]
-    assert boundaries(x, signal="parameter", smooth=1.0, min_length=4).tolist() == [0, 19, 38, 56, 74, 93, 111, 120]
+    assert cut(x, signal="parameter", smooth=1.0, min_length=4).tolist() == [0, 19, 38, 56, 74, 93, 111, 120]
     # Boundaries closer than min_length: the one where the articulators move slowest is kept.
     t = np.arange(90)
     wobble = (np.sin(2 * np.pi * t / 7) * (1 + 0.5 * np.sin(2 * np.pi * t / 41)))[:, None]
-    assert boundaries(wobble, signal="parameter", smooth=0.0, min_length=5).tolist() == [0, 8, 36, 43, 50, 78, 85, 90]
+    assert cut(wobble, signal="parameter", smooth=0.0, min_length=5).tolist() == [0, 8, 36, 43, 50, 78, 85, 90]
     short = piecewise([9, 2, 2, 9, 3, 2, 10, 2, 9], dims=3, seed=6)
-    assert boundaries(short, smooth=0.0, min_length=4).tolist() == [0, 8, 14, 21, 28, 36, 40, 48]
+    assert cut(short, smooth=0.0, min_length=4).tolist() == [0, 8, 14, 21, 28, 36, 40, 48]
     for bad in ("jerk", "zzz", "a"):  # not a prefix or ordering of a known name
         with pytest.raises(ValueError, match="unknown segmentation signal"):
-            boundaries(traj, signal=bad)
+            cut(traj, signal=bad)

@@ -63,11 +63,12 @@ def learn(
     gestures: list[np.ndarray],
     num_classes: int,
     seed: int,
-    length: int = 10,
-    num_params: int = 30,
-    duration_weight: float = 3.0,
-    restarts: int = 5,
+    length: int,
+    num_params: int,
+    duration_weight: float,
+    restarts: int,
 ) -> tuple[DvModel, np.ndarray]:
+    """DVs by k-means of the normalised gesture vectors; the settings are conf/dv.yaml's (no defaults here)."""
     raw = np.stack([gesture_vector(g, length, num_params, duration_weight) for g in gestures])
     mean, std = raw.mean(0), raw.std(0) + 1e-8
     try:

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 
-def speed(feats: np.ndarray, num_params: int = 5, smooth: float = 2.0) -> np.ndarray:
+def speed(feats: np.ndarray, num_params: int, smooth: float) -> np.ndarray:
     """Smoothed speed (per frame) of the first ``num_params`` AAM parameters."""
     x = np.asarray(feats, float)[:, :num_params]
     v = np.gradient(x, axis=0)
@@ -23,13 +23,14 @@ def speed(feats: np.ndarray, num_params: int = 5, smooth: float = 2.0) -> np.nda
 
 def boundaries(
     feats: np.ndarray,
-    signal: str = "speed",
-    num_params: int = 5,
-    smooth: float = 2.0,
-    parameter: int = 0,
-    min_length: int = 4,
+    signal: str,
+    num_params: int,
+    smooth: float,
+    parameter: int,
+    min_length: int,
 ) -> np.ndarray:
-    """Gesture boundaries: frame indices, starting with 0 and ending with len(feats)."""
+    """Gesture boundaries: frame indices, starting with 0 and ending with len(feats). The settings
+    have no defaults here: conf/dv.yaml (:class:`~vsynth.dv.learn.DvConfig`) states them."""
     n = len(feats)
     if signal == "speed":
         s = speed(feats, num_params, smooth)
