@@ -18,34 +18,38 @@ import yaml
 T = TypeVar("T")
 
 
-def read_settings(path: str | os.PathLike, error: type[Exception] = ValueError, _seen: tuple = ()) -> dict:
-    """The settings of a file, its ``base`` chain merged in (the file's own settings win)."""
+def _chain(path: str | os.PathLike, error: type[Exception] = ValueError) -> list[tuple[Path, dict]]:
+    """The file and its ``base`` chain, the file first, each with its own settings (``base`` removed)."""
+    chain: list[tuple[Path, dict]] = []
     path = Path(path)
-    if path.resolve() in _seen:
-        raise error(f"{path}: 'base' chain loops back to this file")
-    with open(path, encoding="utf-8") as f:
-        values = yaml.safe_load(f) or {}
-    if not isinstance(values, dict):
-        raise error(f"{path}: expected a mapping of settings")
-    base = values.pop("base", None)
-    if base is None:
-        return values
-    base_path = path.parent / str(base)
-    if not base_path.is_file():
-        raise error(f"{path}: base '{base}' is not a file ({base_path})")
-    return {**read_settings(base_path, error, _seen + (path.resolve(),)), **values}
+    while True:
+        if any(path.resolve() == p.resolve() for p, _ in chain):
+            raise error(f"{chain[-1][0]}: 'base' chain loops back to {path}")
+        with open(path, encoding="utf-8") as f:
+            values = yaml.safe_load(f) or {}
+        if not isinstance(values, dict):
+            raise error(f"{path}: expected a mapping of settings")
+        base = values.pop("base", None)
+        chain.append((path, values))
+        if base is None:
+            return chain
+        base_path = path.parent / str(base)
+        if not base_path.is_file():
+            raise error(f"{path}: base '{base}' is not a file ({base_path})")
+        path = base_path
+
+
+def read_settings(path: str | os.PathLike, error: type[Exception] = ValueError) -> dict:
+    """The settings of a file, its ``base`` chain merged in (the file's own settings win)."""
+    merged: dict = {}
+    for _, values in reversed(_chain(path, error)):
+        merged.update(values)
+    return merged
 
 
 def settings_files(path: str | os.PathLike) -> list[Path]:
     """The file and its ``base`` chain, the file first."""
-    chain = [Path(path)]
-    while True:
-        with open(chain[-1], encoding="utf-8") as f:
-            values = yaml.safe_load(f) or {}
-        base = values.get("base") if isinstance(values, dict) else None
-        if base is None or len(chain) > 32:
-            return chain
-        chain.append(chain[-1].parent / str(base))
+    return [p for p, _ in _chain(path)]
 
 
 def load_dataclass(cls: type[T], path: str | os.PathLike | None, error: type[Exception] = ValueError, **overrides) -> T:
