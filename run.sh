@@ -20,6 +20,7 @@ aam_conf=conf/aam.yaml      # AAM settings (stages 2-3)
 dv_conf=conf/dv.yaml        # dynamic viseme settings (stage 4)
 dnn_conf=conf/dnn/default.yaml   # the network and its training (stage 7)
 dnn_systems="A B C D E DV PHDV"  # feature systems (conf/features/<system>.yaml) of stages 7-11 (PH is D)
+dvpred_conf=conf/dvpred.yaml     # the DV predictor (stage 12)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -38,25 +39,30 @@ Options (defaults as set now):
   --dv-conf <file>      dynamic viseme settings ($dv_conf)
   --dnn-conf <file>     DNN network and training ($dnn_conf); another file trains into
                         exp/dnn_<system>_<its name>
-  --dnn-systems <list>  feature systems of stages 7-11, conf/features/<system>.yaml ($dnn_systems)
-Stages:
+  --dnn-systems <list>  feature systems of stages 7-11, conf/features/<system>.yaml ($dnn_systems);
+                        those with DV inputs are also trained and tested on predicted DVs
+  --dvpred-conf <file>  the DV predictor ($dvpred_conf)
+Stages (run in the order listed: stage 12 comes after 4, whose DVs it learns from, and feeds 5-11):
   0  data preparation        corpus root (db.sh)            -> data/{train,dev,test}/, data/corpus
   1  phone forced alignment  data/*/{wav.scp,text}          -> data/*/phones.ctm, exp/align/*/words.ctm
                              (skipped for corpora that ship phone timings)
   2  AAM landmarks + model   data/train/video.scp           -> exp/aam/{landmarks,model}
   3  AAM tracking, 100 fps   data/*/video.scp, exp/aam      -> data/*/feats.scp, exp/aam/track/*
-  4  dynamic visemes         data/*/feats.scp, data/train/phones.ctm -> exp/dv, data/*/dv.ctm
-  5  contextual labels       data/*/{text,phones.ctm,dv.ctm}, words.ctm
-                                                            -> exp/labels/*/{labels,dv_labels}.scp
-  6  feature dumping         exp/labels/* (inputs), data/*/feats.scp (outputs)
-                                                            -> dump/*/{ids,numerics,outputs}.scp, dump/stats.npz
-  7  DNN training            dump/                          -> exp/dnn_<system>/best.pt
+  4  dynamic visemes         data/*/feats.scp, data/train/phones.ctm -> exp/dv, data/*/dv.ctm (oracle DVs)
+  12 DV prediction           phone-only labels, data/{train,dev}/dv.ctm -> exp/labels_ph/*, exp/dvpred/{predictor.pt,
+                             report.md}, exp/dvpred/{train (jackknife),dev,test}/dv.ctm (predicted DVs)
+  5  contextual labels       data/*/{text,phones.ctm}, words.ctm, DVs -> exp/labels/* (oracle DVs),
+                                                               exp/labels_dvpred/* (predicted DVs)
+  6  feature dumping         labels (inputs), data/{train,dev}/feats.scp (outputs) -> dump/*, dump_dvpred/*
+                             (test: inputs only, frames from the labels), {dump,dump_dvpred}/stats.npz
+  7  DNN training            dump/, dump_dvpred/            -> exp/dnn_<system>/, exp/dnn_<DV system>_matched/
   8  HSMM baseline           labels, AAM features           -> exp/hsmm             (not yet implemented)
-  9  synthesis (fwd + MLPG)  exp/dnn_*, dump/test           -> exp/dnn_*/synth/test/feats.scp
-  10 scoring and reports     exp/dnn_*/synth/test, data/test/feats.scp
+  9  synthesis (fwd + MLPG)  exp/dnn_*, dump*/test          -> exp/dnn_*/synth/test{,_dvpred}/feats.scp,
+                                                               exp/dvdecode/test_{oracle,pred}/feats.scp
+  10 scoring and reports     the syntheses, data/test/feats.scp (reference)
                                                             -> exp/results/{RESULTS.md,*.json,figure1.png}, RESULTS.md
-  11 rendering               the best system's synthesis, exp/aam/model, data/test/video.scp
-                                                            -> exp/results/video/*.mp4, exp/results/contact_sheet.png
+  11 rendering               the best no-video system, exp/aam/model (background)
+                                                            -> exp/results/{video/*.mp4,contact_sheet.png,phone_sheet.png}
 EOM
 )
 
@@ -109,31 +115,70 @@ if [ "$stage" -le 4 ] && [ "$stop_stage" -ge 4 ]; then
   steps/dv_train.sh --dv-config "$dv_conf" data/train exp/dv data/dev data/test
 fi
 
+# Stage 12 runs here, in dependency order: it learns from stage 4's DVs and stages 5-11 use its output.
+if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
+  log "Stage 12: DV prediction from the phones: phone-only labels -> exp/dvpred/{train,dev,test}/dv.ctm"
+  for x in $sets; do
+    steps/make_labels.sh --dv-ctm none "data/$x" "exp/align/$x" "exp/labels_ph/$x"
+  done
+  steps/train_dv_predictor.sh --dvpred-config "$dvpred_conf" exp/labels_ph/train data/train/dv.ctm \
+    exp/labels_ph/dev data/dev/dv.ctm exp/dv exp/dvpred
+  for x in dev test; do
+    steps/predict_dvs.sh "exp/labels_ph/$x" exp/dvpred "exp/dvpred/$x"
+  done
+  steps/score_dvs.sh exp/dvpred train=data/train/dv.ctm,exp/dvpred/train/dv.ctm,exp/labels_ph/train \
+    dev=data/dev/dv.ctm,exp/dvpred/dev/dv.ctm,exp/labels_ph/dev test=data/test/dv.ctm,exp/dvpred/test/dv.ctm,exp/labels_ph/test
+  grep "^| test |" exp/dvpred/report.md
+fi
+predicted=false   # whether stage 12's predicted DVs are there for stages 5-11
+[ -f exp/dvpred/.done ] && [ -f exp/dvpred/test/.done ] && predicted=true
+dv_systems=""     # the systems with DV inputs: trained and tested on predicted DVs too
+for s in $dnn_systems; do
+  grep -q "^ *- *\(dv_\|syl_dv\)" "conf/features/$s.yaml" && dv_systems="$dv_systems $s"
+done
+if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 5 ] && [ "$predicted" = false ] && [ -n "$dv_systems" ]; then
+  log "No DV predictor (stage 12) yet: stages 5-11 use oracle DVs only"
+fi
+
 if [ "$stage" -le 5 ] && [ "$stop_stage" -ge 5 ]; then
-  log "Stage 5: contextual labels: data/*/{text,phones.ctm,dv.ctm}, words.ctm -> exp/labels/*"
+  log "Stage 5: contextual labels: data/*/{text,phones.ctm}, words.ctm, DVs -> exp/labels/*, exp/labels_dvpred/*"
   for x in $sets; do
     steps/make_labels.sh "data/$x" "exp/align/$x" "exp/labels/$x"
+    if [ "$predicted" = true ]; then
+      steps/make_labels.sh --dv-ctm "exp/dvpred/$x/dv.ctm" "data/$x" "exp/align/$x" "exp/labels_dvpred/$x"
+    fi
   done
 fi
 
 if [ "$stage" -le 6 ] && [ "$stop_stage" -ge 6 ]; then
-  log "Stage 6: feature archives: exp/labels/*, data/*/feats.scp -> dump/{train,dev,test}, dump/stats.npz"
-  for x in $sets; do
-    steps/dump_features.sh "data/$x" "exp/labels/$x" exp/dv "dump/$x"
+  log "Stage 6: feature archives: labels, data/*/feats.scp -> dump/*, dump_dvpred/* (test: inputs only)"
+  dumps=dump
+  [ "$predicted" = true ] && dumps="dump dump_dvpred"
+  for d in $dumps; do
+    labels=exp/labels
+    [ "$d" = dump_dvpred ] && labels=exp/labels_dvpred
+    for x in $sets; do
+      outputs=true
+      [ "$x" = test ] && outputs=false   # synthesis reads the labels alone; scoring reads data/test/feats.scp
+      steps/dump_features.sh --outputs "$outputs" "data/$x" "$labels/$x" exp/dv "$d/$x"
+    done
+    steps/feature_stats.sh "$d/train" exp/dv "$d/stats.npz" "exp/features${d#dump}"
   done
-  steps/feature_stats.sh dump/train exp/dv dump/stats.npz exp/features
 fi
 
 if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
   log "Stage 7: DNN training ($dnn_conf): dump/ -> exp/dnn_{$(echo "$dnn_systems" | tr ' ' ',')}$suffix"
   mkdir -p exp/log
-  # shellcheck disable=SC2086 # one system per line
-  printf '%s\n' $dnn_systems > exp/dnn_systems.list
+  # One line per network: <system> <dump dir> <exp dir>; the DV systems again on predicted DVs (matched).
+  for s in $dnn_systems; do echo "$s dump exp/dnn_$s$suffix"; done > exp/dnn_systems.list
+  if [ "$predicted" = true ]; then
+    for s in $dv_systems; do echo "$s dump_dvpred exp/dnn_${s}_matched$suffix"; done >> exp/dnn_systems.list
+  fi
   n=$(wc -l < exp/dnn_systems.list)
-  # One job per system, --nj at a time; each job runs steps/train_dnn.sh on its line of the list.
+  # One job per network, --nj at a time; each job runs steps/train_dnn.sh on its line of the list.
   $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "exp/log/train_dnn$suffix.JOB.log" \
-    "s=\$(sed -n JOBp exp/dnn_systems.list); steps/train_dnn.sh \${s} $dnn_conf dump exp/dv exp/dnn_\${s}$suffix"
-  for s in $dnn_systems; do grep -h "^dnn_train:" "exp/dnn_$s$suffix/log/train.log" | tail -n 1 | sed "s/^/$s: /"; done
+    "set -- \$(sed -n JOBp exp/dnn_systems.list); steps/train_dnn.sh \$1 $dnn_conf \$2 exp/dv \$3"
+  while read -r s _ e; do grep -h "^dnn_train:" "$e/log/train.log" | tail -n 1 | sed "s#^#$e: #"; done < exp/dnn_systems.list
 fi
 
 if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
@@ -141,24 +186,59 @@ if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
 fi
 
 if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
-  log "Stage 9: synthesis of the test set (forward + MLPG): exp/dnn_*/best.pt -> exp/dnn_*/synth/test/feats.scp"
+  log "Stage 9: synthesis of the test set (forward + MLPG) from its labels: exp/dnn_* -> exp/dnn_*/synth/test*/feats.scp"
   for s in $dnn_systems; do
     steps/synth_dnn.sh "exp/dnn_$s$suffix" dump test exp/dv
   done
+  steps/dv_decode.sh exp/dv data/test/dv.ctm exp/aam/model exp/dvdecode/test_oracle
+  if [ "$predicted" = true ]; then
+    for s in $dv_systems; do
+      steps/synth_dnn.sh --require-dvs true --name test_dvpred "exp/dnn_$s$suffix" dump_dvpred test exp/dv
+      steps/synth_dnn.sh --require-dvs true "exp/dnn_${s}_matched$suffix" dump_dvpred test exp/dv
+    done
+    steps/dv_decode.sh exp/dv exp/dvpred/test/dv.ctm exp/aam/model exp/dvdecode/test_pred
+  fi
 fi
 
 if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
-  log "Stage 10: scoring: exp/dnn_*/synth/test vs data/test/feats.scp -> exp/results/{RESULTS.md,*.json,figure1.png}"
+  log "Stage 10: scoring: the syntheses vs data/test/feats.scp -> exp/results/{RESULTS.md,*.json,figure1.png}"
   systems=()
-  for s in $dnn_systems; do systems+=("$s=exp/dnn_$s$suffix/synth/test/feats.scp"); done
-  steps/score.sh --figure-systems B,C,PHDV data/test exp/results "${systems[@]}"
+  for s in $dnn_systems; do
+    if [[ " $dv_systems " == *" $s "* ]]; then
+      systems+=("${s}_oracle=exp/dnn_$s$suffix/synth/test/feats.scp")
+      if [ "$predicted" = true ]; then
+        systems+=("${s}_pred=exp/dnn_$s$suffix/synth/test_dvpred/feats.scp")
+        systems+=("${s}_matched=exp/dnn_${s}_matched$suffix/synth/test/feats.scp")
+      fi
+    else
+      systems+=("$s=exp/dnn_$s$suffix/synth/test/feats.scp")
+    fi
+  done
+  systems+=("DVdecode_oracle=exp/dvdecode/test_oracle/feats.scp")
+  [ "$predicted" = true ] && systems+=("DVdecode_pred=exp/dvdecode/test_pred/feats.scp")
+  mkdir -p exp/results
+  python3 -m vsynth.bin.results_protocol --corpus "$corpus" --speaker "$(cut -d' ' -f1 data/train/spk2utt | head -n 1)" \
+    --dnn-conf "$dnn_conf" train=data/train dev=data/dev test=data/test > exp/results/protocol.json.tmp
+  cmp -s exp/results/protocol.json.tmp exp/results/protocol.json || mv exp/results/protocol.json.tmp exp/results/protocol.json
+  rm -f exp/results/protocol.json.tmp
+  steps/score.sh --figure-systems B,C,PHDV_matched --aam-dir exp/aam/model --protocol exp/results/protocol.json \
+    data/test exp/results "${systems[@]}"
   cp exp/results/RESULTS.md RESULTS.md
 fi
 
 if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
-  log "Stage 11: rendering the test set of the best system side by side with the real video -> exp/results/video"
-  # shellcheck disable=SC2086 # the systems are separate arguments
-  steps/render_best.sh --nj "$nj" --suffix "$suffix" data/test exp/aam exp/results $dnn_systems
+  log "Stage 11: rendering the best no-video system over the speaker background -> exp/results/video"
+  systems=()
+  for s in $dnn_systems; do
+    [[ " $dv_systems " == *" $s "* ]] || systems+=("$s=exp/dnn_$s$suffix/synth/test/feats.scp")
+  done
+  if [ "$predicted" = true ]; then
+    for s in $dv_systems; do
+      systems+=("${s}_pred=exp/dnn_$s$suffix/synth/test_dvpred/feats.scp")
+      systems+=("${s}_matched=exp/dnn_${s}_matched$suffix/synth/test/feats.scp")
+    done
+  fi
+  steps/render_best.sh --nj "$nj" data/test exp/aam/model exp/results "${systems[@]}"
 fi
 
 log "Successfully finished. [elapsed=${SECONDS}s]"

@@ -3,7 +3,8 @@
 # Chooses diverse training frames (k-means on mouth thumbnails), landmarks them with dlib (68 -> 34
 # points, conf/landmarks.txt) unless .pts files are already in <exp>/landmarks (hand-made ones, or
 # those a corpus ships, given with --annotations, take precedence), then builds the AAM:
-# <exp>/model/{aam.npz,aam.json,montage.png}.
+# <exp>/model/{aam.npz,aam.json,montage.png}, and the speaker background that rendering without the
+# utterance's video paints into: <exp>/model/background.{png,json} (the most neutral annotated frame).
 set -euo pipefail
 
 aam_config=conf/aam.yaml
@@ -27,7 +28,14 @@ for f in "$data/video.scp" "$aam_config"; do
 done
 files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
-if utils/up_to_date.sh "$dir/model/.done" "$data/video.scp" "${config_files[@]}"; then
+# Up to date when no config changed and no video was added or changed since the build: stage 3
+# drops the training videos it cannot track from video.scp, which does not invalidate the model.
+if utils/up_to_date.sh "$dir/model/.done" "${config_files[@]}" && [ -f "$dir/model/video.scp" ] \
+    && [ -z "$(comm -13 "$dir/model/video.scp" "$data/video.scp")" ]; then
+  if [ ! -f "$dir/model/background.json" ]; then  # a model built before it had a background
+    python3 -m vsynth.bin.aam_build --config "$aam_config" --background-only "$data/video.scp" "$dir/landmarks" \
+      "$dir/model" 2>&1 | tee "$dir/log/background.log"
+  fi
   echo "$0: $dir/model is up to date; nothing to do"
   exit 0
 fi
@@ -47,4 +55,5 @@ if [ -n "$annotations" ]; then
 fi
 python3 -m vsynth.bin.aam_build --config "$aam_config" "$data/video.scp" "$dir/landmarks" "$dir/model" \
   2>&1 | tee "$dir/log/build.log"
+cp "$data/video.scp" "$dir/model/video.scp"   # what the model was built from (sorted, C order)
 touch "$dir/model/.done"

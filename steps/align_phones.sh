@@ -36,7 +36,7 @@ if [ -f "$data/phones.ctm" ] && utils/up_to_date.sh "$dir/.done" "$data/wav.scp"
   exit 0
 fi
 # Missing wav files are left to the jobs, which skip and name each; the 95% rule then decides.
-utils/validate_data_dir.sh --check-files false "$data"
+utils/validate_data_dir.sh --check-files false --need-video false "$data"  # alignment needs no video
 
 mkdir -p "$dir/log"
 num_utts=$(wc -l < "$data/utt2spk")
@@ -66,5 +66,5 @@ fi
 cp "$dir/phones.ctm" "$data/phones.ctm.tmp"
 mv "$data/phones.ctm.tmp" "$data/phones.ctm"
 utils/fix_data_dir.sh "$data"
-utils/validate_data_dir.sh "$data"
+utils/validate_data_dir.sh --need-video false "$data"
 touch "$dir/.done"

@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # Stage 6: feature archives of one data dir: compact inputs (unit ids and numerics per frame, from
 # which the K=33 window, contexts and acoustic classes are expanded at training time) built from
-# stage 5's labels alone, and outputs (the AAM vector of <data>/feats.scp with deltas and
-# delta-deltas), as ark/scp in <dump-dir>. Streams are length-checked against each other
-# (--tolerance frames); utterances beyond it are named and dropped (95% rule).
+# stage 5's labels alone, and, with --outputs true, the outputs (the AAM vector of <data>/feats.scp
+# with deltas and delta-deltas), as ark/scp in <dump-dir>. With outputs, streams are length-checked
+# against each other (--tolerance frames; utterances beyond it are named and dropped, 95% rule) and
+# the frames are the AAM stream's. Without (--outputs false, or a data dir with no feats.scp: an
+# utterance nobody filmed), the frames are the labels' and nothing of the video is opened.
 set -euo pipefail
 
 tolerance=5
 min_fraction=0.95
+outputs=auto       # true | false | auto (true where <data>/feats.scp exists)
+frame_rate=100     # frame rate of the inputs without outputs (with them: <data>/frame_rate)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -17,26 +21,42 @@ echo "$cmdline"
 if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <data-dir> <label-dir> <dv-exp-dir> <dump-dir>"
   echo "e.g.: $0 data/train exp/labels/train exp/dv dump/train"
-  echo "Options: --tolerance <frames>"
+  echo "Options: --tolerance <frames> --outputs true|false|auto --frame-rate <fps>"
   exit 1
 fi
 data=$1
 labels=$2
 dv=$3/dv_model.npz
 dir=$4
-for f in "$data/feats.scp" "$data/frame_rate" "$labels/labels.scp" "$labels/.done"; do
+if [ "$outputs" = auto ]; then
+  outputs=false
+  [ -f "$data/feats.scp" ] && outputs=true
+fi
+for f in "$data/utt2spk" "$labels/labels.scp" "$labels/.done"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
+inputs=("$labels/.done")
+source=none
+if [ "$outputs" = true ]; then
+  for f in "$data/feats.scp" "$data/frame_rate"; do
+    [ -f "$f" ] || { echo "$0: expected file $f to exist (or --outputs false)" >&2; exit 1; }
+  done
+  inputs+=("$data/feats.scp")
+  source=$data
+fi
 dv_model=none
-[ -f "$dv" ] && dv_model=$dv
-if utils/up_to_date.sh "$dir/.done" "$data/feats.scp" "$labels/.done"; then
+[ -f "$dv" ] && dv_model=$dv && inputs+=("$dv")
+made=$(cat "$dir/outputs" 2>/dev/null || { [ -f "$dir/outputs.scp" ] && echo true; } || echo false)
+if [ "$made" = "$outputs" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.dump_features dump --tolerance "$tolerance" "$labels" "$data" "$dv_model" "$dir" \
-  2>&1 | tee "$dir/log/dump.log"
+python3 -m vsynth.bin.dump_features dump --tolerance "$tolerance" --frame-rate "$frame_rate" "$labels" "$source" \
+  "$dv_model" "$dir" 2>&1 | tee "$dir/log/dump.log"
+echo "$outputs" > "$dir/outputs"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
 touch "$dir/.done"

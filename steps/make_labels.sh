@@ -9,6 +9,7 @@ set -euo pipefail
 
 questions=conf/questions/questions_vsynth.hed
 pause_threshold=0.1   # pauses (sp) at least this long (s) split phrases; silences always do
+dv_ctm=               # the DV tier: default <data>/dv.ctm where present; "none": phone-only labels
 min_fraction=0.95
 
 cmdline="$0 $*"
@@ -21,7 +22,7 @@ if [ $# -ne 3 ]; then
   echo "e.g.: $0 data/test exp/align/test exp/labels/test"
   echo "Word timings: <align-dir>/words.ctm (stage 1's, consistent with its phones), else <data-dir>/words.ctm"
   echo "(a corpus that ships its alignments)."
-  echo "Options: --questions <hed> --pause-threshold <s>"
+  echo "Options: --questions <hed> --pause-threshold <s> --dv-ctm <ctm>|none"
   exit 1
 fi
 data=$1
@@ -32,7 +33,14 @@ for f in "$data/text" "$data/phones.ctm" "$words" "$questions"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
 inputs=("$data/text" "$data/phones.ctm" "$words" "$questions")
-[ -f "$data/dv.ctm" ] && inputs+=("$data/dv.ctm")
+if [ -z "$dv_ctm" ]; then
+  dv_ctm=none
+  [ -f "$data/dv.ctm" ] && dv_ctm=$data/dv.ctm
+fi
+if [ "$dv_ctm" != none ]; then
+  [ -f "$dv_ctm" ] || { echo "$0: expected file $dv_ctm to exist" >&2; exit 1; }
+  inputs+=("$dv_ctm")
+fi
 if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/labels.scp is up to date; nothing to do"
   exit 0
@@ -41,7 +49,7 @@ mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.check_questions "$questions"
 cp "$questions" "$dir/questions.hed"
-python3 -m vsynth.bin.make_labels --pause-threshold "$pause_threshold" "$data" "$words" "$dir" \
+python3 -m vsynth.bin.make_labels --pause-threshold "$pause_threshold" --dv-ctm "$dv_ctm" "$data" "$words" "$dir" \
   2>&1 | tee "$dir/log/make_labels.log"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/labels.scp" "$dir/bad"

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Stage 11: render the test set of the best-scoring system (highest mean correlation among the
-# given systems' <results>/<system>.json) side by side with the real video, with steps/render.sh,
-# and a contact sheet of the videos: <results>/video/*.mp4, <results>/contact_sheet.png.
+# given result names' <results>/<name>.json, e.g. D PHDV_matched) with steps/render.sh over the
+# speaker background, side by side with the real video for comparison (--side-by-side), a contact
+# sheet of the videos and a sheet of frames at /p b m/, /aa/ and /uw/:
+# <results>/video/*.mp4, <results>/contact_sheet.png, <results>/phone_sheet.png.
 set -euo pipefail
 
 nj=2
-suffix=          # exp dirs are exp/dnn_<system><suffix>
+side_by_side=true
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -13,21 +15,28 @@ echo "$cmdline"
 . utils/parse_options.sh
 
 if [ $# -lt 4 ]; then
-  echo "Usage: $0 [options] <data-dir> <aam-exp-dir> <results-dir> <system> ..."
-  echo "e.g.: $0 data/test exp/aam exp/results A B PHDV"
-  echo "Options: --nj <n> --suffix <exp-dir suffix>"
+  echo "Usage: $0 [options] <data-dir> <aam-model-dir> <results-dir> <name>=<feats.scp> ..."
+  echo "e.g.: $0 data/test exp/aam/model exp/results D=exp/dnn_D/synth/test/feats.scp"
+  echo "Options: --nj <n> --side-by-side true|false"
   exit 1
 fi
 data=$1
-aam=$2
+model=$2
 results=$3
 shift 3
-best=$(python3 -m vsynth.bin.best_system "$results" "$@")
+declare -A scp
+names=()
+for item in "$@"; do
+  names+=("${item%%=*}")
+  scp[${item%%=*}]=${item#*=}
+done
+best=$(python3 -m vsynth.bin.best_system "$results" "${names[@]}")
 echo "$0: the best system is $best"
-steps/render.sh --nj "$nj" --caption "DNN $best" --pose-scp "$aam/track/$(basename "$data")/pose.scp" \
-  "$data" "exp/dnn_$best$suffix/synth/$(basename "$data")/feats.scp" "$aam/model" "$results/video"
+steps/render.sh --nj "$nj" --caption "$best (no video)" --side-by-side "$side_by_side" \
+  "$data" "${scp[$best]}" "$model" "$results/video"
 if [ "$results/contact_sheet.png" -nt "$results/video/.done" ]; then
   echo "$0: $results/contact_sheet.png is up to date"
 else
   python3 -m vsynth.bin.contact_sheet "$results/video" "$results/contact_sheet.png"
+  python3 -m vsynth.bin.phone_sheet "$model" "${scp[$best]}" "$data/phones.ctm" "$results/phone_sheet.png"
 fi

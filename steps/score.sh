@@ -5,6 +5,8 @@
 set -euo pipefail
 
 figure_systems=B,C,PHDV   # systems drawn in figure1.png
+aam_dir=                  # AAM model dir (aam.npz, background.json): adds the landmark error
+protocol=                 # JSON of the protocol RESULTS.md opens with (corpus, counts, network)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -14,7 +16,7 @@ echo "$cmdline"
 if [ $# -lt 3 ]; then
   echo "Usage: $0 [options] <data-dir> <out-dir> <system>=<feats.scp> ..."
   echo "e.g.: $0 data/test exp/results PH=exp/dnn_PH/synth/test/feats.scp DV=exp/dnn_DV/synth/test/feats.scp"
-  echo "Options: --figure-systems <a,b,...>"
+  echo "Options: --figure-systems <a,b,...> --aam-dir <dir> --protocol <json>"
   exit 1
 fi
 data=$1
@@ -25,12 +27,16 @@ for item in "$@"; do scps+=("${item#*=}"); done
 for f in "$data/feats.scp" "$data/phones.ctm" "${scps[@]}"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if utils/up_to_date.sh "$dir/.done" "$data/feats.scp" "${scps[@]}"; then
+extra=()
+inputs=("$data/feats.scp" "${scps[@]}")
+[ -n "$aam_dir" ] && extra+=(--aam-dir "$aam_dir") && inputs+=("$aam_dir/aam.npz" "$aam_dir/background.json")
+[ -n "$protocol" ] && extra+=(--protocol "$protocol") && inputs+=("$protocol")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.dnn_score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" \
+python3 -m vsynth.bin.dnn_score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" "${extra[@]}" \
   "$data/feats.scp" "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
 touch "$dir/.done"

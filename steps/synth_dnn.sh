@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Stage 9: synthesis of a dumped set with a trained system (forward pass + MLPG):
-# <exp>/synth/<set>/feats.scp, static AAM trajectories at 100 fps.
+# <exp>/synth/<name>/feats.scp (name: the set's, or --name), static AAM trajectories at 100 fps.
+# Reads the dump's inputs only; dimensions and normalisation come from the trained system.
 set -euo pipefail
 
 features_dir=conf/features
+name=              # output name under <exp>/synth (default: <set>)
+require_dvs=false  # true: fail unless the system has DV inputs (synthesis from predicted DVs)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -13,6 +16,7 @@ echo "$cmdline"
 if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <dnn-exp-dir> <dump-dir> <set> <dv-exp-dir>"
   echo "e.g.: $0 exp/dnn_PHDV dump test exp/dv"
+  echo "Options: --name <synth-name> --require-dvs true|false --features-dir <dir>"
   exit 1
 fi
 dir=$1
@@ -24,12 +28,15 @@ for f in "$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp"; do
 done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
-out=$dir/synth/$set_name
-if utils/up_to_date.sh "$out/.done" "$dir/best.pt" "$dump/$set_name/ids.scp"; then
+out=$dir/synth/${name:-$set_name}
+if utils/up_to_date.sh "$out/.done" "$dir/best.pt" "$dump/$set_name/ids.scp" "$dump/$set_name/numerics.scp"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
+extra=()
+[ "$require_dvs" = true ] && extra+=(--require-dvs)
 mkdir -p "$out/log"
-python3 -m vsynth.bin.dnn_synth --features-dir "$features_dir" "$dir" "$dump" "$set_name" "$dv_model" "$out" \
-  2>&1 | tee "$out/log/synth.log"
+echo "$cmdline" > "$out/cmdline"
+python3 -m vsynth.bin.dnn_synth --features-dir "$features_dir" "${extra[@]}" "$dir" "$dump" "$set_name" "$dv_model" \
+  "$out" 2>&1 | tee "$out/log/synth.log"
 touch "$out/.done"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Stage 7: train the DNN of one system on the feature archives: the inputs of a feature system
 # (<features-dir>/<system>.yaml) and the network and training of a DNN config (conf/dnn/*.yaml).
-# Writes <exp>/{config.yaml (resolved),features.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png,log/train.log}.
+# Writes <exp>/{config.yaml (resolved),features.yaml,input.json,stats.npz,epoch-N.pt,best.pt,history.json,curve.png,log/train.log}.
 # A finished system is skipped; --resume true (default) continues a killed run from its last epoch.
 set -euo pipefail
 
@@ -33,6 +33,8 @@ files=$(python3 -m vsynth.bin.show_config --files "$config")  # the config and i
 mapfile -t config_files <<< "$files"
 if utils/up_to_date.sh "$dir/.done" "$features_dir/$system.yaml" "${config_files[@]}" "$dump/stats.npz" \
     "$dump/train/ids.scp"; then
+  # A system trained before systems kept their statistics: the dump's are the ones it was trained with.
+  [ -f "$dir/stats.npz" ] || cp "$dump/stats.npz" "$dir/stats.npz"
   echo "$0: $dir is trained; nothing to do"
   exit 0
 fi
@@ -42,5 +44,6 @@ cp "$features_dir/$system.yaml" "$dir/features.yaml"
 python3 -m vsynth.bin.dnn_train --config "$config" --features "$system" --features-dir "$features_dir" \
   --resume "$resume" "$dump" "$dv_model" "$dir" > "$dir/log/train.log" 2>&1 \
   || { tail -n 20 "$dir/log/train.log" >&2; exit 1; }
+cp "$dump/stats.npz" "$dir/stats.npz"   # the normalisation the system was trained with (stage 9 reads it)
 grep -E "^dnn_train:" "$dir/log/train.log"
 touch "$dir/.done"

@@ -232,7 +232,8 @@ def test_score_tool_writes_results(tmp_path):
     )
     d = json.loads((tmp_path / "out" / "D.json").read_text())
     assert d["correlation"]["mean"] > 0.98 and d["utterances"] == 3
-    assert "| D | 0.9" in (tmp_path / "out" / "RESULTS.md").read_text()
+    assert "| D | - | - | 0.9" in (tmp_path / "out" / "RESULTS.md").read_text()  # Table 3
+    assert "| PH | - | - | 0.9" in (tmp_path / "out" / "RESULTS.md").read_text()  # Table 5: PH is D
 
 
 def test_dropout_keeps_about_half_scaled_and_is_identity_in_eval():

@@ -115,7 +115,8 @@ def test_synthetic_recipe_aam_stages(recipe):
 
 
 def test_synthetic_recipe_dv_label_feature_stages(recipe):
-    """Stages 0-6 on the synthetic corpus: DVs, labels and feature archives fit together."""
+    """Stages 0-6 on the synthetic corpus: DVs, labels and feature archives fit together; then the DV
+    predictor (stage 12), the networks on oracle and predicted DVs (7-11), and the no-video path."""
     import json
 
     import kaldiio
@@ -131,19 +132,26 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
         str(ROOT / "tests/data/aam_tiny.yaml"),
         "--dv-conf",
         str(ROOT / "tests/data/dv_tiny.yaml"),
+        "--dvpred-conf",
+        str(ROOT / "tests/data/dvpred_tiny.yaml"),
     ]
-    run(["./run.sh", "--stop-stage", "6", *args], recipe, env=env)
+    first = run(["./run.sh", "--stop-stage", "6", *args], recipe, env=env)
+    assert "No DV predictor (stage 12) yet" in first.stdout and "Stage 12" not in first.stdout
     for x in ("train", "dev", "test"):
         dv = (recipe / "data" / x / "dv.ctm").read_text().split("\n")
         assert all(line.split()[4].startswith("dv") for line in dv if line)
         labels = dict(read_table(recipe / "exp/labels" / x / "labels.scp"))
         utts = [k for k, _ in read_table(recipe / "data" / x / "utt2spk")]
         assert sorted(labels) == utts
-        first = Path(labels[utts[0]]).read_text().splitlines()
-        assert "/A:" in first[1] and "-dv" in first[1].split("/A:")[1].split("/B:")[0]
+        first_lines = Path(labels[utts[0]]).read_text().splitlines()
+        assert "/A:" in first_lines[1] and "-dv" in first_lines[1].split("/A:")[1].split("/B:")[0]
         ids = dict(kaldiio.load_scp(str(recipe / "dump" / x / "ids.scp")))
-        outs = dict(kaldiio.load_scp(str(recipe / "dump" / x / "outputs.scp")))
         feats = dict(kaldiio.load_scp(str(recipe / "data" / x / "feats.scp")))
+        if x == "test":  # inputs only, their frames from the labels: synthesis reads no AAM stream
+            assert not (recipe / "dump/test/outputs.scp").exists()
+            assert all(abs(ids[u].shape[0] - feats[u].shape[0]) <= 5 for u in utts)
+            continue
+        outs = dict(kaldiio.load_scp(str(recipe / "dump" / x / "outputs.scp")))
         for utt in utts:
             assert ids[utt].shape[0] == outs[utt].shape[0] == feats[utt].shape[0]
             assert outs[utt].shape[1] == 3 * feats[utt].shape[1]
@@ -153,9 +161,22 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     dims = json.loads((recipe / "exp/features/dims.json").read_text())
     assert dims["PH"]["dimension"] == 33 * 41 + 41 * 5 + 57 + 5 + 13
     assert dims["DV"]["dimension"] == 33 * 7 + 7 * 5 + 6 + 4 + 9
+    # Stage 12: the DV predictor, its jackknife over the training set, dev and test predicted.
+    pred = run(["./run.sh", "--stage", "12", "--stop-stage", "12", *args], recipe, env=env)
+    assert "| test | predictor |" in pred.stdout
+    for x in ("train", "dev", "test"):
+        ctm = (recipe / "exp/dvpred" / x / "dv.ctm").read_text().splitlines()
+        assert {line.split()[0] for line in ctm} == {k for k, _ in read_table(recipe / "data" / x / "utt2spk")}
+    report = (recipe / "exp/dvpred/report.md").read_text()
+    assert "| test | phone baseline |" in report and "jackknife" in report
     again = run(["./run.sh", "--stage", "4", "--stop-stage", "6", *args], recipe, env=env)
-    assert again.stdout.count("nothing to do") == 1 + 3 + 3 + 1
-    # Stages 7-11 with tiny networks: training, synthesis, scores, figure, videos.
+    assert "Stage 12" not in again.stdout
+    # stage 4; stage 5 oracle (3, up to date) and predicted (3, new); stage 6 oracle (3 + stats, up to date)
+    assert again.stdout.count("nothing to do") == 1 + 3 + 4, again.stdout
+    assert (recipe / "dump_dvpred/train/outputs.scp").is_file() and not (
+        recipe / "dump_dvpred/test/outputs.scp"
+    ).exists()
+    # Stages 7-11 with tiny networks: training (oracle and matched), synthesis, scores, figure, videos.
     dnn = ["--dnn-conf", str(ROOT / "tests/data/dnn_tiny.yaml"), "--dnn-systems", "PH DV PHDV"]
     proc = run(["./run.sh", "--stage", "7", "--stop-stage", "11", *args, *dnn], recipe, env=env)
     assert "HSMM baseline is not implemented yet" in proc.stdout
@@ -165,17 +186,136 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
         [np.sqrt(((np.asarray(m)[:, :5] - stats["outputs_mean"][:5]) ** 2).mean(0)).mean() for m in refs.values()]
     )
     results = (recipe / "RESULTS.md").read_text()
-    for system in ("PH", "DV", "PHDV"):
-        scores = json.loads((recipe / "exp/results" / f"{system}.json").read_text())
+    assert "## Protocol" in results and "synthetic corpus" in results and "## Oracle conditions" in results
+    for name in (
+        "PH",
+        "DV_oracle",
+        "PHDV_oracle",
+        "DV_pred",
+        "DV_matched",
+        "PHDV_pred",
+        "PHDV_matched",
+        "DVdecode_oracle",
+        "DVdecode_pred",
+    ):
+        scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
         assert scores["utterances"] == len(refs) and scores["coefficients"] == 5
-        assert scores["correlation"]["mean"] > 0.5, (system, scores["correlation"])
-        assert scores["rmse"]["mean"] < 0.8 * mean_rmse, (system, scores["rmse"], mean_rmse)
-        assert f"| {system} | {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
-        assert (recipe / f"exp/dnn_{system}_dnn_tiny/curve.png").is_file()
+        assert f" {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
+        assert scores["landmark_px"]["mean"] >= 0 and "rmse_centred" in scores
+        if name in ("PH", "DV_oracle", "PHDV_oracle"):
+            assert scores["correlation"]["mean"] > 0.5, (name, scores["correlation"])
+            assert scores["rmse"]["mean"] < 0.8 * mean_rmse, (name, scores["rmse"], mean_rmse)
+    assert (recipe / "exp/dnn_PHDV_matched_dnn_tiny/curve.png").is_file()
+    assert (recipe / "exp/dnn_PHDV_dnn_tiny/stats.npz").is_file()
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
     videos = sorted((recipe / "exp/results/video").glob("*.mp4"))
     assert len(videos) == len(read_table(recipe / "data/test/utt2spk"))
-    assert (recipe / "exp/results/contact_sheet.png").is_file()
+    assert (recipe / "exp/results/contact_sheet.png").is_file() and (recipe / "exp/results/phone_sheet.png").is_file()
+    _no_video_path(recipe, env)
+    _animate(recipe, env)
+
+
+def _animate(recipe: Path, env: dict) -> None:
+    """local/animate.sh: a data dir of text and wav.scp only. With GRID, a real clip's audio and
+    transcript give an mp4 with audio; without it (and with it) the failures are clear."""
+    import numpy as np
+    from conftest import grid_root
+
+    from vsynth.media import probe_video, read_audio, write_wav
+
+    system = ["--system", "PHDV_matched_dnn_tiny"]
+    noise = recipe / "noise.wav"
+    write_wav(noise, np.random.default_rng(0).normal(0, 300, 4800).astype(np.int16), 16000)
+    empty = run(["local/animate.sh", *system, str(noise), "  ", "out/empty.mp4"], recipe, env=env, check=False)
+    assert empty.returncode != 0 and "empty transcript" in empty.stderr
+    mismatch = run(
+        ["local/animate.sh", *system, str(noise), "bin blue at f two now lay green by z nine again", "out/m.mp4"],
+        recipe,
+        env=env,
+        check=False,
+    )
+    assert mismatch.returncode != 0 and "pocketsphinx found no alignment" in mismatch.stderr
+    assert "failed in steps/align_phones.sh" in mismatch.stderr and not (recipe / "out/m.mp4").exists()
+    no_dvs = run(
+        ["local/animate.sh", "--system", "PH_dnn_tiny", "--dvs", "predicted", str(noise), "bin", "o.mp4"],
+        recipe,
+        env=env,
+        check=False,
+    )
+    assert no_dvs.returncode != 0 and "trained without DV inputs" in no_dvs.stderr
+    root = grid_root()
+    if root is None:
+        return
+    clip = "bbaf2n"
+    words = [w.split()[2] for w in (root / "align" / f"{clip}.align").read_text().splitlines() if w.strip()]
+    text = " ".join(w for w in words if w not in ("sil", "sp"))
+    wav = recipe / f"{clip}.wav"
+    write_wav(wav, read_audio(root / "video" / f"{clip}.mp4"), 16000)
+    out = recipe / "out" / f"{clip}.mp4"
+    proc = run(["local/animate.sh", *system, str(wav), text, str(out)], recipe, env=env)
+    assert "DVs predicted" in proc.stdout
+    info = probe_video(out)
+    assert info.has_audio and abs(info.num_frames - 75) <= 3, info
+
+
+def _no_video_path(recipe: Path, env: dict) -> None:
+    """A data dir of the test utterances with only text and phone timings (no video, no AAM track):
+    labels, predicted DVs, inputs and synthesis give exactly the recipe's outputs, and render."""
+    import kaldiio
+    import numpy as np
+
+    nv = recipe / "data/novideo"
+    nv.mkdir()
+    for f in ("text", "utt2spk", "spk2utt", "phones.ctm", "words.ctm"):
+        shutil.copy(recipe / "data/test" / f, nv / f)
+    for x in ("video", "feats"):  # the test set's own video and track are gone too
+        (recipe / f"data/test/{x}.scp").rename(recipe / f"data/test/{x}.scp.hidden")
+    steps = [
+        "steps/make_labels.sh --dv-ctm none data/novideo exp/align/novideo exp/nv/labels_ph",
+        "steps/predict_dvs.sh exp/nv/labels_ph exp/dvpred exp/nv/dvpred",
+        "steps/make_labels.sh --dv-ctm exp/nv/dvpred/dv.ctm data/novideo exp/align/novideo exp/nv/labels",
+        "steps/dump_features.sh data/novideo exp/nv/labels exp/dv exp/nv/dump/novideo",
+        "steps/synth_dnn.sh --require-dvs true --name novideo exp/dnn_PHDV_matched_dnn_tiny exp/nv/dump novideo exp/dv",
+        "steps/synth_dnn.sh --name novideo exp/dnn_PH_dnn_tiny exp/nv/dump novideo exp/dv",
+        "steps/render.sh data/novideo exp/dnn_PHDV_matched_dnn_tiny/synth/novideo/feats.scp exp/aam/model exp/nv/video",
+    ]
+    try:
+        for cmd in steps:
+            run(cmd, recipe, env=env)
+        for system in ("PHDV_matched", "PH"):
+            a = dict(kaldiio.load_scp(str(recipe / f"exp/dnn_{system}_dnn_tiny/synth/novideo/feats.scp")))
+            b = dict(kaldiio.load_scp(str(recipe / f"exp/dnn_{system}_dnn_tiny/synth/test/feats.scp")))
+            assert sorted(a) == sorted(b)
+            for utt in a:
+                assert np.array_equal(np.asarray(a[utt]), np.asarray(b[utt])), (system, utt)
+        assert len(list((recipe / "exp/nv/video").glob("*.mp4"))) == len(read_table(nv / "utt2spk"))
+        # A system trained without DVs asked for predicted DVs: a clear error, nothing written.
+        bad = run(
+            "steps/synth_dnn.sh --require-dvs true --name x exp/dnn_PH_dnn_tiny exp/nv/dump novideo exp/dv",
+            recipe,
+            env=env,
+            check=False,
+        )
+        assert bad.returncode != 0 and "trained without DV inputs" in bad.stderr + bad.stdout
+        assert not (recipe / "exp/dnn_PH_dnn_tiny/synth/x/.done").exists()
+        # A phone sequence with no DV path (a 3-frame utterance): named, and the DVs already written stay.
+        short = recipe / "data/short"
+        short.mkdir()
+        utt = read_table(nv / "utt2spk")[0][0]
+        (short / "text").write_text(f"{utt} a\n")
+        (short / "utt2spk").write_text(f"{utt} {utt.split('-')[0]}\n")
+        (short / "spk2utt").write_text(f"{utt.split('-')[0]} {utt}\n")
+        (short / "phones.ctm").write_text(f"{utt} 1 0.00 0.03 ah\n")
+        (short / "words.ctm").write_text(f"{utt} 1 0.00 0.03 a\n")
+        run("steps/make_labels.sh --dv-ctm none data/short exp/align/short exp/nv/labels_short", recipe, env=env)
+        before = (recipe / "exp/nv/dvpred/dv.ctm").read_text()
+        fail = run("steps/predict_dvs.sh exp/nv/labels_short exp/dvpred exp/nv/dvpred", recipe, env=env, check=False)
+        assert fail.returncode != 0
+        assert f"utterance {utt}: no DV sequence covers its 3 frames" in fail.stdout + fail.stderr
+        assert (recipe / "exp/nv/dvpred/dv.ctm").read_text() == before
+    finally:
+        for x in ("video", "feats"):
+            (recipe / f"data/test/{x}.scp.hidden").rename(recipe / f"data/test/{x}.scp")
 
 
 def test_python_lint():

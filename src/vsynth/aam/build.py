@@ -6,11 +6,12 @@ import json
 import os
 from pathlib import Path
 
+from vsynth.aam.background import write_background
 from vsynth.aam.bootstrap import existing_annotations, pts_path
 from vsynth.aam.config import AamConfig
 from vsynth.aam.model import AAM, build_aam
 from vsynth.landmarks import read_pts
-from vsynth.media import read_video
+from vsynth.media import read_video, video_frame_rate
 
 
 def build_from_annotations(
@@ -25,7 +26,7 @@ def build_from_annotations(
     frames = existing_annotations(landmark_dir, set(videos))
     if len(frames) < 3:
         raise ValueError(f"{landmark_dir}: only {len(frames)} annotated training frames; run the bootstrap first")
-    images, shapes = [], []
+    images, shapes, used = [], [], []
     by_utt: dict[str, list[int]] = {}
     for utt, k in frames:
         by_utt.setdefault(utt, []).append(k)
@@ -38,6 +39,7 @@ def build_from_annotations(
                 )
             images.append(decoded[k])
             shapes.append(read_pts(pts_path(landmark_dir, utt, k)))
+            used.append((utt, k))
     model = build_aam(
         images,
         shapes,
@@ -63,4 +65,22 @@ def build_from_annotations(
         json.dump(info, f, indent=2, sort_keys=True)
         f.write("\n")
     write_montage(model, model_dir / "montage.png")
+    write_background(model_dir, model, used, images, shapes, video_frame_rate(videos[used[0][0]]))
     return model
+
+
+def build_background(videos: dict[str, str], landmark_dir: str | os.PathLike, model_dir: str | os.PathLike) -> dict:
+    """The speaker background of an already built model (a model built before backgrounds existed)."""
+    landmark_dir = Path(landmark_dir)
+    model = AAM.load(Path(model_dir) / "aam.npz")
+    frames = existing_annotations(landmark_dir, set(videos))
+    images, shapes, used = [], [], []
+    for utt, k in frames:
+        decoded = read_video(videos[utt])
+        if k < len(decoded):
+            images.append(decoded[k])
+            shapes.append(read_pts(pts_path(landmark_dir, utt, k)))
+            used.append((utt, k))
+    if not used:
+        raise ValueError(f"{landmark_dir}: no annotated training frames")
+    return write_background(model_dir, model, used, images, shapes, video_frame_rate(videos[used[0][0]]))

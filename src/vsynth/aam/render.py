@@ -14,9 +14,18 @@ from vsynth.aam.model import AAM
 
 
 class Renderer:
-    def __init__(self, model: AAM, feather: float = 4.0):
+    """Paints AAM vectors into frames. With a ``reference`` (a frame and its 34-point shape, e.g. the
+    speaker background), the rendered texture gets the per-channel gain and offset that map the
+    model's mean appearance onto that frame's (:func:`colour_correction`): the AAM vector gives
+    the mouth's shape and appearance, the frame its lighting and colour."""
+
+    def __init__(self, model: AAM, feather: float = 4.0, reference: tuple[np.ndarray, np.ndarray] | None = None):
         self.model = model
         self.feather = feather
+        self.gain = np.ones(model.channels, np.float32)
+        self.offset = np.zeros(model.channels, np.float32)
+        if reference is not None:
+            self.gain, self.offset = colour_correction(model, *reference)
         w = model.warp
         # Texture layout in the reference frame; outside the mesh, the mean texture extended outwards
         # (pixels there are only reached by bilinear interpolation at the mesh edge).
@@ -29,7 +38,7 @@ class Renderer:
         model, w = self.model, self.model.warp
         p, b_a = model.decode(np.asarray(c, float))
         shape = model.shape_from_params(p, np.asarray(pose, float))
-        tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels)
+        tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels) * self.gain + self.offset
         ref = self.base.copy()
         ref[w.pixel_rows, w.pixel_cols] = tex
         map_x, map_y, tri_map = w.reference_maps(model.vertices(shape), background.shape[:2])
@@ -45,6 +54,19 @@ class Renderer:
             mask = cv2.GaussianBlur(mask, (0, 0), self.feather / 2)
         out = background.astype(np.float32) * (1 - mask[..., None]) + painted * mask[..., None]
         return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+def colour_correction(model: AAM, image: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel (gain, offset) mapping the model's mean appearance onto the texture of ``image``
+    under ``shape``. Synthesised AAM vectors keep little of any one frame's lighting (a network
+    predicts near the mean appearance), so this brings them to the frame they are painted into."""
+    real = model.texture(image, shape).reshape(-1, model.channels).astype(float)
+    mean = model.texture_mean.reshape(-1, model.channels).astype(float)
+    gain, offset = np.ones(model.channels), np.zeros(model.channels)
+    for k in range(model.channels):
+        a = np.column_stack([mean[:, k], np.ones(len(mean))])
+        (gain[k], offset[k]), *_ = np.linalg.lstsq(a, real[:, k], rcond=None)
+    return gain.astype(np.float32), offset.astype(np.float32)
 
 
 def caption(frame: np.ndarray, text: str) -> np.ndarray:

@@ -1,5 +1,6 @@
 """Stage 2: landmark bootstrap (k-means frame selection + dlib, unless .pts files are there) and AAM
-building. Writes <landmark-dir>/*.pts and <model-dir>/{aam.npz,aam.json,montage.png}."""
+building. Writes <landmark-dir>/*.pts and <model-dir>/{aam.npz,aam.json,montage.png} and the
+speaker background for rendering with no video, <model-dir>/background.{png,json}."""
 
 import os
 
@@ -18,6 +19,9 @@ from vsynth.utils.fileio import read_dict  # noqa: E402
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--config", required=True, help="AAM settings, e.g. conf/aam.yaml")
+    parser.add_argument(
+        "--background-only", action="store_true", help="only (re)write the background of an existing model"
+    )
     parser.add_argument("video_scp", help="training videos")
     parser.add_argument("landmark_dir", help="dir of <utt>_<frame>.pts annotations (hand-made ones take precedence)")
     parser.add_argument("model_dir")
@@ -29,6 +33,14 @@ def main(argv=None) -> int:
     try:
         config = load_aam_config(args.config)
         videos = read_dict(args.video_scp)
+        if args.background_only:
+            from vsynth.aam.build import build_background
+
+            info = build_background(videos, args.landmark_dir, args.model_dir)
+            print(
+                f"aam_build: background: {info['utt']} frame {info['frame']}, inter-ocular {info['inter_ocular_px']} px"
+            )
+            return 0
         counts = bootstrap(
             videos, args.landmark_dir, config.num_frames, config.frame_step, config.max_videos, config.seed
         )

@@ -22,6 +22,8 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--figure-utt", help="utterance of the figure (default: the first)")
     parser.add_argument("--figure-systems", default="B,C", help="systems drawn in the figure")
     parser.add_argument("--phones-ctm", help="phone boundaries for the figure")
+    parser.add_argument("--aam-dir", help="the AAM model dir (aam.npz, background.json), for the landmark error")
+    parser.add_argument("--protocol", help="JSON of the protocol the table opens with (corpus, counts, network)")
     parser.add_argument("ref_scp")
     parser.add_argument("out_dir")
     parser.add_argument("systems", nargs="+", help="name=feats.scp")
@@ -35,12 +37,22 @@ def main(argv=None) -> int:
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     refs = {k: np.asarray(v) for k, v in kaldiio.load_scp(args.ref_scp).items()}
+    protocol = json.loads(Path(args.protocol).read_text()) if args.protocol else {}
+    shape_model, iod = None, None
+    if args.aam_dir:
+        from vsynth.aam.background import load_background
+        from vsynth.aam.model import AAM
+
+        model = AAM.load(Path(args.aam_dir) / "aam.npz")
+        _, info = load_background(args.aam_dir)
+        shape_model, iod = (model, np.array(info["pose"])), info.get("inter_ocular_px")
+        protocol.setdefault("iod_px", iod)
     scores, syns = {}, {}
     for item in args.systems:
         name, _, scp = item.partition("=")
         syns[name] = {k: np.asarray(v) for k, v in kaldiio.load_scp(scp).items()}
         try:
-            scores[name] = system_scores(refs, syns[name])
+            scores[name] = system_scores(refs, syns[name], shape_model=shape_model, iod=iod)
         except ValueError as e:
             print(f"dnn_score: ERROR: system {name} ({scp}): {e}", file=sys.stderr)
             return 1
@@ -49,9 +61,11 @@ def main(argv=None) -> int:
         s = scores[name]
         print(
             f"dnn_score: {name}: correlation {s['correlation']['mean']:.3f} ({s['correlation']['std']:.3f}), "
-            f"RMSE {s['rmse']['mean']:.3f} ({s['rmse']['std']:.3f}), GV ratio {s['gv_ratio']['mean']:.2f}"
+            f"RMSE {s['rmse']['mean']:.3f} ({s['rmse']['std']:.3f}), means removed {s['rmse_centred']['mean']:.3f}, "
+            f"GV ratio {s['gv_ratio']['mean']:.2f}"
+            + (f", landmarks {s['landmark_px']['mean']:.2f} px" if "landmark_px" in s else "")
         )
-    write_results(scores, out / "RESULTS.md", len(refs))
+    write_results(scores, out / "RESULTS.md", len(refs), protocol)
     if args.phones_ctm:
         from vsynth.data.ctm import read_ctm
 

@@ -1,6 +1,10 @@
 """Stage 9: synthesis of a dumped set with a trained system: forward pass, de-normalisation, MLPG
 with the per-dimension variances of the training outputs. Writes <out>/feats.{ark,scp} (static AAM
-trajectories at the archives' frame rate)."""
+trajectories at the archives' frame rate).
+
+Only the dump's inputs are read (its labels' frames); the output dimension and the normalisation
+come from the trained system (<exp>/stats.npz, the statistics it was trained with), so a set with
+no video and no AAM features synthesises the same as one with them."""
 
 import argparse
 import json
@@ -20,8 +24,12 @@ from vsynth.utils.kaldi_io import write_ark
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--features-dir", default="conf/features")
+    parser.add_argument("--stats", help="normalisation statistics (default: <exp>/stats.npz, stage 7's copy)")
+    parser.add_argument(
+        "--require-dvs", action="store_true", help="fail unless the system has DV inputs (for predicted-DV synthesis)"
+    )
     parser.add_argument("exp_dir", help="trained system (best.pt, input.json)")
-    parser.add_argument("dump_dir", help="dump/ with stats.npz")
+    parser.add_argument("dump_dir", help="a dump dir with <set>/{ids,numerics}.scp")
     parser.add_argument("set_name", help="e.g. test")
     parser.add_argument("dv_model")
     parser.add_argument("out_dir")
@@ -33,9 +41,20 @@ def main(argv=None) -> int:
     exp = Path(args.exp_dir)
     info = json.loads((exp / "input.json").read_text())
     groups = system_groups(args.features_dir, info["features"])
+    if args.require_dvs and not any(g.startswith(("dv_", "syl_dv")) for g in groups):
+        print(
+            f"dnn_synth: ERROR: {exp} (system {info['features']}) was trained without DV inputs; predicted DVs "
+            "would not change its output. Use a system with DV features (DV, PHDV).",
+            file=sys.stderr,
+        )
+        return 1
+    stats_path = Path(args.stats) if args.stats else exp / "stats.npz"
+    if not stats_path.is_file():
+        print(f"dnn_synth: ERROR: {stats_path}: no normalisation statistics (stage 7 writes them)", file=sys.stderr)
+        return 1
     num_dvs = num_dvs_of(args.dv_model)
-    stats = load_stats(Path(args.dump_dir) / "stats.npz")
-    data = load_frames(Path(args.dump_dir) / args.set_name, groups, num_dvs, stats)
+    stats = load_stats(stats_path)
+    data = load_frames(Path(args.dump_dir) / args.set_name, groups, num_dvs, stats, outputs=False)
     if data.dim != info["input_dim"]:
         print(
             f"dnn_synth: ERROR: {exp} was trained on inputs of {info['input_dim']} dimensions, but "
@@ -43,12 +62,12 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 1
+    mean, std = stats["outputs_mean"], stats["outputs_std"]
     try:
-        model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs), data.targets.shape[1])
+        model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs), len(mean))
     except ValueError as e:
         print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
         return 1
-    mean, std = stats["outputs_mean"], stats["outputs_std"]
     items = []
     with torch.no_grad():
         for k, utt in enumerate(data.utts):
@@ -56,7 +75,7 @@ def main(argv=None) -> int:
             pred = model(torch.from_numpy(data.active[s:e]), torch.from_numpy(data.dense[s:e])).numpy()
             items.append((utt, mlpg(pred * std + mean, std**2).astype(np.float32)))
     write_ark(Path(args.out_dir) / "feats", items)
-    print(f"dnn_synth: synthesised {len(items)} utterances of {args.set_name} with {exp}")
+    print(f"dnn_synth: synthesised {len(items)} utterances of {args.dump_dir}/{args.set_name} with {exp}")
     return 0
 
 

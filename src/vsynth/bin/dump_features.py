@@ -1,7 +1,7 @@
 """Stage 6: compact inputs (unit ids + numerics), outputs (AAM + deltas + delta-deltas) to ark/scp,
 normalisation statistics from the training set, and the dense input dimension of every system.
 
-  dump_features dump <label-dir> <data-dir> <dv-model.npz|none> <out-dir>
+  dump_features dump <label-dir> <data-dir|none> <dv-model.npz|none> <out-dir>
   dump_features stats <train-dump-dir> <stats.npz>
   dump_features dims <dv-model.npz|none> <out.json> <system.yaml>...
 """
@@ -24,7 +24,8 @@ def get_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("dump")
     d.add_argument("--tolerance", type=int, default=5, help="frames two streams of an utterance may differ by")
     d.add_argument("label_dir", help="stage 5's labels (labels.scp, dv_labels.scp)")
-    d.add_argument("data_dir", help="the data dir of the AAM features (feats.scp, frame_rate)")
+    d.add_argument("--frame-rate", type=float, default=100.0, help="frame rate of the inputs, without a data dir")
+    d.add_argument("data_dir", help="the data dir of the AAM features (feats.scp, frame_rate), or 'none': inputs only")
     d.add_argument("dv_model", help="dv_model.npz of stage 4, or 'none'")
     d.add_argument("out_dir")
     s = sub.add_parser("stats")
@@ -45,8 +46,9 @@ def main(argv=None) -> int:
             from vsynth.dv.learn import dv_symbol, load_dv_model
 
             names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
-        counts = dump_set(args.label_dir, args.data_dir, names, args.out_dir, args.tolerance)
-        print(f"dump_features: {args.data_dir}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+        data = None if args.data_dir == "none" else args.data_dir
+        counts = dump_set(args.label_dir, data, names, args.out_dir, args.tolerance, rate=args.frame_rate)
+        print(f"dump_features: {args.label_dir}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     elif args.command == "stats":
         stats = compute_stats(args.dump_dir, args.stats)
         print(f"dump_features: statistics of {int(stats['outputs_frames'])} frames of {args.dump_dir} -> {args.stats}")

@@ -18,7 +18,7 @@ from vsynth.utils.fileio import atomic_write, read_dict
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--pause-threshold", type=float, default=0.1, help="pauses (sp) this long split phrases, s")
-    parser.add_argument("--dv-ctm", help="DV CTM (default: <data>/dv.ctm if present)")
+    parser.add_argument("--dv-ctm", help="DV CTM (default: <data>/dv.ctm if present; 'none': phone-only labels)")
     parser.add_argument("data_dir")
     parser.add_argument("words_ctm")
     parser.add_argument("out_dir")
@@ -32,7 +32,10 @@ def main(argv=None) -> int:
     words = read_ctm(args.words_ctm)
     text = read_dict(data / "text")
     dv_path = Path(args.dv_ctm) if args.dv_ctm else data / "dv.ctm"
-    dvs = read_ctm(dv_path) if dv_path.is_file() else {}
+    if args.dv_ctm and args.dv_ctm != "none" and not dv_path.is_file():
+        print(f"make_labels: ERROR: no DV CTM {dv_path}", file=sys.stderr)
+        return 1
+    dvs = read_ctm(dv_path) if args.dv_ctm != "none" and dv_path.is_file() else {}
     lexicon = StressLexicon()
     (out / "lab").mkdir(parents=True, exist_ok=True)
     scp, dv_scp, bad = [], [], []

@@ -1,8 +1,11 @@
-"""Render AAM feature streams to video: each utterance of a feats scp is painted into the frames of
-its own video (the reference frames of the speaker) at the tracked pose, as H.264 mp4 with the audio
-of wav.scp muxed where given; --side-by-side puts the real video on the left, with captions.
+"""Render AAM feature streams to video without the utterances' videos: each utterance of a feats
+scp is painted by the AAM renderer over the speaker background stored with the model (stage 2's
+background.png, at its pose), as H.264 mp4 at the background's video frame rate, with the audio of
+--wav-scp muxed where given. Every system goes through the same renderer and background, so two
+systems can be compared on screen. --video-scp (optional, for analysis only) puts the real video
+on the left, captioned, where the utterance has one.
 
-Features at --feats-rate (100 fps) are brought to the video's frame rate by the inverse of the
+Features at --feats-rate (100 fps) are brought to the video frame rate by the inverse of the
 tracking's upsampling (cubic spline at the video frames' centres)."""
 
 import os
@@ -16,23 +19,31 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from vsynth.aam.background import background_renderer, load_background  # noqa: E402
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
 from vsynth.aam.track import downsample  # noqa: E402
-from vsynth.media import MediaError, read_video, read_wav, video_frame_rate  # noqa: E402
+from vsynth.media import MediaError, read_video, read_wav  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
+
+
+def render_frames(renderer: Renderer, mat: np.ndarray, background: np.ndarray, info: dict, feats_rate: float):
+    """Video-rate frames of a 100 fps AAM stream painted over the background at its pose."""
+    rate = info["frame_rate"]
+    n = max(1, int(round(len(mat) / feats_rate * rate)))
+    c = downsample(mat, feats_rate, rate, n) if len(mat) > 1 else np.repeat(mat, n, 0)
+    pose = np.asarray(info["pose"], float)
+    return [renderer.paint(c[k], pose, background) for k in range(n)]
 
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--feats-rate", type=float, default=100.0, help="frame rate of the feature stream")
-    parser.add_argument("--pose-scp", help="tracked poses (a, b, tx, ty) at the feature rate; else the mean pose")
     parser.add_argument("--wav-scp", help="audio to mux")
-    parser.add_argument("--side-by-side", default="false", choices=["true", "false"])
-    parser.add_argument("--caption", default="synthesis", help="caption of the rendered half")
-    parser.add_argument("model", help="aam.npz")
+    parser.add_argument("--video-scp", help="real videos to show on the left (analysis only)")
+    parser.add_argument("--caption", default="synthesis", help="caption of the rendered half (side by side)")
+    parser.add_argument("model_dir", help="the AAM model dir: aam.npz, background.png, background.json")
     parser.add_argument("feats_scp")
-    parser.add_argument("video_scp", help="the videos whose frames are painted into")
     parser.add_argument("out_dir")
     return parser
 
@@ -43,46 +54,46 @@ def main(argv=None) -> int:
 
     cv2.setNumThreads(1)
     args = get_parser().parse_args(argv)
-    model = AAM.load(args.model)
-    renderer = Renderer(model)
-    videos = read_dict(args.video_scp)
+    try:
+        model = AAM.load(Path(args.model_dir) / "aam.npz")
+        background, info = load_background(args.model_dir)
+    except FileNotFoundError as e:
+        print(f"render_video: ERROR: {e}", file=sys.stderr)
+        return 1
+    renderer = background_renderer(model, background, info)
+    videos = read_dict(args.video_scp) if args.video_scp else {}
     wavs = read_dict(args.wav_scp) if args.wav_scp else {}
-    poses = dict(kaldiio.load_scp(args.pose_scp)) if args.pose_scp else {}
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    failed = 0
     feats = kaldiio.load_scp(args.feats_scp)
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
         mat = np.asarray(feats[utt])
-        if mat.shape[1] != model.dim:
+        if mat.ndim != 2 or mat.shape[1] != model.dim:
             print(
-                f"render_video: ERROR: {args.feats_scp}: utterance {utt} has {mat.shape[1]} dimensions, the model "
-                f"{args.model} has {model.dim}",
+                f"render_video: ERROR: {args.feats_scp}: utterance {utt} has {mat.shape[1:]} dimensions, the model "
+                f"{args.model_dir}/aam.npz has {model.dim}",
                 file=sys.stderr,
             )
             return 1
-        try:
-            frames = read_video(videos[utt])
-        except (KeyError, MediaError) as e:
-            print(f"render_video: WARNING: skipping {utt}: no reference video ({e})", file=sys.stderr)
-            failed += 1
-            continue
-        rate = video_frame_rate(videos[utt])
-        c = downsample(mat, args.feats_rate, rate, len(frames))
-        pose = (
-            downsample(np.asarray(poses[utt]), args.feats_rate, rate, len(frames))
-            if utt in poses
-            else np.repeat(model.mean_pose[None], len(frames), 0)
-        )
-        rendered = [renderer.paint(c[k], pose[k], frames[k]) for k in range(len(frames))]
-        if args.side_by_side == "true":
-            rendered = [
-                np.hstack([caption(f, "reference"), caption(r, args.caption)]) for f, r in zip(frames, rendered)
-            ]
-        audio = read_wav(wavs[utt])[0] if utt in wavs else None
-        write_video(out / f"{utt}.mp4", rendered, rate, audio)
-    print(f"render_video: wrote {len(feats) - failed} videos to {out}")
-    return 0 if failed < len(feats) else 1
+        rendered = render_frames(renderer, mat, background, info, args.feats_rate)
+        if utt in videos:
+            try:
+                real = read_video(videos[utt])
+            except MediaError as e:
+                print(f"render_video: ERROR: utterance {utt}: {e}", file=sys.stderr)
+                return 1
+            real = [real[min(k, len(real) - 1)] for k in range(len(rendered))]
+            rendered = [np.hstack([caption(f, "reference"), caption(r, args.caption)]) for f, r in zip(real, rendered)]
+        audio, sample_rate = None, 16000
+        if utt in wavs:
+            try:
+                audio, sample_rate = read_wav(wavs[utt])
+            except MediaError as e:
+                print(f"render_video: ERROR: utterance {utt}: {e}", file=sys.stderr)
+                return 1
+        write_video(out / f"{utt}.mp4", rendered, info["frame_rate"], audio, sample_rate)
+    print(f"render_video: wrote {len(feats)} videos to {out}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ class FrameSet:
     offsets: np.ndarray  # (U + 1,) frame offsets of the utterances
     active: np.ndarray  # (N, n_active) int64 positions of ones
     dense: np.ndarray  # (N, n_dense) float32
-    targets: np.ndarray  # (N, n_out) float32, z-normalised
+    targets: np.ndarray  # (N, n_out) float32, z-normalised; (N, 0) for a dump of inputs only
     dim: int  # dense input dimension of the system
 
     def __len__(self) -> int:
@@ -36,13 +36,18 @@ def load_frames(
     num_dvs: int,
     stats: dict[str, np.ndarray],
     utts: list[str] | None = None,
+    outputs: bool = True,
 ) -> FrameSet:
+    """The frames of a dump dir; with ``outputs=False`` the inputs alone (a dump made from labels
+    with no AAM stream has no outputs.scp, and synthesis needs none)."""
     import kaldiio
 
     d = Path(dump_dir)
     ids = kaldiio.load_scp(str(d / "ids.scp"))
     nums = kaldiio.load_scp(str(d / "numerics.scp"))
-    outs = kaldiio.load_scp(str(d / "outputs.scp"))
+    if outputs and not (d / "outputs.scp").is_file():
+        raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 6 without AAM features)")
+    outs = kaldiio.load_scp(str(d / "outputs.scp")) if outputs else None
     utts = sorted(ids.keys()) if utts is None else utts
     num_mean, num_std = stats["numerics_mean"], stats["numerics_std"]
     if len(num_mean) != len(NUMERIC_NAMES):
@@ -52,13 +57,16 @@ def load_frames(
     for utt in utts:
         c = Compact(np.asarray(ids[utt]).astype(np.int32), (np.asarray(nums[utt]) - num_mean) / num_std)
         act, dense, _ = active_indices(c, groups, num_dvs)
+        actives.append(act)
+        denses.append(dense)
+        if outs is None:
+            offsets.append(offsets[-1] + len(act))
+            continue
         y = np.asarray(outs[utt])
         if len(y) != len(act):
             raise ValueError(f"{d}: utterance {utt}: {len(act)} input frames but {len(y)} output frames")
         if y.shape[1] != len(out_mean):
             raise ValueError(f"{d}: utterance {utt}: outputs of {y.shape[1]} dimensions, statistics of {len(out_mean)}")
-        actives.append(act)
-        denses.append(dense)
         targets.append(((y - out_mean) / out_std).astype(np.float32))
         offsets.append(offsets[-1] + len(y))
     return FrameSet(
@@ -66,6 +74,6 @@ def load_frames(
         np.array(offsets),
         np.vstack(actives),
         np.vstack(denses).astype(np.float32),
-        np.vstack(targets),
+        np.vstack(targets) if targets else np.zeros((offsets[-1], 0), np.float32),
         dimension(groups, num_dvs),
     )

@@ -24,45 +24,141 @@ PAPER_SCORES = {  # the paper's figures, correlation and RMSE (mean, std), for t
 }
 
 
+DV_SYSTEMS = ("DV", "PHDV")
+CONDITIONS = {  # system-name suffix -> (DVs of the test utterances, DVs the DNN was trained on)
+    "_pred": ("predicted", "oracle"),
+    "_matched": ("predicted", "predicted (jackknife)"),
+    "_oracle": ("oracle", "oracle"),
+}
+COLUMNS = (
+    "system",
+    "DVs at test",
+    "DNN trained on DVs",
+    "correlation",
+    "RMSE",
+    "RMSE, means removed",
+    "landmarks (px)",
+    "landmarks (% IOD)",
+    "GV ratio",
+    f"{PAPER}: correlation",
+    f"{PAPER}: RMSE",
+)
+
+
+def split_name(name: str) -> tuple[str, str, str]:
+    """(base system, DVs at test, DVs in training) of a result name such as PHDV_matched."""
+    for suffix, (test, train) in CONDITIONS.items():
+        if name.endswith(suffix):
+            base = name[: -len(suffix)]
+            return base, test, "no DNN" if base == "DVdecode" else train
+    if name in DV_SYSTEMS:  # the names before predicted DVs existed: read off the test video
+        return name, "oracle", "oracle"
+    return name, "-", "-"
+
+
 def _paper_ref(name: str) -> str:
     paper = PAPER_SCORES.get(name)
     return f"{paper[0]:.2f} ({paper[1]:.2f}) | {paper[2]:.2f} ({paper[3]:.2f})" if paper else "- | -"
 
 
-def _row(name, s):
-    ref = _paper_ref(name)
+def _cell(s: dict, key: str, fmt: str = ".3f") -> str:
+    if key not in s:
+        return "-"
+    return f"{s[key]['mean']:{fmt}} ({s[key]['std']:{fmt}})"
+
+
+def _row(name, s, label: str | None = None):
+    base, test, train = split_name(name)
+    paper_name = "PH" if base == PH_SYSTEM and label == "PH" else base
+    ref = _paper_ref(paper_name) if test != "predicted" else "- | -"  # the paper's DV rows used oracle DVs
+    shown = label or ("DV-decode" if base == "DVdecode" else base)
+    iod = _cell(s, "landmark_iod", ".2f")
     return (
-        f"| {name} | {s['correlation']['mean']:.3f} ({s['correlation']['std']:.3f}) | {s['rmse']['mean']:.3f} "
-        f"({s['rmse']['std']:.3f}) | {s['gv_ratio']['mean']:.2f} | {ref} |"
+        f"| {shown} | {test} | {train} | {_cell(s, 'correlation')} | {_cell(s, 'rmse')} | {_cell(s, 'rmse_centred')} | "
+        f"{_cell(s, 'landmark_px', '.2f')} | {iod} | {s['gv_ratio']['mean']:.2f} | {ref} |"
     )
 
 
-def write_results(scores: dict, path: Path, num_utts: int) -> None:
-    header = [
-        f"| system | correlation | RMSE | GV ratio | {PAPER}: correlation | {PAPER}: RMSE |",
-        "|---|---|---|---|---|---|",
+def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
+    p = dict(protocol or {})
+    lines = ["## Protocol", ""]
+    if p.get("corpus"):
+        lines.append(f"- Corpus: {p['corpus']}, speaker {p.get('speaker', '?')}.")
+    if p.get("utterances"):
+        u = p["utterances"]
+        lines.append(
+            f"- Utterances: {u.get('train', '?')} train, {u.get('dev', '?')} dev, {u.get('test', num_utts)} test."
+        )
+    else:
+        lines.append(f"- Test utterances: {num_utts}.")
+    if p.get("network"):
+        lines.append(f"- Network: {p['network']}.")
+    lines.append(
+        "- Phone timings: " + p.get("phone_timings", "forced alignment of each test utterance's audio (stage 1)") + "."
+    )
+    lines.append(
+        "- DVs: *predicted* from those phones by stage 12 (no video), unless a row says *oracle*: read off the "
+        "test utterance's own video by stage 4, information a user animating a new sentence does not have. "
+        "DNNs trained on *oracle* DVs saw stage 4's DVs of the training videos; *predicted (jackknife)* ones "
+        "saw the training set's DVs as predicted by predictors that did not see those utterances."
+    )
+    lines.append(
+        "- No row opens the test video or its AAM track to synthesise; the track is the reference it is scored against."
+    )
+    lines += [
+        "- Scores over the test utterances, mean (std): correlation and RMSE between synthesised and tracked AAM "
+        "coefficients, averaged over the first five, as in "
+        f"{PAPER}; RMSE with each utterance's mean removed from both; the mean distance of the 34 landmarks "
+        "decoded from the synthesised and the reference AAM shape, in pixels and in % of the inter-ocular distance "
+        "(IOD" + (f" = {p['iod_px']:.1f} px, dlib on the training frames" if p.get("iod_px") else "") + "); "
+        "GV ratio, synthesis variance over reference variance. RMSE is in AAM-vector units of this speaker's "
+        f"model, not comparable in scale with the figures of {PAPER}; the landmark error is.",
+        "",
     ]
-    lines = [
-        "# Results",
-        "",
-        f"Test set: {num_utts} utterances. Correlation and RMSE between synthesised and tracked "
-        "AAM coefficients, averaged over the first five coefficients, mean (std) over utterances. RMSE is in "
-        "AAM-vector units (combined-model coefficients of this speaker's model), so it is not comparable in "
-        f"scale with the figures of {PAPER}; GV ratio is synthesis variance over reference variance. The DV "
-        "and PHDV systems read their DV labels off each test utterance's own video (oracle DVs), as in that "
-        "paper's evaluation.",
-        "",
-        f"## Frame-level feature combinations ({PAPER}, Table 3)",
-        "",
-    ] + header
-    lines += [_row(n, scores[n]) for n in "ABCDE" if n in scores]
-    lines += ["", f"## Speech units ({PAPER}, Table 5)", ""] + header
-    units = {"PH": scores.get("PH", scores.get(PH_SYSTEM)), "DV": scores.get("DV"), "PHDV": scores.get("PHDV")}
-    lines += [_row(n, s) for n, s in units.items() if s is not None]
-    lines += [f"| HSMM | not yet built (stage 8) | | | {_paper_ref('HSMM')} |", ""]
-    others = [n for n in scores if n not in "ABCDE" and n not in ("PH", "DV", "PHDV")]
+    return lines
+
+
+def write_results(scores: dict, path: Path, num_utts: int, protocol: dict | None = None) -> None:
+    header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines = ["# Results", ""] + _protocol(protocol, num_utts)
+    used: set[str] = set()
+
+    def rows(names, labels=None):
+        out = []
+        for n in names:
+            if n in scores and n not in used:
+                if not labels or n not in labels:  # PH is system D: its row is in both tables
+                    used.add(n)
+                out.append(_row(n, scores[n], (labels or {}).get(n)))
+        return out
+
+    headline = rows(
+        [PH_SYSTEM, "DV_pred", "DV_matched", "PHDV_pred", "PHDV_matched", "DVdecode_pred"], {PH_SYSTEM: "PH"}
+    )
+    if headline:
+        lines += [f"## Speech units, synthesis without video ({PAPER}, Table 5)", ""] + header + headline
+        lines += [f"| HSMM | - | - | not yet built (stage 8) | | | | | | {_paper_ref('HSMM')} |", ""]
+    table3 = rows(list("ABCDE"))
+    if table3:
+        lines += [f"## Frame-level feature combinations, no DVs, no video ({PAPER}, Table 3)", ""] + header + table3
+        lines.append("")
+    oracle = rows(["DV_oracle", "PHDV_oracle", "DV", "PHDV", "DVdecode_oracle"])
+    if oracle:
+        lines += (
+            [
+                "## Oracle conditions (DVs read off each test utterance's own video; not available at synthesis time)",
+                "",
+                "DV-decode lays each oracle DV's centroid trajectory over its segment, with no DNN and no phones: what "
+                "the oracle label itself carries of the reference it was read from.",
+                "",
+            ]
+            + header
+            + oracle
+            + [""]
+        )
+    others = rows(sorted(scores))
     if others:
-        lines += ["## Other systems", ""] + header + [_row(n, scores[n]) for n in others] + [""]
+        lines += ["## Other systems", ""] + header + others + [""]
     with atomic_write(path) as f:
         f.write("\n".join(lines))
 

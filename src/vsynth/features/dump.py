@@ -39,51 +39,68 @@ def check_lengths(utt: str, label_frames: int, feat_frames: int, tolerance: int)
 
 def dump_set(
     label_dir: str | os.PathLike,
-    data_dir: str | os.PathLike,
+    data_dir: str | os.PathLike | None,
     dv_names: list[str],
     out_dir,
     tolerance: int = 5,
     log=sys.stderr,
+    rate: float = 100.0,
 ) -> dict:
-    """Archives of every utterance of ``data_dir`` (its feats.scp, frame_rate) that stage 5 labelled
-    in ``label_dir``."""
-    import kaldiio
-
-    data, out = Path(data_dir), Path(out_dir)
+    """Archives of every utterance that stage 5 labelled in ``label_dir``. With a ``data_dir`` (its
+    feats.scp and frame_rate), the outputs too, and the frames are the AAM stream's; without one
+    (a data dir with no video, or the synthesis of a test set), inputs only, and the frames are the
+    labels' (the end of the last phone)."""
+    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rate = float((data / "frame_rate").read_text().split()[0])
-    feats = kaldiio.load_scp(str(data / "feats.scp"))
     labels = read_label_scps(label_dir)
+    feats = None
+    if data_dir is not None:
+        import kaldiio
+
+        data = Path(data_dir)
+        rate = float((data / "frame_rate").read_text().split()[0])
+        feats = kaldiio.load_scp(str(data / "feats.scp"))
     dv_index = {n: i for i, n in enumerate(dv_names)}
     ids, nums, outs, bad, trims = [], [], [], [], []
-    for utt in sorted(feats.keys()):
+    for utt in sorted(feats.keys()) if feats is not None else sorted(labels):
         try:
-            y = np.asarray(feats[utt])
             if utt not in labels:
                 raise LabelError(f"utterance {utt}: no labels in {label_dir}")
             st = load_labels(utt, *labels[utt])
             label_frames = int(round(st.phones[-1].end * rate))
-            diff = check_lengths(utt, label_frames, len(y), tolerance)
-            if diff:
-                trims.append(f"{utt} {diff}\n")
+            if label_frames < 1:
+                raise LabelError(f"utterance {utt}: its labels cover no frame")
+            num_frames = label_frames
+            if feats is not None:
+                y = np.asarray(feats[utt])
+                diff = check_lengths(utt, label_frames, len(y), tolerance)
+                if diff:
+                    trims.append(f"{utt} {diff}\n")
+                num_frames = len(y)
             if st.dvs:
                 dv_frames = int(round(st.dvs[-1].end * rate))
-                check_lengths(utt, dv_frames, len(y), tolerance)
-            c = compact_features(st, len(y), dv_index, rate)
+                check_lengths(utt, dv_frames, num_frames, tolerance)
+            c = compact_features(st, num_frames, dv_index, rate)
         except (LabelError, StreamLengthError, KeyError) as e:
             print(f"dump_features: WARNING: skipping {utt}: {e}", file=log)
             bad.append(f"{utt} {e}\n")
             continue
         ids.append((utt, c.ids.astype(np.float32)))
         nums.append((utt, c.numerics))
-        outs.append((utt, with_deltas(y)))
+        if feats is not None:
+            outs.append((utt, with_deltas(y)))
     write_ark(out / "ids", ids)
     write_ark(out / "numerics", nums)
-    write_ark(out / "outputs", outs)
+    if feats is not None:
+        write_ark(out / "outputs", outs)
+    else:
+        for stale in ("outputs.scp", "outputs.ark"):
+            (out / stale).unlink(missing_ok=True)
     for name, lines in (("bad", bad), ("length_adjusted", trims)):
         (out / name).write_text("".join(lines))
-    (out / "utt2num_frames").write_text("".join(f"{u} {len(m)}\n" for u, m in outs))
-    return {"utterances": len(outs), "skipped": len(bad), "length_adjusted": len(trims)}
+    (out / "utt2num_frames").write_text("".join(f"{u} {len(m)}\n" for u, m in ids))
+    (out / "frame_rate").write_text(f"{rate:g}\n")
+    return {"utterances": len(ids), "skipped": len(bad), "length_adjusted": len(trims)}
 
 
 def compute_stats(dump_dir: str | os.PathLike, out_path: str | os.PathLike) -> dict:

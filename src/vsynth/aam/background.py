@@ -1,0 +1,100 @@
+"""The speaker's background for rendering without the utterance's video (stage 2).
+
+Among the annotated training frames, the one whose face is most neutral is kept: the shape nearest
+the mean (the Mahalanobis norm of its shape parameters) with the lips closed (the inner-lip opening
+over the mouth width), so that a synthesised mouth painted over it leaves no trace of the frame's
+own. Stored with the model: ``background.png`` (the frame), ``background.json`` (utterance, frame,
+its 34-point shape and pose, the video's frame rate, and the inter-ocular distance in pixels measured by dlib on the
+annotated frames where it finds a face, which normalises landmark errors across speakers).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from vsynth.aam.model import AAM
+
+
+def neutral_score(model: AAM, shape: np.ndarray) -> float:
+    p, _ = model.params_from_shape(shape)
+    mahalanobis = float(np.sqrt((p**2 / model.shape_eigenvalues).sum() / len(p)))
+    inner = shape[12:20]
+    width = np.linalg.norm(shape[0] - shape[6])
+    opening = (inner[:, 1].max() - inner[:, 1].min()) / max(width, 1e-6)
+    return mahalanobis + 4.0 * float(opening)
+
+
+def choose_background(model: AAM, frames: list[tuple[str, int]], shapes: list[np.ndarray]) -> int:
+    """Index of the most neutral of the annotated frames."""
+    scores = [neutral_score(model, s) for s in shapes]
+    return int(np.argmin(scores))
+
+
+def write_background(
+    model_dir: str | os.PathLike,
+    model: AAM,
+    frames: list[tuple[str, int]],
+    images: list[np.ndarray],
+    shapes: list[np.ndarray],
+    frame_rate: float,
+    max_iod_frames: int = 20,
+) -> dict:
+    import cv2
+
+    from vsynth.aam.detect import inter_ocular, landmarks68
+    from vsynth.utils.fileio import atomic_path, atomic_write
+
+    k = choose_background(model, frames, shapes)
+    _, pose = model.params_from_shape(shapes[k])
+    iods = []
+    for i in np.linspace(0, len(images) - 1, min(max_iod_frames, len(images))).astype(int):
+        try:
+            pts = landmarks68(images[i])
+        except Exception:  # noqa: BLE001 - no detector for this face: no inter-ocular distance
+            pts = None
+        if pts is not None:
+            iods.append(inter_ocular(pts))
+    info = {
+        "utt": frames[k][0],
+        "frame": int(frames[k][1]),
+        "pose": [float(v) for v in pose],
+        "shape": [[float(x), float(y)] for x, y in shapes[k]],
+        "frame_rate": float(frame_rate),
+        "height": int(images[k].shape[0]),
+        "width": int(images[k].shape[1]),
+        "neutral_score": neutral_score(model, shapes[k]),
+        "inter_ocular_px": float(np.median(iods)) if iods else None,
+        "inter_ocular_frames": len(iods),
+    }
+    out = Path(model_dir)
+    with atomic_path(out / "background.png") as tmp:
+        ok, buf = cv2.imencode(".png", images[k])
+        tmp.write_bytes(buf.tobytes())
+    with atomic_write(out / "background.json") as f:
+        json.dump(info, f, indent=2)
+        f.write("\n")
+    return info
+
+
+def background_renderer(model: AAM, background: np.ndarray, info: dict):
+    """The renderer every system shares: colour-matched to the background frame."""
+    from vsynth.aam.render import Renderer
+
+    return Renderer(model, reference=(background, np.asarray(info["shape"], float)))
+
+
+def load_background(model_dir: str | os.PathLike) -> tuple[np.ndarray, dict]:
+    import cv2
+
+    d = Path(model_dir)
+    png, js = d / "background.png", d / "background.json"
+    if not png.is_file() or not js.is_file():
+        raise FileNotFoundError(f"{d}: no speaker background (background.png, background.json; stage 2 writes them)")
+    image = cv2.imread(str(png), cv2.IMREAD_COLOR)
+    if image is None:
+        raise FileNotFoundError(f"{png}: not a readable image")
+    return image, json.loads(js.read_text())

@@ -1,0 +1,148 @@
+"""Stage 12: DVs predicted from the time-aligned phones.
+
+dv_predict train [--config C] <train-labels> <train-dv.ctm> <dev-labels> <dev-dv.ctm> <dv_model.npz> <exp>
+    classifier + decoder on the training set's oracle DVs, decoder weights tuned on dev, and the
+    training set's own predicted DVs by a jackknife: <exp>/{predictor.pt,tuning.json,baseline.json,
+    train/dv.ctm}
+dv_predict predict <predictor.pt> <label-dir> <out-dir>
+    <out-dir>/dv.ctm of every utterance of a label dir (its phone tier only), <out-dir>/bad
+dv_predict score <exp> <name>=<oracle-dv.ctm>,<predicted-dv.ctm>,<label-dir> ...
+    <exp>/{report.md,scores.json}: the predictor and the phone baseline against the oracle DVs
+"""
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
+from vsynth.dv import predict as P  # noqa: E402
+from vsynth.labels.context import LabelError  # noqa: E402
+from vsynth.utils.fileio import atomic_write  # noqa: E402
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    t = sub.add_parser("train")
+    t.add_argument("--config", required=True, help="conf/dvpred.yaml")
+    t.add_argument("--features-dir", default="conf/features")
+    t.add_argument("--frame-rate", type=float, default=100.0, help="frame rate of the modelling streams")
+    for name in ("train_labels", "train_dvs", "dev_labels", "dev_dvs", "dv_model", "exp_dir"):
+        t.add_argument(name)
+    p = sub.add_parser("predict")
+    p.add_argument("--min-fraction", type=float, default=0.95, help="fewest share of utterances accepted")
+    p.add_argument("predictor")
+    p.add_argument("label_dir")
+    p.add_argument("out_dir")
+    s = sub.add_parser("score")
+    s.add_argument("exp_dir")
+    s.add_argument("sets", nargs="+", help="name=oracle-dv.ctm,predicted-dv.ctm,label-dir")
+    return parser
+
+
+def _train(args, log) -> int:
+    from vsynth.dnn.systems import system_groups
+    from vsynth.dv.learn import dv_symbol, load_dv_model
+
+    config = P.load_predictor_config(args.config)
+    groups = system_groups(args.features_dir, config.features)
+    if any(g.startswith(("dv_", "syl_dv")) for g in groups):
+        raise ValueError(f"feature system {config.features} has DV features; the predictor's inputs are phones only")
+    names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
+    exp = Path(args.exp_dir)
+    (exp / "train").mkdir(parents=True, exist_ok=True)
+    timings = {}
+    t0 = time.time()
+    train, dev = P.phone_structures(args.train_labels), P.phone_structures(args.dev_labels)
+    train_dvs, dev_dvs = read_ctm(args.train_dvs), read_ctm(args.dev_dvs)
+    log(f"{len(train)} training and {len(dev)} dev utterances, {len(names)} DVs, inputs: system {config.features}")
+    predictor = P.fit(config, groups, train, train_dvs, names, args.frame_rate, log=log)
+    timings["classifier (all training utterances)"] = time.time() - t0
+    t0 = time.time()
+    trials = P.tune(predictor, dev, dev_dvs, log)
+    timings["decoder weights on dev"] = time.time() - t0
+    log(f"decoder weights: {predictor.weights}")
+    predictor.save(exp / "predictor.pt")
+    P.save_json({"trials": trials, "best": predictor.weights}, exp / "tuning.json")
+    P.save_json(P.phone_baseline(train, train_dvs, args.frame_rate), exp / "baseline.json")
+    t0 = time.time()
+    jack, bad = P.jackknife(config, groups, train, train_dvs, names, args.frame_rate, predictor.weights, log)
+    timings[f"jackknife ({config.folds} folds)"] = time.time() - t0
+    write_ctm(exp / "train" / "dv.ctm", jack)
+    with atomic_write(exp / "train" / "bad") as f:
+        f.writelines(f"{u} {why}\n" for u, why in sorted(bad.items()))
+    P.save_json(timings, exp / "timings.json")
+    log(f"training set: predicted DVs of {len(jack)} utterances by a {config.folds}-fold jackknife, {len(bad)} skipped")
+    return 0
+
+
+def _predict(args, log) -> int:
+    predictor = P.load_predictor(args.predictor)
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    structures = P.phone_structures(args.label_dir)
+    pred, bad = predictor.predict(structures, log)
+    if len(pred) < args.min_fraction * len(structures):
+        for utt, why in sorted(bad.items()):
+            log(f"utterance {utt} has no predicted DVs: {why}")
+        raise ValueError(
+            f"{args.label_dir}: only {len(pred)} of {len(structures)} utterances have a DV path; "
+            f"{out / 'dv.ctm'} is left as it was"
+        )
+    write_ctm(out / "dv.ctm", pred)
+    with atomic_write(out / "bad") as f:
+        f.writelines(f"{u} {why}\n" for u, why in sorted(bad.items()))
+    seconds = sum(st.phones[-1].end for st in structures.values())
+    log(
+        f"{args.label_dir}: predicted DVs of {len(pred)} utterances, {len(bad)} skipped, in {time.time() - t0:.1f} s "
+        f"for {seconds:.0f} s of speech"
+    )
+    return 0
+
+
+def _score(args, log) -> int:
+    import json
+
+    exp = Path(args.exp_dir)
+    table = json.loads((exp / "baseline.json").read_text())
+    rate = P.load_predictor(exp / "predictor.pt").rate
+    figures = {}
+    for item in args.sets:
+        name, _, rest = item.partition("=")
+        oracle_path, pred_path, label_dir = rest.split(",")
+        oracle, pred = read_ctm(oracle_path), read_ctm(pred_path)
+        structures = P.phone_structures(label_dir)
+        base = {u: P.baseline_segments(st, table) for u, st in structures.items() if u in oracle}
+        figures[name] = {"predictor": P.compare(oracle, pred, rate), "phone baseline": P.compare(oracle, base, rate)}
+        f = figures[name]["predictor"]
+        log(
+            f"{name}: frame accuracy {f['frame_accuracy']:.3f}, boundary P/R {f['boundary_precision']:.3f}/"
+            f"{f['boundary_recall']:.3f}, {f['dvs_per_second_predicted']:.2f} DVs/s "
+            f"(oracle {f['dvs_per_second_oracle']:.2f}); "
+            f"baseline frame accuracy {figures[name]['phone baseline']['frame_accuracy']:.3f}"
+        )
+    trials = json.loads((exp / "tuning.json").read_text())["trials"]
+    timings = json.loads((exp / "timings.json").read_text()) if (exp / "timings.json").is_file() else {}
+    P.save_json(figures, exp / "scores.json")
+    P.write_report(figures, exp / "report.md", trials, timings)
+    return 0
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    log = P.log_to()
+    try:
+        return {"train": _train, "predict": _predict, "score": _score}[args.command](args, log)
+    except (LabelError, ValueError, FileNotFoundError) as e:
+        print(f"dv_predict: ERROR: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

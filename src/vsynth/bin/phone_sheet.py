@@ -1,0 +1,90 @@
+"""A contact sheet of frames rendered with no video, at the centres of chosen phones: each row a
+phone class (closed lips on /p b m/, open jaw on /aa/, rounding on /uw/ by default), each tile the
+mouth region of a synthesised frame painted over the speaker background, with the neutral
+background itself first for comparison. Instances: the longest of each class in the phone CTM."""
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vsynth.aam.background import background_renderer, load_background
+from vsynth.aam.model import AAM
+from vsynth.data.ctm import read_ctm
+from vsynth.utils.fileio import atomic_path
+
+
+def _crop(img: np.ndarray, shape: np.ndarray, pad: float = 0.6, size: tuple[int, int] = (160, 120)) -> np.ndarray:
+    lo, hi = shape.min(0), shape.max(0)
+    c, half = (lo + hi) / 2, (hi - lo) / 2 * (1 + pad)
+    half = np.maximum(half, [half[1] * size[0] / size[1], half[0] * size[1] / size[0]])
+    x0, y0 = np.maximum(np.floor(c - half).astype(int), 0)
+    x1, y1 = np.ceil(c + half).astype(int)
+    return cv2.resize(img[y0:y1, x0:x1], size, interpolation=cv2.INTER_CUBIC)
+
+
+def _label(tile: np.ndarray, text: str) -> np.ndarray:
+    out = tile.copy()
+    cv2.rectangle(out, (0, out.shape[0] - 16), (out.shape[1], out.shape[0]), (0, 0, 0), -1)
+    cv2.putText(out, text, (3, out.shape[0] - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--classes", default="p,b,m;aa;uw", help="phone classes, ';' between rows")
+    parser.add_argument("--per-class", type=int, default=5)
+    parser.add_argument("--feats-rate", type=float, default=100.0)
+    parser.add_argument("model_dir", help="AAM model dir with its background")
+    parser.add_argument("feats_scp", help="synthesised AAM streams")
+    parser.add_argument("phones_ctm")
+    parser.add_argument("png")
+    return parser
+
+
+def main(argv=None) -> int:
+    import kaldiio
+
+    args = get_parser().parse_args(argv)
+    model = AAM.load(Path(args.model_dir) / "aam.npz")
+    background, info = load_background(args.model_dir)
+    pose = np.asarray(info["pose"], float)
+    renderer = background_renderer(model, background, info)
+    feats = {k: np.asarray(v) for k, v in kaldiio.load_scp(args.feats_scp).items()}
+    phones = read_ctm(args.phones_ctm)
+    neutral_shape = model.shape_from_params(np.zeros(model.num_shape), pose)
+    rows = []
+    for cls in args.classes.split(";"):
+        members = set(cls.split(","))
+        found = sorted(
+            (
+                (seg.end - seg.start, utt, seg)
+                for utt, segs in phones.items()
+                if utt in feats
+                for seg in segs
+                if seg.symbol in members
+            ),
+            key=lambda x: (-x[0], x[1], x[2].start),
+        )[: args.per_class]
+        tiles = [_label(_crop(background, neutral_shape), "background")]
+        for _, utt, seg in found:
+            t = min(int((seg.start + seg.end) / 2 * args.feats_rate), len(feats[utt]) - 1)
+            frame = renderer.paint(feats[utt][t], pose, background)
+            tiles.append(_label(_crop(frame, neutral_shape), f"/{seg.symbol}/ {utt}"))
+        while len(tiles) < args.per_class + 1:
+            tiles.append(np.zeros_like(tiles[0]))
+        rows.append(np.hstack(tiles))
+    if not rows:
+        print(f"phone_sheet: ERROR: no phones of {args.classes} in {args.phones_ctm}", file=sys.stderr)
+        return 1
+    with atomic_path(args.png) as tmp:
+        ok, buf = cv2.imencode(".png", np.vstack(rows))
+        tmp.write_bytes(buf.tobytes())
+    print(f"phone_sheet: {args.png}: rows {args.classes}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""The protocol a results table opens with, as JSON on stdout: corpus and speaker, utterances per
+set, the network and its training, and where the phone timings come from."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--corpus", required=True)
+    parser.add_argument("--speaker", required=True)
+    parser.add_argument("--dnn-conf", required=True)
+    parser.add_argument("--phone-timings", default="forced alignment of each test utterance's audio (stage 1)")
+    parser.add_argument("sets", nargs="+", help="name=<data-dir>")
+    return parser
+
+
+def main(argv=None) -> int:
+    from vsynth.dnn.train import load_dnn_config
+
+    args = get_parser().parse_args(argv)
+    c = load_dnn_config(args.dnn_conf)
+    counts = {}
+    for item in args.sets:
+        name, _, d = item.partition("=")
+        counts[name] = sum(1 for line in (Path(d) / "utt2spk").read_text().splitlines() if line.strip())
+    names = {"grid": "GRID (Cooke et al. 2006)", "synthetic": "the embedded synthetic corpus (local/synthetic)"}
+    protocol = {
+        "corpus": names.get(args.corpus, args.corpus),
+        "speaker": args.speaker,
+        "utterances": counts,
+        "network": (
+            f"{c.hidden_layers} x {c.hidden_units} tanh, dropout {c.dropout}, SGD lr {c.learning_rate} momentum "
+            f"{c.momentum}, batch {c.batch_size}, at most {c.max_epochs} epochs with early stopping on dev "
+            f"(patience {c.patience}); {args.dnn_conf}"
+        ),
+        "phone_timings": args.phone_timings,
+    }
+    json.dump(protocol, sys.stdout, indent=1)
+    print()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Stage 12 (report): predicted DVs against the oracle DVs (stage 4's, read off each utterance's
+# video) and against the phone baseline (each phone's most frequent DV): frame accuracy, boundary
+# precision/recall within 20 ms, DVs per second. Writes <exp>/{report.md,scores.json}.
+set -euo pipefail
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -lt 2 ]; then
+  echo "Usage: $0 <predictor-exp-dir> <name>=<oracle-dv.ctm>,<predicted-dv.ctm>,<phone-label-dir> ..."
+  echo "e.g.: $0 exp/dvpred test=data/test/dv.ctm,exp/dvpred/test/dv.ctm,exp/labels_ph/test"
+  exit 1
+fi
+dir=$1
+shift
+inputs=("$dir/.done")
+for item in "$@"; do
+  IFS=, read -r oracle predicted labels <<< "${item#*=}"
+  for f in "$oracle" "$predicted" "$labels/.done"; do
+    [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+    inputs+=("$f")
+  done
+done
+if utils/up_to_date.sh "$dir/report.md" "${inputs[@]}"; then
+  echo "$0: $dir/report.md is up to date; nothing to do"
+  exit 0
+fi
+python3 -m vsynth.bin.dv_predict score "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
