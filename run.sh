@@ -112,7 +112,7 @@ fi
 
 if [ "$stage" -le 4 ] && [ "$stop_stage" -ge 4 ]; then
   log "Stage 4: dynamic visemes: data/train/feats.scp -> exp/dv, data/{train,dev,test}/dv.ctm"
-  steps/dv_train.sh --dv-config "$dv_conf" data/train exp/dv data/dev data/test
+  steps/dv_train.sh --nj "$nj" --dv-config "$dv_conf" data/train exp/dv data/dev data/test
 fi
 
 # Stage 12 runs here, in dependency order: it learns from stage 4's DVs and stages 5-11 use its output.
@@ -121,7 +121,8 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
   for x in $sets; do
     steps/make_labels.sh --dv-ctm none "data/$x" "exp/align/$x" "exp/labels_ph/$x"
   done
-  steps/train_dv_predictor.sh --dvpred-config "$dvpred_conf" exp/labels_ph/train data/train/dv.ctm \
+  steps/train_dv_predictor.sh --nj "$nj" --cmd "$train_cmd" --dvpred-config "$dvpred_conf" \
+    exp/labels_ph/train data/train/dv.ctm \
     exp/labels_ph/dev data/dev/dv.ctm exp/dv exp/dvpred
   for x in dev test; do
     steps/predict_dvs.sh "exp/labels_ph/$x" exp/dvpred "exp/dvpred/$x"
@@ -167,10 +168,14 @@ if [ "$stage" -le 6 ] && [ "$stop_stage" -ge 6 ]; then
 fi
 
 if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
-  log "Stage 7: DNN training ($dnn_conf): dump/ -> exp/dnn_{$(echo "$dnn_systems" | tr ' ' ',')}$suffix"
+  log "Stage 7: DNN training ($dnn_conf): dump/, dump_dvpred/ -> exp/dnn_{$(echo "$dnn_systems" | tr ' ' ',')}$suffix, matched"
   mkdir -p exp/log
   # One line per network: <system> <dump dir> <exp dir>; the DV systems again on predicted DVs (matched).
-  for s in $dnn_systems; do echo "$s dump exp/dnn_$s$suffix"; done > exp/dnn_systems.list
+  # The DV systems (the largest inputs, the longest to train) first: fewer idle slots at the end.
+  for s in $dv_systems; do echo "$s dump exp/dnn_$s$suffix"; done > exp/dnn_systems.list
+  for s in $dnn_systems; do
+    [[ " $dv_systems " == *" $s "* ]] || echo "$s dump exp/dnn_$s$suffix"
+  done >> exp/dnn_systems.list
   if [ "$predicted" = true ]; then
     for s in $dv_systems; do echo "$s dump_dvpred exp/dnn_${s}_matched$suffix"; done >> exp/dnn_systems.list
   fi
@@ -187,15 +192,20 @@ fi
 
 if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
   log "Stage 9: synthesis of the test set (forward + MLPG) from its labels: exp/dnn_* -> exp/dnn_*/synth/test*/feats.scp"
-  for s in $dnn_systems; do
-    steps/synth_dnn.sh "exp/dnn_$s$suffix" dump test exp/dv
-  done
-  steps/dv_decode.sh exp/dv data/test/dv.ctm exp/aam/model exp/dvdecode/test_oracle
+  # One line per synthesis: <options> <exp dir> <dump dir>, run as --nj parallel jobs.
+  for s in $dnn_systems; do echo "--require-dvs false --name test exp/dnn_$s$suffix dump"; done > exp/synth.list
   if [ "$predicted" = true ]; then
     for s in $dv_systems; do
-      steps/synth_dnn.sh --require-dvs true --name test_dvpred "exp/dnn_$s$suffix" dump_dvpred test exp/dv
-      steps/synth_dnn.sh --require-dvs true "exp/dnn_${s}_matched$suffix" dump_dvpred test exp/dv
-    done
+      echo "--require-dvs true --name test_dvpred exp/dnn_$s$suffix dump_dvpred"
+      echo "--require-dvs true --name test exp/dnn_${s}_matched$suffix dump_dvpred"
+    done >> exp/synth.list
+  fi
+  n=$(wc -l < exp/synth.list)
+  $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "exp/log/synth$suffix.JOB.log" \
+    "set -- \$(sed -n JOBp exp/synth.list); steps/synth_dnn.sh \$1 \$2 \$3 \$4 \$5 \$6 test exp/dv"
+  grep -h "^dnn_synth:" exp/log/synth"$suffix".*.log
+  steps/dv_decode.sh exp/dv data/test/dv.ctm exp/aam/model exp/dvdecode/test_oracle
+  if [ "$predicted" = true ]; then
     steps/dv_decode.sh exp/dv exp/dvpred/test/dv.ctm exp/aam/model exp/dvdecode/test_pred
   fi
 fi

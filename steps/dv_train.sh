@@ -7,6 +7,7 @@ set -euo pipefail
 
 dv_config=conf/dv.yaml
 aam_dir=exp/aam/model   # for the montage of each DV's mean lip-shape trajectory
+nj=1                    # k-means restarts run in parallel (the DVs do not depend on it)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -16,7 +17,7 @@ echo "$cmdline"
 if [ $# -lt 2 ]; then
   echo "Usage: $0 [options] <train-data-dir> <exp-dir> [<data-dir-to-label> ...]"
   echo "e.g.: $0 data/train exp/dv data/dev data/test"
-  echo "Options: --dv-config <yaml> --aam-dir <dir>"
+  echo "Options: --dv-config <yaml> --aam-dir <dir> --nj <n>"
   exit 1
 fi
 train=$1
@@ -41,7 +42,7 @@ echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.show_config "$dv_config" > "$dir/dv.yaml"
 aam=()
 [ -f "$aam_dir/aam.npz" ] && aam=(--aam "$aam_dir/aam.npz")
-python3 -m vsynth.bin.dv_learn --config "$dv_config" "${aam[@]}" --label "$@" -- "$train" "$dir" \
+python3 -m vsynth.bin.dv_learn --config "$dv_config" --jobs "$nj" "${aam[@]}" --label "$@" -- "$train" "$dir" \
   2>&1 | tee "$dir/log/dv_learn.log"
 for d in "$train" "$@"; do
   utils/validate_data_dir.sh "$d"

@@ -3,11 +3,14 @@
 # phone-only labels' PH features and a semi-Markov decoder of DV durations and bigrams, trained on
 # the training set's oracle DVs (stage 4), its decoder weights tuned on dev; and the training set's
 # own predicted DVs by a jackknife over --folds (conf/dvpred.yaml), for DNNs trained in the
-# matched condition. Writes <exp>/{predictor.pt,tuning.json,baseline.json,timings.json,train/dv.ctm}.
+# matched condition; the folds run as --nj parallel jobs of --cmd. Writes
+# <exp>/{predictor.pt,tuning.json,baseline.json,timings.json,train/dv.ctm}.
 set -euo pipefail
 
 dvpred_config=conf/dvpred.yaml
 features_dir=conf/features
+nj=2
+cmd=utils/run_local.sh
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -18,7 +21,7 @@ if [ $# -ne 6 ]; then
   echo "Usage: $0 [options] <train-label-dir> <train-dv.ctm> <dev-label-dir> <dev-dv.ctm> <dv-exp-dir> <exp-dir>"
   echo "e.g.: $0 exp/labels_ph/train data/train/dv.ctm exp/labels_ph/dev data/dev/dv.ctm exp/dv exp/dvpred"
   echo "The label dirs are phone-only (steps/make_labels.sh --dv-ctm none)."
-  echo "Options: --dvpred-config <yaml> --features-dir <dir>"
+  echo "Options: --dvpred-config <yaml> --features-dir <dir> --nj <n> --cmd <cmd>"
   exit 1
 fi
 train=$1
@@ -44,5 +47,11 @@ echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.show_config "$dvpred_config" > "$dir/dvpred.yaml"
 python3 -m vsynth.bin.dv_predict train --config "$dvpred_config" --features-dir "$features_dir" \
   "$train" "$train_dvs" "$dev" "$dev_dvs" "$dv" "$dir" 2>&1 | tee "$dir/log/train.log"
+folds=$(python3 -m vsynth.bin.show_config "$dvpred_config" | sed -n 's/^folds: *//p')
+rm -f "$dir"/train/fold.*
+$cmd --max-jobs-run "$nj" JOB=1:"$folds" "$dir/log/fold.JOB.log" \
+  python3 -m vsynth.bin.dv_predict fold --fold JOB --config "$dvpred_config" --features-dir "$features_dir" \
+    "$train" "$train_dvs" "$dv" "$dir"
+python3 -m vsynth.bin.dv_predict merge "$dir" 2>&1 | tee -a "$dir/log/train.log"
 python3 -m vsynth.bin.check_survivors --what "$0 (jackknife)" "$train/labels.scp" "$dir/train/dv.ctm" "$dir/train/bad"
 touch "$dir/.done"

@@ -21,7 +21,7 @@ def test_every_shipped_config_loads_with_every_value_stated():
     paper = load_dnn_config(ROOT / "conf/dnn/paper_5x3000.yaml")
     assert (paper.hidden_layers, paper.hidden_units, paper.max_epochs) == (5, 3000, 100)
     # The variant changes only what it states.
-    assert dataclasses.replace(paper, hidden_layers=3, hidden_units=256, max_epochs=15, patience=3) == default
+    assert dataclasses.replace(paper, hidden_layers=3, hidden_units=256, max_epochs=12, patience=3) == default
     assert [p.name for p in settings_files(ROOT / "conf/dnn/paper_5x3000.yaml")] == [
         "paper_5x3000.yaml",
         "paper_3x3000.yaml",
@@ -59,3 +59,13 @@ def test_show_config_resolves_and_ignores_comments(tmp_path):
     assert a == b and "hidden_units: 64\n" in a and "learning_rate: 0.1\n" in a
     bad = run([*show, str(tmp_path / "absent.yaml")], tmp_path, check=False)
     assert bad.returncode == 1 and "absent.yaml" in bad.stderr
+
+
+def test_the_dv_predictor_config_states_every_value_and_its_decoder_grid():
+    from vsynth.dv.predict import WEIGHTS, load_predictor_config
+
+    c = load_predictor_config(ROOT / "conf/dvpred.yaml")
+    assert c.features == "D" and c.folds >= 2 and c.min_frames == load_dv_config(ROOT / "conf/dv.yaml").min_length
+    assert all(isinstance(getattr(c, w), list) and getattr(c, w) for w in WEIGHTS)
+    tiny = load_predictor_config(ROOT / "tests/data/dvpred_tiny.yaml")
+    assert tiny.folds == 2 and tiny.segment_bonus == [0.0] and tiny.min_frames == c.min_frames

@@ -250,3 +250,22 @@ def test_dropout_keeps_about_half_scaled_and_is_identity_in_eval():
     assert torch.equal(drop.eval()(x), x)
     with pytest.raises(ValueError, match="dropout"):
         Dropout(1.0)
+
+
+def test_results_put_oracle_rows_apart_from_the_headline(tmp_path):
+    """Rows that read DVs off the test video are in their own labelled section, never the headline."""
+    from vsynth.dnn.report import split_name, write_results
+
+    def s(c):
+        return {k: {"mean": c, "std": 0.01} for k in ("correlation", "rmse", "rmse_centred", "gv_ratio")}
+
+    scores = {"D": s(0.70), "PHDV_oracle": s(0.90), "PHDV_matched": s(0.72), "DVdecode_oracle": s(0.60)}
+    protocol = {"corpus": "GRID", "speaker": "s1", "utterances": {"train": 5, "dev": 1, "test": 2}}
+    write_results(scores, tmp_path / "R.md", 2, protocol)
+    text = (tmp_path / "R.md").read_text()
+    head, oracle = text.split("## Oracle conditions")
+    assert "| PH | - | - | 0.700" in head and "| PHDV | predicted | predicted (jackknife) | 0.720" in head
+    assert "0.900" not in head and "| PHDV | oracle | oracle | 0.900" in oracle
+    assert "| DV-decode | oracle | no DNN | 0.600" in oracle
+    assert text.index("## Protocol") < text.index("## Speech units") and "5 train, 1 dev, 2 test" in text
+    assert split_name("DV_pred") == ("DV", "predicted", "oracle") and split_name("PHDV") == ("PHDV", "oracle", "oracle")

@@ -152,3 +152,12 @@ def test_boundaries_of_fixed_trajectories_are_pinned():
     for bad in ("jerk", "zzz", "a"):  # not a prefix or ordering of a known name
         with pytest.raises(ValueError, match="unknown segmentation signal"):
             cut(traj, signal=bad)
+
+
+def test_kmeans_restarts_in_parallel_give_the_same_clusters():
+    from vsynth.utils.kmeans import kmeans
+
+    x = np.random.default_rng(0).normal(size=(600, 8))
+    one, two = kmeans(x, 7, 3, restarts=3), kmeans(x, 7, 3, restarts=3, jobs=2)
+    assert np.array_equal(one[0], two[0]) and np.array_equal(one[1], two[1]) and one[2] == two[2]
+    assert one[2] <= kmeans(x, 7, 3, restarts=1)[2]  # the best of the restarts, run 0 among them

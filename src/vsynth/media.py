@@ -154,3 +154,22 @@ def video_frame_rate(path: str | os.PathLike) -> float:
 
     with av.open(str(path)) as container:
         return stream_frame_rate(container.streams.video[0])
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write a BGR (or grey) image as PNG, atomically; the error names the file."""
+    import cv2
+
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image))
+    if not ok:
+        raise OSError(f"{path}: could not encode the image as PNG")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(buf.tobytes())
+
+
+def tile_grid(tiles: list[np.ndarray], columns: int, fill: int = 0) -> np.ndarray:
+    """Equal-sized tiles in rows of ``columns``, the last row padded with ``fill``."""
+    tiles = list(tiles)
+    while len(tiles) % columns:
+        tiles.append(np.full_like(tiles[0], fill))
+    return np.vstack([np.hstack(tiles[i : i + columns]) for i in range(0, len(tiles), columns)])

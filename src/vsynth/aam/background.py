@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.aam.model import AAM
+from vsynth.media import write_png
 
 
 def neutral_score(model: AAM, shape: np.ndarray) -> float:
@@ -43,10 +44,9 @@ def write_background(
     frame_rate: float,
     max_iod_frames: int = 20,
 ) -> dict:
-    import cv2
 
     from vsynth.aam.detect import inter_ocular, landmarks68
-    from vsynth.utils.fileio import atomic_path, atomic_write
+    from vsynth.utils.fileio import atomic_write
 
     k = choose_background(model, frames, shapes)
     _, pose = model.params_from_shape(shapes[k])
@@ -71,9 +71,7 @@ def write_background(
         "inter_ocular_frames": len(iods),
     }
     out = Path(model_dir)
-    with atomic_path(out / "background.png") as tmp:
-        ok, buf = cv2.imencode(".png", images[k])
-        tmp.write_bytes(buf.tobytes())
+    write_png(out / "background.png", images[k])
     with atomic_write(out / "background.json") as f:
         json.dump(info, f, indent=2)
         f.write("\n")

@@ -11,6 +11,7 @@ import numpy as np
 from vsynth.aam.detect import inter_ocular, landmarks68, to34
 from vsynth.aam.model import AAM
 from vsynth.aam.render import Renderer
+from vsynth.media import write_png
 
 
 def load_track(track_dir: str | os.PathLike, utt: str) -> dict:
@@ -110,16 +111,12 @@ def reconstruction(model: AAM, videos: dict[str, str], track_dir, every: int = 1
 
 def write_strip(examples: list, png: str | os.PathLike) -> None:
     """A PNG strip: for each example, the real frame's lower face above its reconstruction."""
-    import cv2
 
     from vsynth.aam.render import caption
-    from vsynth.utils.fileio import atomic_path
 
     tiles = []
     for utt, k, real, synth in examples:
         h = real.shape[0]
         crop = slice(h // 3, h)
         tiles.append(np.vstack([caption(real[crop], f"{utt} #{k} real"), caption(synth[crop], "AAM reconstruction")]))
-    with atomic_path(png) as tmp:
-        ok, buf = cv2.imencode(".png", np.hstack(tiles))
-        tmp.write_bytes(buf.tobytes())
+    write_png(png, np.hstack(tiles))

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from vsynth.aam.model import AAM
+from vsynth.media import write_png
 
 
 def render_instance(model: AAM, c: np.ndarray, scale: int = 3, pad: int = 6, draw_points: bool = True) -> np.ndarray:
@@ -30,7 +31,6 @@ def render_instance(model: AAM, c: np.ndarray, scale: int = 3, pad: int = 6, dra
 
 def write_montage(model: AAM, png: str | os.PathLike, num_modes: int = 3) -> None:
     """Rows: the first combined modes; columns: -2 sd, mean, +2 sd."""
-    from vsynth.utils.fileio import atomic_path
 
     rows = []
     for i in range(min(num_modes, model.dim)):
@@ -44,8 +44,4 @@ def write_montage(model: AAM, png: str | os.PathLike, num_modes: int = 3) -> Non
             )
             tiles.append(t)
         rows.append(np.hstack(tiles))
-    with atomic_path(png) as tmp:
-        ok, buf = cv2.imencode(".png", np.vstack(rows))
-        if not ok:
-            raise OSError(f"could not encode {png}")
-        tmp.write_bytes(buf.tobytes())
+    write_png(png, np.vstack(rows))

@@ -5,11 +5,9 @@ import sys
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from vsynth.aam.render import caption
-from vsynth.media import read_video
-from vsynth.utils.fileio import atomic_path
+from vsynth.media import read_video, tile_grid, write_png
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -32,12 +30,7 @@ def main(argv=None) -> int:
         frames = read_video(v)
         tile = frames[len(frames) // 2]
         tiles.append(caption(cv2.resize(tile, (tile.shape[1] // 2, tile.shape[0] // 2)), v.stem))
-    while len(tiles) % args.columns:
-        tiles.append(np.zeros_like(tiles[0]))
-    rows = [np.hstack(tiles[i : i + args.columns]) for i in range(0, len(tiles), args.columns)]
-    with atomic_path(args.png) as tmp:
-        ok, buf = cv2.imencode(".png", np.vstack(rows))
-        tmp.write_bytes(buf.tobytes())
+    write_png(args.png, tile_grid(tiles, args.columns))
     print(f"contact_sheet: {len(videos)} videos -> {args.png}")
     return 0
 

@@ -26,6 +26,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--config", required=True, help="DV settings, e.g. conf/dv.yaml")
     parser.add_argument("--aam", help="aam.npz, to draw the montage")
+    parser.add_argument("--jobs", type=int, default=1, help="k-means restarts run in parallel (same result)")
     parser.add_argument("--label", nargs="*", default=[], help="more data dirs to label (dev, test)")
     parser.add_argument("train_dir")
     parser.add_argument("exp_dir")
@@ -47,7 +48,7 @@ def main(argv=None) -> int:
 
         aam = AAM.load(args.aam)
     try:
-        _, ctm, stats = learn_dvs(feats, read_ctm(train / "phones.ctm"), config, rate, args.exp_dir, aam)
+        _, ctm, stats = learn_dvs(feats, read_ctm(train / "phones.ctm"), config, rate, args.exp_dir, aam, args.jobs)
     except ValueError as e:
         print(f"dv_learn: ERROR: {e}", file=sys.stderr)
         return 1

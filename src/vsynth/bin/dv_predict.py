@@ -34,6 +34,15 @@ def get_parser() -> argparse.ArgumentParser:
     t.add_argument("--frame-rate", type=float, default=100.0, help="frame rate of the modelling streams")
     for name in ("train_labels", "train_dvs", "dev_labels", "dev_dvs", "dv_model", "exp_dir"):
         t.add_argument(name)
+    f = sub.add_parser("fold")
+    f.add_argument("--fold", type=int, required=True, help="1-based")
+    f.add_argument("--config", required=True)
+    f.add_argument("--features-dir", default="conf/features")
+    f.add_argument("--frame-rate", type=float, default=100.0)
+    for name in ("train_labels", "train_dvs", "dv_model", "exp_dir"):
+        f.add_argument(name)
+    m = sub.add_parser("merge")
+    m.add_argument("exp_dir")
     p = sub.add_parser("predict")
     p.add_argument("--min-fraction", type=float, default=0.95, help="fewest share of utterances accepted")
     p.add_argument("predictor")
@@ -46,14 +55,9 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def _train(args, log) -> int:
-    from vsynth.dnn.systems import system_groups
-    from vsynth.dv.learn import dv_symbol, load_dv_model
-
-    config = P.load_predictor_config(args.config)
-    groups = system_groups(args.features_dir, config.features)
+    config, groups, names = _setup(args)
     if any(g.startswith(("dv_", "syl_dv")) for g in groups):
         raise ValueError(f"feature system {config.features} has DV features; the predictor's inputs are phones only")
-    names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
     exp = Path(args.exp_dir)
     (exp / "train").mkdir(parents=True, exist_ok=True)
     timings = {}
@@ -70,14 +74,60 @@ def _train(args, log) -> int:
     predictor.save(exp / "predictor.pt")
     P.save_json({"trials": trials, "best": predictor.weights}, exp / "tuning.json")
     P.save_json(P.phone_baseline(train, train_dvs, args.frame_rate), exp / "baseline.json")
-    t0 = time.time()
-    jack, bad = P.jackknife(config, groups, train, train_dvs, names, args.frame_rate, predictor.weights, log)
-    timings[f"jackknife ({config.folds} folds)"] = time.time() - t0
-    write_ctm(exp / "train" / "dv.ctm", jack)
-    with atomic_write(exp / "train" / "bad") as f:
-        f.writelines(f"{u} {why}\n" for u, why in sorted(bad.items()))
     P.save_json(timings, exp / "timings.json")
-    log(f"training set: predicted DVs of {len(jack)} utterances by a {config.folds}-fold jackknife, {len(bad)} skipped")
+    return 0
+
+
+def _setup(args):
+    from vsynth.dnn.systems import system_groups
+    from vsynth.dv.learn import dv_symbol, load_dv_model
+
+    config = P.load_predictor_config(args.config)
+    groups = system_groups(args.features_dir, config.features)
+    names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
+    return config, groups, names
+
+
+def _fold(args, log) -> int:
+    import json
+
+    config, groups, names = _setup(args)
+    exp = Path(args.exp_dir)
+    weights = P.load_predictor(exp / "predictor.pt").weights  # tuned on dev by "train"
+    t0 = time.time()
+    train = P.phone_structures(args.train_labels)
+    jack, bad = P.jackknife(
+        config, groups, train, read_ctm(args.train_dvs), names, args.frame_rate, weights, log, [args.fold - 1]
+    )
+    (exp / "train").mkdir(parents=True, exist_ok=True)
+    write_ctm(exp / "train" / f"fold.{args.fold}.ctm", jack)
+    with atomic_write(exp / "train" / f"fold.{args.fold}.bad") as f:
+        f.writelines(f"{u} {why}\n" for u, why in sorted(bad.items()))
+    with atomic_write(exp / "train" / f"fold.{args.fold}.json") as f:
+        json.dump({"seconds": time.time() - t0, "utterances": len(jack), "skipped": len(bad)}, f)
+    log(f"jackknife fold {args.fold}: predicted DVs of {len(jack)} utterances, {len(bad)} skipped")
+    return 0
+
+
+def _merge(args, log) -> int:
+    import json
+
+    exp = Path(args.exp_dir)
+    folds = sorted((exp / "train").glob("fold.*.ctm"), key=lambda p: int(p.name.split(".")[1]))
+    if not folds:
+        raise FileNotFoundError(f"{exp}/train: no fold.*.ctm (run dv_predict fold)")
+    ctm, bad, seconds = {}, [], 0.0
+    for path in folds:
+        ctm.update(read_ctm(path))
+        bad += (path.with_suffix(".bad")).read_text().splitlines(keepends=True)
+        seconds += json.loads(path.with_suffix(".json").read_text())["seconds"]
+    write_ctm(exp / "train" / "dv.ctm", ctm)
+    with atomic_write(exp / "train" / "bad") as f:
+        f.writelines(sorted(bad))
+    timings = json.loads((exp / "timings.json").read_text())
+    timings[f"jackknife, {len(folds)} folds (sum over the fold jobs)"] = seconds
+    P.save_json(timings, exp / "timings.json")
+    log(f"training set: predicted DVs of {len(ctm)} utterances by a {len(folds)}-fold jackknife, {len(bad)} skipped")
     return 0
 
 
@@ -138,7 +188,8 @@ def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     log = P.log_to()
     try:
-        return {"train": _train, "predict": _predict, "score": _score}[args.command](args, log)
+        commands = {"train": _train, "fold": _fold, "merge": _merge, "predict": _predict, "score": _score}
+        return commands[args.command](args, log)
     except (LabelError, ValueError, FileNotFoundError) as e:
         print(f"dv_predict: ERROR: {e}", file=sys.stderr)
         return 1

@@ -13,7 +13,7 @@ import numpy as np
 from vsynth.aam.background import background_renderer, load_background
 from vsynth.aam.model import AAM
 from vsynth.data.ctm import read_ctm
-from vsynth.utils.fileio import atomic_path
+from vsynth.media import write_png
 
 
 def _crop(img: np.ndarray, shape: np.ndarray, pad: float = 0.6, size: tuple[int, int] = (160, 120)) -> np.ndarray:
@@ -79,9 +79,7 @@ def main(argv=None) -> int:
     if not rows:
         print(f"phone_sheet: ERROR: no phones of {args.classes} in {args.phones_ctm}", file=sys.stderr)
         return 1
-    with atomic_path(args.png) as tmp:
-        ok, buf = cv2.imencode(".png", np.vstack(rows))
-        tmp.write_bytes(buf.tobytes())
+    write_png(args.png, np.vstack(rows))
     print(f"phone_sheet: {args.png}: rows {args.classes}")
     return 0
 

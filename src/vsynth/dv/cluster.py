@@ -67,12 +67,13 @@ def learn(
     num_params: int,
     duration_weight: float,
     restarts: int,
+    jobs: int = 1,
 ) -> tuple[DvModel, np.ndarray]:
     """DVs by k-means of the normalised gesture vectors; the settings are conf/dv.yaml's (no defaults here)."""
     raw = np.stack([gesture_vector(g, length, num_params, duration_weight) for g in gestures])
     mean, std = raw.mean(0), raw.std(0) + 1e-8
     try:
-        centroids, labels, _ = kmeans((raw - mean) / std, num_classes, seed, restarts)
+        centroids, labels, _ = kmeans((raw - mean) / std, num_classes, seed, restarts, jobs=jobs)
     except ValueError:
         raise ValueError(f"cannot make {num_classes} dynamic visemes from {len(gestures)} gestures") from None
     return DvModel(centroids, mean, std, length, num_params, duration_weight), labels

@@ -19,6 +19,7 @@ import numpy as np
 from vsynth.data.ctm import Segment, overlapping
 from vsynth.dv.cluster import DvModel, learn
 from vsynth.dv.segment import boundaries
+from vsynth.media import tile_grid, write_png
 
 
 @dataclass
@@ -125,7 +126,9 @@ def learn_dvs(
     frame_rate: float,
     out_dir: str | os.PathLike,
     aam=None,
+    jobs: int = 1,
 ) -> tuple[DvModel, dict[str, list[Segment]], dict]:
+    """``jobs``: k-means restarts run in parallel (the result does not depend on it)."""
     from vsynth.utils.fileio import atomic_write
 
     out = Path(out_dir)
@@ -137,7 +140,14 @@ def learn_dvs(
     cuts = segment_all(feats, config)
     gestures, where = gestures_of(feats, cuts, num_params)
     model, labels = learn(
-        gestures, config.num_classes, config.seed, config.length, num_params, config.duration_weight, config.restarts
+        gestures,
+        config.num_classes,
+        config.seed,
+        config.length,
+        num_params,
+        config.duration_weight,
+        config.restarts,
+        jobs,
     )
     save_dv_model(model, out / "dv_model.npz")
     full, partial, per_instance = phone_cooccurrence(where, labels, phones, frame_rate, config.num_classes)
@@ -229,8 +239,6 @@ def write_dv_montage(model: DvModel, aam, png, columns: int = 16) -> None:
     from blue (start) to red (end)."""
     import cv2
 
-    from vsynth.utils.fileio import atomic_path
-
     tiles = []
     for k in range(len(model.centroids)):
         traj = model.centroid_trajectory(k)
@@ -248,9 +256,4 @@ def write_dv_montage(model: DvModel, aam, png, columns: int = 16) -> None:
             cv2.polylines(tile, [np.round(pts[12:20]).astype(np.int32)], True, colour, 1, cv2.LINE_AA, 4)
         cv2.putText(tile, dv_symbol(k), (2, 9), cv2.FONT_HERSHEY_SIMPLEX, 0.28, (0, 0, 0), 1, cv2.LINE_AA)
         tiles.append(tile)
-    while len(tiles) % columns:
-        tiles.append(np.full_like(tiles[0], 255))
-    rows = [np.hstack(tiles[i : i + columns]) for i in range(0, len(tiles), columns)]
-    with atomic_path(png) as tmp:
-        ok, buf = cv2.imencode(".png", np.vstack(rows))
-        tmp.write_bytes(buf.tobytes())
+    write_png(png, tile_grid(tiles, columns, fill=255))

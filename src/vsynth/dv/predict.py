@@ -93,12 +93,14 @@ def num_frames_of(st: Structure, rate: float) -> int:
 
 
 def phone_structures(label_dir) -> dict[str, Structure]:
-    """The phone tier of every utterance of a stage-5 label dir (any DV tier is not read)."""
-    out = {}
-    for utt, (phone_path, _dv_path) in sorted(read_label_scps(label_dir).items()):
-        st = load_labels(utt, phone_path, None)
-        out[utt] = st
-    return out
+    """The phones of every utterance of a stage-5 label dir, without DVs: phone-only labels
+    (``make_labels.sh --dv-ctm none``), or labels with a DV tier, which is checked and dropped."""
+    from dataclasses import replace
+
+    return {
+        utt: replace(load_labels(utt, phone_path, dv_path), dvs=None)
+        for utt, (phone_path, dv_path) in sorted(read_label_scps(label_dir).items())
+    }
 
 
 @dataclass
@@ -567,11 +569,15 @@ def jackknife(
     rate: float,
     weights: dict,
     log=print,
+    folds: list[int] | None = None,
 ) -> tuple[dict[str, list[Segment]], dict[str, str]]:
-    """Predicted DVs of every training utterance from a predictor trained on the other folds."""
+    """Predicted DVs of every training utterance (of the given ``folds``, 0-based; default all) from
+    a predictor trained on the other folds. Fold k holds the utterances i with i % folds == k."""
     utts = sorted(u for u in structures if u in dvs)
     out, bad = {}, {}
-    for k in range(config.folds):
+    for k in range(config.folds) if folds is None else folds:
+        if not 0 <= k < config.folds:
+            raise ValueError(f"fold {k + 1}: there are {config.folds} folds")
         held = [u for i, u in enumerate(utts) if i % config.folds == k]
         rest = {u: structures[u] for i, u in enumerate(utts) if i % config.folds != k}
         log(f"jackknife fold {k + 1}/{config.folds}: training on {len(rest)}, predicting {len(held)} utterances")
