@@ -172,13 +172,13 @@ if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
   mkdir -p exp/log
   # One line per network: <system> <dump dir> <exp dir>; the DV systems again on predicted DVs (matched).
   # The DV systems (the largest inputs, the longest to train) first: fewer idle slots at the end.
-  for s in $dv_systems; do echo "$s dump exp/dnn_$s$suffix"; done > exp/dnn_systems.list
+  for s in $dv_systems; do
+    echo "$s dump exp/dnn_$s$suffix"
+    if [ "$predicted" = true ]; then echo "$s dump_dvpred exp/dnn_${s}_matched$suffix"; fi
+  done > exp/dnn_systems.list
   for s in $dnn_systems; do
     [[ " $dv_systems " == *" $s "* ]] || echo "$s dump exp/dnn_$s$suffix"
   done >> exp/dnn_systems.list
-  if [ "$predicted" = true ]; then
-    for s in $dv_systems; do echo "$s dump_dvpred exp/dnn_${s}_matched$suffix"; done >> exp/dnn_systems.list
-  fi
   n=$(wc -l < exp/dnn_systems.list)
   # One job per network, --nj at a time; each job runs steps/train_dnn.sh on its line of the list.
   $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "exp/log/train_dnn$suffix.JOB.log" \
