@@ -10,8 +10,8 @@ dropout: 0.5          # the paper's
 learning_rate: 0.1    # SGD, the paper's
 momentum: 0.9         # the paper's
 batch_size: 100       # the paper's
-max_epochs: 12        # with 9 networks (A-E, PH, DV, PH+DV, and DV, PH+DV on predicted DVs) the default
-                      # run stays under 30 min on 2 cores; dev losses at 12 and 15 epochs differ by <= 0.15%
+max_epochs: 12        # with 9 networks (A-E, DV, PH+DV, and DV, PH+DV on predicted DVs) the default
+                      # run stays under 30 min on 2 cores; best dev losses at 12 and 15 epochs differ by < 0.2%
 patience: 3           # epochs without a better dev loss before stopping
 min_delta: 0.0001     # what counts as better
 seed: 0               # initial weights, shuffles and dropout masks
