@@ -134,8 +134,13 @@ fi
 predicted=false   # whether stage 12's predicted DVs are there for stages 5-11
 [ -f exp/dvpred/.done ] && [ -f exp/dvpred/test/.done ] && predicted=true
 dv_systems=""     # the systems with DV inputs: trained and tested on predicted DVs too
-for s in $dnn_systems; do
-  grep -q "^ *- *\(dv_\|syl_dv\)" "conf/features/$s.yaml" && dv_systems="$dv_systems $s"
+read -r -a names <<< "$dnn_systems"
+files=()
+for s in "${names[@]}"; do files+=("conf/features/$s.yaml"); done
+mapfile -t uses < <(python3 -m vsynth.bin.uses_dvs "${files[@]}")
+[ "${#uses[@]}" -eq "${#names[@]}" ] || { echo "$0: cannot read the feature systems: ${files[*]}" >&2; exit 1; }
+for i in "${!names[@]}"; do
+  if [ "${uses[$i]}" = true ]; then dv_systems="$dv_systems ${names[$i]}"; fi
 done
 if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 5 ] && [ "$predicted" = false ] && [ -n "$dv_systems" ]; then
   log "No DV predictor (stage 12) yet: stages 5-11 use oracle DVs only"

@@ -42,8 +42,7 @@ if [ -z "$words" ]; then
   exit 1
 fi
 features=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["features"])' "$exp/input.json")
-has_dvs=false
-grep -q "^ *- *\(dv_\|syl_dv\)" "conf/features/$features.yaml" && has_dvs=true
+has_dvs=$(python3 -m vsynth.bin.uses_dvs "conf/features/$features.yaml")
 [ "$dvs" = auto ] && { [ "$has_dvs" = true ] && dvs=predicted || dvs=none; }
 if [ "$dvs" = predicted ] && [ "$has_dvs" = false ]; then
   echo "$0: ERROR: $exp (system $features) was trained without DV inputs; predicted DVs would not change it." >&2

@@ -143,8 +143,9 @@ class AAM:
 
     # --- shapes and poses -------------------------------------------------------------------------
     def shape_from_params(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Image shape N(s0 + S p; q)."""
-        local = self.mean_shape + (p @ self.shape_modes).reshape(-1, 2)
+        """Image shape N(s0 + S p; q): (34, 2), or (T, 34, 2) for shape parameters (T, ns)."""
+        p = np.asarray(p)
+        local = self.mean_shape + (p @ self.shape_modes).reshape(p.shape[:-1] + (-1, 2))
         a, b, tx, ty = q
         m = np.array([[1 + a, -b], [b, 1 + a]])
         return self.centre + (local - self.centre) @ m.T + (tx, ty)
@@ -185,9 +186,9 @@ class AAM:
         return self.combined_modes @ (np.concatenate([self.shape_weight * p, b_a]) - self.combined_mean)
 
     def decode(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(shape parameters p, appearance parameters b_a) of an AAM vector."""
+        """(shape parameters p, appearance parameters b_a) of an AAM vector (or of rows of them)."""
         x = self.combined_mean + c @ self.combined_modes
-        return x[: self.num_shape] / self.shape_weight, x[self.num_shape :]
+        return x[..., : self.num_shape] / self.shape_weight, x[..., self.num_shape :]
 
     def texture_from_params(self, b_a: np.ndarray) -> np.ndarray:
         return self.texture_mean + b_a @ self.texture_modes

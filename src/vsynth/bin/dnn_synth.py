@@ -18,6 +18,7 @@ from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.mlpg import mlpg
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_trained
+from vsynth.features.frames import uses_dvs
 from vsynth.utils.kaldi_io import write_ark
 
 
@@ -41,7 +42,7 @@ def main(argv=None) -> int:
     exp = Path(args.exp_dir)
     info = json.loads((exp / "input.json").read_text())
     groups = system_groups(args.features_dir, info["features"])
-    if args.require_dvs and not any(g.startswith(("dv_", "syl_dv")) for g in groups):
+    if args.require_dvs and not uses_dvs(groups):
         print(
             f"dnn_synth: ERROR: {exp} (system {info['features']}) was trained without DV inputs; predicted DVs "
             "would not change its output. Use a system with DV features (DV, PHDV).",

@@ -21,6 +21,7 @@ from pathlib import Path  # noqa: E402
 
 from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
 from vsynth.dv import predict as P  # noqa: E402
+from vsynth.features.frames import uses_dvs  # noqa: E402
 from vsynth.labels.context import LabelError  # noqa: E402
 from vsynth.utils.fileio import atomic_write  # noqa: E402
 
@@ -56,7 +57,7 @@ def get_parser() -> argparse.ArgumentParser:
 
 def _train(args, log) -> int:
     config, groups, names = _setup(args)
-    if any(g.startswith(("dv_", "syl_dv")) for g in groups):
+    if uses_dvs(groups):
         raise ValueError(f"feature system {config.features} has DV features; the predictor's inputs are phones only")
     exp = Path(args.exp_dir)
     (exp / "train").mkdir(parents=True, exist_ok=True)

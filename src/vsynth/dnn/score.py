@@ -17,14 +17,12 @@ import numpy as np
 
 
 def landmarks(model, coefficients: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """(T, 34, 2) image landmarks of the shape part of AAM vectors (T, dim) at one pose."""
-    c = np.asarray(coefficients, float)
-    x = model.combined_mean + c @ model.combined_modes[: c.shape[1]]
-    p = x[:, : model.num_shape] / model.shape_weight
-    local = model.mean_shape[None] + (p @ model.shape_modes).reshape(len(c), -1, 2)
-    a, b, tx, ty = pose
-    m = np.array([[1 + a, -b], [b, 1 + a]])
-    return model.centre + (local - model.centre) @ m.T + (tx, ty)
+    """(T, 34, 2) image landmarks of the shape part of AAM vectors (T, d) at one pose; a stream of
+    fewer coefficients than the model's has the rest at zero."""
+    given = np.asarray(coefficients, float)[:, : model.dim]
+    c = np.zeros((len(given), model.dim))
+    c[:, : given.shape[1]] = given
+    return model.shape_from_params(model.decode(c)[0], np.asarray(pose, float))
 
 
 def utterance_scores(

@@ -41,6 +41,7 @@ import numpy as np
 
 from vsynth.data.ctm import Segment
 from vsynth.dv.learn import dv_symbol
+from vsynth.features.frames import segments_per_frame
 from vsynth.labels.context import Structure, load_labels, read_label_scps
 
 WEIGHTS = ("prior_scale", "duration_weight", "transition_weight", "segment_bonus")
@@ -129,10 +130,8 @@ def frame_inputs(structures: dict[str, Structure], groups: list[str], rate: floa
 
 
 def frame_targets(dvs: list[Segment], num_frames: int, dv_index: dict[str, int], rate: float) -> np.ndarray:
-    from vsynth.features.frames import _segments_per_frame
-
     ids = np.array([dv_index[d.symbol] for d in dvs])
-    return ids[_segments_per_frame(dvs, num_frames, rate)]
+    return ids[segments_per_frame(dvs, num_frames, rate)]
 
 
 # --- the decoder's statistics ---------------------------------------------------------------------
@@ -248,17 +247,17 @@ def decode(
     if _VITERBI is None:
         _VITERBI = _numba_viterbi()
     t_max = len(log_post)
+    # DVs that never occurred in training (log prior -inf) can neither start nor last: no path uses them.
     allowed = np.isfinite(stats.log_prior)
-    emis = np.where(allowed[None, :], log_post - prior_scale * np.where(allowed, stats.log_prior, 0.0), -np.inf)
-    cum = np.vstack([np.zeros((1, emis.shape[1])), np.cumsum(np.where(np.isfinite(emis), emis, -1e30), axis=0)])
+    emis = log_post - prior_scale * np.where(allowed, stats.log_prior, 0.0)
+    cum = np.vstack([np.zeros((1, emis.shape[1])), np.cumsum(emis, axis=0)])
     dur = duration_weight * stats.duration_table(min_frames, max_frames) + segment_bonus
     dur[~allowed] = -np.inf
     trans = transition_weight * stats.log_bigram[:-1]
-    start = transition_weight * stats.log_bigram[-1]
-    start = np.where(allowed, start, -np.inf)
+    start = np.where(allowed, transition_weight * stats.log_bigram[-1], -np.inf)
     alpha, back_d, back_i = _VITERBI(cum, np.ascontiguousarray(dur), np.ascontiguousarray(trans), start)
     j = int(np.argmax(alpha[t_max]))
-    if t_max == 0 or not np.isfinite(alpha[t_max, j]) or alpha[t_max, j] < -1e29:
+    if not np.isfinite(alpha[t_max, j]):
         raise NoDvPathError(
             f"utterance {utt}: no DV sequence covers its {t_max} frames "
             f"(each DV lasts {min_frames}-{max_frames} frames)"
@@ -339,11 +338,9 @@ def log_posteriors(model, inputs: Inputs, mean: np.ndarray, std: np.ndarray) -> 
 def _frame_labels(segs: list[Segment], rate: float) -> tuple[np.ndarray, np.ndarray]:
     """(per-frame DV symbol index into the segment list's symbols, inner boundary frames)."""
     bounds = np.array([int(round(s.start * rate)) for s in segs[1:]])
-    from vsynth.features.frames import _segments_per_frame
-
     n = int(round(segs[-1].end * rate))
     names = np.array([s.symbol for s in segs])
-    return names[_segments_per_frame(segs, n, rate)], bounds
+    return names[segments_per_frame(segs, n, rate)], bounds
 
 
 def _matched(ref: np.ndarray, hyp: np.ndarray, tol: int) -> int:
@@ -400,8 +397,6 @@ def phone_baseline(train: dict[str, Structure], train_dvs: dict[str, list[Segmen
     """The trivial predictor: each phone's most frequent DV over the training frames it covers."""
     from collections import Counter
 
-    from vsynth.features.frames import _segments_per_frame
-
     counts: dict[str, Counter] = {}
     overall: Counter = Counter()
     for utt, st in train.items():
@@ -410,8 +405,8 @@ def phone_baseline(train: dict[str, Structure], train_dvs: dict[str, list[Segmen
             continue
         n = num_frames_of(st, rate)
         names = [d.symbol for d in dvs]
-        dv_at = _segments_per_frame(dvs, n, rate)
-        ph_at = _segments_per_frame(st.phones, n, rate)
+        dv_at = segments_per_frame(dvs, n, rate)
+        ph_at = segments_per_frame(st.phones, n, rate)
         for t in range(n):
             counts.setdefault(st.phones[ph_at[t]].symbol, Counter())[names[dv_at[t]]] += 1
             overall[names[dv_at[t]]] += 1

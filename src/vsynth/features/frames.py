@@ -82,6 +82,12 @@ NUMERIC_GROUPS = {
     "utterance": ["utt_syl_pos", "utt_word_pos", "utt_phrase_pos"],
 }
 ALL_GROUPS = tuple(ONE_HOT_GROUPS) + ("ph_acoustic",) + tuple(NUMERIC_GROUPS)
+DV_GROUPS = tuple(g for g in ALL_GROUPS if g.startswith(("dv_", "syl_dv")))  # the groups read from the DV tier
+
+
+def uses_dvs(groups: list[str]) -> bool:
+    """Whether a feature system has inputs from the DVs (and so needs oracle or predicted DVs)."""
+    return any(g in DV_GROUPS for g in groups)
 
 
 @dataclass
@@ -90,7 +96,7 @@ class Compact:
     numerics: np.ndarray  # (T, N) float32
 
 
-def _segments_per_frame(segs: list[Segment], num_frames: int, rate: float) -> np.ndarray:
+def segments_per_frame(segs: list[Segment], num_frames: int, rate: float) -> np.ndarray:
     """Index of the segment covering each frame centre (the last one past the end)."""
     ends = np.array([s.end for s in segs])
     centres = (np.arange(num_frames) + 0.5) / rate
@@ -116,7 +122,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
     """The compact inputs of an utterance's labels (its :class:`Structure`, DV tier included)."""
     phones, dvs = st.phones, st.dvs
     ph_ids = np.array([PHONE_TO_ID[p.symbol] for p in phones])
-    pf = _segments_per_frame(phones, num_frames, rate)
+    pf = segments_per_frame(phones, num_frames, rate)
     ids = np.zeros((num_frames, len(ID_COLUMNS)), np.int32)
     sil = PHONE_TO_ID[SILENCE]
 
@@ -132,7 +138,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
     num[:, NUM_INDEX["ph_frames"]], num[:, NUM_INDEX["ph_span"]] = length, span
     if dvs:
         dv_ids = np.array([dv_index[d.symbol] + 1 for d in dvs])
-        df = _segments_per_frame(dvs, num_frames, rate)
+        df = segments_per_frame(dvs, num_frames, rate)
         ids[:, 6] = dv_ids[df]
         for j, off in enumerate((-2, -1, 0, 1, 2)):
             ids[:, 7 + j] = [ctx(dv_ids, i + off, 0) for i in df]
@@ -178,7 +184,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
     num[:, levels] = per_phone[pf][:, levels]
     if dvs:
         # Position of the frame's DV among the DVs of its syllable.
-        df = _segments_per_frame(dvs, num_frames, rate)
+        df = segments_per_frame(dvs, num_frames, rate)
         for t in range(num_frames):
             loc = st.phone_syllable[pf[t]]
             if loc is None:
