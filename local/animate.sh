@@ -1,46 +1,58 @@
 #!/usr/bin/env bash
-# Animate an utterance nobody filmed: given its audio and transcript, an mp4 of the speaker saying
-# it, with the audio muxed. The same stage code as the recipe, on a data dir that holds only text
-# and wav.scp: phone timings by forced alignment (stage 1), phone-only labels (stage 5), DVs
-# predicted from the phones (stage 12), labels with those DVs (stage 5), inputs from the labels
-# (stage 6, no outputs), the DNN (stage 9) and the renderer over the speaker background. Run
-# ./run.sh first: it builds the models this uses (exp/aam/model, exp/dv, exp/dvpred, exp/dnn_*).
-#   local/animate.sh [options] <wav> <transcript> <out.mp4>
-# e.g. local/animate.sh --system PHDV_matched speech.wav "bin blue at f two now" out.mp4
+# Animate sentences nobody filmed: typed text in, an mp4 of the speaker saying each sentence out, with
+# its AAM trajectories and landmarks. The same stage code as the recipe, on a data dir that holds only
+# text: the text front end (normalisation, CMUdict, the stage-13 letter-to-sound model, phrase breaks),
+# phone timings from the stage-14 duration model (or, given each sentence's audio, forced alignment,
+# stage 1), phone-only labels (stage 5), DVs predicted from the phones (stage 12), labels with those
+# DVs (stage 5), inputs from the labels (stage 6, no outputs), the DNN (stage 9) and the renderer over
+# the speaker background. Run ./run.sh first: it builds every model this uses.
+#   local/animate.sh [options] "<sentence>" <out-dir>
+#   local/animate.sh [options] --sentences <file> <out-dir>     (one sentence a line)
+# Writes <out-dir>/<utt>.mp4 (with the audio muxed when given), <out-dir>/<utt>.png (a contact sheet
+# of its phones), <out-dir>/aam.scp (AAM trajectories, 100 fps), <out-dir>/landmarks.scp (the 34
+# landmarks in the background image's pixels), <out-dir>/{text,phones.ctm,words.ctm}, and its logs in
+# <out-dir>/log; <out-dir>/work/{text,audio} hold the intermediate files. A rerun with the same inputs
+# does nothing.
+# e.g. local/animate.sh "The quick brown fox jumps over the lazy dog." exp/say/fox
 set -euo pipefail
 
 system=PHDV_matched   # exp/dnn_<system>: PHDV_matched (trained on predicted DVs), PHDV, DV, D (PH), ...
 dvs=auto              # predicted | none | auto (predicted where the system has DV inputs)
-speaker=              # speaker id prefixing the utterance id (default: the training set's)
-utt=                  # utterance id (default: <speaker>-animate-<hash of the audio and text>)
-work=exp/animate      # where the data dir and intermediate files go
+sentences=            # a file of sentences, one a line, instead of the sentence argument
+ids=false             # true: each line of --sentences is "<id> <sentence>"
+speaker=              # speaker id prefixing the utterance ids (default: the training set's)
+utt=                  # id of the sentence argument (default: <speaker>-say-<hash of the text>)
+wav=                  # the sentence argument's audio: phone timings by forced alignment, audio muxed
+wav_scp=              # audio of --sentences: "<id> <wav>" lines (with --ids true)
+g2p=exp/g2p/g2p.npz   # letter-to-sound model (stage 13)
+duration=exp/duration # phone duration model (stage 14)
+nj=1                  # rendering jobs
 
 cmdline="$0 $*"
 . ./path.sh
 . utils/parse_options.sh
 
-if [ $# -ne 3 ]; then
-  echo "Usage: $0 [options] <wav> <transcript> <out.mp4>"
-  echo "e.g.: $0 speech.wav \"bin blue at f two now\" out.mp4"
-  echo "Options: --system <name> (default $system) --dvs predicted|none|auto --speaker <id> --utt <id> --work <dir>"
+usage() {
+  echo "Usage: $0 [options] \"<sentence>\" <out-dir>"
+  echo "       $0 [options] --sentences <file> <out-dir>"
+  echo "e.g.: $0 \"Call me at 3 pm on May 5th, 2027!\" exp/say/call"
+  echo "Options: --system <name> (default $system) --dvs predicted|none|auto --sentences <file> --ids true|false"
+  echo "         --speaker <id> --utt <id> --wav <file> --wav-scp <scp> --g2p <npz> --duration <dir> --nj <n>"
   exit 1
+}
+if [ -n "$sentences" ]; then
+  [ $# -eq 1 ] || usage
+  out=$1
+else
+  [ $# -eq 2 ] || usage
+  text=$1
+  out=$2
 fi
-wav=$1
-transcript=$2
-out=$3
 exp=exp/dnn_$system
-for f in "$wav" "$exp/best.pt" "$exp/input.json" exp/aam/model/background.json exp/dv/dv_model.npz; do
+for f in "$exp/best.pt" "$exp/input.json" exp/aam/model/background.json exp/dv/dv_model.npz; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh first)" >&2; exit 1; }
 done
 [ -n "$speaker" ] || speaker=$(cut -d' ' -f1 data/train/spk2utt | head -n 1)
-if [ -z "$utt" ]; then
-  utt=$speaker-animate-$( (cat "$wav"; echo "$transcript") | md5sum | cut -c1-8)
-fi
-words=$(echo "$transcript" | tr -s '[:space:]' ' ' | sed 's/^ //; s/ $//')
-if [ -z "$words" ]; then
-  echo "$0: ERROR: utterance $utt: empty transcript" >&2
-  exit 1
-fi
 features=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["features"])' "$exp/input.json")
 has_dvs=$(python3 -m vsynth.bin.uses_dvs "conf/features/$features.yaml")
 [ "$dvs" = auto ] && { [ "$has_dvs" = true ] && dvs=predicted || dvs=none; }
@@ -53,43 +65,108 @@ if [ "$dvs" = none ] && [ "$has_dvs" = true ]; then
   echo "$0: ERROR: $exp (system $features) needs DVs; with no video they can only be predicted (--dvs predicted)" >&2
   exit 1
 fi
+[ "$dvs" = predicted ] && [ ! -f exp/dvpred/predictor.pt ] && { echo "$0: expected exp/dvpred/predictor.pt (stage 12)" >&2; exit 1; }
+if [ -n "$wav" ] && [ -n "$sentences" ]; then
+  echo "$0: ERROR: --wav goes with one sentence; give --wav-scp with --sentences" >&2
+  exit 1
+fi
 
-w=$work/$utt
+mode=text   # where the phone timings come from; each has its own work dir, so that switching redoes it
+if [ -n "$wav" ] || [ -n "$wav_scp" ]; then mode=audio; fi
+w=$out/work/$mode
 d=$w/data
-mkdir -p "$d" "$w/log"
-echo "$cmdline" > "$w/cmdline"
-put() {  # write stdin to a data dir file, keeping its time when unchanged so that a rerun does nothing
+mkdir -p "$w" "$out/log"
+put() {  # write stdin to a file, keeping its time when unchanged so that a rerun does nothing
   cat > "$1.new"
   if cmp -s "$1.new" "$1"; then rm "$1.new"; else mv "$1.new" "$1"; fi
 }
-echo "$utt $(cd "$(dirname "$wav")" && pwd)/$(basename "$wav")" | put "$d/wav.scp"
-echo "$utt $words" | put "$d/text"
-echo "$utt $speaker" | put "$d/utt2spk"
-echo "$speaker $utt" | put "$d/spk2utt"
+if [ -z "$sentences" ]; then
+  if [ -z "$(echo "$text" | tr -d '[:space:]')" ]; then
+    echo "$0: ERROR: the sentence is empty" >&2
+    exit 1
+  fi
+  [ -n "$utt" ] || utt=$speaker-say-$(printf '%s' "$text" | md5sum | cut -c1-8)
+  printf '%s %s\n' "$utt" "$(echo "$text" | tr '\n' ' ')" | put "$w/sentence.txt"
+  ids=true
+  input=$w/sentence.txt
+else
+  [ -f "$sentences" ] || { echo "$0: expected file $sentences to exist" >&2; exit 1; }
+  input=$sentences   # read where it is, so that errors name the user's file and line
+fi
+echo "$cmdline" > "$out/log/cmdline"
 
-log=$w/log/animate.log
+log=$out/log/animate.log
 : > "$log"
-step() {  # run one stage script into the log; on failure show its errors, naming the utterance
+num_steps=8
+n=0
+step() {  # run one stage script into the log, with a progress line; on failure show its errors
+  local what=$1
+  shift
+  n=$((n + 1))
+  echo "animate: [$n/$num_steps] $what"
+  echo "### $*" >> "$log"
   if ! "$@" >> "$log" 2>&1; then
     grep -h "ERROR\|WARNING\|expected\|did not come through" "$log" >&2 || tail -n 20 "$log" >&2
-    echo "$0: ERROR: utterance $utt failed in $1; see $log" >&2
+    echo "$0: ERROR: failed in $1; see $log" >&2
     exit 1
   fi
 }
-step steps/align_phones.sh --nj 1 "$d" "$w/align"
+step "text front end" steps/text_frontend.sh --ids "$ids" --prefix "$speaker-$(basename "${sentences:-say}" .txt)" \
+  --g2p "$g2p" "$input" "$speaker" "$d"
+if [ "$mode" = audio ]; then
+  if [ -n "$wav" ]; then
+    [ -f "$wav" ] || { echo "$0: expected file $wav to exist" >&2; exit 1; }
+    echo "$utt $(cd "$(dirname "$wav")" && pwd)/$(basename "$wav")" | put "$d/wav.scp"
+  else
+    [ -f "$wav_scp" ] || { echo "$0: expected file $wav_scp to exist" >&2; exit 1; }
+    utils/filter_scp.sh "$d/text" "$wav_scp" | put "$d/wav.scp"
+    if [ "$(wc -l < "$d/wav.scp")" -ne "$(wc -l < "$d/text")" ]; then
+      echo "$0: ERROR: $wav_scp lacks the audio of: $(cut -d' ' -f1 "$d/text" | grep -vxFf <(cut -d' ' -f1 "$d/wav.scp") | tr '\n' ' ')" >&2
+      exit 1
+    fi
+  fi
+  timing="aligned to the audio"
+  step "phone timings: forced alignment" steps/align_phones.sh --nj 1 "$d" "$w/align"
+else
+  timing="predicted from the text"
+  step "phone timings: duration model" steps/time_text.sh "$d" "$duration" "$w/align"
+fi
 labels=$w/labels_ph
-step steps/make_labels.sh --dv-ctm none "$d" "$w/align" "$labels"
+step "phone labels" steps/make_labels.sh --dv-ctm none "$d" "$w/align" "$labels"
 extra=()
 if [ "$dvs" = predicted ]; then
-  step steps/predict_dvs.sh "$labels" exp/dvpred "$w/dvpred"
+  step "DVs predicted from the phones" steps/predict_dvs.sh "$labels" exp/dvpred "$w/dvpred"
   labels=$w/labels
-  step steps/make_labels.sh --dv-ctm "$w/dvpred/dv.ctm" "$d" "$w/align" "$labels"
+  step "labels with DVs" steps/make_labels.sh --dv-ctm "$w/dvpred/dv.ctm" "$d" "$w/align" "$labels"
   extra=(--require-dvs true)
+else
+  num_steps=$((num_steps - 2))
 fi
-step steps/dump_features.sh --outputs false "$d" "$labels" exp/dv "$w/dump/$utt"
-step steps/synth_dnn.sh "${extra[@]}" --name "animate/$utt" "$exp" "$w/dump" "$utt" exp/dv
-step steps/render.sh --nj 1 "$d" "$exp/synth/animate/$utt/feats.scp" exp/aam/model "$w/video"
-mkdir -p "$(dirname "$out")"
-cp "$w/video/$utt.mp4" "$out.tmp"
-mv "$out.tmp" "$out"
-echo "$0: $out: utterance $utt ($words), system $system, DVs $dvs, phone timings aligned to $wav"
+step "network inputs" steps/dump_features.sh --outputs false "$d" "$labels" exp/dv "$w/dump/set"
+step "AAM trajectories (DNN + MLPG)" steps/synth_dnn.sh "${extra[@]}" --out-dir "$w/synth/$system" "$exp" "$w/dump" set exp/dv
+synth=$w/synth/$system
+step "rendering" steps/render.sh --nj "$nj" "$d" "$synth/feats.scp" exp/aam/model "$w/video/$system"
+
+# The outputs beside the logs; redone only when the synthesis or the system changed.
+if [ "$(cat "$out/.system" 2>/dev/null)" != "$system $mode" ] || ! utils/up_to_date.sh "$out/.done" "$synth/.done" "$w/video/$system/options"; then
+  rm -f "$out/.done"
+  python3 -m vsynth.bin.aam_landmarks exp/aam/model "$synth/feats.scp" "$out/landmarks" >> "$log" 2>&1
+  cp "$synth/feats.ark" "$out/aam.ark"
+  sed "s#$(cd "$synth" && pwd)/feats.ark#$(cd "$out" && pwd)/aam.ark#" "$synth/feats.scp" > "$out/aam.scp"
+  python3 -m vsynth.bin.sentence_sheet --text "$d/text.orig" exp/aam/model "$synth/feats.scp" \
+    "$w/align/phones.ctm" "$w/align/words.ctm" "$out" >> "$log" 2>&1
+  cp "$d/text" "$out/text"
+  cp "$w/align/phones.ctm" "$out/phones.ctm"
+  cp "$w/align/words.ctm" "$out/words.ctm"
+  for f in "$w/video/$system"/*.mp4; do
+    cp "$f" "$out/$(basename "$f").tmp"
+    mv "$out/$(basename "$f").tmp" "$out/$(basename "$f")"
+  done
+  echo "$system $mode" > "$out/.system"
+  touch "$out/.done"
+fi
+num=$(wc -l < "$d/text")
+echo "$0: $num sentence(s) -> $out/*.mp4 (system $system, DVs $dvs, phone timings $timing)"
+while read -r u _; do
+  echo "  $out/$u.mp4  $(cut -d' ' -f2- <<< "$(grep "^$u " "$d/text.orig")")"
+done < "$d/text"

@@ -46,8 +46,10 @@ echo "$cmdline" > "$dir/cmdline"
 utils/split_data.sh "$data" "$nj"
 sdata=$data/split$nj
 
+extra=()  # the front end's pronunciations (words neither dictionary has), where the data dir has them
+[ -f "$data/lexicon.txt" ] && extra+=(--lexicon "$data/lexicon.txt")
 $cmd JOB=1:"$nj" "$dir/log/align.JOB.log" \
-  python3 -m vsynth.bin.align_phones "$sdata/JOB/wav.scp" "$sdata/JOB/text" \
+  python3 -m vsynth.bin.align_phones "${extra[@]}" "$sdata/JOB/wav.scp" "$sdata/JOB/text" \
     "$dir/phones.JOB.ctm" "$dir/words.JOB.ctm" "$dir/bad_utts.JOB"
 
 # Jobs hold contiguous runs of the sorted utterances, so concatenating in job order stays sorted.

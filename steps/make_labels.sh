@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Stage 5: contextual labels. Builds the linguistic layer (phrases, words, syllables by maximum onset,
-# CMUdict stress) from <data>/{text,phones.ctm} and a word CTM, adds the DV segments of <data>/dv.ctm,
+# CMUdict stress, or <data>/lexicon.txt's where the text front end wrote one) from <data>/{text,phones.ctm}
+# and a word CTM, adds the DV segments of <data>/dv.ctm,
 # and writes HTS-style full-context labels: the phone tier <exp>/lab/<utt>.lab (<exp>/labels.scp) and
 # the DV tier <exp>/lab/<utt>.dv.lab (<exp>/dv_labels.scp). These labels are the one input of the
 # stages after it: an edited label file changes what they see. The question file
@@ -33,6 +34,7 @@ for f in "$data/text" "$data/phones.ctm" "$words" "$questions"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
 inputs=("$data/text" "$data/phones.ctm" "$words" "$questions")
+[ -f "$data/lexicon.txt" ] && inputs+=("$data/lexicon.txt")  # the front end's pronunciations (stress)
 if [ -z "$dv_ctm" ]; then
   dv_ctm=none
   [ -f "$data/dv.ctm" ] && dv_ctm=$data/dv.ctm

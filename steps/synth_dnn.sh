@@ -6,6 +6,7 @@ set -euo pipefail
 
 features_dir=conf/features
 name=              # output name under <exp>/synth (default: <set>)
+out_dir=           # write here instead of <exp>/synth/<name>
 require_dvs=false  # true: fail unless the system has DV inputs (synthesis from predicted DVs)
 
 cmdline="$0 $*"
@@ -16,7 +17,7 @@ echo "$cmdline"
 if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <dnn-exp-dir> <dump-dir> <set> <dv-exp-dir>"
   echo "e.g.: $0 exp/dnn_PHDV dump test exp/dv"
-  echo "Options: --name <synth-name> --require-dvs true|false --features-dir <dir>"
+  echo "Options: --name <synth-name> --out-dir <dir> --require-dvs true|false --features-dir <dir>"
   exit 1
 fi
 dir=$1
@@ -28,7 +29,7 @@ for f in "$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp"; do
 done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
-out=$dir/synth/${name:-$set_name}
+out=${out_dir:-$dir/synth/${name:-$set_name}}
 if utils/up_to_date.sh "$out/.done" "$dir/best.pt" "$dump/$set_name/ids.scp" "$dump/$set_name/numerics.scp"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0

@@ -269,3 +269,40 @@ def test_results_put_oracle_rows_apart_from_the_headline(tmp_path):
     assert "| DV-decode | oracle | no DNN | 0.600" in oracle
     assert text.index("## Protocol") < text.index("## Speech units") and "5 train, 1 dev, 2 test" in text
     assert split_name("DV_pred") == ("DV", "predicted", "oracle") and split_name("PHDV") == ("PHDV", "oracle", "oracle")
+
+
+def test_results_show_text_only_rows_beside_their_aligned_rows(tmp_path):
+    """Text-only rows (timings predicted) sit in their own section, each after the same network on
+    aligned timings, and are in no other table."""
+    from vsynth.dnn.report import split_name, split_timing, write_results
+
+    def s(c):
+        return {k: {"mean": c, "std": 0.01} for k in ("correlation", "rmse", "rmse_centred", "gv_ratio")}
+
+    scores = {
+        "D": s(0.70),
+        "D_text": s(0.69),
+        "D_text_ends": s(0.55),
+        "PHDV_matched": s(0.72),
+        "PHDV_matched_text": s(0.71),
+        "B": s(0.6),
+    }
+    write_results(scores, tmp_path / "R.md", 2)
+    text = (tmp_path / "R.md").read_text()
+    section = text.split("## From text alone")[1].split("## ")[0]
+    rows = [r for r in section.splitlines() if r.startswith("| PH")]
+    assert [r.split(" | ")[1] for r in rows] == [
+        "aligned",
+        "text only, warped through the phone boundaries",
+        "text only, stretched end to end",
+        "aligned",
+        "text only, warped through the phone boundaries",
+    ]
+    assert (
+        "0.690" in rows[1]
+        and "0.550" in rows[2]
+        and "| PHDV | aligned | predicted | predicted (jackknife) | 0.720" in section
+    )
+    assert "0.690" not in text.replace(section, "") and "## Other systems" not in text
+    assert split_timing("PHDV_matched_text_ends") == ("PHDV_matched", "text only, stretched end to end")
+    assert split_name("PHDV_matched_text") == ("PHDV", "predicted", "predicted (jackknife)")

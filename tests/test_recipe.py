@@ -31,7 +31,7 @@ def test_shellcheck_every_shell_script():
 
 def test_help_lists_every_stage():
     proc = run(["./run.sh", "--help"], ROOT)
-    for n in range(12):
+    for n in range(16):
         assert any(line.strip().startswith(f"{n} ") for line in proc.stderr.splitlines()), n
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
 
@@ -212,32 +212,119 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     assert len(videos) == len(read_table(recipe / "data/test/utt2spk"))
     assert (recipe / "exp/results/contact_sheet.png").is_file() and (recipe / "exp/results/phone_sheet.png").is_file()
     _no_video_path(recipe, env)
+    _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
 
 
+def _offline() -> list[str]:
+    """A command prefix that runs without any network (a new network namespace) where it can."""
+    import subprocess
+
+    if shutil.which("unshare") and subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0:
+        return ["unshare", "-n"]
+    return []
+
+
+def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
+    """Stages 13-15 and 10: letter to sound, durations, the test set synthesised from its text alone
+    and scored after warping, next to its aligned-timing rows."""
+    import json
+
+    g2p = ["--g2p-conf", str(ROOT / "tests/data/g2p_tiny.yaml")]
+    # From stage 12 (up to date): 13 and 14 train in the background beside it, then 15 runs.
+    proc = run(["./run.sh", "--stage", "12", "--stop-stage", "15", *args, *dnn, *g2p], recipe, env=env)
+    assert "train in the background beside stage 12" in proc.stdout
+    assert "| without stress" in proc.stdout and "| test | duration DNN |" in proc.stdout
+    assert "g2p: held-out WER" in (recipe / "exp/log/text_models.log").read_text()
+    assert (recipe / "exp/g2p/g2p.npz").is_file() and (recipe / "exp/g2p/heldout.txt").is_file()
+    durations = json.loads((recipe / "exp/duration/scores.json").read_text())
+    assert durations["test"]["dnn"]["rmse_ms"] < durations["test"]["baseline"]["rmse_ms"], durations
+    text = recipe / "data/test_text"
+    assert not (text / "wav.scp").exists() and not (text / "video.scp").exists() and (text / "phones.ctm").is_file()
+    again = run(["./run.sh", "--stage", "13", "--stop-stage", "15", *args, *dnn, *g2p], recipe, env=env)
+    assert again.stdout.count("nothing to do") >= 12, again.stdout
+    run(["./run.sh", "--stage", "10", "--stop-stage", "10", *args, *dnn], recipe, env=env)
+    results = (recipe / "RESULTS.md").read_text()
+    assert "## From text alone" in results and "text only, warped through the phone boundaries" in results
+    for name in ("PH_text", "PH_text_ends", "PHDV_matched_text", "DV_matched_text_ends"):
+        scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
+        assert f" {scores['correlation']['mean']:.3f} (" in results
+        assert scores["utterances"] == len(read_table(recipe / "data/test/utt2spk"))
+    aligned = json.loads((recipe / "exp/results/PH.json").read_text())["correlation"]["mean"]
+    warped = json.loads((recipe / "exp/results/PH_text.json").read_text())["correlation"]["mean"]
+    assert warped > aligned - 0.2, (warped, aligned)
+
+
 def _animate(recipe: Path, env: dict) -> None:
-    """local/animate.sh: a data dir of text and wav.scp only. With GRID, a real clip's audio and
-    transcript give an mp4 with audio; without it (and with it) the failures are clear."""
+    """local/animate.sh: typed text in, an mp4, AAM and landmark archives and a contact sheet out,
+    with no video, no audio and no network; reruns do nothing; bad sentences are named and leave
+    what was written alone. Given audio, timings come from aligning it (a real GRID clip's, where
+    the corpus is here)."""
+    import kaldiio
     import numpy as np
     from conftest import grid_root
 
     from vsynth.media import probe_video, read_audio, write_wav
 
     system = ["--system", "PHDV_matched_dnn_tiny"]
+    say = recipe / "out/say"
+    sentence = "Call me at 3 pm on May 5th, Mr. Snorblewick!"
+    cmd = [*_offline(), "local/animate.sh", *system, "--utt", "synth-call", sentence, str(say)]
+    proc = run(cmd, recipe, env=env)
+    assert "[8/8] rendering" in proc.stdout and "phone timings predicted from the text" in proc.stdout
+    assert (say / "text").read_text() == "synth-call call me at three p m on may fifth mister snorblewick\n"
+    assert "snorblewick" in (say / "work/text/data/oov.txt").read_text()
+    phones = (say / "phones.ctm").read_text().splitlines()
+    assert "sp" in [ln.split()[4] for ln in phones]  # the comma's pause
+    end = float(phones[-1].split()[2]) + float(phones[-1].split()[3])
+    aam = dict(kaldiio.load_scp(str(say / "aam.scp")))["synth-call"]
+    marks = dict(kaldiio.load_scp(str(say / "landmarks.scp")))["synth-call"]
+    assert abs(aam.shape[0] - round(end * 100)) <= 1 and marks.shape == (aam.shape[0], 68)
+    info = probe_video(say / "synth-call.mp4")
+    assert not info.has_audio and abs(info.num_frames / info.frame_rate - end) < 0.1, info
+    assert (say / "synth-call.png").stat().st_size > 1000 and (say / "log/animate.log").is_file()
+    before = {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()}
+    run(cmd, recipe, env=env)
+    assert {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()} == before
+    assert (say / "log/animate.log").read_text().count("nothing to do") >= 8
+    # Bad sentences: each named, nothing written, what was there kept.
+    bad = recipe / "bad.txt"
+    bad.write_text("synth-a Fine.\nsynth-b\nsynth-c ?!...\nsynth-d Привет мир\n")
+    fail = run(
+        ["local/animate.sh", *system, "--ids", "true", "--sentences", str(bad), str(say)], recipe, env=env, check=False
+    )
+    assert fail.returncode != 0 and "bad.txt:2: sentence synth-b is empty" in fail.stderr, fail.stderr
+    bad.write_text("synth-a Fine.\nsynth-c ?!...\nsynth-d Привет мир\n")
+    fail = run(
+        ["local/animate.sh", *system, "--ids", "true", "--sentences", str(bad), str(say)], recipe, env=env, check=False
+    )
+    assert (
+        "sentence synth-c: no words to say" in fail.stderr and "sentence synth-d: unsupported character" in fail.stderr
+    )
+    assert {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()} == before
+    empty = run(["local/animate.sh", *system, "  ", str(recipe / "out/e")], recipe, env=env, check=False)
+    assert empty.returncode != 0 and "the sentence is empty" in empty.stderr
+    # A file of plain sentences, one of them very long: ids from the file name and line numbers.
+    long = recipe / "long.txt"
+    words = "and then the green bird sat by the old blue bin at nine"
+    long.write_text(f"Hello there.\n{' '.join([words] * 8)}, which was 2 hours.\n")
+    out = recipe / "out/long"
+    run(["local/animate.sh", *system, "--sentences", str(long), str(out)], recipe, env=env)
+    assert sorted(p.name for p in out.glob("*.mp4")) == ["synth-long-0001.mp4", "synth-long-0002.mp4"]
+    assert probe_video(out / "synth-long-0002.mp4").num_frames > 5 * probe_video(out / "synth-long-0001.mp4").num_frames
+    # With audio: timings from forced alignment; its failures and a system without DVs are clear.
     noise = recipe / "noise.wav"
     write_wav(noise, np.random.default_rng(0).normal(0, 300, 4800).astype(np.int16), 16000)
-    empty = run(["local/animate.sh", *system, str(noise), "  ", "out/empty.mp4"], recipe, env=env, check=False)
-    assert empty.returncode != 0 and "empty transcript" in empty.stderr
     mismatch = run(
-        ["local/animate.sh", *system, str(noise), "bin blue at f two now lay green by z nine again", "out/m.mp4"],
+        ["local/animate.sh", *system, "--wav", str(noise), "bin blue at f two now lay green by z nine again", "out/m"],
         recipe,
         env=env,
         check=False,
     )
     assert mismatch.returncode != 0 and "pocketsphinx found no alignment" in mismatch.stderr
-    assert "failed in steps/align_phones.sh" in mismatch.stderr and not (recipe / "out/m.mp4").exists()
+    assert "failed in steps/align_phones.sh" in mismatch.stderr and not list((recipe / "out/m").glob("*.mp4"))
     no_dvs = run(
-        ["local/animate.sh", "--system", "PH_dnn_tiny", "--dvs", "predicted", str(noise), "bin", "o.mp4"],
+        ["local/animate.sh", "--system", "PH_dnn_tiny", "--dvs", "predicted", "bin", "out/o"],
         recipe,
         env=env,
         check=False,
@@ -251,10 +338,12 @@ def _animate(recipe: Path, env: dict) -> None:
     text = " ".join(w for w in words if w not in ("sil", "sp"))
     wav = recipe / f"{clip}.wav"
     write_wav(wav, read_audio(root / "video" / f"{clip}.mp4"), 16000)
-    out = recipe / "out" / f"{clip}.mp4"
-    proc = run(["local/animate.sh", *system, str(wav), text, str(out)], recipe, env=env)
-    assert "DVs predicted" in proc.stdout
-    info = probe_video(out)
+    out = recipe / "out" / clip
+    proc = run(
+        ["local/animate.sh", *system, "--utt", f"synth-{clip}", "--wav", str(wav), text, str(out)], recipe, env=env
+    )
+    assert "DVs predicted" in proc.stdout and "aligned to the audio" in proc.stdout
+    info = probe_video(out / f"synth-{clip}.mp4")
     assert info.has_audio and abs(info.num_frames - 75) <= 3, info
 
 

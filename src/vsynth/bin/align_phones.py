@@ -18,6 +18,7 @@ from vsynth.utils.fileio import atomic_write, read_dict, read_table
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--lexicon", help="pronunciations of words the dictionaries lack (the front end's lexicon.txt)")
     parser.add_argument("wav_scp")
     parser.add_argument("text")
     parser.add_argument("phones_ctm_out")
@@ -29,7 +30,12 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     text = read_dict(args.text)
-    aligner = PhoneAligner()
+    extra = None
+    if args.lexicon:
+        from vsynth.text.frontend import read_lexicon
+
+        extra = read_lexicon(args.lexicon)
+    aligner = PhoneAligner(extra)
     phone_lines, word_lines, bad = [], [], []
     wavs = read_table(args.wav_scp)
     for utt, wav in tqdm(wavs, desc="align_phones", mininterval=5):

@@ -23,7 +23,7 @@ from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
 from vsynth.dv import predict as P  # noqa: E402
 from vsynth.features.frames import uses_dvs  # noqa: E402
 from vsynth.labels.context import LabelError  # noqa: E402
-from vsynth.utils.fileio import atomic_write  # noqa: E402
+from vsynth.utils.fileio import atomic_write, write_json  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -73,9 +73,9 @@ def _train(args, log) -> int:
     timings["decoder weights on dev"] = time.time() - t0
     log(f"decoder weights: {predictor.weights}")
     predictor.save(exp / "predictor.pt")
-    P.save_json({"trials": trials, "best": predictor.weights}, exp / "tuning.json")
-    P.save_json(P.phone_baseline(train, train_dvs, args.frame_rate), exp / "baseline.json")
-    P.save_json(timings, exp / "timings.json")
+    write_json({"trials": trials, "best": predictor.weights}, exp / "tuning.json")
+    write_json(P.phone_baseline(train, train_dvs, args.frame_rate), exp / "baseline.json")
+    write_json(timings, exp / "timings.json")
     return 0
 
 
@@ -127,7 +127,7 @@ def _merge(args, log) -> int:
         f.writelines(sorted(bad))
     timings = json.loads((exp / "timings.json").read_text())
     timings[f"jackknife, {len(folds)} folds (sum over the fold jobs)"] = seconds
-    P.save_json(timings, exp / "timings.json")
+    write_json(timings, exp / "timings.json")
     log(f"training set: predicted DVs of {len(ctm)} utterances by a {len(folds)}-fold jackknife, {len(bad)} skipped")
     return 0
 
@@ -180,7 +180,7 @@ def _score(args, log) -> int:
         )
     trials = json.loads((exp / "tuning.json").read_text())["trials"]
     timings = json.loads((exp / "timings.json").read_text()) if (exp / "timings.json").is_file() else {}
-    P.save_json(figures, exp / "scores.json")
+    write_json(figures, exp / "scores.json")
     P.write_report(figures, exp / "report.md", trials, timings)
     return 0
 

@@ -36,7 +36,12 @@ def main(argv=None) -> int:
         print(f"make_labels: ERROR: no DV CTM {dv_path}", file=sys.stderr)
         return 1
     dvs = read_ctm(dv_path) if args.dv_ctm != "none" and dv_path.is_file() else {}
-    lexicon = StressLexicon()
+    extra = None
+    if (data / "lexicon.txt").is_file():  # the front end's pronunciations: stress of letter-to-sound words
+        from vsynth.text.frontend import read_lexicon
+
+        extra = read_lexicon(data / "lexicon.txt")
+    lexicon = StressLexicon(extra)
     (out / "lab").mkdir(parents=True, exist_ok=True)
     scp, dv_scp, bad = [], [], []
     for utt in tqdm(sorted(text), desc="make_labels", mininterval=5):

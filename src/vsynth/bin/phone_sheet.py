@@ -32,6 +32,20 @@ def _label(tile: np.ndarray, text: str) -> np.ndarray:
     return out
 
 
+def mouth_painter(model_dir):
+    """(background image, pose, renderer over it, neutral shape at that pose) of an AAM model dir:
+    what a sheet of synthesised mouths paints with and crops around."""
+    model = AAM.load(Path(model_dir) / "aam.npz")
+    background, info = load_background(model_dir)
+    pose = np.asarray(info["pose"], float)
+    return (
+        background,
+        pose,
+        background_renderer(model, background, info),
+        model.shape_from_params(np.zeros(model.num_shape), pose),
+    )
+
+
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--classes", default="p,b,m;aa;uw", help="phone classes, ';' between rows")
@@ -48,13 +62,9 @@ def main(argv=None) -> int:
     import kaldiio
 
     args = get_parser().parse_args(argv)
-    model = AAM.load(Path(args.model_dir) / "aam.npz")
-    background, info = load_background(args.model_dir)
-    pose = np.asarray(info["pose"], float)
-    renderer = background_renderer(model, background, info)
+    background, pose, renderer, neutral_shape = mouth_painter(args.model_dir)
     feats = {k: np.asarray(v) for k, v in kaldiio.load_scp(args.feats_scp).items()}
     phones = read_ctm(args.phones_ctm)
-    neutral_shape = model.shape_from_params(np.zeros(model.num_shape), pose)
     rows = []
     for cls in args.classes.split(";"):
         members = set(cls.split(","))

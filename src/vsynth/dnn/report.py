@@ -45,8 +45,23 @@ COLUMNS = (
 )
 
 
+TIMINGS = {  # result-name suffix of text-only synthesis -> how it is laid on the reference time axis
+    "_text": "text only, warped through the phone boundaries",
+    "_text_ends": "text only, stretched end to end",
+}
+
+
+def split_timing(name: str) -> tuple[str, str]:
+    """(result name with aligned timings, phone timings) of a name such as PHDV_matched_text."""
+    for suffix, timing in TIMINGS.items():
+        if name.endswith(suffix):
+            return name[: -len(suffix)], timing
+    return name, "aligned"
+
+
 def split_name(name: str) -> tuple[str, str, str]:
     """(base system, DVs at test, DVs in training) of a result name such as PHDV_matched."""
+    name = split_timing(name)[0]
     for suffix, (test, train) in CONDITIONS.items():
         if name.endswith(suffix):
             base = name[: -len(suffix)]
@@ -67,12 +82,15 @@ def _cell(s: dict, key: str, fmt: str = ".3f") -> str:
     return f"{s[key]['mean']:{fmt}} ({s[key]['std']:{fmt}})"
 
 
-def _row(name, s, label: str | None = None):
+def _row(name, s, label: str | None = None, timing: bool = False):
     base, test, train = split_name(name)
     paper_name = "PH" if base == PH_SYSTEM and label == "PH" else base
     ref = _paper_ref(paper_name) if test != "predicted" else "- | -"  # the paper's DV rows used oracle DVs
     shown = label or ("DV-decode" if base == "DVdecode" else base)
     iod = _cell(s, "landmark_iod", ".2f")
+    if timing:
+        ref = "- | -"
+        shown = f"{shown} | {split_timing(name)[1]}"
     return (
         f"| {shown} | {test} | {train} | {_cell(s, 'correlation')} | {_cell(s, 'rmse')} | {_cell(s, 'rmse_centred')} | "
         f"{_cell(s, 'landmark_px', '.2f')} | {iod} | {s['gv_ratio']['mean']:.2f} | {ref} |"
@@ -138,6 +156,38 @@ def write_results(scores: dict, path: Path, num_utts: int, protocol: dict | None
     if headline:
         lines += [f"## Speech units, synthesis without video ({PAPER}, Table 5)", ""] + header + headline
         lines += [f"| HSMM | - | - | not yet built (stage 8) | | | | | | {_paper_ref('HSMM')} |", ""]
+    text_names = [n for n in scores if split_timing(n)[1] != "aligned"]
+    bases = sorted(
+        {split_timing(n)[0] for n in text_names}, key=lambda b: (split_name(b)[0] not in (PH_SYSTEM, "PH"), b)
+    )
+    order = [x for b in bases for x in [b] + [b + suffix for suffix in TIMINGS]]
+    text = []  # the aligned-timing rows again, each above its text-only rows
+    for n in order:
+        if n in scores:
+            text.append(_row(n, scores[n], "PH" if split_name(n)[0] == PH_SYSTEM else None, True))
+            used.update([n] if n in text_names else [])
+    if text:
+        timing_header = [
+            "| " + " | ".join(COLUMNS[:1] + ("phone timings",) + COLUMNS[1:]) + " |",
+            "|" + "---|" * (len(COLUMNS) + 1),
+        ]
+        lines += (
+            [
+                "## From text alone: phone timings predicted, no audio, no video",
+                "",
+                "Each sentence synthesised from its text (front end, letter to sound, duration model of "
+                "stage 14), next to the same network on the aligned phone timings of the rows above. Its timing "
+                "is its own, so it is laid onto the reference time axis before scoring: *warped through the phone "
+                "boundaries* (piecewise linear through the predicted and the aligned boundaries, which leaves "
+                "timing errors inside phones only) or *stretched end to end* (one linear stretch, which keeps "
+                "every timing error). Both read the "
+                "reference's alignment to lay the synthesis on its time axis, never to make it.",
+                "",
+            ]
+            + timing_header
+            + text
+            + [""]
+        )
     table3 = rows(list("ABCDE"))
     if table3:
         lines += [f"## Frame-level feature combinations, no DVs, no video ({PAPER}, Table 3)", ""] + header + table3

@@ -30,7 +30,6 @@ other folds, so no training utterance is predicted by a model that saw it.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import sys
 import time
@@ -627,11 +626,3 @@ def log_to(stream=sys.stderr):
         print(f"dv_predict: {msg}", file=stream, flush=True)
 
     return log
-
-
-def save_json(obj, path) -> None:
-    from vsynth.utils.fileio import atomic_write
-
-    with atomic_write(path) as f:
-        json.dump(obj, f, indent=1)
-        f.write("\n")

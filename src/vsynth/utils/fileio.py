@@ -116,3 +116,12 @@ def write_table(path: str | os.PathLike, rows: Iterable[tuple[str, str]], sort: 
 def c_sorted(keys: Iterable[str]) -> list[str]:
     """Sort strings in C (byte) order, the order LC_ALL=C sort gives."""
     return sorted(keys, key=lambda k: k.encode("utf-8"))
+
+
+def write_json(obj, path: str | os.PathLike) -> None:
+    """``obj`` as indented JSON, written atomically."""
+    import json
+
+    with atomic_write(path) as f:
+        json.dump(obj, f, indent=1)
+        f.write("\n")

@@ -1,0 +1,303 @@
+"""Phone duration model (stage 14): a feed-forward network from each phone's full-context label to
+its duration, trained on the training set's forced alignments, after the duration DNNs of
+Zen et al. (2013) and NNSVS.
+
+Inputs, per phone, from its stage-5 label with everything derived from the video left out (the
+``/A:`` DV field is cut before reading, so labels with or without a DV tier give the same inputs):
+- the answers to the question file's questions (phone identity of LL/L/C/R/RR, phone classes);
+- every numeric field after the quinphone (positions in syllable, word, phrase and utterance, counts,
+  stress), z-normalised on the training set, with a flag where the field is ``x`` (not applicable).
+Output: the duration in 10 ms frames, z-normalised. Silences and pauses are phones like any other,
+so the sentence-initial and -final silences and the pauses get predicted durations too.
+The baseline is each phone's training-set mean duration.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vsynth.data.ctm import Segment
+from vsynth.labels.context import read_label_scps
+from vsynth.labels.questions import parse_questions
+from vsynth.phones import SHORT_PAUSE, SILENCE
+
+HTK_PER_SECOND = 10_000_000
+_DV_FIELD = re.compile(r"/A:[^/]*")
+_LINE = re.compile(r"^(\d+) (\d+) (\S+)$")
+_CENTRE = re.compile(r"^[^\^]+\^[^-]+-([^+]+)\+")
+
+
+class DurationError(ValueError):
+    pass
+
+
+@dataclass
+class DurationConfig:
+    """conf/duration.yaml states and documents every value."""
+
+    hidden_layers: int
+    hidden_units: int
+    dropout: float
+    learning_rate: float  # Adam
+    batch_size: int
+    max_epochs: int
+    patience: int  # epochs without a better dev RMSE before stopping
+    seed: int
+    threads: int
+    frame_rate: float  # frames per second of the durations (the labels' grid, 100)
+    min_frames: int  # shortest phone placed
+
+
+def load_duration_config(path) -> DurationConfig:
+    from vsynth.utils.config import load_dataclass
+
+    config = load_dataclass(DurationConfig, path)
+    if config.min_frames < 1 or config.frame_rate <= 0 or config.max_epochs < 1:
+        raise ValueError(f"{path}: need min_frames >= 1, frame_rate > 0 and max_epochs >= 1")
+    return config
+
+
+@dataclass
+class Utterance:
+    utt: str
+    labels: list[str]  # full-context labels, DV field removed
+    starts: np.ndarray  # HTK units
+    ends: np.ndarray
+
+    @property
+    def phones(self) -> list[str]:
+        return [_CENTRE.match(lab).group(1) for lab in self.labels]
+
+
+def read_label_file(utt: str, path: str | os.PathLike) -> Utterance:
+    starts, ends, labels = [], [], []
+    for n, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
+        m = _LINE.match(line.strip())
+        if not m or not _CENTRE.match(m.group(3)):
+            raise DurationError(f"utterance {utt}: {path}:{n}: not a full-context label line: '{line}'")
+        starts.append(int(m.group(1)))
+        ends.append(int(m.group(2)))
+        labels.append(_DV_FIELD.sub("", m.group(3)))
+    if not labels:
+        raise DurationError(f"utterance {utt}: {path} has no labels")
+    return Utterance(utt, labels, np.array(starts, dtype=np.int64), np.array(ends, dtype=np.int64))
+
+
+def read_label_dir(label_dir) -> dict[str, Utterance]:
+    return {u: read_label_file(u, p) for u, (p, _) in sorted(read_label_scps(label_dir).items())}
+
+
+def durations(u: Utterance, rate: float) -> np.ndarray:
+    return (u.ends - u.starts) * rate / HTK_PER_SECOND
+
+
+class Featuriser:
+    """Label -> input vector: question answers, then numeric fields with their not-applicable flags."""
+
+    def __init__(self, questions_path: str | os.PathLike):
+        self.questions = [q for q in parse_questions(questions_path) if not any("/A:" in p for p in q.patterns)]
+        self.num_numeric: int | None = None
+
+    @staticmethod
+    def numeric_fields(label: str) -> list[str]:
+        return re.findall(r"[0-9]+|x", label[label.index("@") :])
+
+    def raw(self, labels: list[str], where: str) -> np.ndarray:
+        rows = []
+        for lab in labels:
+            fields = self.numeric_fields(lab)
+            if self.num_numeric is None:
+                self.num_numeric = len(fields)
+            if len(fields) != self.num_numeric:
+                raise DurationError(
+                    f"{where}: label '{lab}' has {len(fields)} numeric fields, expected {self.num_numeric}"
+                )
+            answers = [float(q(lab)) for q in self.questions]
+            values = [0.0 if f == "x" else float(f) for f in fields]
+            flags = [float(f == "x") for f in fields]
+            rows.append(answers + values + flags)
+        return np.array(rows, dtype=np.float32)
+
+
+def _mlp(config: DurationConfig, dim: int):
+    import torch.nn as nn
+
+    layers, d = [], dim
+    for _ in range(config.hidden_layers):
+        layers += [nn.Linear(d, config.hidden_units), nn.ReLU(), nn.Dropout(config.dropout)]
+        d = config.hidden_units
+    layers.append(nn.Linear(d, 1))
+    return nn.Sequential(*layers)
+
+
+@dataclass
+class DurationModel:
+    config: DurationConfig
+    questions_path: str
+    mean: np.ndarray  # input normalisation (1 for the binary answers' std, 0 mean)
+    std: np.ndarray
+    target_mean: float
+    target_std: float
+    phone_means: dict[str, float]  # the baseline, frames
+    net: object  # torch module
+    num_numeric: int
+
+    def featuriser(self) -> Featuriser:
+        f = Featuriser(self.questions_path)
+        f.num_numeric = self.num_numeric
+        return f
+
+    def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
+        import torch
+
+        x = (self.featuriser() if featuriser is None else featuriser).raw(u.labels, f"utterance {u.utt}")
+        with torch.no_grad():
+            self.net.eval()
+            z = self.net(torch.from_numpy((x - self.mean) / self.std)).numpy()[:, 0]
+        return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames)
+
+    def baseline_frames(self, u: Utterance) -> np.ndarray:
+        overall = float(np.mean(list(self.phone_means.values())))
+        return np.array([self.phone_means.get(p, overall) for p in u.phones])
+
+    def save(self, path) -> None:
+        import torch
+
+        torch.save(
+            {
+                "config": asdict(self.config),
+                "questions": Path(self.questions_path).read_text(encoding="utf-8"),
+                "mean": self.mean,
+                "std": self.std,
+                "target": [self.target_mean, self.target_std],
+                "phone_means": self.phone_means,
+                "num_numeric": self.num_numeric,
+                "state": self.net.state_dict(),
+            },
+            path,
+        )
+
+
+def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
+    """The model saved in ``path``; its question file is written into ``work_dir``."""
+    import torch
+
+    obj = torch.load(path, weights_only=False)
+    config = DurationConfig(**obj["config"])
+    q = Path(work_dir) / "questions.hed"
+    if not q.is_file() or q.read_text(encoding="utf-8") != obj["questions"]:
+        q.write_text(obj["questions"], encoding="utf-8")
+    dim = len(obj["mean"])
+    net = _mlp(config, dim)
+    net.load_state_dict(obj["state"])
+    return DurationModel(
+        config, str(q), obj["mean"], obj["std"], *obj["target"], obj["phone_means"], net, obj["num_numeric"]
+    )
+
+
+def train(
+    config: DurationConfig, questions_path, train_utts: dict[str, Utterance], dev_utts: dict[str, Utterance], log=print
+):
+    import torch
+
+    torch.manual_seed(config.seed)
+    torch.set_num_threads(config.threads)
+    rng = np.random.default_rng(config.seed)
+    feat = Featuriser(questions_path)
+    x_tr = np.concatenate([feat.raw(u.labels, f"utterance {u.utt}") for u in train_utts.values()])
+    y_tr = np.concatenate([durations(u, config.frame_rate) for u in train_utts.values()]).astype(np.float32)
+    x_dv = np.concatenate([feat.raw(u.labels, f"utterance {u.utt}") for u in dev_utts.values()])
+    y_dv = np.concatenate([durations(u, config.frame_rate) for u in dev_utts.values()]).astype(np.float32)
+    nq = len(feat.questions)
+    mean, std = x_tr.mean(0), x_tr.std(0)
+    mean[:nq], std[:nq] = 0.0, 1.0  # answers stay 0/1
+    std[std < 1e-6] = 1.0
+    tm, ts = float(y_tr.mean()), float(y_tr.std() or 1.0)
+    phone_sums: dict[str, list[float]] = {}
+    for u in train_utts.values():
+        for p, d in zip(u.phones, durations(u, config.frame_rate)):
+            phone_sums.setdefault(p, []).append(float(d))
+    phone_means = {p: float(np.mean(v)) for p, v in sorted(phone_sums.items())}
+    net = _mlp(config, x_tr.shape[1])
+    opt = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    xt, yt = torch.from_numpy((x_tr - mean) / std), torch.from_numpy((y_tr - tm) / ts)
+    xd = torch.from_numpy((x_dv - mean) / std)
+    best, best_state, stale, history = np.inf, None, 0, []
+    for epoch in range(1, config.max_epochs + 1):
+        net.train()
+        order = torch.from_numpy(rng.permutation(len(xt)))
+        for i in range(0, len(order), config.batch_size):
+            idx = order[i : i + config.batch_size]
+            opt.zero_grad()
+            loss = torch.mean((net(xt[idx])[:, 0] - yt[idx]) ** 2)
+            loss.backward()
+            opt.step()
+        net.eval()
+        with torch.no_grad():
+            pred = np.maximum(net(xd).numpy()[:, 0] * ts + tm, config.min_frames)
+        rmse = float(np.sqrt(np.mean((pred - y_dv) ** 2)) * 1000 / config.frame_rate)
+        history.append(rmse)
+        log(f"duration: epoch {epoch}: dev RMSE {rmse:.1f} ms")
+        if rmse < best - 1e-6:
+            best, stale = rmse, 0
+            best_state = {k: v.clone() for k, v in net.state_dict().items()}
+        else:
+            stale += 1
+            if stale >= config.patience:
+                break
+    net.load_state_dict(best_state)
+    model = DurationModel(config, str(questions_path), mean, std, tm, ts, phone_means, net, feat.num_numeric)
+    return model, {"epochs": len(history), "dev_rmse_ms": history, "best_dev_rmse_ms": best}
+
+
+# --- evaluation -----------------------------------------------------------------------------------
+
+
+def _figures(pred: list[np.ndarray], ref: list[np.ndarray], speech: list[np.ndarray], rate: float) -> dict:
+    ms = 1000.0 / rate
+    p, r, s = np.concatenate(pred), np.concatenate(ref), np.concatenate(speech)
+    totals = np.array([[a.sum(), b.sum()] for a, b in zip(pred, ref)]) * ms
+    return {
+        "phones": int(len(r)),
+        "rmse_ms": float(np.sqrt(np.mean((p - r) ** 2)) * ms),
+        "correlation": float(np.corrcoef(p, r)[0, 1]),
+        "rmse_ms_speech": float(np.sqrt(np.mean((p[s] - r[s]) ** 2)) * ms),
+        "correlation_speech": float(np.corrcoef(p[s], r[s])[0, 1]),
+        "total_abs_error_ms": float(np.mean(np.abs(totals[:, 0] - totals[:, 1]))),
+        "total_abs_error_pct": float(np.mean(np.abs(totals[:, 0] - totals[:, 1]) / totals[:, 1]) * 100),
+        "total_error_ms": float(np.mean(totals[:, 0] - totals[:, 1])),
+    }
+
+
+def evaluate(model: DurationModel, utts: dict[str, Utterance]) -> dict:
+    """RMSE (ms) and correlation of the phone durations, over all phones and over speech phones only
+    (no sil/sp), and the error of each utterance's total duration, for the model and the baseline."""
+    feat = model.featuriser()
+    rate = model.config.frame_rate
+    refs = [durations(u, rate) for u in utts.values()]
+    speech = [np.array([p not in (SILENCE, SHORT_PAUSE) for p in u.phones]) for u in utts.values()]
+    dnn = [model.predict_frames(u, feat) for u in utts.values()]
+    base = [model.baseline_frames(u) for u in utts.values()]
+    return {
+        "utterances": len(utts),
+        "dnn": _figures(dnn, refs, speech, rate),
+        "baseline": _figures(base, refs, speech, rate),
+    }
+
+
+def timed_segments(phones: list[str], frames: np.ndarray, floors: np.ndarray, rate: float) -> list[Segment]:
+    """Segments laid end to end from predicted durations (frames), each at least its floor (s), with
+    cumulative rounding to the frame grid so that rounding never drifts."""
+    durs = np.maximum(np.asarray(frames, dtype=float), np.asarray(floors, dtype=float) * rate)
+    ends = np.round(np.cumsum(durs)).astype(int)
+    ends = np.maximum(ends, np.arange(1, len(ends) + 1))  # at least one frame each
+    ends = np.maximum.accumulate(ends)
+    for i in range(1, len(ends)):
+        ends[i] = max(ends[i], ends[i - 1] + 1)
+    starts = np.concatenate([[0], ends[:-1]])
+    return [Segment(s / rate, e / rate, p) for p, s, e in zip(phones, starts, ends)]

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Phone timings from text alone (stage 14's model): labels the front end's untimed phone sequence
+# (<data>/untimed, steps/text_frontend.sh) with stage 5's tool, predicts each phone's duration, and
+# writes <align>/{phones,words}.ctm and <data>/phones.ctm: what forced alignment (stage 1) gives when
+# there is audio.
+set -euo pipefail
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -ne 3 ]; then
+  echo "Usage: $0 [options] <data-dir> <duration-exp-dir> <align-dir>"
+  echo "e.g.: $0 data/test_text exp/duration exp/tts/test/align"
+  exit 1
+fi
+data=$1
+model=$2/duration.pt
+dir=$3
+for f in "$data/untimed/phones.ctm" "$data/untimed/words.ctm" "$model"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+if [ -f "$data/phones.ctm" ] && utils/up_to_date.sh "$dir/.done" "$data/untimed" "$model"; then
+  echo "$0: $dir is up to date; nothing to do"
+  exit 0
+fi
+rm -f "$dir/.done"
+mkdir -p "$dir/log"
+echo "$cmdline" > "$dir/cmdline"
+steps/make_labels.sh --dv-ctm none "$data/untimed" "$data/untimed" "$dir/labels_untimed" > "$dir/log/labels_untimed.log"
+python3 -m vsynth.bin.duration predict "$2" "$data/untimed" "$dir/labels_untimed" "$dir" 2>&1 | tee "$dir/log/predict.log"
+cp "$dir/phones.ctm" "$data/phones.ctm.tmp"
+mv "$data/phones.ctm.tmp" "$data/phones.ctm"
+touch "$dir/.done"

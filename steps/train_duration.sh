@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Stage 14: the phone duration model (src/vsynth/duration/model.py): a feed-forward network from each
+# phone's stage-5 label (the DV field left out) to its duration, trained on the training set's forced
+# alignments and early-stopped on dev; then scored against the alignments of each <name>=<label-dir>
+# with the per-phone mean baseline. Writes <exp>/{duration.pt,train.json,scores.json,report.md}.
+set -euo pipefail
+
+duration_config=conf/duration.yaml
+questions=conf/questions/questions_vsynth.hed
+
+cmdline="$0 $*"
+echo "$cmdline"
+. ./path.sh
+. utils/parse_options.sh
+
+if [ $# -lt 3 ]; then
+  echo "Usage: $0 [options] <train-label-dir> <dev-label-dir> <exp-dir> [<name>=<label-dir> ...]"
+  echo "e.g.: $0 exp/labels_ph/train exp/labels_ph/dev exp/duration dev=exp/labels_ph/dev test=exp/labels_ph/test"
+  echo "Options: --duration-config <yaml> --questions <hed>"
+  exit 1
+fi
+train=$1
+dev=$2
+dir=$3
+shift 3
+for f in "$train/.done" "$dev/.done" "$duration_config" "$questions"; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+done
+files=$(python3 -m vsynth.bin.show_config --files "$duration_config")
+mapfile -t config_files <<< "$files"
+inputs=("$train/.done" "$dev/.done" "$questions" "${config_files[@]}")
+for item in "$@"; do inputs+=("${item#*=}/.done"); done
+if [ "$(cat "$dir/.sets" 2>/dev/null)" = "$*" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+  echo "$0: $dir is up to date; nothing to do"
+  exit 0
+fi
+rm -f "$dir/.done"
+mkdir -p "$dir/log"
+echo "$cmdline" > "$dir/cmdline"
+python3 -m vsynth.bin.show_config "$duration_config" > "$dir/duration.yaml"
+if ! utils/up_to_date.sh "$dir/.trained" "$train/.done" "$dev/.done" "$questions" "${config_files[@]}"; then
+  python3 -m vsynth.bin.duration train --config "$duration_config" --questions "$questions" "$train" "$dev" "$dir" \
+    2>&1 | tee "$dir/log/train.log"
+  touch "$dir/.trained"
+fi
+if [ $# -gt 0 ]; then
+  python3 -m vsynth.bin.duration score "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
+fi
+echo "$*" > "$dir/.sets"
+touch "$dir/.done"
