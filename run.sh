@@ -124,8 +124,10 @@ if [ "$stage" -le 4 ] && [ "$stop_stage" -ge 4 ]; then
   steps/dv_train.sh --nj "$nj" --dv-config "$dv_conf" data/train exp/dv data/dev data/test
 fi
 
-train_text_models() {  # stages 13 and 14: letter to sound (corpus-independent) and phone durations
-  steps/train_g2p.sh --nj 1 --g2p-config "$g2p_conf" exp/g2p
+train_g2p() {  # stage 13 (corpus-independent), scoring the held-out words in $1 processes
+  steps/train_g2p.sh --nj "$1" --g2p-config "$g2p_conf" exp/g2p
+}
+train_durations() {  # stage 14
   steps/train_duration.sh --duration-config "$duration_conf" exp/labels_ph/train exp/labels_ph/dev exp/duration \
     dev=exp/labels_ph/dev test=exp/labels_ph/test
 }
@@ -142,7 +144,7 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
     # stages 13 and 14 (single-threaded, about a minute) train there, in the background.
     mkdir -p exp/log
     log "Stages 13-14 (letter to sound, durations) train in the background beside stage 12: exp/log/text_models.log"
-    train_text_models > exp/log/text_models.log 2>&1 &
+    { train_g2p 1 && train_durations; } > exp/log/text_models.log 2>&1 &
     text_models_pid=$!
   fi
   steps/train_dv_predictor.sh --nj "$nj" --cmd "$train_cmd" --dvpred-config "$dvpred_conf" \
@@ -244,14 +246,13 @@ if [ -n "$text_models_pid" ]; then
 fi
 if [ "$stage" -le 13 ] && [ "$stop_stage" -ge 13 ]; then
   log "Stage 13: letter to sound: CMUdict -> exp/g2p/g2p.npz"
-  steps/train_g2p.sh --nj "$nj" --g2p-config "$g2p_conf" exp/g2p
+  train_g2p "$nj"
   grep "^|" exp/g2p/report.md | tail -n 2
 fi
 
 if [ "$stage" -le 14 ] && [ "$stop_stage" -ge 14 ]; then
   log "Stage 14: phone durations from the labels: exp/labels_ph/train -> exp/duration/duration.pt"
-  steps/train_duration.sh --duration-config "$duration_conf" exp/labels_ph/train exp/labels_ph/dev exp/duration \
-    dev=exp/labels_ph/dev test=exp/labels_ph/test
+  train_durations
   grep "^| test" exp/duration/report.md
 fi
 

@@ -165,7 +165,8 @@ def write_results(scores: dict, path: Path, num_utts: int, protocol: dict | None
     for n in order:
         if n in scores:
             text.append(_row(n, scores[n], "PH" if split_name(n)[0] == PH_SYSTEM else None, True))
-            used.update([n] if n in text_names else [])
+            if n in text_names:  # the aligned rows stay in their own tables too
+                used.add(n)
     if text:
         timing_header = [
             "| " + " | ".join(COLUMNS[:1] + ("phone timings",) + COLUMNS[1:]) + " |",

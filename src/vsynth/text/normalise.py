@@ -49,7 +49,6 @@ ABBREVIATIONS = {
     "am": "a m",  # only after a number (3 am)
     "pm": "p m",
 }
-MONTHS = {m: m for m in "january february march april may june july august september october november december".split()}
 SYMBOLS = {"&": "and", "+": "plus", "@": "at", "=": "equals", "#": "number", "%": "percent"}
 CURRENCY = {
     "$": ("dollar", "dollars", "cent", "cents"),
@@ -117,18 +116,17 @@ def _fold(text: str, where: str) -> str:
     return "".join(out)
 
 
-def _number_words(text: str) -> list[str]:
-    return re.sub(r"[-,]", " ", text).split()
+def _say(number: int, **kwargs) -> list[str]:
+    """num2words' reading of ``number`` as separate words ("twenty-seven," -> twenty seven)."""
+    return re.sub(r"[-,]", " ", num2words(number, **kwargs)).split()
 
 
 def _cardinal(digits: str) -> list[str]:
     value = digits.replace(",", "")
     if "." in value:
         whole, frac = value.split(".", 1)
-        return (
-            _number_words(num2words(int(whole or 0))) + ["point"] + [_number_words(num2words(int(d)))[0] for d in frac]
-        )
-    return _number_words(num2words(int(value)))
+        return _say(int(whole or 0)) + ["point"] + [_say(int(d))[0] for d in frac]
+    return _say(int(value))
 
 
 def _money(token: str) -> list[str]:
@@ -137,15 +135,15 @@ def _money(token: str) -> list[str]:
     whole, _, frac = value.partition(".")
     n = int(whole or 0)
     cents = int((frac + "00")[:2]) if frac else 0
-    words = _number_words(num2words(n)) + [one if n == 1 else many]
+    words = _say(n) + [one if n == 1 else many]
     if cents:
-        words += ["and"] + _number_words(num2words(cents)) + [sub_one if cents == 1 else sub_many]
+        words += ["and"] + _say(cents) + [sub_one if cents == 1 else sub_many]
     return words
 
 
 def _year_or_number(token: str) -> list[str]:
     if re.fullmatch(r"\d{4}", token) and 1100 <= int(token) <= 2099:
-        return _number_words(num2words(int(token), to="year"))
+        return _say(int(token), to="year")
     return _cardinal(token)
 
 
@@ -167,13 +165,13 @@ def normalise(utt: str, text: str, known_word=lambda w: True) -> Sentence:
             sent.words += _money(tok)
         elif kind == "time":
             h, m = tok.split(":")
-            sent.words += _number_words(num2words(int(h)))
+            sent.words += _say(int(h))
             if int(m) == 0:
                 sent.words += [] if nxt[1].lower().strip(".") in ("am", "pm", "a.m", "p.m") else ["o'clock"]
             else:
-                sent.words += (["oh"] if m[0] == "0" else []) + _number_words(num2words(int(m)))
+                sent.words += (["oh"] if m[0] == "0" else []) + _say(int(m))
         elif kind == "ordinal":
-            sent.words += _number_words(num2words(int(tok[:-2]), to="ordinal"))
+            sent.words += _say(int(tok[:-2]), to="ordinal")
         elif kind == "number":
             percent = tok.endswith("%")
             core = tok.rstrip("%")
@@ -196,20 +194,16 @@ def normalise(utt: str, text: str, known_word=lambda w: True) -> Sentence:
             else:
                 sent.words.append(key)
             if kind == "abbrev" and tok.endswith(".") and key not in ABBREVIATIONS and "." not in key:
-                sent.add_break(MAJOR if nxt[0] is not None else MINOR)  # a word ending a sentence
-        elif kind == "major":
-            if nxt[0] is not None:
-                sent.add_break(MAJOR)
-        elif kind == "minor":
-            if nxt[0] is not None:
-                sent.add_break(MINOR)
+                sent.add_break(MAJOR)  # a word ending a sentence
+        elif kind in (MAJOR, MINOR):
+            sent.add_break(kind)
         elif kind == "symbol":
             if tok == "/":
                 sent.words.append("slash")
             else:
                 sent.words += SYMBOLS[tok].split()
     sent.breaks = {i: b for i, b in sent.breaks.items() if i < len(sent.words) - 1}  # none after the last word
-    sent.words = [w.strip("'") if w not in ("'s",) else w for w in sent.words]
+    sent.words = [w if w == "'s" else w.strip("'") for w in sent.words]
     if not sent.words or not all(sent.words):
         raise TextError(f"{where}: no words to say in '{text}'")
     return sent
