@@ -23,6 +23,7 @@ dnn_systems="A B C D E DV PHDV"  # feature systems (conf/features/<system>.yaml)
 dvpred_conf=conf/dvpred.yaml     # the DV predictor (stage 12)
 g2p_conf=conf/g2p.yaml           # the letter-to-sound model (stage 13)
 duration_conf=conf/duration.yaml # the phone duration model (stage 14)
+asr_modes="lm grammar words allphone"  # recognition modes of stage 16 (see steps/recognise.sh)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -46,8 +47,10 @@ Options (defaults as set now):
   --dvpred-conf <file>  the DV predictor ($dvpred_conf)
   --g2p-conf <file>     the letter-to-sound model ($g2p_conf)
   --duration-conf <file>  the phone duration model ($duration_conf)
+  --asr-modes <list>    recognition modes scored by stage 16 ($asr_modes): lm (general English LM),
+                        grammar (conf/asr/grid.jsgf), words (conf/asr/grid_words.txt), allphone (phone loop)
 Stages (run in the order listed: stage 12 comes after 4, whose DVs it learns from, and feeds 5-11;
-13-15 come after 9 and before 10, which scores them; 13 and 14 train beside stage 12 when both run):
+13-16 come after 9 and before 10, which scores them; 13 and 14 train beside stage 12 when both run):
   0  data preparation        corpus root (db.sh)            -> data/{train,dev,test}/, data/corpus
   1  phone forced alignment  data/*/{wav.scp,text}          -> data/*/phones.ctm, exp/align/*/words.ctm
                              (skipped for corpora that ship phone timings)
@@ -68,6 +71,9 @@ Stages (run in the order listed: stage 12 comes after 4, whose DVs it learns fro
   14 phone durations         exp/labels_ph/{train,dev,test} -> exp/duration/{duration.pt,report.md}
   15 text-only synthesis     data/test/text only            -> data/test_text, exp/tts/test/*, exp/dnn_*/synth/
                              test_text{,_warped,_ends}/feats.scp (timings predicted; warped for scoring)
+  16 audio-only lip sync     data/test/wav.scp only (speech recognition, no transcript)
+                                                            -> exp/asr/test/<mode>/{score.json,data}, exp/dnn_*/synth/
+                                                               test_asr_<mode>/feats.scp
   10 scoring and reports     the syntheses, data/test/feats.scp (reference)
                                                             -> exp/results/{RESULTS.md,*.json,figure1.png}, RESULTS.md
   11 rendering               the best no-video system, exp/aam/model (background)
@@ -131,6 +137,24 @@ train_durations() {  # stage 14
   steps/train_duration.sh --duration-config "$duration_conf" exp/labels_ph/train exp/labels_ph/dev exp/duration \
     dev=exp/labels_ph/dev test=exp/labels_ph/test
 }
+asr_opts() {  # the recogniser's options of recognition mode $1 (stage 16)
+  case $1 in
+    lm) echo "--mode lm" ;;
+    grammar) echo "--mode grammar --grammar conf/asr/grid.jsgf" ;;
+    words) echo "--mode grammar --words conf/asr/grid_words.txt" ;;
+    allphone) echo "--mode allphone" ;;
+    *) echo "$0: unknown recognition mode '$1' (--asr-modes: lm grammar words allphone)" >&2; return 1 ;;
+  esac
+}
+recognise_test() {  # stage 16's recognition of the test set in each mode, in $1 jobs, scored
+  local mode opts
+  for mode in $asr_modes; do
+    read -r -a opts <<< "$(asr_opts "$mode")"
+    steps/recognise.sh --nj "$1" --cmd "$train_cmd" "${opts[@]}" --reference data/test data/test \
+      "exp/asr/test/$mode" "exp/asr/test/$mode/data"
+  done
+}
+for mode in $asr_modes; do asr_opts "$mode" > /dev/null || exit 1; done
 text_models_pid=
 
 # Stage 12 runs here, in dependency order: it learns from stage 4's DVs and stages 5-11 use its output.
@@ -143,8 +167,15 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
     # The predictor's classifier and decoder tuning keep one core busy and leave the other idle:
     # stages 13 and 14 (single-threaded, about a minute) train there, in the background.
     mkdir -p exp/log
-    log "Stages 13-14 (letter to sound, durations) train in the background beside stage 12: exp/log/text_models.log"
-    { train_g2p 1 && train_durations; } > exp/log/text_models.log 2>&1 &
+    # Stage 16's recognition (single-threaded pocketsphinx, the test set's audio only) follows them.
+    background="train_g2p 1 && train_durations"
+    what="Stages 13-14 (letter to sound, durations)"
+    if [ "$stop_stage" -ge 16 ] && [ -f data/test/wav.scp ]; then
+      background="$background && recognise_test 1"
+      what="$what and stage 16's recognition"
+    fi
+    log "$what run in the background beside stage 12: exp/log/text_models.log"
+    eval "{ $background; }" > exp/log/text_models.log 2>&1 &
     text_models_pid=$!
   fi
   steps/train_dv_predictor.sh --nj "$nj" --cmd "$train_cmd" --dvpred-config "$dvpred_conf" \
@@ -242,7 +273,7 @@ if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
 fi
 
 if [ -n "$text_models_pid" ]; then
-  wait "$text_models_pid" || { echo "$0: stages 13-14 failed; see exp/log/text_models.log" >&2; exit 1; }
+  wait "$text_models_pid" || { echo "$0: the background stages failed; see exp/log/text_models.log" >&2; exit 1; }
 fi
 if [ "$stage" -le 13 ] && [ "$stop_stage" -ge 13 ]; then
   log "Stage 13: letter to sound: CMUdict -> exp/g2p/g2p.npz"
@@ -271,23 +302,37 @@ if [ "$stage" -le 15 ] && [ "$stop_stage" -ge 15 ]; then
   steps/text_frontend.sh --ids true --g2p exp/g2p/g2p.npz data/test/text "$(cut -d' ' -f1 data/test/spk2utt | head -n 1)" \
     data/test_text
   steps/time_text.sh data/test_text exp/duration "$w/align"
-  steps/make_labels.sh --dv-ctm none data/test_text "$w/align" "$w/labels_ph"
-  labels=$w/labels_ph
-  if [ "$predicted" = true ]; then
-    steps/predict_dvs.sh "$w/labels_ph" exp/dvpred "$w/dvpred"
-    steps/make_labels.sh --dv-ctm "$w/dvpred/dv.ctm" data/test_text "$w/align" "$w/labels"
-    labels=$w/labels
-  fi
-  steps/dump_features.sh --outputs false data/test_text "$labels" exp/dv exp/tts/dump/test
+  dvs=none
+  [ "$predicted" = true ] && dvs=predicted
+  exps=()
+  for s in $tts_systems; do exps+=("exp/dnn_$s$suffix"); done
+  steps/synth_from_phones.sh --dvs "$dvs" --name test_text data/test_text "$w/align" "$w" "${exps[@]}"
   for s in $tts_systems; do
     e=exp/dnn_$s$suffix
-    dvs=false
-    [[ "$s" == *_matched ]] && dvs=true
-    steps/synth_dnn.sh --require-dvs "$dvs" --name test_text "$e" exp/tts/dump test exp/dv
     steps/warp_to_reference.sh data/test "$w/align/phones.ctm" "$e/synth/test_text/feats.scp" "$e/synth/test_text_warped"
     steps/warp_to_reference.sh --anchors ends data/test "$w/align/phones.ctm" "$e/synth/test_text/feats.scp" \
       "$e/synth/test_text_ends"
   done
+fi
+
+# The network that animates recognised phones (stage 16): the best no-video system, PHDV trained on
+# predicted DVs where there is one, else PH.
+asr_system=${tts_systems##* }
+if [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ] && { [ ! -f data/test/wav.scp ] || [ -z "$asr_system" ]; }; then
+  log "Stage 16: skipped: it needs the test set's audio (data/test/wav.scp) and a PH or DV system in --dnn-systems"
+elif [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ]; then
+  log "Stage 16: audio-only lip sync of the test set: data/test/wav.scp -> exp/asr/test/{$(echo "$asr_modes" | tr ' ' ',')}"
+  recognise_test "$nj"   # done already where it ran beside stage 12
+  dvs=none
+  [[ "$asr_system" == *_matched ]] && dvs=predicted
+  # One synthesis per mode, --nj at a time.
+  for mode in $asr_modes; do
+    echo "--dvs $dvs --name test_asr_$mode exp/asr/test/$mode/data exp/asr/test/$mode exp/asr/test/$mode exp/dnn_$asr_system$suffix"
+  done > exp/asr/test/synth.list
+  n=$(wc -l < exp/asr/test/synth.list)
+  $train_cmd --max-jobs-run "$nj" JOB=1:"$n" exp/asr/test/log/synth.JOB.log \
+    "steps/synth_from_phones.sh \$(sed -n JOBp exp/asr/test/synth.list)"
+  for mode in $asr_modes; do grep -h "^score_recognition:" "exp/asr/test/$mode/log/score.log"; done
 fi
 
 if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
@@ -309,6 +354,10 @@ if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
     [ -f "$e/test_text_warped/.done" ] && systems+=("${s}_text=$e/test_text_warped/feats.scp")
     [ -f "$e/test_text_ends/.done" ] && systems+=("${s}_text_ends=$e/test_text_ends/feats.scp")
   done
+  for mode in $asr_modes; do   # stage 16's, where it ran
+    f=exp/dnn_$asr_system$suffix/synth/test_asr_$mode
+    [ -f "$f/.done" ] && [ -f "exp/asr/test/$mode/score.json" ] && systems+=("${asr_system}_asr_$mode=$f/feats.scp")
+  done
   systems+=("DVdecode_oracle=exp/dvdecode/test_oracle/feats.scp")
   [ "$predicted" = true ] && systems+=("DVdecode_pred=exp/dvdecode/test_pred/feats.scp")
   mkdir -p exp/results
@@ -316,7 +365,8 @@ if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
     --dnn-conf "$dnn_conf" train=data/train dev=data/dev test=data/test > exp/results/protocol.json.tmp
   cmp -s exp/results/protocol.json.tmp exp/results/protocol.json || mv exp/results/protocol.json.tmp exp/results/protocol.json
   rm -f exp/results/protocol.json.tmp
-  steps/score.sh --figure-systems B,C,PHDV_matched --aam-dir exp/aam/model --protocol exp/results/protocol.json \
+  steps/score.sh --figure-systems B,C,PHDV_matched --aam-dir exp/aam/model --asr-dir exp/asr/test \
+    --protocol exp/results/protocol.json \
     data/test exp/results "${systems[@]}"
   cp exp/results/RESULTS.md RESULTS.md
 fi

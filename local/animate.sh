@@ -8,6 +8,8 @@
 # the speaker background. Run ./run.sh first: it builds every model this uses.
 #   local/animate.sh [options] "<sentence>" <out-dir>
 #   local/animate.sh [options] --sentences <file> <out-dir>     (one sentence a line)
+#   local/animate.sh [options] --timed <data-dir> <out-dir>      (text and phone timings given, e.g. recognised
+#                                                                 from audio by local/lipsync.sh)
 # Writes <out-dir>/<utt>.mp4 (with the audio muxed when given), <out-dir>/<utt>.png (a contact sheet
 # of its phones), <out-dir>/aam.scp (AAM trajectories, 100 fps), <out-dir>/landmarks.scp (the 34
 # landmarks in the background image's pixels), <out-dir>/{text,phones.ctm,words.ctm}, and its logs in
@@ -24,6 +26,7 @@ speaker=              # speaker id prefixing the utterance ids (default: the tra
 utt=                  # id of the sentence argument (default: <speaker>-say-<hash of the text>)
 wav=                  # the sentence argument's audio: phone timings by forced alignment, audio muxed
 wav_scp=              # audio of --sentences: "<id> <wav>" lines (with --ids true)
+timed=                # a data dir with text, phones.ctm and words.ctm (and wav.scp, muxed): no front end
 g2p=exp/g2p/g2p.npz   # letter-to-sound model (stage 13)
 duration=exp/duration # phone duration model (stage 14)
 nj=1                  # rendering jobs
@@ -35,12 +38,14 @@ cmdline="$0 $*"
 usage() {
   echo "Usage: $0 [options] \"<sentence>\" <out-dir>"
   echo "       $0 [options] --sentences <file> <out-dir>"
+  echo "       $0 [options] --timed <data-dir> <out-dir>"
   echo "e.g.: $0 \"Call me at 3 pm on May 5th, 2027!\" exp/say/call"
   echo "Options: --system <name> (default $system) --dvs predicted|none|auto --sentences <file> --ids true|false"
-  echo "         --speaker <id> --utt <id> --wav <file> --wav-scp <scp> --g2p <npz> --duration <dir> --nj <n>"
+  echo "         --speaker <id> --utt <id> --wav <file> --wav-scp <scp> --timed <data-dir> --g2p <npz> --duration <dir>"
+  echo "         --nj <n>"
   exit 1
 }
-if [ -n "$sentences" ]; then
+if [ -n "$sentences" ] || [ -n "$timed" ]; then
   [ $# -eq 1 ] || usage
   out=$1
 else
@@ -73,6 +78,12 @@ fi
 
 mode=text   # where the phone timings come from; each has its own work dir, so that switching redoes it
 if [ -n "$wav" ] || [ -n "$wav_scp" ]; then mode=audio; fi
+if [ -n "$timed" ]; then
+  mode=timed
+  for f in "$timed/text" "$timed/phones.ctm" "$timed/words.ctm"; do
+    [ -f "$f" ] || { echo "$0: expected file $f to exist (--timed)" >&2; exit 1; }
+  done
+fi
 w=$out/work/$mode
 d=$w/data
 mkdir -p "$w" "$out/log"
@@ -80,7 +91,9 @@ put() {  # write stdin to a file, keeping its time when unchanged so that a reru
   cat > "$1.new"
   if cmp -s "$1.new" "$1"; then rm "$1.new"; else mv "$1.new" "$1"; fi
 }
-if [ -z "$sentences" ]; then
+if [ -n "$timed" ]; then
+  :
+elif [ -z "$sentences" ]; then
   if [ -z "$(echo "$text" | tr -d '[:space:]')" ]; then
     echo "$0: ERROR: the sentence is empty" >&2
     exit 1
@@ -98,21 +111,49 @@ echo "$cmdline" > "$out/log/cmdline"
 log=$out/log/animate.log
 : > "$log"
 num_steps=8
+[ "$dvs" = predicted ] || num_steps=6
+[ "$mode" = timed ] && num_steps=$((num_steps - 2))
 n=0
-step() {  # run one stage script into the log, with a progress line; on failure show its errors
+step() {  # run one stage script into the log, with its progress lines; on failure show its errors
   local what=$1
   shift
+  echo "### $*" >> "$log"
+  if [ "$1" = steps/synth_from_phones.sh ]; then  # several steps in one: number its progress lines
+    local base=$n
+    if ! "$@" 2>&1 | tee -a "$log" | { k=0; while read -r line; do
+      case $line in
+        "synth_from_phones: ["*) k=$((k + 1)); echo "animate: [$((base + k))/$num_steps] ${line#*] }" ;;
+      esac
+    done; }; then
+      fail "$1"
+    fi
+    n=$((base + 3))   # its steps: labels, inputs, DNN, and with predicted DVs two more
+    [ "$dvs" = predicted ] && n=$((n + 2))
+    return
+  fi
   n=$((n + 1))
   echo "animate: [$n/$num_steps] $what"
-  echo "### $*" >> "$log"
-  if ! "$@" >> "$log" 2>&1; then
-    grep -h "ERROR\|WARNING\|expected\|did not come through" "$log" >&2 || tail -n 20 "$log" >&2
-    echo "$0: ERROR: failed in $1; see $log" >&2
-    exit 1
-  fi
+  "$@" >> "$log" 2>&1 || fail "$1"
 }
-step "text front end" steps/text_frontend.sh --ids "$ids" --prefix "$speaker-$(basename "${sentences:-say}" .txt)" \
-  --g2p "$g2p" "$input" "$speaker" "$d"
+fail() {
+  grep -h "ERROR\|WARNING\|expected\|did not come through" "$log" >&2 || tail -n 20 "$log" >&2
+  echo "$0: ERROR: failed in $1; see $log" >&2
+  exit 1
+}
+if [ "$mode" = timed ]; then
+  timing="given ($timed)"
+  mkdir -p "$d" "$w/align"
+  for f in text phones.ctm wav.scp utt2spk spk2utt; do
+    [ -f "$timed/$f" ] && put "$d/$f" < "$timed/$f"
+  done
+  [ -f "$d/utt2spk" ] || { awk -v s="$speaker" '{print $1, s}' "$d/text" | put "$d/utt2spk"; }
+  [ -f "$d/spk2utt" ] || utils/utt2spk_to_spk2utt.sh "$d/utt2spk" | put "$d/spk2utt"
+  put "$w/align/phones.ctm" < "$d/phones.ctm"
+  put "$w/align/words.ctm" < "$timed/words.ctm"
+else
+  step "text front end" steps/text_frontend.sh --ids "$ids" --prefix "$speaker-$(basename "${sentences:-say}" .txt)" \
+    --g2p "$g2p" "$input" "$speaker" "$d"
+fi
 if [ "$mode" = audio ]; then
   if [ -n "$wav" ]; then
     [ -f "$wav" ] || { echo "$0: expected file $wav to exist" >&2; exit 1; }
@@ -127,33 +168,24 @@ if [ "$mode" = audio ]; then
   fi
   timing="aligned to the audio"
   step "phone timings: forced alignment" steps/align_phones.sh --nj 1 "$d" "$w/align"
-else
+elif [ "$mode" = text ]; then
   timing="predicted from the text"
   step "phone timings: duration model" steps/time_text.sh "$d" "$duration" "$w/align"
 fi
-labels=$w/labels_ph
-step "phone labels" steps/make_labels.sh --dv-ctm none "$d" "$w/align" "$labels"
-extra=()
-if [ "$dvs" = predicted ]; then
-  step "DVs predicted from the phones" steps/predict_dvs.sh "$labels" exp/dvpred "$w/dvpred"
-  labels=$w/labels
-  step "labels with DVs" steps/make_labels.sh --dv-ctm "$w/dvpred/dv.ctm" "$d" "$w/align" "$labels"
-  extra=(--require-dvs true)
-else
-  num_steps=$((num_steps - 2))
-fi
-step "network inputs" steps/dump_features.sh --outputs false "$d" "$labels" exp/dv "$w/dump/set"
-step "AAM trajectories (DNN + MLPG)" steps/synth_dnn.sh "${extra[@]}" --out-dir "$w/synth/$system" "$exp" "$w/dump" set exp/dv
 synth=$w/synth/$system
+step "labels, DVs, inputs, DNN" steps/synth_from_phones.sh --dvs "$dvs" --name set --synth-dir "$synth" \
+  "$d" "$w/align" "$w" "$exp"
 step "rendering" steps/render.sh --nj "$nj" "$d" "$synth/feats.scp" exp/aam/model "$w/video/$system"
 
+titles=$d/text.orig   # the sentences as typed, where the front end kept them
+[ -f "$titles" ] || titles=$d/text
 # The outputs beside the logs; redone only when the synthesis or the system changed.
 if [ "$(cat "$out/.system" 2>/dev/null)" != "$system $mode" ] || ! utils/up_to_date.sh "$out/.done" "$synth/.done" "$w/video/$system/options"; then
   rm -f "$out/.done"
   python3 -m vsynth.bin.aam_landmarks exp/aam/model "$synth/feats.scp" "$out/landmarks" >> "$log" 2>&1
   cp "$synth/feats.ark" "$out/aam.ark"
   sed "s#$(cd "$synth" && pwd)/feats.ark#$(cd "$out" && pwd)/aam.ark#" "$synth/feats.scp" > "$out/aam.scp"
-  python3 -m vsynth.bin.sentence_sheet --text "$d/text.orig" exp/aam/model "$synth/feats.scp" \
+  python3 -m vsynth.bin.sentence_sheet --text "$titles" exp/aam/model "$synth/feats.scp" \
     "$w/align/phones.ctm" "$w/align/words.ctm" "$out" >> "$log" 2>&1
   cp "$d/text" "$out/text"
   cp "$w/align/phones.ctm" "$out/phones.ctm"
@@ -168,5 +200,5 @@ fi
 num=$(wc -l < "$d/text")
 echo "$0: $num sentence(s) -> $out/*.mp4 (system $system, DVs $dvs, phone timings $timing)"
 while read -r u _; do
-  echo "  $out/$u.mp4  $(cut -d' ' -f2- <<< "$(grep "^$u " "$d/text.orig")")"
+  echo "  $out/$u.mp4  $(cut -d' ' -f2- <<< "$(grep "^$u " "$titles")")"
 done < "$d/text"

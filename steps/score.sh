@@ -6,6 +6,7 @@ set -euo pipefail
 
 figure_systems=B,C,PHDV   # systems drawn in figure1.png
 aam_dir=                  # AAM model dir (aam.npz, background.json): adds the landmark error
+asr_dir=                  # recognition scores (<dir>/<mode>/score.json, stage 16) of the *_asr_<mode> systems
 protocol=                 # JSON of the protocol RESULTS.md opens with (corpus, counts, network)
 
 cmdline="$0 $*"
@@ -16,7 +17,7 @@ echo "$cmdline"
 if [ $# -lt 3 ]; then
   echo "Usage: $0 [options] <data-dir> <out-dir> <system>=<feats.scp> ..."
   echo "e.g.: $0 data/test exp/results PH=exp/dnn_PH/synth/test/feats.scp DV=exp/dnn_DV/synth/test/feats.scp"
-  echo "Options: --figure-systems <a,b,...> --aam-dir <dir> --protocol <json>"
+  echo "Options: --figure-systems <a,b,...> --aam-dir <dir> --asr-dir <dir> --protocol <json>"
   exit 1
 fi
 data=$1
@@ -31,6 +32,13 @@ extra=()
 inputs=("$data/feats.scp" "${scps[@]}")
 [ -n "$aam_dir" ] && extra+=(--aam-dir "$aam_dir") && inputs+=("$aam_dir/aam.npz" "$aam_dir/background.json")
 [ -n "$protocol" ] && extra+=(--protocol "$protocol") && inputs+=("$protocol")
+if [ -n "$asr_dir" ]; then
+  extra+=(--asr-dir "$asr_dir")
+  for item in "$@"; do
+    mode=${item%%=*}
+    [[ "$mode" == *_asr_* ]] && inputs+=("$asr_dir/${mode##*_asr_}/score.json")
+  done
+fi
 if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0

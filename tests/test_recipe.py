@@ -31,7 +31,7 @@ def test_shellcheck_every_shell_script():
 
 def test_help_lists_every_stage():
     proc = run(["./run.sh", "--help"], ROOT)
-    for n in range(16):
+    for n in range(17):
         assert any(line.strip().startswith(f"{n} ") for line in proc.stderr.splitlines()), n
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
 
@@ -214,6 +214,97 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     _no_video_path(recipe, env)
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
+    _lipsync(recipe, env)
+
+
+def _lipsync(recipe: Path, env: dict) -> None:
+    """local/lipsync.sh: a recording in (22.05 kHz, made here), an mp4 with its audio, the recognised
+    transcript and timed phones out, with no transcript, no video and no network; a rerun does
+    nothing; bad recordings are named and leave what was written alone; a long one goes in pieces; a
+    real GRID clip in grammar mode gives its transcript, where the corpus is here."""
+    import numpy as np
+    from conftest import grid_root
+    from test_asr import bursts
+
+    from vsynth.media import probe_video, write_wav
+
+    system = ["--system", "PHDV_matched_dnn_tiny"]
+    speech = recipe / "speech.wav"
+    pattern = [(0.4, False), (0.7, True), (0.3, False), (0.9, True), (0.5, False)]
+    write_wav(speech, bursts(pattern, rate=22050), 22050)
+    out = recipe / "out/lipsync"
+    cmd = [*_offline(), "local/lipsync.sh", *system, str(speech), str(out)]
+    proc = run(cmd, recipe, env=env)
+    assert "recognition (lm)" in proc.stdout and "[6/6] rendering" in proc.stdout, proc.stdout
+    info = probe_video(out / "synth-speech.mp4")
+    assert info.has_audio and abs(info.num_frames / info.frame_rate - 2.8) < 0.1, info
+    for f in ("text", "phones.ctm", "words.ctm", "aam.scp", "landmarks.scp", "recognition.tsv", "synth-speech.png"):
+        assert (out / f).is_file(), f
+    assert (out / "text").read_text().startswith("synth-speech ")
+    phones = [ln.split() for ln in (out / "phones.ctm").read_text().splitlines()]
+    assert phones[0][4] == "sil" and abs(float(phones[-1][2]) + float(phones[-1][3]) - 2.8) < 0.02
+    before = {p: p.stat().st_mtime_ns for p in out.glob("*") if p.is_file()}
+    run(cmd, recipe, env=env)
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*") if p.is_file()} == before
+    # Bad recordings: each named, nothing written over the outputs.
+    silence, notes, cut = recipe / "silence.wav", recipe / "notes.mp3", recipe / "cut.wav"
+    write_wav(silence, np.zeros(3 * 16000, np.int16), 16000)
+    notes.write_text("a shopping list, not a recording\n" * 50)
+    cut.write_bytes(speech.read_bytes()[: speech.stat().st_size // 2])
+    for path, message, extra in (
+        (silence, "silence.wav: no speech found", []),
+        (notes, "notes.mp3: cannot decode audio", []),
+        (cut, "cut.wav: truncated", []),
+        (speech, "speech.wav: 3 s of audio is longer than the 2 s accepted (--max-duration)", ["--max-duration", "2"]),
+    ):
+        fail = run(["local/lipsync.sh", *system, *extra, str(path), str(out)], recipe, env=env, check=False)
+        assert fail.returncode != 0 and message in fail.stderr, (path, fail.stderr)
+    fail = run(["local/lipsync.sh", *system, "missing.wav", str(out)], recipe, env=env, check=False)
+    assert fail.returncode != 0 and "missing.wav does not exist" in fail.stderr
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*") if p.is_file()} == before
+    # A long recording (26 s) goes in pieces of at most 8 s, on one time axis.
+    long = recipe / "long.wav"
+    write_wav(long, bursts([(0.3, False)] + [(2.5, True), (0.7, False)] * 8, rate=16000), 16000)
+    lout = recipe / "out/long"
+    run(["local/lipsync.sh", *system, "--mode", "allphone", "--max-piece", "8", str(long), str(lout)], recipe, env=env)
+    log = (lout / "work/lipsync/asr/log/recognise.1.log").read_text()
+    assert "synth-long: piece 4 of 4" in log or "synth-long: piece 5 of 5" in log, log[-500:]
+    assert abs(probe_video(lout / "synth-long.mp4").num_frames - 26 * 25) <= 3
+    root = grid_root()
+    if root is None:
+        return
+    gout = recipe / "out/grid"
+    run(
+        [
+            "local/lipsync.sh",
+            *system,
+            "--mode",
+            "grammar",
+            "--grammar",
+            "conf/asr/grid.jsgf",
+            str(root / "video/bbie8n.mp4"),  # a clip of the test set
+            str(gout),
+        ],
+        recipe,
+        env=env,
+    )
+    assert (gout / "text").read_text() == "synth-bbie8n bin blue in e eight now\n"
+    assert probe_video(gout / "synth-bbie8n.mp4").has_audio
+    # A transcript hint: forced alignment instead of recognition.
+    hint = run(
+        [
+            "local/lipsync.sh",
+            *system,
+            "--transcript",
+            "Bin blue at F 2 now.",
+            str(root / "video/bbaf2n.mp4"),
+            str(recipe / "out/hint"),
+        ],
+        recipe,
+        env=env,
+    )
+    assert "aligned to the audio" in hint.stdout and "recognition (" not in hint.stdout
+    assert (recipe / "out/hint/text").read_text() == "synth-bbaf2n bin blue at f two now\n"
 
 
 def _offline() -> list[str]:
@@ -233,7 +324,7 @@ def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     g2p = ["--g2p-conf", str(ROOT / "tests/data/g2p_tiny.yaml")]
     # From stage 12 (up to date): 13 and 14 train in the background beside it, then 15 runs.
     proc = run(["./run.sh", "--stage", "12", "--stop-stage", "15", *args, *dnn, *g2p], recipe, env=env)
-    assert "train in the background beside stage 12" in proc.stdout
+    assert "Stages 13-14 (letter to sound, durations) run in the background beside stage 12" in proc.stdout
     assert "| without stress" in proc.stdout and "| test | duration DNN |" in proc.stdout
     assert "g2p: held-out WER" in (recipe / "exp/log/text_models.log").read_text()
     assert (recipe / "exp/g2p/g2p.npz").is_file() and (recipe / "exp/g2p/heldout.txt").is_file()

@@ -90,24 +90,60 @@ def probe_video(path: str | os.PathLike, decode: bool = True) -> VideoInfo:
     return info
 
 
+def _riff_data_shortfall(path: str) -> tuple[int, int] | None:
+    """(declared, present) bytes of a RIFF wav's data chunk when the file holds fewer than its
+    header declares (a truncated wav, which FFmpeg would read to its end without a word); None
+    when complete, not a RIFF file, or streamed (size fields left at 0 or 0xFFFFFFFF)."""
+    import struct
+
+    size = os.path.getsize(path)
+    with open(path, "rb") as f:
+        head = f.read(12)
+        if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+            return None
+        while True:
+            chunk = f.read(8)
+            if len(chunk) < 8:
+                return None
+            cid, n = chunk[:4], struct.unpack("<I", chunk[4:])[0]
+            if cid == b"data":
+                present = size - f.tell()
+                return (n, present) if n not in (0, 0xFFFFFFFF) and present < n else None
+            f.seek(n + (n & 1), os.SEEK_CUR)
+
+
 def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
-    """Decode the first audio stream of a media file to mono int16 at ``sample_rate``."""
+    """Decode the first audio stream of a media file (any format FFmpeg reads) to mono int16 at
+    ``sample_rate``, resampling and downmixing as needed. A file that holds less audio than its
+    header declares (a truncated wav, or a container whose stated duration the stream falls well
+    short of) is an error that names it."""
     import av
 
     path = str(path)
-    with _decoding(path, "audio"), av.open(path) as container:
-        if not container.streams.audio:
-            raise MediaError(f"{path}: no audio stream")
-        resampler = av.AudioResampler(format="s16", layout="mono", rate=sample_rate)
-        chunks = []
-        for frame in container.decode(container.streams.audio[0]):
-            for out in resampler.resample(frame):
+    with _decoding(path, "audio"):
+        short = _riff_data_shortfall(path)
+        if short:
+            raise MediaError(
+                f"{path}: truncated: its header declares {short[0]} bytes of audio, the file holds {short[1]}"
+            )
+        with av.open(path) as container:
+            if not container.streams.audio:
+                raise MediaError(f"{path}: no audio stream")
+            declared = container.duration / 1e6 if container.duration else None
+            resampler = av.AudioResampler(format="s16", layout="mono", rate=sample_rate)
+            chunks = []
+            for frame in container.decode(container.streams.audio[0]):
+                for out in resampler.resample(frame):
+                    chunks.append(out.to_ndarray().reshape(-1))
+            for out in resampler.resample(None):
                 chunks.append(out.to_ndarray().reshape(-1))
-        for out in resampler.resample(None):
-            chunks.append(out.to_ndarray().reshape(-1))
     if not chunks:
         raise MediaError(f"{path}: the audio stream holds no samples")
-    return np.concatenate(chunks).astype(np.int16)
+    samples = np.concatenate(chunks).astype(np.int16)
+    got = len(samples) / sample_rate
+    if declared and got < 0.9 * declared - 0.1:
+        raise MediaError(f"{path}: truncated: decoded {got:.2f} s of the {declared:.2f} s its container declares")
+    return samples
 
 
 def write_wav(path: str | os.PathLike, samples: np.ndarray, sample_rate: int) -> None:

@@ -51,8 +51,11 @@ class PhoneAligner:
         self._cmudict = None
         self._extra = extra_pronunciations or {}
 
-    def _ensure_word(self, word: str, utt: str) -> None:
-        if self.decoder.lookup_word(word) is not None:
+    def ensure_word(self, word: str, decoder=None, utt: str | None = None) -> None:
+        """Add ``word`` to ``decoder``'s dictionary (default: the aligner's) from the extra
+        pronunciations or CMUdict where pocketsphinx's dictionary lacks it."""
+        decoder = decoder or self.decoder
+        if decoder.lookup_word(word) is not None:
             return
         pron = self._extra.get(word)
         if pron is None:
@@ -63,9 +66,10 @@ class PhoneAligner:
             prons = self._cmudict.get(word)
             pron = prons[0] if prons else None
         if pron is None:
-            raise AlignError(f"utterance {utt}: word '{word}' is in neither pocketsphinx's nor CMUdict's dictionary")
+            where = f"utterance {utt}: " if utt else ""
+            raise AlignError(f"{where}word '{word}' is in neither pocketsphinx's nor CMUdict's dictionary")
         phones = [normalise_phone(p).upper() for p in pron]
-        self.decoder.add_word(word, " ".join(phones), True)
+        decoder.add_word(word, " ".join(phones), True)
 
     def _run(self, audio: bytes) -> None:
         self.decoder.start_utt()
@@ -77,7 +81,7 @@ class PhoneAligner:
             raise AlignError(f"utterance {utt}: empty transcript")
         words = [w.lower() for w in words]
         for w in words:
-            self._ensure_word(w, utt)
+            self.ensure_word(w, utt=utt)
         audio = np.asarray(samples, dtype=np.int16).tobytes()
         num_frames = len(samples) // (SAMPLE_RATE // FRAMES_PER_SECOND)
         self.decoder.reinit_feat()

@@ -24,6 +24,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--phones-ctm", help="phone boundaries for the figure")
     parser.add_argument("--aam-dir", help="the AAM model dir (aam.npz, background.json), for the landmark error")
     parser.add_argument("--protocol", help="JSON of the protocol the table opens with (corpus, counts, network)")
+    parser.add_argument("--asr-dir", help="recognition scores, <dir>/<mode>/score.json, for the *_asr_<mode> rows")
     parser.add_argument("ref_scp")
     parser.add_argument("out_dir")
     parser.add_argument("systems", nargs="+", help="name=feats.scp")
@@ -65,7 +66,16 @@ def main(argv=None) -> int:
             f"GV ratio {s['gv_ratio']['mean']:.2f}"
             + (f", landmarks {s['landmark_px']['mean']:.2f} px" if "landmark_px" in s else "")
         )
-    write_results(scores, out / "RESULTS.md", len(refs), protocol)
+    recognition = {}
+    if args.asr_dir:
+        from vsynth.dnn.report import split_asr
+
+        for name in scores:
+            mode = split_asr(name)[1]
+            f = Path(args.asr_dir) / str(mode) / "score.json"
+            if mode and f.is_file():
+                recognition[mode] = json.loads(f.read_text())
+    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition)
     if args.phones_ctm:
         from vsynth.data.ctm import read_ctm
 

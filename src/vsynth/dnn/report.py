@@ -51,6 +51,22 @@ TIMINGS = {  # result-name suffix of text-only synthesis -> how it is laid on th
 }
 
 
+RECOGNITION = {  # recognition mode (result-name suffix _asr_<mode>) -> how the row describes it
+    "lm": "general English LM",
+    "lm_fallback": "general English LM, phone loop where unreliable",
+    "grammar": "GRID grammar (JSGF)",
+    "words": "GRID word list",
+    "allphone": "phone loop (allphone)",
+}
+ASR = "_asr_"
+
+
+def split_asr(name: str) -> tuple[str, str | None]:
+    """(result name with transcript phones, recognition mode or None) of a name such as PHDV_matched_asr_lm."""
+    base, sep, mode = name.rpartition(ASR)
+    return (base, mode) if sep and base else (name, None)
+
+
 def split_timing(name: str) -> tuple[str, str]:
     """(result name with aligned timings, phone timings) of a name such as PHDV_matched_text."""
     for suffix, timing in TIMINGS.items():
@@ -136,7 +152,82 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
     return lines
 
 
-def write_results(scores: dict, path: Path, num_utts: int, protocol: dict | None = None) -> None:
+def _pct(x) -> str:
+    return "-" if x is None or x != x else f"{100 * x:.1f}%"
+
+
+def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -> list[str]:
+    """The rows of syntheses from recognised phones, each recognition mode beside the transcript's
+    forced alignment (the aligned row of the same system)."""
+    names = [n for n in scores if split_asr(n)[1] is not None]
+    if not names:
+        return []
+    order = list(RECOGNITION)
+    names.sort(key=lambda n: (split_asr(n)[0], order.index(split_asr(n)[1]) if split_asr(n)[1] in order else 99, n))
+    cols = (
+        "system",
+        "phones from",
+        "WER",
+        "PER",
+        "phones matched",
+        "boundary error (ms)",
+        "within 40 ms",
+        "phone loop used",
+        "RTF",
+        "correlation",
+        "RMSE",
+        "landmarks (px)",
+        "landmarks (% IOD)",
+    )
+    rows = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+
+    def visual(s):
+        iod = _cell(s, "landmark_iod", ".2f")
+        return f"{_cell(s, 'correlation')} | {_cell(s, 'rmse')} | {_cell(s, 'landmark_px', '.2f')} | {iod}"
+
+    shown_bases = set()
+    for n in names:
+        base, mode = split_asr(n)
+        label = "PH" if split_name(base)[0] == PH_SYSTEM else base
+        if base in scores and base not in shown_bases:
+            shown_bases.add(base)
+            rows.append(
+                f"| {label} | the transcript, forced-aligned (stage 1) |" + " - |" * 7 + f" {visual(scores[base])} |"
+            )
+        r = recognition.get(mode, {})
+        b = r.get("boundaries", {})
+        wer = "- (no words)" if r and r.get("wer") is None else _pct((r.get("wer") or {}).get("rate"))
+        mad = f"{b['mean_abs_diff_ms']:.1f}" if b.get("mean_abs_diff_ms") == b.get("mean_abs_diff_ms") and b else "-"
+        rtf = f"{r['rtf']:.2f}" if "rtf" in r else "-"
+        rows.append(
+            f"| {label} | {RECOGNITION.get(mode, mode)} | {wer} | {_pct((r.get('per') or {}).get('rate'))} | "
+            f"{_pct(b.get('matched_share'))} | {mad} | {_pct(b.get('within_tolerance'))} | "
+            f"{_pct(r.get('fallback_share'))} | {rtf} | {visual(scores[n])} |"
+        )
+        used.add(n)
+    return (
+        [
+            "## From audio alone: phones recognised, no transcript, no video",
+            "",
+            "Each test recording's phones recognised by pocketsphinx (its bundled en-us acoustic model; stage 16), "
+            "then the same synthesis as the rows above, next to the same network on the phones force-aligned to the "
+            "transcript. Scored against the transcript: word error rate (WER; the phone loop's pseudo-words count as "
+            "errors), phone error rate (PER), and phone boundary agreement: the recognised and the aligned phone "
+            "sequences are matched by edit distance and the start and end of each phone found in both are compared "
+            "(mean absolute difference, share within 40 ms; phones matched: the share of the aligned phones found). "
+            "RTF: recognition time over audio time, per core. The synthesis keeps the recording's own time axis, so "
+            "it is scored as it is. The GRID grammar and word list know the corpus' sentences; the general LM and "
+            "the phone loop do not.",
+            "",
+        ]
+        + rows
+        + [""]
+    )
+
+
+def write_results(
+    scores: dict, path: Path, num_utts: int, protocol: dict | None = None, recognition: dict | None = None
+) -> None:
     header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines = ["# Results", ""] + _protocol(protocol, num_utts)
     used: set[str] = set()
@@ -189,6 +280,7 @@ def write_results(scores: dict, path: Path, num_utts: int, protocol: dict | None
             + text
             + [""]
         )
+    lines += _audio_section(scores, recognition or {}, used)
     table3 = rows(list("ABCDE"))
     if table3:
         lines += [f"## Frame-level feature combinations, no DVs, no video ({PAPER}, Table 3)", ""] + header + table3

@@ -1,0 +1,152 @@
+#!/usr/bin/env bash
+# Lip sync from audio alone: a recording in, the speaker's animation out, with no transcript and no
+# video. Each recording (any format FFmpeg reads, any sample rate; resampled to 16 kHz mono) is
+# recognised with pocketsphinx's bundled en-us models (steps/recognise.sh: the general language model,
+# a JSGF grammar or a word list, or the phone loop, which also takes over where the words are
+# unreliable), long recordings cut at pauses into pieces; then the same synthesis as local/animate.sh
+# (labels, DVs predicted from the phones, the DNN, the renderer over the speaker background) with the
+# audio muxed. A transcript hint (--transcript, or --text for several) skips recognition and aligns
+# it instead (local/animate.sh --wav). Run ./run.sh first: it builds every model this uses.
+#   local/lipsync.sh [options] <audio>... <out-dir>
+#   local/lipsync.sh [options] --list <file> <out-dir>     ("<id> <audio>" lines)
+# Writes <out-dir>/<utt>.mp4 (utt: <speaker>-<file name>), <out-dir>/<utt>.png (its contact sheet),
+# <out-dir>/text (the recognised transcript; the phone loop's pseudo-words, e.g. b_ih_n, where it was
+# used), <out-dir>/{phones.ctm,words.ctm} (the timed phones and words), <out-dir>/{aam,landmarks}.scp,
+# <out-dir>/recognition.tsv (per recording: recognition path, fallback and why, word posterior,
+# pieces) and the logs in <out-dir>/log. A rerun with the same inputs does nothing.
+# e.g. local/lipsync.sh speech.mp3 exp/lipsync/speech
+#      local/lipsync.sh --mode grammar --grammar conf/asr/grid.jsgf bbaf2n.wav exp/lipsync/grid
+set -euo pipefail
+
+mode=lm               # lm | grammar | allphone (see steps/recognise.sh)
+grammar=              # JSGF grammar of the grammar mode (conf/asr/grid.jsgf: GRID's)
+words=                # word list of the grammar mode (conf/asr/grid_words.txt: GRID's 51 words)
+fallback=true         # the phone loop where the words are unreliable
+min_confidence=0.0    # lm mode: fall back under this mean word posterior; 0 (only where words fail) was best on
+                      # dev (local/asr_tune.sh: no threshold raised the visual correlation)
+list=                 # "<id> <audio>" lines instead of audio arguments
+transcript=           # what the one recording says: forced alignment instead of recognition
+text=                 # "<id> <text>" lines, the transcripts of --list (forced alignment)
+system=PHDV_matched   # exp/dnn_<system>
+speaker=              # speaker id prefixing the utterance ids (default: the training set's)
+max_piece=20          # longest piece recognised at once (s)
+max_duration=3600     # longest recording accepted (s)
+nj=1                  # rendering jobs
+
+cmdline="$0 $*"
+. ./path.sh
+. utils/parse_options.sh
+
+usage() {
+  echo "Usage: $0 [options] <audio>... <out-dir>"
+  echo "       $0 [options] --list <file> <out-dir>"
+  echo "e.g.: $0 --mode grammar --grammar conf/asr/grid.jsgf bbaf2n.wav exp/lipsync/grid"
+  echo "Options: --mode lm|grammar|allphone --grammar <jsgf> --words <file> --fallback true|false"
+  echo "         --min-confidence <p> --list <file> --transcript <text> --text <file> --system <name>"
+  echo "         --speaker <id> --max-piece <s> --max-duration <s> --nj <n>"
+  exit 1
+}
+[ $# -ge 1 ] || usage
+out=${*: -1}
+inputs=("${@:1:$#-1}")
+if [ -n "$list" ]; then
+  [ ${#inputs[@]} -eq 0 ] || usage
+  [ -f "$list" ] || { echo "$0: expected file $list to exist" >&2; exit 1; }
+else
+  [ ${#inputs[@]} -ge 1 ] || usage
+fi
+if [ -n "$transcript" ] && { [ -n "$list" ] || [ ${#inputs[@]} -ne 1 ]; }; then
+  echo "$0: ERROR: --transcript goes with one recording; give --text with --list" >&2
+  exit 1
+fi
+[ -n "$text" ] && [ -z "$list" ] && { echo "$0: ERROR: --text goes with --list" >&2; exit 1; }
+for f in exp/dnn_$system/best.pt exp/aam/model/background.json; do
+  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh first)" >&2; exit 1; }
+done
+[ -n "$speaker" ] || speaker=$(cut -d' ' -f1 data/train/spk2utt | head -n 1)
+
+w=$out/work/lipsync
+mkdir -p "$w/src" "$out/log"
+echo "$cmdline" > "$out/log/cmdline"
+put() {  # write stdin to a file, keeping its time when unchanged so that a rerun does nothing
+  cat > "$1.new"
+  if cmp -s "$1.new" "$1"; then rm "$1.new"; else mv "$1.new" "$1"; fi
+}
+# The recordings: "<utt> <absolute path>", the utterance named after the file.
+abspath() { echo "$(cd "$(dirname "$1")" && pwd)/$(basename "$1")"; }
+{
+  if [ -n "$list" ]; then
+    while read -r id path; do
+      [ -n "$id" ] || continue
+      [ -n "$path" ] || { echo "$0: ERROR: $list: line '$id' names no audio file" >&2; exit 1; }
+      [ -e "$path" ] || { echo "$0: ERROR: $list: $path (of $id) does not exist" >&2; exit 1; }
+      echo "$id $(abspath "$path")"
+    done < "$list"
+  else
+    for path in "${inputs[@]}"; do
+      [ -e "$path" ] || { echo "$0: ERROR: $path does not exist" >&2; exit 1; }
+      name=$(basename "$path")
+      echo "$speaker-$(echo "${name%.*}" | tr -c 'A-Za-z0-9_.\n-' '_') $(abspath "$path")"
+    done
+  fi
+} | sort > "$w/src/audio.list.tmp"
+dups=$(cut -d' ' -f1 "$w/src/audio.list.tmp" | uniq -d)
+[ -z "$dups" ] || { echo "$0: ERROR: two recordings would both be named: $dups (rename one, or give --list)" >&2; exit 1; }
+put "$w/src/audio.list" < "$w/src/audio.list.tmp"
+
+log=$out/log/lipsync.log
+: > "$log"
+echo "lipsync: [1/2] checking and converting the audio to 16 kHz mono"
+if ! utils/up_to_date.sh "$w/src/.done" "$w/src/audio.list" || [ "$(cat "$w/src/max_duration" 2>/dev/null)" != "$max_duration" ]; then
+  rm -f "$w/src/.done"
+  python3 -m vsynth.bin.prepare_audio --max-duration "$max_duration" --wav-dir "$w/wav" "$w/src/audio.list" \
+    "$w/src/wav.scp.tmp" "$w/src/bad" >> "$log" 2>&1
+  if [ -s "$w/src/bad" ]; then
+    while read -r u reason; do echo "$0: ERROR: $u: $reason" >&2; done < "$w/src/bad"
+    echo "$0: ERROR: $(wc -l < "$w/src/bad") recording(s) unusable; nothing was written to $out" >&2
+    rm -f "$w/src/wav.scp.tmp"
+    exit 1
+  fi
+  put "$w/src/wav.scp" < "$w/src/wav.scp.tmp"
+  rm -f "$w/src/wav.scp.tmp"
+  awk -v s="$speaker" '{print $1, s}' "$w/src/wav.scp" | put "$w/src/utt2spk"
+  echo "$max_duration" > "$w/src/max_duration"
+  touch "$w/src/.done"
+fi
+
+if [ -n "$transcript" ] || [ -n "$text" ]; then
+  echo "lipsync: [2/2] a transcript was given: forced alignment instead of recognition"
+  if [ -n "$transcript" ]; then
+    local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --utt "$(cut -d' ' -f1 "$w/src/wav.scp")" \
+      --wav "$(cut -d' ' -f2 "$w/src/wav.scp")" "$transcript" "$out"
+  else
+    local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --ids true --sentences "$text" \
+      --wav-scp "$w/src/wav.scp" "$out"
+  fi
+  exit 0
+fi
+
+opts=(--mode "$mode" --fallback "$fallback" --min-confidence "$min_confidence" --max-piece "$max_piece"
+  --max-duration "$max_duration")
+[ -n "$grammar" ] && opts+=(--grammar "$grammar")
+[ -n "$words" ] && opts+=(--words "$words")
+echo "lipsync: [2/2] recognition ($mode$([ -n "$grammar$words" ] && echo ": $grammar$words"))"
+# Progress of the pieces, read from the job's log while it runs.
+steps/recognise.sh --nj 1 "${opts[@]}" "$w/src" "$w/asr" "$w/data" >> "$log" 2>&1 &
+pid=$!
+last=
+while kill -0 "$pid" 2>/dev/null; do
+  sleep 2
+  line=$(grep -ho "recognise: .*: piece [0-9]* of [0-9]*.*" "$w/asr/log/recognise.1.log" 2>/dev/null | tail -n 1 || true)
+  if [ -n "$line" ] && [ "$line" != "$last" ]; then echo "lipsync:   ${line#recognise: }"; last=$line; fi
+done
+if ! wait "$pid"; then
+  grep -h "ERROR\|WARNING\|expected\|did not come through" "$log" "$w/asr/log/"*.log 2>/dev/null | sort -u >&2 || tail -n 20 "$log" >&2
+  echo "$0: ERROR: recognition failed; see $log" >&2
+  exit 1
+fi
+[ ! -s "$w/asr/fallbacks" ] || sed 's/^ */lipsync: /' "$w/asr/fallbacks"
+local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --timed "$w/data" "$out"
+put "$out/recognition.tsv" < "$w/asr/recognition.tsv"
+echo "$0: recognised ($mode):"
+while read -r u t; do echo "  $u: $t"; done < "$w/data/text"
