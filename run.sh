@@ -156,6 +156,14 @@ recognise_test() {  # stage 16's recognition of the test set in each mode, in $1
 }
 for mode in $asr_modes; do asr_opts "$mode" > /dev/null || exit 1; done
 text_models_pid=
+asr_pid=
+asr_background() {  # stage 16's recognition, at the lowest priority: it takes the cores the stages leave idle
+  [ -z "$asr_pid" ] && [ "$stop_stage" -ge 16 ] && [ -f data/test/wav.scp ] || return 0
+  mkdir -p exp/log
+  log "Stage 16's recognition runs in the background at the lowest priority, on what stages $1 leave idle: exp/log/asr.log"
+  { renice -n 19 "$BASHPID" > /dev/null; recognise_test 1; } > exp/log/asr.log 2>&1 &
+  asr_pid=$!
+}
 
 # Stage 12 runs here, in dependency order: it learns from stage 4's DVs and stages 5-11 use its output.
 if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
@@ -167,16 +175,10 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
     # The predictor's classifier and decoder tuning keep one core busy and leave the other idle:
     # stages 13 and 14 (single-threaded, about a minute) train there, in the background.
     mkdir -p exp/log
-    # Stage 16's recognition (single-threaded pocketsphinx, the test set's audio only) follows them.
-    background="train_g2p 1 && train_durations"
-    what="Stages 13-14 (letter to sound, durations)"
-    if [ "$stop_stage" -ge 16 ] && [ -f data/test/wav.scp ]; then
-      background="$background && recognise_test 1"
-      what="$what and stage 16's recognition"
-    fi
-    log "$what run in the background beside stage 12: exp/log/text_models.log"
-    eval "{ $background; }" > exp/log/text_models.log 2>&1 &
+    log "Stages 13-14 (letter to sound, durations) train in the background beside stage 12: exp/log/text_models.log"
+    { train_g2p 1 && train_durations; } > exp/log/text_models.log 2>&1 &
     text_models_pid=$!
+    asr_background "12 and 7"
   fi
   steps/train_dv_predictor.sh --nj "$nj" --cmd "$train_cmd" --dvpred-config "$dvpred_conf" \
     exp/labels_ph/train data/train/dv.ctm \
@@ -232,6 +234,8 @@ fi
 if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
   log "Stage 7: DNN training ($dnn_conf): dump/, dump_dvpred/ -> exp/dnn_{$(echo "$dnn_systems" | tr ' ' ',')}$suffix, matched"
   mkdir -p exp/log
+  # Nine networks on --nj cores leave one core idle at the end: the recognition, if not done, fills it.
+  asr_background 7
   # One line per network: <system> <dump dir> <exp dir>; the DV systems again on predicted DVs (matched).
   # The DV systems (the largest inputs, the longest to train) first: fewer idle slots at the end.
   for s in $dv_systems; do
@@ -322,7 +326,11 @@ if [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ] && { [ ! -f data/test/wav.scp
   log "Stage 16: skipped: it needs the test set's audio (data/test/wav.scp) and a PH or DV system in --dnn-systems"
 elif [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ]; then
   log "Stage 16: audio-only lip sync of the test set: data/test/wav.scp -> exp/asr/test/{$(echo "$asr_modes" | tr ' ' ',')}"
-  recognise_test "$nj"   # done already where it ran beside stage 12
+  if [ -n "$asr_pid" ]; then
+    wait "$asr_pid" || { echo "$0: stage 16's recognition failed; see exp/log/asr.log" >&2; exit 1; }
+    asr_pid=
+  fi
+  recognise_test "$nj"   # done already where it ran beside stage 7
   dvs=none
   [[ "$asr_system" == *_matched ]] && dvs=predicted
   # One synthesis per mode, --nj at a time.
@@ -386,4 +394,7 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
   steps/render_best.sh --nj "$nj" data/test exp/aam/model exp/results "${systems[@]}"
 fi
 
+if [ -n "$asr_pid" ]; then   # stage 16 did not run to collect it
+  wait "$asr_pid" || { echo "$0: stage 16's recognition failed; see exp/log/asr.log" >&2; exit 1; }
+fi
 log "Successfully finished. [elapsed=${SECONDS}s]"

@@ -196,3 +196,49 @@ def test_long_recording_is_cut_and_joined(grid_audio, tmp_path):
     ref = [w for i in ids for w in words_from_id(i)]
     assert error_rate({"u": ref}, {"u": r.text})["rate"] < 0.5
     write_wav(tmp_path / "long.wav", x, RATE)
+
+
+def test_a_piece_of_pause_alone_is_silence_and_gaps_become_pauses():
+    """A recording whose middle piece holds no speech: that piece is not decoded, and the phones
+    still tile the recording."""
+    x = bursts([(0.2, False), (1.5, True), (6.0, False), (1.5, True), (0.2, False)])
+    r = Recogniser("allphone").recognise("u", x, max_piece=3.0)
+    assert "silence" in [p["path"] for p in r.pieces] and r.path == "allphone"
+    assert all(a.end == pytest.approx(b.start) for a, b in zip(r.phones, r.phones[1:]))
+    assert r.phones[-1].end == pytest.approx(len(x) // 160 / 100)
+    assert max(p.end - p.start for p in r.phones if p.symbol == "sp") > 3.0
+    gap = join_pieces([(0.0, [Segment(0, 0.5, "b")], []), (1.0, [Segment(0, 0.5, "n")], [])], end=1.5)[0]
+    assert [p.symbol for p in gap] == ["b", "sp", "n"] and gap[1] == Segment(0.5, 1.0, "sp")
+
+
+def test_results_show_each_recognition_mode_beside_the_transcript(tmp_path):
+    from vsynth.dnn.report import split_asr, write_results
+
+    def s(c):
+        return {k: {"mean": c, "std": 0.1} for k in ("correlation", "rmse", "rmse_centred", "gv_ratio")}
+
+    scores = {"PHDV_matched": s(0.773), "PHDV_matched_asr_grammar": s(0.752), "PHDV_matched_asr_allphone": s(0.589)}
+    rec = {
+        "grammar": {
+            "wer": {"rate": 0.153},
+            "per": {"rate": 0.108},
+            "fallback_share": 0.0,
+            "boundaries": {"matched_share": 0.907, "mean_abs_diff_ms": 1.3, "within_tolerance": 0.992},
+        },
+        "allphone": {
+            "wer": None,
+            "per": {"rate": 0.661},
+            "fallback_share": 0.0,
+            "boundaries": {"matched_share": 0.353, "mean_abs_diff_ms": 24.0, "within_tolerance": 0.88},
+        },
+    }
+    assert split_asr("PHDV_matched_asr_grammar") == ("PHDV_matched", "grammar") and split_asr("PH") == ("PH", None)
+    write_results(scores, tmp_path / "R.md", 50, recognition=rec)
+    text = (tmp_path / "R.md").read_text()
+    section = text.split("## From audio alone")[1]
+    rows = [ln for ln in section.splitlines() if ln.startswith("| PHDV_matched")]
+    assert len(rows) == 3 and "forced-aligned" in rows[0] and "0.773" in rows[0]
+    assert "GRID grammar (JSGF) | 15.3% | 10.8% | 90.7% | 1.3 | 99.2% | 0.0% | 0.752" in rows[1]
+    assert "phone loop (allphone) | - (no words) | 66.1%" in rows[2] and "0.589" in rows[2]
+    assert len({ln.count("|") for ln in rows + [section.splitlines()[4]]}) == 1  # every row as wide as the header
+    assert "_asr_" not in text.split("## From audio alone")[0] and "## Other systems" not in text

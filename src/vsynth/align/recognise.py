@@ -160,13 +160,17 @@ def _add(out: list[Segment], symbol: str, start: float, end: float) -> None:
 
 def join_pieces(parts: list[tuple[float, list[Segment], list[Segment]]], end: float) -> tuple[list, list]:
     """Join (offset, phones, words) of consecutive pieces on one time axis: silences inside the
-    recording become pauses (sp), adjacent silences merge, the first and last stay ``sil``."""
+    recording, and any gap between segments, become pauses (sp), adjacent silences merge, the first
+    and last stay ``sil``."""
     phones: list[Segment] = []
     words: list[Segment] = []
     for offset, ph, wd in parts:
         for p in ph:
             symbol = SHORT_PAUSE if p.symbol == SILENCE else p.symbol
-            _add(phones, symbol, round(p.start + offset, 2), round(p.end + offset, 2))
+            start, stop = round(p.start + offset, 2), round(p.end + offset, 2)
+            if phones and start > phones[-1].end + 1e-9:  # a gap a decoder left: a pause
+                _add(phones, SHORT_PAUSE, phones[-1].end, start)
+            _add(phones, symbol, start, stop)
         words += [Segment(round(w.start + offset, 2), round(w.end + offset, 2), w.symbol) for w in wd]
     if not phones:
         return [Segment(0.0, end, SILENCE)], words
@@ -312,12 +316,17 @@ class Recogniser:
     def recognise(self, utt: str, samples: np.ndarray, max_piece: float = 20.0, progress=None) -> Recognition:
         """Recognise one recording (mono int16 at 16 kHz), piece by piece; ``progress(k, n, start,
         end)`` is called after each piece."""
-        if not speech_frames(samples).sum() >= 10:  # 100 ms of speech at the least
+        speech = speech_frames(samples)
+        if not speech.sum() >= 10:  # 100 ms of speech at the least
             raise RecogniseError(f"{utt}: no speech found (silence, or a steady noise, only)")
         pieces = cut_at_pauses(samples, max_piece)
         parts, info = [], []
         for k, (a, b) in enumerate(pieces):
-            path, phones, words, confidence, reason = self.recognise_piece(utt, samples[a:b])
+            if speech[a // SAMPLES_PER_FRAME : b // SAMPLES_PER_FRAME].sum() < 10:  # a piece of pause alone
+                pause = [Segment(0.0, round((b - a) / SAMPLE_RATE, 2), SILENCE)]
+                path, phones, words, confidence, reason = "silence", pause, [], math.nan, ""
+            else:
+                path, phones, words, confidence, reason = self.recognise_piece(utt, samples[a:b])
             parts.append((a / SAMPLE_RATE, phones, words))
             info.append(
                 {
@@ -334,7 +343,7 @@ class Recogniser:
         phones, words = join_pieces(parts, end)
         if not words:
             raise RecogniseError(f"{utt}: no speech recognised")
-        paths = {p["path"] for p in info}
+        paths = {p["path"] for p in info} - {"silence"}
         path = paths.pop() if len(paths) == 1 else "mixed"
         fell = [p for p in info if p["reason"]]
         conf = [p["confidence"] for p in info if not math.isnan(p["confidence"])]

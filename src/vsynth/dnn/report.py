@@ -173,7 +173,6 @@ def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -
         "boundary error (ms)",
         "within 40 ms",
         "phone loop used",
-        "RTF",
         "correlation",
         "RMSE",
         "landmarks (px)",
@@ -192,17 +191,16 @@ def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -
         if base in scores and base not in shown_bases:
             shown_bases.add(base)
             rows.append(
-                f"| {label} | the transcript, forced-aligned (stage 1) |" + " - |" * 7 + f" {visual(scores[base])} |"
+                f"| {label} | the transcript, forced-aligned (stage 1) |" + " - |" * 6 + f" {visual(scores[base])} |"
             )
         r = recognition.get(mode, {})
         b = r.get("boundaries", {})
         wer = "- (no words)" if r and r.get("wer") is None else _pct((r.get("wer") or {}).get("rate"))
         mad = f"{b['mean_abs_diff_ms']:.1f}" if b.get("mean_abs_diff_ms") == b.get("mean_abs_diff_ms") and b else "-"
-        rtf = f"{r['rtf']:.2f}" if "rtf" in r else "-"
         rows.append(
             f"| {label} | {RECOGNITION.get(mode, mode)} | {wer} | {_pct((r.get('per') or {}).get('rate'))} | "
             f"{_pct(b.get('matched_share'))} | {mad} | {_pct(b.get('within_tolerance'))} | "
-            f"{_pct(r.get('fallback_share'))} | {rtf} | {visual(scores[n])} |"
+            f"{_pct(r.get('fallback_share'))} | {visual(scores[n])} |"
         )
         used.add(n)
     return (
@@ -215,7 +213,7 @@ def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -
             "errors), phone error rate (PER), and phone boundary agreement: the recognised and the aligned phone "
             "sequences are matched by edit distance and the start and end of each phone found in both are compared "
             "(mean absolute difference, share within 40 ms; phones matched: the share of the aligned phones found). "
-            "RTF: recognition time over audio time, per core. The synthesis keeps the recording's own time axis, so "
+            "The synthesis keeps the recording's own time axis, so "
             "it is scored as it is. The GRID grammar and word list know the corpus' sentences; the general LM and "
             "the phone loop do not.",
             "",

@@ -7,29 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from vsynth.align.evaluate import edit_alignment
 from vsynth.data.ctm import Segment
 from vsynth.phones import SHORT_PAUSE
 
 
 def match(a: list[str], b: list[str]) -> list[tuple[int, int]]:
     """Index pairs of the symbols a minimum-edit-distance alignment of ``a`` and ``b`` matches."""
-    n, m = len(a), len(b)
-    d = np.zeros((n + 1, m + 1), dtype=np.int64)
-    d[:, 0], d[0, :] = np.arange(n + 1), np.arange(m + 1)
-    for i in range(1, n + 1):
-        for j in range(1, m + 1):
-            d[i, j] = min(d[i - 1, j] + 1, d[i, j - 1] + 1, d[i - 1, j - 1] + (a[i - 1] != b[j - 1]))
-    pairs, i, j = [], n, m
-    while i > 0 and j > 0:
-        if d[i, j] == d[i - 1, j - 1] + (a[i - 1] != b[j - 1]):
-            if a[i - 1] == b[j - 1]:
-                pairs.append((i - 1, j - 1))
-            i, j = i - 1, j - 1
-        elif d[i, j] == d[i - 1, j] + 1:
-            i -= 1
-        else:
-            j -= 1
-    return pairs[::-1]
+    return edit_alignment(a, b)[1]
 
 
 def anchors(
