@@ -324,7 +324,7 @@ def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     g2p = ["--g2p-conf", str(ROOT / "tests/data/g2p_tiny.yaml")]
     # From stage 12 (up to date): 13 and 14 train in the background beside it, then 15 runs.
     proc = run(["./run.sh", "--stage", "12", "--stop-stage", "15", *args, *dnn, *g2p], recipe, env=env)
-    assert "Stages 13-14 (letter to sound, durations) run in the background beside stage 12" in proc.stdout
+    assert "Stages 13-14 (letter to sound, durations) train in the background beside stage 12" in proc.stdout
     assert "| without stress" in proc.stdout and "| test | duration DNN |" in proc.stdout
     assert "g2p: held-out WER" in (recipe / "exp/log/text_models.log").read_text()
     assert (recipe / "exp/g2p/g2p.npz").is_file() and (recipe / "exp/g2p/heldout.txt").is_file()
