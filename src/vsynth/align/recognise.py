@@ -73,17 +73,23 @@ def speech_frames(samples: np.ndarray, floor_db: float = -55.0, above_noise_db: 
 
 
 def cut_at_pauses(
-    samples: np.ndarray, max_piece: float = 20.0, min_piece: float = 2.0, min_pause: float = 0.3
+    samples: np.ndarray,
+    max_piece: float = 20.0,
+    min_piece: float = 2.0,
+    min_pause: float = 0.3,
+    speech: np.ndarray | None = None,
 ) -> list[tuple[int, int]]:
     """Cut a recording into contiguous pieces of at most ``max_piece`` seconds (and at least
     ``min_piece``), each cut in the middle of the last pause of at least ``min_pause`` seconds the
     piece can reach, so that pieces are as long as allowed; failing that, in the longest non-speech
-    stretch, or at the quietest frame. Returns (start, end) sample ranges that cover the recording."""
+    stretch, or at the quietest frame. Returns (start, end) sample ranges that cover the recording.
+    ``speech`` is :func:`speech_frames` of the recording, where the caller has it already."""
     n = len(samples)
     max_len, min_len = int(max_piece * SAMPLE_RATE), int(min_piece * SAMPLE_RATE)
     if n <= max_len:
         return [(0, n)]
-    speech = speech_frames(samples)
+    if speech is None:
+        speech = speech_frames(samples)
     energy = frame_energy_db(samples)
     pieces, start = [], 0
     while n - start > max_len:
@@ -313,13 +319,17 @@ class Recogniser:
         phones = self._allphone(samples)
         return "allphone", phones, pseudo_words(phones), confidence, reason
 
-    def recognise(self, utt: str, samples: np.ndarray, max_piece: float = 20.0, progress=None) -> Recognition:
+    def recognise(
+        self, utt: str, samples: np.ndarray, max_piece: float = 20.0, progress=None, pieces=None
+    ) -> Recognition:
         """Recognise one recording (mono int16 at 16 kHz), piece by piece; ``progress(k, n, start,
-        end)`` is called after each piece."""
+        end)`` is called after each piece. ``pieces``: its cut_at_pauses(samples, max_piece), where
+        the caller has them already."""
         speech = speech_frames(samples)
         if not speech.sum() >= 10:  # 100 ms of speech at the least
             raise RecogniseError(f"{utt}: no speech found (silence, or a steady noise, only)")
-        pieces = cut_at_pauses(samples, max_piece)
+        if pieces is None:
+            pieces = cut_at_pauses(samples, max_piece, speech=speech)
         parts, info = [], []
         for k, (a, b) in enumerate(pieces):
             if speech[a // SAMPLES_PER_FRAME : b // SAMPLES_PER_FRAME].sum() < 10:  # a piece of pause alone

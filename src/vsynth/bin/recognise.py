@@ -74,7 +74,8 @@ def main(argv=None) -> int:
         except (MediaError, RecogniseError) as e:
             print(f"recognise: WARNING: skipping {utt}: {e}", file=sys.stderr)
             bad.append(f"{utt} {e}\n")
-    num_pieces = sum(len(cut_at_pauses(s, args.max_piece)) for s in audio.values())
+    pieces = {utt: cut_at_pauses(s, args.max_piece) for utt, s in audio.items()}  # cut once: bar size, then decoding
+    num_pieces = sum(len(p) for p in pieces.values())
     with tqdm(total=num_pieces, desc=f"recognise ({args.mode})", unit="piece", mininterval=5) as bar:
         for utt, path in table:
             if utt not in audio:
@@ -87,7 +88,7 @@ def main(argv=None) -> int:
                     print(f"recognise: {utt}: piece {k} of {n} ({a:.1f}-{b:.1f} s)", file=sys.stderr, flush=True)
 
             try:
-                r = rec.recognise(utt, samples, args.max_piece, progress=progress)
+                r = rec.recognise(utt, samples, args.max_piece, progress=progress, pieces=pieces[utt])
             except (RecogniseError, MediaError) as e:
                 msg = str(e) if str(e).startswith(path) else f"{path}: {e}"
                 print(f"recognise: WARNING: skipping {utt}: {msg}", file=sys.stderr)
