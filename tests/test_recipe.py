@@ -179,7 +179,11 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     # Stages 7-11 with tiny networks: training (oracle and matched), synthesis, scores, figure, videos.
     dnn = ["--dnn-conf", str(ROOT / "tests/data/dnn_tiny.yaml"), "--dnn-systems", "PH DV PHDV"]
     proc = run(["./run.sh", "--stage", "7", "--stop-stage", "11", *args, *dnn], recipe, env=env)
-    assert "HSMM baseline is not implemented yet" in proc.stdout
+    assert "hsmm: trained in" in proc.stdout and "hsmm: synthesised" in proc.stdout, proc.stdout[-3000:]
+    hsmm = json.loads((recipe / "exp/hsmm/train.json").read_text())
+    assert hsmm["total_state_leaves"] >= 5 and hsmm["leaves"]["duration"] >= 1
+    passes = [h["loglik_per_frame"] for h in hsmm["history"] if h["stage"] == "monophone embedded"]
+    assert passes == sorted(passes), passes
     # The networks learnt the mapping: each follows the reference far better than the training mean does.
     refs = dict(kaldiio.load_scp(str(recipe / "data/test/feats.scp")))
     mean_rmse = np.mean(
@@ -197,12 +201,13 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
         "PHDV_matched",
         "DVdecode_oracle",
         "DVdecode_pred",
+        "HSMM",
     ):
         scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
         assert scores["utterances"] == len(refs) and scores["coefficients"] == 5
         assert f" {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
         assert scores["landmark_px"]["mean"] >= 0 and "rmse_centred" in scores
-        if name in ("PH", "DV_oracle", "PHDV_oracle"):
+        if name in ("PH", "DV_oracle", "PHDV_oracle", "HSMM"):
             assert scores["correlation"]["mean"] > 0.5, (name, scores["correlation"])
             assert scores["rmse"]["mean"] < 0.8 * mean_rmse, (name, scores["rmse"], mean_rmse)
     assert (recipe / "exp/dnn_PHDV_matched_dnn_tiny/curve.png").is_file()
@@ -210,6 +215,8 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
     videos = sorted((recipe / "exp/results/video").glob("*.mp4"))
     assert len(videos) == len(read_table(recipe / "data/test/utt2spk"))
+    assert "| HSMM | - | - | " in results and "RMSE of PHDV over the HSMM's" in results
+    assert len(list((recipe / "exp/hsmm/video").glob("*.mp4"))) == len(videos)  # the A/B test's other side
     assert (recipe / "exp/results/contact_sheet.png").is_file() and (recipe / "exp/results/phone_sheet.png").is_file()
     _no_video_path(recipe, env)
     _text_only(recipe, env, args, dnn)

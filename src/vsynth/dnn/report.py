@@ -223,6 +223,39 @@ def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -
     )
 
 
+def _hsmm_notes(scores: dict) -> list[str]:
+    """What the HSMM row is, and the RMSE of the PH+DV networks over the HSMM's."""
+    if "HSMM" not in scores:
+        return []
+    out = [
+        "HSMM: the baseline of stage 8, five-state hidden semi-Markov models of the full-context phone labels "
+        "(no DVs), decision-tree clustered with MDL, with the state durations fitted to the same aligned phone "
+        "timings as the networks and MLPG over the states' means and variances (exp/hsmm/report.md)."
+    ]
+    hr = scores["HSMM"]["rmse"]["mean"]
+    paper = PAPER_SCORES["PHDV"][2] / PAPER_SCORES["HSMM"][2]
+    ratios = [
+        f"{label} {scores[n]['rmse']['mean'] / hr:.2f}"
+        for n, label in (("PHDV_matched", "with predicted DVs"), ("PHDV_oracle", "with oracle DVs (oracle)"))
+        if n in scores
+    ]
+    if ratios:
+        out.append(
+            f"RMSE of PHDV over the HSMM's: {', '.join(ratios)} ({PAPER}: {paper:.2f}, PHDV on DVs read off the video)."
+        )
+    h = scores["HSMM"].get("per_utterance", {})
+    d = scores.get("PHDV_matched", {}).get("per_utterance", {})
+    common = sorted(set(h) & set(d))
+    if common:
+        corr = sum(d[u]["correlation"] > h[u]["correlation"] for u in common)
+        rmse = sum(d[u]["rmse"] < h[u]["rmse"] for u in common)
+        out.append(
+            f"Utterance by utterance, PHDV with predicted DVs beats the HSMM on {corr} of {len(common)} on "
+            f"correlation and on {rmse} of {len(common)} on RMSE."
+        )
+    return [" ".join(out), ""]
+
+
 def write_results(
     scores: dict, path: Path, num_utts: int, protocol: dict | None = None, recognition: dict | None = None
 ) -> None:
@@ -242,9 +275,11 @@ def write_results(
     headline = rows(
         [PH_SYSTEM, "DV_pred", "DV_matched", "PHDV_pred", "PHDV_matched", "DVdecode_pred"], {PH_SYSTEM: "PH"}
     )
-    if headline:
+    hsmm = rows(["HSMM"])
+    if headline or hsmm:
         lines += [f"## Speech units, synthesis without video ({PAPER}, Table 5)", ""] + header + headline
-        lines += [f"| HSMM | - | - | not yet built (stage 8) | | | | | | {_paper_ref('HSMM')} |", ""]
+        lines += hsmm or [f"| HSMM | - | - | not run (stage 8) | | | | | | {_paper_ref('HSMM')} |"]
+        lines += [""] + _hsmm_notes(scores)
     text_names = [n for n in scores if split_timing(n)[1] != "aligned"]
     bases = sorted(
         {split_timing(n)[0] for n in text_names}, key=lambda b: (split_name(b)[0] not in (PH_SYSTEM, "PH"), b)

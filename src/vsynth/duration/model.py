@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.data.ctm import Segment
+from vsynth.labels.classes import is_phone_question
 from vsynth.labels.context import read_label_scps
 from vsynth.labels.questions import parse_questions
 from vsynth.phones import SHORT_PAUSE, SILENCE
@@ -97,10 +98,15 @@ def durations(u: Utterance, rate: float) -> np.ndarray:
 
 
 class Featuriser:
-    """Label -> input vector: question answers, then numeric fields with their not-applicable flags."""
+    """Label -> input vector: the answers to the phone questions (classes and identities; the
+    positions and counts come in as numbers), then numeric fields with their not-applicable flags."""
 
     def __init__(self, questions_path: str | os.PathLike):
-        self.questions = [q for q in parse_questions(questions_path) if not any("/A:" in p for p in q.patterns)]
+        self.questions = [
+            q
+            for q in parse_questions(questions_path)
+            if is_phone_question(q.name) and not any("/A:" in p for p in q.patterns)
+        ]
         self.num_numeric: int | None = None
 
     @staticmethod
