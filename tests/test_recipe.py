@@ -184,6 +184,13 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     assert hsmm["total_state_leaves"] >= 5 and hsmm["leaves"]["duration"] >= 1
     passes = [h["loglik_per_frame"] for h in hsmm["history"] if h["stage"] == "monophone embedded"]
     assert passes == sorted(passes), passes
+    rerun = run(["./run.sh", "--stage", "8", "--stop-stage", "8", *args, *dnn], recipe, env=env)
+    for what in (
+        "exp/labels_ph/train/labels.scp is up to date",
+        "exp/hsmm is up to date",
+        "exp/hsmm/synth/test is up to date",
+    ):
+        assert what in rerun.stdout, (what, rerun.stdout[-2000:])
     # The networks learnt the mapping: each follows the reference far better than the training mean does.
     refs = dict(kaldiio.load_scp(str(recipe / "data/test/feats.scp")))
     mean_rmse = np.mean(

@@ -79,9 +79,9 @@ def cmd_train(args) -> int:
     write_json(report, exp / "train.json")
     with atomic_write(exp / "report.md") as f:
         f.write(render_report(report, args))
-    t = report["timings"]["total_s"]
+    t, c = report["timings"]["total_s"], report["cpu_timings"]["total_s"]
     _log(
-        f"hsmm: trained in {t:.0f} s: {report['total_state_leaves']} state leaves, "
+        f"hsmm: trained in {t:.0f} s ({c:.0f} s of CPU): {report['total_state_leaves']} state leaves, "
         f"{report['leaves']['duration']} duration leaves, from {report['contexts']} contexts"
     )
     return 0
@@ -127,10 +127,16 @@ def render_report(report: dict, args) -> str:
         "",
         "## Training time",
         "",
-        "| step | seconds |",
-        "|---|---|",
+        "| step | seconds (wall) | seconds (CPU) |",
+        "|---|---|---|",
     ]
-    lines += [f"| {k[:-2].replace('_', ' ')} | {v:.1f} |" for k, v in t.items()]
+    cpu = report.get("cpu_timings", {})
+    lines += [f"| {k[:-2].replace('_', ' ')} | {v:.1f} | {cpu.get(k, float('nan')):.1f} |" for k, v in t.items()]
+    lines += [
+        "",
+        "Wall time exceeds CPU time where the training waited for the processor (in a full run it trains at "
+        "the lowest priority beside stages 12 and 7).",
+    ]
     if report["monophone_states_without_data"]:
         lines += [
             "",

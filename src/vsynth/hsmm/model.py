@@ -496,7 +496,8 @@ def _e_step(utts, params, models_of, keys_of, k_out, k_dur, margin, ns, desc, pr
 def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progress=True) -> tuple[HsmmModel, dict]:
     """Train the HSMM on utterances with features; returns the model and a report (history, tree
     sizes, timings)."""
-    t0 = time.time()
+    t0, c0 = time.time(), time.process_time()
+    cpu = {}
     ns = config.num_states
     if not utts:
         raise HsmmError("no training utterances")
@@ -511,7 +512,7 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
     del allobs
     timings = {}
     mean, var, dmean, dvar, empty, history = _init_monophones(utts, config, global_mean, global_var, floor, log)
-    timings["monophone_init_s"] = time.time() - t0
+    timings["monophone_init_s"], cpu["monophone_init_s"] = time.time() - t0, time.process_time() - c0
     k_mono = len(PHONES) * ns
 
     def mono_models(u):
@@ -519,7 +520,7 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
         return m, m
 
     # Embedded re-estimation of the monophones.
-    t1 = time.time()
+    t1, c1 = time.time(), time.process_time()
     margin = config.boundary_margin
     params = (mean, var, dmean, dvar)
     if config.embedded_passes:
@@ -538,11 +539,11 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
             progress,
         )
     mean, var, dmean, dvar = params
-    timings["embedded_s"] = time.time() - t1
+    timings["embedded_s"], cpu["embedded_s"] = time.time() - t1, time.process_time() - c1
     no_data = [_state_name(j, ns) for j in range(k_mono) if _state_name(j, ns) in empty]
 
     # Clone to full context: one pass collects every phone instance's statistics.
-    t2 = time.time()
+    t2, c2 = time.time(), time.process_time()
     contexts = sorted({c for u in utts for c in u.contexts})
     index = {c: i for i, c in enumerate(contexts)}
     offsets = np.cumsum([0] + [len(u.phones) for u in utts])
@@ -585,10 +586,10 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
     np.add.at(d1, ctx_of_inst[ok_inst], stats.d1.reshape(n_inst, ns)[ok_inst])
     np.add.at(d2, ctx_of_inst[ok_inst], stats.d2.reshape(n_inst, ns)[ok_inst])
     del stats
-    timings["full_context_s"] = time.time() - t2
+    timings["full_context_s"], cpu["full_context_s"] = time.time() - t2, time.process_time() - c2
 
     # Decision-tree clustering, MDL.
-    t3 = time.time()
+    t3, c3 = time.time(), time.process_time()
     answers = check_questions(questions, contexts, questions_path)
     unused = int((~answers.any(0)).sum())
     log(
@@ -616,10 +617,10 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
     )
     tree_report.append(_tree_summary("duration", dsummary, questions))
     log(f"hsmm: duration tree: {dtree.num_leaves} leaves (MDL threshold {dsummary.threshold:.1f})")
-    timings["clustering_s"] = time.time() - t3
+    timings["clustering_s"], cpu["clustering_s"] = time.time() - t3, time.process_time() - c3
 
     # Tied models from the pooled statistics, then re-estimated.
-    t4 = time.time()
+    t4, c4 = time.time(), time.process_time()
     offs = np.cumsum([0] + [t.num_leaves for t in trees])
     total_leaves = int(offs[-1])
     tm = np.zeros((total_leaves, dim))
@@ -668,8 +669,8 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
             log,
             progress,
         )
-    timings["tied_s"] = time.time() - t4
-    timings["total_s"] = time.time() - t0
+    timings["tied_s"], cpu["tied_s"] = time.time() - t4, time.process_time() - c4
+    timings["total_s"], cpu["total_s"] = time.time() - t0, time.process_time() - c0
     model = HsmmModel(
         config,
         Path(questions_path).read_text(encoding="utf-8"),
@@ -696,6 +697,7 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
         "history": history,
         "monophone_states_without_data": no_data,
         "timings": timings,
+        "cpu_timings": cpu,
     }
     return model, report
 
