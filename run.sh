@@ -168,6 +168,14 @@ recognise_test() {  # stage 16's recognition of the test set in each mode, in $1
   done
 }
 for mode in $asr_modes; do asr_opts "$mode" > /dev/null || exit 1; done
+low_priority() {  # low_priority <log> <command>...: in the background at the lowest priority (its pid: $!)
+  local out=$1
+  shift
+  { renice -n 19 "$BASHPID" > /dev/null; "$@"; } > "$out" 2>&1 &
+}
+collect() {  # collect <pid> <what> <log>: wait for a background job and stop if it failed
+  wait "$1" || { echo "$0: $2 failed; see $3" >&2; exit 1; }
+}
 text_models_pid=
 hsmm_pid=
 render_pid=
@@ -176,7 +184,7 @@ asr_background() {  # stage 16's recognition, at the lowest priority: it takes t
   [ -z "$asr_pid" ] && [ "$stop_stage" -ge 16 ] && [ -f data/test/wav.scp ] || return 0
   mkdir -p exp/log
   log "Stage 16's recognition runs in the background at the lowest priority, on what stages $1 leave idle: exp/log/asr.log"
-  { renice -n 19 "$BASHPID" > /dev/null; recognise_test 1; } > exp/log/asr.log 2>&1 &
+  low_priority exp/log/asr.log recognise_test 1
   asr_pid=$!
 }
 
@@ -200,7 +208,7 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
     # on what stages 12 and 7 leave idle; stage 8 waits for it.
     mkdir -p exp/log
     log "Stage 8's HSMM training runs in the background at the lowest priority beside stages 12 and 7: exp/log/hsmm.log"
-    { renice -n 19 "$BASHPID" > /dev/null; train_hsmm; } > exp/log/hsmm.log 2>&1 &
+    low_priority exp/log/hsmm.log train_hsmm
     hsmm_pid=$!
   fi
   steps/train_dv_predictor.sh --nj "$nj" --cmd "$train_cmd" --dvpred-config "$dvpred_conf" \
@@ -278,7 +286,7 @@ fi
 if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
   log "Stage 8: the HSMM baseline: exp/labels_ph/train, data/train/feats.scp -> exp/hsmm, exp/hsmm/synth/test/feats.scp"
   if [ -n "$hsmm_pid" ]; then
-    wait "$hsmm_pid" || { echo "$0: stage 8's HSMM training failed; see exp/log/hsmm.log" >&2; exit 1; }
+    collect "$hsmm_pid" "stage 8's HSMM training" exp/log/hsmm.log
     hsmm_pid=
   fi
   train_hsmm   # done already where it ran beside stage 12
@@ -288,7 +296,7 @@ if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
   if [ "$stop_stage" -ge 11 ]; then
     # Stage 11's HSMM videos render at the lowest priority on what stages 9-16 and 10 leave idle.
     log "Stage 11's HSMM videos render in the background at the lowest priority: exp/log/render_hsmm.log"
-    { renice -n 19 "$BASHPID" > /dev/null; render_hsmm; } > exp/log/render_hsmm.log 2>&1 &
+    low_priority exp/log/render_hsmm.log render_hsmm
     render_pid=$!
   fi
 fi
@@ -314,7 +322,7 @@ if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
 fi
 
 if [ -n "$text_models_pid" ]; then
-  wait "$text_models_pid" || { echo "$0: the background stages failed; see exp/log/text_models.log" >&2; exit 1; }
+  collect "$text_models_pid" "the background stages" exp/log/text_models.log
 fi
 if [ "$stage" -le 13 ] && [ "$stop_stage" -ge 13 ]; then
   log "Stage 13: letter to sound: CMUdict -> exp/g2p/g2p.npz"
@@ -364,7 +372,7 @@ if [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ] && { [ ! -f data/test/wav.scp
 elif [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ]; then
   log "Stage 16: audio-only lip sync of the test set: data/test/wav.scp -> exp/asr/test/{$(echo "$asr_modes" | tr ' ' ',')}"
   if [ -n "$asr_pid" ]; then
-    wait "$asr_pid" || { echo "$0: stage 16's recognition failed; see exp/log/asr.log" >&2; exit 1; }
+    collect "$asr_pid" "stage 16's recognition" exp/log/asr.log
     asr_pid=
   fi
   recognise_test "$nj"   # done already where it ran beside stage 7
@@ -431,7 +439,7 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
   fi
   steps/render_best.sh --nj "$nj" data/test exp/aam/model exp/results "${systems[@]}"
   if [ -n "$render_pid" ]; then
-    wait "$render_pid" || { echo "$0: the HSMM videos failed; see exp/log/render_hsmm.log" >&2; exit 1; }
+    collect "$render_pid" "the HSMM videos" exp/log/render_hsmm.log
     render_pid=
   fi
   if [ -f exp/hsmm/synth/test/.done ]; then
@@ -440,12 +448,12 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
 fi
 
 if [ -n "$render_pid" ]; then   # stage 11 did not run to collect it
-  wait "$render_pid" || { echo "$0: the HSMM videos failed; see exp/log/render_hsmm.log" >&2; exit 1; }
+  collect "$render_pid" "the HSMM videos" exp/log/render_hsmm.log
 fi
 if [ -n "$hsmm_pid" ]; then   # stage 8 did not run to collect it
-  wait "$hsmm_pid" || { echo "$0: stage 8's HSMM training failed; see exp/log/hsmm.log" >&2; exit 1; }
+  collect "$hsmm_pid" "stage 8's HSMM training" exp/log/hsmm.log
 fi
 if [ -n "$asr_pid" ]; then   # stage 16 did not run to collect it
-  wait "$asr_pid" || { echo "$0: stage 16's recognition failed; see exp/log/asr.log" >&2; exit 1; }
+  collect "$asr_pid" "stage 16's recognition" exp/log/asr.log
 fi
 log "Successfully finished. [elapsed=${SECONDS}s]"

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import functools
 import json
-import os
 import re
 import sys
 import time
@@ -42,9 +41,9 @@ import numpy as np
 
 from vsynth.features.outputs import with_deltas
 from vsynth.hsmm.core import NEG, forward_backward, gaussian_logpdf, viterbi
-from vsynth.hsmm.tree import Tree, build_tree
-from vsynth.labels.context import LabelError, load_labels, read_label_scps
-from vsynth.labels.questions import Question, QuestionFileError, parse_questions
+from vsynth.hsmm.tree import Tree, build_tree, ml_gaussian
+from vsynth.labels.context import LabelError, parse_labels, read_label_scps
+from vsynth.labels.questions import Question, QuestionFileError, parse_question_text, parse_questions
 from vsynth.phones import PHONES
 
 _DV_FIELD = re.compile(r"/A:[^/]*")
@@ -109,9 +108,10 @@ class Utt:
 def read_utterance(utt: str, phone_path: str, dv_path: str | None, rate: float) -> Utt:
     """An utterance's labels, checked by :func:`parse_labels` (a label that does not parse raises
     naming the file, line and utterance)."""
-    st = load_labels(utt, phone_path, dv_path)
-    lines = [line.strip() for line in Path(phone_path).read_text(encoding="utf-8").splitlines() if line.strip()]
-    contexts = [context_of(line.split(maxsplit=2)[2]) for line in lines]
+    lines = Path(phone_path).read_text(encoding="utf-8").splitlines()
+    dv_lines = Path(dv_path).read_text(encoding="utf-8").splitlines() if dv_path else None
+    st = parse_labels(utt, lines, dv_lines, phone_path, dv_path or "")
+    contexts = [context_of(line.split(maxsplit=2)[2]) for line in lines if line.strip()]
     index = {p: i for i, p in enumerate(PHONES)}
     phones = []
     for k, seg in enumerate(st.phones):
@@ -236,18 +236,13 @@ def accumulate_utt(u: Utt, stats: Stats, params, state_models, dur_models, keys,
 def m_step(stats: Stats, prev_mean, prev_var, var_floor, prev_dmean, prev_dvar, dur_floor, names, log):
     """ML parameters from statistics; a state with no data keeps its previous ones (reported)."""
     have = stats.occ > 1e-6
-    mean = prev_mean.copy()
-    var = prev_var.copy()
-    safe = np.maximum(stats.occ, 1e-300)[:, None]
-    m = stats.s1 / safe
-    mean[have] = m[have]
-    var[have] = np.maximum(stats.s2 / safe - m * m, var_floor)[have]
+    mean, var = prev_mean.copy(), prev_var.copy()
+    m, v = ml_gaussian(stats.occ, stats.s1, stats.s2, var_floor)
+    mean[have], var[have] = m[have], v[have]
     dhave = stats.dcount > 1e-6
-    dmean = prev_dmean.copy()
-    dvar = prev_dvar.copy()
-    dm = stats.d1 / np.maximum(stats.dcount, 1e-300)
-    dmean[dhave] = dm[dhave]
-    dvar[dhave] = np.maximum(stats.d2 / np.maximum(stats.dcount, 1e-300) - dm * dm, dur_floor)[dhave]
+    dmean, dvar = prev_dmean.copy(), prev_dvar.copy()
+    m, v = ml_gaussian(stats.dcount, stats.d1[:, None], stats.d2[:, None], dur_floor)
+    dmean[dhave], dvar[dhave] = m[dhave, 0], v[dhave, 0]
     empty = [names(k) for k in np.flatnonzero(~have)]
     if empty and log is not None:
         shown = ", ".join(empty[:12]) + (f" and {len(empty) - 12} more" if len(empty) > 12 else "")
@@ -357,14 +352,7 @@ class HsmmModel:
 
     def questions(self) -> list[Question]:
         if self._questions is None:
-            import tempfile
-
-            with tempfile.NamedTemporaryFile("w", suffix=".hed", delete=False) as f:
-                f.write(self.questions_text)
-            try:
-                by_name = {q.name: q for q in parse_questions(f.name)}
-            finally:
-                os.unlink(f.name)
+            by_name = {q.name: q for q in parse_question_text(self.questions_text, "the model's question file")}
             self._questions = [by_name[n] for n in self.question_names]
         return self._questions
 
@@ -542,50 +530,37 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
     timings["embedded_s"], cpu["embedded_s"] = time.time() - t1, time.process_time() - c1
     no_data = [_state_name(j, ns) for j in range(k_mono) if _state_name(j, ns) in empty]
 
-    # Clone to full context: one pass collects every phone instance's statistics.
+    # Clone to full context: the clones equal their monophones, so one pass with the monophones,
+    # accumulated by context, gives every context's statistics.
     t2, c2 = time.time(), time.process_time()
     contexts = sorted({c for u in utts for c in u.contexts})
     index = {c: i for i, c in enumerate(contexts)}
-    offsets = np.cumsum([0] + [len(u.phones) for u in utts])
-    pos = {u.utt: int(o) for u, o in zip(utts, offsets)}
-    n_inst = int(offsets[-1])
+    n_inst = sum(len(u.phones) for u in utts)
+    nc, dim = len(contexts), mean.shape[1]
 
-    def inst_keys(u):
-        k = ((pos[u.utt] + np.arange(len(u.phones)))[:, None] * ns + np.arange(ns)[None, :]).ravel()
+    def context_keys(u):
+        k = (np.array([index[c] for c in u.contexts])[:, None] * ns + np.arange(ns)[None, :]).ravel()
         return k, k
 
     stats = _e_step(
         utts,
         (mean, var, dmean, dvar),
         mono_models,
-        inst_keys,
-        n_inst * ns,
-        n_inst * ns,
+        context_keys,
+        nc * ns,
+        nc * ns,
         margin,
         ns,
         "full-context statistics",
         progress,
     )
     _report_pass(stats, history, "full-context statistics", 1, log)
-    ctx_of_inst = np.array([index[c] for u in utts for c in u.contexts], np.int64)
-    ok_inst = np.ones(n_inst, bool)
-    for u in utts:
-        if u.utt in stats.failed:
-            ok_inst[pos[u.utt] : pos[u.utt] + len(u.phones)] = False
-    nc, dim = len(contexts), mean.shape[1]
-    occ = np.zeros((nc, ns))
-    s1 = np.zeros((nc, ns, dim))
-    s2 = np.zeros((nc, ns, dim))
-    np.add.at(occ, ctx_of_inst[ok_inst], stats.occ.reshape(n_inst, ns)[ok_inst])
-    np.add.at(s1, ctx_of_inst[ok_inst], stats.s1.reshape(n_inst, ns, dim)[ok_inst])
-    np.add.at(s2, ctx_of_inst[ok_inst], stats.s2.reshape(n_inst, ns, dim)[ok_inst])
-    dcount = np.zeros(nc)
-    d1 = np.zeros((nc, ns))
-    d2 = np.zeros((nc, ns))
-    np.add.at(dcount, ctx_of_inst[ok_inst], 1.0)
-    np.add.at(d1, ctx_of_inst[ok_inst], stats.d1.reshape(n_inst, ns)[ok_inst])
-    np.add.at(d2, ctx_of_inst[ok_inst], stats.d2.reshape(n_inst, ns)[ok_inst])
-    del stats
+    occ = stats.occ.reshape(nc, ns)
+    s1 = stats.s1.reshape(nc, ns, dim)
+    s2 = stats.s2.reshape(nc, ns, dim)
+    dcount = stats.dcount.reshape(nc, ns)[:, 0]  # phone occurrences of each context
+    d1 = stats.d1.reshape(nc, ns)
+    d2 = stats.d2.reshape(nc, ns)
     timings["full_context_s"], cpu["full_context_s"] = time.time() - t2, time.process_time() - c2
 
     # Decision-tree clustering, MDL.
@@ -623,20 +598,16 @@ def train(utts: list[Utt], config: HsmmConfig, questions_path, log=print, progre
     t4, c4 = time.time(), time.process_time()
     offs = np.cumsum([0] + [t.num_leaves for t in trees])
     total_leaves = int(offs[-1])
-    tm = np.zeros((total_leaves, dim))
-    tv = np.zeros((total_leaves, dim))
-    pooled = Stats.zeros(total_leaves, dim)
+    pooled = Stats.zeros(total_leaves, dim, dtree.num_leaves * ns)
     for k in range(ns):
         rows = offs[k] + leaf_of[k]
         np.add.at(pooled.occ, rows, occ[:, k])
         np.add.at(pooled.s1, rows, s1[:, k])
         np.add.at(pooled.s2, rows, s2[:, k])
-    dpool = Stats.zeros(dtree.num_leaves * ns, 1)
     rows = (dleaves[:, None] * ns + np.arange(ns)[None, :]).ravel()
-    np.add.at(dpool.dcount, rows, np.repeat(dcount, ns))
-    np.add.at(dpool.d1, rows, d1.ravel())
-    np.add.at(dpool.d2, rows, d2.ravel())
-    pooled.dcount, pooled.d1, pooled.d2 = dpool.dcount, dpool.d1, dpool.d2
+    np.add.at(pooled.dcount, rows, np.repeat(dcount, ns))
+    np.add.at(pooled.d1, rows, d1.ravel())
+    np.add.at(pooled.d2, rows, d2.ravel())
     base_m = np.tile(global_mean, (total_leaves, 1))
     base_v = np.tile(global_var, (total_leaves, 1))
     init_dm = np.full(dtree.num_leaves * ns, float(dmean.mean()))

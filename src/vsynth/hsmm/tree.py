@@ -53,14 +53,20 @@ class Tree:
         return cls(*(np.asarray(arrays[f"{prefix}_{k}"]) for k in ("question", "yes", "no", "leaf")))
 
 
+def ml_gaussian(occ, total, total_sq, var_floor) -> tuple[np.ndarray, np.ndarray]:
+    """ML mean and variance (floored) of each row's statistics: ``occ`` (n,), ``total``/``total_sq``
+    (n, D). Rows with no occupancy give values of no meaning, for the caller to mask."""
+    safe = np.maximum(np.asarray(occ, np.float64), 1e-12)[:, None]
+    with np.errstate(over="ignore", invalid="ignore"):
+        mean = total / safe
+        return mean, np.maximum(total_sq / safe - mean * mean, var_floor)
+
+
 def node_loglik(occ, total, total_sq, var_floor) -> np.ndarray:
     """Log likelihood of the data of each row under its ML diagonal Gaussian (variance floored).
     ``occ`` (n,), ``total``/``total_sq`` (n, D); rows with no occupancy give 0."""
     occ = np.asarray(occ, np.float64)
-    safe = np.maximum(occ, 1e-12)[:, None]
-    with np.errstate(over="ignore", invalid="ignore"):
-        mean = total / safe
-        var = np.maximum(total_sq / safe - mean * mean, var_floor)
+    _, var = ml_gaussian(occ, total, total_sq, var_floor)
     dim = total.shape[1]
     return np.where(occ > 0, -0.5 * occ * (dim * (1.0 + math.log(2.0 * math.pi)) + np.log(var).sum(1)), 0.0)
 

@@ -33,27 +33,32 @@ def wildcard_to_regex(pattern: str) -> str:
 
 
 def parse_questions(path: str | os.PathLike) -> list[Question]:
+    with open(path, encoding="utf-8") as f:
+        return parse_question_text(f.read(), path)
+
+
+def parse_question_text(text: str, path: str | os.PathLike = "questions") -> list[Question]:
+    """The questions of a question file's text (``path`` names it in errors)."""
     questions: list[Question] = []
     seen: set[str] = set()
-    with open(path, encoding="utf-8") as f:
-        for lineno, line in enumerate(f, 1):
-            text = line.strip()
-            if not text or text.startswith("#"):
-                continue
-            m = _LINE.match(text)
-            if not m:
-                raise QuestionFileError(f"{path}:{lineno}: expected 'QS \"name\" {{pattern,...}}', got '{text}'")
-            name = m.group("name")
-            patterns = tuple(p.strip() for p in m.group("patterns").split(","))
-            if not patterns or any(not p for p in patterns):
-                raise QuestionFileError(f"{path}:{lineno}: question {name} has an empty pattern")
-            if any(re.search(r"\s", p) for p in patterns):
-                raise QuestionFileError(f"{path}:{lineno}: question {name} has a pattern with white space")
-            if name in seen:
-                raise QuestionFileError(f"{path}:{lineno}: question {name} is defined twice")
-            seen.add(name)
-            regex = re.compile("^(?:" + "|".join(wildcard_to_regex(p) for p in patterns) + ")$")
-            questions.append(Question(name, patterns, regex))
+    for lineno, line in enumerate(text.split("\n"), 1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        m = _LINE.match(line)
+        if not m:
+            raise QuestionFileError(f"{path}:{lineno}: expected 'QS \"name\" {{pattern,...}}', got '{line}'")
+        name = m.group("name")
+        patterns = tuple(p.strip() for p in m.group("patterns").split(","))
+        if not patterns or any(not p for p in patterns):
+            raise QuestionFileError(f"{path}:{lineno}: question {name} has an empty pattern")
+        if any(re.search(r"\s", p) for p in patterns):
+            raise QuestionFileError(f"{path}:{lineno}: question {name} has a pattern with white space")
+        if name in seen:
+            raise QuestionFileError(f"{path}:{lineno}: question {name} is defined twice")
+        seen.add(name)
+        regex = re.compile("^(?:" + "|".join(wildcard_to_regex(p) for p in patterns) + ")$")
+        questions.append(Question(name, patterns, regex))
     if not questions:
         raise QuestionFileError(f"{path}: no questions")
     return questions
