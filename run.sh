@@ -93,6 +93,8 @@ if [ $# -ne 0 ]; then
   exit 1
 fi
 
+# One run at a time in a recipe dir: a second ./run.sh refuses, naming the first (exp/.lock).
+. utils/lock.sh exp
 utils/setup_env.sh
 . ./path.sh
 . ./cmd.sh

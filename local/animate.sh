@@ -180,11 +180,11 @@ step "rendering" steps/render.sh --nj "$nj" "$d" "$synth/feats.scp" exp/aam/mode
 titles=$d/text.orig   # the sentences as typed, where the front end kept them
 [ -f "$titles" ] || titles=$d/text
 # The outputs beside the logs; redone only when the synthesis or the system changed.
-if [ "$(cat "$out/.system" 2>/dev/null)" != "$system $mode" ] || ! utils/up_to_date.sh "$out/.done" "$synth/.done" "$w/video/$system/options"; then
+if ! utils/up_to_date.sh --options "$system $mode" "$out/.done" "$synth/.done" "$w/video/$system/.done"; then
   rm -f "$out/.done"
   python3 -m vsynth.bin.aam_landmarks exp/aam/model "$synth/feats.scp" "$out/landmarks" >> "$log" 2>&1
   cp "$synth/feats.ark" "$out/aam.ark"
-  sed "s#$(cd "$synth" && pwd)/feats.ark#$(cd "$out" && pwd)/aam.ark#" "$synth/feats.scp" > "$out/aam.scp"
+  utils/atomic_write.sh "$out/aam.scp" sed "s#$(cd "$synth" && pwd)/feats.ark#$(cd "$out" && pwd)/aam.ark#" "$synth/feats.scp"
   python3 -m vsynth.bin.sentence_sheet --text "$titles" exp/aam/model "$synth/feats.scp" \
     "$w/align/phones.ctm" "$w/align/words.ctm" "$out" >> "$log" 2>&1
   cp "$d/text" "$out/text"
@@ -194,8 +194,7 @@ if [ "$(cat "$out/.system" 2>/dev/null)" != "$system $mode" ] || ! utils/up_to_d
     cp "$f" "$out/$(basename "$f").tmp"
     mv "$out/$(basename "$f").tmp" "$out/$(basename "$f")"
   done
-  echo "$system $mode" > "$out/.system"
-  touch "$out/.done"
+  utils/mark_done.sh --options "$system $mode" --output "$out/aam.scp" "$out/.done" "$synth/.done" "$w/video/$system/.done"
 fi
 num=$(wc -l < "$d/text")
 echo "$0: $num sentence(s) -> $out/*.mp4 (system $system, DVs $dvs, phone timings $timing)"

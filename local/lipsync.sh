@@ -97,7 +97,7 @@ put "$w/src/audio.list" < "$w/src/audio.list.tmp"
 log=$out/log/lipsync.log
 : > "$log"
 echo "lipsync: [1/2] checking and converting the audio to 16 kHz mono"
-if ! utils/up_to_date.sh "$w/src/.done" "$w/src/audio.list" || [ "$(cat "$w/src/max_duration" 2>/dev/null)" != "$max_duration" ]; then
+if ! utils/up_to_date.sh --options "$max_duration" "$w/src/.done" "$w/src/audio.list"; then
   rm -f "$w/src/.done"
   python3 -m vsynth.bin.prepare_audio --max-duration "$max_duration" --wav-dir "$w/wav" "$w/src/audio.list" \
     "$w/src/wav.scp.tmp" "$w/src/bad" >> "$log" 2>&1
@@ -110,8 +110,7 @@ if ! utils/up_to_date.sh "$w/src/.done" "$w/src/audio.list" || [ "$(cat "$w/src/
   put "$w/src/wav.scp" < "$w/src/wav.scp.tmp"
   rm -f "$w/src/wav.scp.tmp"
   awk -v s="$speaker" '{print $1, s}' "$w/src/wav.scp" | put "$w/src/utt2spk"
-  echo "$max_duration" > "$w/src/max_duration"
-  touch "$w/src/.done"
+  utils/mark_done.sh --options "$max_duration" --output "$w/src/wav.scp" "$w/src/.done" "$w/src/audio.list"
 fi
 
 if [ -n "$transcript" ] || [ -n "$text" ]; then

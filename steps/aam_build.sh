@@ -28,9 +28,12 @@ for f in "$data/video.scp" "$aam_config"; do
 done
 files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
+. utils/lock.sh "$dir"
+inputs=("${config_files[@]}")
+[ -n "$annotations" ] && inputs+=("$annotations")
 # Up to date when no config changed and no video was added or changed since the build: stage 3
 # drops the training videos it cannot track from video.scp, which does not invalidate the model.
-if utils/up_to_date.sh "$dir/model/.done" "${config_files[@]}" && [ -f "$dir/model/video.scp" ] \
+if utils/up_to_date.sh "$dir/model/.done" "${inputs[@]}" && [ -f "$dir/model/video.scp" ] \
     && [ -z "$(comm -13 "$dir/model/video.scp" "$data/video.scp")" ]; then
   if [ ! -f "$dir/model/background.json" ]; then  # a model built before it had a background
     python3 -m vsynth.bin.aam_build --config "$aam_config" --background-only "$data/video.scp" "$dir/landmarks" \
@@ -39,10 +42,11 @@ if utils/up_to_date.sh "$dir/model/.done" "${config_files[@]}" && [ -f "$dir/mod
   echo "$0: $dir/model is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/model/.done"
 mkdir -p "$dir/log" "$dir/landmarks"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$aam_config" > "$dir/aam.yaml"
-cp conf/landmarks.txt "$dir/landmarks.txt"
+utils/atomic_write.sh "$dir/aam.yaml" python3 -m vsynth.bin.show_config "$aam_config"
+utils/atomic_write.sh "$dir/landmarks.txt" < conf/landmarks.txt
 if [ -n "$annotations" ]; then
   [ -d "$annotations" ] || { echo "$0: expected directory $annotations to exist" >&2; exit 1; }
   # Link the shipped annotations of training utterances into the landmarks dir (existing files stay).
@@ -55,5 +59,6 @@ if [ -n "$annotations" ]; then
 fi
 python3 -m vsynth.bin.aam_build --config "$aam_config" "$data/video.scp" "$dir/landmarks" "$dir/model" \
   2>&1 | tee "$dir/log/build.log"
-cp "$data/video.scp" "$dir/model/video.scp"   # what the model was built from (sorted, C order)
-touch "$dir/model/.done"
+utils/atomic_write.sh "$dir/model/video.scp" < "$data/video.scp"  # what the model was built from (sorted, C order)
+utils/mark_done.sh --output "$dir/model/aam.npz" --output "$dir/model/background.json" --output "$dir/model/video.scp" \
+  "$dir/model/.done" "${inputs[@]}"

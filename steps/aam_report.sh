@@ -24,11 +24,14 @@ dir=$4
 for f in "$data/video.scp" "$model" "$track/.done"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if utils/up_to_date.sh "$dir/.done" "$model" "$track/.done"; then
+. utils/lock.sh "$dir"
+inputs=("$model" "$track/.done")
+if utils/up_to_date.sh --options "$every" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.aam_report --every "$every" "$model" "$data" "$track" "$dir" 2>&1 | tee "$dir/log/report.log"
-touch "$dir/.done"
+utils/mark_done.sh --options "$every" --output "$dir/RESULTS.md" "$dir/.done" "${inputs[@]}"

@@ -30,25 +30,29 @@ for f in "$data/video.scp" "$model" "$aam_config"; do
 done
 files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
-if [ -f "$data/feats.scp" ] && utils/up_to_date.sh "$dir/.done" "$data/video.scp" "$model" "${config_files[@]}"; then
+. utils/lock.sh "$dir" "$data"
+inputs=("$data/video.scp" "$model" "${config_files[@]}")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $data/feats.scp is up to date; nothing to do"
   exit 0
 fi
 utils/validate_data_dir.sh --check-files false "$data"
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 num_utts=$(wc -l < "$data/utt2spk")
 [ "$nj" -gt "$num_utts" ] && nj=$num_utts
 echo "$nj" > "$dir/num_jobs"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$aam_config" > "$dir/aam.yaml"
+utils/atomic_write.sh "$dir/aam.yaml" python3 -m vsynth.bin.show_config "$aam_config"
 utils/split_data.sh "$data" "$nj"
 sdata=$data/split$nj
 # Per-utterance tracks are kept for resuming a killed run; they are only valid for the same model,
-# settings and split, so any change clears them.
+# settings and split, so any change clears them (and each track also records the video it was made
+# from: its path, size and modification time; another file under the same id is tracked afresh).
 key=$( { sha256sum < "$model"; cat "$dir/aam.yaml"; echo "nj=$nj"; } | sha256sum | cut -d' ' -f1)
 if [ ! -f "$dir/cache_key" ] || [ "$(cat "$dir/cache_key")" != "$key" ]; then
   rm -rf "$dir"/job.*
-  echo "$key" > "$dir/cache_key"
+  echo "$key" | utils/atomic_write.sh "$dir/cache_key"
 fi
 
 $cmd JOB=1:"$nj" "$dir/log/track.JOB.log" \
@@ -56,18 +60,22 @@ $cmd JOB=1:"$nj" "$dir/log/track.JOB.log" \
 
 # Jobs hold contiguous runs of the sorted utterances: concatenating in job order stays sorted.
 for name in feats.scp landmarks.scp pose.scp utt2num_frames reinits bridged bad; do
-  for n in $(seq "$nj"); do cat "$dir/job.$n/$name"; done > "$dir/$name.tmp"
-  mv "$dir/$name.tmp" "$dir/$name"
+  parts=()
+  for n in $(seq "$nj"); do parts+=("$dir/job.$n/$name"); done
+  utils/atomic_write.sh "$dir/$name" cat "${parts[@]}"
 done
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
 echo "$0: $(awk '{s += $2} END {print s + 0}' "$dir/reinits") re-initialisations over $(wc -l < "$dir/reinits") utterances;" \
   "$(awk '{s += $2} END {print s + 0}' "$dir/bridged") badly fitting frames bridged by interpolation"
 
-cp "$dir/feats.scp" "$data/feats.scp.tmp" && mv "$data/feats.scp.tmp" "$data/feats.scp"
-cp "$dir/utt2num_frames" "$data/utt2num_frames.tmp" && mv "$data/utt2num_frames.tmp" "$data/utt2num_frames"
-python3 -c "import sys; from vsynth.aam.config import load_aam_config; print(load_aam_config(sys.argv[1]).frame_rate)" \
-  "$aam_config" > "$data/frame_rate"
+utils/atomic_write.sh "$data/feats.scp" < "$dir/feats.scp"
+utils/atomic_write.sh "$data/utt2num_frames" < "$dir/utt2num_frames"
+utils/atomic_write.sh "$data/frame_rate" python3 -c \
+  "import sys; from vsynth.aam.config import load_aam_config; print(load_aam_config(sys.argv[1]).frame_rate)" "$aam_config"
+utils/atomic_write.sh "$data/feat_dim" python3 -c \
+  "import sys; from vsynth.aam.model import AAM; print(AAM.load(sys.argv[1]).dim)" "$model"
 utils/fix_data_dir.sh "$data"
 utils/validate_data_dir.sh "$data"
-touch "$dir/.done"
+utils/mark_done.sh --output "$data/feats.scp" --output "$data/frame_rate" --output "$data/feat_dim" \
+  --output "$data/utt2num_frames" --output "$dir/landmarks.scp" "$dir/.done" "${inputs[@]}"

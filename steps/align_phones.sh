@@ -31,13 +31,17 @@ fi
 for f in "$data/wav.scp" "$data/text" "$data/utt2spk"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$data/phones.ctm" ] && utils/up_to_date.sh "$dir/.done" "$data/wav.scp" "$data/text"; then
+. utils/lock.sh "$dir" "$data"
+inputs=("$data/wav.scp" "$data/text")
+[ -f "$data/lexicon.txt" ] && inputs+=("$data/lexicon.txt")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $data/phones.ctm is up to date; nothing to do"
   exit 0
 fi
 # Missing wav files are left to the jobs, which skip and name each; the 95% rule then decides.
 utils/validate_data_dir.sh --check-files false --need-video false "$data"  # alignment needs no video
 
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 num_utts=$(wc -l < "$data/utt2spk")
 [ "$nj" -gt "$num_utts" ] && nj=$num_utts
@@ -53,11 +57,16 @@ $cmd JOB=1:"$nj" "$dir/log/align.JOB.log" \
     "$dir/phones.JOB.ctm" "$dir/words.JOB.ctm" "$dir/bad_utts.JOB"
 
 # Jobs hold contiguous runs of the sorted utterances, so concatenating in job order stays sorted.
-for n in $(seq "$nj"); do cat "$dir/phones.$n.ctm"; done > "$dir/phones.ctm"
-for n in $(seq "$nj"); do cat "$dir/words.$n.ctm"; done > "$dir/words.ctm"
-for n in $(seq "$nj"); do cat "$dir/bad_utts.$n"; done > "$dir/bad_utts"
+for name in phones words bad_utts; do
+  parts=()
+  for n in $(seq "$nj"); do
+    if [ "$name" = bad_utts ]; then parts+=("$dir/bad_utts.$n"); else parts+=("$dir/$name.$n.ctm"); fi
+  done
+  if [ "$name" = bad_utts ]; then dest=$dir/bad_utts; else dest=$dir/$name.ctm; fi
+  utils/atomic_write.sh "$dest" cat "${parts[@]}"
+done
 rm -f "$dir"/phones.*.ctm "$dir"/words.*.ctm "$dir"/bad_utts.*
-cut -d' ' -f1 "$dir/phones.ctm" | uniq > "$dir/aligned_utts"
+cut -d' ' -f1 "$dir/phones.ctm" | uniq | utils/atomic_write.sh "$dir/aligned_utts"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/aligned_utts" "$dir/bad_utts"
 
@@ -65,8 +74,7 @@ if [ -f "$data/words.ctm" ]; then
   python3 -m vsynth.bin.compare_word_boundaries "$data/words.ctm" "$dir/words.ctm" "$dir/word_boundaries.json" \
     | tee "$dir/log/word_boundaries.log"
 fi
-cp "$dir/phones.ctm" "$data/phones.ctm.tmp"
-mv "$data/phones.ctm.tmp" "$data/phones.ctm"
+utils/atomic_write.sh "$data/phones.ctm" < "$dir/phones.ctm"
 utils/fix_data_dir.sh "$data"
 utils/validate_data_dir.sh --need-video false "$data"
-touch "$dir/.done"
+utils/mark_done.sh --output "$data/phones.ctm" --output "$dir/words.ctm" "$dir/.done" "${inputs[@]}"

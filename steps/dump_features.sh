@@ -46,8 +46,9 @@ if [ "$outputs" = true ]; then
 fi
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv && inputs+=("$dv")
-made=$(cat "$dir/outputs" 2>/dev/null || { [ -f "$dir/outputs.scp" ] && echo true; } || echo false)
-if [ "$made" = "$outputs" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir"
+options="outputs=$outputs tolerance=$tolerance frame_rate=$frame_rate"
+if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -56,7 +57,9 @@ mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.dump_features dump --tolerance "$tolerance" --frame-rate "$frame_rate" "$labels" "$source" \
   "$dv_model" "$dir" 2>&1 | tee "$dir/log/dump.log"
-echo "$outputs" > "$dir/outputs"
+echo "$outputs" | utils/atomic_write.sh "$dir/outputs"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
-touch "$dir/.done"
+outs=(--output "$dir/ids.scp" --output "$dir/numerics.scp" --output "$dir/utt2num_frames" --output "$dir/frame_rate")
+[ "$outputs" = true ] && outs+=(--output "$dir/outputs.scp")
+utils/mark_done.sh --options "$options" "${outs[@]}" "$dir/.done" "${inputs[@]}"

@@ -20,12 +20,15 @@ dir=$4
 for f in "$dv" "$ctm" "$aam"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if utils/up_to_date.sh "$dir/.done" "$dv" "$ctm" "$aam"; then
+. utils/lock.sh "$dir"
+inputs=("$dv" "$ctm" "$aam")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 dim=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["dim"])' "$aam")
 python3 -m vsynth.bin.dv_decode --dim "$dim" "$dv" "$ctm" "$dir" 2>&1 | tee "$dir/log/dv_decode.log"
-touch "$dir/.done"
+utils/mark_done.sh "$dir/.done" "${inputs[@]}"

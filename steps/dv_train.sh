@@ -33,18 +33,22 @@ for d in "$@"; do
   [ -f "$d/feats.scp" ] || { echo "$0: expected file $d/feats.scp to exist" >&2; exit 1; }
   inputs+=("$d/feats.scp")
 done
+. utils/lock.sh "$dir" "$train" "$@"
 if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir and the DV labels are up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$dv_config" > "$dir/dv.yaml"
+utils/atomic_write.sh "$dir/dv.yaml" python3 -m vsynth.bin.show_config "$dv_config"
 aam=()
 [ -f "$aam_dir/aam.npz" ] && aam=(--aam "$aam_dir/aam.npz")
 python3 -m vsynth.bin.dv_learn --config "$dv_config" --jobs "$nj" "${aam[@]}" --label "$@" -- "$train" "$dir" \
   2>&1 | tee "$dir/log/dv_learn.log"
+outs=(--output "$dir/dv_model.npz")
 for d in "$train" "$@"; do
   utils/validate_data_dir.sh "$d"
+  outs+=(--output "$d/dv.ctm")
 done
-touch "$dir/.done"
+utils/mark_done.sh "${outs[@]}" "$dir/.done" "${inputs[@]}"

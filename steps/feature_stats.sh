@@ -27,12 +27,16 @@ done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
 systems=("$features_dir"/*.yaml)
-if utils/up_to_date.sh "$dir/.done" "$dump/.done" "${systems[@]}" && [ -f "$stats" ]; then
+. utils/lock.sh "$dir"
+inputs=("$dump/.done" "$dump/outputs.scp" "${systems[@]}")
+[ "$dv_model" != none ] && inputs+=("$dv_model")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $stats and $dir/dims.json are up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.dump_features stats "$dump" "$stats"
 python3 -m vsynth.bin.dump_features dims "$dv_model" "$dir/dims.json" "${systems[@]}" | tee "$dir/dims.log"
-touch "$dir/.done"
+utils/mark_done.sh --output "$stats" --output "$dir/dims.json" "$dir/.done" "${inputs[@]}"

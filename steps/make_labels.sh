@@ -43,16 +43,18 @@ if [ "$dv_ctm" != none ]; then
   [ -f "$dv_ctm" ] || { echo "$0: expected file $dv_ctm to exist" >&2; exit 1; }
   inputs+=("$dv_ctm")
 fi
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir"
+if utils/up_to_date.sh --options "$pause_threshold" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/labels.scp is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.check_questions "$questions"
-cp "$questions" "$dir/questions.hed"
+utils/atomic_write.sh "$dir/questions.hed" < "$questions"
 python3 -m vsynth.bin.make_labels --pause-threshold "$pause_threshold" --dv-ctm "$dv_ctm" "$data" "$words" "$dir" \
   2>&1 | tee "$dir/log/make_labels.log"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/labels.scp" "$dir/bad"
-touch "$dir/.done"
+utils/mark_done.sh --options "$pause_threshold" --output "$dir/labels.scp" "$dir/.done" "${inputs[@]}"

@@ -22,7 +22,9 @@ dir=$3
 for f in "$labels/.done" "$predictor"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if utils/up_to_date.sh "$dir/.done" "$labels/.done" "$predictor"; then
+. utils/lock.sh "$dir"
+inputs=("$labels/.done" "$predictor")
+if utils/up_to_date.sh --options "$min_fraction" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/dv.ctm is up to date; nothing to do"
   exit 0
 fi
@@ -33,4 +35,4 @@ python3 -m vsynth.bin.dv_predict predict --min-fraction "$min_fraction" "$predic
   | tee "$dir/log/predict.log"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$labels/labels.scp" "$dir/dv.ctm" "$dir/bad"
-touch "$dir/.done"
+utils/mark_done.sh --options "$min_fraction" --output "$dir/dv.ctm" "$dir/.done" "${inputs[@]}"

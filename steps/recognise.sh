@@ -54,7 +54,8 @@ if [ -n "$reference" ]; then
   done
   inputs+=("$reference/text" "$reference/phones.ctm")
 fi
-if [ "$(cat "$dir/options" 2>/dev/null)" = "${opts[*]} $reference" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir" "$data"
+if utils/up_to_date.sh --options "${opts[*]} $reference" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -74,8 +75,9 @@ $cmd JOB=1:"$nj" "$dir/log/recognise.JOB.log" \
   python3 -m vsynth.bin.recognise "${opts[@]}" "$dir/split/wav.JOB.scp" "$dir/split/JOB"
 
 for f in text phones.ctm words.ctm bad; do
-  for n in $(seq "$nj"); do cat "$dir/split/$n/$f"; done > "$dir/$f.tmp"
-  mv "$dir/$f.tmp" "$dir/$f"
+  parts=()
+  for n in $(seq "$nj"); do parts+=("$dir/split/$n/$f"); done
+  utils/atomic_write.sh "$dir/$f" cat "${parts[@]}"
 done
 { head -n 1 "$dir/split/1/recognition.tsv"; for n in $(seq "$nj"); do tail -n +2 "$dir/split/$n/recognition.tsv"; done; } \
   > "$dir/recognition.tsv"
@@ -85,16 +87,17 @@ grep -h "phone-loop fallback (" "$dir"/log/recognise.*.log | sed 's/^recognise: 
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" "$src/wav.scp" "$dir/text" "$dir/bad"
 
 mkdir -p "$data"
-cp "$dir/text" "$data/text.tmp" && mv "$data/text.tmp" "$data/text"
-cp "$dir/phones.ctm" "$data/phones.ctm.tmp" && mv "$data/phones.ctm.tmp" "$data/phones.ctm"
-cp "$dir/words.ctm" "$data/words.ctm.tmp" && mv "$data/words.ctm.tmp" "$data/words.ctm"
-utils/filter_scp.sh "$dir/text" "$src/wav.scp" > "$data/wav.scp"
+for f in text phones.ctm words.ctm; do
+  utils/atomic_write.sh "$data/$f" < "$dir/$f"
+done
+utils/atomic_write.sh "$data/wav.scp" utils/filter_scp.sh "$dir/text" "$src/wav.scp"
 if [ -f "$src/utt2spk" ]; then
-  utils/filter_scp.sh "$dir/text" "$src/utt2spk" > "$data/utt2spk"
+  utils/atomic_write.sh "$data/utt2spk" utils/filter_scp.sh "$dir/text" "$src/utt2spk"
 else
-  awk '{print $1, $1}' "$dir/text" > "$data/utt2spk"
+  # shellcheck disable=SC2016
+  utils/atomic_write.sh "$data/utt2spk" awk '{print $1, $1}' "$dir/text"
 fi
-utils/utt2spk_to_spk2utt.sh "$data/utt2spk" > "$data/spk2utt"
+utils/atomic_write.sh "$data/spk2utt" utils/utt2spk_to_spk2utt.sh "$data/utt2spk"
 rm -f "$data/lexicon.txt"
 utils/validate_data_dir.sh --need-video false "$data"
 if [ -n "$reference" ]; then
@@ -103,5 +106,5 @@ if [ -n "$reference" ]; then
   python3 -m vsynth.bin.score_recognition --mode "$shown" --utt-list "$src/wav.scp" "$reference/text" "$reference/phones.ctm" "$dir" \
     "$dir/score.json" | tee "$dir/log/score.log"
 fi
-echo "${opts[*]} $reference" > "$dir/options"
-touch "$dir/.done"
+utils/mark_done.sh --options "${opts[*]} $reference" --output "$data/text" --output "$data/phones.ctm" \
+  "$dir/.done" "${inputs[@]}"

@@ -36,7 +36,8 @@ if [ "$side_by_side" = true ]; then
   inputs+=("$data/video.scp")
 fi
 [ -f "$data/wav.scp" ] && extra+=(--wav-scp "$data/wav.scp") && inputs+=("$data/wav.scp")
-if [ "$(cat "$dir/options" 2>/dev/null)" = "$side_by_side $caption" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir"
+if utils/up_to_date.sh --options "$side_by_side $caption" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -52,5 +53,6 @@ done
 $cmd JOB=1:"$nj" "$dir/log/render.JOB.log" \
   python3 -m vsynth.bin.render_video --caption "$caption" "${extra[@]}" "$model" "$dir/log/feats.JOB.scp" "$dir"
 echo "$0: $(find "$dir" -maxdepth 1 -name '*.mp4' | wc -l) videos in $dir"
-echo "$side_by_side $caption" > "$dir/options"
-touch "$dir/.done"
+outs=()
+while read -r utt _; do outs+=(--output "$dir/$utt.mp4"); done < "$feats"
+utils/mark_done.sh --options "$side_by_side $caption" "${outs[@]}" "$dir/.done" "${inputs[@]}"

@@ -39,12 +39,15 @@ if [ -n "$asr_dir" ]; then
     [[ "$mode" == *_asr_* ]] && inputs+=("$asr_dir/${mode##*_asr_}/score.json")
   done
 fi
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir"
+options="figure_systems=$figure_systems systems=$*"
+if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.dnn_score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" "${extra[@]}" \
   "$data/feats.scp" "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
-touch "$dir/.done"
+utils/mark_done.sh --options "$options" --output "$dir/RESULTS.md" "$dir/.done" "${inputs[@]}"

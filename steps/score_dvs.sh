@@ -16,7 +16,7 @@ if [ $# -lt 2 ]; then
 fi
 dir=$1
 shift
-inputs=("$dir/.done")
+inputs=("$dir/.done")  # the predictor
 for item in "$@"; do
   IFS=, read -r oracle predicted labels <<< "${item#*=}"
   for f in "$oracle" "$predicted" "$labels/.done"; do
@@ -24,8 +24,11 @@ for item in "$@"; do
     inputs+=("$f")
   done
 done
-if utils/up_to_date.sh "$dir/report.md" "${inputs[@]}"; then
+. utils/lock.sh "$dir/score"
+if utils/up_to_date.sh --options "$*" "$dir/score/.done" "${inputs[@]}"; then
   echo "$0: $dir/report.md is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/score/.done"
 python3 -m vsynth.bin.dv_predict score "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
+utils/mark_done.sh --options "$*" --output "$dir/report.md" "$dir/score/.done" "${inputs[@]}"

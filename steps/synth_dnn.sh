@@ -30,14 +30,20 @@ done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
 out=${out_dir:-$dir/synth/${name:-$set_name}}
-if utils/up_to_date.sh "$out/.done" "$dir/best.pt" "$dump/$set_name/ids.scp" "$dump/$set_name/numerics.scp"; then
+. utils/lock.sh "$out"
+# What the synthesis reads: the model, its statistics and inputs, the DV model, the test inputs.
+inputs=("$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp" "$dump/$set_name/numerics.scp")
+[ -f "$dir/stats.npz" ] && inputs+=("$dir/stats.npz")
+[ "$dv_model" != none ] && inputs+=("$dv_model")
+if utils/up_to_date.sh --options "$require_dvs" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
 extra=()
 [ "$require_dvs" = true ] && extra+=(--require-dvs)
+rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.dnn_synth --features-dir "$features_dir" "${extra[@]}" "$dir" "$dump" "$set_name" "$dv_model" \
   "$out" 2>&1 | tee "$out/log/synth.log"
-touch "$out/.done"
+utils/mark_done.sh --options "$require_dvs" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"

@@ -25,7 +25,9 @@ out=$3
 for f in "$dir/.done" "$dir/model.npz" "$labels/.done"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ "$(cat "$out/.options" 2>/dev/null)" = "$timing $gv" ] && utils/up_to_date.sh "$out/.done" "$dir/.done" "$labels/.done"; then
+. utils/lock.sh "$out"
+inputs=("$dir/.done" "$dir/model.npz" "$labels/.done")
+if utils/up_to_date.sh --options "$timing $gv" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
@@ -33,5 +35,4 @@ rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.hsmm synth --timing "$timing" --gv "$gv" "$dir" "$labels" "$out" 2>&1 | tee "$out/log/synth.log"
-echo "$timing $gv" > "$out/.options"
-touch "$out/.done"
+utils/mark_done.sh --options "$timing $gv" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"

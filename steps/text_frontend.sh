@@ -29,15 +29,16 @@ dir=$3
 inputs=("$sentences")
 [ -f "$g2p" ] && inputs+=("$g2p")
 options="$ids $prefix $pause_minor $pause_major $speaker"
-if [ "$(cat "$dir/.options" 2>/dev/null)" = "$options" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir"
+if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 extra=()
 [ -n "$prefix" ] && extra+=(--prefix "$prefix")
 python3 -m vsynth.bin.text_frontend --g2p "$g2p" --speaker "$speaker" --ids "$ids" "${extra[@]}" \
   --pause-minor "$pause_minor" --pause-major "$pause_major" "$sentences" "$dir" 2> >(tee "$dir/log/frontend.log" >&2)
 echo "$cmdline" > "$dir/cmdline"
-echo "$options" > "$dir/.options"
-touch "$dir/.done"
+utils/mark_done.sh --options "$options" --output "$dir/text" --output "$dir/utt2spk" "$dir/.done" "${inputs[@]}"

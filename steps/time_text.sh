@@ -21,7 +21,9 @@ dir=$3
 for f in "$data/untimed/phones.ctm" "$data/untimed/words.ctm" "$model"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ -f "$data/phones.ctm" ] && utils/up_to_date.sh "$dir/.done" "$data/untimed" "$model"; then
+. utils/lock.sh "$dir" "$data"
+inputs=("$data/untimed" "$model")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -30,6 +32,5 @@ mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 steps/make_labels.sh --dv-ctm none "$data/untimed" "$data/untimed" "$dir/labels_untimed" > "$dir/log/labels_untimed.log"
 python3 -m vsynth.bin.duration predict "$2" "$data/untimed" "$dir/labels_untimed" "$dir" 2>&1 | tee "$dir/log/predict.log"
-cp "$dir/phones.ctm" "$data/phones.ctm.tmp"
-mv "$data/phones.ctm.tmp" "$data/phones.ctm"
-touch "$dir/.done"
+utils/atomic_write.sh "$data/phones.ctm" < "$dir/phones.ctm"
+utils/mark_done.sh --output "$data/phones.ctm" "$dir/.done" "${inputs[@]}"

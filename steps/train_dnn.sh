@@ -31,19 +31,26 @@ dv_model=none
 [ -f "$dv" ] && dv_model=$dv
 files=$(python3 -m vsynth.bin.show_config --files "$config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
-if utils/up_to_date.sh "$dir/.done" "$features_dir/$system.yaml" "${config_files[@]}" "$dump/stats.npz" \
-    "$dump/train/ids.scp"; then
-  # A system trained before systems kept their statistics: the dump's are the ones it was trained with.
-  [ -f "$dir/stats.npz" ] || cp "$dump/stats.npz" "$dir/stats.npz"
+. utils/lock.sh "$dir"
+# What the network is trained on: its settings, its inputs, the archives and statistics, the DVs.
+inputs=("$features_dir/$system.yaml" "${config_files[@]}" "$dump/stats.npz")
+for x in train dev; do
+  for name in ids numerics outputs; do inputs+=("$dump/$x/$name.scp"); done
+done
+[ "$dv_model" != none ] && inputs+=("$dv_model")
+if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is trained; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-cp "$features_dir/$system.yaml" "$dir/features.yaml"
+utils/atomic_write.sh "$dir/features.yaml" < "$features_dir/$system.yaml"
 python3 -m vsynth.bin.dnn_train --config "$config" --features "$system" --features-dir "$features_dir" \
   --resume "$resume" "$dump" "$dv_model" "$dir" > "$dir/log/train.log" 2>&1 \
   || { tail -n 20 "$dir/log/train.log" >&2; exit 1; }
-cp "$dump/stats.npz" "$dir/stats.npz"   # the normalisation the system was trained with (stage 9 reads it)
+# The normalisation the system was trained with (stage 9 reads it).
+utils/atomic_write.sh "$dir/stats.npz" < "$dump/stats.npz"
 grep -E "^dnn_train:" "$dir/log/train.log"
-touch "$dir/.done"
+utils/mark_done.sh --output "$dir/best.pt" --output "$dir/input.json" --output "$dir/stats.npz" \
+  "$dir/.done" "${inputs[@]}"

@@ -30,21 +30,22 @@ files=$(python3 -m vsynth.bin.show_config --files "$duration_config")
 mapfile -t config_files <<< "$files"
 inputs=("$train/.done" "$dev/.done" "$questions" "${config_files[@]}")
 for item in "$@"; do inputs+=("${item#*=}/.done"); done
-if [ "$(cat "$dir/.sets" 2>/dev/null)" = "$*" ] && utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+. utils/lock.sh "$dir"
+if utils/up_to_date.sh --options "$*" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$duration_config" > "$dir/duration.yaml"
-if ! utils/up_to_date.sh "$dir/.trained" "$train/.done" "$dev/.done" "$questions" "${config_files[@]}"; then
+utils/atomic_write.sh "$dir/duration.yaml" python3 -m vsynth.bin.show_config "$duration_config"
+trained=("$train/.done" "$dev/.done" "$questions" "${config_files[@]}")
+if ! utils/up_to_date.sh "$dir/.trained" "${trained[@]}"; then
   python3 -m vsynth.bin.duration train --config "$duration_config" --questions "$questions" "$train" "$dev" "$dir" \
     2>&1 | tee "$dir/log/train.log"
-  touch "$dir/.trained"
+  utils/mark_done.sh --output "$dir/duration.pt" "$dir/.trained" "${trained[@]}"
 fi
 if [ $# -gt 0 ]; then
   python3 -m vsynth.bin.duration score "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
 fi
-echo "$*" > "$dir/.sets"
-touch "$dir/.done"
+utils/mark_done.sh --options "$*" --output "$dir/duration.pt" "$dir/.done" "${inputs[@]}"

@@ -37,6 +37,7 @@ files=$(python3 -m vsynth.bin.show_config --files "$dvpred_config")  # the confi
 mapfile -t config_files <<< "$files"
 features=$(python3 -m vsynth.bin.show_config "$dvpred_config" | sed -n 's/^features: *//p')
 inputs=("$train/.done" "$train_dvs" "$dev/.done" "$dev_dvs" "$dv" "${config_files[@]}" "$features_dir/$features.yaml")
+. utils/lock.sh "$dir"
 if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
@@ -44,7 +45,7 @@ fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$dvpred_config" > "$dir/dvpred.yaml"
+utils/atomic_write.sh "$dir/dvpred.yaml" python3 -m vsynth.bin.show_config "$dvpred_config"
 python3 -m vsynth.bin.dv_predict train --config "$dvpred_config" --features-dir "$features_dir" \
   "$train" "$train_dvs" "$dev" "$dev_dvs" "$dv" "$dir" 2>&1 | tee "$dir/log/train.log"
 folds=$(python3 -m vsynth.bin.show_config "$dvpred_config" | sed -n 's/^folds: *//p')
@@ -54,4 +55,4 @@ $cmd --max-jobs-run "$nj" JOB=1:"$folds" "$dir/log/fold.JOB.log" \
     "$train" "$train_dvs" "$dv" "$dir"
 python3 -m vsynth.bin.dv_predict merge "$dir" 2>&1 | tee -a "$dir/log/train.log"
 python3 -m vsynth.bin.check_survivors --what "$0 (jackknife)" "$train/labels.scp" "$dir/train/dv.ctm" "$dir/train/bad"
-touch "$dir/.done"
+utils/mark_done.sh --output "$dir/predictor.pt" --output "$dir/train/dv.ctm" "$dir/.done" "${inputs[@]}"

@@ -23,6 +23,7 @@ dir=$1
 [ -f "$g2p_config" ] || { echo "$0: expected file $g2p_config to exist" >&2; exit 1; }
 files=$(python3 -m vsynth.bin.show_config --files "$g2p_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
+. utils/lock.sh "$dir"
 if utils/up_to_date.sh "$dir/.done" "${config_files[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
@@ -30,6 +31,6 @@ fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$g2p_config" > "$dir/g2p.yaml"
+utils/atomic_write.sh "$dir/g2p.yaml" python3 -m vsynth.bin.show_config "$g2p_config"
 python3 -m vsynth.bin.g2p_train --config "$g2p_config" --jobs "$nj" "$dir" 2>&1 | tee "$dir/log/train.log"
-touch "$dir/.done"
+utils/mark_done.sh --output "$dir/g2p.npz" "$dir/.done" "${config_files[@]}"

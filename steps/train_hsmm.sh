@@ -27,6 +27,7 @@ done
 files=$(python3 -m vsynth.bin.show_config --files "$hsmm_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 inputs=("$labels/.done" "$data/feats.scp" "$questions" "${config_files[@]}")
+. utils/lock.sh "$dir"
 if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
@@ -34,7 +35,7 @@ fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.show_config "$hsmm_config" > "$dir/hsmm.yaml"
+utils/atomic_write.sh "$dir/hsmm.yaml" python3 -m vsynth.bin.show_config "$hsmm_config"
 python3 -m vsynth.bin.hsmm train --config "$hsmm_config" --questions "$questions" "$labels" "$data" "$dir" \
   2>&1 | tee "$dir/log/train.log"
-touch "$dir/.done"
+utils/mark_done.sh --output "$dir/model.npz" --output "$dir/train.json" "$dir/.done" "${inputs[@]}"

@@ -23,12 +23,14 @@ dir=$4
 for f in "$ref/phones.ctm" "$ref/feats.scp" "$hyp" "$feats"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-if [ "$(cat "$dir/.anchors" 2>/dev/null)" = "$anchors" ] && utils/up_to_date.sh "$dir/.done" "$ref/phones.ctm" "$ref/feats.scp" "$hyp" "$feats"; then
+. utils/lock.sh "$dir"
+inputs=("$ref/phones.ctm" "$ref/feats.scp" "$hyp" "$feats")
+if utils/up_to_date.sh --options "$anchors" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
+rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.warp_feats --anchors "$anchors" "$hyp" "$ref/phones.ctm" "$ref/feats.scp" "$feats" "$dir" 2>&1 | tee "$dir/log/warp.log"
-echo "$anchors" > "$dir/.anchors"
-touch "$dir/.done"
+utils/mark_done.sh --options "$anchors" --output "$dir/feats.scp" "$dir/.done" "${inputs[@]}"

@@ -77,8 +77,11 @@ def make_video(path: Path, seconds: float = 1.0, fps: int = 25, with_audio: bool
 @pytest.fixture
 def recipe(tmp_path: Path) -> Path:
     """A recipe directory (like a Kaldi egs dir) whose scripts link to the project's."""
-    d = tmp_path / "recipe"
-    d.mkdir()
+    return link_recipe(tmp_path / "recipe")
+
+
+def link_recipe(d: Path) -> Path:
+    d.mkdir(parents=True)
     for name in (
         "run.sh",
         "path.sh",

@@ -210,6 +210,7 @@ def test_stage_6_reads_the_labels_so_an_edited_label_file_changes_the_inputs(tmp
     (labels / "lab").mkdir(parents=True)
     write_ark(data / "feats", [("s1-x", np.random.default_rng(0).normal(size=(140, 4)).astype(np.float32))])
     (data / "frame_rate").write_text("100\n")
+    (data / "feat_dim").write_text("4\n")
     lab, dv_lab = labels / "lab/s1-x.lab", labels / "lab/s1-x.dv.lab"
     lab.write_text("\n".join(full_context_labels(st)) + "\n")
     dv_lab.write_text("\n".join(dv_labels(st)) + "\n")

@@ -181,7 +181,7 @@ def test_data_prep_same_bytes_for_any_nj(recipe, tmp_path):
             if p.is_file()
             and "split" not in str(p)
             and "/log/" not in str(p)
-            and not re.match(r"(wav|bad_utts\.extract)\.\d+|num_jobs$|cmdline$", p.name)  # per-job bookkeeping
+            and not re.match(r"(wav|bad_utts\.extract)\.\d+|num_jobs$|cmdline$|\.lock$|\.done$", p.name)  # bookkeeping
         }
     assert outputs[1] == outputs[3]
     assert sum(k.endswith(".wav") for k in outputs[1]) == 9

@@ -86,19 +86,42 @@ def test_runner_max_jobs_run_limits_concurrency(tmp_path):
     assert proc.returncode != 0 and "positive integer" in proc.stderr
 
 
-def test_up_to_date_marker(tmp_path):
+def test_up_to_date_marker_records_what_the_outputs_were_made_from(tmp_path):
     import os
 
-    script = str(ROOT / "utils" / "up_to_date.sh")
-    inp = tmp_path / "input"
+    check, mark = str(ROOT / "utils" / "up_to_date.sh"), str(ROOT / "utils" / "mark_done.sh")
+    inp, conf, out = tmp_path / "input", tmp_path / "conf.yaml", tmp_path / "out"
     inp.write_text("x")
+    conf.write_text("a: 1  # a comment\nb: 5e-2\n")
     marker = tmp_path / ".done"
-    assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 1  # no marker yet
-    marker.touch()
-    os.utime(inp, (marker.stat().st_mtime - 10, marker.stat().st_mtime - 10))
-    assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 0
+    args = [str(marker), str(inp), str(conf)]
+    assert run([check, *args], tmp_path, check=False).returncode == 1  # no marker yet
+    # The outputs are verified first: a missing or empty output is never marked done.
+    bad = run([mark, "--output", str(out), *args], tmp_path, check=False)
+    assert bad.returncode == 1 and f"output {out} was not written" in bad.stderr and not marker.exists()
+    out.write_text("")
+    bad = run([mark, "--output", str(out), *args], tmp_path, check=False)
+    assert bad.returncode == 1 and "is empty" in bad.stderr and not marker.exists()
+    out.write_text("y")
+    run([mark, "--output", str(out), *args], tmp_path)
+    assert run([check, *args], tmp_path).returncode == 0
+    # Touching an input, or rewriting a comment of a config, changes nothing ...
     os.utime(inp, (marker.stat().st_mtime + 10, marker.stat().st_mtime + 10))
-    assert run([script, str(marker), str(inp)], tmp_path, check=False).returncode == 1  # an input changed
-    # A missing input is never up to date (a stage must not skip on a vanished input).
-    os.utime(inp, (marker.stat().st_mtime - 10, marker.stat().st_mtime - 10))
-    assert run([script, str(marker), str(inp), str(tmp_path / "gone")], tmp_path, check=False).returncode == 1
+    conf.write_text("a: 1\nb: 0.05   # the same value\n")
+    assert run([check, *args], tmp_path).returncode == 0
+    # ... a changed value does, even one written with an older time, and the reason is said.
+    conf.write_text("a: 2\nb: 0.05\n")
+    os.utime(conf, (0, 0))
+    proc = run([check, *args], tmp_path, check=False)
+    assert proc.returncode == 1 and f"input {conf} changed" in proc.stdout
+    conf.write_text("a: 1\nb: 0.05\n")
+    assert run([check, *args], tmp_path).returncode == 0
+    assert run([check, "--options", "other", *args], tmp_path, check=False).returncode == 1  # other options
+    # A missing input, or a deleted output, is never up to date.
+    assert run([check, *args, str(tmp_path / "gone")], tmp_path, check=False).returncode == 1
+    out.unlink()
+    proc = run([check, *args], tmp_path, check=False)
+    assert proc.returncode == 1 and f"output {out} is missing" in proc.stdout
+    # A marker of an older vsynth (an empty file) is not trusted.
+    marker.write_text("")
+    assert run([check, *args], tmp_path, check=False).returncode == 1

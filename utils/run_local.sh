@@ -87,7 +87,8 @@ run_one() {
     echo "# Started at $(date)"
     echo "#"
   } > "$log"
-  bash -o pipefail -c "$cmd" >> "$log" 2>&1 < /dev/null
+  # Tools keep the traceback of an expected failure in the log, as '# ' lines (vsynth.utils.cli).
+  VSYNTH_ERROR_LOG=$log bash -o pipefail -c "$cmd" >> "$log" 2>&1 < /dev/null
   rc=$?
   {
     echo "# Accounting: time=$(( $(date +%s) - t0 )) threads=1"
@@ -110,8 +111,8 @@ for ((job = start; job <= end; job++)); do
   [ -n "$jobname" ] && log=${log//$jobname/$job}
   if ! tail -n 1 "$log" 2>/dev/null | grep -q '^# Ended (code 0)'; then
     failed=$((failed + 1))
-    echo "$0: job $job failed, log is in $log; its last $tail_lines lines:" >&2
-    tail -n "$tail_lines" "$log" 2>/dev/null | sed 's/^/    /' >&2
+    echo "$0: job $job failed, log is in $log; its last $tail_lines lines (tracebacks aside):" >&2
+    grep -v '^# ' "$log" 2>/dev/null | tail -n "$tail_lines" | sed 's/^/    /' >&2
   fi
 done
 if [ "$failed" -gt 0 ]; then

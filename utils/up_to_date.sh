@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# Succeeds when a stage's completion marker exists, every given input exists, and none of them is
-# newer than the marker:
-#   utils/up_to_date.sh <marker> <input>...
-# (icefall's .done files). Inputs may be files or directories (searched recursively). A missing
-# input is never up to date: the stage runs and says what is missing.
-[ $# -ge 1 ] || { echo "Usage: $0 <marker> <input>..." >&2; exit 2; }
-marker=$1
-shift
-[ -f "$marker" ] || exit 1
-for input in "$@"; do
-  [ -e "$input" ] || exit 1
-done
-[ $# -eq 0 ] && exit 0
-[ -z "$(find "$@" -newer "$marker" -print -quit)" ]
+# Succeeds when a stage's completion marker records exactly the current inputs and options and its
+# outputs still exist (vsynth.utils.stamp):
+#   utils/up_to_date.sh [--options <string>] <marker> <input>...
+# Inputs may be files or directories. A settings file counts by its parsed settings (comments do
+# not), a small file by its content, an scp also by the files it points at. When the marker exists
+# but no longer holds, the reason is printed ("<marker>: redoing: input data/x/text changed").
+# The marker is written by utils/mark_done.sh with the same inputs and options.
+options=
+if [ "${1:-}" = "--options" ]; then
+  [ $# -ge 2 ] || { echo "$0: --options needs a value" >&2; exit 2; }
+  options=$2
+  shift 2
+fi
+[ $# -ge 1 ] || { echo "Usage: $0 [--options <string>] <marker> <input>..." >&2; exit 2; }
+[ -f "$1" ] || exit 1
+exec python3 -m vsynth.bin.stamp check --options "$options" -- "$@"

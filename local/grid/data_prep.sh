@@ -33,6 +33,7 @@ local_dir=$data/local/grid
 [ -d "$root/align" ] || { echo "$0: expected directory $root/align to exist" >&2; exit 1; }
 [ -f "$test_list" ] || { echo "$0: expected file $test_list to exist" >&2; exit 1; }
 
+. utils/lock.sh "$local_dir"
 if utils/up_to_date.sh "$local_dir/.done" "$root/video" "$root/align" "$test_list"; then
   echo "$0: $data/{train,dev,test} are up to date with $root; nothing to do"
   exit 0
@@ -55,9 +56,10 @@ $cmd JOB=1:"$nj" "$local_dir/log/extract_audio.JOB.log" \
   python3 -m vsynth.bin.extract_audio --wav-dir "$local_dir/wav" \
     "$all/split$nj/JOB/video.scp" "$local_dir/wav.JOB.scp" "$local_dir/bad_utts.extract.JOB"
 
-for n in $(seq "$nj"); do cat "$local_dir/wav.$n.scp"; done > "$all/wav.scp.tmp"
-mv "$all/wav.scp.tmp" "$all/wav.scp"
-for n in $(seq "$nj"); do cat "$local_dir/bad_utts.extract.$n"; done > "$local_dir/bad_utts.extract"
+wavs=() bads=()
+for n in $(seq "$nj"); do wavs+=("$local_dir/wav.$n.scp"); bads+=("$local_dir/bad_utts.extract.$n"); done
+utils/atomic_write.sh "$all/wav.scp" cat "${wavs[@]}"
+utils/atomic_write.sh "$local_dir/bad_utts.extract" cat "${bads[@]}"
 utils/fix_data_dir.sh "$all"
 
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
@@ -70,6 +72,7 @@ for x in train dev test; do
   rm -rf "${data:?}/$x"
   mv "$data/$x.tmp" "$data/$x"
 done
-echo "$root" > "$local_dir/corpus_root"
-touch "$local_dir/.done"
+echo "$root" | utils/atomic_write.sh "$local_dir/corpus_root"
+utils/mark_done.sh --output "$data/train/utt2spk" --output "$data/dev/utt2spk" --output "$data/test/utt2spk" \
+  "$local_dir/.done" "$root/video" "$root/align" "$test_list"
 echo "$0: train/dev/test = $(wc -l < "$data/train/utt2spk")/$(wc -l < "$data/dev/utt2spk")/$(wc -l < "$data/test/utt2spk") utterances"

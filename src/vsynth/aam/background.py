@@ -94,5 +94,35 @@ def load_background(model_dir: str | os.PathLike) -> tuple[np.ndarray, dict]:
         raise FileNotFoundError(f"{d}: no speaker background (background.png, background.json; stage 2 writes them)")
     image = cv2.imread(str(png), cv2.IMREAD_COLOR)
     if image is None:
-        raise FileNotFoundError(f"{png}: not a readable image")
-    return image, json.loads(js.read_text())
+        raise ValueError(f"{png}: not a readable image")
+    try:
+        info = json.loads(js.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{js}: not valid JSON ({e})") from None
+    check_background_info(info, js, image.shape)
+    return image, info
+
+
+POSE_DIM = 4  # the similarity pose (a, b, tx, ty) of shape_from_params
+
+
+def check_background_info(info, where, image_shape) -> None:
+    """The stream contract of background.json: a pose of POSE_DIM finite numbers, a positive frame
+    rate and the size of the background image."""
+    if not isinstance(info, dict):
+        raise ValueError(f"{where}: expected a JSON object")
+    pose = info.get("pose")
+    if (
+        not isinstance(pose, list)
+        or len(pose) != POSE_DIM
+        or not all(isinstance(v, (int, float)) and np.isfinite(v) for v in pose)
+    ):
+        raise ValueError(f"{where}: 'pose' must be {POSE_DIM} finite numbers (a, b, tx, ty), got {pose!r}")
+    rate = info.get("frame_rate")
+    if not isinstance(rate, (int, float)) or not np.isfinite(rate) or rate <= 0:
+        raise ValueError(f"{where}: 'frame_rate' must be a positive number, got {rate!r}")
+    if (info.get("height"), info.get("width")) != tuple(image_shape[:2]):
+        raise ValueError(
+            f"{where}: the background image is {image_shape[1]}x{image_shape[0]},"
+            f" the JSON says {info.get('width')}x{info.get('height')}"
+        )

@@ -8,6 +8,13 @@ from dataclasses import asdict, dataclass
 
 
 class AamConfigError(ValueError):
+
+    RANGES = {
+        "num_frames": "[3, inf)", "frame_step": "[1, inf)", "max_videos": "[1, inf)", "seed": "[0, inf)",
+        "shape_variance": "(0, 1]", "texture_variance": "(0, 1]", "dim": "[1, inf)", "margin": "[0, 1]",
+        "max_iterations": "[1, inf)", "tolerance": "(0, inf)", "reinit_factor": "(1, inf)",
+        "reinit_floor": "[0, inf)", "frame_rate": "(0, inf)",
+    }
     pass
 
 

@@ -3,16 +3,14 @@ part at the speaker background's pose (the frame the renderer paints into): a Ka
 (frames, 68) matrices, x0 y0 x1 y1 ... in that image's pixels."""
 
 import argparse
-import sys
 from pathlib import Path
 
-import kaldiio
 import numpy as np
 
 from vsynth.aam.background import load_background
 from vsynth.aam.model import AAM
 from vsynth.dnn.score import landmarks
-from vsynth.utils.kaldi_io import write_ark
+from vsynth.utils.kaldi_io import iter_scp, write_ark  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -30,7 +28,7 @@ def main(argv=None) -> int:
     pose = np.array(info["pose"])
     items = [
         (u, landmarks(model, m, pose).reshape(len(m), -1).astype(np.float32))
-        for u, m in kaldiio.load_scp_sequential(args.feats_scp)
+        for u, m in iter_scp(args.feats_scp)
     ]
     write_ark(args.out_stem, items)
     print(f"aam_landmarks: {len(items)} utterances -> {args.out_stem}.scp")
@@ -38,4 +36,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

@@ -14,6 +14,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
+import zipfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -53,10 +54,27 @@ def get_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def video_key(video: str) -> str:
+    """What a cached track was made from: the video's path, size and modification time."""
+    try:
+        st = os.stat(video)
+    except OSError:
+        return f"{video} missing"
+    return f"{os.path.abspath(video)} {st.st_size} {st.st_mtime_ns}"
+
+
 def track_utterance(utt: str, video: str, model: AAM, fitter: Fitter, config, cache: Path) -> dict:
+    # The cache (kept to resume a killed run) is used only for the very video it was made from:
+    # another file under the same id, or the same file changed, is tracked afresh.
+    key = video_key(video)
     if cache.is_file():
-        with np.load(cache) as z:
-            return {k: z[k] for k in z.files}
+        try:
+            with np.load(cache) as z:
+                cached = {k: z[k] for k in z.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+            cached = {}  # a damaged cache file: track again
+        if str(cached.get("video_key", "")) == key:
+            return cached
     frames = read_video(video)
     track = track_frames(frames, model, fitter, f"utterance {utt} ({video})", config.reinit_factor, config.reinit_floor)
     result = {
@@ -67,6 +85,7 @@ def track_utterance(utt: str, video: str, model: AAM, fitter: Fitter, config, ca
         "reinits": np.array(track.reinits),
         "lost": np.array(track.lost),
         "video_rate": np.array(video_frame_rate(video)),
+        "video_key": np.array(key),
     }
     with atomic_path(cache) as tmp:
         with open(tmp, "wb") as f:
@@ -97,7 +116,9 @@ def main(argv=None) -> int:
         # than --max-bad-share (corrupt or interlaced video, a face out of view) would poison the
         # statistics of every later stage, so it is named and dropped.
         outlying = np.abs(r["features"] / np.sqrt(model.combined_eigenvalues)).max(1) > args.bad_sigma
-        bad_frames = outlying | (r["error"] > args.bad_error)
+        # A frame whose fit is not finite (a diverged fit) counts as fitting badly too.
+        finite = np.isfinite(r["features"]).all(1) & np.isfinite(r["landmarks"].reshape(len(outlying), -1)).all(1)
+        bad_frames = outlying | (r["error"] > args.bad_error) | ~finite | ~np.isfinite(r["error"])
         bad_share = float(np.mean(bad_frames))
         if bad_share > args.max_bad_share:
             reason = (
@@ -145,4 +166,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

@@ -3,7 +3,6 @@ a tolerance. Prints the figures and writes them as JSON."""
 
 import argparse
 import json
-import sys
 
 from vsynth.align.sphinx import boundary_agreement
 from vsynth.data.ctm import read_ctm
@@ -34,4 +33,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

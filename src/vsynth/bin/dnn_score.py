@@ -15,6 +15,7 @@ import numpy as np
 from vsynth.dnn.report import figure1, write_results
 from vsynth.dnn.score import system_scores
 from vsynth.utils.fileio import atomic_write
+from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -32,12 +33,11 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    import kaldiio
 
     args = get_parser().parse_args(argv)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    refs = {k: np.asarray(v) for k, v in kaldiio.load_scp(args.ref_scp).items()}
+    refs = load_scp(args.ref_scp)
     protocol = json.loads(Path(args.protocol).read_text()) if args.protocol else {}
     shape_model, iod = None, None
     if args.aam_dir:
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     scores, syns = {}, {}
     for item in args.systems:
         name, _, scp = item.partition("=")
-        syns[name] = {k: np.asarray(v) for k, v in kaldiio.load_scp(scp).items()}
+        syns[name] = load_scp(scp)
         try:
             scores[name] = system_scores(refs, syns[name], shape_model=shape_model, iod=iod)
         except ValueError as e:
@@ -86,4 +86,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

@@ -6,7 +6,6 @@ continues from the last epoch checkpoint."""
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import yaml
@@ -15,6 +14,7 @@ from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_dnn_config, train
 from vsynth.utils.fileio import atomic_write
+from vsynth.utils.stamp import signature
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -59,10 +59,25 @@ def main(argv=None) -> int:
         f"dnn_train: system {args.features}: input dimension {train_set.dim}, {train_set.active.shape[1]} "
         f"active one-hot positions per frame, {len(train_set)} train / {len(dev_set)} dev frames"
     )
-    history = train(config, train_set, dev_set, dense_positions(groups, num_dvs), out, args.resume == "true")
+    # What the network is trained on; a checkpoint of other inputs is not resumed from.
+    dump = Path(args.dump_dir)
+    sources = [dump / x / f"{n}.scp" for x in ("train", "dev") for n in ("ids", "numerics", "outputs")]
+    sources.append(dump / "stats.npz")
+    if args.dv_model != "none":
+        sources.append(Path(args.dv_model))
+    provenance = {
+        "groups": groups,
+        "num_dvs": num_dvs,
+        **{str(p.relative_to(dump)) if p.is_relative_to(dump) else "dv_model": signature(p) for p in sources},
+    }
+    history = train(
+        config, train_set, dev_set, dense_positions(groups, num_dvs), out, args.resume == "true", provenance=provenance
+    )
     print(f"dnn_train: {len(history['dev'])} epochs, best dev loss {min(history['dev']):.4f}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

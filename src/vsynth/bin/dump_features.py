@@ -8,10 +8,7 @@ normalisation statistics from the training set, and the dense input dimension of
 
 import argparse
 import json
-import sys
 from pathlib import Path
-
-import yaml
 
 from vsynth.features.dump import compute_stats, dump_set
 from vsynth.features.frames import dimension
@@ -53,13 +50,12 @@ def main(argv=None) -> int:
         stats = compute_stats(args.dump_dir, args.stats)
         print(f"dump_features: statistics of {int(stats['outputs_frames'])} frames of {args.dump_dir} -> {args.stats}")
     else:
-        from vsynth.dnn.systems import num_dvs_of
+        from vsynth.dnn.systems import num_dvs_of, read_system
 
         num_dvs = num_dvs_of(args.dv_model)
         dims = {}
         for path in args.systems:
-            with open(path, encoding="utf-8") as f:
-                groups = yaml.safe_load(f)["groups"]
+            groups = read_system(path)
             dims[Path(path).stem] = {"groups": groups, "dimension": dimension(groups, num_dvs)}
         with atomic_write(args.out_json) as f:
             json.dump(dims, f, indent=2)
@@ -70,4 +66,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

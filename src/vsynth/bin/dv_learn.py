@@ -9,17 +9,15 @@ import argparse  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
-
 from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
 from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model  # noqa: E402
 
 
 def _feats(data: Path) -> tuple[dict, float]:
-    import kaldiio
+    from vsynth.data.datadir import feat_dim, read_frame_rate
+    from vsynth.utils.kaldi_io import load_scp
 
-    rate = float((data / "frame_rate").read_text().split()[0])
-    return {k: np.asarray(v) for k, v in kaldiio.load_scp(str(data / "feats.scp")).items()}, rate
+    return load_scp(data / "feats.scp", dim=feat_dim(data)), read_frame_rate(data)
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -66,4 +64,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

@@ -14,7 +14,7 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
-    kept, removed = fix_data_dir(args.data)
+    kept, removed = fix_data_dir(args.data, log=lambda m: print(f"fix_data_dir: {m}"))
     print(f"fix_data_dir: kept {kept} utterances, removed {removed}; originals in {args.data}/.backup")
     if kept == 0:
         print(f"fix_data_dir: ERROR: no utterances left in {args.data}", file=sys.stderr)
@@ -23,4 +23,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

@@ -14,6 +14,7 @@ from vsynth.aam.background import background_renderer, load_background
 from vsynth.aam.model import AAM
 from vsynth.data.ctm import read_ctm
 from vsynth.media import write_png
+from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 
 def _crop(img: np.ndarray, shape: np.ndarray, pad: float = 0.6, size: tuple[int, int] = (160, 120)) -> np.ndarray:
@@ -59,11 +60,10 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    import kaldiio
 
     args = get_parser().parse_args(argv)
     background, pose, renderer, neutral_shape = mouth_painter(args.model_dir)
-    feats = {k: np.asarray(v) for k, v in kaldiio.load_scp(args.feats_scp).items()}
+    feats = load_scp(args.feats_scp)
     phones = read_ctm(args.phones_ctm)
     rows = []
     for cls in args.classes.split(";"):
@@ -95,4 +95,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

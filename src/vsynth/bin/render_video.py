@@ -25,6 +25,7 @@ from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
 from vsynth.aam.track import downsample  # noqa: E402
 from vsynth.media import MediaError, read_video, read_wav  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
+from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 
 def render_frames(renderer: Renderer, mat: np.ndarray, background: np.ndarray, info: dict, feats_rate: float):
@@ -50,14 +51,13 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     import cv2
-    import kaldiio
 
     cv2.setNumThreads(1)
     args = get_parser().parse_args(argv)
     try:
         model = AAM.load(Path(args.model_dir) / "aam.npz")
         background, info = load_background(args.model_dir)
-    except FileNotFoundError as e:
+    except (OSError, ValueError) as e:
         print(f"render_video: ERROR: {e}", file=sys.stderr)
         return 1
     renderer = background_renderer(model, background, info)
@@ -65,16 +65,9 @@ def main(argv=None) -> int:
     wavs = read_dict(args.wav_scp) if args.wav_scp else {}
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    feats = kaldiio.load_scp(args.feats_scp)
+    feats = load_scp(args.feats_scp, dim=model.dim)  # the model's dimension; finite values
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
-        mat = np.asarray(feats[utt])
-        if mat.ndim != 2 or mat.shape[1] != model.dim:
-            print(
-                f"render_video: ERROR: {args.feats_scp}: utterance {utt} has {mat.shape[1:]} dimensions, the model "
-                f"{args.model_dir}/aam.npz has {model.dim}",
-                file=sys.stderr,
-            )
-            return 1
+        mat = feats[utt]
         rendered = render_frames(renderer, mat, background, info, args.feats_rate)
         if utt in videos:
             try:
@@ -97,4 +90,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

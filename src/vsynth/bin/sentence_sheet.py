@@ -3,7 +3,6 @@ phones, in order, each tile captioned with the phone and its word (first phone o
 --columns tiles, with the sentence on top. Writes <out-dir>/<utt>.png."""
 
 import argparse
-import sys
 from pathlib import Path
 
 import cv2
@@ -14,6 +13,7 @@ from vsynth.data.ctm import read_ctm
 from vsynth.media import tile_grid, write_png
 from vsynth.phones import SHORT_PAUSE, SILENCE
 from vsynth.utils.fileio import read_dict
+from vsynth.utils.kaldi_io import iter_scp  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -36,7 +36,6 @@ def _title(text: str, width: int) -> np.ndarray:
 
 
 def main(argv=None) -> int:
-    import kaldiio
 
     args = get_parser().parse_args(argv)
     background, pose, renderer, neutral = mouth_painter(args.model_dir)
@@ -44,7 +43,7 @@ def main(argv=None) -> int:
     titles = read_dict(args.text) if args.text else {}
     out = Path(args.out_dir)
     n = 0
-    for utt, feats in kaldiio.load_scp_sequential(args.feats_scp):
+    for utt, feats in iter_scp(args.feats_scp):
         starts = {round(w.start, 2): w.symbol for w in words.get(utt, [])}
         tiles = []
         for seg in phones.get(utt, []):
@@ -64,4 +63,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

@@ -1,7 +1,6 @@
 """Copy the utterances listed in a file from one data dir into another (every table and CTM)."""
 
 import argparse
-import sys
 
 from vsynth.data.datadir import subset_data_dir
 
@@ -24,4 +23,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

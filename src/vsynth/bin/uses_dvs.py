@@ -4,8 +4,7 @@
 import argparse
 import sys
 
-import yaml
-
+from vsynth.dnn.systems import read_system
 from vsynth.features.frames import uses_dvs
 
 
@@ -19,14 +18,15 @@ def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     for path in args.systems:
         try:
-            with open(path, encoding="utf-8") as f:
-                groups = yaml.safe_load(f)["groups"]
-        except (OSError, KeyError, TypeError) as e:
-            print(f"uses_dvs: ERROR: {path}: not a feature system ({e})", file=sys.stderr)
+            groups = read_system(path)
+        except ValueError as e:
+            print(f"uses_dvs: ERROR: {e}", file=sys.stderr)
             return 1
         print("true" if uses_dvs(groups) else "false")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

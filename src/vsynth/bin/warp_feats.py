@@ -7,11 +7,9 @@ import argparse
 import sys
 from pathlib import Path
 
-import kaldiio
-
 from vsynth.data.ctm import read_ctm
 from vsynth.duration.warp import warp
-from vsynth.utils.kaldi_io import write_ark
+from vsynth.utils.kaldi_io import iter_scp, write_ark  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -34,9 +32,9 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     hyp, ref = read_ctm(args.hyp_phones_ctm), read_ctm(args.ref_phones_ctm)
-    lengths = {u: m.shape[0] for u, m in kaldiio.load_scp_sequential(args.ref_feats_scp)}
+    lengths = {u: m.shape[0] for u, m in iter_scp(args.ref_feats_scp)}
     items, missing = [], []
-    for utt, feats in kaldiio.load_scp_sequential(args.feats_scp):
+    for utt, feats in iter_scp(args.feats_scp):
         if utt not in hyp or utt not in ref or utt not in lengths:
             missing.append(utt)
             continue
@@ -49,4 +47,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

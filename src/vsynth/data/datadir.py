@@ -3,7 +3,8 @@
 A data dir holds per-utterance tables (``video.scp``, ``wav.scp``, ``text``, ``utt2spk``,
 ``utt2num_frames``, ``feats.scp`` ...), ``spk2utt``, an optional ``frame_rate`` and alignment
 files (``*.ctm``). Every list is sorted in C order and every utterance-indexed file covers the same
-utterances as ``utt2spk``.
+utterances as ``utt2spk``. Where ``feats.scp`` is present, ``feat_dim`` declares its dimension
+(stage 3 writes both) and every reader checks the matrices against it.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ REQUIRED = ("video.scp", "text", "utt2spk", "spk2utt")
 UTT_TABLES = ("text", "utt2spk", "utt2num_frames", "utt2dur")
 # Files whose values are file paths (scp-like, no pipes allowed).
 PATH_TABLES = ("video.scp", "wav.scp")
-SINGLE_VALUE = ("frame_rate",)
+SINGLE_VALUE = ("frame_rate", "feat_dim")  # the streams' rate (frames per second) and dimension
 # Alignment files whose symbols must be in the 41-phone set.
 PHONE_CTMS = ("phones.ctm",)
 CTM_TOLERANCE_S = 1e-3  # overlap allowed between consecutive CTM segments (rounding)
@@ -151,9 +152,49 @@ def validate_data_dir(data: str | os.PathLike, check_files: bool = True, need_vi
         if not (math.isfinite(rate) and rate > 0):
             report.errors.append(f"{data}/frame_rate: expected one positive number, got '{' '.join(text)}'")
 
+    if (data / "feats.scp").is_file():
+        try:
+            dim = feat_dim(data)
+        except ValueError as e:
+            report.errors.append(str(e))
+        else:
+            if check_files and report.ok:
+                from vsynth.utils.kaldi_io import iter_scp
+
+                try:
+                    next(iter_scp(data / "feats.scp", dim))  # the first matrix: readable, of the declared size
+                except ValueError as e:
+                    report.errors.append(str(e))
+
     for name in ctm_names(data):
         _validate_ctm(data / name, utts, name in PHONE_CTMS, report)
     return report
+
+
+def feat_dim(data: str | os.PathLike) -> int:
+    """The declared dimension of a data dir's ``feats.scp`` (its ``feat_dim`` file)."""
+    path = Path(data) / "feat_dim"
+    if not path.is_file():
+        raise ValueError(f"{path}: missing: a data dir with feats.scp declares its dimension (stage 3 writes it)")
+    text = path.read_text(encoding="utf-8", errors="replace").split()
+    if len(text) != 1 or not text[0].isdigit() or int(text[0]) < 1:
+        raise ValueError(f"{path}: expected one positive integer, got '{' '.join(text)}'")
+    return int(text[0])
+
+
+def read_frame_rate(data: str | os.PathLike) -> float:
+    """A data dir's ``frame_rate`` (frames per second), checked."""
+    path = Path(data) / "frame_rate"
+    if not path.is_file():
+        raise ValueError(f"{path}: missing")
+    text = path.read_text(encoding="utf-8", errors="replace").split()
+    try:
+        rate = float(text[0]) if len(text) == 1 else float("nan")
+    except ValueError:
+        rate = float("nan")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"{path}: expected one positive number, got '{' '.join(text)}'")
+    return rate
 
 
 def _validate_ctm(path: Path, utts: set[str], phone_symbols: bool, report: Report) -> None:
@@ -194,15 +235,20 @@ def _copy_subset(src: Path, dst: Path, keep: set[str]) -> None:
     """Write into ``dst`` every file of ``src`` restricted to the utterances in ``keep``."""
     dst.mkdir(parents=True, exist_ok=True)
     for name in utt_table_names(src):
-        rows = [(k, v) for k, v in read_table(src / name, allow_empty_value=True) if k in keep]
+        rows, seen = [], set()
+        for k, v in read_table(src / name, allow_empty_value=True):
+            if k in keep and k not in seen:  # a repeated line (fix_data_dir keeps only identical ones) once
+                rows.append((k, v))
+                seen.add(k)
         write_table(dst / name, rows)
     for name in ctm_names(src):
         with open(src / name, encoding="utf-8") as fin:
             lines = [line for line in fin if line.split(maxsplit=1)[0] in keep]
         lines.sort(key=lambda line: line.split(maxsplit=1)[0].encode())  # stable: time order kept
         write_text_if_changed(dst / name, "".join(lines))
-    if (src / "frame_rate").is_file() and src != dst:
-        shutil.copyfile(src / "frame_rate", dst / "frame_rate")
+    for name in SINGLE_VALUE:
+        if (src / name).is_file() and src != dst:
+            write_text_if_changed(dst / name, (src / name).read_text(encoding="utf-8"))
     utt2spk = {k: v for k, v in read_table(dst / "utt2spk")}
     write_table(dst / "spk2utt", utt2spk_to_spk2utt(utt2spk))
 
@@ -216,24 +262,39 @@ def subset_data_dir(src: str | os.PathLike, dst: str | os.PathLike, keep: set[st
     return len(read_table(dst / "utt2spk"))
 
 
-def fix_data_dir(data: str | os.PathLike) -> tuple[int, int]:
+def fix_data_dir(data: str | os.PathLike, log=None) -> tuple[int, int]:
     """Keep the utterances present in every table and alignment file; sort everything.
 
-    The originals go to ``<data>/.backup/``. Returns (kept, removed).
+    The originals go to ``<data>/.backup/``. Returns (kept, removed); ``log`` (a print-like
+    function) is told which utterances went for a key repeated with different values.
     """
     data = Path(data)
     if not (data / "utt2spk").is_file():
         raise FileNotFoundError(f"{data}/utt2spk: required file is missing")
     keep: set[str] | None = None
+    ambiguous: set[str] = set()
     for name in utt_table_names(data):
-        # A line without a value (a text without words) makes the utterance unusable.
-        keys = {k for k, v in read_table(data / name, allow_empty_value=True) if v}
+        # A line without a value (a text without words) makes the utterance unusable; so does a key
+        # repeated with different values (which line is right is unknown). A repeated identical line
+        # is kept once.
+        values: dict[str, str] = {}
+        for k, v in read_table(data / name, allow_empty_value=True):
+            if k in values and values[k] != v:
+                ambiguous.add(k)
+            values.setdefault(k, v)
+        keys = {k for k, v in values.items() if v}
         keep = keys if keep is None else keep & keys
     for name in ctm_names(data):
         keys = set(read_ctm(data / name))
         keep = keys if keep is None else keep & keys
     assert keep is not None
-    before = len(read_table(data / "utt2spk"))
+    if ambiguous and log is not None:
+        log(
+            f"{data}: {len(ambiguous)} utterance(s) listed twice with different values removed, "
+            f"e.g. {c_sorted(ambiguous)[0]}"
+        )
+    keep -= ambiguous
+    before = len({k for k, _ in read_table(data / "utt2spk", allow_empty_value=True)})
     backup = data / ".backup"
     backup.mkdir(exist_ok=True)
     for name in utt_table_names(data) + ctm_names(data) + ["spk2utt"]:

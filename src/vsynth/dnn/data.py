@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vsynth.features.frames import NUMERIC_NAMES, Compact, active_indices, dimension
+from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
 
 
 @dataclass
@@ -40,14 +40,14 @@ def load_frames(
 ) -> FrameSet:
     """The frames of a dump dir; with ``outputs=False`` the inputs alone (a dump made from labels
     with no AAM stream has no outputs.scp, and synthesis needs none)."""
-    import kaldiio
+    from vsynth.utils.kaldi_io import load_scp
 
     d = Path(dump_dir)
-    ids = kaldiio.load_scp(str(d / "ids.scp"))
-    nums = kaldiio.load_scp(str(d / "numerics.scp"))
+    ids = load_scp(d / "ids.scp", dim=len(ID_COLUMNS))
+    nums = load_scp(d / "numerics.scp", dim=len(NUMERIC_NAMES))
     if outputs and not (d / "outputs.scp").is_file():
         raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 6 without AAM features)")
-    outs = kaldiio.load_scp(str(d / "outputs.scp")) if outputs else None
+    outs = load_scp(d / "outputs.scp", dim=len(stats["outputs_mean"])) if outputs else None
     utts = sorted(ids.keys()) if utts is None else utts
     num_mean, num_std = stats["numerics_mean"], stats["numerics_std"]
     if len(num_mean) != len(NUMERIC_NAMES):

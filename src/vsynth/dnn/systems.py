@@ -5,16 +5,34 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from vsynth.features.frames import Compact, active_indices
 
 
-def system_groups(features_dir: str, name: str) -> list[str]:
-    path = Path(features_dir) / f"{name}.yaml"
+def read_system(path) -> list[str]:
+    """The feature groups of a feature system file (``groups: [...]``), checked: a mapping whose
+    only setting is a non-empty list of known group names. Errors name the file."""
+    from vsynth.features.frames import ALL_GROUPS
+    from vsynth.utils.config import ConfigError, read_settings
+
+    path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such feature system")
-    return yaml.safe_load(path.read_text())["groups"]
+        raise ConfigError(f"{path}: no such feature system")
+    values = read_settings(path, ConfigError)
+    unknown = sorted(set(values) - {"groups"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown setting(s) {', '.join(unknown)}")
+    groups = values.get("groups")
+    if not isinstance(groups, list) or not groups or not all(isinstance(g, str) for g in groups):
+        raise ConfigError(f"{path}: setting 'groups' must be a non-empty list of feature group names, got {groups!r}")
+    bad = [g for g in groups if g not in ALL_GROUPS]
+    if bad:
+        raise ConfigError(f"{path}: unknown feature group(s) {', '.join(bad)} (known: {', '.join(ALL_GROUPS)})")
+    return groups
+
+
+def system_groups(features_dir: str, name: str) -> list[str]:
+    return read_system(Path(features_dir) / f"{name}.yaml")
 
 
 def dense_positions(groups: list[str], num_dvs: int) -> np.ndarray:

@@ -4,6 +4,7 @@ per epoch plus the best, resuming, a training curve and a log."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from dataclasses import asdict, dataclass, fields
@@ -15,12 +16,20 @@ import torch
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.model import DNN
 from vsynth.dnn.sparse import LazySGD
+from vsynth.utils.fileio import write_json
 
 
 @dataclass
 class DnnConfig:
     """The network and its training. conf/dnn/default.yaml states and documents every value; the
     feature system (conf/features/<name>.yaml) is chosen apart from it."""
+
+    RANGES = {
+        "hidden_layers": "[0, inf)", "hidden_units": "[1, inf)", "dropout": "[0, 1)",
+        "learning_rate": "(0, inf)", "momentum": "[0, 1)", "batch_size": "[1, inf)",
+        "max_epochs": "[1, inf)", "patience": "[1, inf)", "min_delta": "[0, inf)",
+        "seed": "[0, inf)", "threads": "[1, inf)",
+    }
 
     hidden_layers: int
     hidden_units: int
@@ -75,25 +84,52 @@ def train(
     out_dir,
     resume: bool = False,
     log=print,
+    provenance: dict | None = None,
 ) -> dict:
-    """Train, writing <out>/epoch-N.pt, best.pt, history.json and curve.png; returns the history."""
+    """Train, writing <out>/epoch-N.pt, best.pt, history.json and curve.png; returns the history.
+
+    Each checkpoint records ``provenance`` (what the network is trained on: the settings, the input
+    archives, the statistics, the DVs). A killed run resumes from its last checkpoint only when that
+    record matches; otherwise the old checkpoints go and training starts afresh, saying why. A loss
+    that turns non-finite, or a run in which the dev loss never improved, is an error."""
+    provenance = dict(provenance or {})
+    # How long to train and on how many threads do not change what the epochs so far learnt.
+    provenance["config"] = {k: v for k, v in asdict(config).items() if k not in ("max_epochs", "patience", "threads")}
     torch.set_num_threads(config.threads)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = build_model(config, train_set, dense_positions)
     opt, lazy = optimisers(model, config.learning_rate, config.momentum)
-    history = {"train": [], "dev": [], "seconds": []}
+    # The checkpoints hold the losses; the epochs' wall times (which differ from run to run) are kept
+    # apart in timings.json, so that a resumed run's checkpoints are byte-identical to a whole run's.
+    history = {"train": [], "dev": []}
+    seconds: list[float] = []
     start_epoch, best, since_best = 1, float("inf"), 0
     checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
+    state = None
     if resume and checkpoints:
-        state = torch.load(checkpoints[-1], weights_only=False)
+        state = _load_checkpoint(checkpoints[-1])
+        changed = _provenance_change(state.get("provenance"), provenance)
+        if changed:
+            log(f"not resuming from {checkpoints[-1]}: it was trained on other inputs ({changed}); training afresh")
+            state = None
+    if checkpoints and state is None:
+        for stale in [*checkpoints, out / "best.pt"]:
+            stale.unlink(missing_ok=True)
+    if state is not None:
         if not isinstance(state.get("optimizer"), dict) or "sparse" not in state["optimizer"]:
             raise ValueError(f"{checkpoints[-1]}: not a checkpoint of this trainer; remove {out} to train afresh")
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"]["dense"])
         lazy.load_state_dict(state["optimizer"]["sparse"])
         history, best, since_best = state["history"], state["best"], state["since_best"]
+        history = {"train": history["train"], "dev": history["dev"]}
         start_epoch = state["epoch"] + 1
+        try:
+            seconds = json.loads((out / "timings.json").read_text())[: start_epoch - 1]
+        except (OSError, ValueError):
+            seconds = []
+        seconds += [float("nan")] * (start_epoch - 1 - len(seconds))
         log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
     rng = np.random.default_rng(config.seed)
     for _ in range(1, start_epoch):
@@ -121,9 +157,16 @@ def train(
         del active, dense, targets
         lazy.flush()
         dev_loss = evaluate(model, dev_set)
+        for name, value in (("training", total / len(order)), ("dev", dev_loss)):
+            if not math.isfinite(value):
+                raise TrainingError(
+                    f"{out}: epoch {epoch}: the {name} loss is {value} (non-finite inputs or targets, or a"
+                    f" learning rate of {config.learning_rate} too high for this network)"
+                )
         history["train"].append(total / len(order))
         history["dev"].append(dev_loss)
-        history["seconds"].append(time.time() - t0)
+        seconds.append(time.time() - t0)
+        write_json(seconds, out / "timings.json")
         improved = dev_loss < best - config.min_delta
         if improved:
             best, since_best = dev_loss, 0
@@ -137,26 +180,51 @@ def train(
             "best": best,
             "since_best": since_best,
             "config": asdict(config),
+            "provenance": provenance,
         }
         _save(state, out / f"epoch-{epoch}.pt")
         if improved:
             _save(state, out / "best.pt")
         log(
             f"epoch {epoch}: train {history['train'][-1]:.4f} dev {dev_loss:.4f} "
-            f"({history['seconds'][-1]:.1f} s, {len(order) / history['seconds'][-1]:.0f} frames/s)"
+            f"({seconds[-1]:.1f} s, {len(order) / seconds[-1]:.0f} frames/s)"
             + (" *" if improved else "")
         )
-    with open(out / "history.json", "w", encoding="utf-8") as f:
-        json.dump(history, f, indent=1)
+    if not (out / "best.pt").is_file() or not math.isfinite(best):
+        epochs = len(history["dev"])
+        raise TrainingError(f"{out}: the dev loss never improved in {epochs} epoch(s); no model was kept")
+    history = {**history, "seconds": seconds}
+    write_json(history, out / "history.json")
     plot_curve(history, out / "curve.png")
     return history
 
 
-def _save(state: dict, path: Path) -> None:
-    from vsynth.utils.fileio import atomic_path
+class TrainingError(ValueError):
+    """Training that cannot give a usable model; names the exp dir."""
 
-    with atomic_path(path) as tmp:
-        torch.save(state, tmp)
+
+def _load_checkpoint(path: Path) -> dict:
+    try:
+        state = torch.load(path, weights_only=False)
+    except Exception as e:  # noqa: BLE001 - a truncated or foreign file: torch raises several kinds
+        raise ValueError(f"{path}: not a readable checkpoint ({type(e).__name__}: {str(e).splitlines()[0]})") from None
+    if not isinstance(state, dict):
+        raise ValueError(f"{path}: not a checkpoint of this trainer")
+    return state
+
+
+def _provenance_change(recorded, now: dict) -> str:
+    """What differs between a checkpoint's record and the current inputs ("" when nothing)."""
+    if not isinstance(recorded, dict):
+        return "the checkpoint records no inputs"
+    changed = sorted(k for k in set(recorded) | set(now) if recorded.get(k) != now.get(k))
+    return ("changed: " + ", ".join(changed)) if changed else ""
+
+
+def _save(state: dict, path: Path) -> None:
+    from vsynth.utils.fileio import save_torch
+
+    save_torch(state, path)
 
 
 def plot_curve(history: dict, png) -> None:
@@ -178,7 +246,7 @@ def plot_curve(history: dict, png) -> None:
 
 
 def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> tuple[DNN, DnnConfig]:
-    state = torch.load(path, weights_only=False)
+    state = _load_checkpoint(Path(path))
     known = {f.name for f in fields(DnnConfig)}  # checkpoints from before the systems split hold "features"
     config = DnnConfig(**{k: v for k, v in state["config"].items() if k in known})
     model = DNN(data_dim, dense_positions, out_dim, config.hidden_layers, config.hidden_units, config.dropout)

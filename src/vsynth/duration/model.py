@@ -41,6 +41,13 @@ class DurationError(ValueError):
 class DurationConfig:
     """conf/duration.yaml states and documents every value."""
 
+    RANGES = {
+        "hidden_layers": "[0, inf)", "hidden_units": "[1, inf)", "dropout": "[0, 1)",
+        "learning_rate": "(0, inf)", "batch_size": "[1, inf)", "max_epochs": "[1, inf)",
+        "patience": "[1, inf)", "seed": "[0, inf)", "threads": "[1, inf)", "frame_rate": "(0, inf)",
+        "min_frames": "[1, inf)",
+    }
+
     hidden_layers: int
     hidden_units: int
     dropout: float
@@ -172,9 +179,9 @@ class DurationModel:
         return np.array([self.phone_means.get(p, overall) for p in u.phones])
 
     def save(self, path) -> None:
-        import torch
+        from vsynth.utils.fileio import save_torch
 
-        torch.save(
+        save_torch(
             {
                 "config": asdict(self.config),
                 "questions": Path(self.questions_path).read_text(encoding="utf-8"),
@@ -191,9 +198,9 @@ class DurationModel:
 
 def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
     """The model saved in ``path``; its question file is written into ``work_dir``."""
-    import torch
+    from vsynth.utils.fileio import load_torch
 
-    obj = torch.load(path, weights_only=False)
+    obj = load_torch(path)
     config = DurationConfig(**obj["config"])
     q = Path(work_dir) / "questions.hed"
     if not q.is_file() or q.read_text(encoding="utf-8") != obj["questions"]:

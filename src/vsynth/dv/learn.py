@@ -26,6 +26,12 @@ from vsynth.media import tile_grid, write_png
 class DvConfig:
     """conf/dv.yaml states and documents every value."""
 
+    RANGES = {
+        "num_classes": "[2, inf)", "speed_params": "[1, inf)", "parameter": "[0, inf)",
+        "smooth": "[0, inf)", "min_length": "[1, inf)", "length": "[2, inf)", "num_params": "[1, inf)",
+        "duration_weight": "[0, inf)", "seed": "[0, inf)", "restarts": "[1, inf)",
+    }
+
     num_classes: int
     signal: str  # speed (of the leading parameters) | parameter (one parameter's acceleration)
     speed_params: int  # leading AAM parameters whose speed is the segmentation signal

@@ -54,6 +54,14 @@ class NoDvPathError(ValueError):
 class PredictorConfig:
     """conf/dvpred.yaml states and documents every value."""
 
+    RANGES = {
+        "hidden_layers": "[0, inf)", "hidden_units": "[1, inf)", "dropout": "[0, 1)",
+        "learning_rate": "(0, inf)", "momentum": "[0, 1)", "batch_size": "[1, inf)",
+        "epochs": "[1, inf)", "seed": "[0, inf)", "threads": "[1, inf)", "folds": "[2, inf)",
+        "min_frames": "[1, inf)", "max_frames": "[1, inf)", "log_std_floor": "(0, inf)",
+        "prior_scale": "[0, inf)", "duration_weight": "[0, inf)", "transition_weight": "[0, inf)",
+    }
+
     features: str  # the PH feature system of the classifier's inputs (conf/features/<name>.yaml)
     hidden_layers: int
     hidden_units: int
@@ -458,9 +466,8 @@ class Predictor:
         return out, bad
 
     def save(self, path) -> None:
-        import torch
 
-        from vsynth.utils.fileio import atomic_path
+        from vsynth.utils.fileio import save_torch
 
         state = {
             "config": asdict(self.config),
@@ -475,18 +482,17 @@ class Predictor:
             "rate": self.rate,
             "num_dvs": self.num_dvs,
         }
-        with atomic_path(path) as tmp:
-            torch.save(state, tmp)
+        save_torch(state, path)
 
 
 def load_predictor(path) -> Predictor:
-    import torch
 
     from vsynth.dnn.model import DNN
+    from vsynth.utils.fileio import load_torch
 
     if not Path(path).is_file():
         raise FileNotFoundError(f"{path}: no DV predictor (run stage 12)")
-    s = torch.load(path, weights_only=False)
+    s = load_torch(path)
     s["config"].setdefault("segment_bonus", [0.0])  # a predictor saved before the bonus existed
     config = PredictorConfig(**s["config"])
     model = DNN(s["dim"], s["positions"], s["num_dvs"], config.hidden_layers, config.hidden_units, config.dropout)

@@ -18,8 +18,8 @@ import numpy as np
 from vsynth.features.frames import compact_features
 from vsynth.features.outputs import RunningStats, with_deltas
 from vsynth.labels.context import LabelError, load_labels, read_label_scps
-from vsynth.utils.fileio import atomic_path
-from vsynth.utils.kaldi_io import write_ark
+from vsynth.utils.fileio import atomic_path, write_text
+from vsynth.utils.kaldi_io import ArchiveError, check_matrix, write_ark
 
 
 class StreamLengthError(ValueError):
@@ -55,11 +55,15 @@ def dump_set(
     labels = read_label_scps(label_dir)
     feats = None
     if data_dir is not None:
-        import kaldiio
+        from vsynth.data.datadir import feat_dim, read_frame_rate
+        from vsynth.utils.kaldi_io import load_scp
 
         data = Path(data_dir)
-        rate = float((data / "frame_rate").read_text().split()[0])
-        feats = kaldiio.load_scp(str(data / "feats.scp"))
+        rate = read_frame_rate(data)
+        dim = feat_dim(data)
+        # Read whole (a truncated archive stops the stage, naming it); each utterance's matrix is then
+        # checked on its own (dimension, finite values), and a bad one is skipped and named.
+        feats = load_scp(data / "feats.scp", finite=False)
     dv_index = {n: i for i, n in enumerate(dv_names)}
     ids, nums, outs, bad, trims = [], [], [], [], []
     for utt in sorted(feats.keys()) if feats is not None else sorted(labels):
@@ -72,7 +76,7 @@ def dump_set(
                 raise LabelError(f"utterance {utt}: its labels cover no frame")
             num_frames = label_frames
             if feats is not None:
-                y = np.asarray(feats[utt])
+                y = check_matrix(feats[utt], f"{data}/feats.scp", utt, dim)
                 diff = check_lengths(utt, label_frames, len(y), tolerance)
                 if diff:
                     trims.append(f"{utt} {diff}\n")
@@ -81,7 +85,7 @@ def dump_set(
                 dv_frames = int(round(st.dvs[-1].end * rate))
                 check_lengths(utt, dv_frames, num_frames, tolerance)
             c = compact_features(st, num_frames, dv_index, rate)
-        except (LabelError, StreamLengthError, KeyError) as e:
+        except (LabelError, StreamLengthError, ArchiveError, KeyError) as e:
             print(f"dump_features: WARNING: skipping {utt}: {e}", file=log)
             bad.append(f"{utt} {e}\n")
             continue
@@ -97,21 +101,21 @@ def dump_set(
         for stale in ("outputs.scp", "outputs.ark"):
             (out / stale).unlink(missing_ok=True)
     for name, lines in (("bad", bad), ("length_adjusted", trims)):
-        (out / name).write_text("".join(lines))
-    (out / "utt2num_frames").write_text("".join(f"{u} {len(m)}\n" for u, m in ids))
-    (out / "frame_rate").write_text(f"{rate:g}\n")
+        write_text(out / name, "".join(lines))
+    write_text(out / "utt2num_frames", "".join(f"{u} {len(m)}\n" for u, m in ids))
+    write_text(out / "frame_rate", f"{rate:g}\n")
     return {"utterances": len(ids), "skipped": len(bad), "length_adjusted": len(trims)}
 
 
 def compute_stats(dump_dir: str | os.PathLike, out_path: str | os.PathLike) -> dict:
     """Mean and standard deviation of the numerics and outputs of a (training) dump."""
-    import kaldiio
+    from vsynth.utils.kaldi_io import iter_scp
 
     d = Path(dump_dir)
     stats = {}
     for name in ("numerics", "outputs"):
         acc = RunningStats()
-        for _, m in kaldiio.load_scp(str(d / f"{name}.scp")).items():
+        for _, m in iter_scp(d / f"{name}.scp"):
             acc.add(m)
         stats[f"{name}_mean"], stats[f"{name}_std"] = acc.mean_std()
         stats[f"{name}_frames"] = np.array(acc.n)

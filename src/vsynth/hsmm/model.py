@@ -59,6 +59,14 @@ class HsmmError(ValueError):
 class HsmmConfig:
     """conf/hsmm.yaml states and documents every value."""
 
+    RANGES = {
+        "num_states": "[1, inf)", "frame_rate": "(0, inf)", "boundary_margin": "[0, inf)",
+        "init_passes": "[0, inf)", "embedded_passes": "[0, inf)", "tied_passes": "[0, inf)",
+        "mdl_factor": "[0, inf)", "min_occupancy": "[0, inf)", "min_duration_occupancy": "[0, inf)",
+        "var_floor": "(0, inf)", "duration_var_floor": "(0, inf)", "tolerance": "[0, inf)",
+        "min_share": "(0, 1]",
+    }
+
     num_states: int
     frame_rate: float
     boundary_margin: int
@@ -146,9 +154,10 @@ def read_label_dir(label_dir, rate: float, utts=None) -> tuple[list[Utt], list[s
 def attach_features(utts: list[Utt], data_dir, tolerance: int) -> tuple[list[Utt], list[str]]:
     """Each utterance's AAM features (data_dir/feats.scp) with deltas; its last phone is cut or
     stretched to the stream's length where they differ by at most ``tolerance`` frames."""
-    import kaldiio
+    from vsynth.data.datadir import feat_dim
+    from vsynth.utils.kaldi_io import load_scp
 
-    feats = kaldiio.load_scp(str(Path(data_dir) / "feats.scp"))
+    feats = load_scp(Path(data_dir) / "feats.scp", dim=feat_dim(data_dir))
     out, bad = [], []
     for u in utts:
         if u.utt not in feats:

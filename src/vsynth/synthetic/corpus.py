@@ -47,6 +47,12 @@ SPEAKER = "synth"
 
 @dataclass
 class SyntheticConfig:
+
+    RANGES = {  # the rest is checked by validate()
+        "seed": "[0, inf)", "duration_jitter": "[0, inf)", "head_translation_px": "[0, inf)",
+        "head_rotation_deg": "[0, inf)", "head_scale": "[0, 1)", "lighting_drift": "[0, 1)",
+        "sensor_noise": "[0, inf)", "crf": "[0, 51]",
+    }
     num_utts: int = 300
     seed: int = 1
     frame_rate: float = 25.0  # video frames per second

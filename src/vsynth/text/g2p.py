@@ -397,6 +397,11 @@ def evaluate(model: G2PModel, entries: dict[str, list[list[str]]], words: list[s
 class G2PConfig:
     """conf/g2p.yaml states and documents every value."""
 
+    RANGES = {
+        "order": "[1, inf)", "iterations": "[1, inf)", "beam": "[1, inf)", "min_count": "[1, inf)",
+        "heldout": "[0, 1)", "eval_words": "[0, inf)", "max_words": "[0, inf)", "seed": "[0, inf)",
+    }
+
     order: int  # graphone n-gram order
     iterations: int  # alignment EM iterations
     beam: int  # decoding beam (hypotheses kept per letter)

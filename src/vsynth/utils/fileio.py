@@ -38,10 +38,17 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        _name_the_file(e, path)
         raise
+
+
+def _name_the_file(e: BaseException, path: Path) -> None:
+    """A write error without a file name (ENOSPC from write(), EFBIG) gets the target's name."""
+    if isinstance(e, OSError) and not e.filename and e.errno is not None:
+        raise OSError(e.errno, f"{e.strerror or e} writing", str(path)) from e
 
 
 def atomic_path(path: str | os.PathLike) -> "contextlib.AbstractContextManager[Path]":
@@ -56,9 +63,10 @@ def _atomic_path(path: Path) -> Iterator[Path]:
     try:
         yield Path(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        _name_the_file(e, path)
         raise
 
 
@@ -69,9 +77,13 @@ class TableError(ValueError):
 def read_table(path: str | os.PathLike, allow_empty_value: bool = False) -> list[tuple[str, str]]:
     """Read ``<key> <value>`` lines in file order (duplicates and order are the caller's to check)."""
     rows: list[tuple[str, str]] = []
-    with open(path, encoding="utf-8") as f:
-        for lineno, line in enumerate(f, 1):
-            line = line.rstrip("\n")
+    with open(path, "rb") as f:
+        for lineno, raw in enumerate(f, 1):
+            try:
+                line = raw.decode("utf-8").rstrip("\n")
+            except UnicodeDecodeError as e:
+                bad = raw[e.start : e.start + 1]
+                raise TableError(f"{path}:{lineno}: not UTF-8 text (byte {e.start} of the line is {bad!r})") from None
             if not line.strip():
                 raise TableError(f"{path}:{lineno}: empty line")
             parts = line.split(maxsplit=1)
@@ -91,6 +103,54 @@ def read_dict(path: str | os.PathLike, allow_empty_value: bool = False) -> dict[
             raise TableError(f"{path}: duplicate key '{key}'")
         out[key] = value
     return out
+
+
+def save_torch(obj, path: str | os.PathLike) -> None:
+    """``torch.save`` atomically and byte-reproducibly: saved through a buffer, the archive's inner
+    folder is always "archive", not the (random) temporary file's name."""
+    import io
+
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(_interned(obj), buf)
+    with atomic_write(path, "wb") as f:
+        f.write(buf.getbuffer())
+
+
+def load_torch(path: str | os.PathLike):
+    """``torch.load`` of a file vsynth wrote; a truncated or foreign file is a ValueError naming it."""
+    import torch
+
+    try:
+        return torch.load(path, weights_only=False)
+    except FileNotFoundError:
+        raise
+    except Exception as e:  # noqa: BLE001 - torch raises several kinds on bad bytes
+        raise ValueError(f"{path}: not a readable model file ({type(e).__name__}: {str(e).splitlines()[0]})") from None
+
+
+def _interned(obj):
+    """``obj`` with every string interned: pickle then shares equal strings the same way whether
+    they were built in this process or read back from a checkpoint (a resumed run's files are then
+    byte-identical to an uninterrupted run's)."""
+    import sys
+
+    if isinstance(obj, str):
+        return sys.intern(obj)
+    if isinstance(obj, dict):
+        return {_interned(k): _interned(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_interned(v) for v in obj]
+    if isinstance(obj, tuple) and type(obj) is tuple:
+        return tuple(_interned(v) for v in obj)
+    return obj
+
+
+def write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` atomically (a failed write, e.g. a full disk, leaves the old file)."""
+    with atomic_write(path) as f:
+        f.write(text)
 
 
 def write_text_if_changed(path: str | os.PathLike, text: str) -> bool:
