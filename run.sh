@@ -316,7 +316,7 @@ if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
   n=$(wc -l < exp/synth.list)
   $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "exp/log/synth$suffix.JOB.log" \
     "set -- \$(sed -n JOBp exp/synth.list); steps/synth_dnn.sh \$1 \$2 \$3 \$4 \$5 \$6 test exp/dv"
-  grep -h "^dnn_synth:" exp/log/synth"$suffix".*.log
+  grep -h "^dnn_synth:" exp/log/synth"$suffix".*.log || echo "$0: every synthesis was up to date"
   steps/dv_decode.sh exp/dv data/test/dv.ctm exp/aam/model exp/dvdecode/test_oracle
   if [ "$predicted" = true ]; then
     steps/dv_decode.sh exp/dv exp/dvpred/test/dv.ctm exp/aam/model exp/dvdecode/test_pred

@@ -117,6 +117,7 @@ def test_up_to_date_marker_records_what_the_outputs_were_made_from(tmp_path):
     conf.write_text("a: 1\nb: 0.05\n")
     assert run([check, *args], tmp_path).returncode == 0
     assert run([check, "--options", "other", *args], tmp_path, check=False).returncode == 1  # other options
+    assert run([check, *args, str(inp)], tmp_path).returncode == 0  # an input named twice is one input
     # A missing input, or a deleted output, is never up to date.
     assert run([check, *args, str(tmp_path / "gone")], tmp_path, check=False).returncode == 1
     out.unlink()

@@ -171,6 +171,7 @@ def check(marker: str | os.PathLike, inputs: list[str], options: str = "") -> st
     if stamp.get("options", "") != options:
         return f"its options changed ({stamp.get('options', '')!r} -> {options!r})"
     recorded = stamp.get("inputs", {})
+    inputs = list(dict.fromkeys(inputs))  # an input named twice is one input
     if sorted(recorded) != sorted(inputs):
         return "its list of inputs changed"
     for path in inputs:
