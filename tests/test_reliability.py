@@ -527,6 +527,7 @@ def test_two_concurrent_runs_of_a_step_on_one_dir_refuse_cleanly(r6):
         assert time.time() - t0 < 60 and first.poll() is None
         time.sleep(0.05)
     second = sh(r6, cmd)
+    assert first.poll() is None  # the two overlapped
     one_line_error(second, "exp/aam/track/train is in use by another run", "steps/aam_track.sh")
     assert first.wait(timeout=300) == 0
     keys = [k for k, _ in read_table(r6 / "data/train/feats.scp")]
@@ -535,16 +536,19 @@ def test_two_concurrent_runs_of_a_step_on_one_dir_refuse_cleanly(r6):
 
 
 def test_two_concurrent_recipe_runs_refuse_cleanly(r6):
-    (r6 / "exp/dv/.done").unlink()
-    first = _start(r6, ["./run.sh", "--stage", "4", "--stop-stage", "4", *_stage_args()])
+    (r6 / "exp/aam/track/train/.done").unlink()  # stage 3 tracks the training set again: a long run
+    for job in (r6 / "exp/aam/track/train").glob("job.*"):
+        shutil.rmtree(job / "utt")
+    first = _start(r6, ["./run.sh", "--stage", "3", "--stop-stage", "3", *_stage_args()])
     lock = r6 / "exp/.lock"
     t0 = time.time()
     while not (lock.is_file() and "run.sh" in lock.read_text()):
         assert time.time() - t0 < 60 and first.poll() is None
         time.sleep(0.05)
     second = sh(r6, ["./run.sh", "--stage", "5", "--stop-stage", "5", *_stage_args()])
+    assert first.poll() is None  # the two overlapped
     one_line_error(second, "exp is in use by another run", "./run.sh")
-    assert first.wait(timeout=300) == 0 and (r6 / "exp/dv/.done").is_file()
+    assert first.wait(timeout=300) == 0 and (r6 / "exp/aam/track/train/.done").is_file()
 
 
 # ---------------------------------------------------------------------------------------------
