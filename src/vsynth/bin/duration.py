@@ -62,8 +62,7 @@ def _train(args) -> int:
     )
     model, history = train(config, args.questions, tr, dv, log)
     out = Path(args.out_dir)
-    model.save(out / "duration.pt.tmp")
-    (out / "duration.pt.tmp").replace(out / "duration.pt")
+    model.save(out / "duration.pt")  # atomic (fileio.save_torch)
     write_json(history, out / "train.json")
     log(f"duration: best dev RMSE {history['best_dev_rmse_ms']:.1f} ms after {history['epochs']} epochs")
     return 0

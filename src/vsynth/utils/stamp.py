@@ -55,19 +55,7 @@ def _stat(path: str) -> str:
 
 def scp_targets(path: Path) -> list[tuple[str, int | None]]:
     """The files an scp points at, with the byte offset of each entry (None for whole files)."""
-    out = []
-    with open(path, "rb") as f:
-        for raw in f:
-            parts = raw.decode("utf-8", "replace").rstrip("\n").split(maxsplit=1)
-            if len(parts) < 2:
-                continue
-            value = parts[1].strip()
-            head, sep, tail = value.rpartition(":")
-            if sep and tail.isdigit() and not os.path.exists(value):
-                out.append((head, int(tail)))
-            else:
-                out.append((value, None))
-    return out
+    return [(target, offset) for _, target, offset in scp_entries(path)]
 
 
 KEYED_NAMES = {"text", "utt2spk", "utt2num_frames", "utt2dur"}
@@ -85,7 +73,7 @@ def keyed_signature(path: Path) -> dict:
         for raw in f:
             key = raw.split(maxsplit=1)[0].decode("utf-8", "replace") if raw.strip() else ""
             lines.setdefault(key, []).append(raw)
-    targets = dict(scp_entries(path)) if path.suffix == ".scp" else {}
+    targets = {utt: target for utt, target, _ in scp_entries(path)} if path.suffix == ".scp" else {}
     out = {}
     for utt, rows in lines.items():
         h = hashlib.sha256(b"".join(rows))
@@ -95,16 +83,20 @@ def keyed_signature(path: Path) -> dict:
     return {"utts": out}
 
 
-def scp_entries(path: Path) -> list[tuple[str, str]]:
-    """(utterance, file) of each line of an scp."""
+def scp_entries(path: Path) -> list[tuple[str, str, int | None]]:
+    """(utterance, file, byte offset or None) of each line of an scp."""
     out = []
     with open(path, "rb") as f:
         for raw in f:
             parts = raw.decode("utf-8", "replace").rstrip("\n").split(maxsplit=1)
-            if len(parts) == 2:
-                value = parts[1].strip()
-                head, sep, tail = value.rpartition(":")
-                out.append((parts[0], head if sep and tail.isdigit() and not os.path.exists(value) else value))
+            if len(parts) < 2:
+                continue
+            value = parts[1].strip()
+            head, sep, tail = value.rpartition(":")
+            if sep and tail.isdigit() and not os.path.exists(value):
+                out.append((parts[0], head, int(tail)))
+            else:
+                out.append((parts[0], value, None))
     return out
 
 
