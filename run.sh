@@ -25,6 +25,7 @@ dvpred_conf=conf/dvpred.yaml     # the DV predictor (stage 12)
 g2p_conf=conf/g2p.yaml           # the letter-to-sound model (stage 13)
 duration_conf=conf/duration.yaml # the phone duration model (stage 14)
 asr_modes="lm grammar words allphone"  # recognition modes of stage 16 (see steps/recognise.sh)
+abtest_systems="PHDV_matched HSMM"  # the systems of stage 17's A/B test (the seed's: DNN PH+DV against the HMM)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -51,6 +52,8 @@ Options (defaults as set now):
   --duration-conf <file>  the phone duration model ($duration_conf)
   --asr-modes <list>    recognition modes scored by stage 16 ($asr_modes): lm (general English LM),
                         grammar (conf/asr/grid.jsgf), words (conf/asr/grid_words.txt), allphone (phone loop)
+  --abtest-systems <list>  systems of stage 17's A/B test ($abtest_systems): no-video names of stage 11
+                        (e.g. D, PHDV_pred, PHDV_matched) and HSMM; fixed in advance, not picked on test scores
 Stages (run in the order listed: stage 12 comes after 4, whose DVs it learns from, and feeds 5-11;
 13-16 come after 9 and before 10, which scores them; 13 and 14, and 8's training, run beside stage 12
 when both run):
@@ -83,6 +86,9 @@ when both run):
   11 rendering               the best no-video system and the HSMM, exp/aam/model (background)
                                                             -> exp/results/{video/*.mp4,contact_sheet.png,phone_sheet.png},
                                                                exp/hsmm/video/*.mp4
+  17 A/B test packaging      --abtest-systems' syntheses, exp/aam/model, data/test/{video,wav}.scp
+                                                            -> exp/abtest/{test.json,video/*/*.mp4}; with votes
+                                                               (vsynth.bin.abtest_serve): exp/abtest/results/RESULTS.md
 EOM
 )
 
@@ -148,9 +154,21 @@ train_hsmm() {  # stage 8's training, on the phone-only labels (those stage 12 m
   steps/make_labels.sh --dv-ctm none data/train exp/align/train exp/labels_ph/train
   steps/train_hsmm.sh --hsmm-config "$hsmm_conf" exp/labels_ph/train data/train exp/hsmm
 }
-render_hsmm() {  # stage 11's videos of the HSMM baseline, with the DNN's renderer (for the A/B test)
+render_hsmm() {  # stage 11's videos of the HSMM baseline, with the DNN's renderer, beside the real video
   steps/render.sh --nj "$nj" --caption "HSMM (no video)" --side-by-side true data/test \
     exp/hsmm/synth/test/feats.scp exp/aam/model exp/hsmm/video
+}
+no_video_systems() {  # the systems of stages 11 and 17 (no video at synthesis time) as <name>=<feats.scp> in $systems
+  systems=()
+  for s in $dnn_systems; do
+    [[ " $dv_systems " == *" $s "* ]] || systems+=("$s=exp/dnn_$s$suffix/synth/test/feats.scp")
+  done
+  if [ "$predicted" = true ]; then
+    for s in $dv_systems; do
+      systems+=("${s}_pred=exp/dnn_$s$suffix/synth/test_dvpred/feats.scp")
+      systems+=("${s}_matched=exp/dnn_${s}_matched$suffix/synth/test/feats.scp")
+    done
+  fi
 }
 asr_opts() {  # the recogniser's options of recognition mode $1 (stage 16)
   case $1 in
@@ -429,16 +447,7 @@ fi
 
 if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
   log "Stage 11: rendering the best no-video system and the HSMM over the speaker background -> exp/results/video, exp/hsmm/video"
-  systems=()
-  for s in $dnn_systems; do
-    [[ " $dv_systems " == *" $s "* ]] || systems+=("$s=exp/dnn_$s$suffix/synth/test/feats.scp")
-  done
-  if [ "$predicted" = true ]; then
-    for s in $dv_systems; do
-      systems+=("${s}_pred=exp/dnn_$s$suffix/synth/test_dvpred/feats.scp")
-      systems+=("${s}_matched=exp/dnn_${s}_matched$suffix/synth/test/feats.scp")
-    done
-  fi
+  no_video_systems
   steps/render_best.sh --nj "$nj" data/test exp/aam/model exp/results "${systems[@]}"
   if [ -n "$render_pid" ]; then
     collect "$render_pid" "the HSMM videos" exp/log/render_hsmm.log
@@ -446,6 +455,29 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
   fi
   if [ -f exp/hsmm/synth/test/.done ]; then
     render_hsmm   # done already where it ran from stage 8
+  fi
+fi
+
+if [ "$stage" -le 17 ] && [ "$stop_stage" -ge 17 ]; then
+  no_video_systems
+  [ -f exp/hsmm/synth/test/.done ] && systems+=("HSMM=exp/hsmm/synth/test/feats.scp")
+  chosen=()
+  for name in $abtest_systems; do
+    for item in "${systems[@]}"; do
+      [ "${item%%=*}" = "$name" ] && [ -f "${item#*=}" ] && chosen+=("$item")
+    done
+  done
+  if [ "${#chosen[@]}" -lt 2 ]; then
+    log "Stage 17: no A/B test to package: fewer than two of the systems \"$abtest_systems\" have test syntheses (stages 8-9)"
+  else
+    log "Stage 17: packaging the A/B test of ${chosen[*]%%=*} (the seed's viewer test) -> exp/abtest/test.json"
+    steps/package_abtest.sh --nj "$nj" data/test exp/aam/model exp/abtest "${chosen[@]}"
+    if [ -f exp/abtest/votes.sqlite ]; then
+      python3 -m vsynth.bin.abtest_analyse --csv exp/abtest/votes.csv exp/abtest/test.json exp/abtest/votes.sqlite \
+        exp/abtest/results
+    else
+      log "Stage 17: serve it to viewers with: python -m vsynth.bin.abtest_serve --db exp/abtest/votes.sqlite exp/abtest/test.json"
+    fi
   fi
 fi
 

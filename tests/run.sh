@@ -5,6 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 utils/setup_env.sh
+utils/setup_browser.sh   # headless Chromium for the A/B test's browser tests
 . ./path.sh
 . ./db.sh
 exec python -m pytest -q -rs tests "$@"

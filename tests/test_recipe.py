@@ -225,10 +225,43 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     assert "| HSMM | - | - | " in results and "RMSE of PHDV over the HSMM's" in results
     assert len(list((recipe / "exp/hsmm/video").glob("*.mp4"))) == len(videos)  # the A/B test's other side
     assert (recipe / "exp/results/contact_sheet.png").is_file() and (recipe / "exp/results/phone_sheet.png").is_file()
+    _abtest_package(recipe, env, args, dnn)
     _no_video_path(recipe, env)
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
     _lipsync(recipe, env)
+
+
+def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
+    """Stage 17: the A/B test of PHDV_matched against the HSMM, packaged and verified; a rerun does
+    nothing; the analysis runs once votes exist."""
+    from vsynth.abtest import definition
+    from vsynth.abtest.store import Store
+
+    proc = run(["./run.sh", "--stage", "17", "--stop-stage", "17", *args, *dnn], recipe, env=env)
+    assert "packaging the A/B test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
+    assert "vsynth.bin.abtest_serve" in proc.stdout
+    d = definition.load(recipe / "exp/abtest/test.json")  # every hash checked against its file
+    utts = [k for k, _ in read_table(recipe / "data/test/utt2spk")]
+    assert d.systems == ["PHDV_matched", "HSMM"] and d.pairs == [("PHDV_matched", "HSMM")] and d.has_reference
+    assert d.utts == sorted(utts) and all(s.text for s in d.sentences)
+    for s in d.sentences:
+        assert len({v.sha256 for v in s.videos.values()}) == 3  # three different videos
+        assert s.videos["HSMM"].path == recipe / "exp/abtest/video/HSMM" / f"{s.utt}.mp4"
+    again = run(["./run.sh", "--stage", "17", "--stop-stage", "17", *args, *dnn], recipe, env=env)
+    assert "exp/abtest/test.json is up to date; nothing to do" in again.stdout, again.stdout[-2000:]
+    store = Store(recipe / "exp/abtest/votes.sqlite", d, n_pairs=2)
+    cast = 0
+    for choice in ("left", "right"):
+        viewer, _ = store.new_viewer()
+        while (t := store.next_trial(viewer)[0]) is not None:
+            store.vote(viewer, t["position"], choice)
+            cast += 1
+    assert cast == 2 * min(2, len(utts))
+    analysed = run(["./run.sh", "--stage", "17", "--stop-stage", "17", *args, *dnn], recipe, env=env)
+    assert "abtest_analyse: PHDV_matched vs HSMM:" in analysed.stdout, analysed.stdout[-2000:]
+    assert "## Majority wins" in (recipe / "exp/abtest/results/RESULTS.md").read_text()
+    assert (recipe / "exp/abtest/votes.csv").read_text().count("\n") == 1 + cast
 
 
 def _lipsync(recipe: Path, env: dict) -> None:

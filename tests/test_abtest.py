@@ -1,0 +1,425 @@
+"""The A/B test (stage 17 and vsynth.abtest): the analysis against hand-computed figures, balanced and
+reproducible assignments, and the real server (its own command, on a free local port, started and
+stopped here): the rules of its votes, bad input and forged ids refused with nothing stored, votes
+that survive a restart, 50 concurrent viewers, and a viewer voting through the real page in
+headless Chromium."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import shutil
+import sqlite3
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from conftest import make_video
+from scipy.stats import beta
+
+from vsynth.abtest import analysis, definition
+from vsynth.abtest.assign import assign, viewer_seed
+from vsynth.abtest.simulate import (
+    HttpViewer,
+    Preference,
+    Server,
+    browser_available,
+    browser_viewer,
+    chromium,
+    http_panel_viewer,
+    systems_by_hash,
+)
+from vsynth.abtest.store import Store
+
+
+def _row(viewer, position, a, b, chosen, kind="test", utt=None):
+    left, right = (a, b) if position % 2 == 0 else (b, a)
+    choice = "none" if chosen is None else ("left" if chosen == left else "right")
+    return {
+        "viewer": viewer,
+        "position": position,
+        "kind": kind,
+        "utt": utt or f"u{position}",
+        "left_system": left,
+        "right_system": right,
+        "choice": choice,
+        "chosen": chosen,
+    }
+
+
+def test_analysis_matches_hand_computed_majority_wins_and_binomial():
+    rows = [
+        # viewer 1: DNN twice, HMM once -> prefers DNN
+        _row(1, 0, "DNN", "HMM", "DNN"),
+        _row(1, 1, "DNN", "HMM", "DNN"),
+        _row(1, 2, "DNN", "HMM", "HMM"),
+        # viewer 2: HMM twice -> prefers HMM; one "no preference"
+        _row(2, 0, "DNN", "HMM", "HMM"),
+        _row(2, 1, "DNN", "HMM", "HMM"),
+        _row(2, 2, "DNN", "HMM", "DNN"),
+        _row(2, 3, "DNN", "HMM", None),
+        # viewer 3: DNN three times
+        _row(3, 0, "DNN", "HMM", "DNN"),
+        _row(3, 1, "DNN", "HMM", "DNN"),
+        _row(3, 2, "DNN", "HMM", "DNN"),
+        # viewer 4 fails the attention check (chose the synthesis over the real video): left out
+        _row(4, 0, "reference", "DNN", "DNN", kind="attention"),
+        _row(4, 1, "DNN", "HMM", "HMM"),
+        # viewer 5 passes it
+        _row(5, 0, "reference", "HMM", "reference", kind="attention"),
+        _row(5, 1, "DNN", "HMM", "HMM"),
+        _row(5, 2, "DNN", "HMM", "HMM"),
+    ]
+    r = analysis.analyse(rows, [("DNN", "HMM")])
+    assert r["attention"] == {"viewers_checked": 2, "checks": 2, "passed": 1, "viewers_failed": ["4"], "excluded": True}
+    p = r["pairs"][0]
+    assert {v: c["majority"] for v, c in p["per_viewer"].items()} == {"1": "DNN", "2": "HMM", "3": "DNN", "5": "HMM"}
+    assert p["viewers"]["DNN"] == 2 and p["viewers"]["HMM"] == 2 and p["viewers"]["tie"] == 0
+    assert p["viewers"]["share_a"] == 0.5
+    # sign test of 2 of 4 viewers: p = 1
+    assert p["viewers"]["test"]["p"] == pytest.approx(1.0)
+    # pooled: DNN 6 of 11 decided votes (1 no preference); p = 2 * P(X <= 5 | 11, 1/2) = 2 * 1024 / 2048 = 1
+    q = p["pooled"]
+    assert (q["k"], q["n"], p["no_preference"]) == (6, 11, 1)
+    assert q["p"] == pytest.approx(1.0)
+    # Clopper-Pearson by its beta-quantile formula
+    assert q["ci95"][0] == pytest.approx(beta.ppf(0.025, 6, 6)) and q["ci95"][1] == pytest.approx(beta.ppf(0.975, 7, 5))
+    assert p["per_sentence"]["u0"] == {"DNN": 2, "HMM": 1, "none": 0}
+    # hand-computed two-sided p-values: 9 of 10 -> 2 * 11 / 1024; 6 of 9 -> 2 * 130 / 512
+    assert analysis.binomial(9, 10)["p"] == pytest.approx(22 / 1024)
+    assert analysis.binomial(6, 9)["p"] == pytest.approx(260 / 512)
+    assert analysis.binomial(12, 15)["p"] == pytest.approx(2 * (455 + 105 + 15 + 1) / 2**15)
+    # keeping the failed viewer
+    kept = analysis.analyse(rows, [("DNN", "HMM")], exclude_failed=False)["pairs"][0]
+    assert kept["pooled"]["n"] == 12 and kept["per_viewer"]["4"]["majority"] == "HMM"
+    md = analysis.markdown(r, "t")
+    assert "| DNN | HMM | 4 | 2 | 2 | 0 | 50% | 1.000 |" in md
+    assert "| DNN | HMM | 11 | 6 | 1 | 0.545 |" in md
+
+
+def _definition(root: Path, n: int, with_reference: bool = True, video: bool = False) -> Path:
+    """A definition over n sentences of systems A and B (tiny mp4s where ``video``, else bytes)."""
+    files = {}
+    for s in ("A", "B") + (("reference",) if with_reference else ()):
+        files[s] = {}
+        for k in range(n):
+            p = root / "video" / s / f"u{k:02d}.mp4"
+            if video:
+                make_video(p, seconds=0.4, seed=hash((s, k)) % 1000, with_audio=True)
+            else:
+                p.parent.mkdir(parents=True, exist_ok=True)
+                p.write_bytes(f"{s}{k}".encode())
+            files[s][f"u{k:02d}"] = p
+    ref = files.pop("reference", None)
+    definition.build(root / "test.json", files, {u: f"sentence {u}" for u in files["A"]}, reference=ref, seed=7)
+    return root / "test.json"
+
+
+def test_assignments_balanced_and_reproducible(tmp_path):
+    d = definition.load(_definition(tmp_path, 50))
+    for n_pairs in (20, 21):
+        left_a = total = 0
+        seen = {u: 0 for u in d.utts}
+        for viewer in range(1, 401):
+            trials = assign(d, viewer_seed(d.seed, viewer), n_pairs, attention=1)
+            tests = [t for t in trials if t.kind == "test"]
+            assert len(tests) == n_pairs and len({t.utt for t in tests}) == n_pairs  # no sentence twice
+            att = [t for t in trials if t.kind == "attention"]
+            assert len(att) == 1 and att[0].position > 0 and "reference" in (att[0].left, att[0].right)
+            left_a += sum(t.left == "A" for t in tests)
+            total += len(tests)
+            for t in tests:
+                seen[t.utt] += 1
+            if n_pairs == 20:  # balanced within each viewer
+                assert sum(t.left == "A" for t in tests) == 10
+        assert 0.47 < left_a / total < 0.53, left_a / total
+        expected = 400 * n_pairs / 50
+        assert all(0.6 * expected < c < 1.4 * expected for c in seen.values()), seen
+    # the seed reproduces the draw; another seed draws another
+    s = viewer_seed(d.seed, 3)
+    assert assign(d, s, 20, 1) == assign(d, s, 20, 1)
+    assert assign(d, s, 20, 1) != assign(d, viewer_seed(d.seed, 4), 20, 1)
+    # the store keeps each viewer's seed and the draw it gave
+    store = Store(tmp_path / "votes.sqlite", d, 20, 1)
+    v, _ = store.new_viewer()
+    assert store.assignments(v) == assign(d, store.seed(v), 20, 1)
+    with sqlite3.connect(tmp_path / "votes.sqlite") as db:
+        assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_definition_whose_hashes_do_not_match_is_refused(tmp_path):
+    path = _definition(tmp_path / "pkg", 4)
+    definition.load(path)
+    victim = tmp_path / "pkg/video/B/u02.mp4"
+    victim.write_bytes(b"another video")
+    with pytest.raises(ValueError, match=r"the video of B for u02 .*u02\.mp4.* has SHA-256"):
+        definition.load(path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "vsynth.bin.abtest_serve", "--db", str(tmp_path / "v.sqlite"), "--port", "1", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 1 and "abtest_serve: ERROR:" in proc.stderr and "u02.mp4" in proc.stderr, proc.stderr
+    assert not (tmp_path / "v.sqlite").exists()  # refused before anything was stored
+    victim.unlink()
+    with pytest.raises(ValueError, match="does not exist"):
+        definition.load(path)
+    # a database of another test is refused
+    other = _definition(tmp_path / "other", 3)
+    Store(tmp_path / "w.sqlite", definition.load(other))
+    with pytest.raises(ValueError, match="another test definition"):
+        Store(tmp_path / "w.sqlite", definition.load(_definition(tmp_path / "third", 5)))
+
+
+@pytest.fixture(scope="module")
+def package(tmp_path_factory) -> Path:
+    """Six sentences of two systems and the real recordings, as small mp4s."""
+    return _definition(tmp_path_factory.mktemp("abtest"), 6, video=True)
+
+
+def _votes(db: Path) -> int:
+    with sqlite3.connect(db) as c:
+        return c.execute("SELECT COUNT(*) FROM votes").fetchone()[0]
+
+
+def _raw(url: str, method: str, path: str, body: bytes | None = None, headers: dict | None = None):
+    """A request sent exactly as written (no client-side normalisation of the path)."""
+    host, port = url.rsplit("/", 1)[-1].split(":")
+    c = http.client.HTTPConnection(host, int(port), timeout=30)
+    c.request(method, path, body=body, headers=headers or {})
+    r = c.getresponse()
+    out = r.status, r.read()
+    c.close()
+    return out
+
+
+def test_server_refuses_bad_votes_and_forged_ids_and_keeps_votes_over_a_restart(package, tmp_path):
+    db = tmp_path / "votes.sqlite"
+    d = definition.load(package)
+    with Server(package, db, ["--pairs", "4", "--attention", "1"], log=tmp_path / "server.log") as srv:
+        v = HttpViewer(srv.url)
+        v.start()
+        token = next(c.value for c in v.jar if c.name == "vsynth_viewer")
+        first = v.next()
+        assert first["total"] == 5 and first["done"] == 0
+        pos = first["trial"]["position"]
+        assert v.vote(pos, "left")[0] == 200
+        stored = _votes(db)
+        assert stored == 1
+        js = {"Content-Type": "application/json", "Cookie": f"vsynth_viewer={token}"}
+        cases = {
+            "a second vote for the same pair": (409, json.dumps({"position": pos, "choice": "right"}), js),
+            "a pair not assigned to the viewer": (404, json.dumps({"position": 99, "choice": "left"}), js),
+            "an assigned pair not shown yet": (409, json.dumps({"position": 4, "choice": "left"}), js),
+            "a forged viewer id": (
+                403,
+                json.dumps({"position": 1, "choice": "left"}),
+                {**js, "Cookie": "vsynth_viewer=forged-0123456789abcdef"},
+            ),
+            "no viewer id": (401, json.dumps({"position": 1, "choice": "left"}), {"Content-Type": "application/json"}),
+            "no preference, not offered": (400, json.dumps({"position": 1, "choice": "none"}), js),
+            "a position that is not an integer": (400, json.dumps({"position": "1", "choice": "left"}), js),
+            "a boolean position": (400, json.dumps({"position": True, "choice": "left"}), js),
+            "malformed JSON": (400, '{"position": 1, "choice": ', js),
+            "a JSON list": (400, "[1, 2]", js),
+            "not JSON at all": (
+                415,
+                "position=1&choice=left",
+                {**js, "Content-Type": "application/x-www-form-urlencoded"},
+            ),
+            "an oversized body": (413, json.dumps({"position": 1, "choice": "left", "pad": "x" * 100_000}), js),
+        }
+        for what, (status, body, headers) in cases.items():
+            got, out = _raw(srv.url, "POST", "/api/vote", body.encode(), headers)
+            assert got == status, (what, got, out)
+            if got != 413:
+                assert "error" in json.loads(out), (what, out)
+            assert _votes(db) == stored, what
+        # only the definition's files are served, by their hash
+        sha = d.sentences[0].videos["A"].sha256
+        assert _raw(srv.url, "GET", f"/video/{sha}.mp4")[0] == 200
+        status, body = _raw(srv.url, "GET", f"/video/{sha}.mp4", headers={"Range": "bytes=0-9"})
+        assert status == 206 and len(body) == 10  # ranges, which browsers' video players ask for
+        for path in (
+            "/video/../../../../etc/passwd",
+            "/video/..%2F..%2F..%2Fetc%2Fpasswd",
+            "/video/%2e%2e/test.json",
+            "/video/test.json",
+            "/video/" + "0" * 64 + ".mp4",
+            "/video/" + sha.upper() + ".mp4",
+            "/../test.json",
+            "/video/video/A/u00.mp4",
+        ):
+            status, body = _raw(srv.url, "GET", path)
+            assert status in (400, 404), (path, status)
+            assert b"root:" not in body and b'"sentences"' not in body, path
+        assert _raw(srv.url, "GET", "/resume/forged-token")[0] == 403
+        # a video changed after the server started is not served
+        victim = d.sentences[1].videos["B"]
+        saved = victim.path.read_bytes()
+        victim.path.write_bytes(saved + b"\0")
+        try:
+            assert _raw(srv.url, "GET", f"/video/{victim.sha256}.mp4")[0] == 410
+        finally:
+            victim.path.write_bytes(saved)
+        second = v.next()["trial"]["position"]
+        assert v.vote(second, "right")[0] == 200
+    # the server is gone; its votes are not
+    assert _votes(db) == 2
+    with Server(package, db, ["--pairs", "4", "--attention", "1"], log=tmp_path / "server.log") as srv:
+        v.url = srv.url  # the same viewer (their cookie), on the restarted server
+        n = v.next()
+        assert n["done"] == 2 and n["trial"]["position"] == 2  # resumed where they left off
+        status, csv = v.request("/export.csv")
+        assert status == 200 and csv.decode().count("\n") == 3 and token not in csv.decode()
+        status, page = v.request("/results")
+        assert status == 200 and b"Majority wins" in page
+    log = (tmp_path / "server.log").read_text()
+    assert "Traceback" not in log, log[-3000:]
+
+
+def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
+    db = tmp_path / "votes.sqlite"
+    d = definition.load(package)
+    systems_of = systems_by_hash(d)
+    results, errors = {}, []
+    with Server(package, db, ["--pairs", "5", "--attention", "1", "--threads", "16"], log=tmp_path / "s.log") as srv:
+        barrier = threading.Barrier(50, timeout=60)
+
+        def viewer(k: int) -> None:
+            try:
+                barrier.wait()
+                results[k] = http_panel_viewer(srv.url, systems_of, Preference("A", 0.8), seed=k, max_trials=20)
+            except Exception as e:  # noqa: BLE001 - reported below
+                errors.append(f"viewer {k}: {e!r}")
+
+        threads = [threading.Thread(target=viewer, args=(k,)) for k in range(50)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(120)
+        assert not any(t.is_alive() for t in threads)
+    assert not errors, errors[:5]
+    assert sum(len(c) for c in results.values()) == 50 * 6
+    with sqlite3.connect(db) as c:
+        assert c.execute("SELECT COUNT(*) FROM votes").fetchone()[0] == 50 * 6
+        assert c.execute("SELECT COUNT(*) FROM (SELECT DISTINCT viewer_id, position FROM votes)").fetchone()[0] == 300
+        assert c.execute("SELECT COUNT(*) FROM viewers").fetchone()[0] == 50
+        # every vote's pair was assigned to its viewer and shown before it was cast
+        assert (
+            c.execute(
+                "SELECT COUNT(*) FROM votes v JOIN assignments a USING (viewer_id, position) "
+                "WHERE a.first_shown_at IS NOT NULL AND a.first_shown_at <= v.voted_at"
+            ).fetchone()[0]
+            == 300
+        )
+    assert "Traceback" not in (tmp_path / "s.log").read_text()
+    # the analysis tool on these votes: the attentive panel passed every check
+    out = tmp_path / "results"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vsynth.bin.abtest_analyse",
+            "--csv",
+            str(tmp_path / "votes.csv"),
+            str(package),
+            str(db),
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    r = json.loads((out / "results.json").read_text())
+    assert r["attention"]["checks"] == r["attention"]["passed"] == 50
+    assert r["pairs"][0]["pooled"]["n"] == 250 and (out / "preference.png").stat().st_size > 5000
+    assert "## Majority wins" in (out / "RESULTS.md").read_text()
+    # the CSV export analyses to the same figures
+    again = tmp_path / "again"
+    subprocess.run(
+        [sys.executable, "-m", "vsynth.bin.abtest_analyse", str(package), str(tmp_path / "votes.csv"), str(again)],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert json.loads((again / "results.json").read_text()) == r
+
+
+def test_a_viewer_votes_through_the_real_page_in_headless_chromium(package, tmp_path):
+    why = browser_available()
+    if why:
+        pytest.skip(why)
+    db = tmp_path / "votes.sqlite"
+    d = definition.load(package)
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    with Server(package, db, ["--pairs", "3", "--attention", "1"], log=tmp_path / "server.log") as srv:
+        driver = chromium()
+        try:
+            # the browser plays the recipe's H.264 + AAC mp4s
+            driver.get(srv.url + "/")
+            assert (
+                driver.execute_script(
+                    "return document.createElement('video').canPlayType('video/mp4; codecs=\"avc1.42E01E, mp4a.40.2\"')"
+                )
+                == "probably"
+            )
+            n = browser_viewer(driver, srv.url, systems_by_hash(d), Preference("A", 1.0), seed=1, screenshots=shots)
+            assert n == 4
+            assert driver.find_element("id", "done").is_displayed()
+            # the start page now says how far this viewer got
+            driver.get(srv.url + "/")
+            assert "answered 4 of 4" in driver.find_element("id", "progress").text
+            driver.get(srv.url + "/results")
+            assert "1 viewers" in driver.find_element("id", "counts").text
+            assert driver.execute_script("return document.getElementById('plot').naturalWidth") > 100
+            driver.save_screenshot(str(shots / "results.png"))
+        finally:
+            driver.quit()
+    with sqlite3.connect(db) as c:
+        rows = c.execute(
+            "SELECT a.kind, a.left_system, a.right_system, v.chosen, v.plays FROM votes v "
+            "JOIN assignments a USING (viewer_id, position)"
+        ).fetchall()
+    assert len(rows) == 4
+    for kind, left, right, chosen, plays in rows:
+        assert plays == 1  # the viewer played each pair once before answering
+        assert chosen == ("reference" if kind == "attention" else "A")
+    for name in ("start.png", "pair.png", "results.png"):
+        assert (shots / name).stat().st_size > 5000
+    assert shutil.which("chromium") or Path("/usr/bin/chromium").exists()
+
+
+def test_no_preference_setting_admin_key_and_results_without_votes(tmp_path):
+    from vsynth.abtest.app import Settings, create_app
+
+    d = definition.load(_definition(tmp_path / "pkg", 4))
+    app = create_app(d, tmp_path / "votes.sqlite", Settings(n_pairs=2, allow_none=True, admin_key="s3cret"))
+    c = app.test_client()
+    # the results exist before any vote, behind the key
+    assert c.get("/results").status_code == 403 and c.get("/export.csv").status_code == 403
+    page = c.get("/results?key=s3cret")
+    assert page.status_code == 200 and b"0 votes from 0 viewers" in page.data
+    assert c.get("/results/plot.png?key=s3cret").data[:4] == b"\x89PNG"
+    empty = analysis.analyse([], d.pairs)
+    assert empty["pairs"][0]["pooled"]["share"] is None and "| A | B | 0 | 0 | 0 | 0 | - | - |" in analysis.markdown(
+        empty
+    )
+    # "no preference" is an answer where the setting offers it, and is stored as no system
+    assert c.post("/start").status_code == 303
+    page = c.get("/trial").data.decode()
+    assert 'id="vote-none"' in page and "1 of 2" in page
+    first = c.get("/api/next").get_json()["trial"]["position"]
+    assert c.post("/api/vote", json={"position": first, "choice": "none"}).status_code == 200
+    second = c.get("/api/next").get_json()
+    assert second["done"] == 1 and second["trial"]["position"] == first + 1
+    rows = Store(tmp_path / "votes.sqlite", d).rows()
+    assert [(r["choice"], r["chosen"]) for r in rows] == [("none", None)]
+    r = analysis.analyse(rows, d.pairs)["pairs"][0]
+    assert r["no_preference"] == 1 and r["pooled"]["n"] == 0
