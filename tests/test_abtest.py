@@ -102,12 +102,12 @@ def test_analysis_matches_hand_computed_majority_wins_and_binomial():
 def _definition(root: Path, n: int, with_reference: bool = True, video: bool = False) -> Path:
     """A definition over n sentences of systems A and B (tiny mp4s where ``video``, else bytes)."""
     files = {}
-    for s in ("A", "B") + (("reference",) if with_reference else ()):
+    for i, s in enumerate(("A", "B") + (("reference",) if with_reference else ())):
         files[s] = {}
         for k in range(n):
             p = root / "video" / s / f"u{k:02d}.mp4"
             if video:
-                make_video(p, seconds=0.4, seed=hash((s, k)) % 1000, with_audio=True)
+                make_video(p, seconds=0.4, seed=100 * i + k, with_audio=True)
             else:
                 p.parent.mkdir(parents=True, exist_ok=True)
                 p.write_bytes(f"{s}{k}".encode())
@@ -167,6 +167,14 @@ def test_definition_whose_hashes_do_not_match_is_refused(tmp_path):
     victim.unlink()
     with pytest.raises(ValueError, match="does not exist"):
         definition.load(path)
+    # two systems with the same video for a sentence make no pair to judge
+    same = tmp_path / "same"
+    for s in ("A", "B"):
+        (same / s).mkdir(parents=True)
+        (same / s / "u0.mp4").write_bytes(b"one video")
+    with pytest.raises(ValueError, match="the videos of A and B for u0 are the same"):
+        definition.build(same / "test.json", {s: {"u0": same / s / "u0.mp4"} for s in ("A", "B")})
+    assert not (same / "test.json").exists()
     # a database of another test is refused
     other = _definition(tmp_path / "other", 3)
     Store(tmp_path / "w.sqlite", definition.load(other))

@@ -119,6 +119,14 @@ def build(
         vids = {s: entry(videos[s][utt]) for s in systems}
         if reference is not None:
             vids[REFERENCE] = entry(reference[utt])
+        by_sha: dict[str, str] = {}
+        for k, v in vids.items():
+            if v["sha256"] in by_sha:
+                raise ValueError(
+                    f"{out}: the videos of {by_sha[v['sha256']]} and {k} for {utt} are the same file content: "
+                    "viewers could not tell them apart"
+                )
+            by_sha[v["sha256"]] = k
         sentences.append({"utt": utt, "text": texts.get(utt, ""), "videos": vids})
     obj = {
         "version": VERSION,
