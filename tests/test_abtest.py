@@ -378,8 +378,14 @@ def test_a_viewer_votes_through_the_real_page_in_headless_chromium(package, tmp_
                 )
                 == "probably"
             )
-            n = browser_viewer(driver, srv.url, systems_by_hash(d), Preference("A", 1.0), seed=1, screenshots=shots)
+            drifts = []
+            n = browser_viewer(
+                driver, srv.url, systems_by_hash(d), Preference("A", 1.0), seed=1, screenshots=shots, drifts=drifts
+            )
             assert n == 4
+            # both videos played together: the page's own samples of their offset stay under 2.5 frames
+            sampled = [x for x in drifts if x is not None]
+            assert sampled and max(sampled) < 0.1, drifts
             assert driver.find_element("id", "done").is_displayed()
             # the start page now says how far this viewer got
             driver.get(srv.url + "/")

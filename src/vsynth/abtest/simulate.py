@@ -163,16 +163,19 @@ def browser_viewer(
     max_trials: int = 100,
     timeout: float = 60,
     screenshots: Path | None = None,
+    drifts: list | None = None,
 ) -> int:
     """One viewer through the real page: start, then for each pair press Play, wait until the
     answers open (the pair has played through), answer, until the thanks page. ``systems_of`` maps a
     video's SHA-256 to its system (the viewer's script reads the page's video URLs; the page does not
-    say which is which). Returns the number of votes cast."""
+    say which is which). Returns the number of votes cast; ``drifts`` gets, per pair, the largest
+    offset in seconds between the two videos while both played (None where none was sampled)."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as EC
     from selenium.webdriver.support.ui import WebDriverWait
 
     rng = random.Random(seed)
+    drifts = [] if drifts is None else drifts
     wait = WebDriverWait(driver, timeout)
     driver.delete_all_cookies()
     driver.get(url + "/")
@@ -191,6 +194,8 @@ def browser_viewer(
         play = wait.until(EC.element_to_be_clickable((By.ID, "play")))
         play.click()
         wait.until(EC.element_to_be_clickable((By.ID, "vote-left")))
+        sync = driver.execute_script("return window.vsynthSync")
+        drifts.append(sync["maxDrift"] if sync and sync["samples"] else None)
         if screenshots and votes == 0:
             driver.save_screenshot(str(screenshots / "pair.png"))
         choice = choose(pref, left, right, rng)
