@@ -426,6 +426,9 @@ def test_no_preference_setting_admin_key_and_results_without_votes(tmp_path):
         empty
     )
     # "no preference" is an answer where the setting offers it, and is stored as no system
+    assert b"You will see 2 pairs" in c.get("/").data
+    many = create_app(d, tmp_path / "many.sqlite", Settings(n_pairs=20)).test_client()
+    assert b"You will see 4 pairs" in many.get("/").data  # no more pairs than the test has sentences
     assert c.post("/start").status_code == 303
     page = c.get("/trial").data.decode()
     assert 'id="vote-none"' in page and "1 of 2" in page

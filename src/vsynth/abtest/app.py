@@ -98,7 +98,10 @@ def create_app(definition: Definition, db_path: str | os.PathLike, settings: Set
             progress = store.progress(viewer)
         except StoreError:
             pass
-        return render_template("start.html", name=definition.name, settings=settings, progress=progress)
+        n_pairs = min(settings.n_pairs, len(definition.sentences))
+        return render_template(
+            "start.html", name=definition.name, settings=settings, progress=progress, n_pairs=n_pairs
+        )
 
     @app.post("/start")
     def begin():
