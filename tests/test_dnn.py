@@ -115,6 +115,47 @@ def test_tiny_training_lowers_dev_loss_and_resumes(tmp_path):
         load_trained(tmp_path / "full" / "best.pt", 99, pos, 4)
 
 
+class _Killed(Exception):
+    pass
+
+
+def test_training_killed_before_any_checkpoint_write_resumes_to_the_same_best(tmp_path, monkeypatch):
+    """A kill between any two checkpoint writes (an epoch's checkpoint and best.pt) and a resume give
+    the uninterrupted run's best model and history: the epoch's checkpoint is written last."""
+    from vsynth.dnn import train as train_mod
+
+    rng = np.random.default_rng(2)
+    w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS), 4))
+    tr, pos = _frame_set(300, rng, w)
+    dev, _ = _frame_set(100, rng, w)
+    config = load_dnn_config(ROOT / "tests/data/dnn_tiny.yaml")
+    real = train_mod._save
+    writes = []
+    monkeypatch.setattr(train_mod, "_save", lambda state, path: (writes.append(path.name), real(state, path)))
+    full = train(config, tr, dev, pos, tmp_path / "full", log=lambda *_: None)
+    ref = torch.load(tmp_path / "full" / "best.pt", weights_only=False)
+    assert "best.pt" in writes and len(writes) > len(full["dev"])
+    for k in range(len(writes)):  # killed before the k-th write
+        calls = []
+
+        def dying(state, path, k=k, calls=calls):
+            if len(calls) == k:
+                raise _Killed(path)
+            calls.append(path)
+            real(state, path)
+
+        out = tmp_path / f"killed{k}"
+        monkeypatch.setattr(train_mod, "_save", dying)
+        with pytest.raises(_Killed):
+            train(config, tr, dev, pos, out, log=lambda *_: None)
+        monkeypatch.setattr(train_mod, "_save", real)
+        resumed = train(config, tr, dev, pos, out, resume=True, log=lambda *_: None)
+        assert resumed["dev"] == full["dev"], k
+        best = torch.load(out / "best.pt", weights_only=False)
+        assert best["epoch"] == ref["epoch"], (k, best["epoch"], ref["epoch"])
+        assert all(torch.equal(best["model"][n], ref["model"][n]) for n in ref["model"]), k
+
+
 def test_mlpg_recovers_the_static_path():
     t = np.arange(120) / 100
     static = np.stack([np.sin(2 * np.pi * 1.5 * t), 0.3 * np.cos(2 * np.pi * 0.8 * t) + t], 1)

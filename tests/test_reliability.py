@@ -77,7 +77,15 @@ def one_line_error(proc: subprocess.CompletedProcess, *culprits: str) -> str:
 
 
 def _bytes(paths) -> dict:
-    return {str(p): Path(p).read_bytes() for p in paths}
+    """Each file's SHA-256: equal dicts are equal bytes, and a failing comparison prints hashes, not a
+    byte diff that pytest would take minutes to compute."""
+    return {str(p): _sha(p) for p in paths}
+
+
+def _sha(path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _utts(data: Path) -> list[str]:
@@ -413,7 +421,7 @@ def test_stage_7_killed_after_epochs_resumes_to_the_same_model(r6):
     log = (exp / "log/train.log").read_text()
     assert "resuming from" in log and "not resuming" not in log
     ref_dir = r6 / "exp/dnn_ref"
-    assert (exp / "best.pt").read_bytes() == (ref_dir / "best.pt").read_bytes()
+    assert _sha(exp / "best.pt") == _sha(ref_dir / "best.pt")
     import json
 
     history, ref_history = (json.loads((e / "history.json").read_text()) for e in (exp, ref_dir))

@@ -182,9 +182,11 @@ def train(
             "config": asdict(config),
             "provenance": provenance,
         }
-        _save(state, out / f"epoch-{epoch}.pt")
+        # best.pt first: the epoch's checkpoint is what a resumed run starts after, so a run killed
+        # between the two redoes this epoch (deterministically) and writes best.pt again
         if improved:
             _save(state, out / "best.pt")
+        _save(state, out / f"epoch-{epoch}.pt")
         log(
             f"epoch {epoch}: train {history['train'][-1]:.4f} dev {dev_loss:.4f} "
             f"({seconds[-1]:.1f} s, {len(order) / seconds[-1]:.0f} frames/s)"
