@@ -9,6 +9,7 @@ that the completion markers (which record paths) still hold.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import signal
@@ -83,8 +84,6 @@ def _bytes(paths) -> dict:
 
 
 def _sha(path) -> str:
-    import hashlib
-
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 

@@ -54,7 +54,6 @@ def create_app(definition: Definition, db_path: str | os.PathLike, settings: Set
     stats = {sha: _stat(v.path) for sha, v in definition.by_hash.items()}
     app = Flask(__name__)
     app.config["MAX_CONTENT_LENGTH"] = MAX_BODY
-    app.extensions["vsynth_abtest"] = {"store": store, "definition": definition, "settings": settings}
 
     def current_viewer() -> int:
         return store.viewer(request.cookies.get(COOKIE))

@@ -60,16 +60,11 @@ class Definition:
     reference: str | None
     sentences: list[Sentence]
     by_hash: dict[str, Video] = field(default_factory=dict)
+    by_utt: dict[str, Sentence] = field(default_factory=dict)
 
     @property
     def utts(self) -> list[str]:
         return [s.utt for s in self.sentences]
-
-    def sentence(self, utt: str) -> Sentence:
-        for s in self.sentences:
-            if s.utt == utt:
-                return s
-        raise KeyError(utt)
 
     @property
     def has_reference(self) -> bool:
@@ -176,6 +171,7 @@ def load(path: str | os.PathLike, verify: bool = True) -> Definition:
         path.resolve(), str(obj.get("name", "A/B test")), int(obj.get("seed", 0)), systems, pairs, reference, sentences
     )
     for s in sentences:
+        d.by_utt[s.utt] = s
         for v in s.videos.values():
             d.by_hash[v.sha256] = v
     if verify:

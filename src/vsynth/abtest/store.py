@@ -2,9 +2,10 @@
 committed vote survives a crash or a restart of the server). Three tables:
 
 - ``viewers``: an anonymous viewer, their secret token (the cookie; never exported) and seed;
-- ``assignments``: the pairs a viewer is to see, in the order shown, with both videos' SHA-256,
-  when each was first shown and how often it was played;
-- ``votes``: at most one per assignment (the primary key), with its time.
+- ``assignments``: the pairs a viewer is to see, in the order shown, with both videos' SHA-256
+  and when each was first shown;
+- ``votes``: at most one per assignment (the primary key), with how often the pair was played and
+  its time.
 
 A vote is taken only for a pair assigned to that viewer and already shown to them, once; the
 errors carry the HTTP status the server answers with. Each call opens its own connection, so the
@@ -149,7 +150,7 @@ class Store:
             db.execute("UPDATE viewers SET seed = ? WHERE id = ?", (seed, number))
             stamp = now()
             for t in assign(self.definition, seed, self.n_pairs, self.attention):
-                s = self.definition.sentence(t.utt)
+                s = self.definition.by_utt[t.utt]
                 db.execute(
                     "INSERT INTO assignments VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, NULL)",
                     (
@@ -192,23 +193,23 @@ class Store:
         return [Trial(*r) for r in rows]
 
     # trials and votes
+    @staticmethod
+    def _progress(db: sqlite3.Connection, viewer: int) -> tuple[int, int]:
+        return db.execute(
+            "SELECT COUNT(v.position), COUNT(*) FROM assignments a LEFT JOIN votes v "
+            "ON a.viewer_id = v.viewer_id AND a.position = v.position WHERE a.viewer_id = ?",
+            (viewer,),
+        ).fetchone()
+
     def progress(self, viewer: int) -> tuple[int, int]:
         """(votes cast, pairs assigned) of a viewer."""
         with self.connect() as db:
-            return db.execute(
-                "SELECT COUNT(v.position), COUNT(*) FROM assignments a LEFT JOIN votes v "
-                "ON a.viewer_id = v.viewer_id AND a.position = v.position WHERE a.viewer_id = ?",
-                (viewer,),
-            ).fetchone()
+            return self._progress(db, viewer)
 
     def next_trial(self, viewer: int) -> tuple[dict | None, int, int]:
         """The first pair without a vote (marked shown now, once), the votes cast and the total."""
         with self.transaction() as db:
-            total, done = db.execute(
-                "SELECT COUNT(*), COUNT(v.position) FROM assignments a LEFT JOIN votes v "
-                "ON a.viewer_id = v.viewer_id AND a.position = v.position WHERE a.viewer_id = ?",
-                (viewer,),
-            ).fetchone()
+            done, total = self._progress(db, viewer)
             row = db.execute(
                 "SELECT a.position, a.utt, a.left_system, a.right_system, a.left_sha256, a.right_sha256, a.kind, "
                 "a.first_shown_at FROM assignments a LEFT JOIN votes v "
@@ -290,4 +291,5 @@ def read_csv(path: str | Path) -> list[dict]:
         raise ValueError(f"{path}: not a vote export (no column {missing[0]})")
     for r in rows:
         r["chosen"] = r["chosen"] or None
+        r["plays"] = int(r["plays"] or 0)
     return rows

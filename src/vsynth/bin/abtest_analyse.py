@@ -33,8 +33,6 @@ def main(argv=None) -> int:
         raise ValueError(f"{votes}: no votes yet (serve the test with vsynth.bin.abtest_serve)")
     if votes.suffix == ".csv":
         rows = read_csv(votes)
-        for r in rows:
-            r["plays"] = int(r["plays"] or 0)
     else:
         rows = Store(votes, d).rows()
     if args.csv:
