@@ -11,8 +11,15 @@ log() {
 stage=0              # first stage to run
 stop_stage=100       # last stage to run
 nj=4                 # parallel jobs
-corpus=auto          # grid | synthetic | auto (GRID where it can be found, else the synthetic corpus)
-speaker=s1           # GRID speaker
+corpus=auto          # grid | synthetic | generic | auto (see local/corpus.sh)
+corpus_dir=          # the generic corpus' folder: <id>.mp4 + <id>.txt [+ <id>.TextGrid] (local/generic)
+speaker=             # GRID speaker (default s1) or the generic corpus' speaker id (default: its folder's name)
+test_list=           # test ids (GRID default: local/grid/test_ids/<speaker>.txt, else a seeded, recorded 50)
+dev_list=            # dev ids of a generic corpus (default: --dev-fraction of the utterances)
+test_fraction=0.1    # a generic corpus' test share where no --test-list is given
+dev_fraction=0.1     # dev share (GRID: of the non-test utterances)
+split_seed=0         # seed of the split
+landmark_overrides=conf/landmarks  # stage 2: <utt>_<frame>.pts files that replace or add training landmarks
 synthetic_num_utts=  # size of the synthetic corpus (default: conf/synthetic.yaml's)
 synthetic_seed=      # seed of the synthetic corpus (default: conf/synthetic.yaml's)
 synthetic_conf=conf/synthetic.yaml  # generator settings of the synthetic corpus
@@ -24,7 +31,8 @@ hsmm_conf=conf/hsmm.yaml         # the HSMM baseline (stage 8)
 dvpred_conf=conf/dvpred.yaml     # the DV predictor (stage 12)
 g2p_conf=conf/g2p.yaml           # the letter-to-sound model (stage 13)
 duration_conf=conf/duration.yaml # the phone duration model (stage 14)
-asr_modes="lm grammar words allphone"  # recognition modes of stage 16 (see steps/recognise.sh)
+asr_modes=           # recognition modes of stage 16 (see steps/recognise.sh); default: all four on GRID,
+                     # "lm allphone" on other corpora (GRID's grammar and word list know only its sentences)
 abtest_systems="PHDV_matched HSMM"  # the systems of stage 17's A/B test (the seed's: DNN PH+DV against the HMM)
 
 help_message=$(cat <<EOM
@@ -33,10 +41,21 @@ Options (defaults as set now):
   --stage <n>           first stage to run ($stage)
   --stop-stage <n>      last stage to run ($stop_stage)
   --nj <n>              parallel jobs ($nj)
-  --corpus <name>       grid | synthetic | auto ($corpus); auto uses GRID (\$GRID, db.sh) and falls
-                        back to the embedded synthetic corpus when GRID can neither be found nor
+  --corpus <name>       grid | synthetic | generic | auto ($corpus); auto uses --corpus-dir where given,
+                        else GRID (\$GRID, db.sh), and falls back to the embedded synthetic corpus only
+                        when neither GRID nor --speaker was set and GRID can neither be found nor
                         downloaded ("synth", the old name of "synthetic", is still accepted)
-  --speaker <id>        GRID speaker ($speaker)
+  --corpus-dir <dir>    a corpus in the generic layout: <id>.mp4 + <id>.txt [+ <id>.TextGrid]
+  --speaker <id>        GRID speaker (s1: <GRID>/s1 or the flat <GRID>; sN: <GRID>/sN), or the
+                        generic corpus' speaker id (default: the folder's name)
+  --test-list <file>    test ids (GRID: local/grid/test_ids/<speaker>.txt, else a seeded 50, recorded)
+  --dev-list <file>     dev ids of a generic corpus
+  --test-fraction <f>   test share of a generic corpus without --test-list ($test_fraction)
+  --dev-fraction <f>    dev share ($dev_fraction)
+  --split-seed <n>      seed of the split ($split_seed)
+  --landmark-overrides <dir>  stage 2: <utt>_<frame>.pts files (iBUG, 68 or 34 points) that replace
+                        or add training landmarks ($landmark_overrides, used where it exists: the
+                        recipe dir's own); see exp/aam/review/ (the README's landmark review)
   --synthetic-num-utts <n>  utterances of the synthetic corpus (default: its config's)
   --synthetic-seed <n>      seed of the synthetic corpus (default: its config's)
   --synthetic-conf <file>   generator settings of the synthetic corpus ($synthetic_conf)
@@ -50,7 +69,8 @@ Options (defaults as set now):
   --dvpred-conf <file>  the DV predictor ($dvpred_conf)
   --g2p-conf <file>     the letter-to-sound model ($g2p_conf)
   --duration-conf <file>  the phone duration model ($duration_conf)
-  --asr-modes <list>    recognition modes scored by stage 16 ($asr_modes): lm (general English LM),
+  --asr-modes <list>    recognition modes scored by stage 16 (GRID: lm grammar words allphone; other
+                        corpora: lm allphone): lm (general English LM),
                         grammar (conf/asr/grid.jsgf), words (conf/asr/grid_words.txt), allphone (phone loop)
   --abtest-systems <list>  systems of stage 17's A/B test ($abtest_systems): no-video names of stage 11
                         (e.g. D, PHDV_pred, PHDV_matched) and HSMM; fixed in advance, not picked on test scores
@@ -106,15 +126,21 @@ utils/setup_env.sh
 . ./cmd.sh
 . ./db.sh
 
-corpus=$(local/corpus.sh --speaker "$speaker" --stage "$stage" "$corpus" data)
+corpus=$(local/corpus.sh --speaker "$speaker" --corpus-dir "$corpus_dir" --stage "$stage" "$corpus" data)
 log "corpus: $corpus"
+if [ -z "$asr_modes" ]; then
+  asr_modes="lm allphone"
+  [ "$corpus" = grid ] && asr_modes="lm grammar words allphone"
+fi
 sets="train dev test"
 suffix=$(basename "$dnn_conf" .yaml)
 [ "$suffix" = default ] && suffix= || suffix=_$suffix   # exp/dnn_<system><suffix>
 
 if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
   log "Stage 0: data preparation: $corpus -> data/{train,dev,test}"
-  local/data_prep.sh --nj "$nj" --cmd "$train_cmd" --speaker "$speaker" --synthetic-num-utts "$synthetic_num_utts" \
+  local/data_prep.sh --nj "$nj" --cmd "$train_cmd" --speaker "$speaker" --corpus-dir "$corpus_dir" \
+    --test-list "$test_list" --dev-list "$dev_list" --test-fraction "$test_fraction" --dev-fraction "$dev_fraction" \
+    --split-seed "$split_seed" --synthetic-num-utts "$synthetic_num_utts" \
     --synthetic-seed "$synthetic_seed" --synthetic-conf "$synthetic_conf" "$corpus" data
 fi
 
@@ -127,7 +153,10 @@ fi
 
 if [ "$stage" -le 2 ] && [ "$stop_stage" -ge 2 ]; then
   log "Stage 2: AAM landmark bootstrap and model: data/train/video.scp -> exp/aam/model"
-  steps/aam_build.sh --aam-config "$aam_conf" --annotations "$(local/annotations.sh data)" data/train exp/aam
+  overrides=$landmark_overrides   # the default, conf/landmarks, only where the recipe dir has one
+  [ "$overrides" = conf/landmarks ] && [ ! -d conf/landmarks ] && overrides=
+  steps/aam_build.sh --aam-config "$aam_conf" --annotations "$(local/annotations.sh data)" \
+    --overrides "$overrides" data/train exp/aam
 fi
 
 if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
@@ -436,7 +465,8 @@ if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
   [ "$predicted" = true ] && systems+=("DVdecode_pred=exp/dvdecode/test_pred/feats.scp")
   mkdir -p exp/results
   python3 -m vsynth.bin.results_protocol --corpus "$corpus" --speaker "$(cut -d' ' -f1 data/train/spk2utt | head -n 1)" \
-    --dnn-conf "$dnn_conf" train=data/train dev=data/dev test=data/test > exp/results/protocol.json.tmp
+    --corpus-info data/corpus.json --dnn-conf "$dnn_conf" train=data/train dev=data/dev test=data/test \
+    > exp/results/protocol.json.tmp
   cmp -s exp/results/protocol.json.tmp exp/results/protocol.json || mv exp/results/protocol.json.tmp exp/results/protocol.json
   rm -f exp/results/protocol.json.tmp
   steps/score.sh --figure-systems B,C,PHDV_matched,HSMM --aam-dir exp/aam/model --asr-dir exp/asr/test \

@@ -13,3 +13,11 @@ tolerance: 0.02         # stop when the shape moves less than this (mean pixels)
 reinit_factor: 2.0      # re-detect when the fit error exceeds this times the recent median ...
 reinit_floor: 4.0       # ... and this absolute RMS residual (grey levels)
 frame_rate: 100         # rate of the tracked feature streams (video rate is upsampled)
+# Stage 3's reliability test, set on GRID s1 (2 of its 900 clips dropped): a frame fits badly when its
+# residual exceeds bad_error (grey levels) or an AAM coefficient lies beyond bad_sigma standard
+# deviations of the model's training frames; a clip with more than max_bad_share such frames is
+# dropped and named (the others are bridged by interpolation). A speaker whose model saw few of
+# their sessions' lighting (the model's 60 frames) may need a larger bad_sigma: see the README's porting.
+bad_error: 8.0
+bad_sigma: 8.0
+max_bad_share: 0.25

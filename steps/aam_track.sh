@@ -49,7 +49,9 @@ sdata=$data/split$nj
 # Per-utterance tracks are kept for resuming a killed run; they are only valid for the same model,
 # settings and split, so any change clears them (and each track also records the video it was made
 # from: its path, size and modification time; another file under the same id is tracked afresh).
-key=$( { sha256sum < "$model"; cat "$dir/aam.yaml"; echo "nj=$nj"; } | sha256sum | cut -d' ' -f1)
+# The reliability thresholds (bad_*) judge the tracks after the fact: changing them keeps the tracks.
+key=$( { sha256sum < "$model"; grep -vE '^(bad_error|bad_sigma|max_bad_share):' "$dir/aam.yaml"; echo "nj=$nj"; } \
+  | sha256sum | cut -d' ' -f1)
 if [ ! -f "$dir/cache_key" ] || [ "$(cat "$dir/cache_key")" != "$key" ]; then
   rm -rf "$dir"/job.*
   echo "$key" | utils/atomic_write.sh "$dir/cache_key"

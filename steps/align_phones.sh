@@ -3,7 +3,8 @@
 # Writes <data>/phones.ctm (41-symbol set, 10 ms) and <exp>/words.ctm, and, where the data dir has the
 # corpus word alignments (words.ctm), the word-boundary agreement in <exp>/word_boundaries.json.
 # Utterances that fail are named and dropped from the data dir; the stage fails under 95%.
-# A data dir without wav.scp whose corpus ships phone timings (phones.ctm) is left as it is.
+# A data dir whose corpus ships phone timings (phones.ctm, with the phone_timings marker stage 0
+# writes, or without audio at all) is left as it is.
 set -euo pipefail
 
 nj=4
@@ -26,6 +27,10 @@ dir=$2
 
 if [ ! -f "$data/wav.scp" ] && [ -f "$data/phones.ctm" ]; then
   echo "$0: $data has no audio and its corpus ships phone timings (phones.ctm); skipping alignment"
+  exit 0
+fi
+if [ -f "$data/phone_timings" ] && [ -f "$data/phones.ctm" ]; then
+  echo "$0: the corpus of $data ships phone timings (phones.ctm; $(cat "$data/phone_timings")); skipping alignment"
   exit 0
 fi
 for f in "$data/wav.scp" "$data/text" "$data/utt2spk"; do

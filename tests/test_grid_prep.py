@@ -55,7 +55,7 @@ def test_split_is_deterministic():
 
 
 def test_committed_test_list():
-    ids = (ROOT / "local/grid/test_ids.txt").read_text().split()
+    ids = (ROOT / "local/grid/test_ids/s1.txt").read_text().split()
     assert len(ids) == 50 == len(set(ids)) and ids == sorted(ids)
     for u in ids:
         assert u.startswith("s1-")
@@ -195,3 +195,15 @@ def test_frame_rate_of_grid_clips(grid):
     clip = sorted((grid / "video").glob("*.mp4"))[0]
     assert video_frame_rate(clip) == 25.0
     assert probe_video(clip, decode=False).frame_rate == 25.0
+
+
+def test_data_prep_fails_when_the_test_set_comes_out_smaller_than_its_list(recipe, tmp_path):
+    """One bad clip among 25 passes the 95% rule, but not when it is a test utterance: the test set
+    would be smaller than asked for, and scores would be over other sentences."""
+    root = tmp_path / "grid"
+    ids = _fake_corpus(root, 24, {"no_audio"})
+    proc = _prep(recipe, root, ids[:2] + [ids[25]], check=False)  # ids[25]: the clip without audio
+    assert proc.returncode != 0
+    assert "(test set): 2 of 3 utterances came through" in proc.stdout
+    assert f"s1-{ids[25]} did not come through: {root}/video/{ids[25]}.mp4: no audio stream" in proc.stderr
+    assert not (recipe / "data/train").exists()

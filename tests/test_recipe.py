@@ -39,7 +39,7 @@ def test_help_lists_every_stage():
 def _no_grid(recipe: Path) -> dict:
     """The environment of a recipe dir where GRID can neither be found nor fetched."""
     return {
-        "GRID": str(recipe / "no-grid"),
+        "GRID": "",  # unset: the default downloads/grid, absent in a fresh recipe dir
         "GRID_MIRROR": str(recipe / "no-mirror"),
         "SYNTHETIC_CACHE": str(recipe / "cache"),
     }

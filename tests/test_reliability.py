@@ -30,7 +30,7 @@ TINY = {"aam": "aam_tiny.yaml", "dv": "dv_tiny.yaml", "dnn": "dnn_tiny.yaml"}
 
 def _env(recipe: Path) -> dict:
     return {
-        "GRID": str(recipe / "no-grid"),
+        "GRID": "",  # unset: the default downloads/grid, absent in a fresh recipe dir
         "GRID_MIRROR": str(recipe / "no-mirror"),
         "SYNTHETIC_CACHE": str(recipe / "cache"),
     }

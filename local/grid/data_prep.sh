@@ -1,5 +1,9 @@
 #!/usr/bin/env bash
-# Stage 0 for GRID: data/{train,dev,test} from a corpus root with video/<id>.mp4 and align/<id>.align.
+# Stage 0 for GRID: data/{train,dev,test} of one speaker from <grid-root>/<speaker>/{video,align}
+# (or, for s1, the flat layout <grid-root>/{video,align}): video/<id>.mp4 and align/<id>.align.
+# The test set is the speaker's shipped list (local/grid/test_ids/<speaker>.txt; s1's is the fixed 50)
+# or, for a speaker without one, a seeded choice of 50 recorded in <data>/local/grid/test_ids.txt;
+# a test set that comes out smaller than its list is an error.
 # Each data dir gets video.scp, wav.scp (16 kHz mono wav files extracted once with PyAV), text
 # (the .align words without sil/sp), utt2spk, spk2utt and words.ctm (the corpus word alignments).
 # Bad utterances (missing or corrupt files, no audio, words that disagree with the id) are named
@@ -9,7 +13,8 @@ set -euo pipefail
 nj=4
 cmd=utils/run_local.sh
 speaker=s1
-test_list=local/grid/test_ids.txt   # the fixed 50 test utterances
+test_list=        # default: local/grid/test_ids/<speaker>.txt where shipped, else a seeded choice
+num_test=50       # the size of that seeded choice
 dev_fraction=0.1                     # share of the rest that goes to dev
 seed=0                               # seed of the dev selection
 min_fraction=0.95                    # fewest share of utterances that must come through
@@ -22,26 +27,34 @@ echo "$cmdline"
 if [ $# -ne 2 ]; then
   echo "Usage: $0 [options] <grid-root> <data-dir>"
   echo "e.g.: $0 --nj 4 downloads/grid data"
-  echo "Options: --nj <n> --cmd <cmd> --speaker <id> --test-list <file> --dev-fraction <f> --seed <n>"
+  echo "Options: --nj <n> --cmd <cmd> --speaker <id> --test-list <file> --num-test <n> --dev-fraction <f> --seed <n>"
   exit 1
 fi
-root=$1
+grid=$1
 data=$2
 local_dir=$data/local/grid
 
-[ -d "$root/video" ] || { echo "$0: expected directory $root/video to exist" >&2; exit 1; }
-[ -d "$root/align" ] || { echo "$0: expected directory $root/align to exist" >&2; exit 1; }
-[ -f "$test_list" ] || { echo "$0: expected file $test_list to exist" >&2; exit 1; }
+root=$(local/grid/speaker_root.sh "$grid" "$speaker") || exit 1
+[ -z "$test_list" ] && [ -f "local/grid/test_ids/$speaker.txt" ] && test_list=local/grid/test_ids/$speaker.txt
+inputs=("$root/video" "$root/align")
+if [ -n "$test_list" ]; then
+  [ -f "$test_list" ] || { echo "$0: expected file $test_list to exist" >&2; exit 1; }
+  inputs+=("$test_list")
+  split="test: the $(wc -l < "$test_list") utterances of $test_list; dev: $dev_fraction of the rest, seed $seed"
+else
+  split="test: a seeded choice of $num_test (seed $seed, recorded in $local_dir/test_ids.txt); dev: $dev_fraction of the rest, seed $seed"
+fi
+options="speaker=$speaker num_test=$num_test dev_fraction=$dev_fraction seed=$seed"
 
 . utils/lock.sh "$local_dir"
-if utils/up_to_date.sh "$local_dir/.done" "$root/video" "$root/align" "$test_list"; then
+if utils/up_to_date.sh --options "$options" "$local_dir/.done" "${inputs[@]}"; then
   echo "$0: $data/{train,dev,test} are up to date with $root; nothing to do"
   exit 0
 fi
 
 mkdir -p "$local_dir/log"
 echo "$cmdline" > "$local_dir/cmdline"
-python3 -m vsynth.bin.grid_prepare --speaker "$speaker" --test-list "$test_list" \
+python3 -m vsynth.bin.grid_prepare --speaker "$speaker" --test-list "$test_list" --num-test "$num_test" \
   --dev-fraction "$dev_fraction" --seed "$seed" "$root" "$local_dir" 2> >(tee "$local_dir/log/prepare.log" >&2)
 
 all=$local_dir/all
@@ -69,10 +82,17 @@ for x in train dev test; do
   rm -rf "$data/$x.tmp"
   utils/subset_data_dir.sh --utt-list "$local_dir/$x.list" "$all" "$data/$x.tmp"
   utils/validate_data_dir.sh "$data/$x.tmp"
+done
+# Every test utterance of the list must be there: a smaller test set would score something else.
+python3 -m vsynth.bin.check_survivors --what "$0 (test set)" --min-fraction 1 \
+  "$local_dir/test.list" "$data/test.tmp/utt2spk" "$local_dir/bad_utts.prep" "$local_dir/bad_utts.extract"
+for x in train dev test; do
   rm -rf "${data:?}/$x"
   mv "$data/$x.tmp" "$data/$x"
 done
 echo "$root" | utils/atomic_write.sh "$local_dir/corpus_root"
-utils/mark_done.sh --output "$data/train/utt2spk" --output "$data/dev/utt2spk" --output "$data/test/utt2spk" \
-  "$local_dir/.done" "$root/video" "$root/align" "$test_list"
+echo "$split" | utils/atomic_write.sh "$local_dir/split"
+utils/mark_done.sh --options "$options" --output "$data/train/utt2spk" --output "$data/dev/utt2spk" \
+  --output "$data/test/utt2spk" "$local_dir/.done" "${inputs[@]}"
+echo "$0: speaker $speaker: $split"
 echo "$0: train/dev/test = $(wc -l < "$data/train/utt2spk")/$(wc -l < "$data/dev/utt2spk")/$(wc -l < "$data/test/utt2spk") utterances"

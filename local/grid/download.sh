@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Fetch GRID speaker s1 (normal-quality video with audio, and word alignments) into <dir>, in the
-# layout the data prep reads: <dir>/video/<id>.mpg and <dir>/align/<id>.align.
-# A local mirror (--mirror, e.g. a shared copy of the corpus) is linked instead of downloaded.
-# Fails with a clear message when neither a mirror nor the network is available.
+# Fetch one GRID speaker (normal-quality video with audio, and word alignments) into the GRID root
+# <dir>, in the layout the data prep reads: <dir>/<speaker>/video/<id>.mpg and .../align/<id>.align.
+# Nothing is done when <dir> already holds that speaker (local/grid/speaker_root.sh: for s1 the flat
+# <dir>/{video,align} counts too). A local mirror (--mirror: a GRID root, or a flat copy of s1
+# such as ../shared/corpora/grid_s1) that holds the speaker is linked instead of downloaded.
+# Fails with a clear message when neither the mirror nor the network has the speaker.
 set -euo pipefail
 
 speaker=s1
@@ -13,23 +15,26 @@ echo "$0 $*"
 . utils/parse_options.sh
 
 if [ $# -ne 1 ]; then
-  echo "Usage: $0 [--speaker s1] [--mirror <dir>] <dir>"
+  echo "Usage: $0 [--speaker s1] [--mirror <grid-root>] <dir>"
   echo "e.g.: $0 downloads/grid"
   exit 1
 fi
 dir=$1
 
-if [ -d "$dir/video" ] && [ -d "$dir/align" ]; then
-  echo "$0: $dir already holds the corpus; nothing to do"
+if have=$(local/grid/speaker_root.sh "$dir" "$speaker" 2> /dev/null); then
+  echo "$0: $have already holds GRID speaker $speaker; nothing to do"
   exit 0
 fi
-if [ -n "$mirror" ] && [ -d "$mirror/video" ] && [ -d "$mirror/align" ]; then
-  mkdir -p "$(dirname "$dir")"
-  ln -sfn "$(cd "$mirror" && pwd)" "$dir"
-  echo "$0: linked $dir -> $mirror"
+[[ "$speaker" =~ ^s[0-9]+$ ]] || { echo "$0: '$speaker' is not a GRID speaker id (s1, s2, ..., s34)" >&2; exit 1; }
+if [ -n "$mirror" ] && source=$(local/grid/speaker_root.sh "$mirror" "$speaker" 2> /dev/null); then
+  mkdir -p "$dir"
+  ln -sfn "$(cd "$source" && pwd)" "$dir/$speaker"
+  echo "$0: linked $dir/$speaker -> $source"
   exit 0
 fi
 
+why=$(local/grid/speaker_root.sh "$dir" "$speaker" 2>&1 || true)
+echo "$0: ${why#*: }${mirror:+ (nor in the mirror $mirror)}; downloading it from $base_url" >&2
 command -v curl >/dev/null || { echo "$0: curl is needed to download GRID" >&2; exit 1; }
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/grid.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
@@ -54,8 +59,8 @@ for sub, pattern, sources in (("video", "*.mpg", tmp / "v"), ("align", "*.align"
 PY
 [ -n "$(ls "$tmp/x/video")" ] && [ -n "$(ls "$tmp/x/align")" ] \
   || { echo "$0: the downloaded archives did not hold $speaker's videos and alignments" >&2; exit 1; }
-mkdir -p "$(dirname "$dir")"
-rm -rf "$dir.partial"
-mv "$tmp/x" "$dir.partial"
-mv "$dir.partial" "$dir"
-echo "$0: GRID $speaker is in $dir"
+mkdir -p "$dir"
+rm -rf "$dir/$speaker.partial"
+mv "$tmp/x" "$dir/$speaker.partial"
+mv "$dir/$speaker.partial" "$dir/$speaker"
+echo "$0: GRID $speaker is in $dir/$speaker"

@@ -40,6 +40,14 @@ def existing_annotations(landmark_dir: Path, utts: set[str]) -> list[tuple[str, 
     return out
 
 
+def annotations_by_utt(landmark_dir: Path, utts: set[str]) -> dict[str, list[int]]:
+    """The annotated frames of each utterance in ``utts``, utterances sorted."""
+    by_utt: dict[str, list[int]] = {}
+    for utt, k in existing_annotations(landmark_dir, utts):
+        by_utt.setdefault(utt, []).append(k)
+    return dict(sorted(by_utt.items()))
+
+
 def _mouth_box(pts68: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
     lo, hi = pts68[48:68].min(0), pts68[48:68].max(0)
     c, half = (lo + hi) / 2, (hi - lo) / 2 * np.array([1.4, 2.2]) + 4

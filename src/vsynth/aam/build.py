@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 from vsynth.aam.background import write_background
-from vsynth.aam.bootstrap import existing_annotations, pts_path
+from vsynth.aam.bootstrap import annotations_by_utt, existing_annotations, pts_path
 from vsynth.aam.config import AamConfig
 from vsynth.aam.model import AAM, build_aam
 from vsynth.landmarks import read_pts
@@ -27,10 +27,7 @@ def build_from_annotations(
     if len(frames) < 3:
         raise ValueError(f"{landmark_dir}: only {len(frames)} annotated training frames; run the bootstrap first")
     images, shapes, used = [], [], []
-    by_utt: dict[str, list[int]] = {}
-    for utt, k in frames:
-        by_utt.setdefault(utt, []).append(k)
-    for utt, ks in sorted(by_utt.items()):
+    for utt, ks in annotations_by_utt(landmark_dir, set(videos)).items():
         decoded = read_video(videos[utt])
         for k in ks:
             if k >= len(decoded):

@@ -13,7 +13,8 @@ class AamConfigError(ValueError):
         "num_frames": "[3, inf)", "frame_step": "[1, inf)", "max_videos": "[1, inf)", "seed": "[0, inf)",
         "shape_variance": "(0, 1]", "texture_variance": "(0, 1]", "dim": "[1, inf)", "margin": "[0, 1]",
         "max_iterations": "[1, inf)", "tolerance": "(0, inf)", "reinit_factor": "(1, inf)",
-        "reinit_floor": "[0, inf)", "frame_rate": "(0, inf)",
+        "reinit_floor": "[0, inf)", "frame_rate": "(0, inf)", "bad_error": "(0, inf)", "bad_sigma": "(0, inf)",
+        "max_bad_share": "[0, 1]",
     }
     pass
 
@@ -36,6 +37,9 @@ class AamConfig:
     reinit_factor: float
     reinit_floor: float
     frame_rate: float
+    bad_error: float
+    bad_sigma: float
+    max_bad_share: float
 
     def validate(self) -> None:
         if self.num_frames < 3:

@@ -18,6 +18,8 @@ from collections import defaultdict
 
 from scipy.stats import binomtest
 
+from vsynth.corpus.info import header_lines
+
 
 def binomial(k: int, n: int) -> dict:
     """k successes of n: share, two-sided exact binomial p against 1/2 and the exact 95% interval."""
@@ -125,6 +127,7 @@ def markdown(result: dict, title: str = "A/B test", texts: dict[str, str] | None
     lines = [
         f"# {title}: results",
         "",
+        *header_lines(),
         f"{result['votes']} votes from {result['viewers']} viewers.",
     ]
     if att["checks"]:

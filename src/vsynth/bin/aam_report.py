@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from vsynth.aam.evaluate import load_track, reconstruction, tracking_accuracy, write_strip  # noqa: E402
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
+from vsynth.corpus.info import header_lines  # noqa: E402
 from vsynth.media import read_video, read_wav, video_frame_rate  # noqa: E402
 from vsynth.utils.fileio import atomic_write, read_dict  # noqa: E402
 
@@ -62,6 +63,7 @@ def main(argv=None) -> int:
     table = [
         f"# AAM on {args.data_dir} ({len(videos)} utterances)",
         "",
+        *header_lines(),
         "| tracking vs dlib (share of inter-ocular distance) | value |",
         "|---|---|",
         f"| frames compared | {acc['frames']} |",

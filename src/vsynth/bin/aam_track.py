@@ -36,17 +36,15 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--max-bad-share",
         type=float,
-        default=0.25,
-        help="drop an utterance when more than this share of its frames is bad",
+        help="drop an utterance when more than this share of its frames is bad (default: the config's)",
     )
     parser.add_argument(
         "--bad-sigma",
         type=float,
-        default=8.0,
-        help="a frame is bad when an AAM coefficient lies beyond this many standard deviations",
+        help="a frame is bad when an AAM coefficient lies beyond this many standard deviations (default: the config's)",
     )
     parser.add_argument(
-        "--bad-error", type=float, default=8.0, help="... or when its fit residual exceeds this RMS (grey levels)"
+        "--bad-error", type=float, help="... or when its fit residual exceeds this RMS (grey levels; default: config)"
     )
     parser.add_argument("model", help="aam.npz from stage 2")
     parser.add_argument("video_scp")
@@ -99,6 +97,9 @@ def main(argv=None) -> int:
     cv2.setNumThreads(1)
     args = get_parser().parse_args(argv)
     config = load_aam_config(args.config)
+    for name in ("max_bad_share", "bad_sigma", "bad_error"):
+        if getattr(args, name) is None:
+            setattr(args, name, getattr(config, name))
     model = AAM.load(args.model)
     fitter = Fitter(model, config.max_iterations, config.tolerance)
     work = Path(args.work_dir)

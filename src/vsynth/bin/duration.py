@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment, format_ctm_lines, read_ctm
 from vsynth.duration.model import (
     DurationError,
@@ -90,6 +91,7 @@ def _score(args) -> int:
     lines = [
         "# Phone durations predicted from the text's labels, against the forced alignment",
         "",
+        *header_lines(),
         "Every phone of each utterance's aligned phone sequence, silences and pauses included; 'speech' leaves out "
         "sil and sp. Total: the mean absolute error of each utterance's summed duration (and in % of it), and the "
         "mean signed error (+: too long).",

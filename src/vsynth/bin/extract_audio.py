@@ -19,6 +19,9 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--sample-rate", type=int, default=16000)
     parser.add_argument("--wav-dir", required=True, help="where the wav files go")
     parser.add_argument("--min-frames", type=int, default=2, help="fewest decodable video frames accepted")
+    parser.add_argument(
+        "--no-audio", action="store_true", help="the corpus has no audio: check the videos only (an empty wav.scp)"
+    )
     parser.add_argument("video_scp")
     parser.add_argument("wav_scp_out")
     parser.add_argument("bad_out", help="file listing '<utt> <reason>' for each utterance skipped")
@@ -33,6 +36,11 @@ def main(argv=None) -> int:
     for utt, video in tqdm(read_table(args.video_scp), desc="extract_audio", mininterval=5):
         wav = os.path.join(wav_dir, f"{utt}.wav")
         try:
+            if args.no_audio:
+                info = probe_video(video)
+                if info.num_frames < args.min_frames:
+                    raise MediaError(f"{video}: only {info.num_frames} video frames decode")
+                continue
             if not os.path.isfile(wav):
                 info = probe_video(video)
                 if info.stream_frames and info.num_frames < info.stream_frames - 1:
@@ -50,7 +58,10 @@ def main(argv=None) -> int:
         f.writelines(f"{u} {w}\n" for u, w in good)
     with atomic_write(args.bad_out) as f:
         f.writelines(f"{u} {r}\n" for u, r in bad)
-    print(f"extract_audio: {len(good)} extracted, {len(bad)} skipped")
+    if args.no_audio:
+        print(f"extract_audio: {len(bad)} videos do not decode (no audio extracted)")
+    else:
+        print(f"extract_audio: {len(good)} extracted, {len(bad)} skipped")
     return 0
 
 

@@ -9,7 +9,10 @@ from vsynth.corpus.prepare import prepare_grid
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--speaker", default="s1", help="speaker id, the prefix of every utterance id")
-    parser.add_argument("--test-list", required=True, help="file of test utterance ids, one per line")
+    parser.add_argument("--test-list", default="", help="file of test utterance ids, one per line")
+    parser.add_argument(
+        "--num-test", type=int, default=50, help="without a test list: this many test utterances, a seeded choice"
+    )
     parser.add_argument("--dev-fraction", type=float, default=0.1, help="share of the non-test utterances for dev")
     parser.add_argument("--seed", type=int, default=0, help="seed of the dev selection")
     parser.add_argument("root", help="corpus root with video/ and align/")
@@ -19,10 +22,14 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
-    with open(args.test_list, encoding="utf-8") as f:
-        test_ids = [line.strip() for line in f if line.strip()]
+    test_ids = None
+    if args.test_list:
+        with open(args.test_list, encoding="utf-8") as f:
+            test_ids = [line.strip() for line in f if line.strip()]
     try:
-        good, bad = prepare_grid(args.root, args.out_dir, args.speaker, test_ids, args.dev_fraction, args.seed)
+        good, bad = prepare_grid(
+            args.root, args.out_dir, args.speaker, test_ids, args.dev_fraction, args.seed, args.num_test
+        )
     except FileNotFoundError as e:
         print(f"grid_prepare: ERROR: {e}", file=sys.stderr)
         return 1

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.corpus.info import header_lines
 from vsynth.hsmm.model import (
     HsmmError,
     attach_features,
@@ -91,6 +92,7 @@ def render_report(report: dict, args) -> str:
     lines = [
         "# HSMM baseline (stage 8)",
         "",
+        *header_lines(),
         f"Trained on {report['utterances']} utterances of `{args.label_dir}` ({report['frames']} frames, "
         f"{report['phones']} phones, {report['contexts']} distinct full contexts), with `{args.config}` and "
         f"`{args.questions}` ({report['questions']} questions, {report['questions_true_of_training_contexts']} "

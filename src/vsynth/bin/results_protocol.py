@@ -13,6 +13,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--speaker", required=True)
     parser.add_argument("--dnn-conf", required=True)
     parser.add_argument("--phone-timings", default="forced alignment of each test utterance's audio (stage 1)")
+    parser.add_argument("--corpus-info", help="stage 0's record of the corpus (data/corpus.json): root, split, video")
     parser.add_argument("sets", nargs="+", help="name=<data-dir>")
     return parser
 
@@ -26,9 +27,10 @@ def main(argv=None) -> int:
     for item in args.sets:
         name, _, d = item.partition("=")
         counts[name] = sum(1 for line in (Path(d) / "utt2spk").read_text().splitlines() if line.strip())
-    names = {"grid": "GRID (Cooke et al. 2006)", "synthetic": "the embedded synthetic corpus (local/synthetic)"}
+    from vsynth.corpus.info import NAMES, load
+
     protocol = {
-        "corpus": names.get(args.corpus, args.corpus),
+        "corpus": NAMES.get(args.corpus, args.corpus),
         "speaker": args.speaker,
         "utterances": counts,
         "network": (
@@ -38,6 +40,11 @@ def main(argv=None) -> int:
         ),
         "phone_timings": args.phone_timings,
     }
+    info = load(args.corpus_info) if args.corpus_info else None
+    if info:
+        protocol.update(root=info.get("root", ""), split=info.get("split", ""), video=info["video"])
+        if info.get("phone_timings", "").startswith("shipped"):
+            protocol["phone_timings"] = "shipped with the corpus (its alignments of each test utterance)"
     json.dump(protocol, sys.stdout, indent=1)
     print()
     return 0

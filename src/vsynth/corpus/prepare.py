@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import random
 from pathlib import Path
 
 from vsynth.corpus.grid import GridError, check_align_words, find_videos, read_align, split_ids
@@ -15,12 +16,16 @@ def prepare_grid(
     root: str | os.PathLike,
     out_dir: str | os.PathLike,
     speaker: str,
-    test_ids: list[str],
+    test_ids: list[str] | None,
     dev_fraction: float,
     seed: int,
+    num_test: int = 50,
 ) -> tuple[list[str], list[tuple[str, str]]]:
     """Write ``<out>/all/{video.scp,text,utt2spk,spk2utt,words.ctm}``, ``<out>/{train,dev,test}.list``
-    and ``<out>/candidates.list``. Returns (good utterance ids, [(utt, reason) for bad ones])."""
+    and ``<out>/candidates.list``. Returns (good utterance ids, [(utt, reason) for bad ones]).
+
+    Without ``test_ids`` (a speaker with no shipped list), the test set is a seeded choice of
+    ``num_test`` of the usable utterances, written to ``<out>/test_ids.txt`` for the record."""
     root, out = Path(root).resolve(), Path(out_dir)
     if not (root / "video").is_dir():
         raise FileNotFoundError(f"{root}: expected a GRID corpus with a video/ directory")
@@ -56,6 +61,15 @@ def prepare_grid(
     write_table(all_dir / "spk2utt", utt2spk_to_spk2utt(utt2spk))
     write_ctm(all_dir / "words.ctm", words_ctm, decimals=3)
     all_utts = [f"{speaker}-{sid}" for sid in candidates]
+    if test_ids is None:
+        usable = sorted(utt2spk)
+        if len(usable) < num_test:
+            raise FileNotFoundError(
+                f"{root}: {len(usable)} usable utterances, fewer than the {num_test} test ones asked for"
+            )
+        test_ids = sorted(random.Random(seed).sample(usable, num_test))
+        with atomic_write(out / "test_ids.txt") as f:
+            f.writelines(f"{u}\n" for u in test_ids)
     missing_test = sorted(set(test_ids) - set(all_utts))
     if missing_test:
         bad.extend((u, "listed in the test list but absent from the corpus") for u in missing_test)

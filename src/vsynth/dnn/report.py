@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.corpus.info import header_lines
 from vsynth.utils.fileio import atomic_write
 
 PAPER = "Thangthai et al. 2016"
@@ -117,7 +118,13 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
     p = dict(protocol or {})
     lines = ["## Protocol", ""]
     if p.get("corpus"):
-        lines.append(f"- Corpus: {p['corpus']}, speaker {p.get('speaker', '?')}.")
+        where = f" ({p['root']})" if p.get("root") else ""
+        lines.append(f"- Corpus: {p['corpus']}, speaker {p.get('speaker', '?')}{where}.")
+    if p.get("video"):
+        v = p["video"]
+        lines.append(f"- Video: {v['frame_rate']:g} fps, {v['width']}x{v['height']}; AAM features at 100 fps.")
+    if p.get("split"):
+        lines.append(f"- Split: {p['split']}.")
     if p.get("utterances"):
         u = p["utterances"]
         lines.append(
@@ -260,7 +267,7 @@ def write_results(
     scores: dict, path: Path, num_utts: int, protocol: dict | None = None, recognition: dict | None = None
 ) -> None:
     header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines = ["# Results", ""] + _protocol(protocol, num_utts)
+    lines = ["# Results", "", *header_lines()] + _protocol(protocol, num_utts)
     used: set[str] = set()
 
     def rows(names, labels=None):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment, overlapping
 from vsynth.dv.cluster import DvModel, learn
 from vsynth.dv.segment import boundaries
@@ -213,6 +214,7 @@ def write_report(stats: dict, counts: np.ndarray, inventory: list, path) -> None
     lines = [
         "# Dynamic visemes",
         "",
+        *header_lines(),
         "| statistic | value |",
         "|---|---|",
         f"| utterances | {stats['utterances']} |",

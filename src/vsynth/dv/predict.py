@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment
 from vsynth.dv.learn import dv_symbol
 from vsynth.features.frames import segments_per_frame
@@ -594,6 +595,7 @@ def write_report(figures: dict, path, trials: list[dict], timings: dict) -> None
     lines = [
         "# DV prediction from phones (stage 12)",
         "",
+        *header_lines(),
         "Predicted DV sequences against the oracle DVs (stage 4, read off each utterance's own video), "
         f"boundaries within ±{next(iter(figures.values()))['predictor']['tolerance_ms']:.0f} ms. "
         "The baseline names each phone "
