@@ -11,3 +11,5 @@ export SYNTHETIC_CACHE="${SYNTHETIC_CACHE:-${SYNTH_CACHE:-downloads/synthetic}}"
 # A local copy of GRID (a GRID root, or a flat copy of s1) that stage 0 links into downloads/grid
 # instead of downloading, where it holds the speaker.
 export GRID_MIRROR="${GRID_MIRROR:-../shared/corpora/grid_s1}"
+# false: never try to download GRID (an offline machine; stage 0 then says so at once).
+export GRID_DOWNLOAD="${GRID_DOWNLOAD:-true}"

@@ -152,11 +152,15 @@ def _choose(recipe: Path, args: list[str], env: dict):
 
 
 def test_corpus_choice_falls_back_only_when_nothing_was_set(recipe, tmp_path):
-    env = {"GRID": "", "GRID_MIRROR": str(tmp_path / "no-mirror")}
-    # Nothing set: the synthetic corpus, saying why.
-    proc = _choose(recipe, ["auto", "data"], env)
-    assert proc.returncode == 0 and proc.stdout.strip() == "synthetic"
-    assert "falling back to the embedded synthetic corpus" in proc.stderr
+    env = {"GRID": "", "GRID_MIRROR": str(tmp_path / "no-mirror"), "GRID_DOWNLOAD": "false"}
+    # Nothing set: the synthetic corpus, saying why, once the download failed (this machine has no
+    # network to the corpus' site) or was not tried.
+    for download in ("true", "false"):
+        proc = _choose(recipe, ["auto", "data"], {**env, "GRID_DOWNLOAD": download})
+        assert proc.returncode == 0 and proc.stdout.strip() == "synthetic"
+        assert "falling back to the embedded synthetic corpus" in proc.stderr
+        log = (recipe / "exp/log/grid_download.log").read_text()
+        assert ("not downloading it (GRID_DOWNLOAD=false" in log) == (download == "false"), log
     # A mistyped GRID path is an error, never a run on another corpus; nothing is made there.
     typo = tmp_path / "gird"
     for corpus in ("auto", "grid"):
@@ -178,7 +182,7 @@ def test_corpus_choice_falls_back_only_when_nothing_was_set(recipe, tmp_path):
 def test_grid_speaker_s2_without_its_data_fails_clearly(recipe, grid):
     """--speaker s2 where only s1 is to be had (the shared copy as the mirror): stage 0 names what
     it looked for, in auto and in grid mode, and prepares nothing."""
-    env = {"GRID": "", "GRID_MIRROR": str(grid)}
+    env = {"GRID": "", "GRID_MIRROR": str(grid), "GRID_DOWNLOAD": "false"}
     for corpus in ("auto", "grid"):
         args = ["./run.sh", "--stop-stage", "0", "--corpus", corpus, "--speaker", "s2"]
         proc = run(args, recipe, env=env, check=False)

@@ -36,7 +36,8 @@ def _overrides(shipped: Path, dest: Path, speaker: str) -> None:
 
 
 def test_generic_corpus_30fps_textgrid_stages_0_6_override_and_two_speakers(tmp_path):
-    env = {"GRID": "", "GRID_MIRROR": str(tmp_path / "no-mirror"), "SYNTHETIC_CACHE": str(tmp_path / "cache")}
+    env = {"GRID": "", "GRID_MIRROR": str(tmp_path / "no-mirror"), "GRID_DOWNLOAD": "false"}
+    env["SYNTHETIC_CACHE"] = str(tmp_path / "cache")
     # The synthetic corpus at 30 fps, written out in the generic layout with TextGrids.
     maker = link_recipe(tmp_path / "maker")
     conf = tmp_path / "synthetic30.yaml"

@@ -1,7 +1,9 @@
 """The recipe as a user runs it: help, shellcheck, and stage windows on the synthetic corpus."""
 
+import atexit
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 from conftest import ROOT, run
@@ -36,12 +38,19 @@ def test_help_lists_every_stage():
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
 
 
+# One synthetic corpus per setting for this module's recipe tests, which only read it: each
+# generation takes about 10 s. (The reliability tests, which change corpus files, keep their own.)
+SYNTHETIC_CACHE = Path(tempfile.mkdtemp(prefix="vsynth-test-synthetic-"))
+atexit.register(shutil.rmtree, SYNTHETIC_CACHE, True)
+
+
 def _no_grid(recipe: Path) -> dict:
     """The environment of a recipe dir where GRID can neither be found nor fetched."""
     return {
         "GRID": "",  # unset: the default downloads/grid, absent in a fresh recipe dir
+        "GRID_DOWNLOAD": "false",  # and not fetched (this machine is offline: no 3 s attempt per run)
         "GRID_MIRROR": str(recipe / "no-mirror"),
-        "SYNTHETIC_CACHE": str(recipe / "cache"),
+        "SYNTHETIC_CACHE": str(SYNTHETIC_CACHE),
     }
 
 
@@ -56,8 +65,8 @@ def test_synthetic_recipe_stages_0_1_and_rerun(recipe):
     for x in counts:
         assert validate_data_dir(recipe / "data" / x).ok
         assert (recipe / "data" / x / "phones.ctm").is_file() and not (recipe / "data" / x / "wav.scp").exists()
-    previews = list((recipe / "cache").glob("*/preview.png"))
-    assert len(previews) == 1 and previews[0].stat().st_size > 10000
+    corpus = Path((recipe / "data/local/synthetic/corpus_root").read_text().strip())
+    assert corpus.parent == SYNTHETIC_CACHE and (corpus / "preview.png").stat().st_size > 10000
     again = run(["./run.sh", "--stop-stage", "1", "--nj", "2", "--synthetic-num-utts", "12"], recipe, env=env)
     assert "already generated" in again.stdout and "nothing to do" in again.stdout
     # Asking for GRID while data/ holds the synthetic corpus stops, saying why.

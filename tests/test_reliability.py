@@ -31,6 +31,7 @@ TINY = {"aam": "aam_tiny.yaml", "dv": "dv_tiny.yaml", "dnn": "dnn_tiny.yaml"}
 def _env(recipe: Path) -> dict:
     return {
         "GRID": "",  # unset: the default downloads/grid, absent in a fresh recipe dir
+        "GRID_DOWNLOAD": "false",  # and not fetched (this machine is offline: no 3 s attempt per run)
         "GRID_MIRROR": str(recipe / "no-mirror"),
         "SYNTHETIC_CACHE": str(recipe / "cache"),
     }

@@ -4,7 +4,8 @@
 # Nothing is done when <dir> already holds that speaker (local/grid/speaker_root.sh: for s1 the flat
 # <dir>/{video,align} counts too). A local mirror (--mirror: a GRID root, or a flat copy of s1
 # such as ../shared/corpora/grid_s1) that holds the speaker is linked instead of downloaded.
-# Fails with a clear message when neither the mirror nor the network has the speaker.
+# Fails with a clear message when neither the mirror nor the network has the speaker, and at once,
+# without trying the network, where GRID_DOWNLOAD=false (db.sh: a machine that is offline).
 set -euo pipefail
 
 speaker=s1
@@ -34,6 +35,10 @@ if [ -n "$mirror" ] && source=$(local/grid/speaker_root.sh "$mirror" "$speaker" 
 fi
 
 why=$(local/grid/speaker_root.sh "$dir" "$speaker" 2>&1 || true)
+if [ "${GRID_DOWNLOAD:-true}" = false ]; then
+  echo "$0: ${why#*: }${mirror:+ (nor in the mirror $mirror)}; not downloading it (GRID_DOWNLOAD=false, db.sh)" >&2
+  exit 1
+fi
 echo "$0: ${why#*: }${mirror:+ (nor in the mirror $mirror)}; downloading it from $base_url" >&2
 command -v curl >/dev/null || { echo "$0: curl is needed to download GRID" >&2; exit 1; }
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/grid.XXXXXX")
