@@ -58,7 +58,7 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from vsynth.aam.render import write_video
-    from vsynth.media import MediaError, probe_video, read_audio, read_video, video_frame_rate
+    from vsynth.media import MediaError, probe_video, read_audio, read_video
 
     args = get_parser().parse_args(argv)
     data, out = Path(args.data_dir), Path(args.out_dir)
@@ -98,17 +98,19 @@ def main(argv=None) -> int:
         video = out / f"{fid}.mp4"
         try:
             if not video.is_file():
-                rate_in = video_frame_rate(videos[utt])
+                source = probe_video(videos[utt], decode=False)
+                rate_in = source.frame_rate
                 frames = read_video(videos[utt])
                 rate = args.frame_rate or rate_in
                 frames = resample_frames(frames, rate_in, rate)
                 if size is not None:
                     frames = [cv2.resize(f, size, interpolation=cv2.INTER_LINEAR) for f in frames]
                 audio = None
-                if probe_video(videos[utt], decode=False).has_audio:
+                if source.has_audio:
                     audio = read_audio(videos[utt], args.sample_rate)
                 write_video(video, frames, rate, audio, args.sample_rate)
-            duration = probe_video(video, decode=False).num_frames / (args.frame_rate or video_frame_rate(video))
+            written = probe_video(video, decode=False)
+            duration = written.num_frames / written.frame_rate
         except MediaError as e:
             print(f"export_generic: ERROR: {utt}: {e}", file=sys.stderr)
             return 1

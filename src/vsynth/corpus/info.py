@@ -22,8 +22,9 @@ def corpus_info(corpus: str, data: str | os.PathLike) -> dict:
 
     data = Path(data)
     local = data / "local" / corpus
-    speakers = sorted({spk for x in ("train", "dev", "test") for _, spk in read_table(data / x / "utt2spk")})
-    counts = {x: len(read_table(data / x / "utt2spk")) for x in ("train", "dev", "test")}
+    utt2spk = {x: read_table(data / x / "utt2spk") for x in ("train", "dev", "test")}
+    speakers = sorted({spk for rows in utt2spk.values() for _, spk in rows})
+    counts = {x: len(rows) for x, rows in utt2spk.items()}
     first = read_table(data / "train" / "video.scp")[0][1]
     video = probe_video(first, decode=False)
     split = (local / "split").read_text(encoding="utf-8").strip() if (local / "split").is_file() else ""
