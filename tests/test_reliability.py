@@ -531,7 +531,7 @@ def test_two_concurrent_runs_of_a_step_on_one_dir_refuse_cleanly(r6):
     first = _start(r6, cmd)
     lock = r6 / "exp/aam/track/train/.lock"
     t0 = time.time()
-    while not (lock.is_file() and "pid" in lock.read_text()):
+    while not (lock.is_file() and lock.read_text().startswith(f"pid {first.pid}:")):  # the build's run left one
         assert time.time() - t0 < 60 and first.poll() is None
         time.sleep(0.05)
     second = sh(r6, cmd)
@@ -550,7 +550,7 @@ def test_two_concurrent_recipe_runs_refuse_cleanly(r6):
     first = _start(r6, ["./run.sh", "--stage", "3", "--stop-stage", "3", *_stage_args()])
     lock = r6 / "exp/.lock"
     t0 = time.time()
-    while not (lock.is_file() and "run.sh" in lock.read_text()):
+    while not (lock.is_file() and lock.read_text().startswith(f"pid {first.pid}:")):  # the build's run left one
         assert time.time() - t0 < 60 and first.poll() is None
         time.sleep(0.05)
     second = sh(r6, ["./run.sh", "--stage", "5", "--stop-stage", "5", *_stage_args()])
