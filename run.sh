@@ -27,6 +27,8 @@ aam_conf=conf/aam.yaml      # AAM settings (stages 2-3)
 dv_conf=conf/dv.yaml        # dynamic viseme settings (stage 4)
 dnn_conf=conf/dnn/default.yaml   # the network and its training (stage 7)
 dnn_systems="A B C D E DV PHDV"  # feature systems (conf/features/<system>.yaml) of stages 7-11 (PH is D)
+mlpg_gv=false        # stage 9: MLPG with global variance (Toda & Tokuda 2007) for the DNNs
+gv_weight=1          # its GV weight (HTS's default)
 hsmm_conf=conf/hsmm.yaml         # the HSMM baseline (stage 8)
 dvpred_conf=conf/dvpred.yaml     # the DV predictor (stage 12)
 g2p_conf=conf/g2p.yaml           # the letter-to-sound model (stage 13)
@@ -65,6 +67,9 @@ Options (defaults as set now):
                         exp/dnn_<system>_<its name>
   --dnn-systems <list>  feature systems of stages 7-11, conf/features/<system>.yaml ($dnn_systems);
                         those with DV inputs are also trained and tested on predicted DVs
+  --mlpg-gv true|false  stage 9: MLPG with global variance for the DNNs ($mlpg_gv; on GRID s1 it
+                        lifts the GV ratio from 0.45 to 1.2 but lowers correlation: RESULTS_fidelity.md)
+  --gv-weight <w>       the weight of its GV term ($gv_weight)
   --hsmm-conf <file>    the HSMM baseline ($hsmm_conf)
   --dvpred-conf <file>  the DV predictor ($dvpred_conf)
   --g2p-conf <file>     the letter-to-sound model ($g2p_conf)
@@ -362,7 +367,7 @@ if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
   fi
   n=$(wc -l < exp/synth.list)
   $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "exp/log/synth$suffix.JOB.log" \
-    "set -- \$(sed -n JOBp exp/synth.list); steps/synth_dnn.sh \$1 \$2 \$3 \$4 \$5 \$6 test exp/dv"
+    "set -- \$(sed -n JOBp exp/synth.list); steps/synth_dnn.sh --gv $mlpg_gv --gv-weight $gv_weight \$1 \$2 \$3 \$4 \$5 \$6 test exp/dv"
   grep -h "^dnn_synth:" exp/log/synth"$suffix".*.log || echo "$0: every synthesis was up to date"
   steps/dv_decode.sh exp/dv data/test/dv.ctm exp/aam/model exp/dvdecode/test_oracle
   if [ "$predicted" = true ]; then
@@ -404,7 +409,7 @@ if [ "$stage" -le 15 ] && [ "$stop_stage" -ge 15 ]; then
   [ "$predicted" = true ] && dvs=predicted
   exps=()
   for s in $tts_systems; do exps+=("exp/dnn_$s$suffix"); done
-  steps/synth_from_phones.sh --dvs "$dvs" --name test_text data/test_text "$w/align" "$w" "${exps[@]}"
+  steps/synth_from_phones.sh --gv "$mlpg_gv" --gv-weight "$gv_weight" --dvs "$dvs" --name test_text data/test_text "$w/align" "$w" "${exps[@]}"
   for s in $tts_systems; do
     e=exp/dnn_$s$suffix
     steps/warp_to_reference.sh data/test "$w/align/phones.ctm" "$e/synth/test_text/feats.scp" "$e/synth/test_text_warped"
@@ -433,7 +438,7 @@ elif [ "$stage" -le 16 ] && [ "$stop_stage" -ge 16 ]; then
   done > exp/asr/test/synth.list
   n=$(wc -l < exp/asr/test/synth.list)
   $train_cmd --max-jobs-run "$nj" JOB=1:"$n" exp/asr/test/log/synth.JOB.log \
-    "steps/synth_from_phones.sh \$(sed -n JOBp exp/asr/test/synth.list)"
+    "steps/synth_from_phones.sh --gv $mlpg_gv --gv-weight $gv_weight \$(sed -n JOBp exp/asr/test/synth.list)"
   for mode in $asr_modes; do grep -h "^score_recognition:" "exp/asr/test/$mode/log/score.log"; done
 fi
 
@@ -464,7 +469,9 @@ if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
   systems+=("DVdecode_oracle=exp/dvdecode/test_oracle/feats.scp")
   [ "$predicted" = true ] && systems+=("DVdecode_pred=exp/dvdecode/test_pred/feats.scp")
   mkdir -p exp/results
-  python3 -m vsynth.bin.results_protocol --corpus "$corpus" --speaker "$(cut -d' ' -f1 data/train/spk2utt | head -n 1)" \
+  gv_arg=()
+  [ "$mlpg_gv" = true ] && gv_arg=(--gv-weight "$gv_weight")
+  python3 -m vsynth.bin.results_protocol "${gv_arg[@]}" --corpus "$corpus" --speaker "$(cut -d' ' -f1 data/train/spk2utt | head -n 1)" \
     --corpus-info data/corpus.json --dnn-conf "$dnn_conf" train=data/train dev=data/dev test=data/test \
     > exp/results/protocol.json.tmp
   cmp -s exp/results/protocol.json.tmp exp/results/protocol.json || mv exp/results/protocol.json.tmp exp/results/protocol.json

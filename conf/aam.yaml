@@ -1,5 +1,7 @@
 # AAM settings (stages 2-3; src/vsynth/aam/config.py documents each and rejects unknown keys).
-num_frames: 60          # frames landmarked to build the model, chosen by k-means on mouth thumbnails
+num_frames: 60          # frames landmarked to build the model, chosen by k-means on mouth thumbnails; 240
+                        # fit open mouths as wide as dlib does, but the larger appearance model then fills
+                        # the leading AAM coefficients with appearance (RESULTS_fidelity.md)
 frame_step: 5           # candidate frames: every frame_step-th frame of a video
 max_videos: 200         # training videos scanned for candidates (a seeded subset)
 seed: 0                 # seed of the video subset and the k-means

@@ -26,6 +26,11 @@ for f in "$data/video.scp" "$model" "$track/.done"; do
 done
 . utils/lock.sh "$dir"
 inputs=("$model" "$track/.done")
+extra=()
+if [ -f "$data/phones.ctm" ]; then  # the articulation at phone centres
+  inputs+=("$data/phones.ctm")
+  extra+=(--phones-ctm "$data/phones.ctm")
+fi
 if utils/up_to_date.sh --options "$every" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
@@ -33,5 +38,5 @@ fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.aam_report --every "$every" "$model" "$data" "$track" "$dir" 2>&1 | tee "$dir/log/report.log"
+python3 -m vsynth.bin.aam_report --every "$every" "${extra[@]}" "$model" "$data" "$track" "$dir" 2>&1 | tee "$dir/log/report.log"
 utils/mark_done.sh --options "$every" --output "$dir/RESULTS.md" "$dir/.done" "${inputs[@]}"

@@ -8,6 +8,8 @@ features_dir=conf/features
 name=              # output name under <exp>/synth (default: <set>)
 out_dir=           # write here instead of <exp>/synth/<name>
 require_dvs=false  # true: fail unless the system has DV inputs (synthesis from predicted DVs)
+gv=false           # true: MLPG with global variance (Toda & Tokuda 2007; the training set's GV statistics)
+gv_weight=1        # weight of the GV term (HTS's default)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -18,6 +20,7 @@ if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <dnn-exp-dir> <dump-dir> <set> <dv-exp-dir>"
   echo "e.g.: $0 exp/dnn_PHDV dump test exp/dv"
   echo "Options: --name <synth-name> --out-dir <dir> --require-dvs true|false --features-dir <dir>"
+  echo "         --gv true|false --gv-weight <w>   MLPG with global variance (default false)"
   exit 1
 fi
 dir=$1
@@ -35,15 +38,18 @@ out=${out_dir:-$dir/synth/${name:-$set_name}}
 inputs=("$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp" "$dump/$set_name/numerics.scp")
 [ -f "$dir/stats.npz" ] && inputs+=("$dir/stats.npz")
 [ "$dv_model" != none ] && inputs+=("$dv_model")
-if utils/up_to_date.sh --options "$require_dvs" "$out/.done" "${inputs[@]}"; then
+opts=$require_dvs   # what else the output depends on (as before GV existed, where it is off)
+[ "$gv" = true ] && opts="$opts gv=$gv_weight"
+if utils/up_to_date.sh --options "$opts" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
 extra=()
 [ "$require_dvs" = true ] && extra+=(--require-dvs)
+[ "$gv" = true ] && extra+=(--gv --gv-weight "$gv_weight")
 rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.dnn_synth --features-dir "$features_dir" "${extra[@]}" "$dir" "$dump" "$set_name" "$dv_model" \
   "$out" 2>&1 | tee "$out/log/synth.log"
-utils/mark_done.sh --options "$require_dvs" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"
+utils/mark_done.sh --options "$opts" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"

@@ -14,6 +14,8 @@ dv_dir=exp/dv        # the DV model (stage 4): input layout and DV classes
 name="test"          # the set's name under <work>/dump and <dnn-exp>/synth
 synth_dir=           # with one system: its trajectories go here instead of <dnn-exp>/synth/<name>
 features_dir=conf/features
+gv=false             # MLPG with global variance (steps/synth_dnn.sh --gv)
+gv_weight=1
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -24,6 +26,7 @@ if [ $# -lt 4 ]; then
   echo "Usage: $0 [options] <data-dir> <align-dir> <work-dir> <dnn-exp-dir>..."
   echo "e.g.: $0 --name test_asr data/test_asr exp/asr/test exp/asr/test/synth exp/dnn_PHDV_matched"
   echo "Options: --dvs predicted|none --dvpred <dir> --dv-dir <dir> --name <set> --synth-dir <dir> --features-dir <dir>"
+  echo "         --gv true|false --gv-weight <w>"
   exit 1
 fi
 data=$1
@@ -63,6 +66,6 @@ for e in "${exps[@]}"; do
   progress "AAM trajectories (DNN + MLPG): $(basename "$e")"
   out=()
   [ -n "$synth_dir" ] && out=(--out-dir "$synth_dir")
-  steps/synth_dnn.sh --require-dvs "$require" --features-dir "$features_dir" "${out[@]}" --name "$name" \
+  steps/synth_dnn.sh --gv "$gv" --gv-weight "$gv_weight" --require-dvs "$require" --features-dir "$features_dir" "${out[@]}" --name "$name" \
     "$e" "$w/dump" "$name" "$dv_dir"
 done

@@ -104,6 +104,24 @@ def test_fit_converges_from_the_mean_shape_a_few_pixels_off_on_unseen_frames(mod
         assert before > 3.9 and after < 0.5, (k, before, after)
 
 
+def test_fit_returns_its_best_iterate_never_worse_than_its_start(model, synthetic_clips):
+    """Project-out inverse composition is not a descent method: the fit keeps the iterate of the lowest
+    error, so its result is never worse than where it started, whatever the iteration budget."""
+    import cv2
+
+    frames, lms = synthetic_clips[3]
+    rng = np.random.default_rng(11)
+    for budget in (1, 3, 20):
+        fitter = Fitter(model, max_iterations=budget, tolerance=0.0)
+        for k in range(0, len(frames), max(1, len(frames) // 4)):
+            grey = cv2.cvtColor(frames[k], cv2.COLOR_BGR2GRAY)
+            start = lms[k] + rng.normal(0, 1.5, size=lms[k].shape)
+            r = fitter.fit(grey, start)
+            projected = model.shape_from_params(*model.params_from_shape(start))
+            assert r.error <= fitter.error(grey, projected) + 1e-6
+            assert r.error == pytest.approx(fitter.error(grey, r.shape), abs=1e-4)  # the error is the shape's
+
+
 def test_fit_recovers_a_known_instance(model, synthetic_clips):
     rng = np.random.default_rng(3)
     background = synthetic_clips[3][0][0]
@@ -194,3 +212,29 @@ def test_model_dimension_is_checked(synthetic_clips):
     shapes = [synthetic_clips[0][1][k] for k in range(0, 12, 3)]
     with pytest.raises(ValueError, match="AAM vector of 30 dimensions needs more annotated frames"):
         build_aam(images, shapes, **_settings(dim=30))
+
+
+def test_articulation_measures_aperture_over_width_at_phone_centres():
+    from vsynth.aam.articulation import CLOSURE_RATIO, aperture_width, articulation, phone_centres, table_lines
+    from vsynth.data.ctm import Segment
+
+    def mouth(aperture, width=40.0):
+        p = np.zeros((34, 2))
+        p[0], p[6] = (0.0, 0.0), (width, 0.0)  # the outer corners (dlib 48 and 54)
+        p[14], p[18] = (width / 2, -aperture / 2), (width / 2, aperture / 2)  # inner lips, middle (62, 66)
+        return p
+
+    assert np.allclose(aperture_width(np.stack([mouth(6.0), mouth(1.0, 50.0)])), [[6.0, 1.0], [40.0, 50.0]])
+    phones = [Segment(0.0, 0.1, "sil"), Segment(0.1, 0.2, "aa"), Segment(0.2, 0.26, "m"), Segment(0.26, 0.4, "uw")]
+    assert phone_centres(phones, 100.0, 40) == {"open vowels": [15], "rounded vowels": [33], "bilabials": [23]}
+    assert phone_centres(phones, 25.0, 10)["bilabials"] == [5]  # the same at the video's rate
+    stream = np.stack([mouth(8.0 if 10 <= t < 20 else 1.0 if 20 <= t < 26 else 4.0) for t in range(40)])
+    got = articulation({"u": stream, "no-phones": stream}, {"u": phones}, 100.0)
+    assert got["open vowels"] == pytest.approx(
+        {"count": 1, "aperture_px": 8.0, "width_px": 40.0, "ratio": 0.2, "closed_share": 0.0}
+    )
+    assert got["bilabials"]["ratio"] == pytest.approx(1 / 40) and 1 / 40 < CLOSURE_RATIO
+    assert got["bilabials"]["closed_share"] == 1
+    lines = table_lines({"reference": got, "empty": articulation({}, {}, 100.0)})
+    assert "| reference | 0.200 (8.00) | 0.100 (4.00) | 0.025 (1.00) | 100% | 1 / 1 / 1 |" in lines
+    assert "| empty | - | - | - | - | 0 / 0 / 0 |" in lines

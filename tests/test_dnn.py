@@ -9,7 +9,7 @@ import torch
 from conftest import ROOT, run
 
 from vsynth.dnn.data import FrameSet
-from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.mlpg import gv_statistics, mlpg, mlpg_gv
 from vsynth.dnn.model import DNN
 from vsynth.dnn.score import system_scores, utterance_scores
 from vsynth.dnn.train import evaluate, load_dnn_config, load_trained, optimisers, train
@@ -194,6 +194,81 @@ def test_mlpg_solves_the_normal_equations_of_all_three_windows():
         expected = np.linalg.solve(w_mat.T @ p @ w_mat, w_mat.T @ p @ np.array(mu))
         assert np.allclose(out[:, j], expected, atol=1e-6)
     assert [list(w) for w in DELTA_WINDOWS] == list(windows.values())
+
+
+def test_mlpg_with_global_variance_trades_the_model_for_the_training_variance():
+    """Toda & Tokuda 2007: a vanishing GV weight gives plain MLPG; a dominant one gives a trajectory whose
+    variance is the GV mean; in between the variance lies between the two; and the optimum is a stationary
+    point of the objective (checked by finite differences of the objective written out here)."""
+    rng = np.random.default_rng(7)
+    t, d = 150, 3
+    static = np.cumsum(rng.normal(size=(t, d)), 0) * 200.0
+    means = 0.5 * with_deltas(static) + 20.0 * rng.normal(size=(t, 3 * d))  # over-smoothed, noisy
+    variances = np.full(3 * d, 200.0**2)
+    plain = mlpg(means, variances)
+    target = static.var(0)
+    gv_var = (0.2 * target) ** 2
+    assert np.abs(mlpg_gv(means, variances, target, gv_var, gv_weight=1e-6) - plain).max() < 1e-2 * plain.std()
+    strong = mlpg_gv(means, variances, target, gv_var, gv_weight=1e4)
+    assert np.allclose(strong.var(0), target, rtol=1e-3)
+    mid = mlpg_gv(means, variances, target, gv_var, gv_weight=1.0)
+    assert np.all(plain.var(0) < mid.var(0)) and np.all(mid.var(0) < target)
+
+    def objective(c):  # the HTS objective (to maximise), with the model term's weight 1 / (3T)
+        total = 0.0
+        for j in range(d):
+            x = c[:, j]
+            o = np.stack([x, 0.5 * (np.r_[x[1:], 0] - np.r_[0, x[:-1]]), np.r_[x[1:], 0] - 2 * x + np.r_[0, x[:-1]]])
+            for k in range(3):
+                keep = slice(None) if k == 0 else slice(1, -1)  # the delta windows run off the ends
+                total -= 0.5 / (3 * t) * np.sum((o[k][keep] - means[keep, k * d + j]) ** 2 / variances[k * d + j])
+            total -= 0.5 * (x.var() - target[j]) ** 2 / gv_var[j]
+        return total
+
+    best = objective(mid)
+    for _ in range(5):
+        step = rng.normal(size=mid.shape) * 0.01 * mid.std()
+        assert objective(mid + step) <= best + 1e-9 * abs(best) and objective(mid - step) <= best + 1e-9 * abs(best)
+    assert best > objective(plain)
+
+
+def test_gv_statistics_are_the_moments_of_the_utterance_variances():
+    utts = [np.array([[0.0, 1.0], [2.0, 1.0]]), np.array([[0.0, 0.0], [4.0, 2.0]]), np.array([[5.0, 5.0]])]
+    mean, var = gv_statistics(utts)  # the one-frame utterance has no variance and is left out
+    assert np.allclose(mean, [(1.0 + 4.0) / 2, (0.0 + 1.0) / 2]) and np.allclose(var, [2.25, 0.25])
+    with pytest.raises(ValueError, match="at least two utterances"):
+        gv_statistics(utts[:1])
+
+
+def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
+    """A numeric that is 6 in every training sentence (as phrase_words is on GRID) and 8 in a test one
+    was a z-score of 2e6 under the old floor of 1e-6 on the standard deviation. Now it is clipped to
+    the training range, counted per utterance, and normalised to 0."""
+    from vsynth.dnn.data import load_frames, load_stats
+    from vsynth.features.dump import compute_stats
+    from vsynth.features.frames import NUM_INDEX
+    from vsynth.utils.kaldi_io import write_ark
+
+    rng = np.random.default_rng(0)
+    col = NUM_INDEX["phrase_words"]
+    for name, value, utts in (("train", 6.0, ["a", "b", "c"]), ("test", 8.0, ["t"])):
+        d = tmp_path / name
+        d.mkdir()
+        items = [(u, _random_compact(30, rng)) for u in utts]
+        for u, c in items:
+            c.numerics[:, col] = value
+        write_ark(d / "ids", [(u, c.ids.astype(np.float32)) for u, c in items])
+        write_ark(d / "numerics", [(u, c.numerics) for u, c in items])
+        write_ark(d / "outputs", [(u, rng.normal(size=(30, 6)).astype(np.float32)) for u, _ in items])
+    compute_stats(tmp_path / "train", tmp_path / "stats.npz")
+    stats = load_stats(tmp_path / "stats.npz")
+    assert stats["numerics_std"][col] == 1.0 and stats["numerics_min"][col] == stats["numerics_max"][col] == 6.0
+    groups = ["phrase"]  # phrase_syl_pos, phrase_syls, phrase_word_pos, phrase_words
+    test = load_frames(tmp_path / "test", groups, NUM_DVS, stats, outputs=False)
+    assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 3] == 0.0)
+    assert test.clipped == {"t": 30}
+    train = load_frames(tmp_path / "train", groups, NUM_DVS, stats)
+    assert train.clipped == {} and np.all(train.dense[:, 3] == 0.0)
 
 
 def test_the_papers_protocol_is_pinned():

@@ -19,15 +19,16 @@ from vsynth.features.frames import (
     compact_features,
     dimension,
     expand,
+    thirds,
 )
 from vsynth.features.outputs import with_deltas
-from vsynth.labels.classes import ACOUSTIC_CLASSES
+from vsynth.labels.classes import ACOUSTIC_CLASSES, VISUAL_CLASSES
 from vsynth.labels.context import StressLexicon, build_structure, dv_labels, full_context_labels, parse_labels
 from vsynth.phones import PHONE_TO_ID, PHONES
 from vsynth.synthetic.text import Lexicon, assign_durations, make_sentences
 
 NUM_DVS = 7
-ALL = [g for g in ONE_HOT_GROUPS] + ["ph_acoustic"] + list(NUMERIC_GROUPS)
+ALL = [g for g in ONE_HOT_GROUPS] + ["ph_acoustic", "ph_visual"] + list(NUMERIC_GROUPS)
 
 
 def _random_utterances(n=3, seed=0):
@@ -102,11 +103,14 @@ def _direct(st, dvs, frames, groups):
                     parts.append(v)
             elif g == "ph_acoustic":
                 parts.append(np.array([phones[pi].symbol in m for m in ACOUSTIC_CLASSES.values()], float))
+            elif g == "ph_visual":
+                parts.append(np.array([phones[pi].symbol in m for m in VISUAL_CLASSES.values()], float))
             elif g in ("ph_position", "ph_number", "ph_span", "dv_position", "dv_number", "dv_span"):
                 segs = phones if g.startswith("ph") else dvs
                 k, n = run(segs, t)
                 if g.endswith("position"):
-                    parts.append(np.array([k == 0, 0 < k < n - 1, k == n - 1], float))
+                    third = min(int(3 * (k + 0.5) / n), 2)  # the third of the unit the frame's centre is in
+                    parts.append(np.array([third == 0, third == 1, third == 2], float))
                 elif g.endswith("number"):
                     parts.append(np.array([n], float))
                 else:
@@ -135,6 +139,20 @@ def test_compact_form_expands_to_the_direct_dense_vector():
         np.put_along_axis(rebuilt, act, 1.0, axis=1)
         rebuilt[:, pos] = dense_part
         assert np.array_equal(rebuilt, dense)
+
+
+def test_position_flags_are_the_thirds_of_the_unit():
+    def flags(n):
+        return ["sme"[int(np.argmax(f))] for f in zip(*thirds(np.arange(n), n))]
+
+    assert flags(9) == list("sssmmmeee")  # 3/3/3
+    assert flags(1) == ["m"]  # a one-frame unit is its own middle
+    assert flags(2) == ["s", "e"]  # a two-frame unit starts and ends
+    assert flags(4) == list("smme") and flags(6) == list("ssmmee")
+    for n in range(1, 40):  # exactly one flag per frame, and the thirds are as even as they can be
+        start, middle, end = thirds(np.arange(n), n)
+        assert np.all(start.astype(int) + middle + end == 1)
+        assert abs(int(start.sum()) - int(end.sum())) == 0 and abs(int(middle.sum()) - n / 3) <= 1
 
 
 def test_higher_levels_on_a_three_word_utterance():
@@ -251,14 +269,15 @@ def test_syllable_word_phrase_and_utterance_numerics_match_a_direct_count():
                 w, s = loc
                 word, syl = st.words[w], st.words[w].syllables[s]
                 j, n = syl.phones.index(pi), len(syl.phones)
-                want.update(syl_start=j == 0, syl_middle=0 < j < n - 1, syl_end=j == n - 1, syl_phones=n)
+                third = min(int(3 * (j + 0.5) / n), 2)  # the third of the syllable the phone's centre is in
+                want.update(syl_start=third == 0, syl_middle=third == 1, syl_end=third == 2, syl_phones=n)
                 lo, hi = st.phones[syl.phones[0]].start, st.phones[syl.phones[-1]].end
                 in_syl = [k for k, d in enumerate(dvs) if d.end > lo + 1e-9 and d.start < hi - 1e-9]
                 want["syl_dvs"] = len(in_syl)
                 if di in in_syl:
                     k = in_syl.index(di)
-                    want.update(syl_dv_start=k == 0, syl_dv_middle=0 < k < len(in_syl) - 1)
-                    want["syl_dv_end"] = k == len(in_syl) - 1
+                    third = min(int(3 * (k + 0.5) / len(in_syl)), 2)
+                    want.update(syl_dv_start=third == 0, syl_dv_middle=third == 1, syl_dv_end=third == 2)
                 in_phrase = [x for x in syllables if st.words[x[0]].phrase == word.phrase]
                 words_in_phrase = sorted({x[0] for x in in_phrase})
                 want.update(word_syl_pos=s + 1, word_syls=len(word.syllables))

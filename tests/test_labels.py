@@ -4,7 +4,7 @@ import pytest
 from conftest import ROOT
 
 from vsynth.data.ctm import Segment
-from vsynth.labels.classes import ACOUSTIC_CLASSES, question_file_text
+from vsynth.labels.classes import ACOUSTIC_CLASSES, ACOUSTIC_SOURCE, VISUAL_CLASSES, question_file_text
 from vsynth.labels.context import (
     LabelError,
     StressLexicon,
@@ -46,6 +46,11 @@ def test_question_file_is_current_and_parses():
     questions = parse_questions(path)
     classes = [q for q in questions if q.name.startswith("C-") and q.name[2:] in ACOUSTIC_CLASSES]
     assert len(classes) == 57 == len(ACOUSTIC_CLASSES)
+    # HTS's classes (its demo's question file, named in the file), not the visual ones, which are a group apart.
+    assert "questions_qst001.hed" in ACOUSTIC_SOURCE and ACOUSTIC_SOURCE in path.read_text().splitlines()[0]
+    assert {"Fortis_Consonant", "Neither_F_or_L", "Positive_Strident", "Front_Start_Vowel"} <= set(ACOUSTIC_CLASSES)
+    assert not set(VISUAL_CLASSES) & set(ACOUSTIC_CLASSES) and "Lip_Closure" in VISUAL_CLASSES
+    assert all(members for members in ACOUSTIC_CLASSES.values())  # none emptied by our phone set
     by_name = {q.name: q for q in questions}
     label = "sil^b-ih+n=sp@2_2/A:x^x-dv003+dv007=x@2/B:1-3@1-1&1-6/C:1@1-6/D:6-6@1-1/E:6-6-1"
     assert by_name["C-Vowel"](label) and by_name["C-Front_Vowel"](label) and not by_name["C-Nasal"](label)

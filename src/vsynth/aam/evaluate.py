@@ -58,6 +58,32 @@ def tracking_accuracy(videos: dict[str, str], track_dir, every: int = 5) -> dict
     }
 
 
+def tracked_articulation(videos: dict[str, str], track_dir, phones: dict) -> dict:
+    """Articulation (:mod:`vsynth.aam.articulation`) of the tracked points and of dlib's on the same
+    video frames, the centre frames of the open vowels, rounded vowels and bilabials; frames where
+    dlib finds no face are left out of both."""
+    from vsynth.aam.articulation import PHONE_CLASSES, aperture_width, phone_centres, summarise
+    from vsynth.media import read_video, video_frame_rate
+
+    got = {src: ({n: [] for n in PHONE_CLASSES}, {n: [] for n in PHONE_CLASSES}) for src in ("tracked", "dlib")}
+    for utt, path in sorted(videos.items()):
+        if utt not in phones:
+            continue
+        track = load_track(track_dir, utt)
+        frames = read_video(path)
+        centres = phone_centres(phones[utt], video_frame_rate(path), min(len(frames), len(track["landmarks"])))
+        for name, ks in centres.items():
+            for k in ks:
+                pts = landmarks68(frames[k])
+                if pts is None:
+                    continue
+                for src, points in (("tracked", track["landmarks"][k]), ("dlib", to34(pts))):
+                    a, w = aperture_width(points)
+                    got[src][0][name].append(float(a))
+                    got[src][1][name].append(float(w))
+    return {src: summarise(*lists) for src, lists in got.items()}
+
+
 def mouth_box(landmarks: np.ndarray, shape_hw: tuple[int, int], pad: int = 6) -> tuple[slice, slice]:
     lo = np.floor(landmarks[0:20].min(0)).astype(int) - pad
     hi = np.ceil(landmarks[0:20].max(0)).astype(int) + pad

@@ -79,14 +79,23 @@ class Fitter:
     def residual(self, grey: np.ndarray, shape: np.ndarray) -> np.ndarray:
         return self.model.sample(grey, shape).astype(np.float32) - self.a0
 
+    def projected_error(self, e: np.ndarray) -> float:
+        """RMS of a residual with the appearance subspace (and gain and bias) projected out."""
+        # |e - U U'e|^2 = |e|^2 - |U'e|^2 for the orthonormal U: one product instead of two.
+        c = self.appearance_basis.T @ e
+        return float(np.sqrt(max(float(e @ e) - float(c @ c), 0.0) / len(e)))
+
     def error(self, grey: np.ndarray, shape: np.ndarray) -> float:
-        e = self.residual(grey, shape)
-        e = e - self.appearance_basis @ (self.appearance_basis.T @ e)
-        return float(np.sqrt(np.mean(e**2)))
+        return self.projected_error(self.residual(grey, shape))
 
     def fit(self, grey: np.ndarray, shape: np.ndarray) -> FitResult:
         """Fit from an initial image shape (e.g. the previous frame's, or dlib's landmarks).
 
+        Returns the iterate of the lowest projected-out error, the start included: project-out
+        inverse composition is not a descent method (its Jacobian is the mean texture's, and the
+        composition is first order), and on real video its later iterates drift, mostly by closing
+        an open mouth (on GRID s1 the last iterate's inner-lip aperture at open vowels was 20% under
+        dlib's, the best iterate's within 2%).
         A fit that diverges (non-finite values, a shape leaving the image or collapsing) returns the
         initial shape with an infinite error, so that the caller re-initialises.
         """
@@ -95,9 +104,13 @@ class Fitter:
         shape = model.shape_from_params(p, q)
         start = (shape, p, q)
         height, width = grey.shape[:2]
+        best = None  # (error, shape, p, q) of the best iterate so far
         it = 0
         for it in range(1, self.max_iterations + 1):
             e = self.residual(grey, shape)
+            err = self.projected_error(e)
+            if best is None or err < best[0]:
+                best = (err, shape, p, q)
             delta = self.update_matrix @ e  # increment of (q, p) in the reference frame
             ref_step = (delta @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
             lin = self._vertex_affines(model.vertices(shape))
@@ -116,4 +129,7 @@ class Fitter:
             shape = new_shape
             if moved < self.tolerance:
                 break
-        return FitResult(shape, p, q, self.error(grey, shape), it)
+        err = self.error(grey, shape)
+        if best is not None and best[0] < err:
+            err, shape, p, q = best
+        return FitResult(shape, p, q, err, it)

@@ -1,6 +1,8 @@
 """Report on a tracked set: tracking accuracy against dlib and the AAM reconstruction ceiling.
 
-Writes <out>/{accuracy.json,reconstruction.json,RESULTS.md,strip.png} and, for the first
+Writes <out>/{accuracy.json,reconstruction.json,RESULTS.md,strip.png}, with --phones-ctm also
+<out>/articulation.json (the mouth's opening and closure at phone centres, tracked against dlib), and,
+for the first
 utterance, <out>/<utt>_side_by_side.mp4 (real | AAM reconstruction, with the audio)."""
 
 import os
@@ -13,7 +15,13 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from vsynth.aam.evaluate import load_track, reconstruction, tracking_accuracy, write_strip  # noqa: E402
+from vsynth.aam.evaluate import (  # noqa: E402
+    load_track,
+    reconstruction,
+    tracked_articulation,
+    tracking_accuracy,
+    write_strip,
+)
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
 from vsynth.corpus.info import header_lines  # noqa: E402
@@ -24,6 +32,7 @@ from vsynth.utils.fileio import atomic_write, read_dict  # noqa: E402
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--every", type=int, default=5, help="compare every n-th frame with dlib")
+    parser.add_argument("--phones-ctm", help="phone timings of the set, for the articulation at phone centres")
     parser.add_argument("model")
     parser.add_argument("data_dir")
     parser.add_argument("track_dir")
@@ -39,7 +48,14 @@ def main(argv=None) -> int:
     videos = read_dict(Path(args.data_dir) / "video.scp")
     acc = tracking_accuracy(videos, args.track_dir, args.every)
     rec, examples = reconstruction(model, videos, args.track_dir)
-    for name, figures in (("accuracy", acc), ("reconstruction", rec)):
+    outputs = [("accuracy", acc), ("reconstruction", rec)]
+    art = None
+    if args.phones_ctm:
+        from vsynth.data.ctm import read_ctm
+
+        art = tracked_articulation(videos, args.track_dir, read_ctm(args.phones_ctm))
+        outputs.append(("articulation", art))
+    for name, figures in outputs:
         with atomic_write(out / f"{name}.json") as f:
             json.dump(figures, f, indent=2, sort_keys=True)
             f.write("\n")
@@ -81,6 +97,15 @@ def main(argv=None) -> int:
         f"| frames | {rec['frames']} |",
         "",
     ]
+    if art is not None:
+        from vsynth.aam.articulation import table_lines
+
+        table += [
+            "Articulation at phone centres (video frames), the tracked points against dlib's on the same frames:",
+            "",
+            *table_lines({"tracked (the reference)": art["tracked"], "dlib": art["dlib"]}),
+            "",
+        ]
     with atomic_write(out / "RESULTS.md") as f:
         f.write("\n".join(table))
     print("\n".join(table))

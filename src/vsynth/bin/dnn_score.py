@@ -75,7 +75,20 @@ def main(argv=None) -> int:
             f = Path(args.asr_dir) / str(mode) / "score.json"
             if mode and f.is_file():
                 recognition[mode] = json.loads(f.read_text())
-    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition)
+    articulation = None
+    if shape_model is not None and args.phones_ctm:
+        from vsynth.aam.articulation import articulation as measure
+        from vsynth.data.ctm import read_ctm
+        from vsynth.dnn.score import landmarks
+
+        phones = read_ctm(args.phones_ctm)
+        articulation = {}
+        for name, stream in [("reference", refs), *syns.items()]:
+            points = {u: landmarks(shape_model[0], m, shape_model[1]) for u, m in stream.items() if u in refs}
+            articulation[name] = measure(points, phones, 100.0)
+        with atomic_write(out / "articulation.json") as f:
+            json.dump(articulation, f, indent=1)
+    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation)
     if args.phones_ctm:
         from vsynth.data.ctm import read_ctm
 

@@ -1,5 +1,6 @@
 """Stage 9: synthesis of a dumped set with a trained system: forward pass, de-normalisation, MLPG
-with the per-dimension variances of the training outputs. Writes <out>/feats.{ark,scp} (static AAM
+with the per-dimension variances of the training outputs (with --gv, MLPG considering the global
+variance of the training trajectories, Toda & Tokuda 2007). Writes <out>/feats.{ark,scp} (static AAM
 trajectories at the archives' frame rate).
 
 Only the dump's inputs are read (its labels' frames); the output dimension and the normalisation
@@ -15,7 +16,7 @@ import numpy as np
 import torch
 
 from vsynth.dnn.data import load_frames, load_stats
-from vsynth.dnn.mlpg import mlpg
+from vsynth.dnn.mlpg import mlpg, mlpg_gv
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_trained
 from vsynth.features.frames import uses_dvs
@@ -29,6 +30,10 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--require-dvs", action="store_true", help="fail unless the system has DV inputs (for predicted-DV synthesis)"
     )
+    parser.add_argument(
+        "--gv", action="store_true", help="MLPG with global variance (the GV statistics of the training set)"
+    )
+    parser.add_argument("--gv-weight", type=float, default=1.0, help="weight of the GV term (HTS's default 1)")
     parser.add_argument("exp_dir", help="trained system (best.pt, input.json)")
     parser.add_argument("dump_dir", help="a dump dir with <set>/{ids,numerics}.scp")
     parser.add_argument("set_name", help="e.g. test")
@@ -63,7 +68,22 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 1
+    if data.clipped:
+        names = ", ".join(f"{u} ({n})" for u, n in sorted(data.clipped.items())[:5])
+        more = f" and {len(data.clipped) - 5} more" if len(data.clipped) > 5 else ""
+        print(
+            f"dnn_synth: WARNING: {len(data.clipped)} utterances of {args.dump_dir}/{args.set_name} have numeric "
+            f"inputs outside the training range, clipped to it (frames): {names}{more}",
+            file=sys.stderr,
+        )
     mean, std = stats["outputs_mean"], stats["outputs_std"]
+    if args.gv and "gv_mean" not in stats:
+        print(
+            f"dnn_synth: ERROR: {stats_path} holds no global-variance statistics (written by stage 6 since "
+            "MLPG with GV exists); rerun stage 6 and 7, or synthesise without --gv",
+            file=sys.stderr,
+        )
+        return 1
     try:
         model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs), len(mean))
     except ValueError as e:
@@ -74,9 +94,14 @@ def main(argv=None) -> int:
         for k, utt in enumerate(data.utts):
             s, e = data.offsets[k], data.offsets[k + 1]
             pred = model(torch.from_numpy(data.active[s:e]), torch.from_numpy(data.dense[s:e])).numpy()
-            items.append((utt, mlpg(pred * std + mean, std**2).astype(np.float32)))
+            if args.gv:
+                traj = mlpg_gv(pred * std + mean, std**2, stats["gv_mean"], stats["gv_var"], args.gv_weight)
+            else:
+                traj = mlpg(pred * std + mean, std**2)
+            items.append((utt, traj.astype(np.float32)))
     write_ark(Path(args.out_dir) / "feats", items)
-    print(f"dnn_synth: synthesised {len(items)} utterances of {args.dump_dir}/{args.set_name} with {exp}")
+    how = f" (MLPG with GV, weight {args.gv_weight:g})" if args.gv else ""
+    print(f"dnn_synth: synthesised {len(items)} utterances of {args.dump_dir}/{args.set_name} with {exp}{how}")
     return 0
 
 

@@ -13,6 +13,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--speaker", required=True)
     parser.add_argument("--dnn-conf", required=True)
     parser.add_argument("--phone-timings", default="forced alignment of each test utterance's audio (stage 1)")
+    parser.add_argument("--gv-weight", type=float, help="stage 9's MLPG with global variance, at this weight")
     parser.add_argument("--corpus-info", help="stage 0's record of the corpus (data/corpus.json): root, split, video")
     parser.add_argument("sets", nargs="+", help="name=<data-dir>")
     return parser
@@ -39,6 +40,11 @@ def main(argv=None) -> int:
             f"(patience {c.patience}); {args.dnn_conf}"
         ),
         "phone_timings": args.phone_timings,
+        "generation": (
+            f"MLPG with global variance (Toda & Tokuda 2007), GV weight {args.gv_weight:g}"
+            if args.gv_weight is not None
+            else "MLPG (Tokuda et al. 2000), the variances of the training outputs, no global variance"
+        ),
     }
     info = load(args.corpus_info) if args.corpus_info else None
     if info:

@@ -4,12 +4,13 @@ the dense part (acoustic classes and z-normalised numerics) and z-normalised out
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
+from vsynth.features.outputs import floor_std
 
 
 @dataclass
@@ -20,6 +21,8 @@ class FrameSet:
     dense: np.ndarray  # (N, n_dense) float32
     targets: np.ndarray  # (N, n_out) float32, z-normalised; (N, 0) for a dump of inputs only
     dim: int  # dense input dimension of the system
+    clipped: dict[str, int] = field(default_factory=dict)  # utterance -> frames with a numeric clipped
+
 
     def __len__(self) -> int:
         return len(self.active)
@@ -49,13 +52,23 @@ def load_frames(
         raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 6 without AAM features)")
     outs = load_scp(d / "outputs.scp", dim=len(stats["outputs_mean"])) if outputs else None
     utts = sorted(ids.keys()) if utts is None else utts
-    num_mean, num_std = stats["numerics_mean"], stats["numerics_std"]
+    num_mean, num_std = stats["numerics_mean"], floor_std(stats["numerics_std"])
     if len(num_mean) != len(NUMERIC_NAMES):
         raise ValueError(f"{d}: statistics of {len(num_mean)} numerics, the features have {len(NUMERIC_NAMES)}")
+    # Numerics outside the training range (a longer sentence, a count never seen) are clipped to it,
+    # and counted per utterance; statistics of older builds have no range and clip nothing.
+    low, high = stats.get("numerics_min"), stats.get("numerics_max")
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
-    actives, denses, targets, offsets = [], [], [], [0]
+    actives, denses, targets, offsets, clipped = [], [], [], [0], {}
     for utt in utts:
-        c = Compact(np.asarray(ids[utt]).astype(np.int32), (np.asarray(nums[utt]) - num_mean) / num_std)
+        raw = np.asarray(nums[utt], np.float64)
+        if low is not None:
+            inside = np.clip(raw, low, high)
+            outside = int(np.any(inside != raw, axis=1).sum())
+            if outside:
+                clipped[utt] = outside
+            raw = inside
+        c = Compact(np.asarray(ids[utt]).astype(np.int32), (raw - num_mean) / num_std)
         act, dense, _ = active_indices(c, groups, num_dvs)
         actives.append(act)
         denses.append(dense)
@@ -76,4 +89,5 @@ def load_frames(
         np.vstack(denses).astype(np.float32),
         np.vstack(targets) if targets else np.zeros((offsets[-1], 0), np.float32),
         dimension(groups, num_dvs),
+        clipped,
     )

@@ -134,6 +134,8 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
         lines.append(f"- Test utterances: {num_utts}.")
     if p.get("network"):
         lines.append(f"- Network: {p['network']}.")
+    if p.get("generation"):
+        lines.append(f"- Parameter generation of the DNNs: {p['generation']}.")
     lines.append(
         "- Phone timings: " + p.get("phone_timings", "forced alignment of each test utterance's audio (stage 1)") + "."
     )
@@ -263,8 +265,25 @@ def _hsmm_notes(scores: dict) -> list[str]:
     return [" ".join(out), ""]
 
 
+def articulation_label(name: str) -> str:
+    """How a system is named in the articulation table: as in the tables above, DVs and timing said."""
+    if name == "reference":
+        return "reference (tracked)"
+    base, test, train = split_name(name)
+    shown = "PH" if base == PH_SYSTEM and split_timing(name)[1] == "aligned" else base
+    parts = [f"DVs {test}" + (f", trained on {train}" if train not in ("-", test) else "")] if test != "-" else []
+    if split_timing(name)[1] != "aligned":
+        parts.append(split_timing(name)[1])
+    return shown + (f" ({'; '.join(parts)})" if parts else "")
+
+
 def write_results(
-    scores: dict, path: Path, num_utts: int, protocol: dict | None = None, recognition: dict | None = None
+    scores: dict,
+    path: Path,
+    num_utts: int,
+    protocol: dict | None = None,
+    recognition: dict | None = None,
+    articulation: dict | None = None,
 ) -> None:
     header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines = ["# Results", "", *header_lines()] + _protocol(protocol, num_utts)
@@ -342,6 +361,21 @@ def write_results(
     others = rows(sorted(scores))
     if others:
         lines += ["## Other systems", ""] + header + others + [""]
+    if articulation:
+        from vsynth.aam.articulation import table_lines
+
+        lines += [
+            "## Articulation at phone centres",
+            "",
+            "How far the mouth opens and closes where viewers look first: the inner-lip aperture over the mouth "
+            "width at the centre frame of each open vowel, rounded vowel and bilabial of the test set (phone "
+            "timings as above), for the tracked reference and every system. A system that under-articulates opens "
+            "less at open vowels and closes less at bilabials than the reference. The tracked reference itself "
+            "against dlib on the video frames is in exp/aam/report/test/RESULTS.md.",
+            "",
+            *table_lines({articulation_label(n): f for n, f in articulation.items()}, "system"),
+            "",
+        ]
     with atomic_write(path) as f:
         f.write("\n".join(lines))
 

@@ -1,8 +1,14 @@
 """Normalising gestures and clustering them into dynamic visemes.
 
 A gesture (its frames of AAM vectors) is resampled to a fixed number of frames by linear
-interpolation and flattened; its log duration (in frames), weighted, is appended. Each dimension is
-z-normalised with statistics of the training gestures. Clustering is seeded k-means (k-means++
+interpolation and flattened; its log duration (in frames), weighted, is appended. The trajectory keeps
+the AAM's own units, each coefficient weighted by its variance, as the AAM distance between two mouth
+shapes is: one scale for all of its dimensions (the root mean variance over them), so that coefficient 1,
+the widest mouth motion, weighs as much as it moves and the noise-level coefficient 30 as little.
+(Each dimension was z-normalised before: coefficient 30 weighed as much as coefficient 1, and classes
+split on appearance noise rather than on gesture.) The log duration is z-normalised and times
+``duration_weight``, the deviations of as many trajectory dimensions as its square (z-normalising the
+weighted value, as before, cancelled the weight). Clustering is seeded k-means (k-means++
 initialisation, the best of several restarts by inertia); a gesture's DV is its nearest centroid.
 """
 
@@ -71,7 +77,10 @@ def learn(
 ) -> tuple[DvModel, np.ndarray]:
     """DVs by k-means of the normalised gesture vectors; the settings are conf/dv.yaml's (no defaults here)."""
     raw = np.stack([gesture_vector(g, length, num_params, duration_weight) for g in gestures])
-    mean, std = raw.mean(0), raw.std(0) + 1e-8
+    mean, std = raw.mean(0), np.empty(raw.shape[1])
+    std[:-1] = np.sqrt(raw[:, :-1].var(0).mean()) + 1e-8  # one scale: each coefficient weighs its variance
+    log_frames_std = raw[:, -1].std() / duration_weight if duration_weight else 0.0
+    std[-1] = log_frames_std if log_frames_std > 1e-8 else 1.0  # z(log frames) * duration_weight
     try:
         centroids, labels, _ = kmeans((raw - mean) / std, num_classes, seed, restarts, jobs=jobs)
     except ValueError:

@@ -41,7 +41,7 @@ class DvConfig:
     min_length: int  # shortest gesture, frames
     length: int  # frames a gesture is resampled to
     num_params: int  # AAM parameters describing a gesture
-    duration_weight: float  # weight of the log duration among the normalised dimensions
+    duration_weight: float  # weight of the z-normalised log duration (trajectory dimensions: unit mean variance)
     seed: int
     restarts: int
 
@@ -190,6 +190,15 @@ def learn_dvs(
         "phones_per_dv": float(per_instance.mean()),
         "full_phones_per_dv": sum(sum(c.values()) for c in full) / len(gestures),
     }
+    if aam is not None:
+        motion = lip_motion(model, aam)
+        stats["lip_motion_px"] = {
+            "median": float(np.median(motion)),
+            "under_0.5": int((motion < 0.5).sum()),
+            "under_1": int((motion < 1.0).sum()),
+        }
+        for d, m in zip(inventory, motion):
+            d["lip_motion_px"] = float(m)
     with atomic_write(out / "inventory.json") as f:
         json.dump({"config": asdict(config), "stats": stats, "dvs": inventory}, f, indent=1)
         f.write("\n")
@@ -227,6 +236,14 @@ def write_report(stats: dict, counts: np.ndarray, inventory: list, path) -> None
         f"{stats['cluster_size']['max']} |",
         f"| phones overlapping a DV (mean) | {stats['phones_per_dv']:.2f} |",
         f"| phones fully inside a DV (mean) | {stats['full_phones_per_dv']:.2f} |",
+    ]
+    if "lip_motion_px" in stats:
+        m = stats["lip_motion_px"]
+        lines += [
+            f"| lip motion of a DV's mean trajectory, median (AAM-frame px) | {m['median']:.2f} |",
+            f"| DVs whose lips move less than 0.5 / 1 px | {m['under_0.5']} / {m['under_1']} |",
+        ]
+    lines += [
         "",
         "| cluster size | classes |",
         "|---|---|",
@@ -242,6 +259,25 @@ def write_report(stats: dict, counts: np.ndarray, inventory: list, path) -> None
         f.write("\n".join(lines) + "\n")
 
 
+def centroid_lips(model: DvModel, aam, index: int) -> np.ndarray:
+    """(length, 20, 2) outer and inner lip points of a DV's mean trajectory, in the AAM's frame."""
+    traj = model.centroid_trajectory(index)
+    c = np.zeros((len(traj), aam.dim))
+    c[:, : traj.shape[1]] = traj
+    return np.stack([aam.shape_from_params(aam.decode(ci)[0], np.zeros(4)) for ci in c])[:, :20]
+
+
+def lip_motion(model: DvModel, aam) -> np.ndarray:
+    """Per DV, how far its lips move: the mean over the 20 lip points of each point's largest distance
+    from its mean position over the DV's trajectory (AAM-frame pixels). A DV that is a gesture moves
+    its lips; one split off by appearance alone barely does."""
+    out = []
+    for k in range(len(model.centroids)):
+        lips = centroid_lips(model, aam, k)
+        out.append(float(np.linalg.norm(lips - lips.mean(0), axis=2).max(0).mean()))
+    return np.array(out)
+
+
 def write_dv_montage(model: DvModel, aam, png, columns: int = 16) -> None:
     """One tile per DV: its mean lip-shape trajectory, outer and inner lip at each of its frames,
     from blue (start) to red (end)."""
@@ -249,11 +285,7 @@ def write_dv_montage(model: DvModel, aam, png, columns: int = 16) -> None:
 
     tiles = []
     for k in range(len(model.centroids)):
-        traj = model.centroid_trajectory(k)
-        c = np.zeros((len(traj), aam.dim))
-        c[:, : traj.shape[1]] = traj
-        shapes = np.stack([aam.shape_from_params(aam.decode(ci)[0], np.zeros(4)) for ci in c])
-        lips = shapes[:, :20]
+        lips = centroid_lips(model, aam, k)
         lo, hi = lips.reshape(-1, 2).min(0), lips.reshape(-1, 2).max(0)
         scale = min(70 / max(hi[0] - lo[0], 1e-6), 40 / max(hi[1] - lo[1], 1e-6))
         tile = np.full((60, 80, 3), 255, np.uint8)

@@ -293,9 +293,10 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
 
     from vsynth.dnn.model import DNN
     from vsynth.dnn.train import optimisers
+    from vsynth.features.outputs import floor_std
 
     torch.set_num_threads(config.threads)
-    mean, std = inputs.dense.mean(0), inputs.dense.std(0) + 1e-6
+    mean, std = inputs.dense.mean(0), floor_std(inputs.dense.std(0)).astype(np.float32)
     dense = _normalise(inputs, mean, std)
     torch.manual_seed(config.seed)
     model = DNN(inputs.dim, inputs.positions, num_dvs, config.hidden_layers, config.hidden_units, config.dropout)

@@ -108,17 +108,25 @@ def dump_set(
 
 
 def compute_stats(dump_dir: str | os.PathLike, out_path: str | os.PathLike) -> dict:
-    """Mean and standard deviation of the numerics and outputs of a (training) dump."""
+    """Mean, standard deviation and range of the numerics and outputs of a (training) dump, and the
+    global-variance statistics of its static outputs."""
+    from vsynth.dnn.mlpg import gv_statistics
     from vsynth.utils.kaldi_io import iter_scp
 
     d = Path(dump_dir)
     stats = {}
+    statics = []
     for name in ("numerics", "outputs"):
         acc = RunningStats()
         for _, m in iter_scp(d / f"{name}.scp"):
             acc.add(m)
+            if name == "outputs":
+                statics.append(np.asarray(m)[:, : m.shape[1] // 3])
         stats[f"{name}_mean"], stats[f"{name}_std"] = acc.mean_std()
         stats[f"{name}_frames"] = np.array(acc.n)
+        stats[f"{name}_min"], stats[f"{name}_max"] = acc.min, acc.max
+    # Global variance of the static AAM trajectories, for MLPG with GV (stage 9's --gv).
+    stats["gv_mean"], stats["gv_var"] = gv_statistics(statics)
     with atomic_path(out_path) as tmp:
         with open(tmp, "wb") as f:
             np.savez(f, **stats)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsynth.data.ctm import Segment
-from vsynth.labels.classes import ACOUSTIC_CLASSES
+from vsynth.labels.classes import ACOUSTIC_CLASSES, VISUAL_CLASSES
 from vsynth.labels.context import Structure
 from vsynth.phones import PHONE_TO_ID, PHONES, SILENCE
 
@@ -57,6 +57,8 @@ NUMERIC_NAMES = (
 )
 NUM_INDEX = {n: i for i, n in enumerate(NUMERIC_NAMES)}
 ACOUSTIC_TABLE = np.array([[p in members for members in ACOUSTIC_CLASSES.values()] for p in PHONES], np.float32)
+VISUAL_TABLE = np.array([[p in members for members in VISUAL_CLASSES.values()] for p in PHONES], np.float32)
+CLASS_TABLES = {"ph_acoustic": ACOUSTIC_TABLE, "ph_visual": VISUAL_TABLE}  # binary classes of the current phone
 
 # Feature groups: name -> (kind, size or columns). One-hot groups are sized by their unit count.
 ONE_HOT_GROUPS = {
@@ -81,7 +83,7 @@ NUMERIC_GROUPS = {
     "phrase": ["phrase_syl_pos", "phrase_syls", "phrase_word_pos", "phrase_words"],
     "utterance": ["utt_syl_pos", "utt_word_pos", "utt_phrase_pos"],
 }
-ALL_GROUPS = tuple(ONE_HOT_GROUPS) + ("ph_acoustic",) + tuple(NUMERIC_GROUPS)
+ALL_GROUPS = tuple(ONE_HOT_GROUPS) + tuple(CLASS_TABLES) + tuple(NUMERIC_GROUPS)
 DV_GROUPS = tuple(g for g in ALL_GROUPS if g.startswith(("dv_", "syl_dv")))  # the groups read from the DV tier
 
 
@@ -103,8 +105,18 @@ def segments_per_frame(segs: list[Segment], num_frames: int, rate: float) -> np.
     return np.minimum(np.searchsorted(ends, centres, side="right"), len(segs) - 1)
 
 
+def thirds(offset, length):
+    """The seed's start/middle/end position flags: the third of its unit that an element (a frame in
+    its phone or DV, a phone in its syllable) falls in, by the element's centre, (offset + 0.5) /
+    length. A unit of 9 frames gets 3/3/3 flags, of 4 frames 1/2/1; a unit of 1 is its middle; a unit
+    of 2 is a start and an end. Exactly one flag is set per element. Returns (start, middle, end)."""
+    third = np.minimum(np.floor(3 * (np.asarray(offset) + 0.5) / np.asarray(length)), 2)
+    return third == 0, third == 1, third == 2
+
+
 def _position(idx: np.ndarray):
-    """Per frame: start/middle/end flags within runs of equal idx, run length, frames to the run end."""
+    """Per frame: start/middle/end flags (:func:`thirds`) within runs of equal idx, run length,
+    frames to the run end."""
     n = len(idx)
     change = np.r_[True, idx[1:] != idx[:-1]]
     starts = np.nonzero(change)[0]
@@ -112,9 +124,7 @@ def _position(idx: np.ndarray):
     run = np.cumsum(change) - 1
     offset = np.arange(n) - starts[run]
     length = lengths[run]
-    first = offset == 0
-    last = offset == length - 1
-    middle = ~first & ~last
+    first, middle, last = thirds(offset, length)
     return first, middle, last, length, length - offset
 
 
@@ -163,9 +173,8 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
         syl = word.syllables[s]
         j = syl.phones.index(i)
         row = per_phone[i]
-        row[NUM_INDEX["syl_start"]] = j == 0
-        row[NUM_INDEX["syl_end"]] = j == len(syl.phones) - 1
-        row[NUM_INDEX["syl_middle"]] = 0 < j < len(syl.phones) - 1
+        start, middle, end = thirds(j, len(syl.phones))
+        row[NUM_INDEX["syl_start"]], row[NUM_INDEX["syl_middle"]], row[NUM_INDEX["syl_end"]] = start, middle, end
         row[NUM_INDEX["syl_phones"]] = len(syl.phones)
         if dvs:
             row[NUM_INDEX["syl_dvs"]] = len(st.dvs_in_syllable(w, s))
@@ -192,9 +201,9 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
             in_syl = st.dvs_in_syllable(*loc)
             if df[t] in in_syl:
                 j = in_syl.index(df[t])
-                num[t, NUM_INDEX["syl_dv_start"]] = j == 0
-                num[t, NUM_INDEX["syl_dv_end"]] = j == len(in_syl) - 1
-                num[t, NUM_INDEX["syl_dv_middle"]] = 0 < j < len(in_syl) - 1
+                flags = thirds(j, len(in_syl))
+                num[t, NUM_INDEX["syl_dv_start"]], num[t, NUM_INDEX["syl_dv_middle"]] = flags[:2]
+                num[t, NUM_INDEX["syl_dv_end"]] = flags[2]
     return Compact(ids, num)
 
 
@@ -209,8 +218,8 @@ def dimension(groups: list[str], num_dvs: int) -> int:
         if g in ONE_HOT_GROUPS:
             kind, width = ONE_HOT_GROUPS[g]
             d += width * _unit_count(kind, num_dvs)
-        elif g == "ph_acoustic":
-            d += ACOUSTIC_TABLE.shape[1]
+        elif g in CLASS_TABLES:
+            d += CLASS_TABLES[g].shape[1]
         elif g in NUMERIC_GROUPS:
             d += len(NUMERIC_GROUPS[g])
         else:
@@ -252,10 +261,11 @@ def active_indices(c: Compact, groups: list[str], num_dvs: int) -> tuple[np.ndar
             n = _unit_count(kind, num_dvs)
             active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g))
             offset += width * n
-        elif g == "ph_acoustic":
-            dense_cols.append(ACOUSTIC_TABLE[c.ids[:, 0]])
-            dense_pos.append(offset + np.arange(ACOUSTIC_TABLE.shape[1]))
-            offset += ACOUSTIC_TABLE.shape[1]
+        elif g in CLASS_TABLES:
+            table = CLASS_TABLES[g]
+            dense_cols.append(table[c.ids[:, 0]])
+            dense_pos.append(offset + np.arange(table.shape[1]))
+            offset += table.shape[1]
         else:
             cols = [NUM_INDEX[n] for n in NUMERIC_GROUPS[g]]
             dense_cols.append(c.numerics[:, cols])

@@ -7,77 +7,90 @@ from __future__ import annotations
 
 from vsynth.phones import PHONES
 
-_V = ["aa", "ae", "ah", "ao", "aw", "ay", "eh", "er", "ey", "ih", "iy", "ow", "oy", "uh", "uw"]
-_STOP = ["p", "b", "t", "d", "k", "g"]
-_NASAL = ["m", "n", "ng"]
-_FRIC = ["f", "v", "th", "dh", "s", "z", "sh", "zh", "hh"]
-_AFFR = ["ch", "jh"]
-_LIQ = ["l", "r"]
-_GLIDE = ["w", "y"]
-_VOICED_C = ["b", "d", "g", "v", "dh", "z", "zh", "jh", "m", "n", "ng", "l", "r", "w", "y"]
-_CONS = _STOP + _NASAL + _FRIC + _AFFR + _LIQ + _GLIDE
-
+# The 57 acoustic classes of the current phone, as the seed takes them "from the contextual questions
+# in HTS": the C- phone-class questions of the HTS English demo (HTS-demo_CMU-ARCTIC-SLT,
+# data/questions/questions_qst001.hed, CMU phone set; its class lists also appear in armspeech's
+# CMU phone set, M. Shannon 2012), kept as HTS has them (its Liquid holds hh, w and y; its Rounded_Vowel
+# holds w), restricted to our 39 phones. The demo asks 59 such classes (and "silence"): the CMU
+# phones ax, axr, dx, el, em, en, hv, ix and nx are not in our set, which empties Reduced_Vowel
+# (ax axr ix) and leaves Syllabic_Consonant as er alone, the identity question C-er; both are dropped,
+# leaving 57. Silence and pause are asked by identity (C-sil, C-sp).
 ACOUSTIC_CLASSES: dict[str, list[str]] = {
-    "Vowel": _V,
-    "Consonant": _CONS,
-    "Stop": _STOP,
-    "Nasal": _NASAL,
-    "Fricative": _FRIC,
-    "Affricate": _AFFR,
-    "Liquid": _LIQ,
-    "Glide": _GLIDE,
-    "Approximant": _LIQ + _GLIDE,
-    "Sonorant": _V + _NASAL + _LIQ + _GLIDE,
-    "Obstruent": _STOP + _FRIC + _AFFR,
-    "Continuant": _V + _FRIC + _LIQ + _GLIDE,
-    "Sibilant": ["s", "z", "sh", "zh", "ch", "jh"],
-    "Strident": ["f", "v", "s", "z", "sh", "zh", "ch", "jh"],
-    "Voiced": _V + _VOICED_C,
-    "Unvoiced": ["p", "t", "k", "f", "th", "s", "sh", "hh", "ch"],
+    "Vowel": ["aa", "ae", "ah", "ao", "aw", "ay", "eh", "er", "ey", "ih", "iy", "ow", "oy", "uh", "uw"],
+    "Consonant": "b ch d dh f g hh jh k l m n ng p r s sh t th v w y z zh".split(),
+    "Stop": ["b", "d", "g", "k", "p", "t"],
+    "Nasal": ["m", "n", "ng"],
+    "Fricative": ["ch", "dh", "f", "hh", "s", "sh", "th", "v", "z", "zh"],
+    "Liquid": ["hh", "l", "r", "w", "y"],
+    "Front": ["ae", "b", "eh", "f", "ih", "iy", "m", "p", "v", "w"],
+    "Central": ["ah", "ao", "d", "dh", "er", "l", "n", "r", "s", "t", "th", "z", "zh"],
+    "Back": ["aa", "ch", "g", "hh", "jh", "k", "ng", "ow", "sh", "uh", "uw", "y"],
+    "Front_Vowel": ["ae", "eh", "ey", "ih", "iy"],
+    "Central_Vowel": ["aa", "ah", "ao", "er"],
+    "Back_Vowel": ["ow", "uh", "uw"],
+    "Long_Vowel": ["ao", "aw", "iy", "ow", "uw"],
+    "Short_Vowel": ["aa", "ah", "ay", "eh", "ey", "ih", "oy", "uh"],
+    "Dipthong_Vowel": ["aw", "ay", "er", "ey", "oy"],
+    "Front_Start_Vowel": ["aw", "er", "ey"],
+    "Fronting_Vowel": ["ay", "ey", "oy"],
+    "High_Vowel": ["ih", "iy", "uh", "uw"],
+    "Medium_Vowel": ["ae", "ah", "eh", "er", "ey", "ow"],
+    "Low_Vowel": ["aa", "ae", "ah", "ao", "aw", "ay", "oy"],
+    "Rounded_Vowel": ["ao", "ow", "oy", "uh", "uw", "w"],
+    "Unrounded_Vowel": ["aa", "ae", "ah", "aw", "ay", "eh", "er", "ey", "hh", "ih", "iy", "l", "r", "y"],
+    "IVowel": ["ih", "iy"],
+    "EVowel": ["eh", "ey"],
+    "AVowel": ["aa", "ae", "aw", "ay", "er"],
+    "OVowel": ["ao", "ow", "oy"],
+    "UVowel": ["ah", "uh", "uw"],
+    "Unvoiced_Consonant": ["ch", "f", "hh", "k", "p", "s", "sh", "t", "th"],
+    "Voiced_Consonant": ["b", "d", "dh", "g", "jh", "l", "m", "n", "ng", "r", "v", "w", "y"],
+    "Front_Consonant": ["b", "f", "m", "p", "v", "w"],
+    "Central_Consonant": ["d", "dh", "l", "n", "r", "s", "t", "th", "z", "zh"],
+    "Back_Consonant": ["ch", "g", "hh", "jh", "k", "ng", "sh", "y"],
+    "Fortis_Consonant": ["ch", "f", "k", "p", "s", "sh", "t", "th"],
+    "Lenis_Consonant": ["b", "d", "dh", "g", "jh", "v", "z", "zh"],
+    "Neither_F_or_L": ["hh", "l", "m", "n", "ng", "r", "w", "y"],
+    "Coronal_Consonant": ["ch", "d", "dh", "jh", "l", "n", "r", "s", "sh", "t", "th", "z", "zh"],
+    "Non_Coronal": ["b", "f", "g", "hh", "k", "m", "ng", "p", "v", "w", "y"],
+    "Anterior_Consonant": ["b", "d", "dh", "f", "l", "m", "n", "p", "s", "t", "th", "v", "w", "z"],
+    "Non_Anterior": ["ch", "g", "hh", "jh", "k", "ng", "r", "sh", "y", "zh"],
+    "Continuent": ["dh", "f", "hh", "l", "m", "n", "ng", "r", "s", "sh", "th", "v", "w", "y", "z", "zh"],
+    "No_Continuent": ["b", "ch", "d", "g", "jh", "k", "p", "t"],
+    "Positive_Strident": ["ch", "jh", "s", "sh", "z", "zh"],
+    "Negative_Strident": ["dh", "f", "hh", "th", "v"],
+    "Neutral_Strident": ["b", "d", "g", "k", "l", "m", "n", "ng", "p", "r", "t", "w", "y"],
+    "Glide": ["hh", "l", "r", "w", "y"],
     "Voiced_Stop": ["b", "d", "g"],
-    "Unvoiced_Stop": ["p", "t", "k"],
-    "Voiced_Fricative": ["v", "dh", "z", "zh"],
-    "Unvoiced_Fricative": ["f", "th", "s", "sh", "hh"],
-    "Bilabial": ["p", "b", "m"],
-    "Labiodental": ["f", "v"],
-    "Dental": ["th", "dh"],
-    "Alveolar": ["t", "d", "n", "s", "z", "l"],
-    "Postalveolar": ["sh", "zh", "ch", "jh", "r"],
-    "Palatal": ["y"],
-    "Velar": ["k", "g", "ng", "w"],
-    "Glottal": ["hh"],
-    "Labial": ["p", "b", "m", "f", "v", "w"],
-    "Coronal": ["t", "d", "n", "s", "z", "l", "th", "dh", "sh", "zh", "ch", "jh", "r"],
-    "Dorsal": ["k", "g", "ng", "y", "w"],
-    "Front_Vowel": ["iy", "ih", "ey", "eh", "ae"],
-    "Central_Vowel": ["ah", "er"],
-    "Back_Vowel": ["aa", "ao", "ow", "uh", "uw"],
-    "High_Vowel": ["iy", "ih", "uh", "uw"],
-    "Mid_Vowel": ["ey", "eh", "ah", "er", "ow"],
-    "Low_Vowel": ["ae", "aa", "ao"],
-    "Rounded_Vowel": ["ao", "ow", "oy", "uh", "uw"],
-    "Unrounded_Vowel": ["aa", "ae", "ah", "aw", "ay", "eh", "er", "ey", "ih", "iy"],
-    "Diphthong": ["aw", "ay", "ey", "ow", "oy"],
-    "Monophthong": ["aa", "ae", "ah", "ao", "eh", "er", "ih", "iy", "uh", "uw"],
-    "Long_Vowel": ["iy", "uw", "aa", "ao", "er"],
-    "Short_Vowel": ["ih", "eh", "ae", "ah", "uh"],
-    "Rhotic": ["r", "er"],
-    "Lateral": ["l"],
-    "Rounded_Consonant": ["w", "sh", "zh", "ch", "jh", "r"],
-    "Lip_Closure": ["p", "b", "m"],
-    "Visible_Teeth": ["f", "v", "th", "dh", "s", "z"],
-    "Open_Jaw": ["aa", "ae", "ao", "aw", "ay"],
-    "Front_Consonant": ["p", "b", "m", "f", "v", "th", "dh"],
-    "Back_Consonant": ["k", "g", "ng", "hh"],
-    "Silence": ["sil"],
-    "Pause": ["sp"],
-    "Silence_Or_Pause": ["sil", "sp"],
-    "Nasal_Or_Liquid": _NASAL + _LIQ,
-    "Stop_Or_Affricate": _STOP + _AFFR,
-    "Spread_Lips": ["iy", "ih", "ey", "eh", "ae", "y", "s", "z"],
+    "Unvoiced_Stop": ["k", "p", "t"],
+    "Front_Stop": ["b", "p"],
+    "Central_Stop": ["d", "t"],
+    "Back_Stop": ["g", "k"],
+    "Voiced_Fricative": ["dh", "jh", "v", "z", "zh"],
+    "Unvoiced_Fricative": ["ch", "f", "s", "sh", "th"],
+    "Front_Fricative": ["f", "v"],
+    "Central_Fricative": ["dh", "s", "th", "z"],
+    "Back_Fricative": ["ch", "jh", "sh", "zh"],
+    "Affricate_Consonant": ["ch", "jh"],
+    "Not_Affricate": ["dh", "f", "s", "sh", "th", "v", "z", "zh"],
 }
+ACOUSTIC_SOURCE = "HTS-demo_CMU-ARCTIC-SLT, data/questions/questions_qst001.hed (the C- phone classes)"
 assert len(ACOUSTIC_CLASSES) == 57
 assert all(p in PHONES for ps in ACOUSTIC_CLASSES.values() for p in ps)
+
+# Visual classes of the current phone: what the lips, teeth and jaw show, not taken from HTS. An
+# optional feature group (ph_visual) of its own, in no default system, so that the seed's D-versus-E
+# ablation of the acoustic classes stays acoustic.
+VISUAL_CLASSES: dict[str, list[str]] = {
+    "Lip_Closure": ["p", "b", "m"],
+    "Labiodental": ["f", "v"],
+    "Dental": ["th", "dh"],
+    "Visible_Teeth": ["f", "v", "th", "dh", "s", "z"],
+    "Open_Jaw": ["aa", "ae", "ao", "aw", "ay"],
+    "Spread_Lips": ["iy", "ih", "ey", "eh", "ae", "y", "s", "z"],
+    "Rounded_Lips": ["ao", "ow", "oy", "uh", "uw", "w", "r", "sh", "zh", "ch", "jh"],
+}
+assert all(p in PHONES for ps in VISUAL_CLASSES.values() for p in ps)
 
 # Context positions of the phone identity questions, with the pattern around the phone.
 POSITIONS = {"LL": "{}^*", "L": "*^{}-*", "C": "*-{}+*", "R": "*+{}=*", "RR": "*={}@*"}
@@ -129,7 +142,8 @@ def is_phone_question(name: str) -> bool:
 
 def question_file_text() -> str:
     lines = [
-        "# vsynth question file: 57 acoustic-class questions on the current phone (C-), identity questions",
+        f"# vsynth question file: 57 acoustic-class questions on the current phone (C-), from {ACOUSTIC_SOURCE}",
+        "# restricted to vsynth's 41 phones (vsynth.labels.classes says what changed), identity questions",
         "# for the five phone context positions (LL^L-C+R=RR@...), then the stress, positions and counts of",
         "# the syllable, word, phrase and utterance levels (/B: to /E:), each as ==k and <=k.",
         "# Generated by vsynth.labels.classes.question_file_text(); tests/test_labels.py keeps it current.",
