@@ -1,7 +1,7 @@
 # AAM settings (stages 2-3; src/vsynth/aam/config.py documents each and rejects unknown keys).
 num_frames: 60          # frames landmarked to build the model, chosen by k-means on mouth thumbnails; 240
-                        # fit open mouths as wide as dlib does, but the larger appearance model then fills
-                        # the leading AAM coefficients with appearance (RESULTS_fidelity.md)
+                        # open the tracked mouth as wide as dlib does; not the default until shown better on
+                        # dev (RESULTS_fidelity.md)
 frame_step: 5           # candidate frames: every frame_step-th frame of a video
 max_videos: 200         # training videos scanned for candidates (a seeded subset)
 seed: 0                 # seed of the video subset and the k-means
@@ -15,7 +15,8 @@ tolerance: 0.02         # stop when the shape moves less than this (mean pixels)
 reinit_factor: 2.0      # re-detect when the fit error exceeds this times the recent median ...
 reinit_floor: 4.0       # ... and this absolute RMS residual (grey levels)
 frame_rate: 100         # rate of the tracked feature streams (video rate is upsampled)
-# Stage 3's reliability test, set on GRID s1 (2 of its 900 clips dropped): a frame fits badly when its
+# Stage 3's reliability test, set on GRID s1 (2 of its 900 clips dropped; 13 since the fit keeps its best
+# iterate, all 50 test clips kept): a frame fits badly when its
 # residual exceeds bad_error (grey levels) or an AAM coefficient lies beyond bad_sigma standard
 # deviations of the model's training frames; a clip with more than max_bad_share such frames is
 # dropped and named (the others are bridged by interpolation). A speaker whose model saw few of
