@@ -64,17 +64,25 @@ def summarise(apertures: dict[str, list[float]], widths: dict[str, list[float]])
     return out
 
 
-def articulation(streams: dict[str, np.ndarray], phones: dict[str, list[Segment]], rate: float) -> dict:
-    """Articulation of landmark streams (utterance -> (T, 34, 2) at ``rate``) at the phone centres."""
+def articulation(streams: dict[str, np.ndarray], phones: dict[str, list[Segment]], rate: float, to_points=None) -> dict:
+    """Articulation of streams (utterance -> (T, ...) at ``rate``) at the phone centres: landmark
+    streams (T, 34, 2), or any frames that ``to_points`` turns into landmarks, which is then called on
+    the centre frames only (AAM vectors are decoded for the frames measured, not for the whole stream)."""
     apertures: dict[str, list[float]] = {n: [] for n in PHONE_CLASSES}
     widths: dict[str, list[float]] = {n: [] for n in PHONE_CLASSES}
-    for utt, points in streams.items():
+    for utt, stream in streams.items():
         if utt not in phones:
             continue
-        a, w = aperture_width(points)
-        for name, frames in phone_centres(phones[utt], rate, len(points)).items():
-            apertures[name] += [float(a[k]) for k in frames]
-            widths[name] += [float(w[k]) for k in frames]
+        centres = phone_centres(phones[utt], rate, len(stream))
+        frames = [k for ks in centres.values() for k in ks]
+        if not frames:
+            continue
+        picked = np.asarray(stream)[frames]
+        a, w = aperture_width(to_points(picked) if to_points else picked)
+        at = {k: i for i, k in enumerate(frames)}
+        for name, ks in centres.items():
+            apertures[name] += [float(a[at[k]]) for k in ks]
+            widths[name] += [float(w[at[k]]) for k in ks]
     return summarise(apertures, widths)
 
 

@@ -75,26 +75,29 @@ def main(argv=None) -> int:
             f = Path(args.asr_dir) / str(mode) / "score.json"
             if mode and f.is_file():
                 recognition[mode] = json.loads(f.read_text())
-    articulation = None
-    if shape_model is not None and args.phones_ctm:
-        from vsynth.aam.articulation import articulation as measure
-        from vsynth.data.ctm import read_ctm
-        from vsynth.dnn.score import landmarks
-
-        phones = read_ctm(args.phones_ctm)
-        articulation = {}
-        for name, stream in [("reference", refs), *syns.items()]:
-            points = {u: landmarks(shape_model[0], m, shape_model[1]) for u, m in stream.items() if u in refs}
-            articulation[name] = measure(points, phones, 100.0)
-        with atomic_write(out / "articulation.json") as f:
-            json.dump(articulation, f, indent=1)
-    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation)
+    phones = None
     if args.phones_ctm:
         from vsynth.data.ctm import read_ctm
 
+        phones = read_ctm(args.phones_ctm)
+    articulation = None
+    if shape_model is not None and phones is not None:
+        from vsynth.aam.articulation import articulation as measure
+        from vsynth.dnn.score import landmarks
+
+        def to_points(coefficients):
+            return landmarks(shape_model[0], coefficients, shape_model[1])
+
+        articulation = {}
+        for name, stream in [("reference", refs), *syns.items()]:
+            articulation[name] = measure({u: m for u, m in stream.items() if u in refs}, phones, 100.0, to_points)
+        with atomic_write(out / "articulation.json") as f:
+            json.dump(articulation, f, indent=1)
+    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation)
+    if phones is not None:
         utt = args.figure_utt or sorted(refs)[0]
         shown = {n: syns[n] for n in args.figure_systems.split(",") if n in syns} or syns
-        figure1(refs, shown, utt, read_ctm(args.phones_ctm)[utt], out / "figure1.png")
+        figure1(refs, shown, utt, phones[utt], out / "figure1.png")
     return 0
 
 

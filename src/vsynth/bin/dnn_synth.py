@@ -60,6 +60,13 @@ def main(argv=None) -> int:
         return 1
     num_dvs = num_dvs_of(args.dv_model)
     stats = load_stats(stats_path)
+    if args.gv and "gv_mean" not in stats:
+        print(
+            f"dnn_synth: ERROR: {stats_path} holds no global-variance statistics (written by stage 6 since "
+            "MLPG with GV exists); rerun stage 6 and 7, or synthesise without --gv",
+            file=sys.stderr,
+        )
+        return 1
     data = load_frames(Path(args.dump_dir) / args.set_name, groups, num_dvs, stats, outputs=False)
     if data.dim != info["input_dim"]:
         print(
@@ -77,13 +84,6 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
     mean, std = stats["outputs_mean"], stats["outputs_std"]
-    if args.gv and "gv_mean" not in stats:
-        print(
-            f"dnn_synth: ERROR: {stats_path} holds no global-variance statistics (written by stage 6 since "
-            "MLPG with GV exists); rerun stage 6 and 7, or synthesise without --gv",
-            file=sys.stderr,
-        )
-        return 1
     try:
         model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs), len(mean))
     except ValueError as e:

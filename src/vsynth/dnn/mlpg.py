@@ -43,10 +43,9 @@ def normal_equations(means: np.ndarray, variances: np.ndarray) -> list[tuple[spa
     return systems
 
 
-def mlpg(means: np.ndarray, variances: np.ndarray) -> np.ndarray:
-    """means (T, 3D) as [static | delta | delta-delta], variances (3D,) or (T, 3D) -> statics (T, D)."""
-    systems = normal_equations(means, variances)
-    t = len(means)
+def _solve(systems: list[tuple[sparse.csr_matrix, np.ndarray]]) -> np.ndarray:
+    """The statics (T, D) solving each dimension's banded MLPG system."""
+    t = len(systems[0][1])
     out = np.zeros((t, len(systems)))
     for j, (a, b) in enumerate(systems):
         bands = np.zeros((3, t))  # upper form for solveh_banded: bands[2 - k, k:] = diag(a, k)
@@ -54,6 +53,11 @@ def mlpg(means: np.ndarray, variances: np.ndarray) -> np.ndarray:
             bands[2 - k, k:] = a.diagonal(k)
         out[:, j] = solveh_banded(bands, b)
     return out
+
+
+def mlpg(means: np.ndarray, variances: np.ndarray) -> np.ndarray:
+    """means (T, 3D) as [static | delta | delta-delta], variances (3D,) or (T, 3D) -> statics (T, D)."""
+    return _solve(normal_equations(means, variances))
 
 
 def gv_statistics(statics: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -84,10 +88,10 @@ def mlpg_gv(
     means = np.asarray(means, np.float64)
     t, d3 = means.shape
     d = d3 // 3
-    c0 = mlpg(means, variances)
+    systems = normal_equations(means, variances)
+    c0 = _solve(systems)
     if t < 3:
         return c0
-    systems = normal_equations(means, variances)
     big_a = sparse.block_diag([a for a, _ in systems], format="csr")
     big_b = np.concatenate([b for _, b in systems])
     var = np.broadcast_to(np.asarray(variances, np.float64), means.shape)

@@ -191,7 +191,8 @@ def learn_dvs(
         "full_phones_per_dv": sum(sum(c.values()) for c in full) / len(gestures),
     }
     if aam is not None:
-        motion = lip_motion(model, aam)
+        all_lips = [centroid_lips(model, aam, k) for k in range(len(model.centroids))]
+        motion = lip_motion(all_lips)
         stats["lip_motion_px"] = {
             "median": float(np.median(motion)),
             "under_0.5": int((motion < 0.5).sum()),
@@ -204,7 +205,7 @@ def learn_dvs(
         f.write("\n")
     write_report(stats, counts, inventory, out / "report.md")
     if aam is not None:
-        write_dv_montage(model, aam, out / "montage.png")
+        write_dv_montage(all_lips, out / "montage.png")
     return model, to_ctm(where, labels, frame_rate), stats
 
 
@@ -267,25 +268,20 @@ def centroid_lips(model: DvModel, aam, index: int) -> np.ndarray:
     return np.stack([aam.shape_from_params(aam.decode(ci)[0], np.zeros(4)) for ci in c])[:, :20]
 
 
-def lip_motion(model: DvModel, aam) -> np.ndarray:
-    """Per DV, how far its lips move: the mean over the 20 lip points of each point's largest distance
-    from its mean position over the DV's trajectory (AAM-frame pixels). A DV that is a gesture moves
-    its lips; one split off by appearance alone barely does."""
-    out = []
-    for k in range(len(model.centroids)):
-        lips = centroid_lips(model, aam, k)
-        out.append(float(np.linalg.norm(lips - lips.mean(0), axis=2).max(0).mean()))
-    return np.array(out)
+def lip_motion(all_lips: list[np.ndarray]) -> np.ndarray:
+    """Per DV (its :func:`centroid_lips`), how far its lips move: the mean over the 20 lip points of
+    each point's largest distance from its mean position over the DV's trajectory (AAM-frame
+    pixels). A DV that is a gesture moves its lips; one split off by appearance alone barely does."""
+    return np.array([float(np.linalg.norm(lips - lips.mean(0), axis=2).max(0).mean()) for lips in all_lips])
 
 
-def write_dv_montage(model: DvModel, aam, png, columns: int = 16) -> None:
-    """One tile per DV: its mean lip-shape trajectory, outer and inner lip at each of its frames,
-    from blue (start) to red (end)."""
+def write_dv_montage(all_lips: list[np.ndarray], png, columns: int = 16) -> None:
+    """One tile per DV (its :func:`centroid_lips`): its mean lip-shape trajectory, outer and inner lip
+    at each of its frames, from blue (start) to red (end)."""
     import cv2
 
     tiles = []
-    for k in range(len(model.centroids)):
-        lips = centroid_lips(model, aam, k)
+    for k, lips in enumerate(all_lips):
         lo, hi = lips.reshape(-1, 2).min(0), lips.reshape(-1, 2).max(0)
         scale = min(70 / max(hi[0] - lo[0], 1e-6), 40 / max(hi[1] - lo[1], 1e-6))
         tile = np.full((60, 80, 3), 255, np.uint8)

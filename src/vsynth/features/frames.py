@@ -56,6 +56,8 @@ NUMERIC_NAMES = (
     "utt_phrase_pos",
 )
 NUM_INDEX = {n: i for i, n in enumerate(NUMERIC_NAMES)}
+_SYL_POSITION = [NUM_INDEX[n] for n in ("syl_start", "syl_middle", "syl_end")]
+_SYL_DV_POSITION = [NUM_INDEX[n] for n in ("syl_dv_start", "syl_dv_middle", "syl_dv_end")]
 ACOUSTIC_TABLE = np.array([[p in members for members in ACOUSTIC_CLASSES.values()] for p in PHONES], np.float32)
 VISUAL_TABLE = np.array([[p in members for members in VISUAL_CLASSES.values()] for p in PHONES], np.float32)
 CLASS_TABLES = {"ph_acoustic": ACOUSTIC_TABLE, "ph_visual": VISUAL_TABLE}  # binary classes of the current phone
@@ -173,8 +175,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
         syl = word.syllables[s]
         j = syl.phones.index(i)
         row = per_phone[i]
-        start, middle, end = thirds(j, len(syl.phones))
-        row[NUM_INDEX["syl_start"]], row[NUM_INDEX["syl_middle"]], row[NUM_INDEX["syl_end"]] = start, middle, end
+        row[_SYL_POSITION] = thirds(j, len(syl.phones))
         row[NUM_INDEX["syl_phones"]] = len(syl.phones)
         if dvs:
             row[NUM_INDEX["syl_dvs"]] = len(st.dvs_in_syllable(w, s))
@@ -201,9 +202,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
             in_syl = st.dvs_in_syllable(*loc)
             if df[t] in in_syl:
                 j = in_syl.index(df[t])
-                flags = thirds(j, len(in_syl))
-                num[t, NUM_INDEX["syl_dv_start"]], num[t, NUM_INDEX["syl_dv_middle"]] = flags[:2]
-                num[t, NUM_INDEX["syl_dv_end"]] = flags[2]
+                num[t, _SYL_DV_POSITION] = thirds(j, len(in_syl))
     return Compact(ids, num)
 
 
