@@ -236,6 +236,7 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     assert (recipe / "exp/results/contact_sheet.png").is_file() and (recipe / "exp/results/phone_sheet.png").is_file()
     _abtest_package(recipe, env, args, dnn)
     _no_video_path(recipe, env)
+    _dominance(recipe, env, args, dnn)
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
     _lipsync(recipe, env)
@@ -393,6 +394,8 @@ def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     run(["./run.sh", "--stage", "10", "--stop-stage", "10", *args, *dnn], recipe, env=env)
     results = (recipe / "RESULTS.md").read_text()
     assert "## From text alone" in results and "text only, warped through the phone boundaries" in results
+    dominance = json.loads((recipe / "exp/results/Dominance.json").read_text())  # stage 18's, run before
+    assert f"| Dominance | - | - | {dominance['correlation']['mean']:.3f} (" in results
     for name in ("PH_text", "PH_text_ends", "PHDV_matched_text", "DV_matched_text_ends"):
         scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
         assert f" {scores['correlation']['mean']:.3f} (" in results
@@ -400,6 +403,38 @@ def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     aligned = json.loads((recipe / "exp/results/PH.json").read_text())["correlation"]["mean"]
     warped = json.loads((recipe / "exp/results/PH_text.json").read_text())["correlation"]["mean"]
     assert warped > aligned - 0.2, (warped, aligned)
+
+
+def _dominance(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
+    """Stage 18: the dominance model fitted by emcee (a tiny chain), its test synthesis, videos and
+    animation curves of it and of PHDV_matched; a rerun does nothing (stage 10, run next by the text-only
+    check, scores its row)."""
+    import json
+
+    import kaldiio
+
+    conf = ["--dominance-conf", str(ROOT / "tests/data/dominance_tiny.yaml"), "--curve-fps", "25"]
+    proc = run(["./run.sh", "--stage", "18", "--stop-stage", "18", *args, *dnn, *conf], recipe, env=env)
+    assert "dominance: trained in" in proc.stdout and "dominance: synthesised" in proc.stdout, proc.stdout[-3000:]
+    fit = json.loads((recipe / "exp/dominance/fit.json").read_text())
+    assert fit["walkers"] == 24 and len(fit["diagnostics"]["tau"]) == 11
+    assert "## Sampler" in (recipe / "exp/dominance/report.md").read_text()
+    assert (recipe / "exp/dominance/posterior.png").stat().st_size > 10000
+    utts = [k for k, _ in read_table(recipe / "data/test/utt2spk")]
+    syn = dict(kaldiio.load_scp(str(recipe / "exp/dominance/synth/test/feats.scp")))
+    refs = dict(kaldiio.load_scp(str(recipe / "data/test/feats.scp")))
+    assert sorted(syn) == sorted(utts) and all(abs(len(syn[u]) - len(refs[u])) <= 5 for u in utts)
+    assert len(list((recipe / "exp/dominance/video").glob("*.mp4"))) == len(utts)
+    for system in ("Dominance", "PHDV_matched"):
+        out = recipe / "exp/curves" / system
+        doc = json.loads((out / f"{utts[0]}.json").read_text())
+        assert doc["fps"] == 25 and doc["num_frames"] == round(len(syn[utts[0]]) * 25 / 100)
+        assert len(doc["visemes"]["shape"]) == doc["num_frames"] and (out / f"{utts[0]}.rhubarb.tsv").is_file()
+        assert (out / f"{utts[0]}_lip_opening.png").is_file() and (out / "reference" / f"{utts[0]}.csv").is_file()
+    again = run(["./run.sh", "--stage", "18", "--stop-stage", "18", *args, *dnn, *conf], recipe, env=env)
+    for what in ("exp/dominance is up to date", "exp/dominance/synth/test is up to date",
+                 "exp/curves/Dominance is up to date", "exp/curves/PHDV_matched is up to date"):
+        assert what in again.stdout, (what, again.stdout[-2000:])
 
 
 def _animate(recipe: Path, env: dict) -> None:

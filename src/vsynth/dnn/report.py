@@ -265,6 +265,19 @@ def _hsmm_notes(scores: dict) -> list[str]:
     return [" ".join(out), ""]
 
 
+def _dominance_notes(scores: dict) -> list[str]:
+    """What the Dominance row is (not in the paper)."""
+    if "Dominance" not in scores:
+        return []
+    return [
+        "Dominance: the Cohen & Massaro (1993) coarticulation model of stage 18 (not in the paper): a target per "
+        "phone and AAM coefficient, blended by dominance functions per phone class whose parameters emcee "
+        "sampled (targets integrated out); the posterior median, on the same aligned phone timings "
+        "(exp/dominance/report.md).",
+        "",
+    ]
+
+
 def articulation_label(name: str) -> str:
     """How a system is named in the articulation table: as in the tables above, DVs and timing said."""
     if name == "reference":
@@ -302,10 +315,12 @@ def write_results(
         [PH_SYSTEM, "DV_pred", "DV_matched", "PHDV_pred", "PHDV_matched", "DVdecode_pred"], {PH_SYSTEM: "PH"}
     )
     hsmm = rows(["HSMM"])
-    if headline or hsmm:
+    dominance = rows(["Dominance"])
+    if headline or hsmm or dominance:
         lines += [f"## Speech units, synthesis without video ({PAPER}, Table 5)", ""] + header + headline
         lines += hsmm or [f"| HSMM | - | - | not run (stage 8) | | | | | | {_paper_ref('HSMM')} |"]
-        lines += [""] + _hsmm_notes(scores)
+        lines += dominance
+        lines += [""] + _hsmm_notes(scores) + _dominance_notes(scores)
     text_names = [n for n in scores if split_timing(n)[1] != "aligned"]
     bases = sorted(
         {split_timing(n)[0] for n in text_names}, key=lambda b: (split_name(b)[0] not in (PH_SYSTEM, "PH"), b)
