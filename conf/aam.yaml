@@ -15,8 +15,9 @@ tolerance: 0.02         # stop when the shape moves less than this (mean pixels)
 reinit_factor: 2.0      # re-detect when the fit error exceeds this times the recent median ...
 reinit_floor: 4.0       # ... and this absolute RMS residual (grey levels)
 frame_rate: 100         # rate of the tracked feature streams (video rate is upsampled)
-# Stage 3's reliability test, set on GRID s1 (2 of its 900 clips dropped; 13 since the fit keeps its best
-# iterate, all 50 test clips kept): a frame fits badly when its
+# Stage 3's reliability test, set on GRID s1 (2 of its 900 clips dropped in a fresh default build,
+# s1-pbio7a and s1-srah5s, all 50 test clips kept; 13 in the rebuilds of RESULTS_fidelity.md, whose
+# bootstrap drew from 764 training videos): a frame fits badly when its
 # residual exceeds bad_error (grey levels) or an AAM coefficient lies beyond bad_sigma standard
 # deviations of the model's training frames; a clip with more than max_bad_share such frames is
 # dropped and named (the others are bridged by interpolation). A speaker whose model saw few of

@@ -19,8 +19,13 @@ streams; resampled from the stream's rate by the cubic spline of :func:`vsynth.a
 
 The weights are a Gaussian classifier of the frame's lips and jaw: each shape's prototype is the mean
 tracked landmarks of the training set at the centres of its phones (:data:`RHUBARB`), the frames'
-spread about their own prototype is the shared isotropic deviation, and weight_s is proportional to
-exp(-d_s^2 / (2 sigma^2)), d_s the RMS distance of the 29 lip and jaw points from prototype s.
+spread about their own prototype is pooled per coordinate (one diagonal covariance shared by the
+shapes), and weight_s is proportional to exp(-z_s^2 / 2), z_s the standardised distance of the 29 lip
+and jaw points from prototype s. The prior over shapes is uniform: with the training counts as priors
+every frame of GRID's dev set came out B, the commonest shape. On GRID s1's dev set the most likely
+shape at a phone's centre frame is that phone's Rhubarb shape for 34% of the 1568 phones (the
+commonest shape, B, is 44% of them): speech coarticulates, and a tracked mouth at a phone's centre
+is often not its canonical viseme.
 """
 
 from __future__ import annotations
@@ -91,9 +96,9 @@ def mouth_curves(points: np.ndarray, neutral: np.ndarray, iod: float) -> dict[st
 
 
 def build_prototypes(points_at_centres: dict[str, list[np.ndarray]]) -> dict:
-    """Shape -> mean (34, 2) landmarks over its centre frames; sigma: the pooled RMS distance (px) of
-    those frames' lips and jaw from their own shape's mean."""
-    protos, sq, n = {}, 0.0, 0
+    """Shape -> mean (34, 2) landmarks over its centre frames; sigma: the pooled deviation (px) of those
+    frames' lip and jaw coordinates from their own shape's mean, per coordinate (29, 2), floored."""
+    protos, sq, n = {}, np.zeros((len(MOUTH_POINTS), 2)), 0
     for shape in SHAPES:
         frames = points_at_centres.get(shape, [])
         if not frames:
@@ -101,13 +106,13 @@ def build_prototypes(points_at_centres: dict[str, list[np.ndarray]]) -> dict:
         x = np.stack(frames)
         mean = x.mean(0)
         protos[shape] = {"points": mean.tolist(), "count": len(frames)}
-        sq += float(((x[:, MOUTH_POINTS] - mean[MOUTH_POINTS]) ** 2).sum(-1).mean(-1).sum())
+        sq = sq + ((x[:, MOUTH_POINTS] - mean[MOUTH_POINTS]) ** 2).sum(0)
         n += len(frames)
     if not protos:
         raise AnimationError("no training frames at the centre of any phone: no mouth shape can be learnt")
     missing = [s for s in SHAPES if s not in protos]
     return {"set": "rhubarb", "phones": {s: list(RHUBARB[s]) for s in SHAPES}, "shapes": protos,
-            "missing": missing, "sigma_px": max(float(np.sqrt(sq / n)), SIGMA_FLOOR_PX)}
+            "missing": missing, "sigma_px": np.maximum(np.sqrt(sq / n), SIGMA_FLOOR_PX).tolist()}
 
 
 def viseme_weights(points: np.ndarray, prototypes: dict) -> np.ndarray:
@@ -116,8 +121,9 @@ def viseme_weights(points: np.ndarray, prototypes: dict) -> np.ndarray:
     p = np.asarray(points, float)[:, MOUTH_POINTS]
     known = [s for s in SHAPES if s in prototypes["shapes"]]
     protos = np.stack([np.asarray(prototypes["shapes"][s]["points"], float)[MOUTH_POINTS] for s in known])
-    d2 = ((p[:, None] - protos[None]) ** 2).sum(-1).mean(-1)  # mean squared point distance, (T, known)
-    logits = -d2 / (2 * prototypes["sigma_px"] ** 2)
+    sigma = np.asarray(prototypes["sigma_px"], float)
+    z2 = (((p[:, None] - protos[None]) / sigma) ** 2).sum((-1, -2))  # (T, known)
+    logits = -0.5 * z2
     logits -= logits.max(1, keepdims=True)
     w = np.zeros((len(p), len(SHAPES)))
     w[:, [SHAPES.index(s) for s in known]] = np.exp(logits)

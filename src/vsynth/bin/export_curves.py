@@ -87,7 +87,8 @@ def cmd_shapes(args) -> int:
     with atomic_write(args.shapes_json) as f:
         json.dump(protos, f, indent=1)
     counts = ", ".join(f"{s} {v['count']}" for s, v in protos["shapes"].items())
-    print(f"export_curves: mouth shapes from {args.data_dir} ({counts}); sigma {protos['sigma_px']:.2f} px")
+    sigma = np.mean(protos["sigma_px"])
+    print(f"export_curves: mouth shapes from {args.data_dir} ({counts}); sigma {sigma:.2f} px on average")
     for s in protos["missing"]:
         print(f"export_curves: WARNING: no training phone of mouth shape {s} ({' '.join(RHUBARB[s])}): "
               "its weight is 0 in every frame", file=sys.stderr)
