@@ -67,7 +67,7 @@ conf=$dir/slurm.conf
 cat > "$conf.tmp" <<EOF
 # A one-node cluster for localhost, written by utils/setup_slurm.sh (not for production).
 ClusterName=vsynth
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -88,7 +88,7 @@ SlurmdLogFile=$dir/log/slurmd.log
 SlurmctldPort=${VSYNTH_SLURMCTLD_PORT:-6817}
 SlurmdPort=${VSYNTH_SLURMD_PORT:-6818}
 MaxArraySize=10001
-NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=local Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 mv "$conf.tmp" "$conf"
