@@ -525,7 +525,7 @@ if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
     > exp/results/protocol.json.tmp
   cmp -s exp/results/protocol.json.tmp exp/results/protocol.json || mv exp/results/protocol.json.tmp exp/results/protocol.json
   rm -f exp/results/protocol.json.tmp
-  steps/score.sh --figure-systems B,C,PHDV_matched,HSMM --aam-dir exp/aam/model --asr-dir exp/asr/test \
+  steps/score.sh --figure-systems B,C,PHDV_matched,HSMM,Dominance --aam-dir exp/aam/model --asr-dir exp/asr/test \
     --protocol exp/results/protocol.json \
     data/test exp/results "${systems[@]}"
   cp exp/results/RESULTS.md RESULTS.md
