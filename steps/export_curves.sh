@@ -41,10 +41,7 @@ fi
 rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
-{
-  python3 -m vsynth.bin.export_curves shapes "$train" "$aam" "$out/mouth_shapes.json"
-  python3 -m vsynth.bin.export_curves export --fps "$fps" --min-cue "$min_cue" --name "$name" \
-    ${reference_scp:+--reference-scp "$reference_scp"} ${plot_utt:+--plot-utt "$plot_utt"} \
-    "$feats" "$aam" "$out/mouth_shapes.json" "$out"
-} 2>&1 | tee "$out/log/export.log"
+python3 -m vsynth.bin.export_curves export --fps "$fps" --min-cue "$min_cue" --name "$name" \
+  ${reference_scp:+--reference-scp "$reference_scp"} ${plot_utt:+--plot-utt "$plot_utt"} \
+  --shapes-from "$train" "$feats" "$aam" "$out/mouth_shapes.json" "$out" 2>&1 | tee "$out/log/export.log"
 utils/mark_done.sh --options "$options" --output "$out/mouth_shapes.json" "$out/.done" "${inputs[@]}"

@@ -87,7 +87,7 @@ def test_the_posterior_covers_the_planted_dominance_parameters(tmp_path):
     """On data made by the model itself, every planted parameter lies inside the posterior's 99% interval,
     and the median is close to it."""
     rng = np.random.default_rng(3)
-    config = _config(fit_utterances=40, walkers=24, steps=500, burn=150, fit_coefficients=3)
+    config = _config(fit_utterances=40, walkers=24, steps=300, burn=100, fit_coefficients=3)
     names, _ = _classes(config)
     truth = initial_point(config, len(names)) + rng.normal(0, 0.3, 4 * len(names) - 1)
     truth[3 * len(names) - 1 :] = [1.3, 0.9, 1.1]

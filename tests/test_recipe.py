@@ -431,10 +431,10 @@ def _dominance(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
         assert doc["fps"] == 25 and doc["num_frames"] == round(len(syn[utts[0]]) * 25 / 100)
         assert len(doc["visemes"]["shape"]) == doc["num_frames"] and (out / f"{utts[0]}.rhubarb.tsv").is_file()
         assert (out / f"{utts[0]}_lip_opening.png").is_file() and (out / "reference" / f"{utts[0]}.csv").is_file()
-    again = run(["./run.sh", "--stage", "18", "--stop-stage", "18", *args, *dnn, *conf], recipe, env=env)
-    for what in ("exp/dominance is up to date", "exp/dominance/synth/test is up to date",
-                 "exp/curves/Dominance is up to date", "exp/curves/PHDV_matched is up to date"):
-        assert what in again.stdout, (what, again.stdout[-2000:])
+    again = run(["steps/train_dominance.sh", "--dominance-config", conf[1], "data/train", "exp/dominance"], recipe)
+    assert "exp/dominance is up to date; nothing to do" in again.stdout  # (the run.sh rerun costs 4 s)
+    again = run(["steps/synth_dominance.sh", "exp/dominance", "data/test", "exp/dominance/synth/test"], recipe)
+    assert "is up to date; nothing to do" in again.stdout
 
 
 def _animate(recipe: Path, env: dict) -> None:

@@ -40,28 +40,27 @@ def _slurm(env, *args, **kw):
                           capture_output=True, text=True, **kw)
 
 
-def test_an_array_runs_on_the_cluster_and_its_logs_are_collected(slurm, tmp_path):
-    proc = _slurm(slurm, "JOB=1:3", tmp_path / "log/hello.JOB.log", "echo", "hello from JOB", "|", "tr", "a-z", "A-Z")
-    assert proc.returncode == 0, proc.stderr
-    for k in (1, 2, 3):
+def test_an_array_runs_on_the_cluster_its_logs_are_collected_and_a_failed_task_is_named(slurm, tmp_path):
+    """One JOB=1:3 array (each Slurm array costs seconds of scheduling): tasks 1 and 3 succeed, and
+    their logs are where run_local.sh puts them; task 2 exits 1, which fails the call, naming it alone."""
+    proc = _slurm(slurm, "JOB=1:3", tmp_path / "log/hello.JOB.log", "echo hello from JOB | tr a-z A-Z; [ JOB -ne 2 ]")
+    assert proc.returncode == 1
+    for k in (1, 3):
         log = (tmp_path / f"log/hello.{k}.log").read_text()
         assert f"HELLO FROM {k}" in log and "(Slurm job " in log and f"task {k} on " in log
         assert log.rstrip().splitlines()[-1].startswith("# Ended (code 0)")
-    assert (tmp_path / "log/q/hello.sh").is_file()
-
-
-def test_a_failed_task_fails_the_call_and_is_named(slurm, tmp_path):
-    proc = _slurm(slurm, "JOB=1:3", tmp_path / "log/f.JOB.log", "echo task JOB; [ JOB -ne 2 ]")
-    assert proc.returncode == 1
-    assert f"job 2 failed, log is in {tmp_path}/log/f.2.log" in proc.stderr
-    assert "job 1 failed" not in proc.stderr and "job 3 failed" not in proc.stderr
+        assert f"job {k} failed" not in proc.stderr
+    assert (tmp_path / "log/hello.2.log").read_text().rstrip().splitlines()[-1].startswith("# Ended (code 1)")
+    assert f"job 2 failed, log is in {tmp_path}/log/hello.2.log" in proc.stderr and "HELLO FROM 2" in proc.stderr
     assert "1 / 3 failed (Slurm array " in proc.stderr
+    assert (tmp_path / "log/q/hello.sh").is_file()
 
 
 def test_max_jobs_run_is_honoured(slurm, tmp_path):
     proc = _slurm(slurm, "--max-jobs-run", 1, "JOB=1:2", tmp_path / "log/s.JOB.log",
                   "date +%s.%N; sleep 1; date +%s.%N")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0, proc.stderr  # a call whose tasks all succeed succeeds
+    assert all((tmp_path / f"log/s.{k}.log").read_text().rstrip().endswith("seconds") for k in (1, 2))
     spans = []
     for k in (1, 2):
         times = [float(x) for x in (tmp_path / f"log/s.{k}.log").read_text().split() if x[:1].isdigit() and "." in x]

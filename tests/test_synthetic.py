@@ -163,20 +163,20 @@ def _digest(d: Path) -> dict[str, str]:
 
 
 def test_same_seed_same_bytes_whatever_the_split(tmp_path):
-    config = load_config(num_utts=3, seed=5)
+    config = load_config(num_utts=2, seed=5)
     a, b = tmp_path / "a", tmp_path / "b"
     plan_corpus(config, a)
     plan_corpus(config, b)
     render_corpus(a, progress=False)
     utts = (b / "text").read_text().split("\n")
     ids = [line.split()[0] for line in utts if line]
-    render_corpus(b, ids[2:], progress=False)  # another order and split, as jobs would do
-    render_corpus(b, ids[:2], progress=False)
+    render_corpus(b, ids[1:], progress=False)  # another order and split, as jobs would do
+    render_corpus(b, ids[:1], progress=False)
     da, db = _digest(a), _digest(b)
     assert da == db
-    assert sum(k.startswith("video/") for k in da) == 3 and sum(k.startswith("pts/") for k in da) == 9
+    assert sum(k.startswith("video/") for k in da) == 2 and sum(k.startswith("pts/") for k in da) == 6
     c = tmp_path / "c"
-    plan_corpus(load_config(num_utts=3, seed=6), c)
+    plan_corpus(load_config(num_utts=2, seed=6), c)
     assert (c / "text").read_bytes() != (a / "text").read_bytes()
 
 

@@ -4,29 +4,33 @@
 # a slurm.conf for this host under <dir>, and starts munged, slurmctld and slurmd:
 #   utils/setup_slurm.sh [<dir>]          start (or find running) the cluster of <dir>
 #   utils/setup_slurm.sh --stop [<dir>]   stop its daemons
+#   utils/setup_slurm.sh --install        only install the packages (tests/run.sh does, before pytest)
 # <dir> defaults to $VSYNTH_SLURM_DIR or /tmp/vsynth-slurm. On success it prints the line
 #   export SLURM_CONF=<dir>/slurm.conf
 # which the Slurm commands (and utils/slurm.sh) need to find this cluster.
 set -euo pipefail
 
 stop=false
-if [ "${1:-}" = "--stop" ]; then
-  stop=true
-  shift
-fi
+install_only=false
+case "${1:-}" in
+  --stop) stop=true; shift ;;
+  --install) install_only=true; shift ;;
+esac
 dir=${1:-${VSYNTH_SLURM_DIR:-/tmp/vsynth-slurm}}
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd -P)
 
-stop_daemons() {
-  local name pid
+stop_daemons() {  # both at once, then wait (up to 5 s) for them to go
+  local name pids=()
   for name in slurmd slurmctld; do
     if [ -f "$dir/run/$name.pid" ]; then
-      pid=$(cat "$dir/run/$name.pid")
-      kill "$pid" 2>/dev/null || true
-      for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+      pids+=("$(cat "$dir/run/$name.pid")")
+      kill "${pids[-1]}" 2>/dev/null || true
       rm -f "$dir/run/$name.pid"
     fi
+  done
+  for pid in "${pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
   done
 }
 if [ "$stop" = true ]; then
@@ -46,6 +50,7 @@ if ! command -v slurmctld > /dev/null || ! command -v munged > /dev/null; then
     { apt-get update > "$dir/apt.log" 2>&1 && apt-get install -y slurm-wlm munge >> "$dir/apt.log" 2>&1; } ||
     { echo "$0: apt-get install slurm-wlm munge failed; see $dir/apt.log" >&2; exit 1; }
 fi
+[ "$install_only" = true ] && exit 0
 
 # munge: one key, the daemon as the munge user.
 if ! munge -n 2> /dev/null | unmunge > /dev/null 2>&1; then

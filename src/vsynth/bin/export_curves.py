@@ -5,7 +5,8 @@ a Rhubarb viseme track, in CSV, JSON and Rhubarb's TSV, at a chosen frame rate.
       the mouth-shape prototypes from a training set's tracked frames (<data-dir>/feats.scp) at the
       centres of its aligned phones (<data-dir>/phones.ctm)
   export_curves export [--fps 30] [--min-cue 0.06] [--utts a,b] [--name N] [--reference-scp scp
-                       --plot-utt U] <feats-scp> <aam-model-dir> <shapes.json> <out-dir>
+                       --plot-utt U] [--shapes-from <data-dir>] <feats-scp> <aam-model-dir> <shapes.json> <out-dir>
+      (--shapes-from: build <shapes.json> from that training set first, as "shapes" does)
       -> <out>/<utt>.{csv,json,rhubarb.tsv}; with --reference-scp also <out>/reference/ and
          <out>/<plot-utt>_lip_opening.png (this system's lip opening against the reference's)
 """
@@ -37,6 +38,7 @@ def get_parser() -> argparse.ArgumentParser:
     e.add_argument("--name", default="synthesis", help="the system's name in the plot")
     e.add_argument("--reference-scp", default="", help="the reference AAM streams, exported alike and plotted")
     e.add_argument("--plot-utt", default="", help="the utterance plotted (default: the first)")
+    e.add_argument("--shapes-from", default="", help="a training data dir: build shapes_json from it first")
     e.add_argument("feats_scp")
     e.add_argument("aam_dir")
     e.add_argument("shapes_json")
@@ -65,17 +67,23 @@ def _decoder(aam_dir: str):
 
 
 def cmd_shapes(args) -> int:
+    build_shapes(args.data_dir, args.aam_dir, args.shapes_json, args.rate)
+    return 0
+
+
+def build_shapes(data_dir: str, aam_dir: str, shapes_json: str, rate: float) -> None:
+    """The mouth-shape prototypes of a training set (its tracked frames at its phones' centres)."""
     from vsynth.data.ctm import read_ctm
     from vsynth.utils.kaldi_io import iter_scp
 
-    to_points, _, _ = _decoder(args.aam_dir)
-    phones = read_ctm(Path(args.data_dir) / "phones.ctm")
+    to_points, _, _ = _decoder(aam_dir)
+    phones = read_ctm(Path(data_dir) / "phones.ctm")
     shape_of = {p: s for s, ps in RHUBARB.items() for p in ps}
     picked: dict[str, list[np.ndarray]] = {}
-    for utt, feats in iter_scp(Path(args.data_dir) / "feats.scp"):
+    for utt, feats in iter_scp(Path(data_dir) / "feats.scp"):
         frames, shapes = [], []
         for seg in phones.get(utt, []):
-            k = int(np.floor(0.5 * (seg.start + seg.end) * args.rate))  # as vsynth.aam.articulation
+            k = int(np.floor(0.5 * (seg.start + seg.end) * rate))  # as vsynth.aam.articulation
             if seg.symbol in shape_of and 0 <= k < len(feats):
                 frames.append(k)
                 shapes.append(shape_of[seg.symbol])
@@ -83,16 +91,15 @@ def cmd_shapes(args) -> int:
             for s, pts in zip(shapes, to_points(np.asarray(feats)[frames])):
                 picked.setdefault(s, []).append(pts)
     protos = build_prototypes(picked)
-    protos["source"] = {"data_dir": args.data_dir, "aam_dir": args.aam_dir}
-    with atomic_write(args.shapes_json) as f:
+    protos["source"] = {"data_dir": data_dir, "aam_dir": aam_dir}
+    with atomic_write(shapes_json) as f:
         json.dump(protos, f, indent=1)
     counts = ", ".join(f"{s} {v['count']}" for s, v in protos["shapes"].items())
     sigma = np.mean(protos["sigma_px"])
-    print(f"export_curves: mouth shapes from {args.data_dir} ({counts}); sigma {sigma:.2f} px on average")
+    print(f"export_curves: mouth shapes from {data_dir} ({counts}); sigma {sigma:.2f} px on average")
     for s in protos["missing"]:
         print(f"export_curves: WARNING: no training phone of mouth shape {s} ({' '.join(RHUBARB[s])}): "
               "its weight is 0 in every frame", file=sys.stderr)
-    return 0
 
 
 def cmd_export(args) -> int:
@@ -100,6 +107,8 @@ def cmd_export(args) -> int:
 
     if args.fps <= 0 or args.min_cue < 0:
         raise AnimationError(f"--fps must be positive and --min-cue not negative, got {args.fps} and {args.min_cue}")
+    if args.shapes_from:
+        build_shapes(args.shapes_from, args.aam_dir, args.shapes_json, args.rate)
     to_points, neutral, (iod, unit) = _decoder(args.aam_dir)
     protos = json.loads(Path(args.shapes_json).read_text())
     streams = load_scp(args.feats_scp)
