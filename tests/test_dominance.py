@@ -136,7 +136,7 @@ def test_a_phone_without_training_data_falls_back_to_its_class_and_says_so():
     config = _config()
     names, _ = _classes(config)
     utts = _noise(_utterances(5, rng, phones=["p", "b", "aa", "t"]), 2, rng)  # no m: bilabial has p and b
-    model, notes = final_targets(utts, config, unpack(initial_point(config, len(names)), len(names)))
+    model, notes, _ = final_targets(utts, config, unpack(initial_point(config, len(names)), len(names)))
     m, p, b = (PHONES.index(x) for x in ("m", "p", "b"))
     assert np.allclose(model.targets[m], model.targets[[p, b]].mean(0))
     assert "'m' has no training data" in notes["m"] and "bilabial" in notes["m"]

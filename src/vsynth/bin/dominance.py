@@ -62,7 +62,6 @@ def cmd_train(args) -> int:
     report["skipped"] = bad
     report["config"] = args.config
     report["data_dir"] = str(data)
-    report["train_rmse"] = _train_rmse(model, utts, config.fit_coefficients)
     model.save(exp / "model.npz")
     write_json(report, exp / "fit.json")
     chain = np.load(exp / "posterior.npz")["chain"]
@@ -80,24 +79,14 @@ def cmd_train(args) -> int:
     return 0
 
 
-def _train_rmse(model: DominanceModel, utts, k: int) -> float:
-    """RMSE over the first k coefficients of the model's trajectories of its training utterances."""
-    sq, n = 0.0, 0
-    for u in utts:
-        y = model.synthesise(u.phones, len(u.feats), u.utt)
-        sq += float(((y[:, :k] - u.feats[:, :k]) ** 2).sum())
-        n += y[:, :k].size
-    return float(np.sqrt(sq / max(n, 1)))
-
-
 def cmd_synth(args) -> int:
     from vsynth.data.ctm import read_ctm
+    from vsynth.utils.fileio import read_table
 
     exp, data, out = Path(args.exp_dir), Path(args.data_dir), Path(args.out_dir)
     model = DominanceModel.load(exp / "model.npz")
     phones = read_ctm(data / "phones.ctm")
-    utts = [line.split()[0] for line in (data / "utt2spk").read_text().splitlines() if line.strip()] if (
-        data / "utt2spk").is_file() else sorted(phones)
+    utts = [u for u, _ in read_table(data / "utt2spk")] if (data / "utt2spk").is_file() else sorted(phones)
     missing = [u for u in utts if u not in phones]
     if missing:
         raise DominanceError(f"{data}/phones.ctm: no phones for utterance(s) {' '.join(missing[:5])}")

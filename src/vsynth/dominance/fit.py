@@ -50,6 +50,7 @@ class Problem:
     y: np.ndarray
     phones: list[str]
     classes: list[str]
+    class_of: dict[str, int]  # phone -> index in classes
     ridge: float
 
     @property
@@ -134,7 +135,7 @@ def problem_of(utts: list[Utterance], config: DominanceConfig, coefficients: int
     y = np.concatenate([u.feats[::stride, :coefficients] for u in utts])
     if len(y) != pairs.num_frames:
         raise DominanceError(f"internal: {len(y)} frames for {pairs.num_frames} rows of the design")
-    return Problem(pairs, y, phones, classes, config.ridge)
+    return Problem(pairs, y, phones, classes, class_of, config.ridge)
 
 
 def initial_point(config: DominanceConfig, num_classes: int) -> np.ndarray:
@@ -253,7 +254,7 @@ def diagnostics(chain: np.ndarray, acceptance: np.ndarray, burn: int) -> dict:
     the effective number of samples (walkers x kept steps / tau, per coordinate)."""
     import emcee
 
-    kept = chain[burn:]
+    kept = chain[burn:]  # (steps, walkers, dim): emcee's autocorrelation wants the walkers apart
     tau = emcee.autocorr.integrated_time(kept, tol=0)
     n = kept.shape[0] * kept.shape[1]
     return {
@@ -271,9 +272,14 @@ def diagnostics(chain: np.ndarray, acceptance: np.ndarray, burn: int) -> dict:
     }
 
 
+def kept_samples(chain: np.ndarray, burn: int) -> np.ndarray:
+    """The chain's samples after the burn-in, every walker's, as (samples, dim)."""
+    return chain[burn:].reshape(-1, chain.shape[-1])
+
+
 def summarise(chain: np.ndarray, burn: int, classes: list[str], phones_of: dict[str, list[str]]) -> dict:
     """Per class: its phones and the posterior median and 5-95% interval of each natural parameter."""
-    flat = chain[burn:].reshape(-1, chain.shape[-1])
+    flat = kept_samples(chain, burn)
     natural = np.stack([unpack(x, len(classes)) for x in flat])  # (samples, classes, 4)
     out = {}
     for gi, g in enumerate(classes):
@@ -320,17 +326,20 @@ class DominanceModel:
 
 def final_targets(
     utts: list[Utterance], config: DominanceConfig, params: np.ndarray
-) -> tuple[DominanceModel, dict[str, str]]:
+) -> tuple[DominanceModel, dict[str, str], float]:
     """Every phone's targets, all AAM coefficients, on every frame of ``utts`` for fixed dominances;
-    phones never seen take their class's mean target (the notes say which)."""
+    phones never seen take their class's mean target (the notes say which). Also the model's RMSE on
+    those frames over the first ``fit_coefficients`` coefficients (from the same design matrix)."""
     problem = problem_of(utts, config, None, 1)
     a = design(problem.pairs, params, len(problem.phones))
     ata, aty = normal_equations(a, problem.y)
     targets, seen = solve_targets(ata, aty, config.ridge)
-    class_of = {p: problem.classes.index(g) for g, ms in config.classes.items() for p in ms}
-    targets, notes = class_fallback(targets, seen, problem.phones, class_of, problem.classes)
-    model = DominanceModel(problem.phones, problem.classes, class_of, params, targets, config.frame_rate, config.window)
-    return model, notes
+    targets, notes = class_fallback(targets, seen, problem.phones, problem.class_of, problem.classes)
+    k = config.fit_coefficients
+    rmse = float(np.sqrt(np.mean((np.asarray(a @ targets[:, :k]) - problem.y[:, :k]) ** 2)))
+    model = DominanceModel(problem.phones, problem.classes, problem.class_of, params, targets, config.frame_rate,
+                           config.window)
+    return model, notes, rmse
 
 
 def fit(
@@ -372,9 +381,9 @@ def fit(
         f"effective samples min {diag['effective_samples_min']:.0f}")
     phones_of = {g: list(ms) for g, ms in config.classes.items()}
     summary = summarise(run["chain"], config.burn, problem.classes, phones_of)
-    median = np.median(run["chain"][config.burn :].reshape(-1, run["chain"].shape[-1]), axis=0)
+    median = np.median(kept_samples(run["chain"], config.burn), axis=0)
     params = unpack(median, problem.num_classes)
-    model, notes = final_targets(utts, config, params)
+    model, notes, train_rmse = final_targets(utts, config, params)
     for n in notes.values():
         log(f"dominance: WARNING: {n}")
     report = {
@@ -399,6 +408,7 @@ def fit(
         "posterior": summary,
         "median": [float(v) for v in median],
         "fallbacks": notes,
+        "train_rmse": train_rmse,
         "threads": os.environ.get("OMP_NUM_THREADS", ""),
     }
     names = np.array(report["parameters"])
@@ -410,7 +420,7 @@ def fit(
 
 def posterior_samples(chain: np.ndarray, burn: int, num_classes: int, count: int, seed: int) -> np.ndarray:
     """``count`` natural-parameter draws (count, classes, 4) from the kept chain."""
-    flat = chain[burn:].reshape(-1, chain.shape[-1])
+    flat = kept_samples(chain, burn)
     idx = np.random.default_rng(seed).choice(len(flat), size=min(count, len(flat)), replace=False)
     return np.stack([unpack(flat[i], num_classes) for i in idx])
 
