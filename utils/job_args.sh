@@ -27,10 +27,11 @@ fi
 logfile_pattern=$1
 shift
 
-
 cmdline=
-[ $# -eq 1 ] && cmdline=$1
-[ $# -eq 1 ] && shift
+if [ $# -eq 1 ]; then
+  cmdline=$1
+  shift
+fi
 for arg in "$@"; do
   if [[ "$arg" =~ ^[^[:space:]\"\'\`\$\\\;\&\|\<\>\(\)\*\?\[\]\#\~\!]+$ ]] || [ "$arg" = "|" ]; then
     cmdline+="$arg "
@@ -39,7 +40,6 @@ for arg in "$@"; do
     cmdline+="$q "
   fi
 done
-
 cmdline=${cmdline% }
 
 if [ -n "$max_jobs_run" ] && ! [[ "$max_jobs_run" =~ ^[1-9][0-9]*$ ]]; then
