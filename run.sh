@@ -413,8 +413,8 @@ if [ "$stage" -le 18 ] && [ "$stop_stage" -ge 18 ]; then
     data/train exp/aam/model exp/curves/Dominance
   f=exp/dnn_PHDV_matched$suffix/synth/test/feats.scp   # the headline no-video DNN, where it ran
   if [ -f "$f" ]; then
-    steps/export_curves.sh --fps "$curve_fps" --name PHDV_matched "${ref[@]}" "$f" data/train exp/aam/model \
-      exp/curves/PHDV_matched
+    steps/export_curves.sh --fps "$curve_fps" --name PHDV_matched "${ref[@]}" \
+      --shapes exp/curves/Dominance/mouth_shapes.json "$f" data/train exp/aam/model exp/curves/PHDV_matched
   fi
   if [ "$stop_stage" -ge 11 ]; then
     log "Stage 18's videos render in the background at the lowest priority: exp/log/render_dominance.log"
