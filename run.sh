@@ -26,6 +26,7 @@ synthetic_conf=conf/synthetic.yaml  # generator settings of the synthetic corpus
 aam_conf=conf/aam.yaml      # AAM settings (stages 2-3)
 dv_conf=conf/dv.yaml        # dynamic viseme settings (stage 4)
 dnn_conf=conf/dnn/default.yaml   # the network and its training (stage 7)
+dnn_num_procs=1      # stage 7: processes per network (>1: data-parallel, torchrun; each job takes that many cores)
 dnn_systems="A B C D E DV PHDV"  # feature systems (conf/features/<system>.yaml) of stages 7-11 (PH is D)
 mlpg_gv=false        # stage 9: MLPG with global variance (Toda & Tokuda 2007) for the DNNs
 gv_weight=1          # its GV weight (HTS's default)
@@ -67,6 +68,9 @@ Options (defaults as set now):
   --dv-conf <file>      dynamic viseme settings ($dv_conf)
   --dnn-conf <file>     DNN network and training ($dnn_conf); another file trains into
                         exp/dnn_<system>_<its name>
+  --dnn-num-procs <n>   stage 7: processes per network ($dnn_num_procs); more than 1 trains each
+                        data-parallel with torchrun (the global batch is the config's), in jobs of
+                        that many cores (--nj / n networks at once; under Slurm, n CPUs per task)
   --dnn-systems <list>  feature systems of stages 7-11, conf/features/<system>.yaml ($dnn_systems);
                         those with DV inputs are also trained and tested on predicted DVs
   --mlpg-gv true|false  stage 9: MLPG with global variance for the DNNs ($mlpg_gv; on GRID s1 it
@@ -354,9 +358,13 @@ if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
     [[ " $dv_systems " == *" $s "* ]] || echo "$s dump exp/dnn_$s$suffix"
   done >> exp/dnn_systems.list
   n=$(wc -l < exp/dnn_systems.list)
-  # One job per network, --nj at a time; each job runs steps/train_dnn.sh on its line of the list.
-  $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "exp/log/train_dnn$suffix.JOB.log" \
-    "set -- \$(sed -n JOBp exp/dnn_systems.list); steps/train_dnn.sh \$1 $dnn_conf \$2 exp/dv \$3"
+  # One job per network, each of --dnn-num-procs processes, on --nj cores; each job runs
+  # steps/train_dnn.sh on its line of the list.
+  [[ "$dnn_num_procs" =~ ^[1-9][0-9]*$ ]] || { echo "$0: --dnn-num-procs $dnn_num_procs: must be a positive integer" >&2; exit 1; }
+  at_once=$(( nj / dnn_num_procs ))
+  [ "$at_once" -ge 1 ] || at_once=1
+  $train_cmd --max-jobs-run "$at_once" --num-threads "$dnn_num_procs" JOB=1:"$n" "exp/log/train_dnn$suffix.JOB.log" \
+    "set -- \$(sed -n JOBp exp/dnn_systems.list); steps/train_dnn.sh --num-procs $dnn_num_procs \$1 $dnn_conf \$2 exp/dv \$3"
   while read -r s _ e; do grep -h "^dnn_train:" "$e/log/train.log" | tail -n 1 | sed "s#^#$e: #"; done < exp/dnn_systems.list
 fi
 

@@ -3,10 +3,14 @@
 # (<features-dir>/<system>.yaml) and the network and training of a DNN config (conf/dnn/*.yaml).
 # Writes <exp>/{config.yaml (resolved),features.yaml,input.json,stats.npz,epoch-N.pt,best.pt,history.json,curve.png,log/train.log}.
 # A finished system is skipped; --resume true (default) continues a killed run from its last epoch.
+# --num-procs N > 1 trains data-parallel in N processes on this machine (torchrun, DistributedDataParallel
+# over gloo): the config's batch_size is the global batch, split among them; the same network as one
+# process learns, rounding aside (src/vsynth/dnn/distributed.py). Give the job N cores.
 set -euo pipefail
 
 resume=true
 features_dir=conf/features
+num_procs=1
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -16,7 +20,7 @@ echo "$cmdline"
 if [ $# -ne 5 ]; then
   echo "Usage: $0 [options] <system> <dnn-config> <dump-dir> <dv-exp-dir> <exp-dir>"
   echo "e.g.: $0 PHDV conf/dnn/default.yaml dump exp/dv exp/dnn_PHDV"
-  echo "Options: --resume true|false --features-dir <dir>"
+  echo "Options: --resume true|false --features-dir <dir> --num-procs <n>"
   exit 1
 fi
 system=$1
@@ -24,6 +28,7 @@ config=$2
 dump=$3
 dv=$4/dv_model.npz
 dir=$5
+[[ "$num_procs" =~ ^[1-9][0-9]*$ ]] || { echo "$0: --num-procs $num_procs: must be a positive integer" >&2; exit 1; }
 for f in "$features_dir/$system.yaml" "$config" "$dump/stats.npz" "$dump/train/ids.scp" "$dump/dev/ids.scp"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
@@ -46,7 +51,14 @@ rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 utils/atomic_write.sh "$dir/features.yaml" < "$features_dir/$system.yaml"
-python3 -m vsynth.bin.dnn_train --config "$config" --features "$system" --features-dir "$features_dir" \
+launch=(python3)
+# torchrun on this machine, on a free port of its own (--standalone): several trainings can run at
+# once. Process 0 writes the log; each process uses the config's torch threads.
+if [ "$num_procs" -gt 1 ]; then
+  export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+  launch=(python3 -m torch.distributed.run --standalone --monitor-interval 0.5 --nnodes 1 --nproc-per-node "$num_procs")
+fi
+"${launch[@]}" -m vsynth.bin.dnn_train --config "$config" --features "$system" --features-dir "$features_dir" \
   --resume "$resume" "$dump" "$dv_model" "$dir" > "$dir/log/train.log" 2>&1 \
   || { tail -n 20 "$dir/log/train.log" >&2; exit 1; }
 # The normalisation the system was trained with (stage 9 reads it).

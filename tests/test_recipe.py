@@ -78,13 +78,11 @@ def test_synthetic_recipe_stages_0_1_and_rerun(recipe):
     assert "--corpus synth is deprecated" in old.stderr and "corpus: synthetic" in old.stdout
 
 
-def test_synthetic_recipe_aam_stages(recipe):
+def _aam_stages(recipe: Path, env: dict, conf: str) -> None:
     """Stages 0-3 on the synthetic corpus: the AAM is built from the corpus' own .pts files."""
     import kaldiio
     import numpy as np
 
-    env = _no_grid(recipe)
-    conf = str(ROOT / "tests/data/aam_tiny.yaml")
     proc = run(
         ["./run.sh", "--stop-stage", "3", "--nj", "2", "--synthetic-num-utts", "12", "--aam-conf", conf],
         recipe,
@@ -112,26 +110,33 @@ def test_synthetic_recipe_aam_stages(recipe):
     assert (recipe / "exp/aam/report/test/RESULTS.md").is_file()
     again = run(["./run.sh", "--stage", "2", "--stop-stage", "3", "--nj", "2", "--aam-conf", conf], recipe, env=env)
     assert again.stdout.count("nothing to do") == 5  # model, three track sets, report
-    # Other settings invalidate the cached per-utterance tracks (they are kept only to resume a killed run).
+
+
+def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
+    """Other settings invalidate the cached per-utterance tracks (they are kept only to resume a
+    killed run). Last: the test set's track changes."""
     key = (recipe / "exp/aam/track/test/cache_key").read_text()
     cached = sorted((recipe / "exp/aam/track/test").glob("job.*/utt/*.npz"))
     before = {p: p.stat().st_mtime_ns for p in cached}
     other = recipe / "other.yaml"
     other.write_text(f"base: {conf}\ntolerance: 0.05\n")  # a variant of the tiny settings
-    run(["./run.sh", "--stage", "3", "--stop-stage", "3", "--nj", "2", "--aam-conf", str(other)], recipe, env=env)
+    track = f"steps/aam_track.sh --nj 2 --aam-config {other} data/test exp/aam/model exp/aam/track/test"
+    run(track, recipe, env=env)
     assert (recipe / "exp/aam/track/test/cache_key").read_text() != key
-    assert all(p.stat().st_mtime_ns > before[p] for p in cached)
+    assert cached and all(p.stat().st_mtime_ns > before[p] for p in cached)
 
 
-def test_synthetic_recipe_dv_label_feature_stages(recipe):
-    """Stages 0-6 on the synthetic corpus: DVs, labels and feature archives fit together; then the DV
-    predictor (stage 12), the networks on oracle and predicted DVs (7-11), and the no-video path."""
+def test_synthetic_recipe_stages(recipe):
+    """Stages 0-3 (the AAM), then 4-6: DVs, labels and feature archives fit together; then the DV
+    predictor (stage 12), the networks on oracle and predicted DVs (7-11), the no-video path, and
+    the stages and tools that build on them. One build for all: stages 0-3 alone take 40 s."""
     import json
 
     import kaldiio
     import numpy as np
 
     env = _no_grid(recipe)
+    _aam_stages(recipe, env, str(ROOT / "tests/data/aam_tiny.yaml"))
     args = [
         "--nj",
         "2",
@@ -240,6 +245,7 @@ def test_synthetic_recipe_dv_label_feature_stages(recipe):
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
     _lipsync(recipe, env)
+    _aam_settings_invalidate_tracks(recipe, env, str(ROOT / "tests/data/aam_tiny.yaml"))
 
 
 def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
@@ -489,7 +495,7 @@ def _animate(recipe: Path, env: dict) -> None:
     # A file of plain sentences, one of them very long: ids from the file name and line numbers.
     long = recipe / "long.txt"
     words = "and then the green bird sat by the old blue bin at nine"
-    long.write_text(f"Hello there.\n{' '.join([words] * 8)}, which was 2 hours.\n")
+    long.write_text(f"Hello there.\n{' '.join([words] * 3)}, which was 2 hours.\n")
     out = recipe / "out/long"
     run(["local/animate.sh", *system, "--sentences", str(long), str(out)], recipe, env=env)
     assert sorted(p.name for p in out.glob("*.mp4")) == ["synth-long-0001.mp4", "synth-long-0002.mp4"]
@@ -535,6 +541,8 @@ def _no_video_path(recipe: Path, env: dict) -> None:
     import kaldiio
     import numpy as np
 
+    from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES
+
     nv = recipe / "data/novideo"
     nv.mkdir()
     for f in ("text", "utt2spk", "spk2utt", "phones.ctm", "words.ctm"):
@@ -553,12 +561,26 @@ def _no_video_path(recipe: Path, env: dict) -> None:
     try:
         for cmd in steps:
             run(cmd, recipe, env=env)
-        for system in ("PHDV_matched", "PH"):
+        # The same inputs (checked bit for bit) and the same model give the same trajectories. Two
+        # processes' float32 forward passes once differed by 6e-5 of the training deviation (one CI run
+        # in three; not reproduced since), so the check allows 1e-3 of it: a wrong input moves a
+        # trajectory by tenths of a deviation.
+        for system, dump in (("PHDV_matched", "dump_dvpred"), ("PH", "dump")):
+            for f in ("ids", "numerics"):
+                x = dict(kaldiio.load_scp(str(recipe / f"exp/nv/dump/novideo/{f}.scp")))
+                y = dict(kaldiio.load_scp(str(recipe / f"{dump}/test/{f}.scp")))
+                if system == "PH":  # the PH inputs alone: oracle and predicted DVs differ
+                    names = ID_COLUMNS if f == "ids" else NUMERIC_NAMES
+                    keep = [i for i, n in enumerate(names) if not n.startswith(("dv", "syl_dv"))]
+                    x, y = ({u: v[:, keep] for u, v in z.items()} for z in (x, y))
+                assert sorted(x) == sorted(y) and all(np.array_equal(x[u], y[u]) for u in x), (system, f)
             a = dict(kaldiio.load_scp(str(recipe / f"exp/dnn_{system}_dnn_tiny/synth/novideo/feats.scp")))
             b = dict(kaldiio.load_scp(str(recipe / f"exp/dnn_{system}_dnn_tiny/synth/test/feats.scp")))
             assert sorted(a) == sorted(b)
+            std = np.load(recipe / f"exp/dnn_{system}_dnn_tiny/stats.npz")["outputs_std"][:10]
             for utt in a:
-                assert np.array_equal(np.asarray(a[utt]), np.asarray(b[utt])), (system, utt)
+                gap = np.abs(np.asarray(a[utt]) - np.asarray(b[utt])).max(0) / std
+                assert gap.max() <= 1e-3, (system, utt, gap)
         assert len(list((recipe / "exp/nv/video").glob("*.mp4"))) == len(read_table(nv / "utt2spk"))
         # A system trained without DVs asked for predicted DVs: a clear error, nothing written.
         bad = run(

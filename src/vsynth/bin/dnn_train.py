@@ -2,7 +2,9 @@
 the stage-6 archives (dump/{train,dev}).
 
 Writes <exp>/{config.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png}; --resume true
-continues from the last epoch checkpoint."""
+continues from the last epoch checkpoint. Started by torchrun (WORLD_SIZE > 1, as
+steps/train_dnn.sh --num-procs N does), it trains data-parallel: the global batch is the config's
+batch_size, split among the processes (vsynth.dnn.distributed), and process 0 writes the files."""
 
 import argparse
 import json
@@ -30,7 +32,18 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from vsynth.dnn.distributed import init_from_env, shutdown
+
     args = get_parser().parse_args(argv)
+    world = init_from_env()
+    try:
+        return _train(args, world)
+    finally:
+        shutdown()
+
+
+def _train(args, world) -> int:
+    main_process = world is None or world.rank == 0
     config = load_dnn_config(args.config)
     groups = system_groups(args.features_dir, args.features)
     num_dvs = num_dvs_of(args.dv_model)
@@ -39,6 +52,36 @@ def main(argv=None) -> int:
     dev_set = load_frames(Path(args.dump_dir) / "dev", groups, num_dvs, stats)
     out = Path(args.exp_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if main_process:
+        _describe(args, config, train_set, dev_set, groups, num_dvs, out, world)
+    # What the network is trained on; a checkpoint of other inputs is not resumed from.
+    dump = Path(args.dump_dir)
+    sources = [dump / x / f"{n}.scp" for x in ("train", "dev") for n in ("ids", "numerics", "outputs")]
+    sources.append(dump / "stats.npz")
+    if args.dv_model != "none":
+        sources.append(Path(args.dv_model))
+    provenance = {
+        "groups": groups,
+        "num_dvs": num_dvs,
+        **{str(p.relative_to(dump)) if p.is_relative_to(dump) else "dv_model": signature(p) for p in sources},
+    }
+    history = train(
+        config,
+        train_set,
+        dev_set,
+        dense_positions(groups, num_dvs),
+        out,
+        args.resume == "true",
+        provenance=provenance,
+        world=world,
+    )
+    if main_process:
+        print(f"dnn_train: {len(history['dev'])} epochs, best dev loss {min(history['dev']):.4f}")
+    return 0
+
+
+def _describe(args, config, train_set, dev_set, groups, num_dvs, out: Path, world) -> None:
+    """config.yaml, input.json and the log's first line."""
     with atomic_write(out / "config.yaml") as f:
         yaml.safe_dump(vars(config), f, sort_keys=True)
     with atomic_write(out / "input.json") as f:
@@ -59,22 +102,12 @@ def main(argv=None) -> int:
         f"dnn_train: system {args.features}: input dimension {train_set.dim}, {train_set.active.shape[1]} "
         f"active one-hot positions per frame, {len(train_set)} train / {len(dev_set)} dev frames"
     )
-    # What the network is trained on; a checkpoint of other inputs is not resumed from.
-    dump = Path(args.dump_dir)
-    sources = [dump / x / f"{n}.scp" for x in ("train", "dev") for n in ("ids", "numerics", "outputs")]
-    sources.append(dump / "stats.npz")
-    if args.dv_model != "none":
-        sources.append(Path(args.dv_model))
-    provenance = {
-        "groups": groups,
-        "num_dvs": num_dvs,
-        **{str(p.relative_to(dump)) if p.is_relative_to(dump) else "dv_model": signature(p) for p in sources},
-    }
-    history = train(
-        config, train_set, dev_set, dense_positions(groups, num_dvs), out, args.resume == "true", provenance=provenance
-    )
-    print(f"dnn_train: {len(history['dev'])} epochs, best dev loss {min(history['dev']):.4f}")
-    return 0
+    if world is not None:
+        share = config.batch_size / world.size
+        print(
+            f"dnn_train: data-parallel over {world.size} processes (torchrun, gloo): global batch "
+            f"{config.batch_size}, {share:g} frames per process and step"
+        )
 
 
 if __name__ == "__main__":

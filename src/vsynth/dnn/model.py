@@ -19,18 +19,28 @@ from vsynth.dnn.sparse import SparseBag
 
 class Dropout(nn.Module):
     """Inverted dropout as nn.Dropout, with the mask drawn as ``uniform >= p``: torch's CPU
-    bernoulli_ takes a fifth of a whole training step of the default network."""
+    bernoulli_ takes a fifth of a whole training step of the default network.
+
+    In data-parallel training ``rows`` = (lo, hi, n) says that ``x`` holds rows [lo, hi) of a
+    global batch of n frames: the mask is drawn for all n (the same draws as one process makes) and
+    its rows [lo, hi) are kept (:func:`vsynth.dnn.distributed.shard_dropout` sets it)."""
 
     def __init__(self, p: float):
         super().__init__()
         if not 0.0 <= p < 1.0:
             raise ValueError(f"dropout {p}: must be in [0, 1)")
         self.p = p
+        self.rows: tuple[int, int, int] | None = None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if not self.training or self.p == 0.0:
             return x
-        keep = (torch.rand_like(x) >= self.p).to(x.dtype).mul_(1.0 / (1.0 - self.p))
+        if self.rows is None:
+            uniform = torch.rand_like(x)
+        else:
+            lo, hi, n = self.rows
+            uniform = torch.rand((n, *x.shape[1:]), dtype=x.dtype)[lo:hi]
+        keep = (uniform >= self.p).to(x.dtype).mul_(1.0 / (1.0 - self.p))
         return x * keep
 
     def extra_repr(self) -> str:

@@ -79,6 +79,15 @@ def _step(weight, buf, last, t, active, grad, lr, m, touched):
 
 
 @njit(cache=True, boundscheck=False)
+def _catch_up_rows(weight, buf, last, t, active, lr, m):
+    """Bring each row of the batch up to date with steps 1 .. t (rows already there are left)."""
+    batch, width = active.shape
+    for k in range(width):
+        for b in range(batch):
+            _catch_up(weight, buf, last, active[b, k], t, lr, m)
+
+
+@njit(cache=True, boundscheck=False)
 def _flush(weight, buf, last, t, lr, m):
     for r in range(weight.shape[0]):
         _catch_up(weight, buf, last, r, t, lr, m)
@@ -141,11 +150,19 @@ class LazySGD:
     def _forward(self, active: np.ndarray, out: np.ndarray) -> None:
         _catch_up_and_gather_sum(self.weight, self.buf, self.last, self.t + 1, active, out, self.lr, self.momentum)
 
-    def step(self) -> None:
+    def step(self, world=None, batch: int = 0) -> None:
+        """Step on the last backward pass's rows. In data-parallel training (``world``, a
+        :class:`vsynth.dnn.distributed.World`, and the global ``batch`` size) the rows of every
+        process's share are gathered and the step is the whole global batch's, the same in every
+        process: its rows are first brought up to date (each process's forward did so for its own
+        share only), then stepped in the order one process would step them."""
         if self._pending is None:
             raise RuntimeError("LazySGD.step() without a training forward and backward pass of its layer")
         active, grad = self._pending
         self._pending = None
+        if world is not None:
+            active, grad = world.gather_rows(batch, active, grad)
+            _catch_up_rows(self.weight, self.buf, self.last, self.t, active, self.lr, self.momentum)
         self.t += 1
         touched = np.empty(active.size, np.int64)
         _step(self.weight, self.buf, self.last, self.t, active, grad, self.lr, self.momentum, touched)

@@ -64,15 +64,21 @@ def optimisers(model: DNN, lr: float, momentum: float) -> tuple[torch.optim.SGD,
     return torch.optim.SGD(dense_params, lr=lr, momentum=momentum), LazySGD(model.sparse, lr, momentum)
 
 
-def evaluate(model: DNN, data: FrameSet, batch: int = 4096) -> float:
+def evaluate(model: DNN, data: FrameSet, batch: int = 4096, world=None) -> float:
+    """The mean squared error over a set; in data-parallel training each process scores its share
+    of the frames and the sums are added."""
     model.eval()
+    lo, hi = (0, len(data)) if world is None else world.bounds(len(data))
     total = 0.0
     with torch.no_grad():
-        for i in range(0, len(data), batch):
-            a = torch.from_numpy(data.active[i : i + batch])
-            d = torch.from_numpy(data.dense[i : i + batch])
-            y = torch.from_numpy(data.targets[i : i + batch])
+        for i in range(lo, hi, batch):
+            j = min(i + batch, hi)
+            a = torch.from_numpy(data.active[i:j])
+            d = torch.from_numpy(data.dense[i:j])
+            y = torch.from_numpy(data.targets[i:j])
             total += float(((model(a, d) - y) ** 2).sum())
+    if world is not None:
+        total = world.sum(total)
     return total / (len(data) * data.targets.shape[1])
 
 
@@ -85,8 +91,14 @@ def train(
     resume: bool = False,
     log=print,
     provenance: dict | None = None,
+    world=None,
 ) -> dict:
     """Train, writing <out>/epoch-N.pt, best.pt, history.json and curve.png; returns the history.
+
+    With ``world`` (a :class:`vsynth.dnn.distributed.World`: this process among those torchrun
+    started) the training is data-parallel: each process takes its share of every global batch of
+    ``batch_size`` frames, and all learn the same network as one process would (rounding aside;
+    see :mod:`vsynth.dnn.distributed`). Process 0 logs and writes the files.
 
     Each checkpoint records ``provenance`` (what the network is trained on: the settings, the input
     archives, the statistics, the DVs). A killed run resumes from its last checkpoint only when that
@@ -96,6 +108,9 @@ def train(
     # How long to train and on how many threads do not change what the epochs so far learnt.
     provenance["config"] = {k: v for k, v in asdict(config).items() if k not in ("max_epochs", "patience", "threads")}
     torch.set_num_threads(config.threads)
+    main = world is None or world.rank == 0
+    if not main:
+        log = _quiet
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = build_model(config, train_set, dense_positions)
@@ -107,15 +122,22 @@ def train(
     start_epoch, best, since_best = 1, float("inf"), 0
     checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
     state = None
-    if resume and checkpoints:
+    if main and resume and checkpoints:
         state = _load_checkpoint(checkpoints[-1])
         changed = _provenance_change(state.get("provenance"), provenance)
         if changed:
             log(f"not resuming from {checkpoints[-1]}: it was trained on other inputs ({changed}); training afresh")
             state = None
-    if checkpoints and state is None:
+    if main and checkpoints and state is None:
         for stale in [*checkpoints, out / "best.pt"]:
             stale.unlink(missing_ok=True)
+    if world is not None:  # process 0 decides; the others resume from the same checkpoint, or none
+        start_from = world.broadcast(str(checkpoints[-1]) if state is not None else None)
+        if not main and start_from is not None:
+            state = _load_checkpoint(Path(start_from))
+        net = _distributed().wrap(model)
+    else:
+        net = model
     if state is not None:
         if not isinstance(state.get("optimizer"), dict) or "sparse" not in state["optimizer"]:
             raise ValueError(f"{checkpoints[-1]}: not a checkpoint of this trainer; remove {out} to train afresh")
@@ -147,16 +169,34 @@ def train(
         targets = torch.from_numpy(train_set.targets[order])
         total = 0.0
         for i in range(0, len(order), config.batch_size):
-            s = slice(i, i + config.batch_size)
-            loss = ((model(active[s], dense[s]) - targets[s]) ** 2).mean()
+            if world is None:
+                s = slice(i, i + config.batch_size)
+                loss = ((model(active[s], dense[s]) - targets[s]) ** 2).mean()
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                lazy.step()
+                total += float(loss.detach()) * len(targets[s])
+                continue
+            # This process's share of the global batch; its loss is the share's part of the batch's mean.
+            n = min(config.batch_size, len(order) - i)
+            lo, hi = world.bounds(n)
+            s = slice(i + lo, i + hi)
+            _distributed().shard_dropout(model, (lo, hi, n))
+            loss = ((net(active[s], dense[s]) - targets[s]) ** 2).sum() / (n * targets.shape[1])
             opt.zero_grad()
-            loss.backward()
+            loss.backward()  # DDP sums the dense gradients over the processes
             opt.step()
-            lazy.step()
-            total += float(loss.detach()) * len(targets[s])
+            lazy.step(world, n)
+            total += float(loss.detach()) * n
         del active, dense, targets
         lazy.flush()
-        dev_loss = evaluate(model, dev_set)
+        if world is None:
+            dev_loss = evaluate(model, dev_set)
+        else:
+            _distributed().shard_dropout(model, None)
+            total = world.sum(total)
+            dev_loss = evaluate(model, dev_set, world=world)
         for name, value in (("training", total / len(order)), ("dev", dev_loss)):
             if not math.isfinite(value):
                 raise TrainingError(
@@ -166,7 +206,8 @@ def train(
         history["train"].append(total / len(order))
         history["dev"].append(dev_loss)
         seconds.append(time.time() - t0)
-        write_json(seconds, out / "timings.json")
+        if main:
+            write_json(seconds, out / "timings.json")
         improved = dev_loss < best - config.min_delta
         if improved:
             best, since_best = dev_loss, 0
@@ -184,21 +225,35 @@ def train(
         }
         # best.pt first: the epoch's checkpoint is what a resumed run starts after, so a run killed
         # between the two redoes this epoch (deterministically) and writes best.pt again
-        if improved:
+        if main and improved:
             _save(state, out / "best.pt")
-        _save(state, out / f"epoch-{epoch}.pt")
+        if main:
+            _save(state, out / f"epoch-{epoch}.pt")
         log(
             f"epoch {epoch}: train {history['train'][-1]:.4f} dev {dev_loss:.4f} "
             f"({seconds[-1]:.1f} s, {len(order) / seconds[-1]:.0f} frames/s)"
             + (" *" if improved else "")
         )
+    if world is not None:
+        world.barrier()  # process 0's files are written
     if not (out / "best.pt").is_file() or not math.isfinite(best):
         epochs = len(history["dev"])
         raise TrainingError(f"{out}: the dev loss never improved in {epochs} epoch(s); no model was kept")
     history = {**history, "seconds": seconds}
-    write_json(history, out / "history.json")
-    plot_curve(history, out / "curve.png")
+    if main:
+        write_json(history, out / "history.json")
+        plot_curve(history, out / "curve.png")
     return history
+
+
+def _quiet(*_args, **_kwargs) -> None:
+    """The log of the processes other than 0 in data-parallel training."""
+
+
+def _distributed():
+    from vsynth.dnn import distributed
+
+    return distributed
 
 
 class TrainingError(ValueError):
