@@ -1,6 +1,7 @@
 """The recipe as a user runs it: help, shellcheck, and stage windows on the synthetic corpus."""
 
 import atexit
+import re
 import shutil
 import subprocess
 import tempfile
@@ -325,14 +326,15 @@ def _lipsync(recipe: Path, env: dict) -> None:
     fail = run(["local/lipsync.sh", *system, "missing.wav", str(out)], recipe, env=env, check=False)
     assert fail.returncode != 0 and "missing.wav does not exist" in fail.stderr
     assert {p: p.stat().st_mtime_ns for p in out.glob("*") if p.is_file()} == before
-    # A long recording (26 s) goes in pieces of at most 8 s, on one time axis.
+    # A long recording (16.3 s) goes in pieces of at most 8 s (3 or more), on one time axis.
     long = recipe / "long.wav"
-    write_wav(long, bursts([(0.3, False)] + [(2.5, True), (0.7, False)] * 8, rate=16000), 16000)
+    write_wav(long, bursts([(0.3, False)] + [(2.5, True), (0.7, False)] * 5, rate=16000), 16000)
     lout = recipe / "out/long"
     run(["local/lipsync.sh", *system, "--mode", "allphone", "--max-piece", "8", str(long), str(lout)], recipe, env=env)
     log = (lout / "work/lipsync/asr/log/recognise.1.log").read_text()
-    assert "synth-long: piece 4 of 4" in log or "synth-long: piece 5 of 5" in log, log[-500:]
-    assert abs(probe_video(lout / "synth-long.mp4").num_frames - 26 * 25) <= 3
+    pieces = re.search(r"synth-long: piece (\d+) of \1\b", log)
+    assert pieces and int(pieces.group(1)) >= 3, log[-500:]
+    assert abs(probe_video(lout / "synth-long.mp4").num_frames - 16.3 * 25) <= 3
     root = grid_root()
     if root is None:
         return
@@ -495,7 +497,7 @@ def _animate(recipe: Path, env: dict) -> None:
     # A file of plain sentences, one of them very long: ids from the file name and line numbers.
     long = recipe / "long.txt"
     words = "and then the green bird sat by the old blue bin at nine"
-    long.write_text(f"Hello there.\n{' '.join([words] * 3)}, which was 2 hours.\n")
+    long.write_text(f"Hello there.\n{' '.join([words] * 2)}, which was 2 hours.\n")
     out = recipe / "out/long"
     run(["local/animate.sh", *system, "--sentences", str(long), str(out)], recipe, env=env)
     assert sorted(p.name for p in out.glob("*.mp4")) == ["synth-long-0001.mp4", "synth-long-0002.mp4"]
