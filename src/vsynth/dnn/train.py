@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from vsynth.dnn.data import FrameSet
+from vsynth.dnn.distributed import shard_dropout, wrap
 from vsynth.dnn.model import DNN
 from vsynth.dnn.sparse import LazySGD
 from vsynth.utils.fileio import write_json
@@ -135,7 +136,7 @@ def train(
         start_from = world.broadcast(str(checkpoints[-1]) if state is not None else None)
         if not main and start_from is not None:
             state = _load_checkpoint(Path(start_from))
-        net = _distributed().wrap(model)
+        net = wrap(model)
     else:
         net = model
     if state is not None:
@@ -169,34 +170,24 @@ def train(
         targets = torch.from_numpy(train_set.targets[order])
         total = 0.0
         for i in range(0, len(order), config.batch_size):
-            if world is None:
-                s = slice(i, i + config.batch_size)
-                loss = ((model(active[s], dense[s]) - targets[s]) ** 2).mean()
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
-                lazy.step()
-                total += float(loss.detach()) * len(targets[s])
-                continue
-            # This process's share of the global batch; its loss is the share's part of the batch's mean.
-            n = min(config.batch_size, len(order) - i)
-            lo, hi = world.bounds(n)
+            n = min(config.batch_size, len(order) - i)  # the (global) batch
+            lo, hi = (0, n) if world is None else world.bounds(n)
             s = slice(i + lo, i + hi)
-            _distributed().shard_dropout(model, (lo, hi, n))
-            loss = ((net(active[s], dense[s]) - targets[s]) ** 2).sum() / (n * targets.shape[1])
+            if world is not None:
+                shard_dropout(model, (lo, hi, n))
+            err = (net(active[s], dense[s]) - targets[s]) ** 2
+            # A share's loss is its part of the global batch's mean: DDP sums the dense gradients.
+            loss = err.mean() if world is None else err.sum() / (n * targets.shape[1])
             opt.zero_grad()
-            loss.backward()  # DDP sums the dense gradients over the processes
+            loss.backward()
             opt.step()
             lazy.step(world, n)
             total += float(loss.detach()) * n
         del active, dense, targets
         lazy.flush()
-        if world is None:
-            dev_loss = evaluate(model, dev_set)
-        else:
-            _distributed().shard_dropout(model, None)
+        if world is not None:
             total = world.sum(total)
-            dev_loss = evaluate(model, dev_set, world=world)
+        dev_loss = evaluate(model, dev_set, world=world)
         for name, value in (("training", total / len(order)), ("dev", dev_loss)):
             if not math.isfinite(value):
                 raise TrainingError(
@@ -248,12 +239,6 @@ def train(
 
 def _quiet(*_args, **_kwargs) -> None:
     """The log of the processes other than 0 in data-parallel training."""
-
-
-def _distributed():
-    from vsynth.dnn import distributed
-
-    return distributed
 
 
 class TrainingError(ValueError):
