@@ -94,7 +94,7 @@ run beside stage 12 when both run):
   1  phone forced alignment  data/*/{wav.scp,text}          -> data/*/phones.ctm, exp/align/*/words.ctm
                              (skipped for corpora that ship phone timings)
   2  AAM landmarks + model   data/train/video.scp           -> exp/aam/{landmarks,model}
-  3  AAM tracking, 100 fps   data/*/video.scp, exp/aam      -> data/*/feats.scp, exp/aam/track/*
+  3  AAM tracking            data/*/video.scp, exp/aam      -> data/*/feats.scp, exp/aam/track/*
   4  dynamic visemes         data/*/feats.scp, data/train/phones.ctm -> exp/dv, data/*/dv.ctm (oracle DVs)
   12 DV prediction           phone-only labels, data/{train,dev}/dv.ctm -> exp/labels_ph/*, exp/dvpred/{predictor.pt,
                              report.md}, exp/dvpred/{train (jackknife),dev,test}/dv.ctm (predicted DVs)
@@ -176,7 +176,7 @@ if [ "$stage" -le 2 ] && [ "$stop_stage" -ge 2 ]; then
 fi
 
 if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
-  log "Stage 3: AAM tracking at 100 fps: data/{train,dev,test}/video.scp -> data/*/feats.scp, exp/aam/track/*"
+  log "Stage 3: AAM tracking at $(python3 -m vsynth.bin.show_config "$aam_conf" | sed -n 's/^frame_rate: *//p') fps: data/{train,dev,test}/video.scp -> data/*/feats.scp, exp/aam/track/*"
   for x in $sets; do
     steps/aam_track.sh --nj "$nj" --cmd "$train_cmd" --aam-config "$aam_conf" "data/$x" exp/aam/model "exp/aam/track/$x"
   done

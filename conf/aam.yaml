@@ -6,6 +6,9 @@ frame_step: 5           # candidate frames: every frame_step-th frame of a video
 max_videos: 200         # training videos scanned for candidates (a seeded subset)
 seed: 0                 # seed of the video subset and the k-means
 colour: true            # appearance model in colour (true) or grey (false); fitting always uses grey
+photometric: gain_bias  # each frame's texture normalised per channel by the gain and bias that map the
+                        # model's reference texture onto it, so that lighting stays out of the AAM vector
+                        # (gain_bias), or raw textures (none); RESULTS_fidelity.md, item 1
 shape_variance: 0.98    # share of shape variance kept by the shape PCA
 texture_variance: 0.98  # share of appearance variance kept by the appearance PCA
 dim: 30                 # size of the combined AAM vector (the paper's 30)

@@ -13,14 +13,14 @@ classes:
   open_vowel: [aa, ae, aw, ay, ah]
   spread_vowel: [iy, ih, ey, eh, y]
   lingual: [t, d, n, l, k, g, ng, hh]
-frame_rate: 100         # frames per second of the AAM streams and of the synthesis
 window: 0.4             # s: a phone's dominance is evaluated this far either side of its centre
                         # (and over its own frames); at the prior's theta it has fallen to e^-4.8
 fit_coefficients: 5     # the likelihood covers the first 5 AAM coefficients (those scored); the
                         # targets of all 30 are solved afterwards for the posterior median
 fit_utterances: 60      # training utterances the likelihood is evaluated on (seeded choice)
 fit_stride: 4           # every 4th frame: 25 fps, the video's own rate (the 100 fps stream is
-                        # interpolated from it, so nearer frames are not independent measurements)
+                        # interpolated from it, so nearer frames are not independent measurements);
+                        # the stream's rate is data/train/frame_rate (the synthesis's too)
 walkers: 80             # emcee walkers (at least twice the 39 parameters)
 steps: 1000             # steps per walker
 burn: 300               # steps discarded as burn-in

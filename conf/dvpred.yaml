@@ -12,8 +12,8 @@ epochs: 4
 seed: 0
 threads: 1
 folds: 4               # jackknife folds: the training set's own predicted DVs (matched condition)
-min_frames: 4          # shortest DV placed (conf/dv.yaml min_length)
-max_frames: 60         # longest DV placed, frames at 100 fps
+min_ms: 40             # shortest DV placed, ms (conf/dv.yaml min_length_ms): 4 frames at 100 fps
+max_ms: 600            # longest DV placed, ms: 60 frames at 100 fps
 log_std_floor: 0.1     # floor of each DV's log-duration standard deviation
 # Decoder weights: every combination is tried on dev, the best (frame accuracy + boundary F1) is kept.
 prior_scale: [1.0]          # the frame log prior subtracted from the log posteriors, scaled

@@ -2,7 +2,6 @@
 # left-to-right hidden semi-Markov models, one diagonal Gaussian per state over the 90-D AAM
 # static + delta + delta-delta stream, explicit Gaussian state durations, decision-tree clustered.
 num_states: 5
-frame_rate: 100            # frames per second of the labels' grid and the AAM stream
 boundary_margin: 5         # frames a phone's states may reach past its aligned boundaries during
                            # embedded re-estimation (0: held to them; phones under 5 frames then fail)
 init_passes: 3             # Viterbi re-segmentation passes of the monophone initialisation
@@ -18,5 +17,6 @@ duration_var_floor: 1.0    # state-duration variance floor, frames^2
 gv: false                  # at synthesis, rescale each trajectory about its mean to the training set's
                            # mean per-utterance variance (per dimension) after MLPG: a post-filter, not
                            # HTS's GV-constrained generation (off: the seed's baseline had none)
+# The frame rate is the AAM stream's (data/train/frame_rate), and the settings in frames are frames of it.
 tolerance: 5               # frames the labels' end and the AAM stream may differ (the last phone is fitted)
 min_share: 0.95            # share of the utterances that must get through (the others are named and skipped)

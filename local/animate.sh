@@ -11,7 +11,7 @@
 #   local/animate.sh [options] --timed <data-dir> <out-dir>      (text and phone timings given, e.g. recognised
 #                                                                 from audio by local/lipsync.sh)
 # Writes <out-dir>/<utt>.mp4 (with the audio muxed when given), <out-dir>/<utt>.png (a contact sheet
-# of its phones), <out-dir>/aam.scp (AAM trajectories, 100 fps), <out-dir>/landmarks.scp (the 34
+# of its phones), <out-dir>/aam.scp (AAM trajectories at the modelling rate), <out-dir>/landmarks.scp (the 34
 # landmarks in the background image's pixels), <out-dir>/{text,phones.ctm,words.ctm}, and its logs in
 # <out-dir>/log; <out-dir>/work/{text,audio} hold the intermediate files. A rerun with the same inputs
 # does nothing.

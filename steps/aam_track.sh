@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Stage 3: AAM tracking of every frame of a data dir's videos, upsampled to 100 fps.
+# Stage 3: AAM tracking of every frame of a data dir's videos, resampled to the modelling rate
+# (conf/aam.yaml's frame_rate, 100 fps shipped).
 # Writes <exp>/{feats,landmarks,pose}.scp (ark/scp through kaldiio) and, into the data dir,
 # feats.scp (the AAM vectors), utt2num_frames and frame_rate. Utterances whose video cannot be
 # decoded, or that show no face, are named and dropped; the stage fails under 95%.
@@ -49,9 +50,10 @@ sdata=$data/split$nj
 # Per-utterance tracks are kept for resuming a killed run; they are only valid for the same model,
 # settings and split, so any change clears them (and each track also records the video it was made
 # from: its path, size and modification time; another file under the same id is tracked afresh).
-# The reliability thresholds (bad_*) judge the tracks after the fact: changing them keeps the tracks.
-key=$( { sha256sum < "$model"; grep -vE '^(bad_error|bad_sigma|max_bad_share):' "$dir/aam.yaml"; echo "nj=$nj"; } \
-  | sha256sum | cut -d' ' -f1)
+# The reliability thresholds (bad_*) judge the tracks after the fact, and the modelling rate
+# (frame_rate) only resamples them (they are at the video's rate): changing those keeps the tracks.
+key=$( { sha256sum < "$model"; grep -vE '^(bad_error|bad_sigma|max_bad_share|frame_rate):' "$dir/aam.yaml"
+  echo "nj=$nj"; } | sha256sum | cut -d' ' -f1)
 if [ ! -f "$dir/cache_key" ] || [ "$(cat "$dir/cache_key")" != "$key" ]; then
   rm -rf "$dir"/job.*
   echo "$key" | utils/atomic_write.sh "$dir/cache_key"

@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
 # Stage 6: feature archives of one data dir: compact inputs (unit ids and numerics per frame, from
-# which the K=33 window, contexts and acoustic classes are expanded at training time) built from
+# which the unit windows, contexts and acoustic classes are expanded at training time) built from
 # stage 5's labels alone, and, with --outputs true, the outputs (the AAM vector of <data>/feats.scp
 # with deltas and delta-deltas), as ark/scp in <dump-dir>. With outputs, streams are length-checked
-# against each other (--tolerance frames; utterances beyond it are named and dropped, 95% rule) and
+# against each other (--tolerance-ms; utterances beyond it are named and dropped, 95% rule) and
 # the frames are the AAM stream's. Without (--outputs false, or a data dir with no feats.scp: an
 # utterance nobody filmed), the frames are the labels' and nothing of the video is opened.
 set -euo pipefail
 
-tolerance=5
+tolerance_ms=50    # how far two streams of an utterance may differ in length (5 frames at 100 fps)
 min_fraction=0.95
 outputs=auto       # true | false | auto (true where <data>/feats.scp exists)
-frame_rate=100     # frame rate of the inputs without outputs (with them: <data>/frame_rate)
+frame_rate=        # frame rate of the inputs without outputs (default: <dv-exp-dir>/frame_rate, the
+                   # modelling rate stage 4 learnt the DVs at, else 100; with outputs: <data>/frame_rate)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -21,13 +22,17 @@ echo "$cmdline"
 if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <data-dir> <label-dir> <dv-exp-dir> <dump-dir>"
   echo "e.g.: $0 data/train exp/labels/train exp/dv dump/train"
-  echo "Options: --tolerance <frames> --outputs true|false|auto --frame-rate <fps>"
+  echo "Options: --tolerance-ms <ms> --outputs true|false|auto --frame-rate <fps>"
   exit 1
 fi
 data=$1
 labels=$2
 dv=$3/dv_model.npz
 dir=$4
+if [ -z "$frame_rate" ]; then
+  frame_rate=100
+  [ -f "$3/frame_rate" ] && frame_rate=$(cat "$3/frame_rate")
+fi
 if [ "$outputs" = auto ]; then
   outputs=false
   [ -f "$data/feats.scp" ] && outputs=true
@@ -44,6 +49,9 @@ if [ "$outputs" = true ]; then
   inputs+=("$data/feats.scp")
   source=$data
 fi
+rate=$frame_rate
+[ "$outputs" = true ] && rate=$(cat "$data/frame_rate")
+tolerance=$(awk -v ms="$tolerance_ms" -v r="$rate" 'BEGIN { printf "%d", ms * r / 1000 + 0.5 }')  # frames
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv && inputs+=("$dv")
 . utils/lock.sh "$dir"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # DV-decode: the AAM trajectory of a DV CTM made of the DVs' centroid trajectories laid over their
-# segments, with no DNN (src/vsynth/bin/dv_decode.py): <out>/feats.scp at 100 fps.
+# segments, with no DNN (src/vsynth/bin/dv_decode.py): <out>/feats.scp at the DVs' rate
+# (<dv-exp-dir>/frame_rate).
 set -euo pipefail
 
 cmdline="$0 $*"

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Stage 4: dynamic visemes. Cuts the training set's 100 fps AAM trajectories into gestures where the
+# Stage 4: dynamic visemes. Cuts the training set's AAM trajectories (at its frame_rate, which
+# <exp>/frame_rate records for the stages that start from labels) into gestures where the
 # acceleration changes sign, clusters them into N classes (conf/dv.yaml), and labels the training
 # set and every other given data dir with its DV sequence (<data>/dv.ctm; dev and test get DVs
 # from their own video, the oracle). Writes <exp>/{dv_model.npz,inventory.json,report.md,montage.png}.

@@ -38,5 +38,6 @@ rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.dump_features stats "$dump" "$stats"
-python3 -m vsynth.bin.dump_features dims "$dv_model" "$dir/dims.json" "${systems[@]}" | tee "$dir/dims.log"
+python3 -m vsynth.bin.dump_features dims --frame-rate "$(cat "$dump/frame_rate")" "$dv_model" "$dir/dims.json" \
+  "${systems[@]}" | tee "$dir/dims.log"
 utils/mark_done.sh --output "$stats" --output "$dir/dims.json" "$dir/.done" "${inputs[@]}"

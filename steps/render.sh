@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Render AAM feature streams (synthesised or tracked feats.scp at 100 fps) with the AAM renderer
+# Render AAM feature streams (synthesised or tracked feats.scp, at the rate of the frame_rate beside
+# it: utils/stream_rate.sh) with the AAM renderer
 # over the speaker background stored with the model (stage 2): <out>/<utt>.mp4, H.264, with the
 # audio of <data>/wav.scp muxed where present. No utterance's video is opened, unless
 # --side-by-side true puts the real one (<data>/video.scp) on the left for comparison. Runs over nj jobs.
@@ -50,8 +51,10 @@ for n in $(seq "$nj"); do
   awk -v n="$n" -v nj="$nj" -v total="$num_utts" \
     'NR > int((n - 1) * total / nj) && NR <= int(n * total / nj)' "$feats" > "$dir/log/feats.$n.scp"
 done
+rate=$(utils/stream_rate.sh "$feats")  # the split lists below lie apart from the stream's frame_rate
 $cmd JOB=1:"$nj" "$dir/log/render.JOB.log" \
-  python3 -m vsynth.bin.render_video --caption "$caption" "${extra[@]}" "$model" "$dir/log/feats.JOB.scp" "$dir"
+  python3 -m vsynth.bin.render_video --feats-rate "$rate" --caption "$caption" "${extra[@]}" "$model" \
+    "$dir/log/feats.JOB.scp" "$dir"
 echo "$0: $(find "$dir" -maxdepth 1 -name '*.mp4' | wc -l) videos in $dir"
 outs=()
 while read -r utt _; do outs+=(--output "$dir/$utt.mp4"); done < "$feats"

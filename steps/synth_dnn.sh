@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Stage 9: synthesis of a dumped set with a trained system (forward pass + MLPG):
-# <exp>/synth/<name>/feats.scp (name: the set's, or --name), static AAM trajectories at 100 fps.
+# <exp>/synth/<name>/feats.scp (name: the set's, or --name), static AAM trajectories at the dump's frame rate (and its frame_rate beside them).
 # Reads the dump's inputs only; dimensions and normalisation come from the trained system.
 set -euo pipefail
 

@@ -21,7 +21,7 @@ from vsynth.synthetic.text import Lexicon, assign_durations, make_sentences
 def _settings(**changes) -> dict:
     """build_aam's settings: the shipped conf/aam.yaml's, with changes."""
     c = load_aam_config(ROOT / "conf/aam.yaml")
-    keys = ("colour", "shape_variance", "texture_variance", "dim", "margin")
+    keys = ("colour", "photometric", "shape_variance", "texture_variance", "dim", "margin")
     return {**{k: getattr(c, k) for k in keys}, **changes}
 
 
@@ -61,6 +61,35 @@ def test_shape_model_keeps_the_variance_asked_for(synthetic_clips):
     # Shape modes carry no similarity motion (that is the pose's job).
     c = (tight.mean_shape - tight.mean_shape.mean(0)).ravel()
     assert np.abs(modes @ c).max() < 1e-6 and np.abs(modes @ np.tile([1.0, 0.0], 34)).max() < 1e-6
+
+
+def test_photometric_normalisation_removes_a_planted_gain_and_bias(model, synthetic_clips):
+    """A global per-channel gain and bias (a lighting and white-balance change) leaves the AAM vector
+    of a frame as it was under photometric normalisation; without it the vector moves by standard
+    deviations. Under the frame's tracked gain and bias the texture comes back lit as it was."""
+    assert model.photometric == "gain_bias"  # the shipped conf/aam.yaml's
+    images = [f for frames, _ in synthetic_clips[:3] for f in frames[::4]]
+    shapes = [s for _, lms in synthetic_clips[:3] for s in lms[::4]]
+    raw = build_aam(images, shapes, **_settings(dim=20, photometric="none"))
+    gain, bias = np.array([0.8, 0.9, 0.95]), np.array([15.0, 10.0, 5.0])  # BGR; no clipping at 0 or 255
+    frames, lms = synthetic_clips[3]  # not used to build the models
+    for k in (10, len(frames) // 2):
+        image, shape = frames[k], lms[k]
+        lit = np.clip(np.round(image * gain + bias), 0, 255).astype(np.uint8)
+        moved = {}
+        for name, m in (("gain_bias", model), ("none", raw)):
+            p = m.params_from_shape(shape)[0]
+            c0 = m.encode(p, m.texture_params(m.texture(image, shape)))
+            c1 = m.encode(p, m.texture_params(m.texture(lit, shape)))
+            moved[name] = float(np.abs((c1 - c0) / np.sqrt(m.combined_eigenvalues)).max())
+        assert moved["gain_bias"] < 0.05 and moved["none"] > 1.0, (k, moved)
+        texture = model.texture(lit, shape)
+        lighting = model.photometric_params(texture)
+        unlit = model.photometric_params(model.texture(image, shape))
+        assert np.allclose(lighting[:, 0] / unlit[:, 0], gain, atol=0.01)
+        b_a = model.texture_params(texture)
+        relit, in_model_frame = model.texture_from_params(b_a, lighting), model.texture_from_params(b_a)
+        assert np.abs(relit - texture).mean() < np.abs(in_model_frame - texture).mean() / 3
 
 
 def test_params_shape_round_trip(model, synthetic_clips):

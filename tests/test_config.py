@@ -65,7 +65,7 @@ def test_the_dv_predictor_config_states_every_value_and_its_decoder_grid():
     from vsynth.dv.predict import WEIGHTS, load_predictor_config
 
     c = load_predictor_config(ROOT / "conf/dvpred.yaml")
-    assert c.features == "D" and c.folds >= 2 and c.min_frames == load_dv_config(ROOT / "conf/dv.yaml").min_length
+    assert c.features == "D" and c.folds >= 2 and c.min_ms == load_dv_config(ROOT / "conf/dv.yaml").min_length_ms
     assert all(isinstance(getattr(c, w), list) and getattr(c, w) for w in WEIGHTS)
     tiny = load_predictor_config(ROOT / "tests/data/dvpred_tiny.yaml")
-    assert tiny.folds == 2 and tiny.segment_bonus == [0.0] and tiny.min_frames == c.min_frames
+    assert tiny.folds == 2 and tiny.segment_bonus == [0.0] and tiny.min_ms == c.min_ms

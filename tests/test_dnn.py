@@ -245,6 +245,7 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
     was a z-score of 2e6 under the old floor of 1e-6 on the standard deviation. Now it is clipped to
     the training range, counted per utterance, and normalised to 0."""
     from vsynth.dnn.data import load_frames, load_stats
+    from vsynth.dnn.systems import FeatureSystem
     from vsynth.features.dump import compute_stats
     from vsynth.features.frames import NUM_INDEX
     from vsynth.utils.kaldi_io import write_ark
@@ -260,10 +261,11 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
         write_ark(d / "ids", [(u, c.ids.astype(np.float32)) for u, c in items])
         write_ark(d / "numerics", [(u, c.numerics) for u, c in items])
         write_ark(d / "outputs", [(u, rng.normal(size=(30, 6)).astype(np.float32)) for u, _ in items])
+        (d / "frame_rate").write_text("100\n")
     compute_stats(tmp_path / "train", tmp_path / "stats.npz")
     stats = load_stats(tmp_path / "stats.npz")
     assert stats["numerics_std"][col] == 1.0 and stats["numerics_min"][col] == stats["numerics_max"][col] == 6.0
-    groups = ["phrase"]  # phrase_syl_pos, phrase_syls, phrase_word_pos, phrase_words
+    groups = FeatureSystem(["phrase"])  # phrase_syl_pos, phrase_syls, phrase_word_pos, phrase_words
     test = load_frames(tmp_path / "test", groups, NUM_DVS, stats, outputs=False)
     assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 3] == 0.0)
     assert test.clipped == {"t": 30}
@@ -272,7 +274,8 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
 
 
 def test_the_papers_protocol_is_pinned():
-    """Scores over the first five coefficients (the paper's), K = 33 frame windows, 100 fps."""
+    """Scores over the first five coefficients (the paper's), K = 33 frame windows at 100 fps."""
+    from vsynth.dnn.systems import read_system
     from vsynth.features.frames import WINDOW
 
     rng = np.random.default_rng(2)
@@ -286,6 +289,8 @@ def test_the_papers_protocol_is_pinned():
     assert s["correlation"] == pytest.approx(0.6) and s["rmse"] > 0
     assert system_scores({"u": ref}, {"u": syn})["coefficients"] == 5
     assert 2 * WINDOW + 1 == 33
+    for name in ("C", "D", "E", "PH", "PHDV", "DV"):  # every shipped system with a window: 160 ms each side
+        assert 2 * read_system(ROOT / f"conf/features/{name}.yaml").window(100.0) + 1 == 33
 
 
 def test_a_constant_stream_scores_zero_correlation_and_stays_finite():

@@ -43,7 +43,8 @@ TINY = ROOT / "tests/data/dominance_tiny.yaml"
 
 
 def _config(**changes):
-    return dataclasses.replace(load_dominance_config(TINY), **changes)
+    """The tiny config, at the rate stage 18's training takes from the data (100 fps here)."""
+    return dataclasses.replace(load_dominance_config(TINY), **{"frame_rate": 100.0, **changes})
 
 
 def _classes(config):
@@ -217,6 +218,7 @@ def test_the_tool_names_a_training_utterance_whose_phones_do_not_fit_its_frames(
     items = [(u.utt, rng.normal(size=(int(round(u.phones[-1].end * 100)) + (40 if i == 2 else 0), 30)))
              for i, u in enumerate(utts)]
     write_ark(data / "feats", items)
+    (data / "frame_rate").write_text("100\n")
     proc = subprocess.run([sys.executable, "-m", "vsynth.bin.dominance", "train", "--no-progress", "--config",
                            str(TINY), str(data), str(tmp_path / "exp")], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 1

@@ -8,7 +8,7 @@ from conftest import ROOT
 
 from vsynth.data.ctm import Segment
 from vsynth.dv.cluster import resample
-from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model, phone_cooccurrence
+from vsynth.dv.learn import in_frames, label_utterances, learn_dvs, load_dv_config, load_dv_model, phone_cooccurrence
 from vsynth.dv.segment import boundaries, speed
 
 
@@ -75,14 +75,15 @@ def _config(**changes):
 def cut(feats, **changes):
     """boundaries() with the shipped conf/dv.yaml settings, with changes."""
     c = _config()
-    settings = {"signal": c.signal, "num_params": c.speed_params, "smooth": c.smooth, "parameter": c.parameter}
-    settings["min_length"] = c.min_length
+    smooth, min_length = in_frames(c, 100.0)
+    settings = {"signal": c.signal, "num_params": c.speed_params, "smooth": smooth, "parameter": c.parameter}
+    settings["min_length"] = min_length
     return boundaries(feats, **{**settings, **changes})
 
 
 def test_dvs_are_deterministic_and_label_every_frame(tmp_path):
     feats, phones = _corpus()
-    config = _config(num_classes=6, smooth=1.0, num_params=6, restarts=2)
+    config = _config(num_classes=6, smooth_ms=10, num_params=6, restarts=2)
     m1, ctm1, stats = learn_dvs(feats, phones, config, 100.0, tmp_path / "a")
     m2, ctm2, _ = learn_dvs(feats, phones, config, 100.0, tmp_path / "b")
     assert ctm1 == ctm2 and np.array_equal(m1.centroids, m2.centroids)
@@ -100,6 +101,22 @@ def test_dvs_are_deterministic_and_label_every_frame(tmp_path):
     again = label_utterances(feats, load_dv_model(tmp_path / "a" / "dv_model.npz"), config, 100.0)
     assert again == ctm1
     assert (tmp_path / "a" / "report.md").read_text().startswith("# Dynamic visemes")
+
+
+def test_dv_settings_in_ms_are_the_frame_settings_of_before_at_100_fps():
+    """conf/dv.yaml's 20 ms smoothing and 40 ms shortest gesture are the 2.0 and 4 frames they were at
+    100 fps (the same cuts and DVs), and half of that at 50 fps; the predictor's 40-600 ms DVs are its
+    4-60 frames of before."""
+    from vsynth.dv.learn import segment_all
+    from vsynth.dv.predict import load_predictor_config
+
+    c = _config()
+    assert in_frames(c, 100.0) == (2.0, 4) and in_frames(c, 50.0) == (1.0, 2) and in_frames(c, 10.0)[1] == 1
+    feats = {f"u{k}": piecewise([14, 9, 22, 11, 17, 8, 25], dims=5, seed=k) for k in range(3)}
+    before = {u: boundaries(m, c.signal, c.speed_params, 2.0, c.parameter, 4) for u, m in feats.items()}
+    now = segment_all(feats, c, 100.0)
+    assert all(np.array_equal(before[u], now[u]) for u in feats)
+    assert load_predictor_config(ROOT / "conf/dvpred.yaml").frames(100.0) == (4, 60)
 
 
 def test_too_few_gestures_for_the_classes(tmp_path):

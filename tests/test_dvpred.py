@@ -20,7 +20,7 @@ def _config(**kw):
     c = P.load_predictor_config(ROOT / "conf/dvpred.yaml")
     c.hidden_units, c.hidden_layers, c.epochs, c.dropout, c.batch_size, c.folds = 64, 1, 12, 0.0, 64, 2
     c.prior_scale, c.duration_weight, c.transition_weight, c.segment_bonus = [1.0], [0.5], [0.0], [0.0]
-    c.min_frames, c.max_frames = 2, 80
+    c.min_ms, c.max_ms = 20, 800  # 2 and 80 frames at 100 fps
     for k, v in kw.items():
         setattr(c, k, v)
     return c
@@ -85,11 +85,11 @@ def test_predictor_learns_a_planted_mapping_and_its_boundaries():
     dvs = _rename(dvs, names)
     utts = sorted(structures)
     train, held = utts[:45], utts[45:]
-    groups = system_groups(str(ROOT / "conf/features"), "D")
+    system = system_groups(str(ROOT / "conf/features"), "D")
     from vsynth.dv.learn import dv_symbol
 
     symbols = [dv_symbol(i) for i in range(len(names))]
-    predictor = P.fit(_config(), groups, {u: structures[u] for u in train}, dvs, symbols, 100.0, log=lambda m: None)
+    predictor = P.fit(_config(), system, {u: structures[u] for u in train}, dvs, symbols, 100.0, log=lambda m: None)
     pred, bad = predictor.predict({u: structures[u] for u in held})
     assert not bad and sorted(pred) == held
     scores = P.compare({u: dvs[u] for u in held}, pred, 100.0, tolerance_s=0.01)  # within one frame
@@ -114,7 +114,7 @@ def test_predictor_learns_a_planted_mapping_and_its_boundaries():
 def test_jackknife_predicts_every_training_utterance_from_the_other_folds():
     structures, dvs, names = _planted(num_utts=24, seed=5)
     dvs = _rename(dvs, names)
-    groups = system_groups(str(ROOT / "conf/features"), "D")
+    system = system_groups(str(ROOT / "conf/features"), "D")
     from vsynth.dv.learn import dv_symbol
 
     symbols = [dv_symbol(i) for i in range(len(names))]
@@ -126,7 +126,7 @@ def test_jackknife_predicts_every_training_utterance_from_the_other_folds():
     config = _config(epochs=2)
     out, bad = P.jackknife(
         config,
-        groups,
+        system,
         structures,
         dvs,
         symbols,

@@ -20,6 +20,7 @@ from vsynth.features.frames import (
     dimension,
     expand,
     thirds,
+    window_frames,
 )
 from vsynth.features.outputs import with_deltas
 from vsynth.labels.classes import ACOUSTIC_CLASSES, VISUAL_CLASSES
@@ -28,6 +29,7 @@ from vsynth.phones import PHONE_TO_ID, PHONES
 from vsynth.synthetic.text import Lexicon, assign_durations, make_sentences
 
 NUM_DVS = 7
+NUM_PHONES = len(PHONES)
 ALL = [g for g in ONE_HOT_GROUPS] + ["ph_acoustic", "ph_visual"] + list(NUMERIC_GROUPS)
 
 
@@ -122,6 +124,23 @@ def _direct(st, dvs, frames, groups):
                 parts.append(None)  # syllable and higher levels: compared through the numerics below
         rows.append(parts)
     return rows
+
+
+def test_a_window_in_ms_is_the_seeds_k33_at_100_fps_and_the_same_span_at_other_rates():
+    """A shipped system's 160 ms window gives at 100 fps exactly the features of the fixed K = 33
+    window of before; at 50 fps it is 17 frames (the same 160 ms each side), at 25 fps 9."""
+    from vsynth.dnn.systems import read_system
+
+    system = read_system(ROOT / "conf/features/PHDV.yaml")
+    assert [2 * system.window(r) + 1 for r in (100.0, 50.0, 25.0, 200.0)] == [33, 17, 9, 65]
+    for st, dvs, frames in _random_utterances(2, seed=4):
+        c = compact_features(st, frames, {f"dv{k + 1:03d}": k for k in range(NUM_DVS)})
+        before = expand(c, system.groups, NUM_DVS)  # the default window: K = 33
+        assert np.array_equal(expand(c, system.groups, NUM_DVS, system.window(100.0)), before)
+        narrow = expand(c, system.groups, NUM_DVS, system.window(50.0))
+        assert narrow.shape[1] == before.shape[1] - 16 * (NUM_PHONES + NUM_DVS + 1)  # 16 positions fewer
+    with pytest.raises(ValueError, match="window"):
+        window_frames(-1.0, 100.0)
 
 
 def test_compact_form_expands_to_the_direct_dense_vector():

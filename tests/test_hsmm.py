@@ -320,6 +320,7 @@ def test_training_stops_with_a_clear_error_when_too_few_utterances_get_through(t
     data.mkdir()
     (data / "feats.scp").write_text("")
     (data / "feat_dim").write_text("10\n")
+    (data / "frame_rate").write_text("100\n")
     assert main(["train", "--config", str(ROOT / "conf/hsmm.yaml"), str(d), str(data), str(tmp_path / "exp")]) == 1
     err = capsys.readouterr().err
     assert "skipped:" in err and str(d / "lab/s1-bad.lab") in err and "only 0 of 1 utterances usable" in err

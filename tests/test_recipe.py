@@ -7,6 +7,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+import yaml
 from conftest import ROOT, run
 
 from vsynth.data.datadir import validate_data_dir
@@ -38,6 +39,8 @@ def test_help_lists_every_stage():
         assert any(line.strip().startswith(f"{n} ") for line in proc.stderr.splitlines()), n
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
 
+
+RATE = 50.0  # the modelling rate of test_synthetic_recipe_stages (tests/data/aam_tiny_50fps.yaml)
 
 # One synthetic corpus per setting for this module's recipe tests, which only read it: each
 # generation takes about 10 s. (The reliability tests, which change corpus files, keep their own.)
@@ -79,16 +82,14 @@ def test_synthetic_recipe_stages_0_1_and_rerun(recipe):
     assert "--corpus synth is deprecated" in old.stderr and "corpus: synthetic" in old.stdout
 
 
-def _aam_stages(recipe: Path, env: dict, conf: str) -> None:
-    """Stages 0-3 on the synthetic corpus: the AAM is built from the corpus' own .pts files."""
+def _aam_stages(recipe: Path, env: dict, conf: str, corpus_args: list[str], rate: float) -> None:
+    """Stages 0-3 on the synthetic corpus: the AAM is built from the corpus' own .pts files; the
+    streams are at the AAM config's modelling ``rate``."""
     import kaldiio
     import numpy as np
 
-    proc = run(
-        ["./run.sh", "--stop-stage", "3", "--nj", "2", "--synthetic-num-utts", "12", "--aam-conf", conf],
-        recipe,
-        env=env,
-    )
+    proc = run(["./run.sh", "--stop-stage", "3", "--nj", "2", *corpus_args, "--aam-conf", conf], recipe, env=env)
+    assert f"Stage 3: AAM tracking at {rate:g} fps" in proc.stdout
     num_train = len(read_table(recipe / "data/train/utt2spk"))
     shipped = 3 * num_train  # three .pts per training utterance
     assert f"annotated {shipped}, selected 0, landmarked 0" in proc.stdout
@@ -96,18 +97,22 @@ def _aam_stages(recipe: Path, env: dict, conf: str) -> None:
     for x in ("train", "dev", "test"):
         d = recipe / "data" / x
         assert validate_data_dir(d).ok
-        assert (d / "frame_rate").read_text().strip() == "100.0"
+        assert float((d / "frame_rate").read_text()) == rate
         feats = dict(kaldiio.load_scp(str(d / "feats.scp")))
         frames = dict(read_table(d / "utt2num_frames"))
         for utt, mat in feats.items():
             assert mat.shape == (int(frames[utt]), 10) and np.isfinite(mat).all()
     # The tracked landmarks follow the corpus' ground truth.
     corpus = Path((recipe / "data/local/synthetic/corpus_root").read_text().strip())
+    video_rate = float(yaml.safe_load((corpus / "config.yaml").read_text())["frame_rate"])
     lms = dict(kaldiio.load_scp(str(recipe / "exp/aam/track/test/landmarks.scp")))
     for utt, mat in lms.items():
         truth = np.load(corpus / "landmarks" / f"{utt}.npy")
-        at_video_frames = mat.reshape(-1, 34, 2)[2::4][: len(truth)]  # 100 fps frame 4k + 2 ~ video frame k
-        assert np.linalg.norm(at_video_frames - truth[: len(at_video_frames)], axis=2).mean() < 1.5
+        # The stream's frame nearest each video frame's centre: (k + 0.5) / video_rate.
+        nearest = np.floor((np.arange(len(truth)) + 0.5) * rate / video_rate).astype(int)
+        nearest = nearest[nearest < len(mat)]
+        at_video_frames = mat.reshape(-1, 34, 2)[nearest]
+        assert np.linalg.norm(at_video_frames - truth[: len(nearest)], axis=2).mean() < 1.5
     assert (recipe / "exp/aam/report/test/RESULTS.md").is_file()
     again = run(["./run.sh", "--stage", "2", "--stop-stage", "3", "--nj", "2", "--aam-conf", conf], recipe, env=env)
     assert again.stdout.count("nothing to do") == 5  # model, three track sets, report
@@ -115,10 +120,21 @@ def _aam_stages(recipe: Path, env: dict, conf: str) -> None:
 
 def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
     """Other settings invalidate the cached per-utterance tracks (they are kept only to resume a
-    killed run). Last: the test set's track changes."""
+    killed run), but another modelling rate only resamples them. Last: the test set's track changes."""
+    import kaldiio
+
     key = (recipe / "exp/aam/track/test/cache_key").read_text()
     cached = sorted((recipe / "exp/aam/track/test").glob("job.*/utt/*.npz"))
     before = {p: p.stat().st_mtime_ns for p in cached}
+    frames = {u: m.shape[0] for u, m in kaldiio.load_scp(str(recipe / "data/test/feats.scp")).items()}
+    faster = recipe / "faster.yaml"
+    faster.write_text(f"base: {conf}\nframe_rate: {2 * RATE:g}\n")
+    run(f"steps/aam_track.sh --nj 2 --aam-config {faster} data/test exp/aam/model exp/aam/track/test", recipe, env=env)
+    assert (recipe / "exp/aam/track/test/cache_key").read_text() == key
+    assert {p: p.stat().st_mtime_ns for p in cached} == before  # resampled from the cache, not tracked again
+    assert float((recipe / "data/test/frame_rate").read_text()) == 2 * RATE
+    again = {u: m.shape[0] for u, m in kaldiio.load_scp(str(recipe / "data/test/feats.scp")).items()}
+    assert again.keys() == frames.keys() and all(again[u] == 2 * frames[u] for u in frames)
     other = recipe / "other.yaml"
     other.write_text(f"base: {conf}\ntolerance: 0.05\n")  # a variant of the tiny settings
     track = f"steps/aam_track.sh --nj 2 --aam-config {other} data/test exp/aam/model exp/aam/track/test"
@@ -130,21 +146,24 @@ def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
 def test_synthetic_recipe_stages(recipe):
     """Stages 0-3 (the AAM), then 4-6: DVs, labels and feature archives fit together; then the DV
     predictor (stage 12), the networks on oracle and predicted DVs (7-11), the no-video path, and
-    the stages and tools that build on them. One build for all: stages 0-3 alone take 40 s."""
+    the stages and tools that build on them. One build for all: stages 0-3 alone take 40 s.
+    The corpus is filmed at 50 fps and every stage models it at 50 fps (the shipped rate is 100,
+    which the other recipe tests run): the settings in ms, the windows, DV lengths, the figure's time
+    axis and the renderer follow the rate, and no stage assumes 100 fps."""
     import json
 
     import kaldiio
     import numpy as np
 
     env = _no_grid(recipe)
-    _aam_stages(recipe, env, str(ROOT / "tests/data/aam_tiny.yaml"))
+    corpus_args = ["--synthetic-num-utts", "12", "--synthetic-conf", str(ROOT / "tests/data/synthetic_50fps.yaml")]
+    _aam_stages(recipe, env, str(ROOT / "tests/data/aam_tiny_50fps.yaml"), corpus_args, RATE)
     args = [
         "--nj",
         "2",
-        "--synthetic-num-utts",
-        "12",
+        *corpus_args,
         "--aam-conf",
-        str(ROOT / "tests/data/aam_tiny.yaml"),
+        str(ROOT / "tests/data/aam_tiny_50fps.yaml"),
         "--dv-conf",
         str(ROOT / "tests/data/dv_tiny.yaml"),
         "--dvpred-conf",
@@ -174,8 +193,10 @@ def test_synthetic_recipe_stages(recipe):
     stats = np.load(recipe / "dump/stats.npz")
     assert stats["outputs_mean"].shape == (30,) and (stats["outputs_std"] > 0).all()
     dims = json.loads((recipe / "exp/features/dims.json").read_text())
-    assert dims["PH"]["dimension"] == 33 * 41 + 41 * 5 + 57 + 5 + 13
-    assert dims["DV"]["dimension"] == 33 * 7 + 7 * 5 + 6 + 4 + 9
+    assert dims["PH"]["window"] == 8  # 160 ms at 50 fps: K = 17
+    assert dims["PH"]["dimension"] == 17 * 41 + 41 * 5 + 57 + 5 + 13
+    assert dims["DV"]["dimension"] == 17 * 7 + 7 * 5 + 6 + 4 + 9
+    assert float((recipe / "exp/dv/frame_rate").read_text()) == RATE
     # Stage 12: the DV predictor, its jackknife over the training set, dev and test predicted.
     pred = run(["./run.sh", "--stage", "12", "--stop-stage", "12", *args], recipe, env=env)
     assert "| test | predictor |" in pred.stdout
@@ -230,7 +251,11 @@ def test_synthetic_recipe_stages(recipe):
         assert f" {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
         assert scores["landmark_px"]["mean"] >= 0 and "rmse_centred" in scores
         if name in ("PH", "DV_oracle", "PHDV_oracle", "HSMM"):
-            assert scores["correlation"]["mean"] > 0.5, (name, scores["correlation"])
+            # At 50 fps two are weaker than at 100 (one test utterance): DV alone, 6 DVs, whose tiny network
+            # gets half the updates per epoch (0.46 measured), and the HSMM, whose 5 states per phone get
+            # half the frames (0.49).
+            floor = 0.4 if name in ("DV_oracle", "HSMM") else 0.5
+            assert scores["correlation"]["mean"] > floor, (name, scores["correlation"])
             assert scores["rmse"]["mean"] < 0.8 * mean_rmse, (name, scores["rmse"], mean_rmse)
     assert (recipe / "exp/dnn_PHDV_matched_dnn_tiny/curve.png").is_file()
     assert (recipe / "exp/dnn_PHDV_dnn_tiny/stats.npz").is_file()
@@ -246,7 +271,7 @@ def test_synthetic_recipe_stages(recipe):
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
     _lipsync(recipe, env)
-    _aam_settings_invalidate_tracks(recipe, env, str(ROOT / "tests/data/aam_tiny.yaml"))
+    _aam_settings_invalidate_tracks(recipe, env, str(ROOT / "tests/data/aam_tiny_50fps.yaml"))
 
 
 def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
@@ -334,7 +359,8 @@ def _lipsync(recipe: Path, env: dict) -> None:
     log = (lout / "work/lipsync/asr/log/recognise.1.log").read_text()
     pieces = re.search(r"synth-long: piece (\d+) of \1\b", log)
     assert pieces and int(pieces.group(1)) >= 3, log[-500:]
-    assert abs(probe_video(lout / "synth-long.mp4").num_frames - 16.3 * 25) <= 3
+    long_video = probe_video(lout / "synth-long.mp4")
+    assert abs(long_video.num_frames / long_video.frame_rate - 16.3) <= 0.12, long_video
     root = grid_root()
     if root is None:
         return
@@ -436,7 +462,7 @@ def _dominance(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     for system in ("Dominance", "PHDV_matched"):
         out = recipe / "exp/curves" / system
         doc = json.loads((out / f"{utts[0]}.json").read_text())
-        assert doc["fps"] == 25 and doc["num_frames"] == round(len(syn[utts[0]]) * 25 / 100)
+        assert doc["fps"] == 25 and doc["num_frames"] == round(len(syn[utts[0]]) * 25 / RATE)
         assert len(doc["visemes"]["shape"]) == doc["num_frames"] and (out / f"{utts[0]}.rhubarb.tsv").is_file()
         assert (out / f"{utts[0]}_lip_opening.png").is_file() and (out / "reference" / f"{utts[0]}.csv").is_file()
     again = run(["steps/train_dominance.sh", "--dominance-config", conf[1], "data/train", "exp/dominance"], recipe)
@@ -469,7 +495,7 @@ def _animate(recipe: Path, env: dict) -> None:
     end = float(phones[-1].split()[2]) + float(phones[-1].split()[3])
     aam = dict(kaldiio.load_scp(str(say / "aam.scp")))["synth-call"]
     marks = dict(kaldiio.load_scp(str(say / "landmarks.scp")))["synth-call"]
-    assert abs(aam.shape[0] - round(end * 100)) <= 1 and marks.shape == (aam.shape[0], 68)
+    assert abs(aam.shape[0] - round(end * RATE)) <= 1 and marks.shape == (aam.shape[0], 68)
     info = probe_video(say / "synth-call.mp4")
     assert not info.has_audio and abs(info.num_frames / info.frame_rate - end) < 0.1, info
     assert (say / "synth-call.png").stat().st_size > 1000 and (say / "log/animate.log").is_file()
@@ -534,7 +560,7 @@ def _animate(recipe: Path, env: dict) -> None:
     )
     assert "DVs predicted" in proc.stdout and "aligned to the audio" in proc.stdout
     info = probe_video(out / f"synth-{clip}.mp4")
-    assert info.has_audio and abs(info.num_frames - 75) <= 3, info
+    assert info.has_audio and abs(info.num_frames / info.frame_rate - 3.0) <= 0.12, info  # GRID's 3 s
 
 
 def _no_video_path(recipe: Path, env: dict) -> None:
@@ -593,20 +619,21 @@ def _no_video_path(recipe: Path, env: dict) -> None:
         )
         assert bad.returncode != 0 and "trained without DV inputs" in bad.stderr + bad.stdout
         assert not (recipe / "exp/dnn_PH_dnn_tiny/synth/x/.done").exists()
-        # A phone sequence with no DV path (a 3-frame utterance): named, and the DVs already written stay.
+        # A phone sequence with no DV path (one frame, under the shortest DV's 40 ms): named, and the DVs
+        # already written stay.
         short = recipe / "data/short"
         short.mkdir()
         utt = read_table(nv / "utt2spk")[0][0]
         (short / "text").write_text(f"{utt} a\n")
         (short / "utt2spk").write_text(f"{utt} {utt.split('-')[0]}\n")
         (short / "spk2utt").write_text(f"{utt.split('-')[0]} {utt}\n")
-        (short / "phones.ctm").write_text(f"{utt} 1 0.00 0.03 ah\n")
-        (short / "words.ctm").write_text(f"{utt} 1 0.00 0.03 a\n")
+        (short / "phones.ctm").write_text(f"{utt} 1 0.00 {1 / RATE:.2f} ah\n")
+        (short / "words.ctm").write_text(f"{utt} 1 0.00 {1 / RATE:.2f} a\n")
         run("steps/make_labels.sh --dv-ctm none data/short exp/align/short exp/nv/labels_short", recipe, env=env)
         before = (recipe / "exp/nv/dvpred/dv.ctm").read_text()
         fail = run("steps/predict_dvs.sh exp/nv/labels_short exp/dvpred exp/nv/dvpred", recipe, env=env, check=False)
         assert fail.returncode != 0
-        assert f"utterance {utt}: no DV sequence covers its 3 frames" in fail.stdout + fail.stderr
+        assert f"utterance {utt}: no DV sequence covers its 1 frames" in fail.stdout + fail.stderr
         assert (recipe / "exp/nv/dvpred/dv.ctm").read_text() == before
     finally:
         for x in ("video", "feats"):

@@ -10,3 +10,4 @@ groups:
   - word
   - phrase
   - utterance
+window_ms: 160  # reach of the unit window each side of the frame: K = 33 frames at 100 fps

@@ -18,3 +18,4 @@ groups:
   - dv_context
   - dv_phones
   - syl_dv
+window_ms: 160  # reach of the unit window each side of the frame: K = 33 frames at 100 fps

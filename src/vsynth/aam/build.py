@@ -41,6 +41,7 @@ def build_from_annotations(
         images,
         shapes,
         colour=config.colour,
+        photometric=config.photometric,
         shape_variance=config.shape_variance,
         texture_variance=config.texture_variance,
         dim=config.dim,

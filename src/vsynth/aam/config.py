@@ -28,6 +28,7 @@ class AamConfig:
     max_videos: int
     seed: int
     colour: bool
+    photometric: str
     shape_variance: float
     texture_variance: float
     dim: int
@@ -44,6 +45,8 @@ class AamConfig:
     def validate(self) -> None:
         if self.num_frames < 3:
             raise AamConfigError(f"num_frames must be at least 3, got {self.num_frames}")
+        if self.photometric not in ("none", "gain_bias"):
+            raise AamConfigError(f"photometric must be none or gain_bias, got {self.photometric!r}")
         if self.dim < 1:
             raise AamConfigError(f"dim must be positive, got {self.dim}")
         for name in ("shape_variance", "texture_variance"):

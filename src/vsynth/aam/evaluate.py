@@ -104,7 +104,9 @@ def ciede2000(bgr_a: np.ndarray, bgr_b: np.ndarray) -> float:
 
 def reconstruction(model: AAM, videos: dict[str, str], track_dir, every: int = 1) -> tuple[dict, list]:
     """PSNR (dB), SSIM and mean CIEDE2000 between real frames and the tracked AAM vectors rendered
-    into them, in the mouth region (the lips' box plus 6 pixels). Returns (figures, example pairs)."""
+    into them, in the mouth region (the lips' box plus 6 pixels). Returns (figures, example pairs).
+    A model with photometric normalisation renders each frame under that frame's tracked gain and
+    bias: the ceiling is of the AAM vector and the frame's lighting (two numbers per channel)."""
     from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
     from vsynth.media import read_video
@@ -116,7 +118,8 @@ def reconstruction(model: AAM, videos: dict[str, str], track_dir, every: int = 1
         track = load_track(track_dir, utt)
         frames = read_video(path)
         for k in range(0, len(frames), every):
-            rendered = renderer.paint(track["features"][k], track["pose"][k], frames[k])
+            lighting = track["photometric"][k] if model.photometric != "none" else None
+            rendered = renderer.paint(track["features"][k], track["pose"][k], frames[k], lighting)
             ys, xs = mouth_box(track["landmarks"][k], frames[k].shape[:2])
             real, synth = frames[k][ys, xs], rendered[ys, xs]
             psnr.append(peak_signal_noise_ratio(real, synth, data_range=255))

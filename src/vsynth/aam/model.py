@@ -97,6 +97,11 @@ class AAM:
     combined_eigenvalues: np.ndarray
     channels: int
     mean_pose: np.ndarray = field(default_factory=lambda: np.zeros(4))  # mean pose of the training frames
+    # "gain_bias": each frame's colour texture is normalised photometrically before the appearance
+    # PCA (per channel, the gain and bias that best map the mean texture onto it are undone), so
+    # lighting stays out of the AAM vector; "none": raw textures (models built before the option).
+    photometric: str = "none"
+    photometric_reference: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P * C,) that frame
     variance_kept: dict = field(default_factory=dict)
     _warp: PiecewiseAffineWarp | None = None
     _sampler: np.ndarray | None = None
@@ -178,8 +183,25 @@ class AAM:
             image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         return self.sample(image, shape).reshape(-1).astype(np.float32)
 
+    def photometric_params(self, texture: np.ndarray) -> np.ndarray:
+        """(C, 2) per-channel (gain, bias) with texture ~ gain * mean texture + bias, least squares;
+        (gain 1, bias 0) for a model without photometric normalisation."""
+        if self.photometric == "none":
+            return np.tile(np.array([1.0, 0.0], np.float32), (self.channels, 1))
+        reference = self.photometric_reference.reshape(-1, self.channels).astype(float)
+        return gain_bias(np.asarray(texture, float).reshape(-1, self.channels), reference)
+
+    def normalise(self, texture: np.ndarray, photometric: np.ndarray | None = None) -> np.ndarray:
+        """A texture in the model's photometric frame: each channel's gain and bias undone."""
+        if self.photometric == "none":
+            return texture
+        photometric = self.photometric_params(texture) if photometric is None else photometric
+        t = np.asarray(texture, np.float32).reshape(-1, self.channels)
+        return ((t - photometric[:, 1]) / photometric[:, 0]).reshape(-1).astype(np.float32)
+
     def texture_params(self, texture: np.ndarray) -> np.ndarray:
-        return self.texture_modes @ (texture - self.texture_mean)
+        """Appearance parameters of a raw texture (normalised first where the model is)."""
+        return self.texture_modes @ (self.normalise(texture) - self.texture_mean)
 
     def encode(self, p: np.ndarray, b_a: np.ndarray) -> np.ndarray:
         """AAM vector c from shape and appearance parameters."""
@@ -190,8 +212,14 @@ class AAM:
         x = self.combined_mean + c @ self.combined_modes
         return x[..., : self.num_shape] / self.shape_weight, x[..., self.num_shape :]
 
-    def texture_from_params(self, b_a: np.ndarray) -> np.ndarray:
-        return self.texture_mean + b_a @ self.texture_modes
+    def texture_from_params(self, b_a: np.ndarray, photometric: np.ndarray | None = None) -> np.ndarray:
+        """The texture of appearance parameters, in the model's photometric frame, or under a
+        frame's (C, 2) gain and bias where given."""
+        t = self.texture_mean + b_a @ self.texture_modes
+        if photometric is None:
+            return t
+        t = t.reshape(-1, self.channels) * photometric[:, 0] + photometric[:, 1]
+        return t.reshape(-1)
 
     # --- persistence ------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> None:
@@ -204,6 +232,7 @@ class AAM:
                     f,
                     shape_weight=self.shape_weight,
                     channels=self.channels,
+                    photometric=self.photometric,
                     variance_kept=np.array(sorted(self.variance_kept.items()), dtype=object),
                     **arrays,
                 )
@@ -213,13 +242,47 @@ class AAM:
         if not Path(path).is_file():
             raise FileNotFoundError(f"{path}: no AAM model (run stage 2)")
         z = np.load(path, allow_pickle=True)
-        kwargs = {k: z[k] for k in z.files if k not in ("shape_weight", "channels", "variance_kept")}
+        scalars = ("shape_weight", "channels", "variance_kept", "photometric")
+        kwargs = {k: z[k] for k in z.files if k not in scalars}
         return cls(
             shape_weight=float(z["shape_weight"]),
             channels=int(z["channels"]),
+            photometric=str(z["photometric"]) if "photometric" in z.files else "none",
             variance_kept=dict(z["variance_kept"].tolist()),
             **kwargs,
         )
+
+
+PHOTOMETRIC = ("none", "gain_bias")
+
+
+def gain_bias(textures: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per channel, the (gain, bias) of the least-squares fit texture ~ gain * reference + bias:
+    textures (P, C) -> (C, 2), or (N, P, C) -> (N, C, 2). A gain is kept from falling under 1e-3
+    (a blank frame)."""
+    t = np.asarray(textures, float)
+    r = reference - reference.mean(0)  # (P, C)
+    gain = np.einsum("...pc,pc->...c", t, r) / (r * r).sum(0)
+    bias = t.mean(-2) - gain * reference.mean(0)
+    return np.stack([np.maximum(gain, 1e-3), bias], -1).astype(np.float32)
+
+
+def photometric_frame(textures: np.ndarray, iterations: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Normalise textures (N, P, C) photometrically to a common frame, as AAMs do (Cootes et al.
+    2001, section 3): the reference starts as the raw mean; each texture is mapped onto it by its
+    inverse gain and bias; the reference becomes the mean of the normalised textures, brought back
+    to the raw mean's overall level and contrast (per channel) so that the frame stays in grey
+    levels. Returns (normalised textures, the final reference)."""
+    raw_mean = textures.mean(0)
+    level, contrast = raw_mean.mean(0), raw_mean.std(0)
+    reference = raw_mean
+    for _ in range(iterations):
+        gb = gain_bias(textures, reference)  # (N, C, 2)
+        normed = (textures - gb[:, None, :, 1]) / gb[:, None, :, 0]
+        mean = normed.mean(0)
+        reference = (mean - mean.mean(0)) / np.maximum(mean.std(0), 1e-12) * contrast + level
+    gb = gain_bias(textures, reference)
+    return (textures - gb[:, None, :, 1]) / gb[:, None, :, 0], reference
 
 
 def build_aam(
@@ -227,6 +290,7 @@ def build_aam(
     shapes: list[np.ndarray],
     *,
     colour: bool,
+    photometric: str,
     shape_variance: float,
     texture_variance: float,
     dim: int,
@@ -278,7 +342,10 @@ def build_aam(
         combined_modes=np.zeros((0, 1)),
         combined_eigenvalues=np.zeros(0),
         channels=3 if colour else 1,
+        photometric=photometric,
     )
+    if photometric not in PHOTOMETRIC:
+        raise ValueError(f"photometric must be one of {', '.join(PHOTOMETRIC)}, got {photometric!r}")
     warp = model.warp
     textures, greys, ps = [], [], []
     for img, s in zip(images, shapes):
@@ -287,6 +354,10 @@ def build_aam(
         greys.append(warp.warp_to_reference(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), v).ravel())
         ps.append(model.params_from_shape(s)[0])
     textures, greys, ps = np.array(textures), np.array(greys), np.array(ps)
+    if photometric == "gain_bias":
+        # The fitter's grey model stays raw: its fit projects out gain and bias already.
+        normed, reference = photometric_frame(textures.reshape(len(textures), -1, model.channels))
+        textures, model.photometric_reference = normed.reshape(len(textures), -1), reference.reshape(-1)
     t_mean, t_modes, t_eig, kept_tex = pca(textures, texture_variance)
     g_mean, g_modes, _, _ = pca(greys, texture_variance)
     model.texture_mean, model.texture_modes, model.texture_eigenvalues = t_mean, t_modes, t_eig

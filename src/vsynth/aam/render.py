@@ -33,12 +33,19 @@ class Renderer:
         if self.base.ndim == 2:
             self.base = self.base[:, :, None]
 
-    def paint(self, c: np.ndarray, pose: np.ndarray, background: np.ndarray) -> np.ndarray:
-        """Render AAM vector ``c`` at ``pose`` over a BGR ``background`` frame."""
+    def paint(
+        self, c: np.ndarray, pose: np.ndarray, background: np.ndarray, photometric: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Render AAM vector ``c`` at ``pose`` over a BGR ``background`` frame, under a frame's own
+        (C, 2) texture gain and bias where given (a tracked frame's lighting, which a model with
+        photometric normalisation keeps out of ``c``), else the renderer's colour correction."""
         model, w = self.model, self.model.warp
         p, b_a = model.decode(np.asarray(c, float))
         shape = model.shape_from_params(p, np.asarray(pose, float))
-        tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels) * self.gain + self.offset
+        if photometric is not None:
+            tex = model.texture_from_params(b_a, photometric).reshape(w.num_pixels, model.channels)
+        else:
+            tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels) * self.gain + self.offset
         ref = self.base.copy()
         ref[w.pixel_rows, w.pixel_cols] = tex
         map_x, map_y, tri_map = w.reference_maps(model.vertices(shape), background.shape[:2])

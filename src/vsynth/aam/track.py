@@ -1,5 +1,6 @@
 """Tracking a video with an AAM: fit every frame from the previous one, re-initialise from the
-face detector when the fit error jumps, and upsample the per-frame features to 100 fps."""
+face detector when the fit error jumps, and resample the per-frame features to the modelling rate
+(100 fps shipped)."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ class Track:
     landmarks: np.ndarray  # (T, 34, 2)
     pose: np.ndarray  # (T, 4) similarity (a, b, tx, ty)
     error: np.ndarray  # (T,) fit residual
+    photometric: np.ndarray  # (T, C, 2) each frame's per-channel texture gain and bias (the lighting)
     reinits: int  # re-initialisations after the first frame
     lost: int  # frames where no fit succeeded and the previous frame's fit was kept
 
@@ -49,6 +51,7 @@ def track_frames(
     shapes = np.zeros((n, 34, 2), np.float32)
     poses = np.zeros((n, 4), np.float32)
     errors = np.zeros(n, np.float32)
+    photometric = np.zeros((n, model.channels, 2), np.float32)
     counts = {"reinits": 0, "lost": 0}
 
     def run(order: list[int], shape: np.ndarray, prev: FitResult | None) -> FitResult:
@@ -75,16 +78,17 @@ def track_frames(
             history.append(r.error)
             shape = r.shape
             tex = model.texture(frames[k], r.shape)
+            photometric[k] = model.photometric_params(tex)
             feats[k] = model.encode(r.p, model.texture_params(tex))
             shapes[k], poses[k], errors[k] = r.shape, r.q, r.error
         return prev
 
     run(list(range(first, n)), start_shape, None)
     # Frames before the first detectable face (blank or fading-in frames) hold the first fit.
-    for stream in (feats, shapes, poses, errors):
+    for stream in (feats, shapes, poses, errors, photometric):
         stream[:first] = stream[first]
     counts["lost"] += first
-    return Track(feats, shapes, poses, errors, counts["reinits"], counts["lost"])
+    return Track(feats, shapes, poses, errors, photometric, counts["reinits"], counts["lost"])
 
 
 def upsample(values: np.ndarray, video_rate: float, target_rate: float = 100.0) -> np.ndarray:

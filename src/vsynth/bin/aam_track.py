@@ -1,8 +1,9 @@
-"""Stage 3: track every frame of the videos of a video.scp with an AAM, and write 100 fps streams.
+"""Stage 3: track every frame of the videos of a video.scp with an AAM, and write streams at the
+modelling rate (the config's frame_rate).
 
 Per utterance the result is cached in <work-dir>/utt/<utt>.npz (atomically), so a killed job resumes
 where it stopped. At the end the job writes Kaldi archives (kaldiio):
-  feats.ark/scp      the AAM vector at --frame-rate (default 100 fps), cubic-spline upsampled
+  feats.ark/scp      the AAM vector at the config's frame_rate (100 fps shipped), cubic-spline resampled
   landmarks.ark/scp  the 34 landmarks (68 values, x0 y0 x1 y1 ...) at the same rate
   pose.ark/scp       the similarity pose (a, b, tx, ty) at the same rate
   utt2num_frames, reinits ('<utt> <count>'), and bad ('<utt> <reason>') for skipped utterances.
@@ -80,6 +81,7 @@ def track_utterance(utt: str, video: str, model: AAM, fitter: Fitter, config, ca
         "landmarks": track.landmarks,
         "pose": track.pose,
         "error": track.error,
+        "photometric": track.photometric,
         "reinits": np.array(track.reinits),
         "lost": np.array(track.lost),
         "video_rate": np.array(video_frame_rate(video)),

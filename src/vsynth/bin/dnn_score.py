@@ -37,8 +37,12 @@ def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    from vsynth.data.datadir import stream_rate
+
     refs = load_scp(args.ref_scp)
+    rate = stream_rate(args.ref_scp)  # the reference's frame rate (its data dir's); every system's must be it
     protocol = json.loads(Path(args.protocol).read_text()) if args.protocol else {}
+    protocol["feature_rate"] = rate
     shape_model, iod = None, None
     if args.aam_dir:
         from vsynth.aam.background import load_background
@@ -51,6 +55,10 @@ def main(argv=None) -> int:
     scores, syns = {}, {}
     for item in args.systems:
         name, _, scp = item.partition("=")
+        if stream_rate(scp) != rate:
+            print(f"dnn_score: ERROR: system {name} ({scp}) is at {stream_rate(scp):g} fps, the reference "
+                  f"{args.ref_scp} at {rate:g}", file=sys.stderr)
+            return 1
         syns[name] = load_scp(scp)
         try:
             scores[name] = system_scores(refs, syns[name], shape_model=shape_model, iod=iod)
@@ -90,14 +98,14 @@ def main(argv=None) -> int:
 
         articulation = {}
         for name, stream in [("reference", refs), *syns.items()]:
-            articulation[name] = measure({u: m for u, m in stream.items() if u in refs}, phones, 100.0, to_points)
+            articulation[name] = measure({u: m for u, m in stream.items() if u in refs}, phones, rate, to_points)
         with atomic_write(out / "articulation.json") as f:
             json.dump(articulation, f, indent=1)
     write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation)
     if phones is not None:
         utt = args.figure_utt or sorted(refs)[0]
         shown = {n: syns[n] for n in args.figure_systems.split(",") if n in syns} or syns
-        figure1(refs, shown, utt, phones[utt], out / "figure1.png")
+        figure1(refs, shown, utt, phones[utt], out / "figure1.png", rate=rate)
     return 0
 
 

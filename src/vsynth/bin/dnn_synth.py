@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from vsynth.data.datadir import read_frame_rate, write_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.mlpg import mlpg, mlpg_gv
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
@@ -46,7 +47,8 @@ def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     exp = Path(args.exp_dir)
     info = json.loads((exp / "input.json").read_text())
-    groups = system_groups(args.features_dir, info["features"])
+    system = system_groups(args.features_dir, info["features"])
+    groups = system.groups
     if args.require_dvs and not uses_dvs(groups):
         print(
             f"dnn_synth: ERROR: {exp} (system {info['features']}) was trained without DV inputs; predicted DVs "
@@ -67,7 +69,7 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 1
-    data = load_frames(Path(args.dump_dir) / args.set_name, groups, num_dvs, stats, outputs=False)
+    data = load_frames(Path(args.dump_dir) / args.set_name, system, num_dvs, stats, outputs=False)
     if data.dim != info["input_dim"]:
         print(
             f"dnn_synth: ERROR: {exp} was trained on inputs of {info['input_dim']} dimensions, but "
@@ -85,7 +87,7 @@ def main(argv=None) -> int:
         )
     mean, std = stats["outputs_mean"], stats["outputs_std"]
     try:
-        model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs), len(mean))
+        model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs, data.window), len(mean))
     except ValueError as e:
         print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
         return 1
@@ -100,6 +102,7 @@ def main(argv=None) -> int:
                 traj = mlpg(pred * std + mean, std**2)
             items.append((utt, traj.astype(np.float32)))
     write_ark(Path(args.out_dir) / "feats", items)
+    write_frame_rate(args.out_dir, read_frame_rate(Path(args.dump_dir) / args.set_name))
     how = f" (MLPG with GV, weight {args.gv_weight:g})" if args.gv else ""
     print(f"dnn_synth: synthesised {len(items)} utterances of {args.dump_dir}/{args.set_name} with {exp}{how}")
     return 0

@@ -45,15 +45,18 @@ def main(argv=None) -> int:
 def _train(args, world) -> int:
     main_process = world is None or world.rank == 0
     config = load_dnn_config(args.config)
-    groups = system_groups(args.features_dir, args.features)
+    system = system_groups(args.features_dir, args.features)
+    groups = system.groups
     num_dvs = num_dvs_of(args.dv_model)
     stats = load_stats(Path(args.dump_dir) / "stats.npz")
-    train_set = load_frames(Path(args.dump_dir) / "train", groups, num_dvs, stats)
-    dev_set = load_frames(Path(args.dump_dir) / "dev", groups, num_dvs, stats)
+    train_set = load_frames(Path(args.dump_dir) / "train", system, num_dvs, stats)
+    dev_set = load_frames(Path(args.dump_dir) / "dev", system, num_dvs, stats)
+    if dev_set.window != train_set.window:
+        raise ValueError(f"{args.dump_dir}: train and dev are dumped at different frame rates")
     out = Path(args.exp_dir)
     out.mkdir(parents=True, exist_ok=True)
     if main_process:
-        _describe(args, config, train_set, dev_set, groups, num_dvs, out, world)
+        _describe(args, config, train_set, dev_set, system, num_dvs, out, world)
     # What the network is trained on; a checkpoint of other inputs is not resumed from.
     dump = Path(args.dump_dir)
     sources = [dump / x / f"{n}.scp" for x in ("train", "dev") for n in ("ids", "numerics", "outputs")]
@@ -62,6 +65,7 @@ def _train(args, world) -> int:
         sources.append(Path(args.dv_model))
     provenance = {
         "groups": groups,
+        "window": train_set.window,
         "num_dvs": num_dvs,
         **{str(p.relative_to(dump)) if p.is_relative_to(dump) else "dv_model": signature(p) for p in sources},
     }
@@ -69,7 +73,7 @@ def _train(args, world) -> int:
         config,
         train_set,
         dev_set,
-        dense_positions(groups, num_dvs),
+        dense_positions(groups, num_dvs, train_set.window),
         out,
         args.resume == "true",
         provenance=provenance,
@@ -80,7 +84,7 @@ def _train(args, world) -> int:
     return 0
 
 
-def _describe(args, config, train_set, dev_set, groups, num_dvs, out: Path, world) -> None:
+def _describe(args, config, train_set, dev_set, system, num_dvs, out: Path, world) -> None:
     """config.yaml, input.json and the log's first line."""
     with atomic_write(out / "config.yaml") as f:
         yaml.safe_dump(vars(config), f, sort_keys=True)
@@ -88,7 +92,9 @@ def _describe(args, config, train_set, dev_set, groups, num_dvs, out: Path, worl
         json.dump(
             {
                 "features": args.features,
-                "groups": groups,
+                "groups": system.groups,
+                "window_ms": system.window_ms,
+                "window": train_set.window,
                 "num_dvs": num_dvs,
                 "input_dim": train_set.dim,
                 "output_dim": int(train_set.targets.shape[1]),

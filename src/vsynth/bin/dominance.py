@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.corpus.info import header_lines
+from vsynth.data.datadir import write_frame_rate
 from vsynth.dominance.fit import DominanceModel, fit, load_training, posterior_samples
 from vsynth.dominance.model import PARAMS, DominanceError, dominance_curve, load_dominance_config
 from vsynth.utils.fileio import atomic_write, write_json
@@ -48,8 +49,13 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def cmd_train(args) -> int:
+    from dataclasses import replace
+
+    from vsynth.data.datadir import stream_frame_rate
+
     config = load_dominance_config(args.config)
     data = Path(args.data_dir)
+    config = replace(config, frame_rate=stream_frame_rate(data, config.frame_rate, args.config))
     utts, bad = load_training(data / "phones.ctm", data / "feats.scp", config.frame_rate)
     for b in bad:
         print(f"dominance: WARNING: skipped: {b}", file=sys.stderr)
@@ -106,6 +112,7 @@ def cmd_synth(args) -> int:
 
     out.mkdir(parents=True, exist_ok=True)
     scp = write_ark(out / "feats", items())
+    write_frame_rate(out, model.frame_rate)
     print(f"dominance: synthesised {len(utts)} utterances -> {scp}", flush=True)
     return 0
 

@@ -29,6 +29,7 @@ def get_parser() -> argparse.ArgumentParser:
     s.add_argument("dump_dir")
     s.add_argument("stats")
     m = sub.add_parser("dims")
+    m.add_argument("--frame-rate", type=float, required=True, help="frame rate of the dumps (their windows in frames)")
     m.add_argument("dv_model", help="dv_model.npz of stage 4, or 'none'")
     m.add_argument("out_json")
     m.add_argument("systems", nargs="+")
@@ -55,8 +56,14 @@ def main(argv=None) -> int:
         num_dvs = num_dvs_of(args.dv_model)
         dims = {}
         for path in args.systems:
-            groups = read_system(path)
-            dims[Path(path).stem] = {"groups": groups, "dimension": dimension(groups, num_dvs)}
+            system = read_system(path)
+            window = system.window(args.frame_rate)
+            dims[Path(path).stem] = {
+                "groups": system.groups,
+                "window_ms": system.window_ms,
+                "window": window,
+                "dimension": dimension(system.groups, num_dvs, window),
+            }
         with atomic_write(args.out_json) as f:
             json.dump(dims, f, indent=2)
             f.write("\n")

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import stream_rate, write_frame_rate
 from vsynth.dv.cluster import resample
 from vsynth.dv.learn import dv_symbol, load_dv_model
 from vsynth.utils.kaldi_io import write_ark
@@ -31,7 +32,7 @@ def decode_ctm(segments, model, dim: int, rate: float) -> np.ndarray:
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--frame-rate", type=float, default=100.0)
+    parser.add_argument("--frame-rate", type=float, help="default: the DV model's (the frame_rate beside it)")
     parser.add_argument("--dim", type=int, required=True, help="dimension of the AAM vector")
     parser.add_argument("dv_model", help="stage 4's dv_model.npz")
     parser.add_argument("dv_ctm")
@@ -42,13 +43,15 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     model = load_dv_model(args.dv_model)
+    rate = stream_rate(args.dv_model) if args.frame_rate is None else args.frame_rate
     ctm = read_ctm(args.dv_ctm)
     try:
-        items = [(utt, decode_ctm(segs, model, args.dim, args.frame_rate)) for utt, segs in sorted(ctm.items())]
+        items = [(utt, decode_ctm(segs, model, args.dim, rate)) for utt, segs in sorted(ctm.items())]
     except KeyError as e:
         print(f"dv_decode: ERROR: {args.dv_ctm}: unknown DV {e} (not one of {args.dv_model})", file=sys.stderr)
         return 1
     write_ark(Path(args.out_dir) / "feats", items)
+    write_frame_rate(args.out_dir, rate)
     print(f"dv_decode: {len(items)} utterances of {args.dv_ctm} -> {args.out_dir}/feats.scp")
     return 0
 

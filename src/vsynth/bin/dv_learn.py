@@ -10,6 +10,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
+from vsynth.data.datadir import write_frame_rate  # noqa: E402
 from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model  # noqa: E402
 
 
@@ -51,13 +52,17 @@ def main(argv=None) -> int:
         print(f"dv_learn: ERROR: {e}", file=sys.stderr)
         return 1
     write_ctm(train / "dv.ctm", ctm)
+    write_frame_rate(args.exp_dir, rate)  # the DVs' stream rate, for the stages that start from labels
     print(
         f"dv_learn: {stats['gestures']} gestures ({stats['gestures_per_second']:.2f}/s, mean "
         f"{stats['mean_frames']:.1f} frames) in {config.num_classes} DVs; sizes {stats['cluster_size']}"
     )
     model = load_dv_model(Path(args.exp_dir) / "dv_model.npz")
     for d in map(Path, args.label):
-        feats, rate = _feats(d)
+        feats, other = _feats(d)
+        if other != rate:
+            print(f"dv_learn: ERROR: {d} is at {other:g} fps, the DVs learnt at {rate:g} ({train})", file=sys.stderr)
+            return 1
         write_ctm(d / "dv.ctm", label_utterances(feats, model, config, rate))
         print(f"dv_learn: labelled {len(feats)} utterances of {d}")
     return 0

@@ -32,14 +32,14 @@ def get_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train")
     t.add_argument("--config", required=True, help="conf/dvpred.yaml")
     t.add_argument("--features-dir", default="conf/features")
-    t.add_argument("--frame-rate", type=float, default=100.0, help="frame rate of the modelling streams")
+    t.add_argument("--frame-rate", type=float, help="rate of the modelling streams (default: the DV model's)")
     for name in ("train_labels", "train_dvs", "dev_labels", "dev_dvs", "dv_model", "exp_dir"):
         t.add_argument(name)
     f = sub.add_parser("fold")
     f.add_argument("--fold", type=int, required=True, help="1-based")
     f.add_argument("--config", required=True)
     f.add_argument("--features-dir", default="conf/features")
-    f.add_argument("--frame-rate", type=float, default=100.0)
+    f.add_argument("--frame-rate", type=float, help="default: the DV model's")
     for name in ("train_labels", "train_dvs", "dv_model", "exp_dir"):
         f.add_argument(name)
     m = sub.add_parser("merge")
@@ -56,8 +56,8 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def _train(args, log) -> int:
-    config, groups, names = _setup(args)
-    if uses_dvs(groups):
+    config, system, names = _setup(args)
+    if uses_dvs(system.groups):
         raise ValueError(f"feature system {config.features} has DV features; the predictor's inputs are phones only")
     exp = Path(args.exp_dir)
     (exp / "train").mkdir(parents=True, exist_ok=True)
@@ -66,7 +66,7 @@ def _train(args, log) -> int:
     train, dev = P.phone_structures(args.train_labels), P.phone_structures(args.dev_labels)
     train_dvs, dev_dvs = read_ctm(args.train_dvs), read_ctm(args.dev_dvs)
     log(f"{len(train)} training and {len(dev)} dev utterances, {len(names)} DVs, inputs: system {config.features}")
-    predictor = P.fit(config, groups, train, train_dvs, names, args.frame_rate, log=log)
+    predictor = P.fit(config, system, train, train_dvs, names, args.frame_rate, log=log)
     timings["classifier (all training utterances)"] = time.time() - t0
     t0 = time.time()
     trials = P.tune(predictor, dev, dev_dvs, log)
@@ -80,25 +80,28 @@ def _train(args, log) -> int:
 
 
 def _setup(args):
+    from vsynth.data.datadir import stream_rate
     from vsynth.dnn.systems import system_groups
     from vsynth.dv.learn import dv_symbol, load_dv_model
 
     config = P.load_predictor_config(args.config)
-    groups = system_groups(args.features_dir, config.features)
+    if args.frame_rate is None:
+        args.frame_rate = stream_rate(args.dv_model)  # the frame_rate stage 4 writes beside it
+    system = system_groups(args.features_dir, config.features)
     names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
-    return config, groups, names
+    return config, system, names
 
 
 def _fold(args, log) -> int:
     import json
 
-    config, groups, names = _setup(args)
+    config, system, names = _setup(args)
     exp = Path(args.exp_dir)
     weights = P.load_predictor(exp / "predictor.pt").weights  # tuned on dev by "train"
     t0 = time.time()
     train = P.phone_structures(args.train_labels)
     jack, bad = P.jackknife(
-        config, groups, train, read_ctm(args.train_dvs), names, args.frame_rate, weights, log, [args.fold - 1]
+        config, system, train, read_ctm(args.train_dvs), names, args.frame_rate, weights, log, [args.fold - 1]
     )
     (exp / "train").mkdir(parents=True, exist_ok=True)
     write_ctm(exp / "train" / f"fold.{args.fold}.ctm", jack)

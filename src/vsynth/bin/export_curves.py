@@ -26,13 +26,13 @@ def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     s = sub.add_parser("shapes")
-    s.add_argument("--rate", type=float, default=100.0, help="frame rate of the AAM streams")
+    s.add_argument("--rate", type=float, help="frame rate of the AAM streams (default: the data dir's)")
     s.add_argument("data_dir")
     s.add_argument("aam_dir")
     s.add_argument("shapes_json")
     e = sub.add_parser("export")
     e.add_argument("--fps", type=float, default=30.0, help="frame rate of the exported curves (24, 25, 30, 60...)")
-    e.add_argument("--rate", type=float, default=100.0, help="frame rate of the AAM streams")
+    e.add_argument("--rate", type=float, help="frame rate of the AAM streams (default: the frame_rate beside each scp)")
     e.add_argument("--min-cue", type=float, default=0.06, help="seconds: shorter viseme cues join a neighbour")
     e.add_argument("--utts", default="", help="comma-separated utterances (default: all)")
     e.add_argument("--name", default="synthesis", help="the system's name in the plot")
@@ -67,7 +67,9 @@ def _decoder(aam_dir: str):
 
 
 def cmd_shapes(args) -> int:
-    build_shapes(args.data_dir, args.aam_dir, args.shapes_json, args.rate)
+    from vsynth.data.datadir import read_frame_rate
+
+    build_shapes(args.data_dir, args.aam_dir, args.shapes_json, args.rate or read_frame_rate(args.data_dir))
     return 0
 
 
@@ -107,8 +109,12 @@ def cmd_export(args) -> int:
 
     if args.fps <= 0 or args.min_cue < 0:
         raise AnimationError(f"--fps must be positive and --min-cue not negative, got {args.fps} and {args.min_cue}")
+    from vsynth.data.datadir import read_frame_rate, stream_rate
+
     if args.shapes_from:
-        build_shapes(args.shapes_from, args.aam_dir, args.shapes_json, args.rate)
+        build_shapes(args.shapes_from, args.aam_dir, args.shapes_json, args.rate or read_frame_rate(args.shapes_from))
+    rate = args.rate or stream_rate(args.feats_scp)
+    ref_rate = args.rate or (stream_rate(args.reference_scp) if args.reference_scp else rate)
     to_points, neutral, (iod, unit) = _decoder(args.aam_dir)
     protos = json.loads(Path(args.shapes_json).read_text())
     streams = load_scp(args.feats_scp)
@@ -120,7 +126,7 @@ def cmd_export(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     docs = {}
     for utt in utts:
-        docs[utt] = export_utterance(utt, streams[utt], args.rate, args.fps, to_points, neutral, iod, protos,
+        docs[utt] = export_utterance(utt, streams[utt], rate, args.fps, to_points, neutral, iod, protos,
                                      args.min_cue, unit)
         write_exports(docs[utt], out)
     print(f"export_curves: {len(utts)} utterances at {args.fps:g} fps -> {out}/<utt>.{{csv,json,rhubarb.tsv}}")
@@ -129,7 +135,7 @@ def cmd_export(args) -> int:
         plot_utt = args.plot_utt or utts[0]
         if plot_utt not in refs or plot_utt not in docs:
             raise AnimationError(f"{args.reference_scp}: no utterance {plot_utt} to plot")
-        ref = export_utterance(plot_utt, refs[plot_utt], args.rate, args.fps, to_points, neutral, iod, protos,
+        ref = export_utterance(plot_utt, refs[plot_utt], ref_rate, args.fps, to_points, neutral, iod, protos,
                                args.min_cue, unit)
         (out / "reference").mkdir(exist_ok=True)
         write_exports(ref, out / "reference")

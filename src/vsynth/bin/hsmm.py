@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.corpus.info import header_lines
+from vsynth.data.datadir import write_frame_rate
 from vsynth.hsmm.model import (
     HsmmError,
     attach_features,
@@ -67,7 +68,12 @@ def _check_share(kept: int, bad: list[str], where: str, min_share: float) -> Non
 
 
 def cmd_train(args) -> int:
+    from dataclasses import replace
+
+    from vsynth.data.datadir import stream_frame_rate
+
     config = load_hsmm_config(args.config)
+    config = replace(config, frame_rate=stream_frame_rate(args.data_dir, config.frame_rate, args.config))
     utts, bad = read_label_dir(args.label_dir, config.frame_rate)
     utts, bad2 = attach_features(utts, args.data_dir, config.tolerance)
     _check_share(len(utts), bad + bad2, f"{args.label_dir} with {args.data_dir}", config.min_share)
@@ -166,6 +172,7 @@ def cmd_synth(args) -> int:
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_ark(out / "feats", items)
+    write_frame_rate(out, model.config.frame_rate)
     with atomic_write(out / "durations.txt") as f:
         f.writelines(durs)
     (out / "synth.json").write_text(

@@ -51,7 +51,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--classes", default="p,b,m;aa;uw", help="phone classes, ';' between rows")
     parser.add_argument("--per-class", type=int, default=5)
-    parser.add_argument("--feats-rate", type=float, default=100.0)
+    parser.add_argument("--feats-rate", type=float, help="rate of the streams (default: the frame_rate beside the scp)")
     parser.add_argument("model_dir", help="AAM model dir with its background")
     parser.add_argument("feats_scp", help="synthesised AAM streams")
     parser.add_argument("phones_ctm")
@@ -61,7 +61,10 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
 
+    from vsynth.data.datadir import stream_rate
+
     args = get_parser().parse_args(argv)
+    args.feats_rate = args.feats_rate or stream_rate(args.feats_scp)
     background, pose, renderer, neutral_shape = mouth_painter(args.model_dir)
     feats = load_scp(args.feats_scp)
     phones = read_ctm(args.phones_ctm)

@@ -5,8 +5,9 @@ background.png, at its pose), as H.264 mp4 at the background's video frame rate,
 systems can be compared on screen. --video-scp (optional, for analysis only) puts the real video
 on the left, captioned, where the utterance has one.
 
-Features at --feats-rate (100 fps) are brought to the video frame rate by the inverse of the
-tracking's upsampling (cubic spline at the video frames' centres)."""
+Features at --feats-rate (the frame_rate beside the scp; 100 fps before streams carried one) are
+brought to the video frame rate by the inverse of the tracking's upsampling (cubic spline at the
+video frames' centres)."""
 
 import os
 
@@ -29,7 +30,7 @@ from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 
 def render_frames(renderer: Renderer, mat: np.ndarray, background: np.ndarray, info: dict, feats_rate: float):
-    """Video-rate frames of a 100 fps AAM stream painted over the background at its pose."""
+    """Video-rate frames of an AAM stream at ``feats_rate`` painted over the background at its pose."""
     rate = info["frame_rate"]
     n = max(1, int(round(len(mat) / feats_rate * rate)))
     c = downsample(mat, feats_rate, rate, n) if len(mat) > 1 else np.repeat(mat, n, 0)
@@ -39,7 +40,9 @@ def render_frames(renderer: Renderer, mat: np.ndarray, background: np.ndarray, i
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--feats-rate", type=float, default=100.0, help="frame rate of the feature stream")
+    parser.add_argument(
+        "--feats-rate", type=float, help="frame rate of the feature stream (default: the frame_rate beside its scp)"
+    )
     parser.add_argument("--wav-scp", help="audio to mux")
     parser.add_argument("--video-scp", help="real videos to show on the left (analysis only)")
     parser.add_argument("--caption", default="synthesis", help="caption of the rendered half (side by side)")
@@ -66,6 +69,10 @@ def main(argv=None) -> int:
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     feats = load_scp(args.feats_scp, dim=model.dim)  # the model's dimension; finite values
+    if args.feats_rate is None:
+        from vsynth.data.datadir import stream_rate
+
+        args.feats_rate = stream_rate(args.feats_scp)
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
         mat = feats[utt]
         rendered = render_frames(renderer, mat, background, info, args.feats_rate)

@@ -19,7 +19,7 @@ from vsynth.utils.kaldi_io import iter_scp  # noqa: E402
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--columns", type=int, default=10)
-    parser.add_argument("--feats-rate", type=float, default=100.0)
+    parser.add_argument("--feats-rate", type=float, help="rate of the streams (default: the frame_rate beside the scp)")
     parser.add_argument("--text", help="the sentences as typed (id then text) for the titles")
     parser.add_argument("model_dir", help="AAM model dir with its background")
     parser.add_argument("feats_scp")
@@ -37,7 +37,10 @@ def _title(text: str, width: int) -> np.ndarray:
 
 def main(argv=None) -> int:
 
+    from vsynth.data.datadir import stream_rate
+
     args = get_parser().parse_args(argv)
+    args.feats_rate = args.feats_rate or stream_rate(args.feats_scp)
     background, pose, renderer, neutral = mouth_painter(args.model_dir)
     phones, words = read_ctm(args.phones_ctm), read_ctm(args.words_ctm)
     titles = read_dict(args.text) if args.text else {}

@@ -18,7 +18,7 @@ def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     for path in args.systems:
         try:
-            groups = read_system(path)
+            groups = read_system(path).groups
         except ValueError as e:
             print(f"uses_dvs: ERROR: {e}", file=sys.stderr)
             return 1

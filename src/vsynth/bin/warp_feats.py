@@ -8,13 +8,16 @@ import sys
 from pathlib import Path
 
 from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import stream_rate, write_frame_rate
 from vsynth.duration.warp import warp
 from vsynth.utils.kaldi_io import iter_scp, write_ark  # noqa: E402
 
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--rate", type=float, default=100.0, help="frame rate of both streams")
+    parser.add_argument(
+        "--rate", type=float, help="frame rate of both streams (default: the reference's, its feats.scp's frame_rate)"
+    )
     parser.add_argument(
         "--anchors",
         choices=("phones", "ends"),
@@ -31,6 +34,11 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
+    rate = stream_rate(args.ref_feats_scp) if args.rate is None else args.rate
+    if args.rate is None and stream_rate(args.feats_scp) != rate:
+        print(f"warp_feats: ERROR: {args.feats_scp} is at {stream_rate(args.feats_scp):g} fps, "
+              f"the reference {args.ref_feats_scp} at {rate:g}", file=sys.stderr)
+        return 1
     hyp, ref = read_ctm(args.hyp_phones_ctm), read_ctm(args.ref_phones_ctm)
     lengths = {u: m.shape[0] for u, m in iter_scp(args.ref_feats_scp)}
     items, missing = [], []
@@ -38,10 +46,11 @@ def main(argv=None) -> int:
         if utt not in hyp or utt not in ref or utt not in lengths:
             missing.append(utt)
             continue
-        items.append((utt, warp(feats, hyp[utt], ref[utt], lengths[utt], args.rate, args.anchors == "phones")))
+        items.append((utt, warp(feats, hyp[utt], ref[utt], lengths[utt], rate, args.anchors == "phones")))
     for utt in missing:
         print(f"warp_feats: WARNING: {utt}: no reference or no timings; not warped", file=sys.stderr)
     write_ark(Path(args.out_dir) / "feats", items)
+    write_frame_rate(args.out_dir, rate)
     print(f"warp_feats: {len(items)} utterances warped onto the reference time axis -> {args.out_dir}")
     return 1 if missing and not items else 0
 

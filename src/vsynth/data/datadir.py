@@ -182,6 +182,33 @@ def feat_dim(data: str | os.PathLike) -> int:
     return int(text[0])
 
 
+LEGACY_RATE = 100.0  # the rate of every stream written before streams carried a frame_rate file
+
+
+def stream_rate(path: str | os.PathLike) -> float:
+    """The frame rate of the stream of a feats.scp (or of another file of its dir, e.g. a DV model):
+    the ``frame_rate`` beside it, as in a data dir; 100 fps for a dir written before streams carried
+    one (every stream then was at 100 fps)."""
+    d = Path(path).parent
+    return read_frame_rate(d) if (d / "frame_rate").is_file() else LEGACY_RATE
+
+
+def write_frame_rate(directory: str | os.PathLike, rate: float) -> None:
+    """``<directory>/frame_rate``, beside the stream written there."""
+    from vsynth.utils.fileio import write_text
+
+    write_text(Path(directory) / "frame_rate", f"{rate:g}\n")
+
+
+def stream_frame_rate(data: str | os.PathLike, stated: float | None, where: str) -> float:
+    """The frame rate of a data dir's AAM stream, which a model trained on it takes as its own; a
+    rate ``stated`` in the model's config (``where``) must agree with it."""
+    rate = read_frame_rate(data)
+    if stated is not None and abs(stated - rate) > 1e-9:
+        raise ValueError(f"{where}: frame_rate {stated:g}, but {Path(data) / 'frame_rate'} says {rate:g}; leave it out")
+    return rate
+
+
 def read_frame_rate(data: str | os.PathLike) -> float:
     """A data dir's ``frame_rate`` (frames per second), checked."""
     path = Path(data) / "frame_rate"

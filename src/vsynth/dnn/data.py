@@ -6,11 +6,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
 from vsynth.features.outputs import floor_std
+
+if TYPE_CHECKING:
+    from vsynth.dnn.systems import FeatureSystem
 
 
 @dataclass
@@ -22,6 +26,7 @@ class FrameSet:
     targets: np.ndarray  # (N, n_out) float32, z-normalised; (N, 0) for a dump of inputs only
     dim: int  # dense input dimension of the system
     clipped: dict[str, int] = field(default_factory=dict)  # utterance -> frames with a numeric clipped
+    window: int = 16  # frames each side of the unit windows, at the dump's frame rate
 
 
     def __len__(self) -> int:
@@ -35,17 +40,20 @@ def load_stats(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 def load_frames(
     dump_dir: str | os.PathLike,
-    groups: list[str],
+    system: FeatureSystem,
     num_dvs: int,
     stats: dict[str, np.ndarray],
     utts: list[str] | None = None,
     outputs: bool = True,
 ) -> FrameSet:
-    """The frames of a dump dir; with ``outputs=False`` the inputs alone (a dump made from labels
-    with no AAM stream has no outputs.scp, and synthesis needs none)."""
+    """The frames of a dump dir as a feature system sees them, its windows in frames at the dump's
+    ``frame_rate``; with ``outputs=False`` the inputs alone (a dump made from labels with no AAM
+    stream has no outputs.scp, and synthesis needs none)."""
+    from vsynth.data.datadir import read_frame_rate
     from vsynth.utils.kaldi_io import load_scp
 
     d = Path(dump_dir)
+    groups, window = system.groups, system.window(read_frame_rate(d))
     ids = load_scp(d / "ids.scp", dim=len(ID_COLUMNS))
     nums = load_scp(d / "numerics.scp", dim=len(NUMERIC_NAMES))
     if outputs and not (d / "outputs.scp").is_file():
@@ -69,7 +77,7 @@ def load_frames(
                 clipped[utt] = outside
             raw = inside
         c = Compact(np.asarray(ids[utt]).astype(np.int32), (raw - num_mean) / num_std)
-        act, dense, _ = active_indices(c, groups, num_dvs)
+        act, dense, _ = active_indices(c, groups, num_dvs, window)
         actives.append(act)
         denses.append(dense)
         if outs is None:
@@ -88,6 +96,7 @@ def load_frames(
         np.vstack(actives),
         np.vstack(denses).astype(np.float32),
         np.vstack(targets) if targets else np.zeros((offsets[-1], 0), np.float32),
-        dimension(groups, num_dvs),
+        dimension(groups, num_dvs, window),
         clipped,
+        window,
     )

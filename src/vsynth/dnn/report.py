@@ -122,7 +122,10 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
         lines.append(f"- Corpus: {p['corpus']}, speaker {p.get('speaker', '?')}{where}.")
     if p.get("video"):
         v = p["video"]
-        lines.append(f"- Video: {v['frame_rate']:g} fps, {v['width']}x{v['height']}; AAM features at 100 fps.")
+        lines.append(
+            f"- Video: {v['frame_rate']:g} fps, {v['width']}x{v['height']}; AAM features at "
+            f"{p.get('feature_rate', 100):g} fps."
+        )
     if p.get("split"):
         lines.append(f"- Split: {p['split']}.")
     if p.get("utterances"):
@@ -395,7 +398,7 @@ def write_results(
         f.write("\n".join(lines))
 
 
-def figure1(refs, syns: dict, utt: str, phones, png: Path, coefficient: int = 4) -> None:
+def figure1(refs, syns: dict, utt: str, phones, png: Path, coefficient: int = 4, rate: float = 100.0) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -403,7 +406,7 @@ def figure1(refs, syns: dict, utt: str, phones, png: Path, coefficient: int = 4)
 
     fig, ax = plt.subplots(figsize=(9, 3.5))
     r = refs[utt][:, coefficient]
-    t = np.arange(len(r)) / 100.0
+    t = np.arange(len(r)) / rate
     ax.plot(t, r, "k", lw=2, label="reference (tracked)")
     for name, s in syns.items():
         ax.plot(t[: len(s[utt])], s[utt][: len(t), coefficient], lw=1.2, label=f"system {name}")

@@ -52,7 +52,6 @@ class DominanceConfig:
     }
 
     classes: dict[str, list[str]]
-    frame_rate: float
     window: float
     fit_coefficients: int
     fit_utterances: int
@@ -68,6 +67,7 @@ class DominanceConfig:
     c_max: float
     seed: int
     min_share: float = 0.95
+    frame_rate: float | None = None  # the training data's AAM stream rate (set at training)
 
 
 def load_dominance_config(path, phones: list[str] | None = None) -> DominanceConfig:

@@ -29,7 +29,7 @@ class DvConfig:
 
     RANGES = {
         "num_classes": "[2, inf)", "speed_params": "[1, inf)", "parameter": "[0, inf)",
-        "smooth": "[0, inf)", "min_length": "[1, inf)", "length": "[2, inf)", "num_params": "[1, inf)",
+        "smooth_ms": "[0, inf)", "min_length_ms": "(0, inf)", "length": "[2, inf)", "num_params": "[1, inf)",
         "duration_weight": "[0, inf)", "seed": "[0, inf)", "restarts": "[1, inf)",
     }
 
@@ -37,8 +37,8 @@ class DvConfig:
     signal: str  # speed (of the leading parameters) | parameter (one parameter's acceleration)
     speed_params: int  # leading AAM parameters whose speed is the segmentation signal
     parameter: int  # the parameter, for signal: parameter
-    smooth: float  # Gaussian smoothing of the signal, frames (at 100 fps)
-    min_length: int  # shortest gesture, frames
+    smooth_ms: float  # Gaussian smoothing of the signal (its sigma), ms
+    min_length_ms: float  # shortest gesture, ms (at least one frame at any rate)
     length: int  # frames a gesture is resampled to
     num_params: int  # AAM parameters describing a gesture
     duration_weight: float  # weight of the z-normalised log duration (trajectory dimensions: unit mean variance)
@@ -50,18 +50,26 @@ def load_dv_config(path: str | os.PathLike | None) -> DvConfig:
     from vsynth.utils.config import load_dataclass
 
     config = load_dataclass(DvConfig, path)
-    if config.num_classes < 2 or config.min_length < 1 or config.length < 2:
-        raise ValueError("num_classes must be >= 2, min_length >= 1 and length >= 2")
+    if config.num_classes < 2 or not config.min_length_ms > 0 or config.length < 2 or config.smooth_ms < 0:
+        raise ValueError("num_classes must be >= 2, min_length_ms > 0, smooth_ms >= 0 and length >= 2")
     return config
+
+
+def in_frames(config: DvConfig, frame_rate: float) -> tuple[float, int]:
+    """The smoothing (sigma, frames) and the shortest gesture (frames, at least 1) at a frame rate:
+    20 ms and 40 ms are 2.0 and 4 frames at 100 fps, 1.0 and 2 at 50."""
+    smooth = config.smooth_ms * frame_rate / 1000.0
+    return smooth, max(1, int(round(config.min_length_ms * frame_rate / 1000.0)))
 
 
 def dv_symbol(index: int) -> str:
     return f"dv{index + 1:03d}"
 
 
-def segment_all(feats: dict[str, np.ndarray], config: DvConfig) -> dict[str, np.ndarray]:
+def segment_all(feats: dict[str, np.ndarray], config: DvConfig, frame_rate: float) -> dict[str, np.ndarray]:
+    smooth, min_length = in_frames(config, frame_rate)
     return {
-        utt: boundaries(m, config.signal, config.speed_params, config.smooth, config.parameter, config.min_length)
+        utt: boundaries(m, config.signal, config.speed_params, smooth, config.parameter, min_length)
         for utt, m in feats.items()
     }
 
@@ -144,7 +152,7 @@ def learn_dvs(
     if len(dims) != 1:
         raise ValueError(f"feature streams of different dimensions: {sorted(dims)}")
     num_params = min(config.num_params, dims.pop())
-    cuts = segment_all(feats, config)
+    cuts = segment_all(feats, config, frame_rate)
     gestures, where = gestures_of(feats, cuts, num_params)
     model, labels = learn(
         gestures,
@@ -180,6 +188,7 @@ def learn_dvs(
         "gestures_per_second": len(gestures) / total_seconds,
         "mean_frames": float(lengths.mean()),
         "median_frames": float(np.median(lengths)),
+        "frame_rate": frame_rate,
         "num_classes": config.num_classes,
         "cluster_size": {
             "min": int(counts.min()),
@@ -212,7 +221,7 @@ def learn_dvs(
 def label_utterances(
     feats: dict[str, np.ndarray], model: DvModel, config: DvConfig, frame_rate: float
 ) -> dict[str, list[Segment]]:
-    cuts = segment_all(feats, config)
+    cuts = segment_all(feats, config, frame_rate)
     gestures, where = gestures_of(feats, cuts, model.num_params)
     return to_ctm(where, model.assign(gestures), frame_rate)
 
@@ -230,7 +239,7 @@ def write_report(stats: dict, counts: np.ndarray, inventory: list, path) -> None
         f"| utterances | {stats['utterances']} |",
         f"| gestures | {stats['gestures']} |",
         f"| gestures per second | {stats['gestures_per_second']:.2f} |",
-        f"| mean / median gesture length (frames at 100 fps) | {stats['mean_frames']:.1f} / "
+        f"| mean / median gesture length (frames at {stats['frame_rate']:g} fps) | {stats['mean_frames']:.1f} / "
         f"{stats['median_frames']:.0f} |",
         f"| classes | {stats['num_classes']} |",
         f"| cluster size min / median / max | {stats['cluster_size']['min']} / {stats['cluster_size']['median']:.0f} / "

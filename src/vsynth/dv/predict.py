@@ -35,11 +35,15 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment
+
+if TYPE_CHECKING:
+    from vsynth.dnn.systems import FeatureSystem
 from vsynth.dv.learn import dv_symbol
 from vsynth.features.frames import segments_per_frame
 from vsynth.labels.context import Structure, load_labels, read_label_scps
@@ -59,7 +63,7 @@ class PredictorConfig:
         "hidden_layers": "[0, inf)", "hidden_units": "[1, inf)", "dropout": "[0, 1)",
         "learning_rate": "(0, inf)", "momentum": "[0, 1)", "batch_size": "[1, inf)",
         "epochs": "[1, inf)", "seed": "[0, inf)", "threads": "[1, inf)", "folds": "[2, inf)",
-        "min_frames": "[1, inf)", "max_frames": "[1, inf)", "log_std_floor": "(0, inf)",
+        "min_ms": "(0, inf)", "max_ms": "(0, inf)", "log_std_floor": "(0, inf)",
         "prior_scale": "[0, inf)", "duration_weight": "[0, inf)", "transition_weight": "[0, inf)",
     }
 
@@ -74,8 +78,13 @@ class PredictorConfig:
     seed: int
     threads: int
     folds: int  # jackknife folds for the training set's predicted DVs
-    min_frames: int  # shortest DV the decoder places (stage 4's min_length)
-    max_frames: int  # longest DV the decoder places
+    min_ms: float  # shortest DV the decoder places, ms (stage 4's min_length_ms)
+    max_ms: float  # longest DV the decoder places, ms
+
+    def frames(self, rate: float) -> tuple[int, int]:
+        """(shortest, longest) DV in frames at ``rate`` fps: 4 and 60 at 100 fps for 40 and 600 ms."""
+        low = max(1, int(round(self.min_ms * rate / 1000.0)))
+        return low, max(low, int(round(self.max_ms * rate / 1000.0)))
     log_std_floor: float  # floor of a DV's log-duration standard deviation
     prior_scale: list  # decoder weights: each a list, the best combination on dev is kept
     duration_weight: list
@@ -87,8 +96,8 @@ def load_predictor_config(path) -> PredictorConfig:
     from vsynth.utils.config import load_dataclass
 
     config = load_dataclass(PredictorConfig, path)
-    if config.min_frames < 1 or config.max_frames < config.min_frames or config.folds < 2:
-        raise ValueError(f"{path}: need 1 <= min_frames <= max_frames and folds >= 2")
+    if not 0 < config.min_ms <= config.max_ms or config.folds < 2:
+        raise ValueError(f"{path}: need 0 < min_ms <= max_ms and folds >= 2")
     for name in WEIGHTS:
         value = getattr(config, name)
         setattr(config, name, [float(v) for v in (value if isinstance(value, list) else [value])])
@@ -122,19 +131,22 @@ class Inputs:
     positions: np.ndarray
 
 
-def frame_inputs(structures: dict[str, Structure], groups: list[str], rate: float) -> Inputs:
+def frame_inputs(structures: dict[str, Structure], groups: list[str], rate: float, window: int) -> Inputs:
+    """The inputs of the utterances at ``rate`` fps, their unit windows ``window`` frames each side."""
     from vsynth.features.frames import active_indices, compact_features, dimension
 
     acts, dens, offsets, pos = [], [], [0], None
     for utt, st in structures.items():
         c = compact_features(st, num_frames_of(st, rate), {}, rate)
-        a, d, pos = active_indices(c, groups, 0)
+        a, d, pos = active_indices(c, groups, 0, window)
         acts.append(a)
         dens.append(d)
         offsets.append(offsets[-1] + len(a))
     if pos is None:
         raise ValueError("no utterances")
-    return Inputs(list(structures), np.array(offsets), np.vstack(acts), np.vstack(dens), dimension(groups, 0), pos)
+    return Inputs(
+        list(structures), np.array(offsets), np.vstack(acts), np.vstack(dens), dimension(groups, 0, window), pos
+    )
 
 
 def frame_targets(dvs: list[Segment], num_frames: int, dv_index: dict[str, int], rate: float) -> np.ndarray:
@@ -448,16 +460,17 @@ class Predictor:
     weights: dict  # WEIGHTS: prior_scale, duration_weight, transition_weight, segment_bonus
     rate: float
     num_dvs: int
+    window: int = 16  # frames each side of the inputs' unit windows (predictors saved before: 16)
 
     def predict(self, structures: dict[str, Structure], log=None) -> tuple[dict[str, list[Segment]], dict[str, str]]:
         """DV CTMs of the utterances, and {utt: reason} for those with no DV path."""
-        inputs = frame_inputs(structures, self.groups, self.rate)
+        inputs = frame_inputs(structures, self.groups, self.rate, self.window)
         posts = log_posteriors(self.model, inputs, self.mean, self.std)
         out, bad = {}, {}
         for utt in inputs.utts:
             try:
                 path = decode(
-                    posts[utt], self.stats, self.config.min_frames, self.config.max_frames, utt=utt, **self.weights
+                    posts[utt], self.stats, *self.config.frames(self.rate), utt=utt, **self.weights
                 )
             except NoDvPathError as e:
                 bad[utt] = str(e)
@@ -483,6 +496,7 @@ class Predictor:
             "weights": self.weights,
             "rate": self.rate,
             "num_dvs": self.num_dvs,
+            "window": self.window,
         }
         save_torch(state, path)
 
@@ -496,6 +510,9 @@ def load_predictor(path) -> Predictor:
         raise FileNotFoundError(f"{path}: no DV predictor (run stage 12)")
     s = load_torch(path)
     s["config"].setdefault("segment_bonus", [0.0])  # a predictor saved before the bonus existed
+    for name in ("min", "max"):  # ... or before the DV lengths were in ms
+        if f"{name}_frames" in s["config"]:
+            s["config"][f"{name}_ms"] = s["config"].pop(f"{name}_frames") * 1000.0 / s["rate"]
     config = PredictorConfig(**s["config"])
     model = DNN(s["dim"], s["positions"], s["num_dvs"], config.hidden_layers, config.hidden_units, config.dropout)
     model.load_state_dict(s["model"])
@@ -510,12 +527,13 @@ def load_predictor(path) -> Predictor:
         s["weights"],
         s["rate"],
         s["num_dvs"],
+        s.get("window", 16),
     )
 
 
 def fit(
     config: PredictorConfig,
-    groups: list[str],
+    system: FeatureSystem,
     structures: dict[str, Structure],
     dvs: dict[str, list[Segment]],
     dv_names: list[str],
@@ -526,18 +544,20 @@ def fit(
     """Classifier and decoder statistics from the utterances that have oracle DVs."""
     dv_index = {n: i for i, n in enumerate(dv_names)}
     use = {u: st for u, st in structures.items() if u in dvs}
-    inputs = frame_inputs(use, groups, rate)
+    groups, window = system.groups, system.window(rate)
+    inputs = frame_inputs(use, groups, rate, window)
     targets = np.concatenate([frame_targets(dvs[u], num_frames_of(st, rate), dv_index, rate) for u, st in use.items()])
     model, mean, std = train_classifier(config, inputs, targets, len(dv_names), log)
     stats = decoder_stats([dvs[u] for u in use], dv_index, rate, config.log_std_floor)
     if weights is None:
         weights = {name: getattr(config, name)[0] for name in WEIGHTS}
-    return Predictor(config, groups, model, mean, std, stats, weights, rate, len(dv_names))
+    return Predictor(config, groups, model, mean, std, stats, weights, rate, len(dv_names), window)
 
 
 def tune(predictor: Predictor, dev: dict[str, Structure], dev_dvs: dict[str, list[Segment]], log=print) -> list[dict]:
     """Grid search of the decoder weights on dev, by boundary F1 + frame accuracy; sets the best."""
-    inputs = frame_inputs({u: st for u, st in dev.items() if u in dev_dvs}, predictor.groups, predictor.rate)
+    use = {u: st for u, st in dev.items() if u in dev_dvs}
+    inputs = frame_inputs(use, predictor.groups, predictor.rate, predictor.window)
     posts = log_posteriors(predictor.model, inputs, predictor.mean, predictor.std)
     c = predictor.config
     trials = []
@@ -546,7 +566,7 @@ def tune(predictor: Predictor, dev: dict[str, Structure], dev_dvs: dict[str, lis
         pred = {}
         for utt, lp in posts.items():
             try:
-                path = decode(lp, predictor.stats, c.min_frames, c.max_frames, utt=utt, **w)
+                path = decode(lp, predictor.stats, *c.frames(predictor.rate), utt=utt, **w)
             except NoDvPathError:
                 continue
             pred[utt] = to_segments(path, predictor.rate)
@@ -564,7 +584,7 @@ def tune(predictor: Predictor, dev: dict[str, Structure], dev_dvs: dict[str, lis
 
 def jackknife(
     config: PredictorConfig,
-    groups: list[str],
+    system: FeatureSystem,
     structures: dict[str, Structure],
     dvs: dict[str, list[Segment]],
     dv_names: list[str],
@@ -583,7 +603,7 @@ def jackknife(
         held = [u for i, u in enumerate(utts) if i % config.folds == k]
         rest = {u: structures[u] for i, u in enumerate(utts) if i % config.folds != k}
         log(f"jackknife fold {k + 1}/{config.folds}: training on {len(rest)}, predicting {len(held)} utterances")
-        p = fit(config, groups, rest, dvs, dv_names, rate, weights, log)
+        p = fit(config, system, rest, dvs, dv_names, rate, weights, log)
         pred, b = p.predict({u: structures[u] for u in held}, log)
         out.update(pred)
         bad.update(b)

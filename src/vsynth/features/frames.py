@@ -1,10 +1,11 @@
 """Frame-level input features (Table 1 of Thangthai et al., 2016) in a compact form, and their dense expansion.
 
-Compact form of an utterance at 100 fps (T frames):
+Compact form of an utterance at the modelling frame rate (T frames; 100 fps by default):
 - ``ids`` (T, 12) int: phone id of the frame, its phone context (LL L C R RR, ids of the phone
   segments around), and the same for DVs (DV ids offset by 1; 0 is padding);
 - ``numerics`` (T, len(NUMERIC_NAMES)) float: positions, counts and spans (names below).
-The K=33 window of unit identities (16 frames before and after, padded with sil / no DV) and the
+The window of unit identities (K = 2 * window + 1 frames: ``window`` frames before and after,
+padded with sil / no DV; the seed's K = 33 at 100 fps, 160 ms each side, :data:`WINDOW_MS`) and the
 57 acoustic classes of the current phone are derived from ``ids`` at expansion, so nothing sparse
 is ever stored. :func:`expand` builds the exact dense vector of a system, :func:`dimension` says
 its size, and :func:`active_indices` lists the non-zero one-hot positions (for a sparse first
@@ -23,7 +24,8 @@ from vsynth.labels.context import Structure
 from vsynth.phones import PHONE_TO_ID, PHONES, SILENCE
 
 NUM_PHONES = len(PHONES)
-WINDOW = 16  # frames each side: K = 33
+WINDOW_MS = 160.0  # the seed's window: K = 33 frames at 100 fps, 160 ms each side of the frame
+WINDOW = 16  # frames each side at 100 fps: K = 33 (the default of the functions below)
 ID_COLUMNS = ("ph", "ph_ll", "ph_l", "ph_c", "ph_r", "ph_rr", "dv", "dv_ll", "dv_l", "dv_c", "dv_r", "dv_rr")
 NUMERIC_NAMES = (
     "ph_start",
@@ -62,13 +64,14 @@ ACOUSTIC_TABLE = np.array([[p in members for members in ACOUSTIC_CLASSES.values(
 VISUAL_TABLE = np.array([[p in members for members in VISUAL_CLASSES.values()] for p in PHONES], np.float32)
 CLASS_TABLES = {"ph_acoustic": ACOUSTIC_TABLE, "ph_visual": VISUAL_TABLE}  # binary classes of the current phone
 
-# Feature groups: name -> (kind, size or columns). One-hot groups are sized by their unit count.
+# Feature groups: name -> (kind, width). One-hot groups are sized by their unit count; a width of
+# None is the window's, 2 * window + 1.
 ONE_HOT_GROUPS = {
     "ph_centre": ("ph", 1),
-    "ph_window": ("ph", 2 * WINDOW + 1),
+    "ph_window": ("ph", None),
     "ph_context": ("ph_ctx", 5),
     "dv_centre": ("dv", 1),
-    "dv_window": ("dv", 2 * WINDOW + 1),
+    "dv_window": ("dv", None),
     "dv_context": ("dv_ctx", 5),
 }
 NUMERIC_GROUPS = {
@@ -87,6 +90,19 @@ NUMERIC_GROUPS = {
 }
 ALL_GROUPS = tuple(ONE_HOT_GROUPS) + tuple(CLASS_TABLES) + tuple(NUMERIC_GROUPS)
 DV_GROUPS = tuple(g for g in ALL_GROUPS if g.startswith(("dv_", "syl_dv")))  # the groups read from the DV tier
+
+
+def window_frames(window_ms: float, rate: float) -> int:
+    """Frames each side of the window that reaches ``window_ms`` from a frame at ``rate`` fps:
+    16 for the seed's 160 ms at 100 fps (K = 33), 8 at 50 fps, 4 at 25."""
+    if window_ms < 0 or rate <= 0:
+        raise ValueError(f"a window of {window_ms} ms at {rate} fps")
+    return int(round(window_ms * rate / 1000.0))
+
+
+def _width(group: str, window: int) -> int:
+    width = ONE_HOT_GROUPS[group][1]
+    return 2 * window + 1 if width is None else width
 
 
 def uses_dvs(groups: list[str]) -> bool:
@@ -210,13 +226,12 @@ def _unit_count(kind: str, num_dvs: int) -> int:
     return NUM_PHONES if kind.startswith("ph") else num_dvs + 1  # DV id 0 is padding
 
 
-def dimension(groups: list[str], num_dvs: int) -> int:
-    """Size of the dense input vector of a feature-group list."""
+def dimension(groups: list[str], num_dvs: int, window: int = WINDOW) -> int:
+    """Size of the dense input vector of a feature-group list (``window``: frames each side)."""
     d = 0
     for g in groups:
         if g in ONE_HOT_GROUPS:
-            kind, width = ONE_HOT_GROUPS[g]
-            d += width * _unit_count(kind, num_dvs)
+            d += _width(g, window) * _unit_count(ONE_HOT_GROUPS[g][0], num_dvs)
         elif g in CLASS_TABLES:
             d += CLASS_TABLES[g].shape[1]
         elif g in NUMERIC_GROUPS:
@@ -226,39 +241,40 @@ def dimension(groups: list[str], num_dvs: int) -> int:
     return d
 
 
-def _window_ids(column: np.ndarray, pad: int) -> np.ndarray:
-    """(T, 33) unit ids at frame offsets -16..+16, padded."""
-    padded = np.r_[np.full(WINDOW, pad), column, np.full(WINDOW, pad)]
-    idx = np.arange(len(column))[:, None] + np.arange(2 * WINDOW + 1)[None, :]
+def _window_ids(column: np.ndarray, pad: int, window: int) -> np.ndarray:
+    """(T, 2 * window + 1) unit ids at frame offsets -window..+window, padded."""
+    padded = np.r_[np.full(window, pad), column, np.full(window, pad)]
+    idx = np.arange(len(column))[:, None] + np.arange(2 * window + 1)[None, :]
     return padded[idx]
 
 
-def _one_hot_ids(c: Compact, group: str) -> np.ndarray:
+def _one_hot_ids(c: Compact, group: str, window: int) -> np.ndarray:
     """(T, width) unit ids whose one-hot blocks make up a one-hot group."""
-    kind, _ = ONE_HOT_GROUPS[group]
     if group == "ph_centre":
         return c.ids[:, :1]
     if group == "dv_centre":
         return c.ids[:, 6:7]
     if group == "ph_window":
-        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE])
+        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE], window)
     if group == "dv_window":
-        return _window_ids(c.ids[:, 6], 0)
+        return _window_ids(c.ids[:, 6], 0, window)
     if group == "ph_context":
         return c.ids[:, 1:6]
     return c.ids[:, 7:12]
 
 
-def active_indices(c: Compact, groups: list[str], num_dvs: int) -> tuple[np.ndarray, np.ndarray]:
-    """(T, n_active) positions of the ones of the one-hot groups in the dense vector, and (T, n_dense)
-    the dense part (acoustic classes and numerics), laid out as :func:`expand` lays them out."""
+def active_indices(
+    c: Compact, groups: list[str], num_dvs: int, window: int = WINDOW
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(T, n_active) positions of the ones of the one-hot groups in the dense vector, (T, n_dense)
+    the dense part (acoustic classes and numerics), and the dense part's positions, laid out as
+    :func:`expand` lays them out."""
     offset = 0
     active, dense_cols, dense_pos = [], [], []
     for g in groups:
         if g in ONE_HOT_GROUPS:
-            kind, width = ONE_HOT_GROUPS[g]
-            n = _unit_count(kind, num_dvs)
-            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g))
+            width, n = _width(g, window), _unit_count(ONE_HOT_GROUPS[g][0], num_dvs)
+            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g, window))
             offset += width * n
         elif g in CLASS_TABLES:
             table = CLASS_TABLES[g]
@@ -277,10 +293,10 @@ def active_indices(c: Compact, groups: list[str], num_dvs: int) -> tuple[np.ndar
     return act.astype(np.int64), dense.astype(np.float32), pos
 
 
-def expand(c: Compact, groups: list[str], num_dvs: int) -> np.ndarray:
+def expand(c: Compact, groups: list[str], num_dvs: int, window: int = WINDOW) -> np.ndarray:
     """The exact dense input vectors (T, dimension) of a system."""
-    act, dense, pos = active_indices(c, groups, num_dvs)
-    out = np.zeros((len(c.ids), dimension(groups, num_dvs)), np.float32)
+    act, dense, pos = active_indices(c, groups, num_dvs, window)
+    out = np.zeros((len(c.ids), dimension(groups, num_dvs, window)), np.float32)
     np.put_along_axis(out, act, 1.0, axis=1)
     out[:, pos] = dense
     return out

@@ -68,7 +68,6 @@ class HsmmConfig:
     }
 
     num_states: int
-    frame_rate: float
     boundary_margin: int
     init_passes: int
     embedded_passes: int
@@ -81,6 +80,7 @@ class HsmmConfig:
     gv: bool
     tolerance: int
     min_share: float = 0.95
+    frame_rate: float | None = None  # the training data's AAM stream rate (set at training)
 
 
 def load_hsmm_config(path) -> HsmmConfig:

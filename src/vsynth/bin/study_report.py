@@ -1,0 +1,264 @@
+"""The table, plot and JSON of a study (local/study_*.sh): one network per system and setting,
+scored on dev (where a choice is made) and on test (reported beside it, never used to choose).
+
+  study_report window|rate|dvs --frame-rate R <networks.list> <dev-scores-dir> <test-scores-dir> <out-dir>
+
+networks.list is local/study_networks.sh's: one line per network, <system> <dump dir> <features dir>
+<dv exp dir> <exp dir> <name> <setting> (the window in ms each side, the modelling rate in fps, or
+the number of DVs; a dump dir named dump holds oracle DVs, dump_dvpred predicted ones); the scores
+dirs hold steps/score.sh's <name>.json of each network. --frame-rate is the modelling rate of the
+window study's dumps, or the rate the rate study scores at (the build's).
+"""
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vsynth.corpus.info import header_lines
+from vsynth.features.frames import window_frames
+from vsynth.utils.fileio import atomic_write, write_json
+
+# What the seed says of each study's setting, quoted for the comparison.
+SEED = {
+    "window": (
+        "The seed used K = 33 frames at 100 fps (16 before and 16 after, 330 ms), after a related study's "
+        "K = 11 at 30 fps: \"preliminary tests have established [it] is a satisfactory value\" (section 2.1); "
+        "it reports no other K."
+    ),
+    "rate": (
+        "The seed's preliminary tests \"examined visual frame rates of between 30 fps and 200 fps and established "
+        "highest accuracy was with 100 fps which is used for all subsequent testing\" (section 3); it gives no "
+        "figures. Its video was 30 fps, upsampled to 100; GRID's is 25 fps."
+    ),
+    "dvs": (
+        "The seed used N = 160 dynamic visemes, following Taylor et al.'s dynamic viseme work, and reports no other N; "
+        "its DVs at synthesis were read off the test video (an oracle), not predicted."
+    ),
+}
+
+
+def _best_epoch(exp: Path) -> tuple[int, int]:
+    """(early-stopping epoch, epochs run) of a trained network's history.json."""
+    h = json.loads((exp / "history.json").read_text())
+    return int(np.argmin(h["dev"])) + 1, len(h["dev"])
+
+
+def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rate: float) -> list[dict]:
+    """One row per network: its setting, early-stopping epoch, and dev and test scores."""
+    rows = []
+    for system, dump, _, _, exp, name, setting in networks:
+        kind = "oracle" if Path(dump).name == "dump" else "matched"
+        scores = {}
+        for x, d in (("dev", dev), ("test", test)):
+            f = d / f"{name}.json"
+            if not f.is_file():
+                raise FileNotFoundError(f"{f}: no scores of {name} on {x} (steps/score.sh)")
+            scores[x] = json.loads(f.read_text())
+        best, ran = _best_epoch(Path(exp))
+        if study == "window":
+            x = {"window_ms": float(setting), "x": 2 * window_frames(float(setting), rate) + 1}
+        elif study == "dvs":
+            x = {"x": int(setting), "dvs_condition": kind, **_dv_prediction(Path(dump).parent / "dvpred")}
+        else:
+            x = {"x": float(setting)}
+        rows.append(
+            {
+                "system": system,
+                "dvs": "predicted" if dump.endswith("dvpred") else ("oracle" if study == "dvs" else "-"),
+                **x,
+                "best_epoch": best,
+                "epochs": ran,
+                **{
+                    f"{x}_{m}": scores[x][m]["mean"]
+                    for x in ("dev", "test")
+                    for m in ("correlation", "rmse", "landmark_iod")
+                    if m in scores[x]
+                },
+            }
+        )
+    return rows
+
+
+@dataclass(frozen=True)
+class Study:
+    """What a study's report says and shows; the table, the choice on dev and the plot are common."""
+
+    title: str
+    intro: str  # {rate} is the --frame-rate
+    columns: list[str]  # the setting's header cells
+    cells: Callable[[dict], list[str]]  # the setting's cells of a row
+    setting: Callable[[dict], str]  # a row's setting, in the summary
+    xlabel: str  # {rate} as above
+    seed_x: Callable[[float], float]
+    seed_label: str
+    png: str
+
+
+_COMMON = (
+    "Correlation and RMSE over the first five AAM coefficients; landmarks in % of the inter-ocular distance. "
+    "The setting is chosen on dev; test is reported beside it and chose nothing."
+)
+STUDIES = {
+    "window": Study(
+        "Window study: the phonetic and DV window context K at {rate:g} fps",
+        "Each network is the shipped system with only its window changed (`window_ms` each side of the frame; "
+        "K = 2 round(window_ms x fps / 1000) + 1), trained afresh with the same DNN config and seed, and synthesised "
+        "from the labels alone (no video; PHDV on predicted DVs, trained on the jackknifed predicted DVs of the "
+        "training set). " + _COMMON,
+        ["K (frames)", "window (ms each side)"],
+        lambda r: [str(r["x"]), f"{r['window_ms']:g}"],
+        lambda r: f"K = {r['x']}",
+        "window K (frames at {rate:g} fps)",
+        lambda rate: 33 * rate / 100.0,
+        "the seed's K = 33 at 100 fps",
+        "window.png",
+    ),
+    "rate": Study(
+        "Frame-rate study: the modelling rate",
+        "Each network is the shipped system trained afresh (same DNN config and seed) on the build's AAM streams "
+        "resampled to its rate, its inputs dumped at that rate from the phone-only labels (the windows and lengths "
+        "in ms, so the same spans at every rate). Each synthesis is resampled back to {rate:g} fps and scored there "
+        "against the build's reference, frame for frame: every rate on the same frames. The video is the corpus' "
+        "own rate: a rate above it is interpolated, not measured. " + _COMMON,
+        ["modelling rate (fps)"],
+        lambda r: [f"{r['x']:g}"],
+        lambda r: f"{r['x']:g} fps",
+        "modelling rate (fps)",
+        lambda rate: 100.0,
+        "the seed's 100 fps",
+        "rate.png",
+    ),
+    "dvs": Study(
+        "Number-of-DVs study: N dynamic visemes",
+        "For each N the DVs are clustered afresh (stage 4) from the build's AAM streams, their predictor trained on "
+        "them (stage 12), and each system trained afresh with the same DNN config and seed: on predicted DVs "
+        "(trained on the jackknifed predicted DVs of the training set, tested on predicted ones: what a user has at "
+        "synthesis time) and, in the oracle rows, on DVs read off each video (training and test). " + _COMMON,
+        ["N", "DV prediction on dev: frame accuracy / boundary F1"],
+        lambda r: [
+            str(r["x"]),
+            f"{r['dvpred_dev_frame_accuracy']:.3f} / {r['dvpred_dev_boundary_f1']:.3f}"
+            if "dvpred_dev_frame_accuracy" in r
+            else "-",
+        ],
+        lambda r: f"N = {r['x']}",
+        "number of dynamic visemes N",
+        lambda rate: 160.0,
+        "the seed's N = 160",
+        "dvs.png",
+    ),
+}
+
+
+def _dv_prediction(dvpred: Path) -> dict:
+    """Stage 12's scores of a DV predictor on dev: frame accuracy and boundary F1 against the oracle."""
+    f = dvpred / "scores.json"
+    if not f.is_file():
+        return {}
+    dev = json.loads(f.read_text())["dev"]["predictor"]
+    return {"dvpred_dev_frame_accuracy": dev["frame_accuracy"], "dvpred_dev_boundary_f1": dev["boundary_f1"]}
+
+
+def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
+    """RESULTS.md (the rows without video first, the oracle ones apart), results.json and the plot.
+    Each system and DV condition gets its best setting on dev marked."""
+    study = STUDIES[name]
+    groups = list(dict.fromkeys((r["system"], r["dvs"]) for r in rows))
+    chosen = {g: max((r for r in rows if (r["system"], r["dvs"]) == g), key=lambda r: r["dev_correlation"])
+              for g in groups}
+    head = ["system", "DVs", *study.columns, "dev correlation", "dev RMSE", "test correlation", "test RMSE",
+            "test landmarks (% IOD)", "early-stopping epoch (of run)"]
+
+    def table(selected: list[dict]) -> list[str]:
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in selected:
+            cells = study.cells(r)
+            if chosen[(r["system"], r["dvs"])] is r:
+                cells[0] += " **(best on dev)**"
+            lines.append(
+                f"| {r['system']} | {r['dvs']} | {' | '.join(cells)} | {r['dev_correlation']:.3f} | "
+                f"{r['dev_rmse']:.1f} | {r['test_correlation']:.3f} | {r['test_rmse']:.1f} | "
+                f"{r.get('test_landmark_iod', float('nan')):.2f}% | {r['best_epoch']} ({r['epochs']}) |"
+            )
+        return lines
+
+    lines = [f"# {study.title.format(rate=rate)}", "", *header_lines(), study.intro.format(rate=rate), ""]
+    lines += table([r for r in rows if r["dvs"] != "oracle"])
+    oracle = [r for r in rows if r["dvs"] == "oracle"]
+    if oracle:
+        lines += ["", "## Oracle conditions (DVs read off each test utterance's own video; not available at "
+                  "synthesis time)", "", *table(oracle)]
+    lines += ["", "## Against the seed", "", SEED[name], ""]
+    for g in groups:
+        by_x = sorted((r for r in rows if (r["system"], r["dvs"]) == g), key=lambda r: r["x"])
+        spread = max(r["dev_correlation"] for r in by_x) - min(r["dev_correlation"] for r in by_x)
+        lines.append(
+            f"- {g[0]}" + (f", {g[1]} DVs" if g[1] != "-" else "") + ": dev correlation "
+            + ", ".join(f"{r['dev_correlation']:.3f} at {study.setting(r)}" for r in by_x)
+            + f"; best on dev {study.setting(chosen[g])} (a spread of {spread:.3f})."
+        )
+    lines += ["", "One network per setting and one seed: differences of about 0.01 are within training noise "
+              "(RESULTS_fidelity.md).", ""]
+    with atomic_write(out / "RESULTS.md") as f:
+        f.write("\n".join(lines))
+    write_json({"frame_rate": rate, "rows": rows}, out / "results.json")
+    _plot(rows, groups, out / study.png, study.xlabel.format(rate=rate), study.seed_x(rate), study.seed_label)
+
+
+def _plot(rows: list[dict], groups: list, png: Path, xlabel: str, seed_x: float, seed_label: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for g in groups:
+        by_x = sorted((r for r in rows if (r["system"], r["dvs"]) == g), key=lambda r: r["x"])
+        xs = [r["x"] for r in by_x]
+        label = g[0] + (f", {g[1]} DVs" if g[1] != "-" else "")
+        (line,) = ax.plot(xs, [r["dev_correlation"] for r in by_x], "o-", label=f"{label}, dev")
+        ax.plot(xs, [r["test_correlation"] for r in by_x], "s--", color=line.get_color(), label=f"{label}, test")
+    ax.axvline(seed_x, color="0.6", lw=0.8, ls=":", label=seed_label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("correlation (first 5 AAM coefficients)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("study", choices=tuple(STUDIES))
+    parser.add_argument("--frame-rate", type=float, required=True, help="the modelling rate of the dumps")
+    parser.add_argument("networks")
+    parser.add_argument("dev_scores")
+    parser.add_argument("test_scores")
+    parser.add_argument("out_dir")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    networks = [line.split() for line in Path(args.networks).read_text().splitlines() if line.strip()]
+    bad = [" ".join(n) for n in networks if len(n) != 7]
+    if bad:
+        print(f"study_report: ERROR: {args.networks}: expected 7 fields per line, got: {bad[0]}", file=sys.stderr)
+        return 1
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = study_rows(args.study, networks, Path(args.dev_scores), Path(args.test_scores), args.frame_rate)
+    write_report(args.study, rows, out, args.frame_rate)
+    print(f"study_report: {len(rows)} networks -> {out}/RESULTS.md, {out}/{args.study}.png")
+    return 0
+
+
+if __name__ == "__main__":
+    from vsynth.utils.cli import run_main
+
+    run_main(main)

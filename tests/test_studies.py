@@ -1,0 +1,115 @@
+"""The studies' tools (local/study_*.sh): resampling streams between modelling rates, and the report
+that chooses on dev and shows test beside it."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run
+
+from vsynth.bin import resample_feats, study_report
+from vsynth.utils.kaldi_io import load_scp, write_ark
+
+
+def _stream(n: int, rate: float, seed: int = 0) -> np.ndarray:
+    t = (np.arange(n) + 0.5) / rate
+    rng = np.random.default_rng(seed)
+    freqs, phases = rng.uniform(0.5, 3.0, 4), rng.uniform(0, 6, 4)
+    return np.stack([np.sin(2 * np.pi * f * t + p) for f, p in zip(freqs, phases)], 1).astype(np.float32)
+
+
+def test_resampling_to_another_rate_and_back_to_the_reference_frames(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    write_ark(src / "feats", [("a", _stream(300, 100.0)), ("b", _stream(171, 100.0, 1))])
+    (src / "frame_rate").write_text("100\n")
+    assert resample_feats.main(["--rate", "50", str(src / "feats.scp"), str(tmp_path / "r50")]) == 0
+    half = load_scp(tmp_path / "r50/feats.scp")
+    assert (tmp_path / "r50/frame_rate").read_text() == "50\n"
+    assert half["a"].shape == (150, 4) and half["b"].shape == (86, 4)  # round(171 / 2)
+    assert np.abs(half["a"] - _stream(150, 50.0)).max() < 1e-3  # the same curve at 50 fps
+    # Back onto the reference's frames (its counts and rate), as the rate study scores.
+    assert resample_feats.main(["--like", str(src / "feats.scp"), str(tmp_path / "r50/feats.scp"),
+                                str(tmp_path / "back")]) == 0
+    back = load_scp(tmp_path / "back/feats.scp")
+    assert back["b"].shape == (171, 4) and (tmp_path / "back/frame_rate").read_text() == "100\n"
+    assert np.abs(back["a"][5:-5] - _stream(300, 100.0)[5:-5]).max() < 1e-2
+    assert resample_feats.main([str(src / "feats.scp"), str(tmp_path / "x")]) == 1  # neither --rate nor --like
+
+
+def _network(tmp_path, system, dump, setting, dev_curve, dev_corr, test_corr, study="w"):
+    """A trained network's history and its dev and test scores; its line of a study's list."""
+    exp = tmp_path / f"dnn_{system}_{study}{setting}"
+    exp.mkdir(parents=True)
+    history = {"train": dev_curve, "dev": dev_curve, "seconds": [1] * len(dev_curve)}
+    (exp / "history.json").write_text(json.dumps(history))
+    for x, corr in (("dev", dev_corr), ("test", test_corr)):
+        d = tmp_path / f"scores_{x}"
+        d.mkdir(exist_ok=True)
+        scores = {"correlation": {"mean": corr}, "rmse": {"mean": 300 - 100 * corr}, "landmark_iod": {"mean": 1.9}}
+        (d / f"{system}_{study}{setting}.json").write_text(json.dumps(scores))
+    return f"{system} {dump} conf/features exp/dv {exp} {system}_{study}{setting} {setting}"
+
+
+def test_the_window_report_chooses_on_dev_and_shows_test_beside_it(tmp_path):
+    lines = [
+        _network(tmp_path, "PH", "dump", 50, [0.9, 0.8, 0.85], 0.70, 0.80),
+        _network(tmp_path, "PH", "dump", 160, [0.9, 0.7], 0.75, 0.71),  # best on dev, not on test
+        _network(tmp_path, "PH", "dump", 270, [0.9, 0.8, 0.7, 0.75], 0.74, 0.79),
+    ]
+    (tmp_path / "networks.list").write_text("\n".join(lines) + "\n")
+    args = ["window", "--frame-rate", "100", str(tmp_path / "networks.list"), str(tmp_path / "scores_dev"),
+            str(tmp_path / "scores_test"), str(tmp_path / "out")]
+    assert study_report.main(args) == 0
+    table = (tmp_path / "out/RESULTS.md").read_text()
+    assert "| PH | - | 33 **(best on dev)** | 160 | 0.750 |" in table
+    assert "| PH | - | 11 | 50 | 0.700 |" in table and "| 2 (3) |" in table and "| 3 (4) |" in table
+    assert "best on dev K = 33" in table and "K = 33 frames at 100 fps" in table  # the seed's finding
+    assert (tmp_path / "out/window.png").stat().st_size > 5000
+    rows = json.loads((tmp_path / "out/results.json").read_text())["rows"]
+    assert [r["x"] for r in rows] == [11, 33, 55]
+
+
+def test_the_rate_report_and_a_missing_score_named(tmp_path):
+    lines = [_network(tmp_path, "PH", f"r{r}/dump", r, [0.9, 0.8], c, c, study="r")
+             for r, c in ((25, 0.70), (100, 0.78), (200, 0.76))]
+    (tmp_path / "networks.list").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    args = ["rate", "--frame-rate", "100", str(tmp_path / "networks.list"), str(tmp_path / "scores_dev"),
+            str(tmp_path / "scores_test"), str(out)]
+    assert study_report.main(args) == 0
+    table = (out / "RESULTS.md").read_text()
+    assert "| PH | - | 100 **(best on dev)** | 0.780 |" in table and "established highest accuracy" in table
+    assert (out / "rate.png").is_file()
+    (tmp_path / "scores_test/PH_r200.json").unlink()
+    with pytest.raises(FileNotFoundError, match="PH_r200.json: no scores of PH_r200 on test"):
+        study_report.main(args)
+
+
+def test_the_dvs_report_keeps_the_oracle_rows_apart_and_chooses_n_on_dev_for_predicted_dvs(tmp_path):
+    lines = []
+    for n, oracle, predicted in ((40, (0.84, 0.83), (0.70, 0.74)), (160, (0.86, 0.85), (0.75, 0.71))):
+        w = tmp_path / f"n{n}"
+        (w / "dvpred").mkdir(parents=True)
+        dev = {"predictor": {"frame_accuracy": 0.3 if n == 40 else 0.1, "boundary_f1": 0.5}}
+        (w / "dvpred/scores.json").write_text(json.dumps({"dev": dev}))
+        lines.append(_network(tmp_path, "PHDV", f"{w}/dump", n, [0.9, 0.8], *oracle, study="oracle_n"))
+        lines.append(_network(tmp_path, "PHDV", f"{w}/dump_dvpred", n, [0.9, 0.8], *predicted, study="matched_n"))
+    (tmp_path / "networks.list").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    args = ["dvs", "--frame-rate", "100", str(tmp_path / "networks.list"), str(tmp_path / "scores_dev"),
+            str(tmp_path / "scores_test"), str(out)]
+    assert study_report.main(args) == 0
+    table = (out / "RESULTS.md").read_text()
+    predicted, oracle = table.split("## Oracle conditions")
+    # Chosen on dev (0.75), though test (0.71 against 0.74) would have chosen N = 40.
+    assert "| PHDV | predicted | 160 **(best on dev)** | 0.100 / 0.500 | 0.750 |" in predicted
+    oracle_rows = oracle.split("## Against")[0]
+    assert "| PHDV | oracle | 160 **(best on dev)** |" in oracle_rows and "| predicted |" not in oracle_rows
+    assert "N = 160" in table and (out / "dvs.png").is_file()
+
+
+def test_the_study_scripts_refuse_to_run_before_the_build(recipe):
+    for script in ("local/study_window.sh", "local/study_rate.sh", "local/study_dvs.sh"):
+        proc = run([script], recipe, check=False)
+        assert proc.returncode == 1 and "expected file" in proc.stderr and "run ./run.sh" in proc.stderr, proc.stderr
