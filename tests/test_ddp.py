@@ -96,6 +96,7 @@ def _fake_dump(dump: Path, rng: np.random.Generator) -> None:
         (dump / name).mkdir(parents=True)
         for stem, items in (("ids", ids), ("numerics", nums), ("outputs", outs)):
             write_ark(dump / name / stem, items)
+        (dump / name / "frame_rate").write_text("100\n")
 
 
 def test_stage_7_step_trains_with_two_processes(tmp_path):

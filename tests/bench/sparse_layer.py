@@ -23,7 +23,8 @@ from vsynth.dnn.systems import dense_positions, system_groups
 from vsynth.dnn.train import optimisers
 from vsynth.features.frames import Compact, active_indices, dimension
 
-GROUPS = system_groups("conf/features", "PHDV")
+SYSTEM = system_groups("conf/features", "PHDV")
+GROUPS, WINDOW = SYSTEM.groups, SYSTEM.window(100.0)  # the shipped 160 ms at the default 100 fps
 NUM_DVS, BATCH, OUT = 160, 100, 90
 
 
@@ -34,7 +35,7 @@ def made_up_frames(n: int) -> tuple[np.ndarray, np.ndarray]:
     ids[:, 6] = np.repeat(rng.integers(1, NUM_DVS + 1, n // 14 + 1), 14)[:n]
     ids[:, 1:6] = rng.integers(0, 41, (n, 5))
     ids[:, 7:12] = rng.integers(0, NUM_DVS + 1, (n, 5))
-    act, dense, _ = active_indices(Compact(ids, rng.normal(size=(n, 28)).astype(np.float32)), GROUPS, NUM_DVS)
+    act, dense, _ = active_indices(Compact(ids, rng.normal(size=(n, 28)).astype(np.float32)), GROUPS, NUM_DVS, WINDOW)
     return act, dense
 
 
@@ -44,7 +45,7 @@ def archive_frames(dump: str, stats: str) -> tuple[np.ndarray, np.ndarray]:
     from vsynth.dnn.data import load_frames, load_stats
 
     utts = sorted(kaldiio.load_scp(f"{dump}/ids.scp"))[:200]
-    fs = load_frames(dump, GROUPS, NUM_DVS, load_stats(stats), utts)
+    fs = load_frames(dump, SYSTEM, NUM_DVS, load_stats(stats), utts)
     return fs.active, fs.dense
 
 
@@ -82,8 +83,8 @@ def main() -> None:
     act, dense = archive_frames(args.dump, args.stats) if args.dump else made_up_frames(n)
     order = np.random.default_rng(1).permutation(len(act))[:n]
     act, dense = act[np.resize(order, n)], dense[np.resize(order, n)]
-    dim = dimension(GROUPS, NUM_DVS)
-    pos = dense_positions(GROUPS, NUM_DVS)
+    dim = dimension(GROUPS, NUM_DVS, WINDOW)
+    pos = dense_positions(GROUPS, NUM_DVS, WINDOW)
     x = np.zeros((n, dim), np.float32)  # the dense one-hot formulation of the same inputs
     np.put_along_axis(x, act, 1.0, axis=1)
     x[:, pos] = dense

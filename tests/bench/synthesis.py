@@ -34,8 +34,10 @@ def main() -> None:
     num_dvs = len(np.load(sys.argv[4])["centroids"])
     aam = AAM.load(sys.argv[5])
     info = json.loads((exp / "input.json").read_text())
-    groups = system_groups("conf/features", info["features"])
-    pos = dense_positions(groups, num_dvs)
+    system = system_groups("conf/features", info["features"])
+    rate = float((data / "frame_rate").read_text())
+    groups, window = system.groups, system.window(rate)
+    pos = dense_positions(groups, num_dvs, window)
     model, _ = load_trained(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
     labels = read_label_scps(Path("exp/labels") / data.name)
     dv_index = {dv_symbol(k): k for k in range(num_dvs)}
@@ -45,11 +47,11 @@ def main() -> None:
     outputs = {}
     for utt in utts:
         st = load_labels(utt, *labels[utt])
-        frames = int(round(st.phones[-1].end * 100))
-        seconds += frames / 100
-        c = compact_features(st, frames, dv_index)
+        frames = int(round(st.phones[-1].end * rate))
+        seconds += frames / rate
+        c = compact_features(st, frames, dv_index, rate)
         c = Compact(c.ids, (c.numerics - stats["numerics_mean"]) / stats["numerics_std"])
-        act, dense, _ = active_indices(c, groups, num_dvs)
+        act, dense, _ = active_indices(c, groups, num_dvs, window)
         with torch.no_grad():
             pred = model(torch.from_numpy(act), torch.from_numpy(dense)).numpy()
         outputs[utt] = mlpg(pred * stats["outputs_std"] + stats["outputs_mean"], stats["outputs_std"] ** 2)
