@@ -143,6 +143,19 @@ def test_a_window_in_ms_is_the_seeds_k33_at_100_fps_and_the_same_span_at_other_r
         window_frames(-1.0, 100.0)
 
 
+def test_a_bad_window_in_a_feature_system_is_named(tmp_path):
+    from vsynth.dnn.systems import read_system
+    from vsynth.utils.config import ConfigError
+
+    for bad in ("-5", "wide", "true"):
+        f = tmp_path / "S.yaml"
+        f.write_text(f"groups: [ph_window]\nwindow_ms: {bad}\n")
+        with pytest.raises(ConfigError, match=f"{f}: setting 'window_ms' must be a number of ms >= 0"):
+            read_system(f)
+    f.write_text("groups: [ph_window]\n")  # none given: the seed's 160 ms
+    assert read_system(f).window_ms == 160.0
+
+
 def test_compact_form_expands_to_the_direct_dense_vector():
     for st, dvs, frames in _random_utterances():
         dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}

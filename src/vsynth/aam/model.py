@@ -98,10 +98,10 @@ class AAM:
     channels: int
     mean_pose: np.ndarray = field(default_factory=lambda: np.zeros(4))  # mean pose of the training frames
     # "gain_bias": each frame's colour texture is normalised photometrically before the appearance
-    # PCA (per channel, the gain and bias that best map the mean texture onto it are undone), so
-    # lighting stays out of the AAM vector; "none": raw textures (models built before the option).
+    # PCA (per channel, the gain and bias that best map the reference texture onto it are undone),
+    # so lighting stays out of the AAM vector; "none": raw textures (models built before the option).
     photometric: str = "none"
-    photometric_reference: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P * C,) that frame
+    photometric_reference: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P * C,) the reference
     variance_kept: dict = field(default_factory=dict)
     _warp: PiecewiseAffineWarp | None = None
     _sampler: np.ndarray | None = None
@@ -184,8 +184,8 @@ class AAM:
         return self.sample(image, shape).reshape(-1).astype(np.float32)
 
     def photometric_params(self, texture: np.ndarray) -> np.ndarray:
-        """(C, 2) per-channel (gain, bias) with texture ~ gain * mean texture + bias, least squares;
-        (gain 1, bias 0) for a model without photometric normalisation."""
+        """(C, 2) per-channel (gain, bias) with texture ~ gain * reference texture + bias, least
+        squares; (gain 1, bias 0) for a model without photometric normalisation."""
         if self.photometric == "none":
             return np.tile(np.array([1.0, 0.0], np.float32), (self.channels, 1))
         reference = self.photometric_reference.reshape(-1, self.channels).astype(float)
