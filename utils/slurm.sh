@@ -103,20 +103,31 @@ opts+=("${extra_opts[@]}")
 
 # Submit, then poll the queue until the array has left it (sbatch --wait polls every 10 s at the
 # end; this notices the end within half a second). The tasks' logs say how each ended.
-jobid=$(sbatch "${opts[@]}" "$script" 2> "$qdir/$name.sbatch.err" | cut -d';' -f1)
-if [ -z "$jobid" ]; then
-  echo "$0: sbatch did not submit the array:" >&2
-  sed 's/^/    /' "$qdir/$name.sbatch.err" >&2
-  exit 1
-fi
+# The trap is set before the submission: a task can start (and a user see its log) before sbatch
+# has answered, and an interrupt then must still cancel the array. Bash runs the trap once the
+# foreground sbatch has returned, and its answer is in a file by then.
+jobid=
 # shellcheck disable=SC2329  # called by the trap
 cancel() {
   trap - INT TERM
+  [ -n "$jobid" ] || jobid=$(cut -d';' -f1 "$qdir/$name.sbatch.out" 2>/dev/null)
+  if [ -z "$jobid" ]; then
+    echo "$0: interrupted before Slurm answered: no array was submitted ($name)" >&2
+    exit 130
+  fi
   scancel "$jobid" 2>/dev/null
   echo "$0: interrupted: cancelled Slurm array $jobid ($name, tasks $start-$end)" >&2
   exit 130
 }
 trap cancel INT TERM
+rm -f "$qdir/$name.sbatch.out"
+sbatch "${opts[@]}" "$script" > "$qdir/$name.sbatch.out" 2> "$qdir/$name.sbatch.err" || true
+jobid=$(cut -d';' -f1 "$qdir/$name.sbatch.out")
+if [ -z "$jobid" ]; then
+  echo "$0: sbatch did not submit the array:" >&2
+  sed 's/^/    /' "$qdir/$name.sbatch.err" >&2
+  exit 1
+fi
 errors=0
 while :; do
   if out=$(squeue -h -j "$jobid" -o %i 2>&1); then

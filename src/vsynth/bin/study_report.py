@@ -36,8 +36,9 @@ SEED = {
         "figures. Its video was 30 fps, upsampled to 100; GRID's is 25 fps."
     ),
     "dvs": (
-        "The seed used N = 160 dynamic visemes, following Taylor et al.'s dynamic viseme work, and reports no other N; "
-        "its DVs at synthesis were read off the test video (an oracle), not predicted."
+        "The seed chose N = 160 by watching HMM-based synthesisers trained with different numbers of DVs: "
+        "\"using N = 160 produced good quality animation with a relatively small number of classes\" (section 3); "
+        "it gives no figures, and its DVs at synthesis were read off the test video (an oracle), not predicted."
     ),
 }
 
