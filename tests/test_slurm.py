@@ -71,7 +71,10 @@ def test_max_jobs_run_is_honoured(slurm, tmp_path):
 
 def test_interrupting_the_caller_cancels_the_array(slurm, tmp_path):
     args = ["--max-jobs-run", "1", "JOB=1:4", str(tmp_path / "log/c.JOB.log"), "sleep", "60"]
-    p = subprocess.Popen([str(ROOT / "utils/slurm.sh"), *args], cwd=ROOT, env=slurm, stderr=subprocess.PIPE, text=True)
+    # As from a terminal, where Ctrl-C reaches the caller: a suite run in the background (nohup, &)
+    # has SIGINT ignored, and a shell cannot trap a signal that it was started with ignored.
+    p = subprocess.Popen([str(ROOT / "utils/slurm.sh"), *args], cwd=ROOT, env=slurm, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for _ in range(100):  # until the first task runs
         if (tmp_path / "log/c.1.log").is_file():
             break
