@@ -199,9 +199,10 @@ class AAM:
         t = np.asarray(texture, np.float32).reshape(-1, self.channels)
         return ((t - photometric[:, 1]) / photometric[:, 0]).reshape(-1).astype(np.float32)
 
-    def texture_params(self, texture: np.ndarray) -> np.ndarray:
-        """Appearance parameters of a raw texture (normalised first where the model is)."""
-        return self.texture_modes @ (self.normalise(texture) - self.texture_mean)
+    def texture_params(self, texture: np.ndarray, photometric: np.ndarray | None = None) -> np.ndarray:
+        """Appearance parameters of a raw texture (normalised first where the model is, by its
+        :meth:`photometric_params` unless they are given)."""
+        return self.texture_modes @ (self.normalise(texture, photometric) - self.texture_mean)
 
     def encode(self, p: np.ndarray, b_a: np.ndarray) -> np.ndarray:
         """AAM vector c from shape and appearance parameters."""

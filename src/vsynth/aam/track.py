@@ -79,7 +79,7 @@ def track_frames(
             shape = r.shape
             tex = model.texture(frames[k], r.shape)
             photometric[k] = model.photometric_params(tex)
-            feats[k] = model.encode(r.p, model.texture_params(tex))
+            feats[k] = model.encode(r.p, model.texture_params(tex, photometric[k]))
             shapes[k], poses[k], errors[k] = r.shape, r.q, r.error
         return prev
 
