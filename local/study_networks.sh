@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The part every study (local/study_*.sh) shares: train the networks of its list, synthesise dev
 # and test from their labels, and score them. The list has one line per network:
-#   <system> <dump-dir> <features-dir> <dv-exp-dir> <exp-dir> <name> <setting>
+#   <system> <dump-dir> <features-dir> <dv-exp-dir> <exp-dir> <name> <setting> [<dnn-config>]
+# (a network without a DNN config of its own takes <dnn-config> of the command line).
 # Each is trained by steps/train_dnn.sh (--nj at once, through $train_cmd of cmd.sh), synthesised from
 # <dump-dir>/{dev,test} and scored as <name> by steps/score.sh against data/{dev,test} into
 # <dir>/scores_{dev,test}. With --resample true each synthesis is first resampled onto data/<set>'s
@@ -25,7 +26,7 @@ dir=$3
 n=$(wc -l < "$list")
 mkdir -p "$dir/log"
 $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "$dir/log/train.JOB.log" \
-  "set -- \$(sed -n JOBp $list); steps/train_dnn.sh --features-dir \$3 \$1 $dnn_conf \$2 \$4 \$5"
+  "set -- \$(sed -n JOBp $list); steps/train_dnn.sh --features-dir \$3 \$1 \${8:-$dnn_conf} \$2 \$4 \$5"
 for x in dev test; do
   scored=()
   while read -r _ d conf dv e name _; do

@@ -102,6 +102,57 @@ def test_params_shape_round_trip(model, synthetic_clips):
     assert np.allclose(model.encode(p2, b2), c, atol=1e-6)
 
 
+def test_the_fitters_projection_is_the_models_round_trip(model, synthetic_clips):
+    """Fitter.project (complex arithmetic, constants precomputed) gives params_from_shape and then
+    shape_from_params, for shapes off the model, at other scales and rotations; and the fitter's
+    precomputed composition gives the warp's per-point affines."""
+    fitter = Fitter(model)
+    rng = np.random.default_rng(8)
+    for k in (0, 17, 40):
+        shape = synthetic_clips[3][1][k]
+        angle, scale = rng.uniform(-0.3, 0.3), rng.uniform(0.7, 1.4)
+        rot = scale * np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        shape = (shape - shape.mean(0)) @ rot.T + shape.mean(0) + rng.normal(0, 2.0, size=shape.shape)
+        p, q = model.params_from_shape(shape)
+        fp, fq, fshape = fitter.project(shape)
+        assert np.allclose(fp, p, atol=1e-9) and np.allclose(fq, q, atol=1e-12)
+        assert np.allclose(fshape, model.shape_from_params(p, q), atol=1e-9)
+        # The warp's per-point linear parts, as one product with the shape, against their definition
+        # (each triangle's affine from the reference mesh, averaged over a point's triangles).
+        lin = (fitter.composer @ shape).reshape(-1, 2, 2).transpose(0, 2, 1)
+        assert np.allclose(lin, fitter._vertex_affines(model.vertices(shape)), atol=1e-9)
+
+
+def test_rendering_paints_the_meshs_region_only_and_as_on_a_larger_canvas(model, synthetic_clips):
+    """The renderer works on the mesh's bounding box (widened by the mask's reach): the same frame
+    inside a larger canvas gets the same pixels, and outside the region the frame is untouched,
+    also where the mesh runs off the frame."""
+    import cv2
+
+    frames, lms = synthetic_clips[3]
+    background = frames[0]
+    renderer = Renderer(model)
+    c = np.random.default_rng(1).normal(size=model.dim) * np.sqrt(model.combined_eigenvalues) * 0.5
+    pose = np.array(model.params_from_shape(lms[10])[1])
+    painted = renderer.paint(c, pose, background)
+    pad = 60
+    big = cv2.copyMakeBorder(background, pad, pad, pad, pad, cv2.BORDER_REFLECT)
+    shifted = pose + np.array([0.0, 0.0, pad, pad])
+    on_big = renderer.paint(c, shifted, big)
+    assert np.array_equal(on_big[pad:-pad, pad:-pad], painted)
+    assert np.array_equal(on_big[:pad], big[:pad])  # nothing painted far from the mesh
+    changed = np.nonzero(np.any(painted != background, axis=2))
+    verts = model.vertices(model.shape_from_params(model.decode(c)[0], pose))
+    assert changed[0].min() >= verts[:, 1].min() - 20 and changed[1].max() <= verts[:, 0].max() + 20
+    # The mesh half off the frame: no error, and the rest of the frame is the background's.
+    off = pose + np.array([0.0, 0.0, -verts[:, 0].mean(), 0.0])
+    edge = renderer.paint(c, off, background)
+    assert edge.shape == background.shape and np.array_equal(edge[:, 200:], background[:, 200:])
+    assert not np.array_equal(edge[:, :20], background[:, :20])
+    gone = renderer.paint(c, pose + np.array([0.0, 0.0, 5000.0, 0.0]), background)
+    assert np.array_equal(gone, background)
+
+
 def test_warp_unwarp_round_trip(model, synthetic_clips):
     frames, lms = synthetic_clips[3]
     image, shape = frames[20], lms[20]

@@ -171,12 +171,17 @@ def test_mlpg_recovers_the_static_path():
 
 def test_mlpg_solves_the_normal_equations_of_all_three_windows():
     """Against an independent dense solve of (W' P W) c = W' P mu, with W stacking the static, delta
-    and delta-delta windows of the paper's setup, on random means and frame-varying variances."""
-    rng = np.random.default_rng(4)
-    t, d = 40, 2
+    and delta-delta windows of the paper's setup, on random means and frame-varying variances, for
+    utterances of 40 frames and of 1, 2 and 3 (bands wider than the system)."""
+    for t in (40, 1, 2, 3):
+        _check_mlpg_against_a_dense_solve(t, 2, np.random.default_rng(4 + t))
+
+
+def _check_mlpg_against_a_dense_solve(t: int, d: int, rng) -> None:
     means = rng.normal(size=(t, 3 * d))
     variances = rng.uniform(0.2, 2.0, size=(t, 3 * d))
     out = mlpg(means, variances)
+    assert out.shape == (t, d)
     windows = {"static": [0.0, 1.0, 0.0], "delta": [-0.5, 0.0, 0.5], "delta-delta": [1.0, -2.0, 1.0]}
     for j in range(d):
         rows, mu, prec = [], [], []

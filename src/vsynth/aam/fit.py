@@ -4,8 +4,11 @@ global similarity transform for head motion, on grey textures.
 Precomputed once per model: the steepest-descent images of the mean grey texture for the 4
 similarity and ns shape parameters, with the appearance subspace (and gain and bias) projected out,
 and the matrix R = H^-1 SD^T. Each iteration then warps the image onto the reference frame (one
-gather and one cv2.remap), takes R @ (I(W) - A0), and composes the inverse increment with the current
-warp at the mesh vertices (the first-order vertex composition of Matthews & Baker, section 4.1).
+product for the sample positions and one cv2.remap over them as a single row), takes R @ (I(W) - A0)
+and the residual's appearance coordinates in one product, and composes the inverse increment with
+the current warp at the mesh vertices (the first-order vertex composition of Matthews & Baker,
+section 4.1; the warp's per-point linear parts are one precomputed product with the shape). The
+pose and shape parameters of a shape come from complex arithmetic on precomputed constants.
 """
 
 from __future__ import annotations
@@ -68,9 +71,26 @@ class Fitter:
         self.ref_tri_inv = np.array(
             [np.linalg.pinv(np.array([ref_v[b] - ref_v[a], ref_v[cc] - ref_v[a]]).T) for a, b, cc in tri]
         )  # (T, 2, 2)
+        # The per-point affines are linear in the shape: (n, j, s) with affine[k][i, j] = sum_s
+        # composer[k, j, s] shape[s, i], one product (2n, 34) @ (34, 2) per iteration.
+        edges = np.zeros((len(tri), 2, len(ref_v)))  # triangle edge vectors from the mesh vertices
+        edges[np.arange(len(tri)), 0, tri[:, 1]] += 1
+        edges[np.arange(len(tri)), 0, tri[:, 0]] -= 1
+        edges[np.arange(len(tri)), 1, tri[:, 2]] += 1
+        edges[np.arange(len(tri)), 1, tri[:, 0]] -= 1
+        per_triangle = np.einsum("tmv,tmj->tjv", edges, self.ref_tri_inv)  # (T, 2, V)
+        self.composer = (np.einsum("nt,tjv->njv", self.vertex_average, per_triangle) @ model.margin).reshape(2 * n, n)
+        # One product of the residual gives the update and the appearance coordinates of the error.
+        self.stacked = np.vstack([self.update_matrix, self.appearance_basis.T]).astype(np.float32)
+        self.sampler_t = np.ascontiguousarray(model.sampler.T)  # (34, P): x and y rows of the samples
+        self.centre_c = complex(*model.centre)
+        self.centred_mean_c = np.ascontiguousarray(model.mean_shape - model.centre).view(np.complex128).ravel()
+        self.centred_norm = float(np.sum(np.abs(self.centred_mean_c) ** 2))
+        self.shape_modes = np.ascontiguousarray(model.shape_modes, np.float64)
 
     def _vertex_affines(self, verts: np.ndarray) -> np.ndarray:
-        """Linear part (n, 2, 2) of the current warp at each of the 34 points (mean over triangles)."""
+        """Linear part (n, 2, 2) of the current warp at each of the 34 points (mean over triangles):
+        the definition of what :meth:`fit` computes as one product, ``composer @ shape``."""
         tri = self.model.triangles
         d = np.stack([verts[tri[:, 1]] - verts[tri[:, 0]], verts[tri[:, 2]] - verts[tri[:, 0]]], 2)  # (T, 2, 2)
         lin = (d @ self.ref_tri_inv).reshape(len(tri), 4)  # image = lin @ ref
@@ -88,6 +108,19 @@ class Fitter:
     def error(self, grey: np.ndarray, shape: np.ndarray) -> float:
         return self.projected_error(self.residual(grey, shape))
 
+    def project(self, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, q, model shape): :meth:`AAM.params_from_shape` and then :meth:`AAM.shape_from_params`,
+        in complex arithmetic (a point x + iy; the similarity 1 + q0 + i q1 a complex factor), with the
+        model's constants precomputed. The centred mean shape sums to zero, so the pose needs no
+        centring of ``shape``."""
+        z = np.ascontiguousarray(shape, np.float64).view(np.complex128).ravel()
+        w = np.vdot(self.centred_mean_c, z) / self.centred_norm  # (1 + a) + i b
+        t = z.sum() / len(z) - self.centre_c  # the translation
+        local = (z - (self.centre_c + t)) / w - self.centred_mean_c  # undo the similarity: s0 + S p - s0
+        p = self.shape_modes @ local.view(np.float64)
+        new = w * (self.centred_mean_c + (p @ self.shape_modes).view(np.complex128)) + (self.centre_c + t)
+        return p, np.array([w.real - 1.0, w.imag, t.real, t.imag]), new.view(np.float64).reshape(-1, 2)
+
     def fit(self, grey: np.ndarray, shape: np.ndarray) -> FitResult:
         """Fit from an initial image shape (e.g. the previous frame's, or dlib's landmarks).
 
@@ -99,25 +132,23 @@ class Fitter:
         A fit that diverges (non-finite values, a shape leaving the image or collapsing) returns the
         initial shape with an infinite error, so that the caller re-initialises.
         """
-        model = self.model
-        p, q = model.params_from_shape(shape)
-        shape = model.shape_from_params(p, q)
+        p, q, shape = self.project(np.asarray(shape, np.float64))
         start = (shape, p, q)
         height, width = grey.shape[:2]
+        num_params, num_pixels = self.num_params, len(self.a0)
         best = None  # (error, shape, p, q) of the best iterate so far
         it = 0
         for it in range(1, self.max_iterations + 1):
-            e = self.residual(grey, shape)
-            err = self.projected_error(e)
+            e = self._residual(grey, shape)
+            both = self.stacked @ e  # the increment of (q, p) and the appearance coordinates of e
+            err = self._error(e, both[num_params:], num_pixels)
             if best is None or err < best[0]:
                 best = (err, shape, p, q)
-            delta = self.update_matrix @ e  # increment of (q, p) in the reference frame
-            ref_step = (delta @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
-            lin = self._vertex_affines(model.vertices(shape))
-            # W_current o W(.; delta)^-1 at the vertices: s_k - A_k (step_k).
-            target = shape - np.einsum("nij,nj->ni", lin, ref_step)
-            p, q = model.params_from_shape(target)
-            new_shape = model.shape_from_params(p, q)
+            ref_step = (both[:num_params] @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
+            # W_current o W(.; delta)^-1 at the points: s_k - A_k (step_k), A_k the warp's linear part.
+            lin = (self.composer @ shape).reshape(-1, 2, 2)  # lin[k, j, i] = A_k[i, j]
+            target = shape - (lin * ref_step[:, :, None]).sum(1)
+            p, q, new_shape = self.project(target)
             if (
                 not np.isfinite(new_shape).all()
                 or not 0.5 < 1 + q[0] < 2.0
@@ -125,11 +156,24 @@ class Fitter:
                 or new_shape.max() > 2 * max(width, height)
             ):
                 return FitResult(start[0], start[1], start[2], float("inf"), it)
-            moved = float(np.abs(new_shape - shape).mean())
+            moved = float(np.abs(new_shape - shape).sum()) / new_shape.size
             shape = new_shape
             if moved < self.tolerance:
                 break
-        err = self.error(grey, shape)
+        e = self._residual(grey, shape)
+        err = self._error(e, self.appearance_basis.T @ e, num_pixels)
         if best is not None and best[0] < err:
             err, shape, p, q = best
         return FitResult(shape, p, q, err, it)
+
+    def _residual(self, grey: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        """The grey texture under ``shape`` minus the mean texture (:meth:`residual`, inlined)."""
+        # The samples as one row (maps of 1 x P): cv2.remap is four times faster than on P rows of one.
+        xy = shape.T.astype(np.float32) @ self.sampler_t
+        out = cv2.remap(grey, xy[:1], xy[1:], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return out.reshape(-1).astype(np.float32) - self.a0
+
+    @staticmethod
+    def _error(e: np.ndarray, coords: np.ndarray, num_pixels: int) -> float:
+        """:meth:`projected_error` from the appearance coordinates ``coords`` of ``e``."""
+        return float(np.sqrt(max(float(e @ e) - float(coords @ coords), 0.0) / num_pixels))

@@ -105,6 +105,7 @@ class AAM:
     variance_kept: dict = field(default_factory=dict)
     _warp: PiecewiseAffineWarp | None = None
     _sampler: np.ndarray | None = None
+    _photometric_fit: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def num_shape(self) -> int:
@@ -142,9 +143,11 @@ class AAM:
         """Bilinear samples (P,) or (P, C) of an image at the reference pixels under a shape."""
         import cv2
 
-        pts = self.sampler @ np.asarray(shape, np.float32)
-        out = cv2.remap(image, pts[:, :1], pts[:, 1:], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return out.reshape(len(pts), -1)[:, 0] if image.ndim == 2 else out.reshape(len(pts), image.shape[2])
+        # One row of P samples (maps of 1 x P): cv2.remap is four times faster than on P rows of one.
+        xy = np.asarray(shape, np.float32).T @ self.sampler.T
+        out = cv2.remap(image, xy[:1], xy[1:], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        n = xy.shape[1]
+        return out.reshape(n) if image.ndim == 2 else out.reshape(n, image.shape[2])
 
     # --- shapes and poses -------------------------------------------------------------------------
     def shape_from_params(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -188,8 +191,16 @@ class AAM:
         squares; (gain 1, bias 0) for a model without photometric normalisation."""
         if self.photometric == "none":
             return np.tile(np.array([1.0, 0.0], np.float32), (self.channels, 1))
-        reference = self.photometric_reference.reshape(-1, self.channels).astype(float)
-        return gain_bias(np.asarray(texture, float).reshape(-1, self.channels), reference)
+        if self._photometric_fit is None:  # what gain_bias derives from the reference, once
+            reference = self.photometric_reference.reshape(-1, self.channels).astype(float)
+            centred = reference - reference.mean(0)
+            self._photometric_fit = (
+                (centred / (centred * centred).sum(0)).astype(np.float32), reference.mean(0).astype(np.float32)
+            )
+        weights, level = self._photometric_fit
+        t = np.asarray(texture, np.float32).reshape(-1, self.channels)
+        gain = np.maximum((t * weights).sum(0), 1e-3)  # as gain_bias, in float32 for one frame
+        return np.stack([gain, t.sum(0) / len(t) - gain * level], -1).astype(np.float32)
 
     def normalise(self, texture: np.ndarray, photometric: np.ndarray | None = None) -> np.ndarray:
         """A texture in the model's photometric frame: each channel's gain and bias undone."""
@@ -216,7 +227,8 @@ class AAM:
     def texture_from_params(self, b_a: np.ndarray, photometric: np.ndarray | None = None) -> np.ndarray:
         """The texture of appearance parameters, in the model's photometric frame, or under a
         frame's (C, 2) gain and bias where given."""
-        t = self.texture_mean + b_a @ self.texture_modes
+        # In the modes' float32: a float64 b_a would copy the whole (n, P * C) matrix to float64.
+        t = self.texture_mean + np.asarray(b_a, np.float32) @ self.texture_modes
         if photometric is None:
             return t
         t = t.reshape(-1, self.channels) * photometric[:, 0] + photometric[:, 1]

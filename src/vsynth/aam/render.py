@@ -48,7 +48,18 @@ class Renderer:
             tex = model.texture_from_params(b_a).reshape(w.num_pixels, model.channels) * self.gain + self.offset
         ref = self.base.copy()
         ref[w.pixel_rows, w.pixel_cols] = tex
-        map_x, map_y, tri_map = w.reference_maps(model.vertices(shape), background.shape[:2])
+        # Only the region around the mesh changes: the mesh's bounding box, widened by the reach of
+        # the mask's erosion and blur (outside it the mask is zero and the frame is the background).
+        verts = model.vertices(shape)
+        k = int(2 * round(self.feather) + 1) if self.feather > 0 else 0
+        reach = k + int(np.ceil(4 * self.feather / 2)) + 2
+        height, width = background.shape[:2]
+        x0, y0 = np.clip(np.floor(verts.min(0)).astype(int) - reach, 0, [width, height])
+        x1, y1 = np.clip(np.ceil(verts.max(0)).astype(int) + reach + 1, 0, [width, height])
+        out = background.copy()
+        if x1 <= x0 or y1 <= y0:  # the mesh lies outside the frame
+            return out
+        map_x, map_y, tri_map = w.reference_maps(verts - (x0, y0), (y1 - y0, x1 - x0))
         painted = cv2.remap(ref, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if painted.ndim == 2:
             painted = painted[:, :, None]
@@ -56,11 +67,12 @@ class Renderer:
             painted = np.repeat(painted, 3, axis=2)
         mask = (tri_map >= 0).astype(np.float32)
         if self.feather > 0:
-            k = int(2 * round(self.feather) + 1)
             mask = cv2.erode(mask, np.ones((k, k), np.uint8))
             mask = cv2.GaussianBlur(mask, (0, 0), self.feather / 2)
-        out = background.astype(np.float32) * (1 - mask[..., None]) + painted * mask[..., None]
-        return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+        region = out[y0:y1, x0:x1]
+        blend = region.astype(np.float32) * (1 - mask[..., None]) + painted * mask[..., None]
+        out[y0:y1, x0:x1] = np.clip(blend + 0.5, 0, 255).astype(np.uint8)
+        return out
 
 
 def colour_correction(model: AAM, image: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,11 +15,6 @@ import cv2
 import numpy as np
 
 
-def _cross2(u: np.ndarray, v: np.ndarray) -> float:
-    """z of the cross product of two 2-D vectors (twice the signed triangle area)."""
-    return float(u[0] * v[1] - u[1] * v[0])
-
-
 def margin_operator(shape: np.ndarray, margin: float) -> np.ndarray:
     """Matrix L (V, 34) with L @ s = mesh vertices (the 34 points, then the margin points) of shape s."""
     from scipy.spatial import ConvexHull
@@ -139,15 +134,16 @@ class PiecewiseAffineWarp:
             cv2.fillConvexPoly(tri_map, np.round(vertices[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
         ys, xs = np.nonzero(tri_map >= 0)
         tris = tri_map[ys, xs]
-        # Per-triangle affine maps from image to reference coordinates, applied per pixel.
-        src = vertices[self.triangles]  # (T, 3, 2)
-        dst = self.ref_vertices[self.triangles]
+        # Per-triangle affine maps from image to reference coordinates (all triangles in one batched
+        # solve, as cv2.getAffineTransform solves each), applied per pixel.
+        src = vertices[self.triangles].astype(np.float32).astype(np.float64)  # (T, 3, 2)
+        dst = self.ref_vertices[self.triangles].astype(np.float32).astype(np.float64)
+        e1, e2 = src[:, 1] - src[:, 0], src[:, 2] - src[:, 0]
+        valid = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) >= 1e-6
         maps = np.zeros((len(self.triangles), 2, 3))
-        valid = np.zeros(len(self.triangles), bool)
-        for t in np.unique(tris):
-            if abs(_cross2(src[t, 1] - src[t, 0], src[t, 2] - src[t, 0])) >= 1e-6:
-                maps[t] = cv2.getAffineTransform(np.float32(src[t]), np.float32(dst[t]))
-                valid[t] = True
+        if valid.any():
+            src_h = np.concatenate([src[valid], np.ones((int(valid.sum()), 3, 1))], 2)  # rows (x, y, 1)
+            maps[valid] = np.linalg.solve(src_h, dst[valid]).transpose(0, 2, 1)  # src_h @ M' = dst
         keep = valid[tris]
         ys, xs, m = ys[keep], xs[keep], maps[tris[keep]]  # m: (N, 2, 3)
         map_x = np.full((h, w), -1.0, np.float32)

@@ -1,11 +1,12 @@
 """The table, plot and JSON of a study (local/study_*.sh): one network per system and setting,
 scored on dev (where a choice is made) and on test (reported beside it, never used to choose).
 
-  study_report window|rate|dvs --frame-rate R <networks.list> <dev-scores-dir> <test-scores-dir> <out-dir>
+  study_report window|rate|dvs|layers --frame-rate R <networks.list> <dev-scores-dir> <test-scores-dir> <out-dir>
 
 networks.list is local/study_networks.sh's: one line per network, <system> <dump dir> <features dir>
-<dv exp dir> <exp dir> <name> <setting> (the window in ms each side, the modelling rate in fps, or
-the number of DVs; a dump dir named dump holds oracle DVs, dump_dvpred predicted ones); the scores
+<dv exp dir> <exp dir> <name> <setting> [<dnn config>] (the window in ms each side, the modelling
+rate in fps, the number of DVs, or the network's <layers>x<units>; a dump dir named dump holds
+oracle DVs, dump_dvpred predicted ones); the scores
 dirs hold steps/score.sh's <name>.json of each network. --frame-rate is the modelling rate of the
 window study's dumps, or the rate the rate study scores at (the build's).
 """
@@ -40,19 +41,62 @@ SEED = {
         "\"using N = 160 produced good quality animation with a relatively small number of classes\" (section 3); "
         "it gives no figures, and its DVs at synthesis were read off the test video (an oracle), not predicted."
     ),
+    "layers": (
+        "The seed's Table 4 (PH+DV, its DVs read off each test video: an oracle; about 14 hours of one speaker; "
+        "networks trained to convergence) found 5 x 3000 best (0.88) and 1 x 512 nearly as good (0.85): "
+        "\"increasing parameters further saw performance reduce\" (section 5.3)."
+    ),
 }
+
+# The seed's Table 4: mean correlation by (hidden layers, units per layer).
+SEED_TABLE4 = {
+    (1, 512): 0.85, (1, 1024): 0.86, (1, 2048): 0.86, (1, 3000): 0.86,
+    (2, 512): 0.85, (2, 1024): 0.86, (2, 2048): 0.86, (2, 3000): 0.86,
+    (3, 512): 0.84, (3, 1024): 0.86, (3, 2048): 0.86, (3, 3000): 0.86,
+    (4, 512): 0.85, (4, 1024): 0.86, (4, 2048): 0.86, (4, 3000): 0.87,
+    (5, 512): 0.85, (5, 1024): 0.86, (5, 2048): 0.87, (5, 3000): 0.88,
+}
+
+
+def _history(exp: Path) -> dict:
+    f = exp / "history.json"
+    if not f.is_file():
+        raise FileNotFoundError(f"{f}: no training history (steps/train_dnn.sh)")
+    return json.loads(f.read_text())
 
 
 def _best_epoch(exp: Path) -> tuple[int, int]:
     """(early-stopping epoch, epochs run) of a trained network's history.json."""
-    h = json.loads((exp / "history.json").read_text())
+    h = _history(exp)
     return int(np.argmin(h["dev"])) + 1, len(h["dev"])
+
+
+def _size(setting: str, exp: Path) -> dict:
+    """A network-size setting "<layers>x<units>", its epoch budget (the resolved config of
+    steps/train_dnn.sh), its dev loss after the first epoch and its training time per epoch."""
+    try:
+        layers, units = (int(v) for v in setting.split("x"))
+    except ValueError:
+        raise ValueError(f"{exp}: setting '{setting}' is not <layers>x<units>") from None
+    from vsynth.utils.config import read_settings
+
+    h = _history(exp)
+    seconds = [s for s in h.get("seconds", []) if s == s]  # a resumed run's lost timings are nan
+    return {
+        "x": layers,
+        "units": units,
+        "group": f"{units} units",
+        "max_epochs": int(read_settings(exp / "config.yaml")["max_epochs"]),
+        "dev_loss_epoch1": h["dev"][0],
+        "best_dev_loss": min(h["dev"]),
+        "seconds_per_epoch": float(np.mean(seconds)) if seconds else float("nan"),
+    }
 
 
 def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rate: float) -> list[dict]:
     """One row per network: its setting, early-stopping epoch, and dev and test scores."""
     rows = []
-    for system, dump, _, _, exp, name, setting in networks:
+    for system, dump, _, _, exp, name, setting, *_ in networks:
         kind = "oracle" if Path(dump).name == "dump" else "matched"
         scores = {}
         for x, d in (("dev", dev), ("test", test)):
@@ -63,6 +107,8 @@ def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rat
         best, ran = _best_epoch(Path(exp))
         if study == "window":
             x = {"window_ms": float(setting), "x": 2 * window_frames(float(setting), rate) + 1}
+        elif study == "layers":
+            x = _size(setting, Path(exp))
         elif study == "dvs":
             x = {"x": int(setting), "dvs_condition": kind, **_dv_prediction(Path(dump).parent / "dvpred")}
         else:
@@ -98,6 +144,7 @@ class Study:
     seed_x: Callable[[float], float]
     seed_label: str
     png: str
+    extra: Callable[[list[dict]], list[str]] | None = None  # more of the report, after the tables
 
 
 _COMMON = (
@@ -153,7 +200,44 @@ STUDIES = {
         "the seed's N = 160",
         "dvs.png",
     ),
+    "layers": Study(
+        "Network-size study: hidden layers x units (the seed's Table 4)",
+        "Each network is the shipped system with only its hidden layers and units changed (tanh, dropout 0.5, SGD "
+        "with momentum, batch 100, early stopping on dev, as conf/dnn/default.yaml), trained afresh with the same seed "
+        "and synthesised from the labels alone (no video; PHDV on predicted DVs, trained on the jackknifed predicted "
+        "DVs of the training set). The epoch budget is per width and stated in the table: on 2 CPU cores the "
+        "small networks train in full (early stopping within the default's 12 epochs), the large ones for a fixed "
+        "number of epochs; `dev loss after epoch 1` compares every network at the same budget. " + _COMMON,
+        ["layers", "units", "epoch budget", "dev loss after epoch 1 / best", "s per epoch (1 core)"],
+        lambda r: [str(r["x"]), str(r["units"]), str(r["max_epochs"]),
+                   f"{r['dev_loss_epoch1']:.4f} / {r['best_dev_loss']:.4f}", f"{r['seconds_per_epoch']:.0f}"],
+        lambda r: f"{r['x']} x {r['units']}",
+        "hidden layers",
+        lambda rate: 5.0,
+        "the seed's best: 5 x 3000",
+        "layers.png",
+        extra=lambda rows: _grid(rows),
+    ),
 }
+
+
+def _grid(rows: list[dict]) -> list[str]:
+    """The study as the seed's Table 4 lays it out: a row per number of layers, a column per width,
+    each cell this study's dev / test correlation beside the seed's."""
+    units = sorted({r["units"] for r in rows})
+    cell = {(r["x"], r["units"]): r for r in rows}
+    lines = ["## As the seed's Table 4 (dev / test correlation; the seed's, oracle DVs, in brackets)", "",
+             "| layers | " + " | ".join(f"{u} units" for u in units) + " |", "|---|" + "---|" * len(units)]
+    for layers in sorted({r["x"] for r in rows}):
+        cells = []
+        for u in units:
+            r = cell.get((layers, u))
+            seed = SEED_TABLE4.get((layers, u))
+            ours = f"{r['dev_correlation']:.3f} / {r['test_correlation']:.3f}" if r else "-"
+            budget = f" ({r['epochs']} ep.)" if r else ""
+            cells.append(ours + budget + (f" [{seed:.2f}]" if seed is not None else ""))
+        lines.append(f"| {layers} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def _dv_prediction(dvpred: Path) -> dict:
@@ -167,11 +251,17 @@ def _dv_prediction(dvpred: Path) -> dict:
 
 def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
     """RESULTS.md (the rows without video first, the oracle ones apart), results.json and the plot.
-    Each system and DV condition gets its best setting on dev marked."""
+    Each system and DV condition gets its best setting on dev marked (the size study: the one best
+    network over all sizes)."""
     study = STUDIES[name]
-    groups = list(dict.fromkeys((r["system"], r["dvs"]) for r in rows))
-    chosen = {g: max((r for r in rows if (r["system"], r["dvs"]) == g), key=lambda r: r["dev_correlation"])
-              for g in groups}
+    if name == "layers":  # listed costliest first (the order they train in); shown by size
+        rows = sorted(rows, key=lambda r: (r["units"], r["x"]))
+    groups = list(dict.fromkeys(_group(r) for r in rows))
+    best_of = {g: max((r for r in rows if _group(r) == g), key=lambda r: r["dev_correlation"]) for g in groups}
+    chosen = dict(best_of)
+    if name == "layers":  # one choice over all sizes, not one per width
+        best = max(rows, key=lambda r: r["dev_correlation"])
+        chosen = {g: best for g in groups}
     head = ["system", "DVs", *study.columns, "dev correlation", "dev RMSE", "test correlation", "test RMSE",
             "test landmarks (% IOD)", "early-stopping epoch (of run)"]
 
@@ -179,7 +269,7 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in selected:
             cells = study.cells(r)
-            if chosen[(r["system"], r["dvs"])] is r:
+            if chosen[_group(r)] is r:
                 cells[0] += " **(best on dev)**"
             lines.append(
                 f"| {r['system']} | {r['dvs']} | {' | '.join(cells)} | {r['dev_correlation']:.3f} | "
@@ -194,14 +284,17 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
     if oracle:
         lines += ["", "## Oracle conditions (DVs read off each test utterance's own video; not available at "
                   "synthesis time)", "", *table(oracle)]
-    lines += ["", "## Against the seed", "", SEED[name], ""]
+    lines += [""]
+    if study.extra is not None:
+        lines += study.extra(rows)
+    lines += ["## Against the seed", "", SEED[name], ""]
     for g in groups:
-        by_x = sorted((r for r in rows if (r["system"], r["dvs"]) == g), key=lambda r: r["x"])
+        by_x = sorted((r for r in rows if _group(r) == g), key=lambda r: r["x"])
         spread = max(r["dev_correlation"] for r in by_x) - min(r["dev_correlation"] for r in by_x)
         lines.append(
-            f"- {g[0]}" + (f", {g[1]} DVs" if g[1] != "-" else "") + ": dev correlation "
+            f"- {_label(g)}: dev correlation "
             + ", ".join(f"{r['dev_correlation']:.3f} at {study.setting(r)}" for r in by_x)
-            + f"; best on dev {study.setting(chosen[g])} (a spread of {spread:.3f})."
+            + f"; best on dev {study.setting(best_of[g])} (a spread of {spread:.3f})."
         )
     lines += ["", "One network per setting and one seed: differences of about 0.01 are within training noise "
               "(RESULTS_fidelity.md).", ""]
@@ -209,6 +302,15 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
         f.write("\n".join(lines))
     write_json({"frame_rate": rate, "rows": rows}, out / "results.json")
     _plot(rows, groups, out / study.png, study.xlabel.format(rate=rate), study.seed_x(rate), study.seed_label)
+
+
+def _group(r: dict) -> tuple[str, str, str]:
+    """The rows a line of the plot joins: one system and DV condition (and width, in the size study)."""
+    return r["system"], r["dvs"], r.get("group", "")
+
+
+def _label(g: tuple[str, str, str]) -> str:
+    return g[0] + (f", {g[1]} DVs" if g[1] != "-" else "") + (f", {g[2]}" if g[2] else "")
 
 
 def _plot(rows: list[dict], groups: list, png: Path, xlabel: str, seed_x: float, seed_label: str) -> None:
@@ -219,9 +321,9 @@ def _plot(rows: list[dict], groups: list, png: Path, xlabel: str, seed_x: float,
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for g in groups:
-        by_x = sorted((r for r in rows if (r["system"], r["dvs"]) == g), key=lambda r: r["x"])
+        by_x = sorted((r for r in rows if _group(r) == g), key=lambda r: r["x"])
         xs = [r["x"] for r in by_x]
-        label = g[0] + (f", {g[1]} DVs" if g[1] != "-" else "")
+        label = _label(g)
         (line,) = ax.plot(xs, [r["dev_correlation"] for r in by_x], "o-", label=f"{label}, dev")
         ax.plot(xs, [r["test_correlation"] for r in by_x], "s--", color=line.get_color(), label=f"{label}, test")
     ax.axvline(seed_x, color="0.6", lw=0.8, ls=":", label=seed_label)
@@ -247,9 +349,9 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     networks = [line.split() for line in Path(args.networks).read_text().splitlines() if line.strip()]
-    bad = [" ".join(n) for n in networks if len(n) != 7]
+    bad = [" ".join(n) for n in networks if len(n) not in (7, 8)]
     if bad:
-        print(f"study_report: ERROR: {args.networks}: expected 7 fields per line, got: {bad[0]}", file=sys.stderr)
+        print(f"study_report: ERROR: {args.networks}: expected 7 or 8 fields per line, got: {bad[0]}", file=sys.stderr)
         return 1
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)

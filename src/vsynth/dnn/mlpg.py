@@ -1,5 +1,6 @@
 """Maximum-likelihood parameter generation (Tokuda et al. 2000) for static + delta + delta-delta
-means with diagonal variances: per dimension, solve (W' P W) c = W' P mu (a banded system).
+means with diagonal variances: per dimension, solve (W' P W) c = W' P mu (a banded system; the
+bands of all dimensions are built at once, each system solved by LAPACK's banded Cholesky).
 The deltas of the first and last frames get a huge variance (zero precision): their windows reach
 past the utterance."""
 
@@ -12,52 +13,69 @@ from scipy.linalg import solveh_banded
 from vsynth.features.outputs import DELTA_WINDOWS
 
 
-def _window_matrix(window: np.ndarray, num_frames: int) -> sparse.csr_matrix:
-    diags, offsets = [], []
-    for k, w in zip((-1, 0, 1), window):
-        if w != 0:
-            diags.append(np.full(num_frames - abs(k), w))
-            offsets.append(k)
-    return sparse.diags(diags, offsets, shape=(num_frames, num_frames), format="csr")
-
-
-def normal_equations(means: np.ndarray, variances: np.ndarray) -> list[tuple[sparse.csr_matrix, np.ndarray]]:
-    """Per static dimension j, the MLPG system (A_j, b_j): A_j = sum_k W_k' P_kj W_k and
-    b_j = sum_k W_k' P_kj mu_kj over the static, delta and delta-delta windows k."""
+def banded_normal_equations(means: np.ndarray, variances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The MLPG systems A_j c_j = b_j of all static dimensions j at once, A_j = sum_k W_k' P_kj W_k and
+    b_j = sum_k W_k' P_kj mu_kj over the static, delta and delta-delta windows k (W_k[t, t + o] =
+    w_k[o] for o in -1, 0, 1, the taps that fall off the utterance dropped). Returns (bands, b):
+    bands (D, 3, T) in the upper form of scipy's solveh_banded (bands[j, 2 - m, m:] = diag(A_j, m)),
+    b (T, D). A handful of whole-array operations, however many dimensions."""
     means = np.asarray(means, np.float64)
     t, d3 = means.shape
     d = d3 // 3
     var = np.broadcast_to(np.asarray(variances, np.float64), means.shape).copy()
     var[[0, -1], d:] = 1e12  # edges: the delta windows run off the utterance
-    windows = [_window_matrix(w, t) for w in DELTA_WINDOWS]
+    prec = 1.0 / var
+    # Frame t of window k sits at row t + 1 of the padded arrays; rows 0 and T + 1 are zero.
+    pp = np.zeros((3, t + 2, d))
+    pm = np.zeros((3, t + 2, d))
+    for k in range(3):
+        pp[k, 1:-1] = prec[:, k * d : (k + 1) * d]
+        pm[k, 1:-1] = pp[k, 1:-1] * means[:, k * d : (k + 1) * d]
+    diags = [np.zeros((max(t - m, 0), d)) for m in range(3)]
+    b = np.zeros((t, d))
+    for k, w in enumerate(DELTA_WINDOWS):
+        for o in (-1, 0, 1):
+            if w[o + 1] == 0:
+                continue
+            b += w[o + 1] * pm[k, 1 - o : 1 - o + t]  # sum over frames t = s - o of W[t, s] p mu
+            for m in range(3):
+                if o + m <= 1 and w[o + m + 1] != 0 and m < t:  # A[s, s + m] += p[s - o] w[o] w[o + m]
+                    diags[m] += (w[o + 1] * w[o + m + 1]) * pp[k, 1 - o : 1 - o + t - m]
+    bands = np.zeros((d, 3, t))
+    for m in range(3):
+        bands[:, 2 - m, m:] = diags[m].T
+    return bands, b
+
+
+def normal_equations(means: np.ndarray, variances: np.ndarray) -> list[tuple[sparse.csr_matrix, np.ndarray]]:
+    """Per static dimension j, the MLPG system (A_j, b_j) as a sparse matrix and a vector."""
+    bands, b = banded_normal_equations(means, variances)
+    t = b.shape[0]
     systems = []
-    for j in range(d):
-        a = sparse.csr_matrix((t, t))
-        b = np.zeros(t)
-        for k, w in enumerate(windows):
-            p = 1.0 / var[:, k * d + j]
-            wp = w.T.multiply(p[None, :]).tocsr()
-            a = a + wp @ w
-            b += wp @ means[:, k * d + j]
-        systems.append((a, b))
+    for j in range(b.shape[1]):
+        upper = [bands[j, 2 - m, m:] for m in range(1, 3) if m < t]
+        diagonals = [bands[j, 2], *upper, *upper]
+        offsets = [0, *range(1, len(upper) + 1), *(-k for k in range(1, len(upper) + 1))]
+        systems.append((sparse.diags(diagonals, offsets, shape=(t, t), format="csr"), b[:, j].copy()))
     return systems
 
 
-def _solve(systems: list[tuple[sparse.csr_matrix, np.ndarray]]) -> np.ndarray:
-    """The statics (T, D) solving each dimension's banded MLPG system."""
-    t = len(systems[0][1])
-    out = np.zeros((t, len(systems)))
-    for j, (a, b) in enumerate(systems):
-        bands = np.zeros((3, t))  # upper form for solveh_banded: bands[2 - k, k:] = diag(a, k)
-        for k in range(3):
-            bands[2 - k, k:] = a.diagonal(k)
-        out[:, j] = solveh_banded(bands, b)
+def _solve_banded(bands: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The statics (T, D) solving each dimension's banded MLPG system (LAPACK's banded Cholesky)."""
+    t, d = b.shape
+    out = np.empty((t, d))
+    if t == 1:  # a 1 x 1 system (the bands of width 3 do not fit it)
+        return b / bands[:, 2, :].T
+    if t == 2:
+        bands = bands[:, 1:, :]  # one super-diagonal
+    for j in range(d):
+        out[:, j] = solveh_banded(bands[j], b[:, j], check_finite=False)
     return out
 
 
 def mlpg(means: np.ndarray, variances: np.ndarray) -> np.ndarray:
     """means (T, 3D) as [static | delta | delta-delta], variances (3D,) or (T, 3D) -> statics (T, D)."""
-    return _solve(normal_equations(means, variances))
+    return _solve_banded(*banded_normal_equations(means, variances))
 
 
 def gv_statistics(statics: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -88,10 +106,10 @@ def mlpg_gv(
     means = np.asarray(means, np.float64)
     t, d3 = means.shape
     d = d3 // 3
-    systems = normal_equations(means, variances)
-    c0 = _solve(systems)
+    c0 = mlpg(means, variances)
     if t < 3:
         return c0
+    systems = normal_equations(means, variances)
     big_a = sparse.block_diag([a for a, _ in systems], format="csr")
     big_b = np.concatenate([b for _, b in systems])
     var = np.broadcast_to(np.asarray(variances, np.float64), means.shape)

@@ -54,28 +54,49 @@ def _catch_up_and_gather_sum(weight, buf, last, t, active, out, lr, m):
 
 
 @njit(cache=True, boundscheck=False)
-def _step(weight, buf, last, t, active, grad, lr, m, touched):
-    """Step t on the rows of the batch: buf = m * buf + (sum of the batch's gradients); w -= lr * buf."""
+def _step(weight, buf, last, t, active, grad, lr, m, touched, count, start, frames):
+    """Step t on the rows of the batch (all up to date with step t - 1): buf = m * buf + (sum of
+    the batch's gradients); w -= lr * buf.
+
+    The batch's (frame, row) pairs are grouped by row first (a counting sort, in the order the
+    batch lists them: column by column), so that each used row of the weight and of its momentum
+    is read and written once, its gradients added while it sits in cache, in the same order as one
+    pass over the batch would add them. ``count`` is zero on entry and on return; ``touched``,
+    ``start`` and ``frames`` are scratch."""
     batch, width = active.shape
     n = 0
     for k in range(width):
         for b in range(batch):
             r = active[b, k]
-            v = buf[r]
-            if last[r] != t:
-                for h in range(v.shape[0]):
-                    v[h] *= m
-                last[r] = t
+            if count[r] == 0:
                 touched[n] = r
                 n += 1
-            g = grad[b]
+            count[r] += 1
+    pos = 0
+    for i in range(n):
+        r = touched[i]
+        start[r] = pos
+        pos += count[r]
+        count[r] = 0
+    for k in range(width):
+        for b in range(batch):
+            r = active[b, k]
+            frames[start[r] + count[r]] = b
+            count[r] += 1
+    for i in range(n):
+        r = touched[i]
+        v = buf[r]
+        w = weight[r]
+        for h in range(v.shape[0]):
+            v[h] *= m
+        for j in range(start[r], start[r] + count[r]):
+            g = grad[frames[j]]
             for h in range(v.shape[0]):
                 v[h] += g[h]
-    for i in range(n):
-        w = weight[touched[i]]
-        v = buf[touched[i]]
         for h in range(w.shape[0]):
             w[h] -= lr * v[h]
+        count[r] = 0
+        last[r] = t
 
 
 @njit(cache=True, boundscheck=False)
@@ -146,6 +167,10 @@ class LazySGD:
         self.last = np.zeros(len(self.weight), np.int64)  # the step each row is up to date with
         self.t = 0  # steps taken
         self._pending = None
+        # Scratch of the step's grouping by row (_step): a count per row (kept at zero between steps)
+        self._count = np.zeros(len(self.weight), np.int64)
+        self._start = np.zeros(len(self.weight), np.int64)
+        self._touched = self._frames = np.empty(0, np.int64)
 
     def _forward(self, active: np.ndarray, out: np.ndarray) -> None:
         _catch_up_and_gather_sum(self.weight, self.buf, self.last, self.t + 1, active, out, self.lr, self.momentum)
@@ -164,8 +189,11 @@ class LazySGD:
             active, grad = world.gather_rows(batch, active, grad)
             _catch_up_rows(self.weight, self.buf, self.last, self.t, active, self.lr, self.momentum)
         self.t += 1
-        touched = np.empty(active.size, np.int64)
-        _step(self.weight, self.buf, self.last, self.t, active, grad, self.lr, self.momentum, touched)
+        if len(self._frames) < active.size:
+            self._touched = np.empty(active.size, np.int64)
+            self._frames = np.empty(active.size, np.int64)
+        _step(self.weight, self.buf, self.last, self.t, active, grad, self.lr, self.momentum, self._touched,
+              self._count, self._start, self._frames)
 
     def flush(self) -> None:
         _flush(self.weight, self.buf, self.last, self.t, self.lr, self.momentum)

@@ -154,12 +154,13 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
     ids = np.zeros((num_frames, len(ID_COLUMNS)), np.int32)
     sil = PHONE_TO_ID[SILENCE]
 
-    def ctx(seq, i, pad):
-        return seq[i] if 0 <= i < len(seq) else pad
+    def ctx(seq: np.ndarray, idx: np.ndarray, pad: int) -> np.ndarray:
+        """Per frame, the units at offsets -2..2 of the frame's unit (``pad`` past either end)."""
+        padded = np.r_[[pad, pad], seq, [pad, pad]]
+        return padded[idx[:, None] + np.arange(5)]
 
     ids[:, 0] = ph_ids[pf]
-    for j, off in enumerate((-2, -1, 0, 1, 2)):
-        ids[:, 1 + j] = [ctx(ph_ids, i + off, sil) for i in pf]
+    ids[:, 1:6] = ctx(ph_ids, pf, sil)
     num = np.zeros((num_frames, len(NUMERIC_NAMES)), np.float32)
     first, middle, last, length, span = _position(pf)
     num[:, NUM_INDEX["ph_start"]], num[:, NUM_INDEX["ph_middle"]], num[:, NUM_INDEX["ph_end"]] = first, middle, last
@@ -168,8 +169,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
         dv_ids = np.array([dv_index[d.symbol] + 1 for d in dvs])
         df = segments_per_frame(dvs, num_frames, rate)
         ids[:, 6] = dv_ids[df]
-        for j, off in enumerate((-2, -1, 0, 1, 2)):
-            ids[:, 7 + j] = [ctx(dv_ids, i + off, 0) for i in df]
+        ids[:, 7:12] = ctx(dv_ids, df, 0)
         first, middle, last, length, span = _position(df)
         num[:, NUM_INDEX["dv_start"]], num[:, NUM_INDEX["dv_middle"]], num[:, NUM_INDEX["dv_end"]] = first, middle, last
         num[:, NUM_INDEX["dv_frames"]], num[:, NUM_INDEX["dv_span"]] = length, span
@@ -210,15 +210,19 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
     num[:, levels] = per_phone[pf][:, levels]
     if dvs:
         # Position of the frame's DV among the DVs of its syllable.
+        # It depends on the frame's (phone, DV) pair only: computed once per pair.
         df = segments_per_frame(dvs, num_frames, rate)
-        for t in range(num_frames):
-            loc = st.phone_syllable[pf[t]]
+        pairs, frame_pair = np.unique(np.stack([pf, df], 1), axis=0, return_inverse=True)
+        per_pair = np.zeros((len(pairs), len(_SYL_DV_POSITION)), np.float32)
+        for k, (ph, dv) in enumerate(pairs):
+            loc = st.phone_syllable[ph]
             if loc is None:
                 continue
             in_syl = st.dvs_in_syllable(*loc)
-            if df[t] in in_syl:
-                j = in_syl.index(df[t])
-                num[t, _SYL_DV_POSITION] = thirds(j, len(in_syl))
+            if dv in in_syl:
+                per_pair[k] = thirds(in_syl.index(dv), len(in_syl))
+        covered = per_pair.any(1)[frame_pair.ravel()]
+        num[np.ix_(covered, _SYL_DV_POSITION)] = per_pair[frame_pair.ravel()[covered]]
     return Compact(ids, num)
 
 
