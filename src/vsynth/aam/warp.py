@@ -130,26 +130,25 @@ class PiecewiseAffineWarp:
         degenerate triangles (the triangle map still marks those as covered)."""
         h, w = shape_hw
         tri_map = np.full((h, w), -1, np.int32)
+        fixed = np.round(vertices * 16).astype(np.int32)  # 4 fractional bits, as fillConvexPoly's shift
         for t, tri in enumerate(self.triangles):
-            cv2.fillConvexPoly(tri_map, np.round(vertices[tri] * 16).astype(np.int32), int(t), cv2.LINE_8, 4)
-        ys, xs = np.nonzero(tri_map >= 0)
-        tris = tri_map[ys, xs]
+            cv2.fillConvexPoly(tri_map, fixed[tri], t, cv2.LINE_8, 4)
         # Per-triangle affine maps from image to reference coordinates (all triangles in one batched
-        # solve, as cv2.getAffineTransform solves each), applied per pixel.
+        # solve, as cv2.getAffineTransform solves each), as a table indexed by the triangle map + 1:
+        # row 0 (outside the mesh) and degenerate triangles map every pixel to -1.
         src = vertices[self.triangles].astype(np.float32).astype(np.float64)  # (T, 3, 2)
         dst = self.ref_vertices[self.triangles].astype(np.float32).astype(np.float64)
         e1, e2 = src[:, 1] - src[:, 0], src[:, 2] - src[:, 0]
         valid = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) >= 1e-6
-        maps = np.zeros((len(self.triangles), 2, 3))
+        table = np.tile(np.array([0.0, 0.0, -1.0, 0.0, 0.0, -1.0]), (len(self.triangles) + 1, 1))
         if valid.any():
             src_h = np.concatenate([src[valid], np.ones((int(valid.sum()), 3, 1))], 2)  # rows (x, y, 1)
-            maps[valid] = np.linalg.solve(src_h, dst[valid]).transpose(0, 2, 1)  # src_h @ M' = dst
-        keep = valid[tris]
-        ys, xs, m = ys[keep], xs[keep], maps[tris[keep]]  # m: (N, 2, 3)
-        map_x = np.full((h, w), -1.0, np.float32)
-        map_y = np.full((h, w), -1.0, np.float32)
-        map_x[ys, xs] = m[:, 0, 0] * xs + m[:, 0, 1] * ys + m[:, 0, 2]
-        map_y[ys, xs] = m[:, 1, 0] * xs + m[:, 1, 1] * ys + m[:, 1, 2]
+            table[1:][valid] = np.linalg.solve(src_h, dst[valid]).transpose(0, 2, 1).reshape(-1, 6)
+        coef = table[tri_map + 1]  # (h, w, 6)
+        xs = np.arange(w, dtype=np.float64)[None, :]
+        ys = np.arange(h, dtype=np.float64)[:, None]
+        map_x = (coef[..., 0] * xs + coef[..., 1] * ys + coef[..., 2]).astype(np.float32)
+        map_y = (coef[..., 3] * xs + coef[..., 4] * ys + coef[..., 5]).astype(np.float32)
         return map_x, map_y, tri_map
 
     def warp_to_image(
