@@ -119,18 +119,10 @@ def test_the_size_report_lays_the_grid_out_as_the_seeds_table_4_with_each_budget
     lines = []
     for layers, units, curve, dev, test in ((5, 1024, [0.95], 0.74, 0.75), (1, 512, [0.9, 0.8, 0.82], 0.76, 0.74),
                                             (3, 512, [0.92, 0.85], 0.71, 0.79)):
-        exp = tmp_path / f"dnn_PHDV_{layers}x{units}"
-        exp.mkdir()
-        (exp / "config.yaml").write_text(f"hidden_layers: {layers}\nhidden_units: {units}\nmax_epochs: {len(curve)}\n")
-        history = {"train": curve, "dev": curve, "seconds": [10.0 * layers] * len(curve)}
-        (exp / "history.json").write_text(json.dumps(history))
-        for x, corr in (("dev", dev), ("test", test)):
-            d = tmp_path / f"scores_{x}"
-            d.mkdir(exist_ok=True)
-            scores = {"correlation": {"mean": corr}, "rmse": {"mean": 300 - 100 * corr}, "landmark_iod": {"mean": 1.9}}
-            (d / f"PHDV_{layers}x{units}.json").write_text(json.dumps(scores))
-        lines.append(f"PHDV dump_dvpred conf/features exp/dv {exp} PHDV_{layers}x{units} {layers}x{units} "
-                     f"{tmp_path}/conf/{layers}x{units}.yaml")
+        line = _network(tmp_path, "PHDV", "dump_dvpred", f"{layers}x{units}", curve, dev, test, study="")
+        config = f"hidden_layers: {layers}\nhidden_units: {units}\nmax_epochs: {len(curve)}\n"
+        (tmp_path / f"dnn_PHDV_{layers}x{units}/config.yaml").write_text(config)
+        lines.append(f"{line} {tmp_path}/conf/{layers}x{units}.yaml")
     (tmp_path / "networks.list").write_text("\n".join(lines) + "\n")
     out = tmp_path / "out"
     args = ["layers", "--frame-rate", "100", str(tmp_path / "networks.list"), str(tmp_path / "scores_dev"),
@@ -139,7 +131,7 @@ def test_the_size_report_lays_the_grid_out_as_the_seeds_table_4_with_each_budget
     table = (out / "RESULTS.md").read_text()
     # One network is chosen over all sizes, on dev (test would have chosen 3 x 512); its epoch
     # budget, its dev loss after epoch 1 and its best are shown.
-    assert "| PHDV | predicted | 1 **(best on dev)** | 512 | 3 | 0.9000 / 0.8000 | 10 | 0.760 |" in table
+    assert "| PHDV | predicted | 1 **(best on dev)** | 512 | 3 | 0.9000 / 0.8000 | 1 | 0.760 |" in table
     assert table.count("(best on dev)") == 1 and "| 2 (3) |" in table
     grid = table.split("## As the seed's Table 4")[1].split("## Against")[0]
     assert "| layers | 512 units | 1024 units |" in grid

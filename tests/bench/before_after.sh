@@ -28,7 +28,9 @@ export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 NUMBA_NUM_THREADS=1
 pin=(taskset -c 0)
 command -v taskset > /dev/null || pin=()
 run() {  # <label> <src dir> <aam config> <benchmark>
-  echo "### $4, $1 ($(if [ "$1" = before ]; then echo "revision $rev"; else git rev-parse --short HEAD; echo "+ working tree"; fi | tr '\n' ' '))"
+  local code="revision $rev"
+  [ "$1" = after ] && code="$(git rev-parse --short HEAD) and the working tree"
+  echo "### $4, $1 ($code)"
   case $4 in
     aam) PYTHONPATH=$2 "${pin[@]}" python3 tests/bench/aam_speed.py --config "$3" --profile "$profile" \
            exp/aam/model/aam.npz data/test/video.scp "$videos" ;;

@@ -149,12 +149,8 @@ class Fitter:
             lin = (self.composer @ shape).reshape(-1, 2, 2)  # lin[k, j, i] = A_k[i, j]
             target = shape - (lin * ref_step[:, :, None]).sum(1)
             p, q, new_shape = self.project(target)
-            if (
-                not np.isfinite(new_shape).all()
-                or not 0.5 < 1 + q[0] < 2.0
-                or new_shape.min() < -width
-                or new_shape.max() > 2 * max(width, height)
-            ):
+            lo, hi = new_shape.min(), new_shape.max()  # NaN if any is (and an infinity shows here)
+            if not (-width <= lo and hi <= 2 * max(width, height) and 0.5 < 1 + q[0] < 2.0):
                 return FitResult(start[0], start[1], start[2], float("inf"), it)
             moved = float(np.abs(new_shape - shape).sum()) / new_shape.size
             shape = new_shape

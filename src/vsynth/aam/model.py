@@ -199,8 +199,8 @@ class AAM:
             )
         weights, level = self._photometric_fit
         t = np.asarray(texture, np.float32).reshape(-1, self.channels)
-        gain = np.maximum((t * weights).sum(0), 1e-3)  # as gain_bias, in float32 for one frame
-        return np.stack([gain, t.sum(0) / len(t) - gain * level], -1).astype(np.float32)
+        gain = (t * weights).sum(0)  # as gain_bias, in float32 for one frame
+        return np.stack([np.maximum(gain, 1e-3), t.sum(0) / len(t) - gain * level], -1).astype(np.float32)
 
     def normalise(self, texture: np.ndarray, photometric: np.ndarray | None = None) -> np.ndarray:
         """A texture in the model's photometric frame: each channel's gain and bias undone."""
