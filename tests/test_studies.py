@@ -110,7 +110,8 @@ def test_the_dvs_report_keeps_the_oracle_rows_apart_and_chooses_n_on_dev_for_pre
 
 
 def test_the_study_scripts_refuse_to_run_before_the_build(recipe):
-    for script in ("local/study_window.sh", "local/study_rate.sh", "local/study_dvs.sh", "local/study_layers.sh"):
+    for script in ("local/study_window.sh", "local/study_rate.sh", "local/study_dvs.sh", "local/study_layers.sh",
+                   "local/study_data.sh"):
         proc = run([script], recipe, check=False)
         assert proc.returncode == 1 and "expected file" in proc.stderr and "run ./run.sh" in proc.stderr, proc.stderr
 
@@ -142,4 +143,24 @@ def test_the_size_report_lays_the_grid_out_as_the_seeds_table_4_with_each_budget
     assert (out / "layers.png").is_file()
     (tmp_path / "dnn_PHDV_3x512/config.yaml").unlink()
     with pytest.raises(ValueError, match="dnn_PHDV_3x512/config.yaml"):
+        study_report.main(args)
+
+
+def test_the_data_report_counts_each_shares_utterances_and_minutes(tmp_path):
+    lines = []
+    for share, utts, corr in ((0.25, 2, 0.70), (1, 8, 0.78)):
+        dump = tmp_path / f"s{share}/dump"
+        (dump / "train").mkdir(parents=True)
+        (dump / "train/utt2num_frames").write_text("".join(f"u{k} 300\n" for k in range(utts)))
+        lines.append(_network(tmp_path, "PH", str(dump), share, [0.9, 0.8], corr, corr, study="s"))
+    (tmp_path / "networks.list").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    args = ["data", "--frame-rate", "100", str(tmp_path / "networks.list"), str(tmp_path / "scores_dev"),
+            str(tmp_path / "scores_test"), str(out)]
+    assert study_report.main(args) == 0
+    table = (out / "RESULTS.md").read_text()
+    assert "| PH | - | 0.25 | 2 | 0.1 | 0.700 |" in table  # 2 x 300 frames at 100 fps: 0.1 minutes
+    assert "| PH | - | 1 **(best on dev)** | 8 | 0.4 | 0.780 |" in table and "14 hours" in table
+    (tmp_path / "s0.25/dump/train/utt2num_frames").unlink()
+    with pytest.raises(FileNotFoundError, match="utt2num_frames: no frame counts"):
         study_report.main(args)

@@ -1,11 +1,12 @@
 """The table, plot and JSON of a study (local/study_*.sh): one network per system and setting,
 scored on dev (where a choice is made) and on test (reported beside it, never used to choose).
 
-  study_report window|rate|dvs|layers --frame-rate R <networks.list> <dev-scores-dir> <test-scores-dir> <out-dir>
+  study_report window|rate|dvs|layers|data --frame-rate R <networks.list> <dev-scores-dir> <test-scores-dir> <out-dir>
 
 networks.list is local/study_networks.sh's: one line per network, <system> <dump dir> <features dir>
 <dv exp dir> <exp dir> <name> <setting> [<dnn config>] (the window in ms each side, the modelling
-rate in fps, the number of DVs, or the network's <layers>x<units>; a dump dir named dump holds
+rate in fps, the number of DVs, the network's <layers>x<units>, or the share of the training
+utterances; a dump dir named dump holds
 oracle DVs, dump_dvpred predicted ones); the scores
 dirs hold steps/score.sh's <name>.json of each network. --frame-rate is the modelling rate of the
 window study's dumps, or the rate the rate study scores at (the build's).
@@ -46,6 +47,11 @@ SEED = {
         "networks trained to convergence) found 5 x 3000 best (0.88) and 1 x 512 nearly as good (0.85): "
         "\"increasing parameters further saw performance reduce\" (section 5.3)."
     ),
+    "data": (
+        "The seed trained on KB-2k, 2543 sentences of one speaker, \"totalling around 14 hours\" (section 5), and "
+        "reached 0.81 with its PH DNN and 0.86 with PH+DV on DVs read off each test video (Table 5); it reports "
+        "no smaller training sets."
+    ),
 }
 
 # The seed's Table 4: mean correlation by (hidden layers, units per layer).
@@ -69,6 +75,15 @@ def _best_epoch(exp: Path) -> tuple[int, int]:
     """(early-stopping epoch, epochs run) of a trained network's history.json."""
     h = _history(exp)
     return int(np.argmin(h["dev"])) + 1, len(h["dev"])
+
+
+def _amount(share: float, dump: Path, rate: float) -> dict:
+    """A share of the training set: its utterances and minutes (the train dump's utt2num_frames)."""
+    f = dump / "train/utt2num_frames"
+    if not f.is_file():
+        raise FileNotFoundError(f"{f}: no frame counts of the training subset (local/study_data.sh)")
+    frames = [int(line.split()[1]) for line in f.read_text().splitlines() if line.strip()]
+    return {"x": share, "utterances": len(frames), "minutes": sum(frames) / rate / 60.0}
 
 
 def _size(setting: str, exp: Path) -> dict:
@@ -109,6 +124,8 @@ def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rat
             x = {"window_ms": float(setting), "x": 2 * window_frames(float(setting), rate) + 1}
         elif study == "layers":
             x = _size(setting, Path(exp))
+        elif study == "data":
+            x = _amount(float(setting), Path(dump), rate)
         elif study == "dvs":
             x = {"x": int(setting), "dvs_condition": kind, **_dv_prediction(Path(dump).parent / "dvpred")}
         else:
@@ -217,6 +234,19 @@ STUDIES = {
         "the seed's best: 5 x 3000",
         "layers.png",
         extra=lambda rows: _grid(rows),
+    ),
+    "data": Study(
+        "Amount-of-data study: nested shares of the training set",
+        "Each network is the shipped system trained afresh (same DNN config and seed) on a seeded share of the "
+        "training utterances (each share holds the smaller ones), with normalisation statistics of its own, and "
+        "synthesised from the labels alone; dev and test are the build's. " + _COMMON,
+        ["share of the training set", "utterances", "minutes"],
+        lambda r: [f"{r['x']:g}", str(r["utterances"]), f"{r['minutes']:.1f}"],
+        lambda r: f"{r['utterances']} utterances",
+        "share of the training set",
+        lambda rate: 1.0,
+        "all of GRID s1's training set",
+        "data.png",
     ),
 }
 
