@@ -82,7 +82,6 @@ class Fitter:
         self.composer = (np.einsum("nt,tjv->njv", self.vertex_average, per_triangle) @ model.margin).reshape(2 * n, n)
         # One product of the residual gives the update and the appearance coordinates of the error.
         self.stacked = np.vstack([self.update_matrix, self.appearance_basis.T]).astype(np.float32)
-        self.sampler_t = np.ascontiguousarray(model.sampler.T)  # (34, P): x and y rows of the samples
         self.centre_c = complex(*model.centre)
         self.centred_mean_c = np.ascontiguousarray(model.mean_shape - model.centre).view(np.complex128).ravel()
         self.centred_norm = float(np.sum(np.abs(self.centred_mean_c) ** 2))
@@ -101,9 +100,7 @@ class Fitter:
 
     def projected_error(self, e: np.ndarray) -> float:
         """RMS of a residual with the appearance subspace (and gain and bias) projected out."""
-        # |e - U U'e|^2 = |e|^2 - |U'e|^2 for the orthonormal U: one product instead of two.
-        c = self.appearance_basis.T @ e
-        return float(np.sqrt(max(float(e @ e) - float(c @ c), 0.0) / len(e)))
+        return self._error(e, self.appearance_basis.T @ e)
 
     def error(self, grey: np.ndarray, shape: np.ndarray) -> float:
         return self.projected_error(self.residual(grey, shape))
@@ -135,13 +132,13 @@ class Fitter:
         p, q, shape = self.project(np.asarray(shape, np.float64))
         start = (shape, p, q)
         height, width = grey.shape[:2]
-        num_params, num_pixels = self.num_params, len(self.a0)
+        num_params = self.num_params
         best = None  # (error, shape, p, q) of the best iterate so far
         it = 0
         for it in range(1, self.max_iterations + 1):
-            e = self._residual(grey, shape)
+            e = self.residual(grey, shape)
             both = self.stacked @ e  # the increment of (q, p) and the appearance coordinates of e
-            err = self._error(e, both[num_params:], num_pixels)
+            err = self._error(e, both[num_params:])
             if best is None or err < best[0]:
                 best = (err, shape, p, q)
             ref_step = (both[:num_params] @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
@@ -156,20 +153,13 @@ class Fitter:
             shape = new_shape
             if moved < self.tolerance:
                 break
-        e = self._residual(grey, shape)
-        err = self._error(e, self.appearance_basis.T @ e, num_pixels)
+        err = self.error(grey, shape)
         if best is not None and best[0] < err:
             err, shape, p, q = best
         return FitResult(shape, p, q, err, it)
 
-    def _residual(self, grey: np.ndarray, shape: np.ndarray) -> np.ndarray:
-        """The grey texture under ``shape`` minus the mean texture (:meth:`residual`, inlined)."""
-        # The samples as one row (maps of 1 x P): cv2.remap is four times faster than on P rows of one.
-        xy = shape.T.astype(np.float32) @ self.sampler_t
-        out = cv2.remap(grey, xy[:1], xy[1:], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return out.reshape(-1).astype(np.float32) - self.a0
-
     @staticmethod
-    def _error(e: np.ndarray, coords: np.ndarray, num_pixels: int) -> float:
-        """:meth:`projected_error` from the appearance coordinates ``coords`` of ``e``."""
-        return float(np.sqrt(max(float(e @ e) - float(coords @ coords), 0.0) / num_pixels))
+    def _error(e: np.ndarray, coords: np.ndarray) -> float:
+        """:meth:`projected_error` from the appearance coordinates ``coords`` = U'e of ``e``:
+        |e - U U'e|^2 = |e|^2 - |U'e|^2 for the orthonormal U."""
+        return float(np.sqrt(max(float(e @ e) - float(coords @ coords), 0.0) / len(e)))

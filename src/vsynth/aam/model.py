@@ -105,6 +105,7 @@ class AAM:
     variance_kept: dict = field(default_factory=dict)
     _warp: PiecewiseAffineWarp | None = None
     _sampler: np.ndarray | None = None
+    _sampler_rows: np.ndarray | None = None
     _photometric_fit: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
@@ -144,7 +145,9 @@ class AAM:
         import cv2
 
         # One row of P samples (maps of 1 x P): cv2.remap is four times faster than on P rows of one.
-        xy = np.asarray(shape, np.float32).T @ self.sampler.T
+        if self._sampler_rows is None:
+            self._sampler_rows = np.ascontiguousarray(self.sampler.T)  # (34, P)
+        xy = np.asarray(shape, np.float32).T @ self._sampler_rows
         out = cv2.remap(image, xy[:1], xy[1:], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         n = xy.shape[1]
         return out.reshape(n) if image.ndim == 2 else out.reshape(n, image.shape[2])
@@ -238,7 +241,7 @@ class AAM:
     def save(self, path: str | os.PathLike) -> None:
         from vsynth.utils.fileio import atomic_path
 
-        arrays = {k: v for k, v in self.__dict__.items() if isinstance(v, np.ndarray)}
+        arrays = {k: v for k, v in self.__dict__.items() if isinstance(v, np.ndarray) and k != "_sampler_rows"}
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as f:
                 np.savez(
