@@ -152,6 +152,16 @@ sets="train dev test"
 suffix=$(basename "$dnn_conf" .yaml)
 [ "$suffix" = default ] && suffix= || suffix=_$suffix   # exp/dnn_<system><suffix>
 
+low_priority() {  # low_priority <log> <command>...: in the background at the lowest priority (its pid: $!)
+  local out=$1
+  shift
+  { renice -n 19 "$BASHPID" > /dev/null; "$@"; } > "$out" 2>&1 &
+}
+collect() {  # collect <pid> <what> <log>: wait for a background job and stop if it failed
+  wait "$1" || { echo "$0: $2 failed; see $3" >&2; exit 1; }
+}
+aam_report_pid=
+
 if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
   log "Stage 0: data preparation: $corpus -> data/{train,dev,test}"
   local/data_prep.sh --nj "$nj" --cmd "$train_cmd" --speaker "$speaker" --corpus-dir "$corpus_dir" \
@@ -180,7 +190,12 @@ if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
   for x in $sets; do
     steps/aam_track.sh --nj "$nj" --cmd "$train_cmd" --aam-config "$aam_conf" "data/$x" exp/aam/model "exp/aam/track/$x"
   done
-  steps/aam_report.sh data/test exp/aam/model exp/aam/track/test exp/aam/report/test
+  # The tracking report (accuracy against dlib, the reconstruction ceiling; one core, about a
+  # minute on GRID s1) feeds no stage: it runs at the lowest priority on what the stages leave idle.
+  mkdir -p exp/log
+  log "Stage 3's report runs in the background at the lowest priority: exp/log/aam_report.log -> exp/aam/report/test"
+  low_priority exp/log/aam_report.log steps/aam_report.sh data/test exp/aam/model exp/aam/track/test exp/aam/report/test
+  aam_report_pid=$!
 fi
 
 if [ "$stage" -le 4 ] && [ "$stop_stage" -ge 4 ]; then
@@ -240,14 +255,6 @@ recognise_test() {  # stage 16's recognition of the test set in each mode, in $1
   done
 }
 for mode in $asr_modes; do asr_opts "$mode" > /dev/null || exit 1; done
-low_priority() {  # low_priority <log> <command>...: in the background at the lowest priority (its pid: $!)
-  local out=$1
-  shift
-  { renice -n 19 "$BASHPID" > /dev/null; "$@"; } > "$out" 2>&1 &
-}
-collect() {  # collect <pid> <what> <log>: wait for a background job and stop if it failed
-  wait "$1" || { echo "$0: $2 failed; see $3" >&2; exit 1; }
-}
 text_models_pid=
 hsmm_pid=
 render_pid=
@@ -575,6 +582,10 @@ if [ "$stage" -le 17 ] && [ "$stop_stage" -ge 17 ]; then
   fi
 fi
 
+if [ -n "$aam_report_pid" ]; then
+  collect "$aam_report_pid" "stage 3's tracking report" exp/log/aam_report.log
+  grep -h "mean point-to-point error" exp/aam/report/test/RESULTS.md
+fi
 if [ -n "$dominance_render_pid" ]; then
   collect "$dominance_render_pid" "the dominance model's videos" exp/log/render_dominance.log
 fi

@@ -14,7 +14,8 @@ texture_variance: 0.98  # share of appearance variance kept by the appearance PC
 dim: 30                 # size of the combined AAM vector (the paper's 30)
 margin: 0.06            # mesh margin around the landmarks' hull, as a share of its radius
 max_iterations: 20      # inverse-compositional iterations per frame
-tolerance: 0.02         # stop when the shape moves less than this (mean pixels) in an iteration
+tolerance: 0.05         # stop when the shape moves less than this (mean pixels) in an iteration; 0.02 takes
+                        # 1.4x the iterations for the same error against dlib (tests/bench/aam_speed.py)
 reinit_factor: 2.0      # re-detect when the fit error exceeds this times the recent median ...
 reinit_floor: 4.0       # ... and this absolute RMS residual (grey levels)
 frame_rate: 100         # rate of the tracked feature streams (video rate is upsampled)

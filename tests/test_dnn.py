@@ -367,12 +367,20 @@ def test_dropout_keeps_about_half_scaled_and_is_identity_in_eval():
 
     drop = Dropout(0.5)
     x = torch.ones(200, 300)
-    torch.manual_seed(0)
+    drop.seed(7)
     y = drop(x)
     assert set(torch.unique(y).tolist()) == {0.0, 2.0}
     assert abs(float((y > 0).float().mean()) - 0.5) < 0.01
-    torch.manual_seed(0)
+    assert not torch.equal(drop(x), y)  # the next call draws another mask
+    drop.seed(7)
     assert torch.equal(drop(x), y)  # deterministic given the seed
+    drop.seed(8)
+    assert abs(float(((drop(x) > 0) == (y > 0)).float().mean()) - 0.5) < 0.01  # another seed: independent
+    assert abs(float((Dropout(0.2)(x) > 0).float().mean()) - 0.8) < 0.01
+    # A share of a global batch draws that share's rows of the whole batch's mask.
+    drop.seed(7)
+    drop.rows = (50, 120, 200)
+    assert torch.equal(drop(x[50:120]), y[50:120])
     assert torch.equal(drop.eval()(x), x)
     with pytest.raises(ValueError, match="dropout"):
         Dropout(1.0)

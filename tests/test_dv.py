@@ -171,6 +171,29 @@ def test_boundaries_of_fixed_trajectories_are_pinned():
             cut(traj, signal=bad)
 
 
+def test_kmeans_seeding_is_scipys_kmeans_plus_plus():
+    """The incremental k-means++ picks the centroids scipy's kmeans2(minit="++") picks from the
+    same generator (one Lloyd step from each gives the same centroids), and a restart gives its
+    clusters."""
+    from scipy.cluster.vq import kmeans2
+
+    from vsynth.utils.kmeans import kmeans, kmeans_pp
+
+    x = np.random.default_rng(5).normal(size=(400, 6))
+    x[:100] += 4.0  # uneven clusters, so that the picks depend on the distances
+    one_d = np.random.default_rng(6).normal(size=50)
+    for data, k in ((x, 9), (one_d, 4)):
+        for seed in (0, 1, 2):
+            ours = kmeans_pp(data, k, np.random.default_rng([seed, 0]))
+            step, _ = kmeans2(data, ours, iter=1, minit="matrix")
+            theirs, _ = kmeans2(data, k, iter=1, minit="++", seed=np.random.default_rng([seed, 0]))
+            assert np.array_equal(step, theirs)
+            assert all(np.any(np.all(np.atleast_2d(c) == np.atleast_2d(data.T).T, axis=1)) for c in ours)
+    centroids, labels, _ = kmeans(x, 9, 3, restarts=1)
+    ref_c, ref_l = kmeans2(x, 9, iter=50, minit="++", seed=np.random.default_rng([3, 0]))
+    assert np.array_equal(centroids, ref_c) and np.array_equal(labels, ref_l)
+
+
 def test_kmeans_restarts_in_parallel_give_the_same_clusters():
     from vsynth.utils.kmeans import kmeans
 

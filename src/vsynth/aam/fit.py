@@ -144,7 +144,7 @@ class Fitter:
             ref_step = (both[:num_params] @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
             # W_current o W(.; delta)^-1 at the points: s_k - A_k (step_k), A_k the warp's linear part.
             lin = (self.composer @ shape).reshape(-1, 2, 2)  # lin[k, j, i] = A_k[i, j]
-            target = shape - (lin * ref_step[:, :, None]).sum(1)
+            target = shape - lin[:, 0] * ref_step[:, :1] - lin[:, 1] * ref_step[:, 1:]
             p, q, new_shape = self.project(target)
             lo, hi = new_shape.min(), new_shape.max()  # NaN if any is (and an infinity shows here)
             if not (-width <= lo and hi <= 2 * max(width, height) and 0.5 < 1 + q[0] < 2.0):

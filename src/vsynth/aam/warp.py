@@ -13,6 +13,20 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
+
+
+@njit(cache=True, boundscheck=False)
+def _affine_maps(tri_map, table, map_x, map_y):
+    """Each pixel's reference coordinates from its triangle's affine map (row tri_map + 1 of
+    ``table``: (a, b, c, d, e, f) with x' = a x + b y + c, y' = d x + e y + f), in float64 and
+    then rounded to float32."""
+    h, w = tri_map.shape
+    for y in range(h):
+        for x in range(w):
+            c = table[tri_map[y, x] + 1]
+            map_x[y, x] = c[0] * x + c[1] * y + c[2]
+            map_y[y, x] = c[3] * x + c[4] * y + c[5]
 
 
 def margin_operator(shape: np.ndarray, margin: float) -> np.ndarray:
@@ -144,11 +158,8 @@ class PiecewiseAffineWarp:
         if valid.any():
             src_h = np.concatenate([src[valid], np.ones((int(valid.sum()), 3, 1))], 2)  # rows (x, y, 1)
             table[1:][valid] = np.linalg.solve(src_h, dst[valid]).transpose(0, 2, 1).reshape(-1, 6)
-        coef = table[tri_map + 1]  # (h, w, 6)
-        xs = np.arange(w, dtype=np.float64)[None, :]
-        ys = np.arange(h, dtype=np.float64)[:, None]
-        map_x = (coef[..., 0] * xs + coef[..., 1] * ys + coef[..., 2]).astype(np.float32)
-        map_y = (coef[..., 3] * xs + coef[..., 4] * ys + coef[..., 5]).astype(np.float32)
+        map_x, map_y = np.empty((h, w), np.float32), np.empty((h, w), np.float32)
+        _affine_maps(tri_map, table, map_x, map_y)
         return map_x, map_y, tri_map
 
     def warp_to_image(

@@ -12,18 +12,51 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from numba import njit
 from torch import nn
 
 from vsynth.dnn.sparse import SparseBag
 
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+@njit(cache=True, inline="always")
+def _splitmix64(z):
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, boundscheck=False)
+def _keep_mask(key, first, threshold, scale, out):
+    """out[i] = scale where draw number first + i of stream ``key`` (24 bits, the resolution of a
+    float32 uniform) is >= threshold, else 0: splitmix64 of a counter, so any slice of a stream can
+    be drawn alone."""
+    for i in range(out.size):
+        z = _splitmix64(key + np.uint64(first + i) * _GOLDEN)
+        out[i] = scale if (z >> np.uint64(40)) >= threshold else np.float32(0.0)
+
+
+def _stream(*values: int) -> np.uint64:
+    """A 64-bit stream key from integers (each mixed in with splitmix64)."""
+    z = 0
+    for v in values:
+        z = int(_splitmix64(np.uint64((z + v * 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF)))
+    return np.uint64(z)
+
 
 class Dropout(nn.Module):
-    """Inverted dropout as nn.Dropout, with the mask drawn as ``uniform >= p``: torch's CPU
-    bernoulli_ takes a fifth of a whole training step of the default network.
+    """Inverted dropout as nn.Dropout, with its own counter-based generator: element i of a
+    call's mask is kept where draw i of that call's stream is >= p. The streams follow from
+    :meth:`seed` (its key, then one stream per call); torch's CPU generator (rand_like, bernoulli_)
+    took a fifth of a whole training step of the default network.
 
     In data-parallel training ``rows`` = (lo, hi, n) says that ``x`` holds rows [lo, hi) of a
-    global batch of n frames: the mask is drawn for all n (the same draws as one process makes) and
-    its rows [lo, hi) are kept (:func:`vsynth.dnn.distributed.shard_dropout` sets it)."""
+    global batch of n frames: the mask is that of the whole batch (the same draws as one process
+    makes), of which the draws of rows [lo, hi) alone are made
+    (:func:`vsynth.dnn.distributed.shard_dropout` sets it)."""
 
     def __init__(self, p: float):
         super().__init__()
@@ -31,17 +64,24 @@ class Dropout(nn.Module):
             raise ValueError(f"dropout {p}: must be in [0, 1)")
         self.p = p
         self.rows: tuple[int, int, int] | None = None
+        self.seed(0)
+
+    def seed(self, key: int) -> None:
+        """Start the masks afresh from ``key``: the same key, the same masks call after call."""
+        self._key, self._calls = int(key), 0
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if not self.training or self.p == 0.0:
             return x
-        if self.rows is None:
-            uniform = torch.rand_like(x)
-        else:
-            lo, hi, n = self.rows
-            uniform = torch.rand((n, *x.shape[1:]), dtype=x.dtype)[lo:hi]
-        keep = (uniform >= self.p).to(x.dtype).mul_(1.0 / (1.0 - self.p))
-        return x * keep
+        width = x[0].numel() if len(x) else 0
+        lo = 0 if self.rows is None else self.rows[0]
+        keep = np.empty(x.numel(), np.float32)
+        _keep_mask(
+            _stream(self._key, self._calls), lo * width, np.uint64(round(self.p * 2**24)),
+            np.float32(1.0 / (1.0 - self.p)), keep,
+        )
+        self._calls += 1
+        return x * torch.from_numpy(keep).view(x.shape)
 
     def extra_repr(self) -> str:
         return f"p={self.p}"
@@ -72,6 +112,11 @@ class DNN(nn.Module):
             self.sparse.weight.uniform_(-bound, bound)
             self.dense.weight.uniform_(-bound, bound)
             self.dense.bias.uniform_(-bound, bound)
+
+    def seed_dropout(self, key: int) -> None:
+        """Start every dropout layer's masks afresh from ``key`` (each layer its own stream)."""
+        for i, m in enumerate(m for m in self.modules() if isinstance(m, Dropout)):
+            m.seed(int(_stream(key, i)))
 
     def first_layer(self, active: torch.Tensor, dense: torch.Tensor) -> torch.Tensor:
         return self.sparse(active) + self.dense(dense)

@@ -23,7 +23,7 @@ from numba import njit
 from torch import nn
 
 
-@njit(cache=True, boundscheck=False, inline="always")
+@njit(cache=True, boundscheck=False, fastmath=True, inline="always")
 def _catch_up(weight, buf, last, r, t, lr, m):
     """Apply the zero-gradient steps last[r]+1 .. t to row r."""
     n = t - last[r]
@@ -38,7 +38,7 @@ def _catch_up(weight, buf, last, r, t, lr, m):
         last[r] = t
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, fastmath=True)
 def _catch_up_and_gather_sum(weight, buf, last, t, active, out, lr, m):
     """Bring each row of the batch up to date with steps 1 .. t-1 and add it to its frame's sum."""
     batch, width = active.shape
@@ -53,7 +53,7 @@ def _catch_up_and_gather_sum(weight, buf, last, t, active, out, lr, m):
                 o[h] += w[h]
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, fastmath=True)
 def _step(weight, buf, last, t, active, grad, lr, m, touched, count, start, frames):
     """Step t on the rows of the batch (all up to date with step t - 1): buf = m * buf + (sum of
     the batch's gradients); w -= lr * buf.
@@ -99,7 +99,7 @@ def _step(weight, buf, last, t, active, grad, lr, m, touched, count, start, fram
         last[r] = t
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, fastmath=True)
 def _catch_up_rows(weight, buf, last, t, active, lr, m):
     """Bring each row of the batch up to date with steps 1 .. t (rows already there are left)."""
     batch, width = active.shape
@@ -108,7 +108,7 @@ def _catch_up_rows(weight, buf, last, t, active, lr, m):
             _catch_up(weight, buf, last, active[b, k], t, lr, m)
 
 
-@njit(cache=True, boundscheck=False)
+@njit(cache=True, boundscheck=False, fastmath=True)
 def _flush(weight, buf, last, t, lr, m):
     for r in range(weight.shape[0]):
         _catch_up(weight, buf, last, r, t, lr, m)

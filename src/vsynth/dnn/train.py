@@ -162,7 +162,7 @@ def train(
             break
         t0 = time.time()
         model.train()
-        torch.manual_seed(config.seed * 1000003 + epoch)  # dropout masks: deterministic per epoch
+        model.seed_dropout(config.seed * 1000003 + epoch)  # dropout masks: deterministic per epoch
         order = rng.permutation(len(train_set))
         # Shuffled copies once per epoch, so that every batch is a contiguous slice.
         active = torch.from_numpy(train_set.active[order])

@@ -319,7 +319,7 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
     for epoch in range(1, config.epochs + 1):
         t0 = time.time()
         model.train()
-        torch.manual_seed(config.seed * 1000003 + epoch)
+        model.seed_dropout(config.seed * 1000003 + epoch)
         order = rng.permutation(len(targets))
         a, d, y = torch.from_numpy(inputs.active[order]), torch.from_numpy(dense[order]), y_all[order]
         total = correct = 0.0
