@@ -61,7 +61,5 @@ for s in $shares; do
   done
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($systems on $shares of $total training utterances) on $nj cores -> $dir"
-local/study_networks.sh --nj "$nj" "$dir/networks.list" "$dnn_conf" "$dir"
-python3 -m vsynth.bin.study_report data --frame-rate "$(cat dump/train/frame_rate)" "$dir/networks.list" \
-  "$dir/scores_dev" "$dir/scores_test" "$dir"
-echo "$0: $dir/RESULTS.md"
+local/study_networks.sh --nj "$nj" --report data --frame-rate "$(cat dump/train/frame_rate)" "$dir/networks.list" \
+  "$dnn_conf" "$dir"

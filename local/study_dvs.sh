@@ -64,7 +64,5 @@ for n in $num_dvs; do
   done
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($systems, oracle and matched, at N = $num_dvs) on $nj cores -> $dir"
-local/study_networks.sh --nj "$nj" "$dir/networks.list" "$dnn_conf" "$dir"
-python3 -m vsynth.bin.study_report dvs --frame-rate "$(cat data/train/frame_rate)" "$dir/networks.list" \
-  "$dir/scores_dev" "$dir/scores_test" "$dir"
-echo "$0: $dir/RESULTS.md"
+local/study_networks.sh --nj "$nj" --report dvs --frame-rate "$(cat data/train/frame_rate)" "$dir/networks.list" \
+  "$dnn_conf" "$dir"

@@ -61,7 +61,5 @@ for l in $layers; do
 done | sort -k1,1nr | cut -d' ' -f2- > "$dir/networks.list.tmp"
 mv "$dir/networks.list.tmp" "$dir/networks.list"
 echo "$0: $(wc -l < "$dir/networks.list") networks ($system, $layers layers x $units units; epochs $epochs) on $nj cores -> $dir"
-local/study_networks.sh --nj "$nj" "$dir/networks.list" "$dnn_conf" "$dir"
-python3 -m vsynth.bin.study_report layers --frame-rate "$(cat dump/train/frame_rate)" "$dir/networks.list" \
-  "$dir/scores_dev" "$dir/scores_test" "$dir"
-echo "$0: $dir/RESULTS.md"
+local/study_networks.sh --nj "$nj" --report layers --frame-rate "$(cat dump/train/frame_rate)" "$dir/networks.list" \
+  "$dnn_conf" "$dir"

@@ -47,7 +47,5 @@ for r in $rates; do
   echo "$system $w/dump conf/features $nodv $w/dnn_$system ${system}_r$r $r" >> "$dir/networks.list"
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($system at $rates fps) on $nj cores -> $dir"
-local/study_networks.sh --nj "$nj" --resample true "$dir/networks.list" "$dnn_conf" "$dir"
-python3 -m vsynth.bin.study_report rate --frame-rate "$ref_rate" "$dir/networks.list" "$dir/scores_dev" \
-  "$dir/scores_test" "$dir"
-echo "$0: $dir/RESULTS.md"
+local/study_networks.sh --nj "$nj" --resample true --report rate --frame-rate "$ref_rate" "$dir/networks.list" \
+  "$dnn_conf" "$dir"

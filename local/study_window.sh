@@ -41,7 +41,5 @@ for w in $windows; do
   done
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($systems at windows of $windows ms, $rate fps) on $nj cores -> $dir"
-local/study_networks.sh --nj "$nj" "$dir/networks.list" "$dnn_conf" "$dir"
-python3 -m vsynth.bin.study_report window --frame-rate "$rate" "$dir/networks.list" "$dir/scores_dev" \
-  "$dir/scores_test" "$dir"
-echo "$0: $dir/RESULTS.md"
+local/study_networks.sh --nj "$nj" --report window --frame-rate "$rate" "$dir/networks.list" \
+  "$dnn_conf" "$dir"

@@ -115,7 +115,8 @@ def _aam_stages(recipe: Path, env: dict, conf: str, corpus_args: list[str], rate
         assert np.linalg.norm(at_video_frames - truth[: len(nearest)], axis=2).mean() < 1.5
     assert (recipe / "exp/aam/report/test/RESULTS.md").is_file()
     again = run(["./run.sh", "--stage", "2", "--stop-stage", "3", "--nj", "2", "--aam-conf", conf], recipe, env=env)
-    assert again.stdout.count("nothing to do") == 5  # model, three track sets, report
+    assert again.stdout.count("nothing to do") == 4  # model, three track sets
+    assert "nothing to do" in (recipe / "exp/log/aam_report.log").read_text()  # the report, run in the background
 
 
 def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
@@ -136,7 +137,7 @@ def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
     again = {u: m.shape[0] for u, m in kaldiio.load_scp(str(recipe / "data/test/feats.scp")).items()}
     assert again.keys() == frames.keys() and all(again[u] == 2 * frames[u] for u in frames)
     other = recipe / "other.yaml"
-    other.write_text(f"base: {conf}\ntolerance: 0.05\n")  # a variant of the tiny settings
+    other.write_text(f"base: {conf}\ntolerance: 0.1\n")  # a variant of the tiny settings
     track = f"steps/aam_track.sh --nj 2 --aam-config {other} data/test exp/aam/model exp/aam/track/test"
     run(track, recipe, env=env)
     assert (recipe / "exp/aam/track/test/cache_key").read_text() != key
