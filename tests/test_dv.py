@@ -188,7 +188,8 @@ def test_kmeans_seeding_is_scipys_kmeans_plus_plus():
             step, _ = kmeans2(data, ours, iter=1, minit="matrix")
             theirs, _ = kmeans2(data, k, iter=1, minit="++", seed=np.random.default_rng([seed, 0]))
             assert np.array_equal(step, theirs)
-            assert all(np.any(np.all(np.atleast_2d(c) == np.atleast_2d(data.T).T, axis=1)) for c in ours)
+            points = data.reshape(len(data), -1)
+            assert all((points == c).all(1).any() for c in ours.reshape(k, -1))  # each a data point
     centroids, labels, _ = kmeans(x, 9, 3, restarts=1)
     ref_c, ref_l = kmeans2(x, 9, iter=50, minit="++", seed=np.random.default_rng([3, 0]))
     assert np.array_equal(centroids, ref_c) and np.array_equal(labels, ref_l)

@@ -11,7 +11,7 @@ def kmeans_pp(vectors: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarr
     """The k-means++ seeding (Arthur & Vassilvitskii 2007) of scipy's ``kmeans2(minit="++")``, the
     same draws giving the same centroids, with each point's squared distance to its nearest chosen
     centroid kept from one pick to the next: k passes over the data where scipy's makes k^2 / 2
-    (35 s of stage 4's 16k gestures and 160 DVs became 0.3 s)."""
+    (on stage 4's 16k gestures and 160 DVs, 35 s a restart became 0.7 s)."""
     from scipy.spatial.distance import cdist
 
     data = vectors[:, None] if vectors.ndim == 1 else vectors
