@@ -9,10 +9,11 @@ import torch
 from conftest import ROOT, run
 
 from vsynth.dnn.data import FrameSet
+from vsynth.dnn.infer import load_trained
 from vsynth.dnn.mlpg import gv_statistics, mlpg, mlpg_gv
 from vsynth.dnn.model import DNN
 from vsynth.dnn.score import system_scores, utterance_scores
-from vsynth.dnn.train import evaluate, load_dnn_config, load_trained, optimisers, train
+from vsynth.dnn.train import evaluate, load_dnn_config, optimisers, train
 from vsynth.features.frames import Compact, active_indices, dimension, expand
 from vsynth.features.outputs import DELTA_WINDOWS, with_deltas
 
@@ -87,6 +88,61 @@ def _frame_set(n, rng, w):
     x = expand(c, GROUPS, NUM_DVS)
     y = np.tanh(x @ w).astype(np.float32)  # a learnable mapping
     return FrameSet(["u"], np.array([0, n]), act, dense, y, x.shape[1]), pos
+
+
+def test_numpy_forward_passes_match_the_torch_modules_and_need_no_torch(tmp_path):
+    """Synthesis runs the trained networks in numpy (vsynth.dnn.infer), reading torch's files
+    without torch (vsynth.utils.torchfile): the same outputs as the modules, the same objects as
+    torch.load, and the synthesis tools' imports leave torch out."""
+    import collections
+    import subprocess
+    import sys
+
+    from vsynth.dnn.infer import Mlp, SparseNetwork, log_softmax, numpy_state
+    from vsynth.duration.model import DurationConfig, _mlp
+    from vsynth.utils import torchfile
+    from vsynth.utils.fileio import save_torch
+
+    rng = np.random.default_rng(3)
+    torch.manual_seed(3)
+    dim, positions = 60, np.array([50, 52, 55, 57])
+    for layers in (1, 3):
+        m = DNN(dim, positions, 7, layers, 16, 0.5)
+        with torch.no_grad():
+            for p in m.parameters():
+                p.uniform_(-0.5, 0.5)
+        m.eval()
+        active = rng.integers(0, 50, (40, 5))
+        dense = rng.normal(size=(40, 4)).astype(np.float32)
+        with torch.no_grad():
+            ref = m(torch.from_numpy(active), torch.from_numpy(dense))
+        net = SparseNetwork(numpy_state(m))
+        assert np.abs(net(active, dense) - ref.numpy()).max() < 1e-5
+        assert np.abs(log_softmax(net(active, dense)) - torch.log_softmax(ref, 1).numpy()).max() < 1e-5
+    config = DurationConfig(2, 8, 0.3, 1e-3, 4, 1, 1, 0, 1, 100.0, 1)
+    mlp = _mlp(config, 6)
+    mlp.eval()
+    x = rng.normal(size=(9, 6)).astype(np.float32)
+    with torch.no_grad():
+        assert np.abs(Mlp(numpy_state(mlp), "relu")(x) - mlp(torch.from_numpy(x)).numpy()).max() < 1e-6
+    # The file reader: what torch.load gives, tensors as arrays.
+    obj = {"model": m.state_dict(), "mean": np.arange(3.0), "config": {"a": [1, "b"]}, "n": 5,
+           "od": collections.OrderedDict(x=torch.tensor([[1, 2], [3, 4]]).T, y=torch.tensor(2.5))}
+    save_torch(obj, tmp_path / "m.pt")
+    back = torchfile.load(tmp_path / "m.pt")
+    assert set(back) == set(obj) and back["config"] == obj["config"] and back["n"] == 5
+    assert all(np.array_equal(back["model"][k], v.numpy()) for k, v in obj["model"].items())
+    assert back["model"]["dense_positions"].dtype == np.int64 and np.array_equal(back["mean"], obj["mean"])
+    assert np.array_equal(back["od"]["x"], [[1, 3], [2, 4]]) and back["od"]["y"] == np.float32(2.5)
+    (tmp_path / "cut.pt").write_bytes((tmp_path / "m.pt").read_bytes()[:300])
+    with pytest.raises(ValueError, match="cut.pt: not a readable model file"):
+        torchfile.load(tmp_path / "cut.pt")
+    torch.save({"f": torch.nn.Linear(2, 2)}, tmp_path / "module.pt")  # a whole module: a global it refuses
+    with pytest.raises(ValueError, match="module.pt: holds a torch.nn"):
+        torchfile.load(tmp_path / "module.pt")
+    code = "import sys, vsynth.bin.dnn_synth, vsynth.bin.dv_predict, vsynth.bin.duration; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
 
 
 def test_tiny_training_lowers_dev_loss_and_resumes(tmp_path):

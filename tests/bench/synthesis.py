@@ -6,29 +6,31 @@ MLPG), and rendering frames/s of the AAM renderer, on one thread.
 """
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
-import kaldiio
-import numpy as np
-import torch
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # one thread, numpy's BLAS too
+    os.environ.setdefault(_v, "1")
 
-from vsynth.aam.model import AAM
-from vsynth.aam.render import Renderer
-from vsynth.aam.track import downsample
-from vsynth.dnn.mlpg import mlpg
-from vsynth.dnn.systems import dense_positions, system_groups
-from vsynth.dnn.train import load_trained
-from vsynth.dv.learn import dv_symbol
-from vsynth.features.frames import Compact, active_indices, compact_features
-from vsynth.labels.context import load_labels, read_label_scps
-from vsynth.media import read_video
-from vsynth.utils.fileio import read_dict
+import kaldiio  # noqa: E402
+import numpy as np  # noqa: E402
+
+from vsynth.aam.model import AAM  # noqa: E402
+from vsynth.aam.render import Renderer  # noqa: E402
+from vsynth.aam.track import downsample  # noqa: E402
+from vsynth.dnn.infer import load_trained  # noqa: E402
+from vsynth.dnn.mlpg import mlpg  # noqa: E402
+from vsynth.dnn.systems import dense_positions, system_groups  # noqa: E402
+from vsynth.dv.learn import dv_symbol  # noqa: E402
+from vsynth.features.frames import Compact, active_indices, compact_features  # noqa: E402
+from vsynth.labels.context import load_labels, read_label_scps  # noqa: E402
+from vsynth.media import read_video  # noqa: E402
+from vsynth.utils.fileio import read_dict  # noqa: E402
 
 
 def main() -> None:
-    torch.set_num_threads(1)
     exp, data = Path(sys.argv[1]), Path(sys.argv[2])
     stats = dict(np.load(sys.argv[3]))
     num_dvs = len(np.load(sys.argv[4])["centroids"])
@@ -38,7 +40,7 @@ def main() -> None:
     rate = float((data / "frame_rate").read_text())
     groups, window = system.groups, system.window(rate)
     pos = dense_positions(groups, num_dvs, window)
-    model, _ = load_trained(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
+    model = load_trained(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
     labels = read_label_scps(Path("exp/labels") / data.name)
     dv_index = {dv_symbol(k): k for k in range(num_dvs)}
     utts = sorted(u for u, (_, dv) in labels.items() if dv)
@@ -52,8 +54,7 @@ def main() -> None:
         c = compact_features(st, frames, dv_index, rate)
         c = Compact(c.ids, (c.numerics - stats["numerics_mean"]) / stats["numerics_std"])
         act, dense, _ = active_indices(c, groups, num_dvs, window)
-        with torch.no_grad():
-            pred = model(torch.from_numpy(act), torch.from_numpy(dense)).numpy()
+        pred = model(act, dense)
         outputs[utt] = mlpg(pred * stats["outputs_std"] + stats["outputs_mean"], stats["outputs_std"] ** 2)
     compute = time.perf_counter() - t0
     print(f"{len(utts)} utterances, {seconds:.1f} s of speech, system {info['features']} ({info['input_dim']} inputs)")

@@ -13,13 +13,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from vsynth.data.datadir import read_frame_rate, write_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
+from vsynth.dnn.infer import load_trained
 from vsynth.dnn.mlpg import mlpg, mlpg_gv
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
-from vsynth.dnn.train import load_trained
 from vsynth.features.frames import uses_dvs
 from vsynth.utils.kaldi_io import write_ark
 
@@ -87,20 +86,19 @@ def main(argv=None) -> int:
         )
     mean, std = stats["outputs_mean"], stats["outputs_std"]
     try:
-        model, _ = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs, data.window), len(mean))
+        model = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs, data.window), len(mean))
     except ValueError as e:
         print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
         return 1
     items = []
-    with torch.no_grad():
-        for k, utt in enumerate(data.utts):
-            s, e = data.offsets[k], data.offsets[k + 1]
-            pred = model(torch.from_numpy(data.active[s:e]), torch.from_numpy(data.dense[s:e])).numpy()
-            if args.gv:
-                traj = mlpg_gv(pred * std + mean, std**2, stats["gv_mean"], stats["gv_var"], args.gv_weight)
-            else:
-                traj = mlpg(pred * std + mean, std**2)
-            items.append((utt, traj.astype(np.float32)))
+    for k, utt in enumerate(data.utts):
+        s, e = data.offsets[k], data.offsets[k + 1]
+        pred = model(data.active[s:e], data.dense[s:e])
+        if args.gv:
+            traj = mlpg_gv(pred * std + mean, std**2, stats["gv_mean"], stats["gv_var"], args.gv_weight)
+        else:
+            traj = mlpg(pred * std + mean, std**2)
+        items.append((utt, traj.astype(np.float32)))
     write_ark(Path(args.out_dir) / "feats", items)
     write_frame_rate(args.out_dir, read_frame_rate(Path(args.dump_dir) / args.set_name))
     how = f" (MLPG with GV, weight {args.gv_weight:g})" if args.gv else ""

@@ -7,7 +7,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -285,19 +285,3 @@ def plot_curve(history: dict, png) -> None:
     fig.tight_layout()
     fig.savefig(png, dpi=100)
     plt.close(fig)
-
-
-def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> tuple[DNN, DnnConfig]:
-    state = _load_checkpoint(Path(path))
-    known = {f.name for f in fields(DnnConfig)}  # checkpoints from before the systems split hold "features"
-    config = DnnConfig(**{k: v for k, v in state["config"].items() if k in known})
-    model = DNN(data_dim, dense_positions, out_dim, config.hidden_layers, config.hidden_units, config.dropout)
-    try:
-        model.load_state_dict(state["model"])
-    except RuntimeError as e:
-        raise ValueError(
-            f"{path}: the model does not fit inputs of {data_dim} and outputs of {out_dim} "
-            f"dimensions ({str(e).splitlines()[0]})"
-        ) from None
-    model.eval()
-    return model, config

@@ -157,7 +157,7 @@ class DurationModel:
     target_mean: float
     target_std: float
     phone_means: dict[str, float]  # the baseline, frames
-    net: object  # torch module
+    net: object  # the torch module when trained, a vsynth.dnn.infer.Mlp when loaded
     num_numeric: int
 
     def featuriser(self) -> Featuriser:
@@ -166,12 +166,11 @@ class DurationModel:
         return f
 
     def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
-        import torch
+        from vsynth.dnn.infer import Mlp, numpy_state
 
+        net = self.net if isinstance(self.net, Mlp) else Mlp(numpy_state(self.net), "relu")
         x = (self.featuriser() if featuriser is None else featuriser).raw(u.labels, f"utterance {u.utt}")
-        with torch.no_grad():
-            self.net.eval()
-            z = self.net(torch.from_numpy((x - self.mean) / self.std)).numpy()[:, 0]
+        z = net((x - self.mean) / self.std)[:, 0]
         return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames)
 
     def baseline_frames(self, u: Utterance) -> np.ndarray:
@@ -197,17 +196,19 @@ class DurationModel:
 
 
 def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
-    """The model saved in ``path``; its question file is written into ``work_dir``."""
-    from vsynth.utils.fileio import load_torch
+    """The model saved in ``path`` (read without torch: prediction runs the network forwards only);
+    its question file is written into ``work_dir``."""
+    from vsynth.dnn.infer import Mlp
+    from vsynth.utils.torchfile import load
 
-    obj = load_torch(path)
+    obj = load(path)
     config = DurationConfig(**obj["config"])
     q = Path(work_dir) / "questions.hed"
     if not q.is_file() or q.read_text(encoding="utf-8") != obj["questions"]:
         q.write_text(obj["questions"], encoding="utf-8")
-    dim = len(obj["mean"])
-    net = _mlp(config, dim)
-    net.load_state_dict(obj["state"])
+    net = Mlp(obj["state"], "relu", str(path))
+    if net.in_dim != len(obj["mean"]) or len(net.layers) != config.hidden_layers + 1:
+        raise DurationError(f"{path}: the network's layers do not match its config and its {len(obj['mean'])} inputs")
     return DurationModel(
         config, str(q), obj["mean"], obj["std"], *obj["target"], obj["phone_means"], net, obj["num_numeric"]
     )

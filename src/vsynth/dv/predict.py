@@ -343,15 +343,17 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
 
 
 def log_posteriors(model, inputs: Inputs, mean: np.ndarray, std: np.ndarray) -> dict[str, np.ndarray]:
-    import torch
+    """Per utterance, the (frames, DVs) log posteriors of the classifier: ``model`` a
+    :class:`vsynth.dnn.infer.SparseNetwork` (a loaded predictor's) or the torch DNN just trained
+    (run through its weights in the same numpy code)."""
+    from vsynth.dnn.infer import SparseNetwork, log_softmax, numpy_state
 
+    net = model if isinstance(model, SparseNetwork) else SparseNetwork(numpy_state(model))
     dense = _normalise(inputs, mean, std)
     out = {}
-    with torch.no_grad():
-        for k, utt in enumerate(inputs.utts):
-            s, e = inputs.offsets[k], inputs.offsets[k + 1]
-            logits = model(torch.from_numpy(inputs.active[s:e]), torch.from_numpy(dense[s:e]))
-            out[utt] = torch.log_softmax(logits, 1).numpy().astype(np.float64)
+    for k, utt in enumerate(inputs.utts):
+        s, e = inputs.offsets[k], inputs.offsets[k + 1]
+        out[utt] = log_softmax(net(inputs.active[s:e], dense[s:e]))
     return out
 
 
@@ -453,7 +455,7 @@ def baseline_segments(st: Structure, table: dict[str, str]) -> list[Segment]:
 class Predictor:
     config: PredictorConfig
     groups: list[str]
-    model: object
+    model: object  # the torch DNN when fitted, a vsynth.dnn.infer.SparseNetwork when loaded
     mean: np.ndarray
     std: np.ndarray
     stats: DecoderStats
@@ -481,7 +483,7 @@ class Predictor:
         return out, bad
 
     def save(self, path) -> None:
-
+        """Saved with torch (the classifier the torch DNN that :func:`fit` trained)."""
         from vsynth.utils.fileio import save_torch
 
         state = {
@@ -502,21 +504,23 @@ class Predictor:
 
 
 def load_predictor(path) -> Predictor:
-
-    from vsynth.dnn.model import DNN
-    from vsynth.utils.fileio import load_torch
+    """A saved predictor, its classifier a :class:`vsynth.dnn.infer.SparseNetwork` (read without
+    torch: prediction runs it forwards only)."""
+    from vsynth.dnn.infer import SparseNetwork
+    from vsynth.utils.torchfile import load
 
     if not Path(path).is_file():
         raise FileNotFoundError(f"{path}: no DV predictor (run stage 12)")
-    s = load_torch(path)
+    s = load(path)
     s["config"].setdefault("segment_bonus", [0.0])  # a predictor saved before the bonus existed
     for name in ("min", "max"):  # ... or before the DV lengths were in ms
         if f"{name}_frames" in s["config"]:
             s["config"][f"{name}_ms"] = s["config"].pop(f"{name}_frames") * 1000.0 / s["rate"]
     config = PredictorConfig(**s["config"])
-    model = DNN(s["dim"], s["positions"], s["num_dvs"], config.hidden_layers, config.hidden_units, config.dropout)
-    model.load_state_dict(s["model"])
-    model.eval()
+    model = SparseNetwork(s["model"], str(path))
+    if (model.dim, model.dense_dim, model.out_dim) != (s["dim"], len(s["positions"]), s["num_dvs"]):
+        raise ValueError(f"{path}: the classifier's layers do not match its record of {s['dim']} inputs and "
+                         f"{s['num_dvs']} DVs")
     return Predictor(
         config,
         s["groups"],

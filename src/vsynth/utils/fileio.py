@@ -118,18 +118,6 @@ def save_torch(obj, path: str | os.PathLike) -> None:
         f.write(buf.getbuffer())
 
 
-def load_torch(path: str | os.PathLike):
-    """``torch.load`` of a file vsynth wrote; a truncated or foreign file is a ValueError naming it."""
-    import torch
-
-    try:
-        return torch.load(path, weights_only=False)
-    except FileNotFoundError:
-        raise
-    except Exception as e:  # noqa: BLE001 - torch raises several kinds on bad bytes
-        raise ValueError(f"{path}: not a readable model file ({type(e).__name__}: {str(e).splitlines()[0]})") from None
-
-
 def _interned(obj):
     """``obj`` with every string interned: pickle then shares equal strings the same way whether
     they were built in this process or read back from a checkpoint (a resumed run's files are then
