@@ -17,8 +17,76 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from vsynth.aam.model import AAM
+
+
+@njit(cache=True, boundscheck=False)
+def _project(xy, centred_mean, centred_norm, centre, shape_modes, p, q, out):
+    """:meth:`Fitter.project` of the (n, 2) shape ``xy`` into ``p``, ``q`` and ``out`` (its model
+    shape): the same complex arithmetic, in loops."""
+    n = xy.shape[0]
+    w = 0j
+    zsum = 0j
+    for k in range(n):
+        z = complex(xy[k, 0], xy[k, 1])
+        w += centred_mean[k].conjugate() * z
+        zsum += z
+    w /= centred_norm
+    t = zsum / n - centre
+    shift = centre + t
+    ns = shape_modes.shape[0]
+    for m in range(ns):
+        p[m] = 0.0
+    for k in range(n):
+        local = (complex(xy[k, 0], xy[k, 1]) - shift) / w - centred_mean[k]
+        for m in range(ns):
+            p[m] += shape_modes[m, 2 * k] * local.real + shape_modes[m, 2 * k + 1] * local.imag
+    for k in range(n):
+        re, im = 0.0, 0.0
+        for m in range(ns):
+            re += p[m] * shape_modes[m, 2 * k]
+            im += p[m] * shape_modes[m, 2 * k + 1]
+        z = w * (centred_mean[k] + complex(re, im)) + shift
+        out[k, 0], out[k, 1] = z.real, z.imag
+    q[0], q[1], q[2], q[3] = w.real - 1.0, w.imag, t.real, t.imag
+
+
+@njit(cache=True, boundscheck=False)
+def _compose(delta, basis, composer, shape, centred_mean, centred_norm, centre, shape_modes, width, height,
+             p, q, out):
+    """One iteration's update after the residual's product (``delta``, the increment of (q, p)):
+    the inverse increment composed with the current warp at the points (:meth:`Fitter.fit`'s
+    steps, in loops), projected onto the model into ``p``, ``q``, ``out``. Returns the mean
+    absolute vertex move, or -1 where the fit diverges (non-finite values, a shape leaving the
+    image, a scale outside (0.5, 2))."""
+    n = shape.shape[0]
+    step = np.zeros(2 * n)  # W(x; delta) - x at the mean shape
+    for k in range(delta.shape[0]):
+        d = np.float64(delta[k])
+        for j in range(2 * n):
+            step[j] += d * basis[k, j]
+    target = np.empty((n, 2))
+    for k in range(n):
+        for i in range(2):
+            a0, a1 = 0.0, 0.0  # the warp's linear part at point k: lin[k, j, i] = (composer @ shape)[2k + j, i]
+            for s_ in range(n):
+                a0 += composer[2 * k, s_] * shape[s_, i]
+                a1 += composer[2 * k + 1, s_] * shape[s_, i]
+            target[k, i] = shape[k, i] - a0 * step[2 * k] - a1 * step[2 * k + 1]
+    _project(target, centred_mean, centred_norm, centre, shape_modes, p, q, out)
+    limit = 2.0 * max(width, height)
+    if not (0.5 < 1.0 + q[0] < 2.0):
+        return -1.0
+    moved = 0.0
+    for k in range(n):
+        for i in range(2):
+            v = out[k, i]
+            if not (v >= -width and v <= limit):  # NaN fails too
+                return -1.0
+            moved += abs(v - shape[k, i])
+    return moved / (2 * n)
 
 
 @dataclass
@@ -110,13 +178,13 @@ class Fitter:
         in complex arithmetic (a point x + iy; the similarity 1 + q0 + i q1 a complex factor), with the
         model's constants precomputed. The centred mean shape sums to zero, so the pose needs no
         centring of ``shape``."""
-        z = np.ascontiguousarray(shape, np.float64).view(np.complex128).ravel()
-        w = np.vdot(self.centred_mean_c, z) / self.centred_norm  # (1 + a) + i b
-        t = z.sum() / len(z) - self.centre_c  # the translation
-        local = (z - (self.centre_c + t)) / w - self.centred_mean_c  # undo the similarity: s0 + S p - s0
-        p = self.shape_modes @ local.view(np.float64)
-        new = w * (self.centred_mean_c + (p @ self.shape_modes).view(np.complex128)) + (self.centre_c + t)
-        return p, np.array([w.real - 1.0, w.imag, t.real, t.imag]), new.view(np.float64).reshape(-1, 2)
+        # w = <s0 - c, z> / |s0 - c|^2 = (1 + a) + i b, t = mean(z) - c the translation; undoing the
+        # similarity, local = (z - c - t) / w - (s0 - c) = S p; the model shape w (s0 - c + S p) + c + t.
+        p, q = np.empty(len(self.shape_modes)), np.empty(4)
+        new = np.empty((len(self.centred_mean_c), 2))
+        _project(np.ascontiguousarray(shape, np.float64), self.centred_mean_c, self.centred_norm, self.centre_c,
+                 self.shape_modes, p, q, new)
+        return p, q, new
 
     def fit(self, grey: np.ndarray, shape: np.ndarray) -> FitResult:
         """Fit from an initial image shape (e.g. the previous frame's, or dlib's landmarks).
@@ -141,15 +209,15 @@ class Fitter:
             err = self._error(e, both[num_params:])
             if best is None or err < best[0]:
                 best = (err, shape, p, q)
-            ref_step = (both[:num_params] @ self.basis).reshape(-1, 2)  # W(x; delta) - x at the mean shape
-            # W_current o W(.; delta)^-1 at the points: s_k - A_k (step_k), A_k the warp's linear part.
-            lin = (self.composer @ shape).reshape(-1, 2, 2)  # lin[k, j, i] = A_k[i, j]
-            target = shape - lin[:, 0] * ref_step[:, :1] - lin[:, 1] * ref_step[:, 1:]
-            p, q, new_shape = self.project(target)
-            lo, hi = new_shape.min(), new_shape.max()  # NaN if any is (and an infinity shows here)
-            if not (-width <= lo and hi <= 2 * max(width, height) and 0.5 < 1 + q[0] < 2.0):
+            # W_current o W(.; delta)^-1 at the points: s_k - A_k (step_k), A_k the warp's linear part
+            # (composer @ shape), step = delta @ basis the increment's vertex motion at the mean shape;
+            # then projected onto the model (one compiled pass, _compose).
+            p, q, new_shape = np.empty(len(p)), np.empty(4), np.empty_like(shape)
+            moved = _compose(both[:num_params], self.basis, self.composer, shape, self.centred_mean_c,
+                             self.centred_norm, self.centre_c, self.shape_modes, float(width), float(height),
+                             p, q, new_shape)
+            if moved < 0:
                 return FitResult(start[0], start[1], start[2], float("inf"), it)
-            moved = float(np.abs(new_shape - shape).sum()) / new_shape.size
             shape = new_shape
             if moved < self.tolerance:
                 break
