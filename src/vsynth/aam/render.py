@@ -9,8 +9,25 @@ from fractions import Fraction
 
 import cv2
 import numpy as np
+from numba import njit
 
 from vsynth.aam.model import AAM
+
+
+@njit(cache=True, boundscheck=False)
+def _blend(region, painted, mask):
+    """region = uint8(clip(region * (1 - mask) + painted * mask + 0.5, 0, 255)) in place, in
+    float32 as the numpy expression computes it, in one pass; a one-channel ``painted`` goes into
+    every channel."""
+    one, half = np.float32(1.0), np.float32(0.5)
+    grey = painted.shape[2] == 1
+    for y in range(region.shape[0]):
+        for x in range(region.shape[1]):
+            m = mask[y, x]
+            keep = one - m
+            for c in range(region.shape[2]):
+                v = np.float32(region[y, x, c]) * keep + painted[y, x, 0 if grey else c] * m + half
+                region[y, x, c] = np.uint8(min(max(v, np.float32(0.0)), np.float32(255.0)))
 
 
 class Renderer:
@@ -63,15 +80,11 @@ class Renderer:
         painted = cv2.remap(ref, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if painted.ndim == 2:
             painted = painted[:, :, None]
-        if painted.shape[2] == 1 and background.ndim == 3:
-            painted = np.repeat(painted, 3, axis=2)
         mask = (tri_map >= 0).astype(np.float32)
         if self.feather > 0:
             mask = cv2.erode(mask, np.ones((k, k), np.uint8))
             mask = cv2.GaussianBlur(mask, (0, 0), self.feather / 2)
-        region = out[y0:y1, x0:x1]
-        blend = region.astype(np.float32) * (1 - mask[..., None]) + painted * mask[..., None]
-        out[y0:y1, x0:x1] = np.clip(blend + 0.5, 0, 255).astype(np.uint8)
+        _blend(out[y0:y1, x0:x1] if out.ndim == 3 else out[y0:y1, x0:x1, None], painted, mask)
         return out
 
 

@@ -144,9 +144,9 @@ class PiecewiseAffineWarp:
         degenerate triangles (the triangle map still marks those as covered)."""
         h, w = shape_hw
         tri_map = np.full((h, w), -1, np.int32)
-        fixed = np.round(vertices * 16).astype(np.int32)  # 4 fractional bits, as fillConvexPoly's shift
-        for t, tri in enumerate(self.triangles):
-            cv2.fillConvexPoly(tri_map, fixed[tri], t, cv2.LINE_8, 4)
+        corners = np.round(vertices * 16).astype(np.int32)[self.triangles]  # 4 fractional bits: the shift below
+        for t in range(len(corners)):
+            cv2.fillConvexPoly(tri_map, corners[t], t, cv2.LINE_8, 4)
         # Per-triangle affine maps from image to reference coordinates (all triangles in one batched
         # solve, as cv2.getAffineTransform solves each), as a table indexed by the triangle map + 1:
         # row 0 (outside the mesh) and degenerate triangles map every pixel to -1.
