@@ -54,6 +54,11 @@ def main() -> None:
         import cProfile
 
         profiler = cProfile.Profile()
+    # One fit before any timing: the first call of a compiled kernel (numba loading its cache, 0.3 s)
+    # is not a per-frame cost.
+    warm = read_video(videos[0][1])
+    marks = next(m for m in map(landmarks68, warm) if m is not None)
+    fitter.fit(cv2.cvtColor(warm[0], cv2.COLOR_BGR2GRAY), to34(marks))
     for _, path in videos:
         t0 = time.perf_counter()
         frames = read_video(path)

@@ -20,7 +20,6 @@ import numpy as np  # noqa: E402
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer  # noqa: E402
 from vsynth.aam.track import downsample  # noqa: E402
-from vsynth.dnn.infer import load_trained  # noqa: E402
 from vsynth.dnn.mlpg import mlpg  # noqa: E402
 from vsynth.dnn.systems import dense_positions, system_groups  # noqa: E402
 from vsynth.dv.learn import dv_symbol  # noqa: E402
@@ -28,6 +27,27 @@ from vsynth.features.frames import Compact, active_indices, compact_features  # 
 from vsynth.labels.context import load_labels, read_label_scps  # noqa: E402
 from vsynth.media import read_video  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
+
+
+def load_network(path, dim, positions, out_dim):
+    """The trained network as a function of (active, dense) numpy inputs: numpy's forward pass, or
+    on an earlier revision's code (tests/bench/before_after.sh) torch's."""
+    try:
+        from vsynth.dnn.infer import load_trained
+    except ImportError:
+        import torch
+
+        from vsynth.dnn.train import load_trained as load_torch_trained
+
+        torch.set_num_threads(1)
+        model, _ = load_torch_trained(path, dim, positions, out_dim)
+
+        def forward(active, dense):
+            with torch.no_grad():
+                return model(torch.from_numpy(active), torch.from_numpy(dense)).numpy()
+
+        return forward
+    return load_trained(path, dim, positions, out_dim)
 
 
 def main() -> None:
@@ -40,7 +60,7 @@ def main() -> None:
     rate = float((data / "frame_rate").read_text())
     groups, window = system.groups, system.window(rate)
     pos = dense_positions(groups, num_dvs, window)
-    model = load_trained(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
+    model = load_network(exp / "best.pt", info["input_dim"], pos, info["output_dim"])
     labels = read_label_scps(Path("exp/labels") / data.name)
     dv_index = {dv_symbol(k): k for k in range(num_dvs)}
     utts = sorted(u for u, (_, dv) in labels.items() if dv)
