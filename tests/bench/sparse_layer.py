@@ -61,6 +61,33 @@ def touch_rows(weight, buf, rows, a):
             w[h] -= a * v[h]
 
 
+@njit(cache=True)
+def touch_rows_with_gradients(weight, buf, rows, starts, frames, grad, a):
+    """touch_rows with what the backward pass must add as well: each used row's momentum takes the
+    gradients of the frames that use it (``frames[starts[i]:starts[i + 1]]`` for ``rows[i]``, grouped
+    before the clock starts) in the same rewrite."""
+    for i in range(len(rows)):
+        w = weight[rows[i]]
+        v = buf[rows[i]]
+        for h in range(w.shape[0]):
+            v[h] *= a
+        for j in range(starts[i], starts[i + 1]):
+            g = grad[frames[j]]
+            for h in range(w.shape[0]):
+                v[h] += g[h]
+        for h in range(w.shape[0]):
+            w[h] -= a * v[h]
+
+
+def grouped(active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, starts, frames): the batch's distinct rows and, per row, the frames that use it."""
+    flat = active.T.ravel()  # column by column, as the layer walks the batch
+    frame = np.tile(np.arange(active.shape[0]), active.shape[1])
+    order = np.argsort(flat, kind="stable")
+    rows, counts = np.unique(flat[order], return_counts=True)
+    return rows, np.concatenate([[0], np.cumsum(counts)]), frame[order]
+
+
 def timed(step, steps: int) -> float:
     """Frames/s of step(i) over batches 0..steps-1 (after two warm-up batches, not counted)."""
     step(0)
@@ -133,6 +160,12 @@ def main() -> None:
     weight, buf = np.zeros((dim, args.hidden), np.float32), np.zeros((dim, args.hidden), np.float32)
     used = [np.unique(act[s]) for s in batch]
     floor = timed(lambda i: (sparse.sparse(act_t[batch[i]]), touch_rows(weight, buf, used[i], 1.0)), args.steps)
+    # ... and with the backward pass's sums of each used row's gradients (the upstream gradient
+    # times the one-hot input: every frame's gradient row added into each row it uses).
+    groups = [grouped(act[s]) for s in batch]
+    grads = [np.ascontiguousarray(upstream[s].numpy()) for s in batch]
+    floor_grad = timed(lambda i: (sparse.sparse(act_t[batch[i]]),
+                                  touch_rows_with_gradients(weight, buf, *groups[i], grads[i], 1.0)), args.steps)
 
     # 2. The whole network (3 hidden layers, dropout 0.5, MSE): one training step.
     sparse, opt, lazy, dense_net, dense_opt = make(3)
@@ -170,7 +203,12 @@ def main() -> None:
     )
     print(
         f"floor of any exact sparse first layer here (forward gather + one rewrite of the used rows): "
-        f"{floor:.0f} frames/s, i.e. at most {floor / layer_dense:.1f}x the dense one-hot layer"
+        f"{floor:.0f} frames/s, i.e. at most {floor / layer_dense:.1f}x the dense one-hot layer; the sparse layer "
+        f"runs at {layer_sparse / floor:.2f} of it"
+    )
+    print(
+        f"floor with the backward pass's gradient sums into the used rows as well: {floor_grad:.0f} frames/s; "
+        f"the sparse layer runs at {layer_sparse / floor_grad:.2f} of it"
     )
     print()
     print("| frames/s | sparse first layer | dense one-hot nn.Linear | speed-up |")
