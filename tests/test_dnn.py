@@ -124,7 +124,7 @@ def test_numpy_forward_passes_match_the_torch_modules_and_need_no_torch(tmp_path
     mlp.eval()
     x = rng.normal(size=(9, 6)).astype(np.float32)
     with torch.no_grad():
-        assert np.abs(Mlp(numpy_state(mlp), "relu")(x) - mlp(torch.from_numpy(x)).numpy()).max() < 1e-6
+        assert np.abs(Mlp(numpy_state(mlp))(x) - mlp(torch.from_numpy(x)).numpy()).max() < 1e-6
     # The file reader: what torch.load gives, tensors as arrays.
     obj = {"model": m.state_dict(), "mean": np.arange(3.0), "config": {"a": [1, "b"]}, "n": 5,
            "od": collections.OrderedDict(x=torch.tensor([[1, 2], [3, 4]]).T, y=torch.tensor(2.5))}

@@ -72,21 +72,18 @@ class SparseNetwork:
 
 
 class Mlp:
-    """An nn.Sequential of nn.Linear layers with ``activation`` ("relu" or "tanh") between them (and
-    dropout, nothing in eval mode), as the duration model's."""
+    """An nn.Sequential of nn.Linear layers with ReLU between them (and dropout, nothing in eval
+    mode): the duration model's network."""
 
-    def __init__(self, state: dict[str, np.ndarray], activation: str = "relu", where: str = "the model"):
-        if activation not in ("relu", "tanh"):
-            raise ValueError(f"{where}: activation {activation!r}: relu or tanh")
+    def __init__(self, state: dict[str, np.ndarray], where: str = "the model"):
         self.layers = _linears(state, "", where)
-        self.activation = activation
         self.in_dim = self.layers[0][0].shape[0]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         h = np.asarray(x, np.float32)
         for k, (w, b) in enumerate(self.layers):
             if k:
-                h = np.maximum(h, 0, out=h) if self.activation == "relu" else np.tanh(h, out=h)
+                h = np.maximum(h, 0, out=h)
             h = h @ w + b
         return h
 

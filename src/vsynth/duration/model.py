@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import asdict, dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -165,12 +166,17 @@ class DurationModel:
         f.num_numeric = self.num_numeric
         return f
 
-    def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
+    @cached_property
+    def forward(self):
+        """The network's forward pass in numpy (:class:`vsynth.dnn.infer.Mlp`; a trained torch
+        module's weights converted once)."""
         from vsynth.dnn.infer import Mlp, numpy_state
 
-        net = self.net if isinstance(self.net, Mlp) else Mlp(numpy_state(self.net), "relu")
+        return self.net if isinstance(self.net, Mlp) else Mlp(numpy_state(self.net))
+
+    def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
         x = (self.featuriser() if featuriser is None else featuriser).raw(u.labels, f"utterance {u.utt}")
-        z = net((x - self.mean) / self.std)[:, 0]
+        z = self.forward((x - self.mean) / self.std)[:, 0]
         return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames)
 
     def baseline_frames(self, u: Utterance) -> np.ndarray:
@@ -206,7 +212,7 @@ def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
     q = Path(work_dir) / "questions.hed"
     if not q.is_file() or q.read_text(encoding="utf-8") != obj["questions"]:
         q.write_text(obj["questions"], encoding="utf-8")
-    net = Mlp(obj["state"], "relu", str(path))
+    net = Mlp(obj["state"], str(path))
     if net.in_dim != len(obj["mean"]) or len(net.layers) != config.hidden_layers + 1:
         raise DurationError(f"{path}: the network's layers do not match its config and its {len(obj['mean'])} inputs")
     return DurationModel(
