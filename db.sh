@@ -5,9 +5,8 @@
 # there, and --corpus auto falls back to the synthetic corpus when that fails; once set, it must hold
 # the speaker asked for.
 export GRID="${GRID:-}"
-# Where the embedded synthetic corpus is generated (stage 0 of --corpus synthetic); SYNTH_CACHE is
-# its old name and still honoured.
-export SYNTHETIC_CACHE="${SYNTHETIC_CACHE:-${SYNTH_CACHE:-downloads/synthetic}}"
+# Where the embedded synthetic corpus is generated (stage 0 of --corpus synthetic).
+export SYNTHETIC_CACHE="${SYNTHETIC_CACHE:-downloads/synthetic}"
 # A local copy of GRID (a GRID root, or a flat copy of s1) that stage 0 links into downloads/grid
 # instead of downloading, where it holds the speaker.
 export GRID_MIRROR="${GRID_MIRROR:-../shared/corpora/grid_s1}"

@@ -1,4 +1,4 @@
-# The Cohen–Massaro dominance model (stage 18; src/vsynth/dominance/model.py documents the model,
+# The Cohen–Massaro dominance model (stage 8; src/vsynth/dominance/model.py documents the model,
 # fit.py the priors and the sampler). Targets per phone, dominance parameters per class below.
 # The classes group phones that move the same articulators and resist their neighbours alike; the
 # first class's alpha is fixed at 1 (alpha is relative), so put silence first.

@@ -1,4 +1,4 @@
-# Phone duration model (stage 14; src/vsynth/duration/model.py:DurationConfig documents each setting):
+# Phone duration model (stage 10; src/vsynth/duration/model.py:DurationConfig documents each setting):
 # a feed-forward network from each phone's full-context label (no DV field) to its duration.
 hidden_layers: 2
 hidden_units: 256

@@ -7,6 +7,6 @@ smooth_ms: 20          # Gaussian smoothing of the signal (sigma), ms: 2 frames 
 min_length_ms: 40      # shortest gesture, ms: 4 frames at 100 fps (at least one frame at any rate)
 length: 10             # frames each gesture is resampled to before clustering
 num_params: 30         # AAM parameters describing a gesture
-duration_weight: 3.0   # weight of the z-normalised log duration against the trajectory (whose dimensions average unit variance)
+gesture_duration_weight: 3.0  # of a gesture's z-normalised log duration against its trajectory (whose dimensions average unit variance)
 seed: 0                # seed of the k-means
 restarts: 3            # k-means restarts, the best by inertia is kept

@@ -1,4 +1,4 @@
-# Letter-to-sound (stage 13; src/vsynth/text/g2p.py:G2PConfig documents each setting): a joint-sequence
+# Letter-to-sound (stage 10; src/vsynth/text/g2p.py:G2PConfig documents each setting): a joint-sequence
 # (graphone) n-gram trained on CMUdict, for the words CMUdict lacks. Fixed a priori, not tuned on the
 # held-out words it is scored on.
 order: 7          # graphone n-gram order (Phonetisaurus' default range is 7-8)

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Animate sentences nobody filmed: typed text in, an mp4 of the speaker saying each sentence out, with
 # its AAM trajectories and landmarks. The same stage code as the recipe, on a data dir that holds only
-# text: the text front end (normalisation, CMUdict, the stage-13 letter-to-sound model, phrase breaks),
-# phone timings from the stage-14 duration model (or, given each sentence's audio, forced alignment,
-# stage 1), phone-only labels (stage 5), DVs predicted from the phones (stage 12), labels with those
-# DVs (stage 5), inputs from the labels (stage 6, no outputs), the DNN (stage 9) and the renderer over
+# text: the text front end (normalisation, CMUdict, the stage-10 letter-to-sound model, phrase breaks),
+# phone timings from the stage-10 duration model (or, given each sentence's audio, forced alignment,
+# stage 1), phone-only labels (stage 6), DVs predicted from the phones (stage 5), labels with those
+# DVs (stage 6), inputs from the labels (stage 7, no outputs), the DNN (stage 9) and the renderer over
 # the speaker background. Run ./run.sh first: it builds every model this uses.
 #   local/animate.sh [options] "<sentence>" <out-dir>
 #   local/animate.sh [options] --sentences <file> <out-dir>     (one sentence a line)
@@ -27,8 +27,8 @@ utt=                  # id of the sentence argument (default: <speaker>-say-<has
 wav=                  # the sentence argument's audio: phone timings by forced alignment, audio muxed
 wav_scp=              # audio of --sentences: "<id> <wav>" lines (with --ids true)
 timed=                # a data dir with text, phones.ctm and words.ctm (and wav.scp, muxed): no front end
-g2p=exp/g2p/g2p.npz   # letter-to-sound model (stage 13)
-duration=exp/duration # phone duration model (stage 14)
+g2p=exp/g2p/g2p.npz   # letter-to-sound model (stage 10)
+duration=exp/duration # phone duration model (stage 10)
 nj=1                  # rendering jobs
 
 cmdline="$0 $*"
@@ -70,7 +70,7 @@ if [ "$dvs" = none ] && [ "$has_dvs" = true ]; then
   echo "$0: ERROR: $exp (system $features) needs DVs; with no video they can only be predicted (--dvs predicted)" >&2
   exit 1
 fi
-[ "$dvs" = predicted ] && [ ! -f exp/dvpred/predictor.pt ] && { echo "$0: expected exp/dvpred/predictor.pt (stage 12)" >&2; exit 1; }
+[ "$dvs" = predicted ] && [ ! -f exp/dvpred/predictor.pt ] && { echo "$0: expected exp/dvpred/predictor.pt (stage 5)" >&2; exit 1; }
 if [ -n "$wav" ] && [ -n "$sentences" ]; then
   echo "$0: ERROR: --wav goes with one sentence; give --wav-scp with --sentences" >&2
   exit 1

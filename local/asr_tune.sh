@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The measurement behind the recogniser's defaults (local/lipsync.sh, stage 16), on the dev set:
+# The measurement behind the recogniser's defaults (local/lipsync.sh, stage 11), on the dev set:
 # every recognition mode's WER, phone error rate and boundary agreement, the visual correlation of
 # the best no-video system on its phones, and the lm mode's fallback threshold (the minimum mean
 # word posterior under which a recording takes the phone loop's phones), swept by
 # vsynth.bin.tune_fallback. Writes exp/asr/dev/tune.md. Run after ./run.sh (it uses the models of
-# stages 2-12); dev only, so that the test set stays unseen.
+# stages 2-9); dev only, so that the test set stays unseen.
 #   local/asr_tune.sh [--nj 2] [--system PHDV_matched]
 set -euo pipefail
 
@@ -22,8 +22,8 @@ scores=()
 for mode in lm allphone grammar words; do
   opts=(--mode "$mode" --min-confidence 0)
   case $mode in
-    grammar) opts+=(--grammar conf/asr/grid.jsgf) ;;
-    words) opts=(--mode grammar --words conf/asr/grid_words.txt) ;;
+    grammar) opts+=(--grammar local/grid/grid.jsgf) ;;
+    words) opts=(--mode grammar --words local/grid/grid_words.txt) ;;
   esac
   steps/recognise.sh --nj "$nj" "${opts[@]}" --reference "data/$set" "data/$set" "$w/$mode" "$w/$mode/data"
   steps/synth_from_phones.sh --name "${set}_asr_$mode" "$w/$mode/data" "$w/$mode" "$w/$mode" "exp/dnn_$system"

@@ -6,7 +6,7 @@
 #              is logged to exp/log/grid_download.log); else, and only when the user set neither
 #              GRID nor --speaker, the embedded synthetic corpus. A GRID path or speaker the user
 #              set that cannot be found is an error, never a silent run on another corpus.
-#   grid | synthetic | generic   as named; "synth" is the old name of "synthetic" and still accepted
+#   grid | synthetic | generic   as named
 set -euo pipefail
 
 speaker=        # the speaker the user asked for (empty: the corpus' default)
@@ -23,13 +23,8 @@ fi
 corpus=$1
 data=$2
 
-if [ "$corpus" = synth ]; then
-  echo "$0: --corpus synth is deprecated; use --corpus synthetic" >&2
-  corpus=synthetic
-fi
 if [ "$corpus" = auto ] && [ -f "$data/corpus" ] && [ "$stage" -gt 0 ]; then
   corpus=$(cat "$data/corpus")
-  [ "$corpus" = synth ] && corpus=synthetic  # data dirs prepared before the rename
 fi
 if [ "$corpus" = auto ] && [ -n "$corpus_dir" ]; then
   corpus=generic

@@ -49,7 +49,6 @@ esac
 mkdir -p "$data"
 if [ -f "$data/corpus" ]; then
   have=$(cat "$data/corpus")
-  [ "$have" = synth ] && have=synthetic
   if [ "$have" != "$corpus" ]; then
     echo "$0: $data/ holds the $have corpus; move $data/ and exp/ away to prepare $corpus," \
       "or build it in a recipe dir of its own (utils/new_recipe.sh <dir>)" >&2

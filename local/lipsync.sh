@@ -15,12 +15,12 @@
 # <out-dir>/recognition.tsv (per recording: recognition path, fallback and why, word posterior,
 # pieces) and the logs in <out-dir>/log. A rerun with the same inputs does nothing.
 # e.g. local/lipsync.sh speech.mp3 exp/lipsync/speech
-#      local/lipsync.sh --mode grammar --grammar conf/asr/grid.jsgf bbaf2n.wav exp/lipsync/grid
+#      local/lipsync.sh --mode grammar --grammar local/grid/grid.jsgf bbaf2n.wav exp/lipsync/grid
 set -euo pipefail
 
 mode=lm               # lm | grammar | allphone (see steps/recognise.sh)
-grammar=              # JSGF grammar of the grammar mode (conf/asr/grid.jsgf: GRID's)
-words=                # word list of the grammar mode (conf/asr/grid_words.txt: GRID's 51 words)
+grammar=              # JSGF grammar of the grammar mode (local/grid/grid.jsgf: GRID's)
+words=                # word list of the grammar mode (local/grid/grid_words.txt: GRID's 51 words)
 fallback=true         # the phone loop where the words are unreliable
 min_confidence=0.0    # lm mode: fall back under this mean word posterior; 0 (only where words fail) was best on
                       # dev (local/asr_tune.sh: no threshold raised the visual correlation)
@@ -40,7 +40,7 @@ cmdline="$0 $*"
 usage() {
   echo "Usage: $0 [options] <audio>... <out-dir>"
   echo "       $0 [options] --list <file> <out-dir>"
-  echo "e.g.: $0 --mode grammar --grammar conf/asr/grid.jsgf bbaf2n.wav exp/lipsync/grid"
+  echo "e.g.: $0 --mode grammar --grammar local/grid/grid.jsgf bbaf2n.wav exp/lipsync/grid"
   echo "Options: --mode lm|grammar|allphone --grammar <jsgf> --words <file> --fallback true|false"
   echo "         --min-confidence <p> --list <file> --transcript <text> --text <file> --system <name>"
   echo "         --speaker <id> --max-piece <s> --max-duration <s> --nj <n>"

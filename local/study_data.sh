@@ -6,13 +6,13 @@
 # speaker (2543 sentences); GRID s1's training set is under 40 minutes, so the curve says how far
 # more of the same speaker would carry. Choose on dev; test is reported beside it. Writes
 # exp/studies/data/{RESULTS.md,data.png,results.json}.
-#   local/study_data.sh [--nj 2] [--shares "0.125 0.25 0.5 1"] [--systems PH] [--seed 0]
+#   local/study_data.sh [--nj 2] [--shares "0.125 0.25 0.5 1"] [--systems D] [--seed 0]
 #                       [--dnn-conf conf/dnn/default.yaml]
 set -euo pipefail
 
 nj=2
 shares="0.125 0.25 0.5 1"
-systems=PH
+systems=D
 seed=0
 dnn_conf=conf/dnn/default.yaml
 dir=exp/studies/data
@@ -22,7 +22,7 @@ dir=exp/studies/data
 
 for f in dump/stats.npz dump/{train,dev}/ids.scp dump/test/ids.scp exp/dv/dv_model.npz data/dev/feats.scp \
          data/test/feats.scp "$dnn_conf"; do
-  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 7 first)" >&2; exit 1; }
+  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 8 first)" >&2; exit 1; }
 done
 mkdir -p "$dir/log"
 # A seeded order of the training utterances; a share takes its first round(share x N).
@@ -43,7 +43,7 @@ for s in $shares; do
     utils/filter_scp.sh "$w/utts" "dump/train/$name" | utils/atomic_write.sh "$w/dump/train/$name"
   done
   utils/atomic_write.sh "$w/dump/train/frame_rate" < dump/train/frame_rate
-  # The subset's marker, as stage 6 leaves one (steps/feature_stats.sh starts from it).
+  # The subset's marker, as stage 7 leaves one (steps/feature_stats.sh starts from it).
   utils/mark_done.sh --output "$w/dump/train/outputs.scp" "$w/dump/train/.done" "$w/utts" dump/train/.done
   for x in dev test; do  # the build's dev and test inputs, unchanged
     for f in "dump/$x"/*.scp "dump/$x/frame_rate" "dump/$x/utt2num_frames"; do

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The number-of-DVs study of issue 14 (the seed's N = 160 dynamic visemes): DVs learnt afresh from
-# the build's AAM streams with --num-dvs classes each, their predictor (stage 12) trained on them, and
+# the build's AAM streams with --num-dvs classes each, their predictor (stage 5) trained on them, and
 # the DV and PHDV systems trained and scored with oracle DVs (read off each video: an oracle, in its
 # own rows) and with predicted DVs (trained on the jackknifed predicted DVs of the training set,
 # "matched": what a user has at synthesis time), on dev and on test. Everything else is the build's:
@@ -22,7 +22,7 @@ dir=exp/studies/dvs
 . utils/parse_options.sh
 
 for f in data/{train,dev,test}/feats.scp exp/labels_ph/{train,dev,test}/.done "$dnn_conf" "$dv_conf" "$dvpred_conf"; do
-  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 12 first)" >&2; exit 1; }
+  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 5 first)" >&2; exit 1; }
 done
 mkdir -p "$dir/log"
 : > "$dir/networks.list"
@@ -51,7 +51,7 @@ for n in $num_dvs; do
       [ "$d" = dump_dvpred ] && labels=$w/labels_dvpred
       for x in train dev test; do
         outputs=true
-        [ "$x" = test ] && outputs=false  # the test set's inputs only, as stage 6
+        [ "$x" = test ] && outputs=false  # the test set's inputs only, as stage 7
         steps/dump_features.sh --outputs "$outputs" "$w/data/$x" "$labels/$x" "$w/dv" "$w/$d/$x"
       done
       steps/feature_stats.sh "$w/$d/train" "$w/dv" "$w/$d/stats.npz" "$w/features_$d"

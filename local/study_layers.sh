@@ -31,11 +31,11 @@ dir=exp/studies/layers
 
 for f in dump/stats.npz dump/train/ids.scp exp/dv/dv_model.npz data/dev/feats.scp data/test/feats.scp \
          "conf/features/$system.yaml" "$dnn_conf"; do
-  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 7 first)" >&2; exit 1; }
+  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 8 first)" >&2; exit 1; }
 done
 d=dump
 [ "$(python3 -m vsynth.bin.uses_dvs "conf/features/$system.yaml")" = true ] && d=dump_dvpred
-[ -f "$d/stats.npz" ] || { echo "$0: $system needs $d (./run.sh stage 12 and 6)" >&2; exit 1; }
+[ -f "$d/stats.npz" ] || { echo "$0: $system needs $d (./run.sh stages 5 and 7)" >&2; exit 1; }
 budget() {  # the epoch budget of a width, from --epochs
   local e
   for e in $epochs; do

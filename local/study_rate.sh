@@ -13,7 +13,7 @@ set -euo pipefail
 
 nj=2
 rates="25 50 100 200"
-system=PH
+system=D
 dnn_conf=conf/dnn/default.yaml
 dir=exp/studies/rate
 . ./cmd.sh
@@ -39,7 +39,7 @@ for r in $rates; do
       utils/mark_done.sh --options "$r" --output "$w/data/$x/feats.scp" "$w/data/$x/.done" "data/$x/feats.scp"
     fi
     outputs=true
-    [ "$x" = test ] && outputs=false  # the test set's inputs only, its frames from the labels, as stage 6
+    [ "$x" = test ] && outputs=false  # the test set's inputs only, its frames from the labels, as stage 7
     steps/dump_features.sh --outputs "$outputs" --frame-rate "$r" "$w/data/$x" "exp/labels_ph/$x" "$nodv" \
       "$w/dump/$x" > "$w/dump_$x.log"
   done

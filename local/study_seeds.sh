@@ -23,7 +23,7 @@ dir=exp/studies/seeds
 . utils/parse_options.sh
 
 for f in dump/stats.npz dump/train/ids.scp exp/dv/dv_model.npz data/dev/feats.scp data/test/feats.scp "$dnn_conf"; do
-  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 7 first)" >&2; exit 1; }
+  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 8 first)" >&2; exit 1; }
 done
 mkdir -p "$dir/conf" "$dir/log"
 base=$(realpath --relative-to="$dir/conf" "$dnn_conf")
@@ -40,7 +40,7 @@ for spec in $systems; do
     exit 1
   fi
   for f in "conf/features/$system.yaml" "$d/stats.npz" "$d/train/ids.scp"; do
-    [ -f "$f" ] || { echo "$0: expected file $f to exist (--systems $spec; ./run.sh stages 6 and 12)" >&2; exit 1; }
+    [ -f "$f" ] || { echo "$0: expected file $f to exist (--systems $spec; ./run.sh stages 5 and 7)" >&2; exit 1; }
   done
   name=$system
   [ "$d" = dump_dvpred ] && name=${system}_matched

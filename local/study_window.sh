@@ -7,13 +7,13 @@
 # the no-video ones: PH, and PHDV on predicted DVs (trained and tested on them, "matched").
 # Choose on dev; test is reported beside it. Writes exp/studies/window/{RESULTS.md,window.png,
 # results.json} and one network per system and window under it.
-#   local/study_window.sh [--nj 2] [--windows "50 160 270"] [--systems "PH PHDV"]
+#   local/study_window.sh [--nj 2] [--windows "50 160 270"] [--systems "D PHDV"]
 #                         [--dnn-conf conf/dnn/default.yaml]
 set -euo pipefail
 
 nj=2
 windows="50 160 270"  # ms each side: K = 2 * round(ms / 10) + 1 = 11, 33, 55 frames at 100 fps
-systems="PH PHDV"     # a system with DV inputs is trained and tested on predicted DVs (dump_dvpred)
+systems="D PHDV"     # a system with DV inputs is trained and tested on predicted DVs (dump_dvpred)
 dnn_conf=conf/dnn/default.yaml
 dir=exp/studies/window
 . ./cmd.sh
@@ -21,7 +21,7 @@ dir=exp/studies/window
 . utils/parse_options.sh
 
 for f in dump/stats.npz dump/train/ids.scp exp/dv/dv_model.npz data/dev/feats.scp data/test/feats.scp "$dnn_conf"; do
-  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 7 first)" >&2; exit 1; }
+  [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh to stage 8 first)" >&2; exit 1; }
 done
 mkdir -p "$dir/log"
 rate=$(cat dump/train/frame_rate)
@@ -36,7 +36,7 @@ for w in $windows; do
     { grep -v '^window_ms:' "conf/features/$s.yaml"; echo "window_ms: $w"; } | utils/atomic_write.sh "$conf/$s.yaml"
     d=dump
     [ "$(python3 -m vsynth.bin.uses_dvs "$conf/$s.yaml")" = true ] && d=dump_dvpred
-    [ -f "$d/stats.npz" ] || { echo "$0: $s needs $d (./run.sh stage 12 and 6)" >&2; exit 1; }
+    [ -f "$d/stats.npz" ] || { echo "$0: $s needs $d (./run.sh stages 5 and 7)" >&2; exit 1; }
     echo "$s $d $conf exp/dv $dir/dnn_${s}_w$w ${s}_w$w $w" >> "$dir/networks.list"
   done
 done

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Stage 6: feature archives of one data dir: compact inputs (unit ids and numerics per frame, from
+# Stage 7: feature archives of one data dir: compact inputs (unit ids and numerics per frame, from
 # which the unit windows, contexts and acoustic classes are expanded at training time) built from
-# stage 5's labels alone, and, with --outputs true, the outputs (the AAM vector of <data>/feats.scp
+# stage 6's labels alone, and, with --outputs true, the outputs (the AAM vector of <data>/feats.scp
 # with deltas and delta-deltas), as ark/scp in <dump-dir>. With outputs, streams are length-checked
 # against each other (--tolerance-ms; utterances beyond it are named and dropped, 95% rule) and
 # the frames are the AAM stream's. Without (--outputs false, or a data dir with no feats.scp: an
@@ -12,7 +12,7 @@ tolerance_ms=50    # how far two streams of an utterance may differ in length (5
 min_fraction=0.95
 outputs=auto       # true | false | auto (true where <data>/feats.scp exists)
 frame_rate=        # frame rate of the inputs without outputs (default: <dv-exp-dir>/frame_rate, the
-                   # modelling rate stage 4 learnt the DVs at, else 100; with outputs: <data>/frame_rate)
+                   # modelling rate stage 4 learnt the DVs at; with outputs: <data>/frame_rate)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -30,8 +30,8 @@ labels=$2
 dv=$3/dv_model.npz
 dir=$4
 if [ -z "$frame_rate" ]; then
-  frame_rate=100
-  [ -f "$3/frame_rate" ] && frame_rate=$(cat "$3/frame_rate")
+  [ -f "$3/frame_rate" ] || { echo "$0: expected file $3/frame_rate to exist (stage 4 writes it), or give --frame-rate" >&2; exit 1; }
+  frame_rate=$(cat "$3/frame_rate")
 fi
 if [ "$outputs" = auto ]; then
   outputs=false
@@ -63,7 +63,7 @@ fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.dump_features dump --tolerance "$tolerance" --frame-rate "$frame_rate" "$labels" "$source" \
+python3 -m vsynth.bin.dump_features dump --tolerance "$tolerance" --frame-rate "$rate" "$labels" "$source" \
   "$dv_model" "$dir" 2>&1 | tee "$dir/log/dump.log"
 echo "$outputs" | utils/atomic_write.sh "$dir/outputs"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 6, after the archives: normalisation statistics of the training dump (mean and standard
+# Stage 7, after the archives: normalisation statistics of the training dump (mean and standard
 # deviation of the numerics and outputs) and the dense input dimension of every feature system.
 # Writes <stats.npz> and <exp>/dims.json (+ dims.log).
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 5: contextual labels. Builds the linguistic layer (phrases, words, syllables by maximum onset,
+# Stage 6: contextual labels. Builds the linguistic layer (phrases, words, syllables by maximum onset,
 # CMUdict stress, or <data>/lexicon.txt's where the text front end wrote one) from <data>/{text,phones.ctm}
 # and a word CTM, adds the DV segments of <data>/dv.ctm,
 # and writes HTS-style full-context labels: the phone tier <exp>/lab/<utt>.lab (<exp>/labels.scp) and

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 17: package the subjective A/B test (the seed's viewer test). Each system's test sentences
+# Stage 14: package the subjective A/B test (the seed's viewer test). Each system's test sentences
 # are rendered by steps/render.sh with the same AAM renderer and speaker background, no caption and
 # no real video beside them, with the original audio (<data-dir>/wav.scp, where the corpus has it):
 # <dir>/video/<name>/<utt>.mp4. With --reference true the real recordings are re-encoded beside

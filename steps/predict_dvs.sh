@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 12 (prediction): DVs of every utterance of a phone-only label dir with a trained DV
+# Stage 5 (prediction): DVs of every utterance of a phone-only label dir with a trained DV
 # predictor: <out>/dv.ctm (a DV CTM, like stage 4's, with the boundaries and identities the
 # predictor chose) and <out>/bad. Reads the labels' phone tier only: no video, no AAM features.
 set -euo pipefail

@@ -3,14 +3,14 @@
 # transcript is read) and write a data dir <data-out> that holds the recognised text and phone
 # timings (text, phones.ctm, words.ctm, wav.scp, utt2spk, spk2utt), with the word CTM, per-recording details
 # (recognition.tsv: which path, whether the phone-loop fallback took over and why) and the logs in
-# <exp-dir>. The labels (stage 5) read <data-out> and <exp-dir>/words.ctm as they read stage 1's.
+# <exp-dir>. The labels (stage 6) read <data-out> and <exp-dir>/words.ctm as they read stage 1's.
 # With --reference <data-dir> (its text and forced-aligned phones.ctm), also scores the recognition:
 # <exp-dir>/score.json (WER, PER, phone boundary agreement). Recordings that fail (no speech, not
 # audio, truncated, too long) are named and left out; the stage fails under 95%.
 set -euo pipefail
 
 mode=lm               # lm (general English LM) | grammar (--grammar <jsgf> or --words <list>) | allphone
-grammar=              # JSGF grammar of the grammar mode, e.g. conf/asr/grid.jsgf
+grammar=              # JSGF grammar of the grammar mode, e.g. local/grid/grid.jsgf
 words=                # word list of the grammar mode (a word loop)
 fallback=true         # phone loop for pieces whose words are unreliable
 min_confidence=0.0    # lm mode: fall back where the mean word posterior is below this
@@ -29,7 +29,7 @@ echo "$cmdline"
 
 if [ $# -ne 3 ]; then
   echo "Usage: $0 [options] <data-in> <exp-dir> <data-out>"
-  echo "e.g.: $0 --mode grammar --grammar conf/asr/grid.jsgf --reference data/test data/test exp/asr/test/grammar data/test_asr_grammar"
+  echo "e.g.: $0 --mode grammar --grammar local/grid/grid.jsgf --reference data/test data/test exp/asr/test/grammar data/test_asr_grammar"
   echo "Options: --mode lm|grammar|allphone --grammar <jsgf> --words <file> --fallback true|false --min-confidence <p>"
   echo "         --lw <w> --max-piece <s> --max-duration <s> --reference <data-dir> --nj <n> --cmd <cmd> --min-fraction <f>"
   exit 1

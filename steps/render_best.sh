@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 11: render the test set of the best-scoring system (highest mean correlation among the
+# Stage 13: render the test set of the best-scoring system (highest mean correlation among the
 # given result names' <results>/<name>.json, e.g. D PHDV_matched) with steps/render.sh over the
 # speaker background, side by side with the real video for comparison (--side-by-side), a contact
 # sheet of the videos and a sheet of frames at /p b m/, /aa/ and /uw/:

@@ -1,53 +1,80 @@
 #!/usr/bin/env bash
-# Stage 10: score synthesised AAM streams against the tracked reference of a data dir
+# Stage 12: score synthesised AAM streams against the tracked reference of a data dir
 # (<data>/feats.scp): <out>/<system>.json per system, <out>/RESULTS.md (the tables of the paper's
-# Tables 3 and 5) and <out>/figure1.png (one coefficient over one utterance, with phone boundaries).
+# Tables 3 and 5, each system placed by its row of the table of syntheses) and <out>/figure1.png
+# (one coefficient over one utterance, with phone boundaries). With --systems <systems.tsv> and no
+# <name>=<feats.scp> arguments it scores every row of the table whose synthesis is finished.
 set -euo pipefail
 
 figure_systems=B,C,PHDV   # systems drawn in figure1.png
 aam_dir=                  # AAM model dir (aam.npz, background.json): adds the landmark error
-asr_dir=                  # recognition scores (<dir>/<mode>/score.json, stage 16) of the *_asr_<mode> systems
-protocol=                 # JSON of the protocol RESULTS.md opens with (corpus, counts, network)
+asr_dir=                  # recognition scores (<dir>/<mode>/score.json, stage 11) of the rows of recognised phones
+systems=                  # the table of syntheses (exp/systems.tsv)
+protocol=                 # JSON of the protocol RESULTS.md opens with (corpus, counts, network) ...
+corpus=                   # ... or, with this, written here from the corpus, its data dirs (<data>'s siblings
+dnn_conf=                 # train, dev) and the DNN config
+gv=false                  # the DNNs' MLPG with global variance, for the protocol
+gv_weight=1
 
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
 . utils/parse_options.sh
 
-if [ $# -lt 3 ]; then
-  echo "Usage: $0 [options] <data-dir> <out-dir> <system>=<feats.scp> ..."
-  echo "e.g.: $0 data/test exp/results PH=exp/dnn_PH/synth/test/feats.scp DV=exp/dnn_DV/synth/test/feats.scp"
-  echo "Options: --figure-systems <a,b,...> --aam-dir <dir> --asr-dir <dir> --protocol <json>"
+if [ $# -lt 2 ] || { [ $# -eq 2 ] && [ -z "$systems" ]; }; then
+  echo "Usage: $0 [options] <data-dir> <out-dir> [<system>=<feats.scp> ...]"
+  echo "e.g.: $0 --systems exp/systems.tsv --corpus grid --dnn-conf conf/dnn/default.yaml data/test exp/results"
+  echo "e.g.: $0 data/test exp/results D=exp/dnn_D/synth/test/feats.scp DV=exp/dnn_DV/synth/test/feats.scp"
+  echo "Options: --systems <tsv> --figure-systems <a,b,...> --aam-dir <dir> --asr-dir <dir> --protocol <json>"
+  echo "         --corpus <name> --dnn-conf <yaml> --gv true|false --gv-weight <w>"
   exit 1
 fi
 data=$1
 dir=$2
 shift 2
+items=("$@")
+if [ ${#items[@]} -eq 0 ]; then
+  done_list=$(python3 -m vsynth.bin.systems select --done true --scp "$systems")
+  mapfile -t items <<< "$done_list"
+  [ -n "${items[0]}" ] || { echo "$0: no system of $systems has a finished synthesis (stage 9)" >&2; exit 1; }
+fi
 scps=()
-for item in "$@"; do scps+=("${item#*=}"); done
+for item in "${items[@]}"; do scps+=("${item#*=}"); done
 for f in "$data/feats.scp" "$data/phones.ctm" "${scps[@]}"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
+. utils/lock.sh "$dir"
+mkdir -p "$dir/log"
 extra=()
 inputs=("$data/feats.scp" "${scps[@]}")
+[ -n "$systems" ] && extra+=(--systems "$systems") && inputs+=("$systems")
 [ -n "$aam_dir" ] && extra+=(--aam-dir "$aam_dir") && inputs+=("$aam_dir/aam.npz" "$aam_dir/background.json")
+if [ -n "$corpus" ]; then
+  sets=$(dirname "$data")
+  gv_arg=()
+  [ "$gv" = true ] && gv_arg=(--gv-weight "$gv_weight")
+  protocol=$dir/protocol.json
+  python3 -m vsynth.bin.results_protocol "${gv_arg[@]}" --corpus "$corpus" --dnn-conf "$dnn_conf" \
+    --speaker "$(cut -d' ' -f1 "$sets/train/spk2utt" | head -n 1)" --corpus-info "$sets/corpus.json" \
+    "train=$sets/train" "dev=$sets/dev" "test=$data" > "$protocol.tmp"
+  cmp -s "$protocol.tmp" "$protocol" || mv "$protocol.tmp" "$protocol"   # unchanged: the scores stay up to date
+  rm -f "$protocol.tmp"
+fi
 [ -n "$protocol" ] && extra+=(--protocol "$protocol") && inputs+=("$protocol")
 if [ -n "$asr_dir" ]; then
   extra+=(--asr-dir "$asr_dir")
-  for item in "$@"; do
-    mode=${item%%=*}
-    [[ "$mode" == *_asr_* ]] && inputs+=("$asr_dir/${mode##*_asr_}/score.json")
-  done
+  if [ -n "$systems" ]; then
+    modes=$(python3 -m vsynth.bin.systems select --timing recognised --done true --columns recognition "$systems")
+    for mode in $modes; do inputs+=("$asr_dir/$mode/score.json"); done
+  fi
 fi
-. utils/lock.sh "$dir"
-options="figure_systems=$figure_systems systems=$*"
+options="figure_systems=$figure_systems systems=${items[*]}"
 if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
 rm -f "$dir/.done"
-mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-python3 -m vsynth.bin.dnn_score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" "${extra[@]}" \
-  "$data/feats.scp" "$dir" "$@" 2>&1 | tee "$dir/log/score.log"
+python3 -m vsynth.bin.score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" "${extra[@]}" \
+  "$data/feats.scp" "$dir" "${items[@]}" 2>&1 | tee "$dir/log/score.log"
 utils/mark_done.sh --options "$options" --output "$dir/RESULTS.md" "$dir/.done" "${inputs[@]}"

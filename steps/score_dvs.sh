@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 12 (report): predicted DVs against the oracle DVs (stage 4's, read off each utterance's
+# Stage 5 (report): predicted DVs against the oracle DVs (stage 4's, read off each utterance's
 # video) and against the phone baseline (each phone's most frequent DV): frame accuracy, boundary
 # precision/recall within 20 ms, DVs per second. Writes <exp>/{report.md,scores.json}.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 18: synthesis with the dominance model from a set's phone timings alone (no AAM features or
+# Stage 9: synthesis with the dominance model from a set's phone timings alone (no AAM features or
 # video are read): <out>/feats.scp, static AAM trajectories at the model's frame rate.
 set -euo pipefail
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Synthesis from phone timings alone, the path every no-video synthesis takes (text-only, audio with
-# a transcript, audio recognised): phone-only labels (stage 5), DVs predicted from the phones
-# (stage 12), labels with those DVs (stage 5), network inputs from the labels (stage 6, no outputs)
+# a transcript, audio recognised): phone-only labels (stage 6), DVs predicted from the phones
+# (stage 5), labels with those DVs (stage 6), network inputs from the labels (stage 7, no outputs)
 # and each DNN's forward pass + MLPG (stage 9). <data-dir> holds text and phones.ctm, <align-dir> the
 # word CTM (words.ctm) that goes with them. Writes <work>/{labels_ph,dvpred,labels,dump/<name>} and
 # each system's trajectories in <dnn-exp>/synth/<name>/feats.scp (or --synth-dir, with one system).
@@ -9,7 +9,7 @@
 set -euo pipefail
 
 dvs=predicted        # predicted (DVs from the phones, for the systems with DV inputs) | none
-dvpred=exp/dvpred    # the DV predictor (stage 12)
+dvpred=exp/dvpred    # the DV predictor (stage 5)
 dv_dir=exp/dv        # the DV model (stage 4): input layout and DV classes
 name="test"          # the set's name under <work>/dump and <dnn-exp>/synth
 synth_dir=           # with one system: its trajectories go here instead of <dnn-exp>/synth/<name>

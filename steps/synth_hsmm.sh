@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 8: synthesis with the HSMM baseline from a set's labels alone (no AAM features are read):
+# Stage 9: synthesis with the HSMM baseline from a set's labels alone (no AAM features are read):
 # <out>/feats.scp, static AAM trajectories at the labels' frame rate, and <out>/durations.txt.
 # --timing labels keeps the labels' phone timings (state durations fitted to each phone, as HTS does
 # with label times); --timing model takes the duration tree's.

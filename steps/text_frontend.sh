@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Text front end (src/vsynth/text/): a file of sentences -> a data dir of text only: normalised words
-# (numbers, ordinals, years, currency, abbreviations), pronunciations (CMUdict, else the stage-13
+# (numbers, ordinals, years, currency, abbreviations), pronunciations (CMUdict, else the stage-10
 # letter-to-sound model), phrase breaks at punctuation, and an untimed phone sequence in <data>/untimed
 # for the duration model (steps/time_text.sh). Any bad sentence stops it, named, before it writes.
 set -euo pipefail

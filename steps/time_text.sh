@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Phone timings from text alone (stage 14's model): labels the front end's untimed phone sequence
-# (<data>/untimed, steps/text_frontend.sh) with stage 5's tool, predicts each phone's duration, and
+# Phone timings from text alone (stage 10's model): labels the front end's untimed phone sequence
+# (<data>/untimed, steps/text_frontend.sh) with stage 6's tool, predicts each phone's duration, and
 # writes <align>/{phones,words}.ctm and <data>/phones.ctm: what forced alignment (stage 1) gives when
 # there is audio.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 7: train the DNN of one system on the feature archives: the inputs of a feature system
+# Stage 8: train the DNN of one system on the feature archives: the inputs of a feature system
 # (<features-dir>/<system>.yaml) and the network and training of a DNN config (conf/dnn/*.yaml).
 # Writes <exp>/{config.yaml (resolved),features.yaml,input.json,stats.npz,epoch-N.pt,best.pt,history.json,curve.png,log/train.log}.
 # A finished system is skipped; --resume true (default) continues a killed run from its last epoch.

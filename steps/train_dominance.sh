@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 18: fit the Cohen–Massaro dominance model (src/vsynth/dominance/): targets per phone, the
+# Stage 8: fit the Cohen–Massaro dominance model (src/vsynth/dominance/): targets per phone, the
 # dominance parameters per phone class sampled by emcee, from <data-dir>/phones.ctm (aligned phones)
 # and <data-dir>/feats.scp (tracked AAM frames). Writes <exp>/{model.npz,fit.json,report.md,
 # posterior.png,posterior.npz,dominance.yaml}; a killed fit resumes from <exp>/chain.npz.

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Stage 14: the phone duration model (src/vsynth/duration/model.py): a feed-forward network from each
-# phone's stage-5 label (the DV field left out) to its duration, trained on the training set's forced
+# Stage 10: the phone duration model (src/vsynth/duration/model.py): a feed-forward network from each
+# phone's stage-6 label (the DV field left out) to its duration, trained on the training set's forced
 # alignments and early-stopped on dev; then scored against the alignments of each <name>=<label-dir>
 # with the per-phone mean baseline. Writes <exp>/{duration.pt,train.json,scores.json,report.md}.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 12 (training): the DV predictor (src/vsynth/dv/predict.py): a frame classifier over the
+# Stage 5 (training): the DV predictor (src/vsynth/dv/predict.py): a frame classifier over the
 # phone-only labels' PH features and a semi-Markov decoder of DV durations and bigrams, trained on
 # the training set's oracle DVs (stage 4), its decoder weights tuned on dev; and the training set's
 # own predicted DVs by a jackknife over --folds (conf/dvpred.yaml), for DNNs trained in the

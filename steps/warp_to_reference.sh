@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Warp synthesised AAM streams made with predicted phone timings onto a reference data dir's time axis,
-# piecewise linearly through the phone boundaries (src/vsynth/duration/warp.py), so that stage 10 can
+# piecewise linearly through the phone boundaries (src/vsynth/duration/warp.py), so that stage 12 can
 # score them frame by frame. Reads only the reference's timings (phones.ctm) and its frame counts.
 set -euo pipefail
 

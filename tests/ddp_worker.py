@@ -17,6 +17,7 @@ from vsynth.dnn.train import DnnConfig, train
 from vsynth.features.frames import Compact, active_indices, dimension, expand
 
 GROUPS = ["ph_window", "ph_context", "ph_acoustic", "ph_position", "syl_ph", "word"]
+WINDOW = 16  # frames each side at 100 fps
 # A global batch of 37 does not split evenly in two, and 1000 frames leave a last batch of 1: the
 # shares differ in size and one of them is empty.
 CONFIG = dict(
@@ -27,16 +28,16 @@ CONFIG = dict(
 
 def frame_sets() -> tuple[FrameSet, FrameSet, np.ndarray]:
     rng = np.random.default_rng(7)
-    w = rng.normal(0, 0.3, (dimension(GROUPS, 0), 4))
+    w = rng.normal(0, 0.3, (dimension(GROUPS, 0, WINDOW), 4))
 
     def one(n):
         ids = np.zeros((n, 12), np.int32)
         ids[:, 0] = np.repeat(rng.integers(0, 41, n // 5 + 1), 5)[:n]
         ids[:, 1:6] = rng.integers(0, 41, (n, 5))
         c = Compact(ids, rng.normal(size=(n, 28)).astype(np.float32))
-        act, dense, pos = active_indices(c, GROUPS, 0)
-        y = np.tanh(expand(c, GROUPS, 0) @ w).astype(np.float32)
-        return FrameSet(["u"], np.array([0, n]), act, dense, y, dimension(GROUPS, 0)), pos
+        act, dense, pos = active_indices(c, GROUPS, 0, WINDOW)
+        y = np.tanh(expand(c, GROUPS, 0, WINDOW) @ w).astype(np.float32)
+        return FrameSet(["u"], np.array([0, n]), act, dense, y, dimension(GROUPS, 0, WINDOW), WINDOW), pos
 
     tr, pos = one(1000)
     dev, _ = one(300)

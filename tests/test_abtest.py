@@ -1,4 +1,4 @@
-"""The A/B test (stage 17 and vsynth.abtest): the analysis against hand-computed figures, balanced and
+"""The A/B test (stage 14 and vsynth.abtest): the analysis against hand-computed figures, balanced and
 reproducible assignments, and the real server (its own command, on a free local port, started and
 stopped here): the rules of its votes, bad input and forged ids refused with nothing stored, votes
 that survive a restart, 50 concurrent viewers, and a viewer voting through the real page in

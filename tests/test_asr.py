@@ -98,11 +98,11 @@ def test_edit_alignment_error_rate_and_boundaries_by_hand():
 def test_grid_grammar_and_word_list_hold_the_corpus_words():
     from conftest import ROOT
 
-    body = _grammar_body((ROOT / "conf/asr/grid.jsgf").read_text())
+    body = _grammar_body((ROOT / "local/grid/grid.jsgf").read_text())
     import re
 
     words = set(re.findall(r"(?<![<#\w])[a-z][a-z'.]*", body))
-    listed = set((ROOT / "conf/asr/grid_words.txt").read_text().split())
+    listed = set((ROOT / "local/grid/grid_words.txt").read_text().split())
     assert words == listed and len(words) == 51 and "w" not in words and "sentence" not in words
     arpa = unigram_arpa(["bin", "blue"])
     assert "ngram 1=4" in arpa and "-0.4771 bin" in arpa and arpa.rstrip().endswith("\\end\\")
@@ -163,7 +163,7 @@ def grid_audio(grid):
 def test_grid_clip_in_grammar_mode_gives_its_transcript(grid, grid_audio):
     from conftest import ROOT
 
-    rec = Recogniser("grammar", grammar=ROOT / "conf/asr/grid.jsgf")
+    rec = Recogniser("grammar", grammar=ROOT / "local/grid/grid.jsgf")
     r = rec.recognise("s1-bbie8n", grid_audio["bbie8n"])  # a clip of the test set
     assert r.text == words_from_id("bbie8n") and r.path == "grammar" and r.confidence > 0.5
     assert r.phones[1:4] and [p.symbol for p in r.phones][1:4] == ["b", "ih", "n"]
@@ -186,7 +186,7 @@ def test_long_recording_is_cut_and_joined(grid_audio, tmp_path):
 
     ids = ["bbie8n", "bgaa6n", "lwae8n", "pbio7a"]
     x = np.concatenate([grid_audio[i] for i in ids])
-    words = (ROOT / "conf/asr/grid_words.txt").read_text().split()
+    words = (ROOT / "local/grid/grid_words.txt").read_text().split()
     seen = []
     r = Recogniser("grammar", words=words).recognise("u", x, max_piece=5.0, progress=lambda *a: seen.append(a))
     assert len(r.pieces) >= 3 and len(seen) == len(r.pieces) and seen[-1][:2] == (len(r.pieces), len(r.pieces))
@@ -212,7 +212,7 @@ def test_a_piece_of_pause_alone_is_silence_and_gaps_become_pauses():
 
 
 def test_results_show_each_recognition_mode_beside_the_transcript(tmp_path):
-    from vsynth.dnn.report import split_asr, write_results
+    from vsynth.scoring.report import seed_systems, write_results
 
     def s(c):
         return {k: {"mean": c, "std": 0.1} for k in ("correlation", "rmse", "rmse_centred", "gv_ratio")}
@@ -232,7 +232,8 @@ def test_results_show_each_recognition_mode_beside_the_transcript(tmp_path):
             "boundaries": {"matched_share": 0.353, "mean_abs_diff_ms": 24.0, "within_tolerance": 0.88},
         },
     }
-    assert split_asr("PHDV_matched_asr_grammar") == ("PHDV_matched", "grammar") and split_asr("PH") == ("PH", None)
+    by_name = {s.name: s for s in seed_systems()}
+    assert by_name["PHDV_matched_asr_grammar"].recognition == "grammar" and by_name["D"].recognition == "-"
     write_results(scores, tmp_path / "R.md", 50, recognition=rec)
     text = (tmp_path / "R.md").read_text()
     section = text.split("## From audio alone")[1]

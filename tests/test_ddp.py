@@ -1,4 +1,4 @@
-"""Data-parallel training of stage 7 (issue 15): torchrun with 2 CPU processes (gloo) learns the
+"""Data-parallel training of stage 8 (issue 15): torchrun with 2 CPU processes (gloo) learns the
 network that one process learns with the same global batch, resumes after a kill, and runs from
 steps/train_dnn.sh --num-procs."""
 
@@ -76,7 +76,7 @@ def test_two_processes_learn_what_one_learns_and_resume_after_a_kill(tmp_path):
 
 
 def _fake_dump(dump: Path, rng: np.random.Generator) -> None:
-    """dump/{train,dev} of stage 6's layout: random phone sequences whose AAM-like outputs depend on
+    """dump/{train,dev} of stage 7's layout: random phone sequences whose AAM-like outputs depend on
     the phone, then the training statistics."""
     table = rng.normal(0, 1, (41, 10))
     for name, count in (("train", 8), ("dev", 3)):
@@ -99,7 +99,7 @@ def _fake_dump(dump: Path, rng: np.random.Generator) -> None:
         (dump / name / "frame_rate").write_text("100\n")
 
 
-def test_stage_7_step_trains_with_two_processes(tmp_path):
+def test_stage_8_step_trains_with_two_processes(tmp_path):
     """steps/train_dnn.sh --num-procs 2: torchrun from the step, the log says how the batch is
     split, the model and its marker are written, and a rerun does nothing."""
     recipe = link_recipe(tmp_path / "recipe")
@@ -107,11 +107,11 @@ def test_stage_7_step_trains_with_two_processes(tmp_path):
     run([sys.executable, "-m", "vsynth.bin.dump_features", "stats", "dump/train", "dump/stats.npz"], recipe)
     conf = recipe / "ddp.yaml"
     conf.write_text(f"base: {ROOT}/tests/data/dnn_tiny.yaml\nbatch_size: 50\nmax_epochs: 2\ndropout: 0.2\n")
-    cmd = ["steps/train_dnn.sh", "--num-procs", "2", "PH", str(conf), "dump", "exp/dv", "exp/dnn_PH"]
+    cmd = ["steps/train_dnn.sh", "--num-procs", "2", "D", str(conf), "dump", "exp/dv", "exp/dnn_PH"]
     proc = run(cmd, recipe)
     log = (recipe / "exp/dnn_PH/log/train.log").read_text()
     assert "data-parallel over 2 processes (torchrun, gloo): global batch 50, 25 frames per process" in log, log
-    assert log.count("dnn_train: system PH") == 1 and "epoch 2:" in log  # process 0 alone logs
+    assert log.count("dnn_train: system D") == 1 and "epoch 2:" in log  # process 0 alone logs
     assert (recipe / "exp/dnn_PH/best.pt").is_file() and (recipe / "exp/dnn_PH/.done").is_file()
     assert "best dev loss" in proc.stdout
     again = run(cmd, recipe)

@@ -1,4 +1,4 @@
-"""Stages 7-10: the sparse first layer, training, resuming, MLPG, scoring."""
+"""Stages 8-12: the sparse first layer, training, resuming, MLPG, scoring."""
 
 import dataclasses
 import json
@@ -10,13 +10,14 @@ from conftest import ROOT, run
 
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.infer import load_trained
-from vsynth.dnn.mlpg import gv_statistics, mlpg, mlpg_gv
 from vsynth.dnn.model import DNN
-from vsynth.dnn.score import system_scores, utterance_scores
 from vsynth.dnn.train import evaluate, load_dnn_config, optimisers, train
 from vsynth.features.frames import Compact, active_indices, dimension, expand
 from vsynth.features.outputs import DELTA_WINDOWS, with_deltas
+from vsynth.mlpg import gv_statistics, mlpg, mlpg_gv
+from vsynth.scoring.score import system_scores, utterance_scores
 
+WINDOW = 16  # frames each side at 100 fps: the seed's K = 33
 GROUPS = ["ph_window", "ph_context", "ph_acoustic", "ph_position", "ph_span", "dv_window", "syl_ph", "word"]
 NUM_DVS = 5
 
@@ -34,10 +35,10 @@ def _random_compact(n, rng):
 def test_sparse_first_layer_equals_dense_one_hot_layer():
     rng = np.random.default_rng(0)
     c = _random_compact(60, rng)
-    act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
-    x = expand(c, GROUPS, NUM_DVS)
+    act, dense, pos = active_indices(c, GROUPS, NUM_DVS, WINDOW)
+    x = expand(c, GROUPS, NUM_DVS, WINDOW)
     torch.manual_seed(0)
-    model = DNN(dimension(GROUPS, NUM_DVS), pos, 9, hidden_layers=2, hidden_units=32, dropout=0.0).eval()
+    model = DNN(dimension(GROUPS, NUM_DVS, WINDOW), pos, 9, hidden_layers=2, hidden_units=32, dropout=0.0).eval()
     lin = model.dense_first_layer()
     with torch.no_grad():
         sparse_out = model.first_layer(torch.from_numpy(act), torch.from_numpy(dense))
@@ -52,8 +53,8 @@ def test_lazy_sgd_trains_exactly_like_sgd_on_the_dense_one_hot_network():
 
     rng = np.random.default_rng(3)
     c = _random_compact(400, rng)
-    act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
-    act, dense, x = torch.from_numpy(act), torch.from_numpy(dense), torch.from_numpy(expand(c, GROUPS, NUM_DVS))
+    act, dense, pos = active_indices(c, GROUPS, NUM_DVS, WINDOW)
+    act, dense, x = torch.from_numpy(act), torch.from_numpy(dense), torch.from_numpy(expand(c, GROUPS, NUM_DVS, WINDOW))
     y = torch.from_numpy(rng.normal(size=(400, 6)).astype(np.float32))
     torch.manual_seed(0)
     model = DNN(x.shape[1], pos, 6, hidden_layers=2, hidden_units=24, dropout=0.0)
@@ -84,10 +85,10 @@ def test_lazy_sgd_trains_exactly_like_sgd_on_the_dense_one_hot_network():
 
 def _frame_set(n, rng, w):
     c = _random_compact(n, rng)
-    act, dense, pos = active_indices(c, GROUPS, NUM_DVS)
-    x = expand(c, GROUPS, NUM_DVS)
+    act, dense, pos = active_indices(c, GROUPS, NUM_DVS, WINDOW)
+    x = expand(c, GROUPS, NUM_DVS, WINDOW)
     y = np.tanh(x @ w).astype(np.float32)  # a learnable mapping
-    return FrameSet(["u"], np.array([0, n]), act, dense, y, x.shape[1]), pos
+    return FrameSet(["u"], np.array([0, n]), act, dense, y, x.shape[1], WINDOW), pos
 
 
 def test_numpy_forward_passes_match_the_torch_modules_and_need_no_torch(tmp_path):
@@ -147,7 +148,7 @@ def test_numpy_forward_passes_match_the_torch_modules_and_need_no_torch(tmp_path
 
 def test_tiny_training_lowers_dev_loss_and_resumes(tmp_path):
     rng = np.random.default_rng(1)
-    w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS), 4))
+    w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS, WINDOW), 4))
     tr, pos = _frame_set(600, rng, w)
     dev, _ = _frame_set(200, rng, w)
     config = load_dnn_config(ROOT / "tests/data/dnn_tiny.yaml")
@@ -181,7 +182,7 @@ def test_training_killed_before_any_checkpoint_write_resumes_to_the_same_best(tm
     from vsynth.dnn import train as train_mod
 
     rng = np.random.default_rng(2)
-    w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS), 4))
+    w = rng.normal(0, 0.3, (dimension(GROUPS, NUM_DVS, WINDOW), 4))
     tr, pos = _frame_set(300, rng, w)
     dev, _ = _frame_set(100, rng, w)
     config = load_dnn_config(ROOT / "tests/data/dnn_tiny.yaml")
@@ -293,6 +294,30 @@ def test_mlpg_with_global_variance_trades_the_model_for_the_training_variance():
     assert best > objective(plain)
 
 
+def test_gv_objective_gradient_matches_finite_differences():
+    """The gradient L-BFGS follows in mlpg_gv is the derivative of its objective: central differences
+    in random directions agree with it to 1e-6 of its size, and the objective is the HTS one (its model
+    term the MLPG quadratic: at zero GV weight its minimiser is plain MLPG's trajectory)."""
+    from vsynth.mlpg import gv_objective
+
+    rng = np.random.default_rng(3)
+    t, d = 40, 2
+    means = with_deltas(np.cumsum(rng.normal(size=(t, d)), 0) * 50.0) + 5.0 * rng.normal(size=(t, 3 * d))
+    variances = rng.uniform(20.0, 80.0, size=3 * d) ** 2
+    gv_mean, gv_var = np.array([900.0, 400.0]), np.array([1e4, 4e3])
+    f, scale = gv_objective(means, variances, gv_mean, gv_var, gv_weight=0.7)
+    z = rng.normal(size=d * t) * 3.0
+    _, grad = f(z)
+    for _ in range(6):
+        u = rng.normal(size=z.shape)
+        h = 1e-4
+        numeric = (f(z + h * u)[0] - f(z - h * u)[0]) / (2 * h)
+        assert numeric == pytest.approx(grad @ u, rel=1e-6, abs=1e-6 * np.abs(grad).sum())
+    f0, scale0 = gv_objective(means, variances, gv_mean, gv_var, gv_weight=0.0)
+    z_mlpg = mlpg(means, variances).T.ravel() / scale0
+    assert np.abs(f0(z_mlpg)[1]).max() < 1e-6 * np.abs(f0(np.zeros_like(z_mlpg))[1]).max()
+
+
 def test_gv_statistics_are_the_moments_of_the_utterance_variances():
     utts = [np.array([[0.0, 1.0], [2.0, 1.0]]), np.array([[0.0, 0.0], [4.0, 2.0]]), np.array([[5.0, 5.0]])]
     mean, var = gv_statistics(utts)  # the one-frame utterance has no variance and is left out
@@ -337,7 +362,6 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
 def test_the_papers_protocol_is_pinned():
     """Scores over the first five coefficients (the paper's), K = 33 frame windows at 100 fps."""
     from vsynth.dnn.systems import read_system
-    from vsynth.features.frames import WINDOW
 
     rng = np.random.default_rng(2)
     ref = rng.normal(size=(60, 8))
@@ -349,8 +373,7 @@ def test_the_papers_protocol_is_pinned():
     s = utterance_scores(ref, syn)
     assert s["correlation"] == pytest.approx(0.6) and s["rmse"] > 0
     assert system_scores({"u": ref}, {"u": syn})["coefficients"] == 5
-    assert 2 * WINDOW + 1 == 33
-    for name in ("C", "D", "E", "PH", "PHDV", "DV"):  # every shipped system with a window: 160 ms each side
+    for name in ("C", "D", "E", "PHDV", "DV"):  # every shipped system with a window: 160 ms each side
         assert 2 * read_system(ROOT / f"conf/features/{name}.yaml").window(100.0) + 1 == 33
 
 
@@ -390,11 +413,47 @@ def test_scores_match_hand_computed_values():
         system_scores({"a": ref, "c": ref}, {"a": syn})
 
 
+def test_centred_rmse_and_landmark_error_match_hand_computed_values():
+    """RMSE with the means removed, and the landmark error in pixels and % of the IOD, by hand: a
+    two-mode AAM whose modes move every landmark by 1/sqrt(34) in x and in y, at a pose that doubles
+    the size."""
+    from vsynth.aam.model import AAM
+
+    ref = np.zeros((4, 2))
+    ref[:, 0] = [1, 2, 3, 4]
+    ref[:, 1] = [1, 0, 1, 0]
+    syn = np.stack([[2.0, 4, 6, 8], [0.0, 1, 0, 1]], 1)
+    # centred: [-1.5, -0.5, 0.5, 1.5] against [-3, -1, 1, 3], and [.5, -.5, .5, -.5] against its negation
+    s = utterance_scores(ref, syn, num_coefficients=2)
+    assert s["rmse_centred"] == pytest.approx((np.sqrt(1.25) + 1.0) / 2)
+    offset = utterance_scores(ref, ref + [3.0, -1.0], num_coefficients=2)
+    assert offset["rmse_centred"] == pytest.approx(0.0, abs=1e-12) and offset["rmse"] == pytest.approx(2.0)
+    modes = np.zeros((2, 68))
+    modes[0, 0::2] = modes[1, 1::2] = 1 / np.sqrt(34)
+    e = np.zeros(0)
+    model = AAM(
+        mean_shape=np.random.default_rng(0).normal(size=(34, 2)), shape_modes=modes, shape_eigenvalues=np.ones(2),
+        margin=np.eye(34), triangles=np.zeros((0, 3), int), texture_mean=e, texture_modes=np.zeros((0, 0)),
+        texture_eigenvalues=e, grey_mean=e, grey_modes=np.zeros((0, 0)), shape_weight=1.0,
+        combined_mean=np.zeros(2), combined_modes=np.eye(2), combined_eigenvalues=np.ones(2), channels=1,
+    )
+    pose = np.array([1.0, 0.0, 5.0, -2.0])  # scale 2, a shift that cancels
+    a = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]])
+    b = np.array([[3.0, 4.0], [1.0, 1.0], [2.0, 0.0]])  # the first frame 5 / sqrt(34) away, the rest on it
+    s = utterance_scores(a, b, num_coefficients=2, shape_model=(model, pose), iod=40.0)
+    px = (2 * 5 / np.sqrt(34) + 0 + 0) / 3
+    assert s["landmark_px"] == pytest.approx(px) and s["landmark_iod"] == pytest.approx(100 * px / 40.0)
+    assert "landmark_iod" not in utterance_scores(a, b, 2, shape_model=(model, pose))
+    total = system_scores({"u": a, "v": a}, {"u": b, "v": a}, 2, shape_model=(model, pose), iod=40.0)
+    assert total["landmark_px"] == {"mean": pytest.approx(px / 2), "std": pytest.approx(px / 2)}
+
+
 def test_score_tool_writes_results(tmp_path):
     import kaldiio
 
     rng = np.random.default_rng(0)
     ref = {f"u{i}": rng.normal(size=(50, 6)).astype(np.float32) for i in range(3)}
+    (tmp_path / "frame_rate").write_text("100\n")  # both streams' rate, in the dir beside them
     with kaldiio.WriteHelper(f"ark,scp:{tmp_path}/ref.ark,{tmp_path}/ref.scp") as w:
         for k, v in ref.items():
             w(k, v)
@@ -405,7 +464,7 @@ def test_score_tool_writes_results(tmp_path):
         [
             str(ROOT / ".venv/bin/python"),
             "-m",
-            "vsynth.bin.dnn_score",
+            "vsynth.bin.score",
             f"{tmp_path}/ref.scp",
             str(tmp_path / "out"),
             f"D={tmp_path}/syn.scp",
@@ -444,7 +503,7 @@ def test_dropout_keeps_about_half_scaled_and_is_identity_in_eval():
 
 def test_results_put_oracle_rows_apart_from_the_headline(tmp_path):
     """Rows that read DVs off the test video are in their own labelled section, never the headline."""
-    from vsynth.dnn.report import split_name, write_results
+    from vsynth.scoring.report import seed_systems, write_results
 
     def s(c):
         return {k: {"mean": c, "std": 0.01} for k in ("correlation", "rmse", "rmse_centred", "gv_ratio")}
@@ -458,13 +517,15 @@ def test_results_put_oracle_rows_apart_from_the_headline(tmp_path):
     assert "0.900" not in head and "| PHDV | oracle | oracle | 0.900" in oracle
     assert "| DV-decode | oracle | no DNN | 0.600" in oracle
     assert text.index("## Protocol") < text.index("## Speech units") and "5 train, 1 dev, 2 test" in text
-    assert split_name("DV_pred") == ("DV", "predicted", "oracle") and split_name("PHDV") == ("PHDV", "oracle", "oracle")
+    by_name = {s.name: s for s in seed_systems()}
+    assert (by_name["DV_pred"].dvs_at_test, by_name["DV_pred"].dvs_in_training) == ("predicted", "oracle")
+    assert "PHDV" not in by_name  # one name a condition: the oracle row is PHDV_oracle
 
 
 def test_results_show_text_only_rows_beside_their_aligned_rows(tmp_path):
     """Text-only rows (timings predicted) sit in their own section, each after the same network on
     aligned timings, and are in no other table."""
-    from vsynth.dnn.report import split_name, split_timing, write_results
+    from vsynth.scoring.report import seed_systems, write_results
 
     def s(c):
         return {k: {"mean": c, "std": 0.01} for k in ("correlation", "rmse", "rmse_centred", "gv_ratio")}
@@ -494,5 +555,7 @@ def test_results_show_text_only_rows_beside_their_aligned_rows(tmp_path):
         and "| PHDV | aligned | predicted | predicted (jackknife) | 0.720" in section
     )
     assert "0.690" not in text.replace(section, "") and "## Other systems" not in text
-    assert split_timing("PHDV_matched_text_ends") == ("PHDV_matched", "text only, stretched end to end")
-    assert split_name("PHDV_matched_text") == ("PHDV", "predicted", "predicted (jackknife)")
+    table = seed_systems()
+    by_name = {s.name: s for s in table}
+    assert by_name["PHDV_matched_text_ends"].timing == "text_ends"
+    assert by_name["PHDV_matched_text"].aligned_twin(table).name == "PHDV_matched"

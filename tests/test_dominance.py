@@ -1,4 +1,4 @@
-"""The Cohen–Massaro dominance model of stage 18 and its emcee fit (src/vsynth/dominance/)."""
+"""The Cohen–Massaro dominance model of stages 8-9 and its emcee fit (src/vsynth/dominance/)."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ TINY = ROOT / "tests/data/dominance_tiny.yaml"
 
 
 def _config(**changes):
-    """The tiny config, at the rate stage 18's training takes from the data (100 fps here)."""
+    """The tiny config, at the rate stage 8's training takes from the data (100 fps here)."""
     return dataclasses.replace(load_dominance_config(TINY), **{"frame_rate": 100.0, **changes})
 
 
@@ -228,7 +228,7 @@ def test_the_tool_names_a_training_utterance_whose_phones_do_not_fit_its_frames(
 
 
 def test_the_dominance_row_sits_in_the_table_5_block(tmp_path):
-    from vsynth.dnn.report import write_results
+    from vsynth.scoring.report import write_results
 
     s = {k: {"mean": 0.5, "std": 0.1} for k in ("correlation", "rmse", "rmse_centred")}
     s["gv_ratio"] = {"mean": 0.4, "std": 0.1}

@@ -116,7 +116,7 @@ def test_dv_settings_in_ms_are_the_frame_settings_of_before_at_100_fps():
     before = {u: boundaries(m, c.signal, c.speed_params, 2.0, c.parameter, 4) for u, m in feats.items()}
     now = segment_all(feats, c, 100.0)
     assert all(np.array_equal(before[u], now[u]) for u in feats)
-    assert load_predictor_config(ROOT / "conf/dvpred.yaml").frames(100.0) == (4, 60)
+    assert load_predictor_config(ROOT / "conf/dvpred.yaml", c.min_length_ms).frames(100.0) == (4, 60)
 
 
 def test_too_few_gestures_for_the_classes(tmp_path):

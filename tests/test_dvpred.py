@@ -1,4 +1,4 @@
-"""Stage 12, the DV predictor: the semi-Markov decoder, a planted phone->DV mapping learnt on
+"""Stage 5, the DV predictor: the semi-Markov decoder, a planted phone->DV mapping learnt on
 synthetic utterances with its boundaries recovered, the scores, and its failures."""
 
 import random
@@ -17,7 +17,7 @@ VOWELS = {"aa", "ae", "ah", "ao", "aw", "ay", "eh", "er", "ey", "ih", "iy", "ow"
 
 
 def _config(**kw):
-    c = P.load_predictor_config(ROOT / "conf/dvpred.yaml")
+    c = P.load_predictor_config(ROOT / "conf/dvpred.yaml", 40.0)
     c.hidden_units, c.hidden_layers, c.epochs, c.dropout, c.batch_size, c.folds = 64, 1, 12, 0.0, 64, 2
     c.prior_scale, c.duration_weight, c.transition_weight, c.segment_bonus = [1.0], [0.5], [0.0], [0.0]
     c.min_ms, c.max_ms = 20, 800  # 2 and 80 frames at 100 fps

@@ -1,4 +1,4 @@
-"""Stage 6: compact frame features, their dense expansion, outputs with deltas, length checks."""
+"""Stage 7: compact frame features, their dense expansion, outputs with deltas, length checks."""
 
 import random
 
@@ -14,7 +14,6 @@ from vsynth.features.frames import (
     NUM_INDEX,
     NUMERIC_GROUPS,
     ONE_HOT_GROUPS,
-    WINDOW,
     active_indices,
     compact_features,
     dimension,
@@ -30,6 +29,7 @@ from vsynth.synthetic.text import Lexicon, assign_durations, make_sentences
 
 NUM_DVS = 7
 NUM_PHONES = len(PHONES)
+WINDOW = 16  # frames each side at 100 fps: the seed's K = 33
 ALL = [g for g in ONE_HOT_GROUPS] + ["ph_acoustic", "ph_visual"] + list(NUMERIC_GROUPS)
 
 
@@ -134,8 +134,8 @@ def test_a_window_in_ms_is_the_seeds_k33_at_100_fps_and_the_same_span_at_other_r
     system = read_system(ROOT / "conf/features/PHDV.yaml")
     assert [2 * system.window(r) + 1 for r in (100.0, 50.0, 25.0, 200.0)] == [33, 17, 9, 65]
     for st, dvs, frames in _random_utterances(2, seed=4):
-        c = compact_features(st, frames, {f"dv{k + 1:03d}": k for k in range(NUM_DVS)})
-        before = expand(c, system.groups, NUM_DVS)  # the default window: K = 33
+        c = compact_features(st, frames, {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}, 100.0)
+        before = expand(c, system.groups, NUM_DVS, WINDOW)  # K = 33
         assert np.array_equal(expand(c, system.groups, NUM_DVS, system.window(100.0)), before)
         narrow = expand(c, system.groups, NUM_DVS, system.window(50.0))
         assert narrow.shape[1] == before.shape[1] - 16 * (NUM_PHONES + NUM_DVS + 1)  # 16 positions fewer
@@ -159,14 +159,14 @@ def test_a_bad_window_in_a_feature_system_is_named(tmp_path):
 def test_compact_form_expands_to_the_direct_dense_vector():
     for st, dvs, frames in _random_utterances():
         dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
-        c = compact_features(st, frames, dv_index)
+        c = compact_features(st, frames, dv_index, 100.0)
         groups = [g for g in ALL if g not in ("syl_ph", "syl_dv", "word", "phrase", "utterance")]
-        dense = expand(c, groups, NUM_DVS)
-        assert dense.shape == (frames, dimension(groups, NUM_DVS))
+        dense = expand(c, groups, NUM_DVS, WINDOW)
+        assert dense.shape == (frames, dimension(groups, NUM_DVS, WINDOW))
         direct = np.array([np.concatenate(r) for r in _direct(st, dvs, frames, groups)])
         assert np.array_equal(dense, direct)
         # The sparse form names exactly the ones of the one-hot part.
-        act, dense_part, pos = active_indices(c, groups, NUM_DVS)
+        act, dense_part, pos = active_indices(c, groups, NUM_DVS, WINDOW)
         rebuilt = np.zeros_like(dense)
         np.put_along_axis(rebuilt, act, 1.0, axis=1)
         rebuilt[:, pos] = dense_part
@@ -190,7 +190,7 @@ def test_position_flags_are_the_thirds_of_the_unit():
 def test_higher_levels_on_a_three_word_utterance():
     phones, words, dvs = _three_words()
     st = build_structure("s1-x", phones, words, ["bin", "blue", "now"], StressLexicon(), dvs=dvs)
-    c = compact_features(st, 140, {f"dv{k:03d}": k - 1 for k in range(1, 5)})
+    c = compact_features(st, 140, {f"dv{k:03d}": k - 1 for k in range(1, 5)}, 100.0)
     n = c.numerics
     # 'ih' of 'bin' (frames 36-43): first and last frames flag the phone's start and end.
     assert n[36, NUM_INDEX["ph_start"]] == 1 and n[36, NUM_INDEX["ph_end"]] == 0
@@ -210,17 +210,17 @@ def test_higher_levels_on_a_three_word_utterance():
 
 def test_system_dimensions_match_the_seed():
     dims = {}
-    for name in ("A", "B", "C", "D", "E", "PH", "DV", "PHDV"):
+    for name in ("A", "B", "C", "D", "E", "DV", "PHDV"):
         groups = yaml.safe_load((ROOT / "conf/features" / f"{name}.yaml").read_text())["groups"]
-        dims[name] = dimension(groups, 160)
+        dims[name] = dimension(groups, 160, WINDOW)
     higher = 4 + 2 + 4 + 3  # syllable, word, phrase and utterance numerics
-    assert dims["D"] == 33 * 41 + 41 * 5 + 57 + 3 + 1 + 1 + higher == dims["PH"]
+    assert dims["D"] == 33 * 41 + 41 * 5 + 57 + 3 + 1 + 1 + higher
     assert dims["A"] == 41 + 57 + 41 * 5 + higher
     assert dims["E"] == dims["D"] - 57 and dims["B"] == dims["A"] + 4 and dims["C"] == dims["A"] - 41 + 33 * 41 + 1
     assert dims["DV"] == 33 * 161 + 161 * 5 + 3 + 1 + 1 + 1 + 4 + 2 + 4 + 3
-    assert dims["PHDV"] == dims["PH"] + dims["DV"] - (2 + 4 + 3)
+    assert dims["PHDV"] == dims["D"] + dims["DV"] - (2 + 4 + 3)
     with pytest.raises(ValueError, match="unknown feature group 'ph_magic'"):
-        dimension(["ph_magic"], 160)
+        dimension(["ph_magic"], 160, WINDOW)
 
 
 def test_deltas_by_hand():
@@ -243,7 +243,7 @@ def test_features_from_parsed_labels_equal_those_of_the_structure():
     dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
     for st, _, frames in _random_utterances(seed=3):
         back = parse_labels(st.utt, full_context_labels(st), dv_labels(st))
-        a, b = compact_features(st, frames, dv_index), compact_features(back, frames, dv_index)
+        a, b = compact_features(st, frames, dv_index, 100.0), compact_features(back, frames, dv_index, 100.0)
         assert np.array_equal(a.ids, b.ids) and np.array_equal(a.numerics, b.numerics)
 
 
@@ -267,11 +267,11 @@ def test_stage_6_reads_the_labels_so_an_edited_label_file_changes_the_inputs(tmp
     (labels / "labels.scp").write_text(f"s1-x {lab}\n")
     (labels / "dv_labels.scp").write_text(f"s1-x {dv_lab}\n")
     names = [f"dv{k:03d}" for k in range(1, 5)]
-    dump_set(labels, data, names, tmp_path / "before")
+    dump_set(labels, data, names, tmp_path / "before", rate=100.0)
     # The user renames the second DV everywhere it stands (both tiers stay consistent).
     for f in (lab, dv_lab):
         f.write_text(f.read_text().replace("dv002", "dv004"))
-    dump_set(labels, data, names, tmp_path / "after")
+    dump_set(labels, data, names, tmp_path / "after", rate=100.0)
     before = kaldiio.load_scp(str(tmp_path / "before/ids.scp"))["s1-x"]
     after = kaldiio.load_scp(str(tmp_path / "after/ids.scp"))["s1-x"]
     in_dv2 = slice(33, 58)
@@ -279,7 +279,7 @@ def test_stage_6_reads_the_labels_so_an_edited_label_file_changes_the_inputs(tmp
     assert np.array_equal(before[:, :6], after[:, :6])  # the phone columns are untouched
     # A label file that no longer agrees with itself is named, and the utterance skipped.
     lab.write_text(lab.read_text().replace("/E:3-3-2", "/E:9-3-2", 1))
-    counts = dump_set(labels, data, names, tmp_path / "broken")
+    counts = dump_set(labels, data, names, tmp_path / "broken", rate=100.0)
     assert counts["skipped"] == 1
     assert f"{lab}:1: utterance s1-x" in (tmp_path / "broken/bad").read_text()
 
@@ -289,7 +289,7 @@ def test_syllable_word_phrase_and_utterance_numerics_match_a_direct_count():
     structure (independently of frames.py), on random utterances with random DVs."""
     dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
     for st, dvs, frames in _random_utterances(n=4, seed=7):
-        c = compact_features(st, frames, dv_index)
+        c = compact_features(st, frames, dv_index, 100.0)
         syllables = [(w, s) for w, word in enumerate(st.words) for s in range(len(word.syllables))]
         for t in range(frames):
             centre = (t + 0.5) / 100
@@ -324,10 +324,10 @@ def test_syllable_word_phrase_and_utterance_numerics_match_a_direct_count():
 
 
 def test_frames_past_the_labels_end_take_the_last_segments():
-    """Stage 6 pads an AAM stream up to the tolerance past the labels' end: those frames belong to
+    """Stage 7 pads an AAM stream up to the tolerance past the labels' end: those frames belong to
     the last phone and the last DV."""
     dv_index = {f"dv{k + 1:03d}": k for k in range(NUM_DVS)}
     st, _, frames = _random_utterances(n=1, seed=9)[0]
-    exact, padded = compact_features(st, frames, dv_index), compact_features(st, frames + 3, dv_index)
+    exact, padded = compact_features(st, frames, dv_index, 100.0), compact_features(st, frames + 3, dv_index, 100.0)
     assert np.array_equal(padded.ids[:frames], exact.ids)
     assert (padded.ids[frames:] == exact.ids[-1]).all()

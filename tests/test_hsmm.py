@@ -1,4 +1,4 @@
-"""The HSMM baseline (stage 8): inference against brute force, training on a planted source, MDL
+"""The HSMM baseline (stages 8-9): inference against brute force, training on a planted source, MDL
 clustering, generation, and the errors bad input gets."""
 
 import itertools

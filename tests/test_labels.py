@@ -1,4 +1,4 @@
-"""Stage 5: syllabification, question files, the linguistic layer and full-context labels."""
+"""Stage 6: syllabification, question files, the linguistic layer and full-context labels."""
 
 import pytest
 from conftest import ROOT

@@ -35,7 +35,7 @@ def _overrides(shipped: Path, dest: Path, speaker: str) -> None:
         shutil.copyfile(p, dest / p.name.replace("synth-", f"{speaker}-", 1))
 
 
-def test_generic_corpus_30fps_textgrid_stages_0_6_override_and_two_speakers(tmp_path):
+def test_generic_corpus_30fps_textgrid_stages_0_7_override_and_two_speakers(tmp_path):
     env = {"GRID": "", "GRID_MIRROR": str(tmp_path / "no-mirror"), "GRID_DOWNLOAD": "false"}
     env["SYNTHETIC_CACHE"] = str(tmp_path / "cache")
     # The synthetic corpus at 30 fps, written out in the generic layout with TextGrids.
@@ -58,9 +58,10 @@ def test_generic_corpus_30fps_textgrid_stages_0_6_override_and_two_speakers(tmp_
     anna = tmp_path / "anna"
     run([str(ROOT / "utils/new_recipe.sh"), str(anna)], ROOT)
     _overrides(shipped, anna / "conf/landmarks", "anna")
-    tiny = ["--aam-conf", str(ROOT / "tests/data/aam_tiny.yaml"), "--dv-conf", str(ROOT / "tests/data/dv_tiny.yaml")]
+    tiny = ["--aam-conf", str(ROOT / "tests/data/aam_tiny.yaml"), "--dv-conf", str(ROOT / "tests/data/dv_tiny.yaml"),
+            "--dvpred-conf", str(ROOT / "tests/data/dvpred_tiny.yaml")]
     args = ["--nj", "2", "--corpus-dir", str(corpus), "--speaker", "anna", *tiny]
-    proc = run(["./run.sh", "--stop-stage", "6", *args], anna, env=env)
+    proc = run(["./run.sh", "--stop-stage", "7", *args], anna, env=env)
     assert "corpus: generic" in proc.stdout and "ships phone timings" in proc.stdout, proc.stdout[-3000:]
     info = json.loads((anna / "data/corpus.json").read_text())
     assert info["corpus"] == "generic" and info["speaker"] == "anna" and info["video"]["frame_rate"] == 30

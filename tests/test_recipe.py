@@ -1,6 +1,7 @@
 """The recipe as a user runs it: help, shellcheck, and stage windows on the synthetic corpus."""
 
 import atexit
+import os
 import re
 import shutil
 import subprocess
@@ -35,9 +36,11 @@ def test_shellcheck_every_shell_script():
 
 def test_help_lists_every_stage():
     proc = run(["./run.sh", "--help"], ROOT)
-    for n in range(17):
-        assert any(line.strip().startswith(f"{n} ") for line in proc.stderr.splitlines()), n
+    lines = proc.stderr.splitlines()
+    table = [line.split()[0] for line in lines[lines.index(next(x for x in lines if x.startswith("Stages"))) + 1 :]]
+    assert [n for n in table if n.isdigit()] == [str(n) for n in range(15)]  # numbered in the order they run
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
+    assert f"parallel jobs ({os.cpu_count()}: the cores)" in proc.stderr
 
 
 RATE = 50.0  # the modelling rate of test_synthetic_recipe_stages (tests/data/aam_tiny_50fps.yaml)
@@ -77,9 +80,6 @@ def test_synthetic_recipe_stages_0_1_and_rerun(recipe):
     other = run(["./run.sh", "--stop-stage", "0", "--corpus", "grid"], recipe, env=env, check=False)
     assert other.returncode != 0 and "data/ holds the synthetic corpus" in other.stderr
     assert not (recipe / "data/test/wav.scp").exists()  # nothing of GRID was written over it
-    # The corpus' old name is still accepted, with a deprecation message.
-    old = run(["./run.sh", "--stop-stage", "0", "--corpus", "synth", "--synthetic-num-utts", "12"], recipe, env=env)
-    assert "--corpus synth is deprecated" in old.stderr and "corpus: synthetic" in old.stdout
 
 
 def _aam_stages(recipe: Path, env: dict, conf: str, corpus_args: list[str], rate: float) -> None:
@@ -115,8 +115,7 @@ def _aam_stages(recipe: Path, env: dict, conf: str, corpus_args: list[str], rate
         assert np.linalg.norm(at_video_frames - truth[: len(nearest)], axis=2).mean() < 1.5
     assert (recipe / "exp/aam/report/test/RESULTS.md").is_file()
     again = run(["./run.sh", "--stage", "2", "--stop-stage", "3", "--nj", "2", "--aam-conf", conf], recipe, env=env)
-    assert again.stdout.count("nothing to do") == 4  # model, three track sets
-    assert "nothing to do" in (recipe / "exp/log/aam_report.log").read_text()  # the report, run in the background
+    assert again.stdout.count("nothing to do") == 5  # model, three track sets, the report
 
 
 def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
@@ -145,9 +144,10 @@ def _aam_settings_invalidate_tracks(recipe: Path, env: dict, conf: str) -> None:
 
 
 def test_synthetic_recipe_stages(recipe):
-    """Stages 0-3 (the AAM), then 4-6: DVs, labels and feature archives fit together; then the DV
-    predictor (stage 12), the networks on oracle and predicted DVs (7-11), the no-video path, and
-    the stages and tools that build on them. One build for all: stages 0-3 alone take 40 s.
+    """Stages 0-3 (the AAM), then 4-7: DVs, the DV predictor, labels and feature archives fit
+    together; then every model of the table of syntheses (8), its syntheses (9-11), scores and
+    videos (12-13), the A/B test (14), the no-video path, and the tools that build on them. One build
+    for all: stages 0-3 alone take 40 s.
     The corpus is filmed at 50 fps and every stage models it at 50 fps (the shipped rate is 100,
     which the other recipe tests run): the settings in ms, the windows, DV lengths, the figure's time
     axis and the renderer follow the rate, and no stage assumes 100 fps."""
@@ -170,8 +170,8 @@ def test_synthetic_recipe_stages(recipe):
         "--dvpred-conf",
         str(ROOT / "tests/data/dvpred_tiny.yaml"),
     ]
-    first = run(["./run.sh", "--stop-stage", "6", *args], recipe, env=env)
-    assert "No DV predictor (stage 12) yet" in first.stdout and "Stage 12" not in first.stdout
+    first = run(["./run.sh", "--stop-stage", "7", *args], recipe, env=env)
+    assert "| test | predictor |" in first.stdout  # stage 5's report
     for x in ("train", "dev", "test"):
         dv = (recipe / "data" / x / "dv.ctm").read_text().split("\n")
         assert all(line.split()[4].startswith("dv") for line in dv if line)
@@ -194,38 +194,54 @@ def test_synthetic_recipe_stages(recipe):
     stats = np.load(recipe / "dump/stats.npz")
     assert stats["outputs_mean"].shape == (30,) and (stats["outputs_std"] > 0).all()
     dims = json.loads((recipe / "exp/features/dims.json").read_text())
-    assert dims["PH"]["window"] == 8  # 160 ms at 50 fps: K = 17
-    assert dims["PH"]["dimension"] == 17 * 41 + 41 * 5 + 57 + 5 + 13
+    assert dims["D"]["window"] == 8  # 160 ms at 50 fps: K = 17
+    assert dims["D"]["dimension"] == 17 * 41 + 41 * 5 + 57 + 5 + 13
     assert dims["DV"]["dimension"] == 17 * 7 + 7 * 5 + 6 + 4 + 9
     assert float((recipe / "exp/dv/frame_rate").read_text()) == RATE
-    # Stage 12: the DV predictor, its jackknife over the training set, dev and test predicted.
-    pred = run(["./run.sh", "--stage", "12", "--stop-stage", "12", *args], recipe, env=env)
-    assert "| test | predictor |" in pred.stdout
+    # Stage 5: the DV predictor, its jackknife over the training set, dev and test predicted.
     for x in ("train", "dev", "test"):
         ctm = (recipe / "exp/dvpred" / x / "dv.ctm").read_text().splitlines()
         assert {line.split()[0] for line in ctm} == {k for k, _ in read_table(recipe / "data" / x / "utt2spk")}
     report = (recipe / "exp/dvpred/report.md").read_text()
     assert "| test | phone baseline |" in report and "jackknife" in report
-    again = run(["./run.sh", "--stage", "4", "--stop-stage", "6", *args], recipe, env=env)
-    assert "Stage 12" not in again.stdout
-    # stage 4; stage 5 oracle (3, up to date) and predicted (3, new); stage 6 oracle (3 + stats, up to date)
-    assert again.stdout.count("nothing to do") == 1 + 3 + 4, again.stdout
+    again = run(["./run.sh", "--stage", "4", "--stop-stage", "7", *args], recipe, env=env)
+    # stage 4; stage 5: 3 phone label sets, the predictor, 2 predicted sets, its report; stage 6: 6 label
+    # sets; stage 7: 6 archives and 2 statistics: all up to date
+    assert again.stdout.count("nothing to do") == 1 + 7 + 6 + 8, again.stdout
     assert (recipe / "dump_dvpred/train/outputs.scp").is_file() and not (
         recipe / "dump_dvpred/test/outputs.scp"
     ).exists()
-    # Stages 7-11 with tiny networks: training (oracle and matched), synthesis, scores, figure, videos.
-    dnn = ["--dnn-conf", str(ROOT / "tests/data/dnn_tiny.yaml"), "--dnn-systems", "PH DV PHDV"]
-    proc = run(["./run.sh", "--stage", "7", "--stop-stage", "11", *args, *dnn], recipe, env=env)
+    # Stages 8-13 with tiny models: training (oracle and matched networks, the HSMM, the dominance
+    # model), synthesis (aligned, from text; no audio here), scores, figure, videos, curves.
+    dnn = [
+        "--dnn-conf",
+        str(ROOT / "tests/data/dnn_tiny.yaml"),
+        "--dnn-systems",
+        "D DV PHDV",
+        "--dominance-conf",
+        str(ROOT / "tests/data/dominance_tiny.yaml"),
+        "--g2p-conf",
+        str(ROOT / "tests/data/g2p_tiny.yaml"),
+        "--curve-fps",
+        "25",
+    ]
+    proc = run(["./run.sh", "--stage", "8", "--stop-stage", "13", *args, *dnn], recipe, env=env)
     assert "hsmm: trained in" in proc.stdout and "hsmm: synthesised" in proc.stdout, proc.stdout[-3000:]
+    assert "dominance: trained in" in proc.stdout and "dominance: synthesised" in proc.stdout, proc.stdout[-3000:]
+    assert "Stage 11: skipped: the test set has no audio" in proc.stdout
+    table = (recipe / "exp/systems.tsv").read_text().splitlines()
+    assert table[0].split("\t")[:3] == ["name", "label", "family"] and "D\tPH\tdnn\tD\t" in table[1]
     hsmm = json.loads((recipe / "exp/hsmm/train.json").read_text())
     assert hsmm["total_state_leaves"] >= 5 and hsmm["leaves"]["duration"] >= 1
     passes = [h["loglik_per_frame"] for h in hsmm["history"] if h["stage"] == "monophone embedded"]
     assert passes == sorted(passes), passes
-    rerun = run(["./run.sh", "--stage", "8", "--stop-stage", "8", *args, *dnn], recipe, env=env)
+    rerun = run(["./run.sh", "--stage", "8", "--stop-stage", "9", *args, *dnn], recipe, env=env)
     for what in (
-        "exp/labels_ph/train/labels.scp is up to date",
         "exp/hsmm is up to date",
         "exp/hsmm/synth/test is up to date",
+        "exp/dominance is up to date",
+        "exp/dnn_PHDV_matched_dnn_tiny is trained",
+        "exp/dnn_PHDV_dnn_tiny/synth/test_dvpred is up to date",
     ):
         assert what in rerun.stdout, (what, rerun.stdout[-2000:])
     # The networks learnt the mapping: each follows the reference far better than the training mean does.
@@ -236,7 +252,7 @@ def test_synthetic_recipe_stages(recipe):
     results = (recipe / "RESULTS.md").read_text()
     assert "## Protocol" in results and "synthetic corpus" in results and "## Oracle conditions" in results
     for name in (
-        "PH",
+        "D",
         "DV_oracle",
         "PHDV_oracle",
         "DV_pred",
@@ -251,7 +267,7 @@ def test_synthetic_recipe_stages(recipe):
         assert scores["utterances"] == len(refs) and scores["coefficients"] == 5
         assert f" {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
         assert scores["landmark_px"]["mean"] >= 0 and "rmse_centred" in scores
-        if name in ("PH", "DV_oracle", "PHDV_oracle", "HSMM"):
+        if name in ("D", "DV_oracle", "PHDV_oracle", "HSMM"):
             # At 50 fps two are weaker than at 100 (one test utterance): DV alone, 6 DVs, whose tiny network
             # gets half the updates per epoch (0.46 measured), and the HSMM, whose 5 states per phone get
             # half the frames (0.49).
@@ -268,7 +284,7 @@ def test_synthetic_recipe_stages(recipe):
     assert (recipe / "exp/results/contact_sheet.png").is_file() and (recipe / "exp/results/phone_sheet.png").is_file()
     _abtest_package(recipe, env, args, dnn)
     _no_video_path(recipe, env)
-    _dominance(recipe, env, args, dnn)
+    _dominance(recipe)
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
     _lipsync(recipe, env)
@@ -276,12 +292,12 @@ def test_synthetic_recipe_stages(recipe):
 
 
 def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
-    """Stage 17: the A/B test of PHDV_matched against the HSMM, packaged and verified; a rerun does
+    """Stage 14: the A/B test of PHDV_matched against the HSMM, packaged and verified; a rerun does
     nothing; the analysis runs once votes exist."""
     from vsynth.abtest import definition
     from vsynth.abtest.store import Store
 
-    proc = run(["./run.sh", "--stage", "17", "--stop-stage", "17", *args, *dnn], recipe, env=env)
+    proc = run(["./run.sh", "--stage", "14", "--stop-stage", "14", *args, *dnn], recipe, env=env)
     assert "packaging the A/B test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
     assert "vsynth.bin.abtest_serve" in proc.stdout
     d = definition.load(recipe / "exp/abtest/test.json")  # every hash checked against its file
@@ -291,7 +307,7 @@ def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) ->
     for s in d.sentences:
         assert len({v.sha256 for v in s.videos.values()}) == 3  # three different videos
         assert s.videos["HSMM"].path == recipe / "exp/abtest/video/HSMM" / f"{s.utt}.mp4"
-    again = run(["./run.sh", "--stage", "17", "--stop-stage", "17", *args, *dnn], recipe, env=env)
+    again = run(["./run.sh", "--stage", "14", "--stop-stage", "14", *args, *dnn], recipe, env=env)
     assert "exp/abtest/test.json is up to date; nothing to do" in again.stdout, again.stdout[-2000:]
     store = Store(recipe / "exp/abtest/votes.sqlite", d, n_pairs=2)
     cast = 0
@@ -301,7 +317,7 @@ def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) ->
             store.vote(viewer, t["position"], choice)
             cast += 1
     assert cast == 2 * min(2, len(utts))
-    analysed = run(["./run.sh", "--stage", "17", "--stop-stage", "17", *args, *dnn], recipe, env=env)
+    analysed = run(["./run.sh", "--stage", "14", "--stop-stage", "14", *args, *dnn], recipe, env=env)
     assert "abtest_analyse: PHDV_matched vs HSMM:" in analysed.stdout, analysed.stdout[-2000:]
     assert "## Majority wins" in (recipe / "exp/abtest/results/RESULTS.md").read_text()
     assert (recipe / "exp/abtest/votes.csv").read_text().count("\n") == 1 + cast
@@ -373,7 +389,7 @@ def _lipsync(recipe: Path, env: dict) -> None:
             "--mode",
             "grammar",
             "--grammar",
-            "conf/asr/grid.jsgf",
+            "local/grid/grid.jsgf",
             str(root / "video/bbie8n.mp4"),  # a clip of the test set
             str(gout),
         ],
@@ -409,48 +425,39 @@ def _offline() -> list[str]:
 
 
 def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
-    """Stages 13-15 and 10: letter to sound, durations, the test set synthesised from its text alone
-    and scored after warping, next to its aligned-timing rows."""
+    """Stage 10 (run by the test above) and 12: letter to sound, durations, the test set synthesised
+    from its text alone and scored after warping, next to its aligned-timing rows."""
     import json
 
-    g2p = ["--g2p-conf", str(ROOT / "tests/data/g2p_tiny.yaml")]
-    # From stage 12 (up to date): 13 and 14 train in the background beside it, then 15 runs.
-    proc = run(["./run.sh", "--stage", "12", "--stop-stage", "15", *args, *dnn, *g2p], recipe, env=env)
-    assert "Stages 13-14 (letter to sound, durations) train in the background beside stage 12" in proc.stdout
-    assert "| without stress" in proc.stdout and "| test | duration DNN |" in proc.stdout
-    assert "g2p: held-out WER" in (recipe / "exp/log/text_models.log").read_text()
+    assert "g2p: held-out WER" in (recipe / "exp/tts/test/log/text_models.1.log").read_text()
     assert (recipe / "exp/g2p/g2p.npz").is_file() and (recipe / "exp/g2p/heldout.txt").is_file()
     durations = json.loads((recipe / "exp/duration/scores.json").read_text())
     assert durations["test"]["dnn"]["rmse_ms"] < durations["test"]["baseline"]["rmse_ms"], durations
     text = recipe / "data/test_text"
     assert not (text / "wav.scp").exists() and not (text / "video.scp").exists() and (text / "phones.ctm").is_file()
-    again = run(["./run.sh", "--stage", "13", "--stop-stage", "15", *args, *dnn, *g2p], recipe, env=env)
+    again = run(["./run.sh", "--stage", "10", "--stop-stage", "10", *args, *dnn], recipe, env=env)
+    assert "| without stress" in again.stdout and "| test | duration DNN |" in again.stdout
     assert again.stdout.count("nothing to do") >= 12, again.stdout
-    run(["./run.sh", "--stage", "10", "--stop-stage", "10", *args, *dnn], recipe, env=env)
     results = (recipe / "RESULTS.md").read_text()
     assert "## From text alone" in results and "text only, warped through the phone boundaries" in results
-    dominance = json.loads((recipe / "exp/results/Dominance.json").read_text())  # stage 18's, run before
+    dominance = json.loads((recipe / "exp/results/Dominance.json").read_text())
     assert f"| Dominance | - | - | {dominance['correlation']['mean']:.3f} (" in results
-    for name in ("PH_text", "PH_text_ends", "PHDV_matched_text", "DV_matched_text_ends"):
+    for name in ("D_text", "D_text_ends", "PHDV_matched_text", "DV_matched_text_ends"):
         scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
         assert f" {scores['correlation']['mean']:.3f} (" in results
         assert scores["utterances"] == len(read_table(recipe / "data/test/utt2spk"))
-    aligned = json.loads((recipe / "exp/results/PH.json").read_text())["correlation"]["mean"]
-    warped = json.loads((recipe / "exp/results/PH_text.json").read_text())["correlation"]["mean"]
+    aligned = json.loads((recipe / "exp/results/D.json").read_text())["correlation"]["mean"]
+    warped = json.loads((recipe / "exp/results/D_text.json").read_text())["correlation"]["mean"]
     assert warped > aligned - 0.2, (warped, aligned)
 
 
-def _dominance(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
-    """Stage 18: the dominance model fitted by emcee (a tiny chain), its test synthesis, videos and
-    animation curves of it and of PHDV_matched; a rerun does nothing (stage 10, run next by the text-only
-    check, scores its row)."""
+def _dominance(recipe: Path) -> None:
+    """Stages 8, 9 and 13 (run by the test above): the dominance model fitted by emcee (a tiny chain),
+    its test synthesis, videos and animation curves of it and of PHDV_matched; a rerun does nothing."""
     import json
 
     import kaldiio
 
-    conf = ["--dominance-conf", str(ROOT / "tests/data/dominance_tiny.yaml"), "--curve-fps", "25"]
-    proc = run(["./run.sh", "--stage", "18", "--stop-stage", "18", *args, *dnn, *conf], recipe, env=env)
-    assert "dominance: trained in" in proc.stdout and "dominance: synthesised" in proc.stdout, proc.stdout[-3000:]
     fit = json.loads((recipe / "exp/dominance/fit.json").read_text())
     assert fit["walkers"] == 24 and len(fit["diagnostics"]["tau"]) == 11
     assert "## Sampler" in (recipe / "exp/dominance/report.md").read_text()
@@ -466,7 +473,8 @@ def _dominance(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
         assert doc["fps"] == 25 and doc["num_frames"] == round(len(syn[utts[0]]) * 25 / RATE)
         assert len(doc["visemes"]["shape"]) == doc["num_frames"] and (out / f"{utts[0]}.rhubarb.tsv").is_file()
         assert (out / f"{utts[0]}_lip_opening.png").is_file() and (out / "reference" / f"{utts[0]}.csv").is_file()
-    again = run(["steps/train_dominance.sh", "--dominance-config", conf[1], "data/train", "exp/dominance"], recipe)
+    conf = str(ROOT / "tests/data/dominance_tiny.yaml")
+    again = run(["steps/train_dominance.sh", "--dominance-config", conf, "data/train", "exp/dominance"], recipe)
     assert "exp/dominance is up to date; nothing to do" in again.stdout  # (the run.sh rerun costs 4 s)
     again = run(["steps/synth_dominance.sh", "exp/dominance", "data/test", "exp/dominance/synth/test"], recipe)
     assert "is up to date; nothing to do" in again.stdout
@@ -541,7 +549,7 @@ def _animate(recipe: Path, env: dict) -> None:
     assert mismatch.returncode != 0 and "pocketsphinx found no alignment" in mismatch.stderr
     assert "failed in steps/align_phones.sh" in mismatch.stderr and not list((recipe / "out/m").glob("*.mp4"))
     no_dvs = run(
-        ["local/animate.sh", "--system", "PH_dnn_tiny", "--dvs", "predicted", "bin", "out/o"],
+        ["local/animate.sh", "--system", "D_dnn_tiny", "--dvs", "predicted", "bin", "out/o"],
         recipe,
         env=env,
         check=False,
@@ -584,7 +592,7 @@ def _no_video_path(recipe: Path, env: dict) -> None:
         "steps/make_labels.sh --dv-ctm exp/nv/dvpred/dv.ctm data/novideo exp/align/novideo exp/nv/labels",
         "steps/dump_features.sh data/novideo exp/nv/labels exp/dv exp/nv/dump/novideo",
         "steps/synth_dnn.sh --require-dvs true --name novideo exp/dnn_PHDV_matched_dnn_tiny exp/nv/dump novideo exp/dv",
-        "steps/synth_dnn.sh --name novideo exp/dnn_PH_dnn_tiny exp/nv/dump novideo exp/dv",
+        "steps/synth_dnn.sh --name novideo exp/dnn_D_dnn_tiny exp/nv/dump novideo exp/dv",
         "steps/render.sh data/novideo exp/dnn_PHDV_matched_dnn_tiny/synth/novideo/feats.scp exp/aam/model exp/nv/video",
     ]
     try:
@@ -594,11 +602,11 @@ def _no_video_path(recipe: Path, env: dict) -> None:
         # processes' float32 forward passes once differed by 6e-5 of the training deviation (one CI run
         # in three; not reproduced since), so the check allows 1e-3 of it: a wrong input moves a
         # trajectory by tenths of a deviation.
-        for system, dump in (("PHDV_matched", "dump_dvpred"), ("PH", "dump")):
+        for system, dump in (("PHDV_matched", "dump_dvpred"), ("D", "dump")):
             for f in ("ids", "numerics"):
                 x = dict(kaldiio.load_scp(str(recipe / f"exp/nv/dump/novideo/{f}.scp")))
                 y = dict(kaldiio.load_scp(str(recipe / f"{dump}/test/{f}.scp")))
-                if system == "PH":  # the PH inputs alone: oracle and predicted DVs differ
+                if system == "D":  # the PH inputs alone: oracle and predicted DVs differ
                     names = ID_COLUMNS if f == "ids" else NUMERIC_NAMES
                     keep = [i for i, n in enumerate(names) if not n.startswith(("dv", "syl_dv"))]
                     x, y = ({u: v[:, keep] for u, v in z.items()} for z in (x, y))
@@ -613,13 +621,13 @@ def _no_video_path(recipe: Path, env: dict) -> None:
         assert len(list((recipe / "exp/nv/video").glob("*.mp4"))) == len(read_table(nv / "utt2spk"))
         # A system trained without DVs asked for predicted DVs: a clear error, nothing written.
         bad = run(
-            "steps/synth_dnn.sh --require-dvs true --name x exp/dnn_PH_dnn_tiny exp/nv/dump novideo exp/dv",
+            "steps/synth_dnn.sh --require-dvs true --name x exp/dnn_D_dnn_tiny exp/nv/dump novideo exp/dv",
             recipe,
             env=env,
             check=False,
         )
         assert bad.returncode != 0 and "trained without DV inputs" in bad.stderr + bad.stdout
-        assert not (recipe / "exp/dnn_PH_dnn_tiny/synth/x/.done").exists()
+        assert not (recipe / "exp/dnn_D_dnn_tiny/synth/x/.done").exists()
         # A phone sequence with no DV path (one frame, under the shortest DV's 40 ms): named, and the DVs
         # already written stay.
         short = recipe / "data/short"

@@ -2,9 +2,9 @@
 that the documented rule holds (skip and name under the 95% rule, or stop), and that nothing
 already written is lost or marked done when it is not.
 
-Most cases run on a copy of one small synthetic recipe built through stage 6 (12 utterances, the
-tiny AAM and DV settings); each test gets the recipe back as it was built, at the same path, so
-that the completion markers (which record paths) still hold.
+Most cases run on a copy of one small synthetic recipe built through stage 7, the feature archives
+(12 utterances, the tiny AAM, DV and DV predictor settings); each test gets the recipe back as it
+was built, at the same path, so that the completion markers (which record paths) still hold.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from conftest import ROOT, link_recipe, run
 from vsynth.utils.fileio import read_table
 
 PY = str(ROOT / ".venv/bin/python")
-TINY = {"aam": "aam_tiny.yaml", "dv": "dv_tiny.yaml", "dnn": "dnn_tiny.yaml"}
+TINY = {"aam": "aam_tiny.yaml", "dv": "dv_tiny.yaml", "dvpred": "dvpred_tiny.yaml", "dnn": "dnn_tiny.yaml"}
 
 
 def _env(recipe: Path) -> dict:
@@ -38,7 +38,8 @@ def _env(recipe: Path) -> dict:
 
 
 def _stage_args() -> list[str]:
-    return ["--nj", "2", "--synthetic-num-utts", "12", "--aam-conf", "my/aam.yaml", "--dv-conf", "my/dv.yaml"]
+    return ["--nj", "2", "--synthetic-num-utts", "12", "--aam-conf", "my/aam.yaml", "--dv-conf", "my/dv.yaml",
+            "--dvpred-conf", "my/dvpred.yaml"]
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +50,7 @@ def built(tmp_path_factory) -> tuple[Path, Path]:
     for name, tiny in TINY.items():  # copies the tests may edit, on the shipped configs
         text = (ROOT / "tests/data" / tiny).read_text().replace("base: ../../conf/", f"base: {ROOT}/conf/")
         (recipe / "my" / f"{name}.yaml").write_text(text)
-    run(["./run.sh", "--stop-stage", "6", *_stage_args()], recipe, env=_env(recipe))
+    run(["./run.sh", "--stop-stage", "7", *_stage_args()], recipe, env=_env(recipe))
     pristine = base / "pristine"
     shutil.copytree(recipe, pristine, symlinks=True)
     return recipe, pristine
@@ -57,7 +58,7 @@ def built(tmp_path_factory) -> tuple[Path, Path]:
 
 @pytest.fixture
 def r6(built) -> Path:
-    """The recipe through stage 6, as built (same path, same file times)."""
+    """The recipe through stage 7, as built (same path, same file times)."""
     recipe, pristine = built
     shutil.rmtree(recipe)
     shutil.copytree(pristine, recipe, symlinks=True)
@@ -133,7 +134,7 @@ def test_yaml_scientific_notation_types_ranges_and_syntax(tmp_path):
 def test_a_bad_config_stops_a_tool_before_any_work_with_one_line(r6):
     bad = r6 / "my/bad_dnn.yaml"
     bad.write_text(f"base: {ROOT}/conf/dnn/default.yaml\nmomentum: 1.2\n")
-    proc = sh(r6, ["steps/train_dnn.sh", "PH", str(bad), "dump", "exp/dv", "exp/dnn_bad"])
+    proc = sh(r6, ["steps/train_dnn.sh", "D", str(bad), "dump", "exp/dv", "exp/dnn_bad"])
     one_line_error(proc, str(bad), "'momentum' must lie in [0, 1), got 1.2")
     assert not (r6 / "exp/dnn_bad/.done").exists() and not list((r6 / "exp/dnn_bad").glob("*.pt"))
 
@@ -180,14 +181,14 @@ def test_non_finite_training_targets_stop_the_trainer_naming_the_frame(r6):
     outs[victim][7, 0] = np.inf
     _write_raw_ark(r6 / "dump/train/outputs_inf", sorted(outs.items()))
     shutil.copy(r6 / "dump/train/outputs_inf.scp", r6 / "dump/train/outputs.scp")
-    proc = sh(r6, ["steps/train_dnn.sh", "PH", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"])
+    proc = sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"])
     one_line_error(proc, "dump/train/outputs.scp", f"utterance {victim}", "at frame 7")
     assert not (r6 / "exp/dnn_PH/.done").exists() and not (r6 / "exp/dnn_PH/best.pt").exists()
 
 
 def test_a_diverging_trainer_fails_and_keeps_no_model(r6):
     (r6 / "my/wild.yaml").write_text(f"base: {r6}/my/dnn.yaml\nlearning_rate: 1e12\nmomentum: 0.99\n")
-    proc = sh(r6, ["steps/train_dnn.sh", "PH", "my/wild.yaml", "dump", "exp/dv", "exp/dnn_wild"])
+    proc = sh(r6, ["steps/train_dnn.sh", "D", "my/wild.yaml", "dump", "exp/dv", "exp/dnn_wild"])
     one_line_error(proc, "exp/dnn_wild", "loss is")
     assert not (r6 / "exp/dnn_wild/.done").exists() and not (r6 / "exp/dnn_wild/best.pt").exists()
 
@@ -321,14 +322,14 @@ def test_comments_in_a_config_do_not_count_its_values_do(r6):
 
 
 def test_a_checkpoint_is_resumed_only_on_the_inputs_it_was_trained_on(r6):
-    """The issue's case: new DV settings, stages 4-6 rerun, then stage 7 must not resume the old model."""
+    """The issue's case: new DV settings, stages 4-7 rerun, then stage 8 must not resume the old model."""
     train = ["steps/train_dnn.sh", "PHDV", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PHDV"]
     sh(r6, train, check=True)
     old_best = (r6 / "exp/dnn_PHDV/best.pt").read_bytes()
     (r6 / "exp/dnn_PHDV/.done").unlink()  # as a killed run leaves it: checkpoints, no marker
     conf = r6 / "my/dv.yaml"
     conf.write_text(conf.read_text() + "seed: 3\n")
-    sh(r6, ["./run.sh", "--stage", "4", "--stop-stage", "6", *_stage_args()], check=True)
+    sh(r6, ["./run.sh", "--stage", "4", "--stop-stage", "7", *_stage_args()], check=True)
     proc = sh(r6, train, check=True)
     log = (r6 / "exp/dnn_PHDV/log/train.log").read_text()
     assert "not resuming from" in log and "trained on other inputs" in log and "train/ids.scp" in log, log
@@ -337,7 +338,7 @@ def test_a_checkpoint_is_resumed_only_on_the_inputs_it_was_trained_on(r6):
 
 
 def test_synthesis_depends_on_the_statistics_and_dv_model_it_reads(r6):
-    sh(r6, ["steps/train_dnn.sh", "PH", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"], check=True)
+    sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"], check=True)
     synth = ["steps/synth_dnn.sh", "exp/dnn_PH", "dump", "test", "exp/dv"]
     sh(r6, synth, check=True)
     assert "nothing to do" in sh(r6, synth, check=True).stdout
@@ -410,10 +411,10 @@ def test_stage_6_killed_at_several_points_redoes_to_the_same_bytes(r6):
 
 
 def test_stage_7_killed_after_epochs_resumes_to_the_same_model(r6):
-    ref = ["steps/train_dnn.sh", "PH", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_ref"]
+    ref = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_ref"]
     sh(r6, ref, check=True)
     exp = r6 / "exp/dnn_k"
-    cmd = ["steps/train_dnn.sh", "PH", "my/dnn.yaml", "dump", "exp/dv", str(exp)]
+    cmd = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", str(exp)]
     for epoch in (2, 4):
         _kill_when(_start(r6, cmd), lambda: (exp / f"epoch-{epoch}.pt").is_file())
         assert not (exp / ".done").exists()
@@ -598,7 +599,7 @@ def test_a_marker_is_never_written_over_incomplete_outputs(r6):
 
 
 def test_a_damaged_model_file_is_one_line(r6):
-    sh(r6, ["steps/train_dnn.sh", "PH", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"], check=True)
+    sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"], check=True)
     best = r6 / "exp/dnn_PH/best.pt"
     best.write_bytes(best.read_bytes()[:500])
     proc = sh(r6, ["steps/synth_dnn.sh", "exp/dnn_PH", "dump", "test", "exp/dv"])

@@ -1,4 +1,4 @@
-# The network and its training for every DNN system (stage 7); a system's inputs are chosen apart
+# The network and its training for every DNN system (stage 8); a system's inputs are chosen apart
 # from it (conf/features/<system>.yaml, run.sh --dnn-systems). src/vsynth/dnn/train.py:DnnConfig has
 # no defaults of its own: every value is stated here, and variants take this file as their base.
 # The default CPU network is 3 x 256 tanh units. Thangthai et al. (2016) used 3 x 3000 (paper_3x3000.yaml) and
@@ -15,4 +15,4 @@ max_epochs: 12        # with 9 networks (A-E, DV, PH+DV, and DV, PH+DV on predic
 patience: 3           # epochs without a better dev loss before stopping
 min_delta: 0.0001     # what counts as better
 seed: 0               # initial weights, shuffles and dropout masks
-threads: 1            # torch threads per system (stage 7 trains --nj systems at once)
+threads: 1            # torch threads per system (stage 8 trains --nj systems at once)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage 0 for a corpus in the generic layout (src/vsynth/corpus/generic.py; the README's "Porting to
+# Stage 0 for a corpus in the generic layout (src/vsynth/corpus/generic.py; docs/porting.md, "Porting to
 # a new speaker"): a folder of <id>.mp4 videos (any frame rate and size) with <id>.txt transcripts
 # and, optionally, <id>.TextGrid or words.ctm/phones.ctm alignments.
 # Each data dir gets video.scp, wav.scp (16 kHz mono, extracted once), text, utt2spk, spk2utt and

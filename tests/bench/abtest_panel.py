@@ -1,4 +1,4 @@
-"""A simulated viewer panel for the A/B test (stage 17), through the real page in headless Chromium:
+"""A simulated viewer panel for the A/B test (stage 14), through the real page in headless Chromium:
 the server is started as its own command on a free local port, and each scripted viewer starts
 the test, presses Play, waits until the pair has played through, and answers, with a planted
 preference: --viewer-share of the viewers choose the planted system with probability --p in each

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Benchmark (not a test): stage 7's training throughput with 1 process and with --num-procs 2
+# Benchmark (not a test): stage 8's training throughput with 1 process and with --num-procs 2
 # (torchrun, DistributedDataParallel over gloo), and the dev loss after the same epochs, in one run.
-# Run it in a recipe dir whose stage 6 is done:
+# Run it in a recipe dir whose stage 7 is done:
 #   tests/bench/ddp_speed.sh [--system PHDV] [--epochs 3] [--dnn-config conf/dnn/default.yaml]
 # Writes exp/bench_ddp/{1proc,1proc_2threads,2procs}/ and prints a table of frames/s and losses.
 set -euo pipefail

@@ -4,7 +4,7 @@
 # with a finished run's models. Pinned to one CPU (taskset), one thread.
 #   tests/bench/lipsync_rtf.sh [--mode lm] [other lipsync options] <audio>...
 # e.g. tests/bench/lipsync_rtf.sh exp/lipsync/espeak.wav
-#      tests/bench/lipsync_rtf.sh --mode grammar --grammar conf/asr/grid.jsgf data/local/grid/wav/s1-bbaz6p.wav
+#      tests/bench/lipsync_rtf.sh --mode grammar --grammar local/grid/grid.jsgf data/local/grid/wav/s1-bbaz6p.wav
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 . ./path.sh

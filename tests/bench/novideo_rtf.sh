@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark (not a test): the no-video path from phone-only labels to mp4 on one core, per step and
 # as a real-time factor (wall time over seconds of speech), on the test set of a finished run:
-# predicted DVs (stage 12), labels with them (stage 5), inputs (stage 6), DNN + MLPG (stage 9),
+# predicted DVs (stage 5), labels with them (stage 6), inputs (stage 7), DNN + MLPG (stage 9),
 # rendering over the speaker background. Everything runs pinned to one CPU (taskset) with one thread.
 #   tests/bench/novideo_rtf.sh [system] [num-utts]     (default: PHDV_matched, 20)
 set -euo pipefail
@@ -39,7 +39,7 @@ total_start=$EPOCHREALTIME
 step "labels (phones only)" steps/make_labels.sh --dv-ctm none "$d" "$words" "$work/labels_ph"
 step "DV prediction" steps/predict_dvs.sh "$work/labels_ph" exp/dvpred "$work/dvpred"
 step "labels with DVs" steps/make_labels.sh --dv-ctm "$work/dvpred/dv.ctm" "$d" "$words" "$work/labels"
-step "inputs (stage 6)" steps/dump_features.sh --outputs false "$d" "$work/labels" exp/dv "$work/dump/set"
+step "inputs (stage 7)" steps/dump_features.sh --outputs false "$d" "$work/labels" exp/dv "$work/dump/set"
 step "DNN + MLPG (stage 9)" steps/synth_dnn.sh --name "bench_$(basename "$work")" "exp/dnn_$system" "$work/dump" set exp/dv
 step "render (mp4)" steps/render.sh --nj 1 "$d" "exp/dnn_$system/synth/bench_$(basename "$work")/feats.scp" \
   exp/aam/model "$work/video"

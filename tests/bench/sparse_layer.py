@@ -5,7 +5,7 @@ batches, in one run, on one thread.
 
   python tests/bench/sparse_layer.py [--dump dump/train --stats dump/stats.npz] [--hidden 256] [--steps 300]
 
-With --dump it uses the first 200 utterances of a stage-6 archive (system PH+DV), otherwise frames
+With --dump it uses the first 200 utterances of a stage-7 archive (system PH+DV), otherwise frames
 made up with the same shape. Besides frames/s it prints how many weight rows a batch uses: exact
 SGD with momentum must rewrite at least those rows at every step, which bounds the speed-up.
 """
@@ -100,7 +100,7 @@ def timed(step, steps: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--dump", help="a stage-6 archive dir (ids.scp, numerics.scp, outputs.scp)")
+    ap.add_argument("--dump", help="a stage-7 archive dir (ids.scp, numerics.scp, outputs.scp)")
     ap.add_argument("--stats", default="dump/stats.npz")
     ap.add_argument("--hidden", type=int, default=256)
     ap.add_argument("--steps", type=int, default=300)

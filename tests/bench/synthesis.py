@@ -1,4 +1,4 @@
-"""Benchmark (not a test): synthesis speed. The real-time factor from stage 5's labels (both tiers)
+"""Benchmark (not a test): synthesis speed. The real-time factor from stage 6's labels (both tiers)
 to the smooth AAM trajectory (label parsing, compact features, sparse inputs, DNN forward pass,
 MLPG), and rendering frames/s of the AAM renderer, on one thread: into each frame of the
 utterance's video at its tracked pose (the analysis mode), and over the speaker background
@@ -23,12 +23,12 @@ from vsynth.aam.background import background_renderer, load_background  # noqa: 
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer  # noqa: E402
 from vsynth.aam.track import downsample  # noqa: E402
-from vsynth.dnn.mlpg import mlpg  # noqa: E402
 from vsynth.dnn.systems import dense_positions, system_groups  # noqa: E402
 from vsynth.dv.learn import dv_symbol  # noqa: E402
 from vsynth.features.frames import Compact, active_indices, compact_features  # noqa: E402
 from vsynth.labels.context import load_labels, read_label_scps  # noqa: E402
 from vsynth.media import read_video  # noqa: E402
+from vsynth.mlpg import mlpg  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
 
 

@@ -42,7 +42,7 @@ if [ "$(python3 -m vsynth.bin.uses_dvs "conf/features/$features.yaml")" = true ]
   step "labels with DVs" steps/make_labels.sh --dv-ctm "$work/dvpred/dv.ctm" "$d" "$work/align" "$work/labels"
   labels=$work/labels
 fi
-step "inputs (stage 6)" steps/dump_features.sh --outputs false "$d" "$labels" exp/dv "$work/dump/set"
+step "inputs (stage 7)" steps/dump_features.sh --outputs false "$d" "$labels" exp/dv "$work/dump/set"
 step "DNN + MLPG (stage 9)" steps/synth_dnn.sh --out-dir "$work/synth" "exp/dnn_$system" "$work/dump" set exp/dv
 trajectory_end=$EPOCHREALTIME
 step "render (mp4)" steps/render.sh --nj 1 "$d" "$work/synth/feats.scp" exp/aam/model "$work/video"

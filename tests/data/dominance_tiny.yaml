@@ -1,4 +1,4 @@
-# A small dominance fit for the synthetic recipe test (stage 18): three classes, a short chain.
+# A small dominance fit for the synthetic recipe test (stage 8): three classes, a short chain.
 base: ../../conf/dominance.yaml
 classes:
   silence: [sil, sp]

@@ -17,8 +17,8 @@ out=exp/mutation
 . utils/parse_options.sh
 
 declare -A source tests
-source[score]=src/vsynth/dnn/score.py;       tests[score]='tests/test_dnn.py -k "score or protocol"'
-source[mlpg]=src/vsynth/dnn/mlpg.py;         tests[mlpg]='tests/test_dnn.py -k mlpg'
+source[score]=src/vsynth/scoring/score.py;       tests[score]='tests/test_dnn.py -k "score or protocol"'
+source[mlpg]=src/vsynth/mlpg.py;         tests[mlpg]='tests/test_dnn.py -k "mlpg or gv"'
 source[segment]=src/vsynth/dv/segment.py;    tests[segment]='tests/test_dv.py'
 source[frames]=src/vsynth/features/frames.py
 tests[frames]='tests/test_features.py tests/test_dnn.py::test_sparse_first_layer_equals_dense_one_hot_layer'

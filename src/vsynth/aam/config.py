@@ -8,20 +8,20 @@ from dataclasses import asdict, dataclass
 
 
 class AamConfigError(ValueError):
+    """An AAM settings file that cannot be used; the message names the file and the key."""
 
-    RANGES = {
+
+@dataclass
+class AamConfig:
+    """conf/aam.yaml states and documents every value."""
+
+    RANGES = {  # checked by load_dataclass at load time, each offence naming the file and the key
         "num_frames": "[3, inf)", "frame_step": "[1, inf)", "max_videos": "[1, inf)", "seed": "[0, inf)",
         "shape_variance": "(0, 1]", "texture_variance": "(0, 1]", "dim": "[1, inf)", "margin": "[0, 1]",
         "max_iterations": "[1, inf)", "tolerance": "(0, inf)", "reinit_factor": "(1, inf)",
         "reinit_floor": "[0, inf)", "frame_rate": "(0, inf)", "bad_error": "(0, inf)", "bad_sigma": "(0, inf)",
         "max_bad_share": "[0, 1]",
     }
-    pass
-
-
-@dataclass
-class AamConfig:
-    """conf/aam.yaml states and documents every value."""
 
     num_frames: int
     frame_step: int

@@ -1,7 +1,7 @@
 """Stage 2's landmark review: hand-made overrides of training landmarks, a contact sheet of the
 annotated frames, and the frames where dlib and the fitted AAM disagree.
 
-The review loop (the README's "Reviewing the landmarks"):
+The review loop (docs/porting.md, steps 4-5):
 
 1. stage 2 writes ``<exp>/review/landmarks.png`` (every annotated training frame with its 34 points,
    named ``<utt>_<frame>``) and ``<exp>/review/disagreements.{txt,png}`` (frames where the AAM fitted

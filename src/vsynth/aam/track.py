@@ -92,7 +92,7 @@ def track_frames(
     return Track(feats, shapes, poses, errors, photometric, counts["reinits"], counts["lost"])
 
 
-def upsample(values: np.ndarray, video_rate: float, target_rate: float = 100.0) -> np.ndarray:
+def upsample(values: np.ndarray, video_rate: float, target_rate: float) -> np.ndarray:
     """Resample per-video-frame values to ``target_rate`` by cubic-spline interpolation.
 
     Video frame k stands for the time (k + 0.5) / video_rate (its centre); output frame n for

@@ -6,7 +6,7 @@ Three ways to get the words, and so the phones, of a recording nobody transcribe
   which are then force-aligned to phones exactly as stage 1 aligns a transcript
   (:class:`vsynth.align.sphinx.PhoneAligner`);
 - ``grammar``: the same, with the search constrained by a JSGF grammar (GRID's ships as
-  ``conf/asr/grid.jsgf``) or by a word list (any sequence of the listed words);
+  ``local/grid/grid.jsgf``) or by a word list (any sequence of the listed words);
 - ``allphone``: a phone loop with the bundled phone bigram (``en-us-phone.lm.bin``); no words.
   Its phones are grouped into pseudo-words, one per syllable (``b_ih_n``), so that the labels'
   syllable and word levels still have something to describe.

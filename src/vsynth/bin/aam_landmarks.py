@@ -9,7 +9,7 @@ import numpy as np
 
 from vsynth.aam.background import load_background
 from vsynth.aam.model import AAM
-from vsynth.dnn.score import landmarks
+from vsynth.scoring.score import landmarks
 from vsynth.utils.kaldi_io import iter_scp, write_ark  # noqa: E402
 
 

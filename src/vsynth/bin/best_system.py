@@ -21,7 +21,7 @@ def main(argv=None) -> int:
         if path.is_file():
             scores[s] = json.loads(path.read_text())["correlation"]["mean"]
     if not scores:
-        print(f"best_system: ERROR: no scores in {args.results_dir} (run stage 10)", file=sys.stderr)
+        print(f"best_system: ERROR: no scores in {args.results_dir} (run stage 12)", file=sys.stderr)
         return 1
     print(max(scores, key=scores.get))
     return 0

@@ -17,16 +17,16 @@ import numpy as np
 from vsynth.data.datadir import read_frame_rate, write_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.infer import load_trained
-from vsynth.dnn.mlpg import mlpg, mlpg_gv
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.features.frames import uses_dvs
+from vsynth.mlpg import mlpg, mlpg_gv
 from vsynth.utils.kaldi_io import write_ark
 
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--features-dir", default="conf/features")
-    parser.add_argument("--stats", help="normalisation statistics (default: <exp>/stats.npz, stage 7's copy)")
+    parser.add_argument("--stats", help="normalisation statistics (default: <exp>/stats.npz, stage 8's copy)")
     parser.add_argument(
         "--require-dvs", action="store_true", help="fail unless the system has DV inputs (for predicted-DV synthesis)"
     )
@@ -57,14 +57,14 @@ def main(argv=None) -> int:
         return 1
     stats_path = Path(args.stats) if args.stats else exp / "stats.npz"
     if not stats_path.is_file():
-        print(f"dnn_synth: ERROR: {stats_path}: no normalisation statistics (stage 7 writes them)", file=sys.stderr)
+        print(f"dnn_synth: ERROR: {stats_path}: no normalisation statistics (stage 8 writes them)", file=sys.stderr)
         return 1
     num_dvs = num_dvs_of(args.dv_model)
     stats = load_stats(stats_path)
     if args.gv and "gv_mean" not in stats:
         print(
-            f"dnn_synth: ERROR: {stats_path} holds no global-variance statistics (written by stage 6 since "
-            "MLPG with GV exists); rerun stage 6 and 7, or synthesise without --gv",
+            f"dnn_synth: ERROR: {stats_path} holds no global-variance statistics (written by stage 7 since "
+            "MLPG with GV exists); rerun stages 7 and 8, or synthesise without --gv",
             file=sys.stderr,
         )
         return 1

@@ -1,5 +1,5 @@
-"""Stage 7: train one DNN system (a feature system of <features-dir>, a network of conf/dnn/) on
-the stage-6 archives (dump/{train,dev}).
+"""Stage 8: train one DNN system (a feature system of <features-dir>, a network of conf/dnn/) on
+the stage-7 archives (dump/{train,dev}).
 
 Writes <exp>/{config.yaml,input.json,epoch-N.pt,best.pt,history.json,curve.png}; --resume true
 continues from the last epoch checkpoint. Started by torchrun (WORLD_SIZE > 1, as

@@ -1,4 +1,4 @@
-"""Stage 18: the Cohen–Massaro dominance model (src/vsynth/dominance/), its dominance parameters
+"""Stages 8-9: the Cohen–Massaro dominance model (src/vsynth/dominance/), its dominance parameters
 sampled by emcee.
 
   dominance train [--config conf/dominance.yaml] <data-dir> <exp-dir>
@@ -148,7 +148,7 @@ def plot_posterior(draws: np.ndarray, classes: list[str], png: Path) -> None:
 def render_report(report: dict, model: DominanceModel) -> str:
     d = report["diagnostics"]
     lines = [
-        "# Dominance model (stage 18): Cohen & Massaro 1993, dominance parameters sampled by emcee",
+        "# Dominance model (stages 8-9): Cohen & Massaro 1993, dominance parameters sampled by emcee",
         "",
         *header_lines(),
         f"Targets per phone (all AAM coefficients), dominance alpha, theta before / after the centre and c per phone "
@@ -171,7 +171,7 @@ def render_report(report: dict, model: DominanceModel) -> str:
         f"the MAP (log posterior {report['map_log_posterior']:.1f}). CPU time: MAP {report['map_cpu_seconds']:.1f} s, "
         f"Laplace {report.get('laplace_cpu_seconds', 0):.1f} s, sampling {report['sampling_cpu_seconds']:.1f} s; "
         f"the whole training {report['wall_seconds']:.0f} s wall, {report['cpu_seconds']:.0f} s CPU (one "
-        "process; in a full run at the lowest priority beside stages 12 and 7, so wall time includes waiting). "
+        "process; in a full run stage 8 trains it beside the networks, so wall time includes waiting). "
         f"Training RMSE (first 5 coefficients): {report['train_rmse']:.3f}.",
         "",
         "## Posterior (median and 5-95% interval)",

@@ -1,4 +1,4 @@
-"""Stage 6: compact inputs (unit ids + numerics), outputs (AAM + deltas + delta-deltas) to ark/scp,
+"""Stage 7: compact inputs (unit ids + numerics), outputs (AAM + deltas + delta-deltas) to ark/scp,
 normalisation statistics from the training set, and the dense input dimension of every system.
 
   dump_features dump <label-dir> <data-dir|none> <dv-model.npz|none> <out-dir>
@@ -20,8 +20,9 @@ def get_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     d = sub.add_parser("dump")
     d.add_argument("--tolerance", type=int, default=5, help="frames two streams of an utterance may differ by")
-    d.add_argument("label_dir", help="stage 5's labels (labels.scp, dv_labels.scp)")
-    d.add_argument("--frame-rate", type=float, default=100.0, help="frame rate of the inputs, without a data dir")
+    d.add_argument("label_dir", help="stage 6's labels (labels.scp, dv_labels.scp)")
+    d.add_argument("--frame-rate", type=float, required=True,
+                   help="frame rate of the inputs (with a data dir, it must be the data dir's)")
     d.add_argument("data_dir", help="the data dir of the AAM features (feats.scp, frame_rate), or 'none': inputs only")
     d.add_argument("dv_model", help="dv_model.npz of stage 4, or 'none'")
     d.add_argument("out_dir")

@@ -1,4 +1,4 @@
-"""Stage 14: the phone duration model (src/vsynth/duration/model.py).
+"""Stage 10: the phone duration model (src/vsynth/duration/model.py).
 
 train <train-labels> <dev-labels> <out>     the network (<out>/duration.pt), early-stopped on dev
 score <out> name=<label-dir> ...            RMSE, correlation and total-duration error against the
@@ -49,7 +49,7 @@ def get_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("predict")
     p.add_argument("out_dir")
     p.add_argument("untimed_dir", help="the front end's untimed/ (phones.ctm, words.ctm)")
-    p.add_argument("untimed_labels", help="stage-5 labels of the untimed dir")
+    p.add_argument("untimed_labels", help="stage-6 labels of the untimed dir")
     p.add_argument("align_out")
     return parser
 

@@ -1,4 +1,4 @@
-"""Stage 12: DVs predicted from the time-aligned phones.
+"""Stage 5: DVs predicted from the time-aligned phones.
 
 dv_predict train [--config C] <train-labels> <train-dv.ctm> <dev-labels> <dev-dv.ctm> <dv_model.npz> <exp>
     classifier + decoder on the training set's oracle DVs, decoder weights tuned on dev, and the
@@ -82,9 +82,10 @@ def _train(args, log) -> int:
 def _setup(args):
     from vsynth.data.datadir import stream_rate
     from vsynth.dnn.systems import system_groups
-    from vsynth.dv.learn import dv_symbol, load_dv_model
+    from vsynth.dv.learn import dv_symbol, load_dv_config, load_dv_model
 
-    config = P.load_predictor_config(args.config)
+    dv_config = Path(args.dv_model).parent / "dv.yaml"  # stage 4's resolved settings, beside its model
+    config = P.load_predictor_config(args.config, load_dv_config(dv_config).min_length_ms)
     if args.frame_rate is None:
         args.frame_rate = stream_rate(args.dv_model)  # the frame_rate stage 4 writes beside it
     system = system_groups(args.features_dir, config.features)

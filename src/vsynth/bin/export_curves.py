@@ -52,7 +52,7 @@ def _decoder(aam_dir: str):
     synthetic corpus) the neutral mouth width."""
     from vsynth.aam.background import load_background
     from vsynth.aam.model import AAM
-    from vsynth.dnn.score import landmarks
+    from vsynth.scoring.score import landmarks
 
     model = AAM.load(Path(aam_dir) / "aam.npz")
     _, info = load_background(aam_dir)

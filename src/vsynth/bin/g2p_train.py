@@ -1,4 +1,4 @@
-"""Stage 13: train the letter-to-sound model on CMUdict and score it on held-out words.
+"""Stage 10: train the letter-to-sound model on CMUdict and score it on held-out words.
 
 Writes <out>/g2p.npz (the model), <out>/heldout.txt (the held-out words, never seen in training),
 <out>/scores.json and <out>/report.md (word and phone error rates, with and without stress), and

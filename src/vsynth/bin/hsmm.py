@@ -1,11 +1,11 @@
-"""Stage 8: the HSMM baseline (src/vsynth/hsmm/model.py).
+"""Stages 8-9: the HSMM baseline (src/vsynth/hsmm/model.py).
 
   hsmm train [--config conf/hsmm.yaml] [--questions <hed>] <label-dir> <data-dir> <exp-dir>
       -> <exp>/{model.npz,train.json,report.md}
   hsmm synth [--timing labels|model] [--gv true|false] <exp-dir> <label-dir> <out-dir>
       -> <out>/feats.{ark,scp} (static AAM trajectories at the labels' frame rate), <out>/durations.txt
 
-Training reads the labels of <label-dir> (stage 5's, phone tier) and the AAM features of
+Training reads the labels of <label-dir> (stage 6's, phone tier) and the AAM features of
 <data-dir>/feats.scp; utterances whose labels do not parse or do not fit their features are skipped
 and named, and fewer than min_share of them getting through is an error. Synthesis reads the labels
 alone: ``--timing labels`` keeps their phone timings (the aligned-timing condition of Table 5),
@@ -96,7 +96,7 @@ def cmd_train(args) -> int:
 
 def render_report(report: dict, args) -> str:
     lines = [
-        "# HSMM baseline (stage 8)",
+        "# HSMM baseline (stages 8-9)",
         "",
         *header_lines(),
         f"Trained on {report['utterances']} utterances of `{args.label_dir}` ({report['frames']} frames, "
@@ -143,7 +143,7 @@ def render_report(report: dict, args) -> str:
     lines += [
         "",
         "Wall time exceeds CPU time where the training waited for the processor (in a full run it trains at "
-        "the lowest priority beside stages 12 and 7).",
+        "stage 8 beside the networks).",
     ]
     if report["monophone_states_without_data"]:
         lines += [

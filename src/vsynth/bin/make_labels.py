@@ -1,4 +1,4 @@
-"""Stage 5: HTS-style full-context labels (phone level, with phone and DV context) from the phone
+"""Stage 6: HTS-style full-context labels (phone level, with phone and DV context) from the phone
 CTM, a word CTM, the transcript and the DV CTM. Writes the phone tier <out>/lab/<utt>.lab and
 <out>/labels.scp, the DV tier <out>/lab/<utt>.dv.lab and <out>/dv_labels.scp (utterances with DVs),
 and <out>/bad ('<utt> <reason>' for utterances whose alignments do not fit together). Every later

@@ -25,7 +25,7 @@ from vsynth.utils.fileio import atomic_write, read_table
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--mode", choices=MODES, default="lm", help="lm | grammar | allphone")
-    parser.add_argument("--grammar", help="JSGF grammar of the grammar mode (e.g. conf/asr/grid.jsgf)")
+    parser.add_argument("--grammar", help="JSGF grammar of the grammar mode (e.g. local/grid/grid.jsgf)")
     parser.add_argument("--words", help="word list (one or more a line) of the grammar mode: a word loop")
     parser.add_argument("--fallback", choices=("true", "false"), default="true", help="phone loop where words fail")
     parser.add_argument("--min-confidence", type=float, default=0.0, help="lm mode: fall back under this posterior")

@@ -1,5 +1,5 @@
 """The text front end: a file of sentences -> a data dir that holds only text, its pronunciations
-and an untimed phone sequence, for the duration model (stage 14) to time.
+and an untimed phone sequence, for the duration model (stage 10) to time.
 
 Input: one sentence a line, ``<id> <sentence>`` with --ids true, else plain sentences whose ids are
 ``<prefix>-<line number>``. Writes into <out>: text (the normalised words), text.orig (each line as
@@ -20,13 +20,13 @@ from vsynth.utils.fileio import atomic_write
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--g2p", help="the letter-to-sound model (stage 13's g2p.npz) for words CMUdict lacks")
+    parser.add_argument("--g2p", help="the letter-to-sound model (stage 10's g2p.npz) for words CMUdict lacks")
     parser.add_argument("--speaker", required=True, help="speaker id (utt2spk)")
     parser.add_argument("--ids", choices=("true", "false"), default="false", help="lines start with their id")
     parser.add_argument("--prefix", help="id prefix of plain lines (default: <speaker>-<file name>)")
     parser.add_argument("--pause-minor", type=float, default=0.15, help="shortest pause at , ; : etc., s")
     parser.add_argument("--pause-major", type=float, default=0.3, help="shortest pause at . ! ? inside a line, s")
-    parser.add_argument("--pause-threshold", type=float, default=0.1, help="stage 5's phrase-splitting pause, s")
+    parser.add_argument("--pause-threshold", type=float, default=0.1, help="stage 6's phrase-splitting pause, s")
     parser.add_argument("sentences")
     parser.add_argument("out_dir")
     return parser

@@ -6,7 +6,7 @@ optionally, word or phone alignments.
     <root>/<id>.mp4         the video with its audio (also .mov .avi .mkv .mpg .mpeg .webm);
                             any frame rate, any resolution
     <root>/<id>.txt         the transcript: the words spoken, in one or more lines of plain text
-                            (numbers, capitals and punctuation are normalised as stage 15 does)
+                            (numbers, capitals and punctuation are normalised as stage 10 does)
     <root>/<id>.TextGrid    optional: a Praat TextGrid with a "words" and/or a "phones" interval
                             tier (names case-insensitive; "word"/"phone" too); empty intervals
                             are silence

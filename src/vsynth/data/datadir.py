@@ -182,15 +182,17 @@ def feat_dim(data: str | os.PathLike) -> int:
     return int(text[0])
 
 
-LEGACY_RATE = 100.0  # the rate of every stream written before streams carried a frame_rate file
-
-
 def stream_rate(path: str | os.PathLike) -> float:
     """The frame rate of the stream of a feats.scp (or of another file of its dir, e.g. a DV model):
-    the ``frame_rate`` beside it, as in a data dir; 100 fps for a dir written before streams carried
-    one (every stream then was at 100 fps)."""
+    the ``frame_rate`` beside it, as in a data dir. A stream without one is refused: every stage
+    writes it, so its absence means an old layout."""
     d = Path(path).parent
-    return read_frame_rate(d) if (d / "frame_rate").is_file() else LEGACY_RATE
+    if not (d / "frame_rate").is_file():
+        raise ValueError(
+            f"{d}/frame_rate: missing beside {Path(path).name}: written by an older vsynth; rerun the stage "
+            "that made it (./run.sh --help lists them)"
+        )
+    return read_frame_rate(d)
 
 
 def write_frame_rate(directory: str | os.PathLike, rate: float) -> None:

@@ -1,4 +1,4 @@
-"""Training data from the stage-6 archives: per-frame one-hot positions (for the sparse first layer),
+"""Training data from the stage-7 archives: per-frame one-hot positions (for the sparse first layer),
 the dense part (acoustic classes and z-normalised numerics) and z-normalised outputs."""
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ class FrameSet:
     dense: np.ndarray  # (N, n_dense) float32
     targets: np.ndarray  # (N, n_out) float32, z-normalised; (N, 0) for a dump of inputs only
     dim: int  # dense input dimension of the system
+    window: int  # frames each side of the unit windows, at the dump's frame rate
     clipped: dict[str, int] = field(default_factory=dict)  # utterance -> frames with a numeric clipped
-    window: int = 16  # frames each side of the unit windows, at the dump's frame rate
 
 
     def __len__(self) -> int:
@@ -57,7 +57,7 @@ def load_frames(
     ids = load_scp(d / "ids.scp", dim=len(ID_COLUMNS))
     nums = load_scp(d / "numerics.scp", dim=len(NUMERIC_NAMES))
     if outputs and not (d / "outputs.scp").is_file():
-        raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 6 without AAM features)")
+        raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 7 without AAM features)")
     outs = load_scp(d / "outputs.scp", dim=len(stats["outputs_mean"])) if outputs else None
     utts = sorted(ids.keys()) if utts is None else utts
     num_mean, num_std = stats["numerics_mean"], floor_std(stats["numerics_std"])
@@ -97,6 +97,6 @@ def load_frames(
         np.vstack(denses).astype(np.float32),
         np.vstack(targets) if targets else np.zeros((offsets[-1], 0), np.float32),
         dimension(groups, num_dvs, window),
-        clipped,
         window,
+        clipped,
     )

@@ -1,4 +1,4 @@
-"""Data-parallel training of stage 7 over processes started by torchrun (DistributedDataParallel).
+"""Data-parallel training of stage 8 over processes started by torchrun (DistributedDataParallel).
 
 Every process holds the whole training set, the same model and the same shuffle. A global batch
 of ``batch_size`` frames is split into contiguous shares, one per process (sizes differ by at

@@ -96,7 +96,7 @@ def log_softmax(z: np.ndarray) -> np.ndarray:
 
 
 def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> SparseNetwork:
-    """The network of a stage-7 checkpoint (best.pt), for inputs of ``data_dim`` dimensions (the
+    """The network of a stage-8 checkpoint (best.pt), for inputs of ``data_dim`` dimensions (the
     dense part at ``dense_positions``) and ``out_dim`` outputs; a file that is not such a checkpoint
     or does not fit is a ValueError naming it."""
     from vsynth.utils.torchfile import load

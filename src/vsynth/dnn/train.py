@@ -1,4 +1,4 @@
-"""Stage 7: training (mini-batch SGD with momentum, dropout, early stopping on dev), checkpoints
+"""Stage 8: training (mini-batch SGD with momentum, dropout, early stopping on dev), checkpoints
 per epoch plus the best, resuming, a training curve and a log."""
 
 from __future__ import annotations
@@ -83,6 +83,88 @@ def evaluate(model: DNN, data: FrameSet, batch: int = 4096, world=None) -> float
     return total / (len(data) * data.targets.shape[1])
 
 
+def run_epoch(model: DNN, opt, lazy: LazySGD, frames, targets, batch_size: int, loss_of, seed: int, epoch: int,
+              rng: np.random.Generator, net=None, world=None, on_batch=None) -> float:
+    """One epoch of mini-batch SGD with momentum over ``frames`` (active positions, dense values)
+    and their ``targets``, shuffled by ``rng``, its dropout masks seeded by ``seed`` and ``epoch``:
+    the loop every network of vsynth trains with (the AAM DNNs of stage 8, the DV predictor's
+    classifier). ``loss_of(outputs, targets, n)`` is the loss of a batch of ``n`` frames;
+    ``on_batch(outputs, targets)`` sees each batch's outputs. With ``world`` each process takes its
+    share of every global batch (``net``: the DistributedDataParallel wrapper). Returns the sum over
+    the batches of the loss times the batch size."""
+    model.train()
+    model.seed_dropout(seed * 1000003 + epoch)  # dropout masks: deterministic per epoch
+    order = rng.permutation(len(targets))
+    # Shuffled copies once per epoch, so that every batch is a contiguous slice.
+    active, dense = torch.from_numpy(frames[0][order]), torch.from_numpy(frames[1][order])
+    targets = torch.from_numpy(targets[order])
+    net = model if net is None else net
+    total = 0.0
+    for i in range(0, len(order), batch_size):
+        n = min(batch_size, len(order) - i)  # the (global) batch
+        lo, hi = (0, n) if world is None else world.bounds(n)
+        s = slice(i + lo, i + hi)
+        if world is not None:
+            shard_dropout(model, (lo, hi, n))
+        outputs = net(active[s], dense[s])
+        loss = loss_of(outputs, targets[s], n)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        lazy.step(world, n)
+        total += float(loss.detach()) * n
+        if on_batch is not None:
+            on_batch(outputs, targets[s])
+    lazy.flush()
+    return total
+
+
+def _resume(out: Path, resume: bool, provenance: dict, model: DNN, opt, lazy: LazySGD, main: bool, world, log):
+    """The state to resume from (history, best, since_best, first epoch, epoch times), or a fresh
+    start: a run resumes from its last checkpoint only when that was trained on the same inputs;
+    otherwise the old checkpoints go, and the log says why."""
+    checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
+    state = None
+    if main and resume and checkpoints:
+        state = _load_checkpoint(checkpoints[-1])
+        changed = _provenance_change(state.get("provenance"), provenance)
+        if changed:
+            log(f"not resuming from {checkpoints[-1]}: it was trained on other inputs ({changed}); training afresh")
+            state = None
+    if main and checkpoints and state is None:
+        for stale in [*checkpoints, out / "best.pt"]:
+            stale.unlink(missing_ok=True)
+    if world is not None:  # process 0 decides; the others resume from the same checkpoint, or none
+        start_from = world.broadcast(str(checkpoints[-1]) if state is not None else None)
+        if not main and start_from is not None:
+            state = _load_checkpoint(Path(start_from))
+    if state is None:
+        return {"train": [], "dev": []}, float("inf"), 0, 1, []
+    if not isinstance(state.get("optimizer"), dict) or "sparse" not in state["optimizer"]:
+        raise ValueError(f"{checkpoints[-1]}: not a checkpoint of this trainer; remove {out} to train afresh")
+    model.load_state_dict(state["model"])
+    opt.load_state_dict(state["optimizer"]["dense"])
+    lazy.load_state_dict(state["optimizer"]["sparse"])
+    history = {"train": state["history"]["train"], "dev": state["history"]["dev"]}
+    start_epoch = state["epoch"] + 1
+    try:
+        seconds = json.loads((out / "timings.json").read_text())[: start_epoch - 1]
+    except (OSError, ValueError):
+        seconds = []
+    seconds += [float("nan")] * (start_epoch - 1 - len(seconds))
+    log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
+    return history, state["best"], state["since_best"], start_epoch, seconds
+
+
+def _check_finite(out: Path, epoch: int, losses: dict, learning_rate: float) -> None:
+    for name, value in losses.items():
+        if not math.isfinite(value):
+            raise TrainingError(
+                f"{out}: epoch {epoch}: the {name} loss is {value} (non-finite inputs or targets, or a"
+                f" learning rate of {learning_rate} too high for this network)"
+            )
+
+
 def train(
     config: DnnConfig,
     train_set: FrameSet,
@@ -118,83 +200,30 @@ def train(
     opt, lazy = optimisers(model, config.learning_rate, config.momentum)
     # The checkpoints hold the losses; the epochs' wall times (which differ from run to run) are kept
     # apart in timings.json, so that a resumed run's checkpoints are byte-identical to a whole run's.
-    history = {"train": [], "dev": []}
-    seconds: list[float] = []
-    start_epoch, best, since_best = 1, float("inf"), 0
-    checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
-    state = None
-    if main and resume and checkpoints:
-        state = _load_checkpoint(checkpoints[-1])
-        changed = _provenance_change(state.get("provenance"), provenance)
-        if changed:
-            log(f"not resuming from {checkpoints[-1]}: it was trained on other inputs ({changed}); training afresh")
-            state = None
-    if main and checkpoints and state is None:
-        for stale in [*checkpoints, out / "best.pt"]:
-            stale.unlink(missing_ok=True)
-    if world is not None:  # process 0 decides; the others resume from the same checkpoint, or none
-        start_from = world.broadcast(str(checkpoints[-1]) if state is not None else None)
-        if not main and start_from is not None:
-            state = _load_checkpoint(Path(start_from))
-        net = wrap(model)
-    else:
-        net = model
-    if state is not None:
-        if not isinstance(state.get("optimizer"), dict) or "sparse" not in state["optimizer"]:
-            raise ValueError(f"{checkpoints[-1]}: not a checkpoint of this trainer; remove {out} to train afresh")
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"]["dense"])
-        lazy.load_state_dict(state["optimizer"]["sparse"])
-        history, best, since_best = state["history"], state["best"], state["since_best"]
-        history = {"train": history["train"], "dev": history["dev"]}
-        start_epoch = state["epoch"] + 1
-        try:
-            seconds = json.loads((out / "timings.json").read_text())[: start_epoch - 1]
-        except (OSError, ValueError):
-            seconds = []
-        seconds += [float("nan")] * (start_epoch - 1 - len(seconds))
-        log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
+    history, best, since_best, start_epoch, seconds = _resume(
+        out, resume, provenance, model, opt, lazy, main, world, log
+    )
+    net = model if world is None else wrap(model)
     rng = np.random.default_rng(config.seed)
     for _ in range(1, start_epoch):
         rng.permutation(len(train_set))  # the same shuffles as an uninterrupted run
+
+    def mse(outputs, targets, n):  # a share's loss is its part of the global batch's mean: DDP sums the gradients
+        err = (outputs - targets) ** 2
+        return err.mean() if world is None else err.sum() / (n * targets.shape[1])
+
     for epoch in range(start_epoch, config.max_epochs + 1):
         if since_best >= config.patience:
             break
         t0 = time.time()
-        model.train()
-        model.seed_dropout(config.seed * 1000003 + epoch)  # dropout masks: deterministic per epoch
-        order = rng.permutation(len(train_set))
-        # Shuffled copies once per epoch, so that every batch is a contiguous slice.
-        active = torch.from_numpy(train_set.active[order])
-        dense = torch.from_numpy(train_set.dense[order])
-        targets = torch.from_numpy(train_set.targets[order])
-        total = 0.0
-        for i in range(0, len(order), config.batch_size):
-            n = min(config.batch_size, len(order) - i)  # the (global) batch
-            lo, hi = (0, n) if world is None else world.bounds(n)
-            s = slice(i + lo, i + hi)
-            if world is not None:
-                shard_dropout(model, (lo, hi, n))
-            err = (net(active[s], dense[s]) - targets[s]) ** 2
-            # A share's loss is its part of the global batch's mean: DDP sums the dense gradients.
-            loss = err.mean() if world is None else err.sum() / (n * targets.shape[1])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            lazy.step(world, n)
-            total += float(loss.detach()) * n
-        del active, dense, targets
-        lazy.flush()
+        frames = (train_set.active, train_set.dense)
+        total = run_epoch(model, opt, lazy, frames, train_set.targets, config.batch_size, mse, config.seed, epoch,
+                          rng, net, world)
         if world is not None:
             total = world.sum(total)
         dev_loss = evaluate(model, dev_set, world=world)
-        for name, value in (("training", total / len(order)), ("dev", dev_loss)):
-            if not math.isfinite(value):
-                raise TrainingError(
-                    f"{out}: epoch {epoch}: the {name} loss is {value} (non-finite inputs or targets, or a"
-                    f" learning rate of {config.learning_rate} too high for this network)"
-                )
-        history["train"].append(total / len(order))
+        _check_finite(out, epoch, {"training": total / len(train_set), "dev": dev_loss}, config.learning_rate)
+        history["train"].append(total / len(train_set))
         history["dev"].append(dev_loss)
         seconds.append(time.time() - t0)
         if main:
@@ -222,7 +251,7 @@ def train(
             _save(state, out / f"epoch-{epoch}.pt")
         log(
             f"epoch {epoch}: train {history['train'][-1]:.4f} dev {dev_loss:.4f} "
-            f"({seconds[-1]:.1f} s, {len(order) / seconds[-1]:.0f} frames/s)"
+            f"({seconds[-1]:.1f} s, {len(train_set) / seconds[-1]:.0f} frames/s)"
             + (" *" if improved else "")
         )
     if world is not None:

@@ -1,1 +1,1 @@
-"""The Cohen–Massaro dominance model of coarticulation (stage 18), its parameters sampled by emcee."""
+"""The Cohen–Massaro dominance model of coarticulation (stages 8-9), its parameters sampled by emcee."""

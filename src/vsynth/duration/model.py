@@ -1,8 +1,8 @@
-"""Phone duration model (stage 14): a feed-forward network from each phone's full-context label to
+"""Phone duration model (stage 10): a feed-forward network from each phone's full-context label to
 its duration, trained on the training set's forced alignments, after the duration DNNs of
 Zen et al. (2013) and NNSVS.
 
-Inputs, per phone, from its stage-5 label with everything derived from the video left out (the
+Inputs, per phone, from its stage-6 label with everything derived from the video left out (the
 ``/A:`` DV field is cut before reading, so labels with or without a DV tier give the same inputs):
 - the answers to the question file's questions (phone identity of LL/L/C/R/RR, phone classes);
 - every numeric field after the quinphone (positions in syllable, word, phrase and utterance, counts,

@@ -30,7 +30,7 @@ class DvConfig:
     RANGES = {
         "num_classes": "[2, inf)", "speed_params": "[1, inf)", "parameter": "[0, inf)",
         "smooth_ms": "[0, inf)", "min_length_ms": "(0, inf)", "length": "[2, inf)", "num_params": "[1, inf)",
-        "duration_weight": "[0, inf)", "seed": "[0, inf)", "restarts": "[1, inf)",
+        "gesture_duration_weight": "[0, inf)", "seed": "[0, inf)", "restarts": "[1, inf)",
     }
 
     num_classes: int
@@ -41,7 +41,7 @@ class DvConfig:
     min_length_ms: float  # shortest gesture, ms (at least one frame at any rate)
     length: int  # frames a gesture is resampled to
     num_params: int  # AAM parameters describing a gesture
-    duration_weight: float  # weight of the z-normalised log duration (trajectory dimensions: unit mean variance)
+    gesture_duration_weight: float  # of the z-normalised log duration (trajectory dimensions: unit mean variance)
     seed: int
     restarts: int
 
@@ -160,7 +160,7 @@ def learn_dvs(
         config.seed,
         config.length,
         num_params,
-        config.duration_weight,
+        config.gesture_duration_weight,
         config.restarts,
         jobs,
     )

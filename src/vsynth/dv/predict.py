@@ -1,11 +1,11 @@
-"""Stage 12: dynamic visemes predicted from the time-aligned phones, for utterances nobody filmed.
+"""Stage 5: dynamic visemes predicted from the time-aligned phones, for utterances nobody filmed.
 
 Method: a frame classifier and a segmental decoder (a hybrid semi-Markov model).
 
-- **Frame classifier.** The DNN of stage 7 (sparse first layer, tanh layers) with a softmax over
+- **Frame classifier.** The DNN of stage 8 (sparse first layer, tanh layers) with a softmax over
   the DVs, trained with cross-entropy to name the oracle DV (stage 4's, from the training videos) of
   every training frame. Its inputs are a PH feature system (``conf/features/<features>.yaml``)
-  computed from the phone-only labels of stage 5: the K=33 phone window, phone contexts, positions,
+  computed from the phone-only labels of stage 6: the K=33 phone window, phone contexts, positions,
   syllable, word, phrase and utterance features. Nothing of the utterance's video or AAM track.
 - **Segmental decoder.** A DV is a whole gesture with a typical length (its cluster includes the
   log duration), so the sequence is found by a semi-Markov Viterbi search over segmentations of
@@ -33,7 +33,7 @@ import itertools
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -78,7 +78,7 @@ class PredictorConfig:
     seed: int
     threads: int
     folds: int  # jackknife folds for the training set's predicted DVs
-    min_ms: float  # shortest DV the decoder places, ms (stage 4's min_length_ms)
+    min_ms: float  # shortest DV the decoder places, ms: stage 4's min_length_ms, never in this file
     max_ms: float  # longest DV the decoder places, ms
 
     def frames(self, rate: float) -> tuple[int, int]:
@@ -92,10 +92,14 @@ class PredictorConfig:
     segment_bonus: list  # added to the score of every DV segment (more, shorter DVs)
 
 
-def load_predictor_config(path) -> PredictorConfig:
-    from vsynth.utils.config import load_dataclass
+def load_predictor_config(path, min_ms: float) -> PredictorConfig:
+    """The predictor's settings file, its shortest DV ``min_ms`` that of the DVs it learns (stage 4's
+    ``min_length_ms``, read from the DV model's dv.yaml: the one place it is stated)."""
+    from vsynth.utils.config import ConfigError, load_dataclass, read_settings
 
-    config = load_dataclass(PredictorConfig, path)
+    if "min_ms" in read_settings(path, ConfigError):
+        raise ConfigError(f"{path}: min_ms is not a predictor setting: it is stage 4's min_length_ms (conf/dv.yaml)")
+    config = load_dataclass(PredictorConfig, path, min_ms=min_ms)
     if not 0 < config.min_ms <= config.max_ms or config.folds < 2:
         raise ValueError(f"{path}: need 0 < min_ms <= max_ms and folds >= 2")
     for name in WEIGHTS:
@@ -111,7 +115,7 @@ def num_frames_of(st: Structure, rate: float) -> int:
 
 
 def phone_structures(label_dir) -> dict[str, Structure]:
-    """The phones of every utterance of a stage-5 label dir, without DVs: phone-only labels
+    """The phones of every utterance of a stage-6 label dir, without DVs: phone-only labels
     (``make_labels.sh --dv-ctm none``), or labels with a DV tier, which is checked and dropped."""
     from dataclasses import replace
 
@@ -331,7 +335,7 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
     import torch
 
     from vsynth.dnn.model import DNN
-    from vsynth.dnn.train import optimisers
+    from vsynth.dnn.train import optimisers, run_epoch
     from vsynth.features.outputs import floor_std
 
     torch.set_num_threads(config.threads)
@@ -342,27 +346,18 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
     opt, lazy = optimisers(model, config.learning_rate, config.momentum)
     rng = np.random.default_rng(config.seed)
     loss_fn = torch.nn.CrossEntropyLoss()
-    y_all = torch.from_numpy(targets.astype(np.int64))
+    labels = targets.astype(np.int64)
     for epoch in range(1, config.epochs + 1):
         t0 = time.time()
-        model.train()
-        model.seed_dropout(config.seed * 1000003 + epoch)
-        order = rng.permutation(len(targets))
-        a, d, y = torch.from_numpy(inputs.active[order]), torch.from_numpy(dense[order]), y_all[order]
-        total = correct = 0.0
-        for i in range(0, len(order), config.batch_size):
-            s = slice(i, i + config.batch_size)
-            logits = model(a[s], d[s])
-            loss = loss_fn(logits, y[s])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            lazy.step()
-            total += float(loss.detach()) * len(y[s])
-            correct += float((logits.argmax(1) == y[s]).sum())
-        lazy.flush()
+        correct = [0.0]
+
+        def count(logits, y, correct=correct):
+            correct[0] += float((logits.argmax(1) == y).sum())
+
+        total = run_epoch(model, opt, lazy, (inputs.active, dense), labels, config.batch_size,
+                          lambda logits, y, n: loss_fn(logits, y), config.seed, epoch, rng, on_batch=count)
         log(
-            f"epoch {epoch}: cross-entropy {total / len(order):.3f}, frame accuracy {correct / len(order):.3f} "
+            f"epoch {epoch}: cross-entropy {total / len(labels):.3f}, frame accuracy {correct[0] / len(labels):.3f} "
             f"({time.time() - t0:.1f} s)"
         )
     model.eval()
@@ -489,7 +484,7 @@ class Predictor:
     weights: dict  # WEIGHTS: prior_scale, duration_weight, transition_weight, segment_bonus
     rate: float
     num_dvs: int
-    window: int = 16  # frames each side of the inputs' unit windows (predictors saved before: 16)
+    window: int  # frames each side of the inputs' unit windows
 
     def predict(self, structures: dict[str, Structure], log=None) -> tuple[dict[str, list[Segment]], dict[str, str]]:
         """DV CTMs of the utterances, and {utt: reason} for those with no DV path."""
@@ -537,12 +532,10 @@ def load_predictor(path) -> Predictor:
     from vsynth.utils.torchfile import load
 
     if not Path(path).is_file():
-        raise FileNotFoundError(f"{path}: no DV predictor (run stage 12)")
+        raise FileNotFoundError(f"{path}: no DV predictor (run stage 5)")
     s = load(path)
-    s["config"].setdefault("segment_bonus", [0.0])  # a predictor saved before the bonus existed
-    for name in ("min", "max"):  # ... or before the DV lengths were in ms
-        if f"{name}_frames" in s["config"]:
-            s["config"][f"{name}_ms"] = s["config"].pop(f"{name}_frames") * 1000.0 / s["rate"]
+    if "window" not in s or set(s["config"]) != {f.name for f in fields(PredictorConfig)}:
+        raise ValueError(f"{path}: a DV predictor saved by an older vsynth; rerun stage 5 (./run.sh --stage 5)")
     config = PredictorConfig(**s["config"])
     model = SparseNetwork(s["model"], str(path))
     if (model.dim, model.dense_dim, model.out_dim) != (s["dim"], len(s["positions"]), s["num_dvs"]):
@@ -558,7 +551,7 @@ def load_predictor(path) -> Predictor:
         s["weights"],
         s["rate"],
         s["num_dvs"],
-        s.get("window", 16),
+        s["window"],
     )
 
 
@@ -645,7 +638,7 @@ def write_report(figures: dict, path, trials: list[dict], timings: dict) -> None
     from vsynth.utils.fileio import atomic_write
 
     lines = [
-        "# DV prediction from phones (stage 12)",
+        "# DV prediction from phones (stage 5)",
         "",
         *header_lines(),
         "Predicted DV sequences against the oracle DVs (stage 4, read off each utterance's own video), "

@@ -1,6 +1,6 @@
-"""Stage 6: dump the compact inputs and the outputs of every utterance to Kaldi archives.
+"""Stage 7: dump the compact inputs and the outputs of every utterance to Kaldi archives.
 
-The inputs come from stage 5's labels alone (both tiers, read back into a
+The inputs come from stage 6's labels alone (both tiers, read back into a
 :class:`~vsynth.labels.context.Structure`); the outputs from the AAM features of the data dir.
 Streams of one utterance must agree in length: the labels' end and the AAM feature
 frames may differ by at most ``tolerance`` frames, and are then cut or padded to the AAM frames (the
@@ -44,12 +44,14 @@ def dump_set(
     out_dir,
     tolerance: int = 5,
     log=sys.stderr,
-    rate: float = 100.0,
+    *,
+    rate: float,
 ) -> dict:
-    """Archives of every utterance that stage 5 labelled in ``label_dir``. With a ``data_dir`` (its
+    """Archives of every utterance that stage 6 labelled in ``label_dir``. With a ``data_dir`` (its
     feats.scp and frame_rate), the outputs too, and the frames are the AAM stream's; without one
     (a data dir with no video, or the synthesis of a test set), inputs only, and the frames are the
-    labels' (the end of the last phone)."""
+    labels' (the end of the last phone). ``rate`` is the inputs' frame rate, which a data dir's
+    frame_rate must equal."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     labels = read_label_scps(label_dir)
@@ -59,7 +61,8 @@ def dump_set(
         from vsynth.utils.kaldi_io import load_scp
 
         data = Path(data_dir)
-        rate = read_frame_rate(data)
+        if read_frame_rate(data) != rate:
+            raise ValueError(f"{data}/frame_rate: {read_frame_rate(data):g} fps, not the inputs' {rate:g}")
         dim = feat_dim(data)
         # Read whole (a truncated archive stops the stage, naming it); each utterance's matrix is then
         # checked on its own (dimension, finite values), and a bad one is skipped and named.
@@ -110,7 +113,7 @@ def dump_set(
 def compute_stats(dump_dir: str | os.PathLike, out_path: str | os.PathLike) -> dict:
     """Mean, standard deviation and range of the numerics and outputs of a (training) dump, and the
     global-variance statistics of its static outputs."""
-    from vsynth.dnn.mlpg import gv_statistics
+    from vsynth.mlpg import gv_statistics
     from vsynth.utils.kaldi_io import iter_scp
 
     d = Path(dump_dir)

@@ -25,7 +25,6 @@ from vsynth.phones import PHONE_TO_ID, PHONES, SILENCE
 
 NUM_PHONES = len(PHONES)
 WINDOW_MS = 160.0  # the seed's window: K = 33 frames at 100 fps, 160 ms each side of the frame
-WINDOW = 16  # frames each side at 100 fps: K = 33 (the default of the functions below)
 ID_COLUMNS = ("ph", "ph_ll", "ph_l", "ph_c", "ph_r", "ph_rr", "dv", "dv_ll", "dv_l", "dv_c", "dv_r", "dv_rr")
 NUMERIC_NAMES = (
     "ph_start",
@@ -146,7 +145,7 @@ def _position(idx: np.ndarray):
     return first, middle, last, length, length - offset
 
 
-def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], rate: float = 100.0) -> Compact:
+def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], rate: float) -> Compact:
     """The compact inputs of an utterance's labels (its :class:`Structure`, DV tier included)."""
     phones, dvs = st.phones, st.dvs
     ph_ids = np.array([PHONE_TO_ID[p.symbol] for p in phones])
@@ -230,7 +229,7 @@ def _unit_count(kind: str, num_dvs: int) -> int:
     return NUM_PHONES if kind.startswith("ph") else num_dvs + 1  # DV id 0 is padding
 
 
-def dimension(groups: list[str], num_dvs: int, window: int = WINDOW) -> int:
+def dimension(groups: list[str], num_dvs: int, window: int) -> int:
     """Size of the dense input vector of a feature-group list (``window``: frames each side)."""
     d = 0
     for g in groups:
@@ -268,7 +267,7 @@ def _one_hot_ids(c: Compact, group: str, window: int) -> np.ndarray:
 
 
 def active_indices(
-    c: Compact, groups: list[str], num_dvs: int, window: int = WINDOW
+    c: Compact, groups: list[str], num_dvs: int, window: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(T, n_active) positions of the ones of the one-hot groups in the dense vector, (T, n_dense)
     the dense part (acoustic classes and numerics), and the dense part's positions, laid out as
@@ -297,7 +296,7 @@ def active_indices(
     return act.astype(np.int64), dense.astype(np.float32), pos
 
 
-def expand(c: Compact, groups: list[str], num_dvs: int, window: int = WINDOW) -> np.ndarray:
+def expand(c: Compact, groups: list[str], num_dvs: int, window: int) -> np.ndarray:
     """The exact dense input vectors (T, dimension) of a system."""
     act, dense, pos = active_indices(c, groups, num_dvs, window)
     out = np.zeros((len(c.ids), dimension(groups, num_dvs, window)), np.float32)

@@ -1,1 +1,1 @@
-"""The HSMM baseline of stage 8 (five-state hidden semi-Markov models, HTS-style)."""
+"""The HSMM baseline of stages 8-9 (five-state hidden semi-Markov models, HTS-style)."""

@@ -1,7 +1,7 @@
-"""The HSMM baseline of Thangthai et al. 2016 (stage 8), built the way the HTS demo builds it.
+"""The HSMM baseline of Thangthai et al. 2016 (stages 8-9), built the way the HTS demo builds it.
 
 - **Models:** five-state left-to-right hidden semi-Markov models, one per full-context phone label of
-  stage 5 (the ``/A:`` DV field ignored: the baseline is phone-based), one diagonal Gaussian per state
+  stage 6 (the ``/A:`` DV field ignored: the baseline is phone-based), one diagonal Gaussian per state
   over the 90-D AAM static + delta + delta-delta stream, and an explicit Gaussian duration per state.
 - **Training**, in the demo's order:
   1. monophones initialised from the phone alignment: uniform state segmentation of every phone of
@@ -137,7 +137,7 @@ def read_utterance(utt: str, phone_path: str, dv_path: str | None, rate: float) 
 
 
 def read_label_dir(label_dir, rate: float, utts=None) -> tuple[list[Utt], list[str]]:
-    """Every utterance of a stage-5 label dir (or those of ``utts``); bad ones are returned by name."""
+    """Every utterance of a stage-6 label dir (or those of ``utts``); bad ones are returned by name."""
     labels = read_label_scps(label_dir)
     out, bad = [], []
     for utt in sorted(labels) if utts is None else utts:
@@ -757,7 +757,7 @@ def fit_durations(mean: np.ndarray, var: np.ndarray, total: int | None) -> np.nd
 def generate(model: HsmmModel, contexts: list[str], frames: np.ndarray | None = None, gv: bool | None = None):
     """Static trajectories (T, D) for phones ``contexts``; ``frames`` (each phone's frame count)
     keeps the given timing, None takes the duration tree's."""
-    from vsynth.dnn.mlpg import mlpg
+    from vsynth.mlpg import mlpg
 
     states, dleaves = model.leaves([context_of(c) for c in contexts])
     durs = []

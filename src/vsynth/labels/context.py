@@ -6,7 +6,7 @@ organised as phrases > words > syllables > phones, with its DV segments beside t
 (the pronunciation whose phones match the aligned ones). Phrases are split at every silence and at
 pauses (sp) of at least ``pause_threshold`` seconds.
 
-Stage 5 writes a structure as two label tiers, and every later stage reads them back with
+Stage 6 writes a structure as two label tiers, and every later stage reads them back with
 :func:`parse_labels`: the labels are the one description of an utterance's inputs, so an edited
 label file changes every stage that follows.
 
@@ -276,12 +276,12 @@ _DV_LINE = re.compile(r"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<dv>[^\
 
 
 def read_label_scps(label_dir: str | os.PathLike) -> dict[str, tuple[str, str | None]]:
-    """``{utt: (phone label path, DV label path or None)}`` of a stage-5 label dir."""
+    """``{utt: (phone label path, DV label path or None)}`` of a stage-6 label dir."""
     from vsynth.utils.fileio import read_dict
 
     d = Path(label_dir)
     if not (d / "labels.scp").is_file():
-        raise FileNotFoundError(f"{d / 'labels.scp'}: no labels (stage 5 writes them)")
+        raise FileNotFoundError(f"{d / 'labels.scp'}: no labels (stage 6 writes them)")
     dv = read_dict(d / "dv_labels.scp") if (d / "dv_labels.scp").is_file() else {}
     return {u: (p, dv.get(u)) for u, p in read_dict(d / "labels.scp").items()}
 

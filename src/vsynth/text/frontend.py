@@ -1,5 +1,5 @@
 """The text front end: sentences -> words, pronunciations and phrase breaks, as an untimed phone
-sequence that stage 5 can label and the duration model (stage 14) can time.
+sequence that stage 6 can label and the duration model (stage 10) can time.
 
 Pronunciations come from CMUdict, the first listed where a word has several (the same every time);
 words it lacks go to the letter-to-sound model (:mod:`vsynth.text.g2p`), loaded only when needed.
@@ -40,7 +40,7 @@ class Lexicon:
             if not self._g2p_path or not os.path.isfile(self._g2p_path):
                 raise TextError(
                     f"{where}: '{word}' is not in CMUdict and there is no letter-to-sound model "
-                    f"({self._g2p_path or 'none given'}; stage 13 trains exp/g2p/g2p.npz)"
+                    f"({self._g2p_path or 'none given'}; stage 10 trains exp/g2p/g2p.npz)"
                 )
             from vsynth.text.g2p import load_g2p
 

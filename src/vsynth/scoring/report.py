@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.corpus.info import header_lines
+from vsynth.systems import RECOGNITION, TIMINGS, System, recipe_systems
 from vsynth.utils.fileio import atomic_write
 
 PAPER = "Thangthai et al. 2016"
-PH_SYSTEM = "D"  # the paper's PH row of Table 5 is system D, every PH feature of Table 1
 PAPER_SCORES = {  # the paper's figures, correlation and RMSE (mean, std), for the tables' reference columns
     "A": (0.75, 0.07, 10.46, 2.17),
     "B": (0.75, 0.07, 10.43, 2.16),
@@ -25,12 +25,6 @@ PAPER_SCORES = {  # the paper's figures, correlation and RMSE (mean, std), for t
 }
 
 
-DV_SYSTEMS = ("DV", "PHDV")
-CONDITIONS = {  # system-name suffix -> (DVs of the test utterances, DVs the DNN was trained on)
-    "_pred": ("predicted", "oracle"),
-    "_matched": ("predicted", "predicted (jackknife)"),
-    "_oracle": ("oracle", "oracle"),
-}
 COLUMNS = (
     "system",
     "DVs at test",
@@ -46,46 +40,11 @@ COLUMNS = (
 )
 
 
-TIMINGS = {  # result-name suffix of text-only synthesis -> how it is laid on the reference time axis
-    "_text": "text only, warped through the phone boundaries",
-    "_text_ends": "text only, stretched end to end",
-}
-
-
-RECOGNITION = {  # recognition mode (result-name suffix _asr_<mode>) -> how the row describes it
-    "lm": "general English LM",
-    "lm_fallback": "general English LM, phone loop where unreliable",
-    "grammar": "GRID grammar (JSGF)",
-    "words": "GRID word list",
-    "allphone": "phone loop (allphone)",
-}
-ASR = "_asr_"
-
-
-def split_asr(name: str) -> tuple[str, str | None]:
-    """(result name with transcript phones, recognition mode or None) of a name such as PHDV_matched_asr_lm."""
-    base, sep, mode = name.rpartition(ASR)
-    return (base, mode) if sep and base else (name, None)
-
-
-def split_timing(name: str) -> tuple[str, str]:
-    """(result name with aligned timings, phone timings) of a name such as PHDV_matched_text."""
-    for suffix, timing in TIMINGS.items():
-        if name.endswith(suffix):
-            return name[: -len(suffix)], timing
-    return name, "aligned"
-
-
-def split_name(name: str) -> tuple[str, str, str]:
-    """(base system, DVs at test, DVs in training) of a result name such as PHDV_matched."""
-    name = split_timing(name)[0]
-    for suffix, (test, train) in CONDITIONS.items():
-        if name.endswith(suffix):
-            base = name[: -len(suffix)]
-            return base, test, "no DNN" if base == "DVdecode" else train
-    if name in DV_SYSTEMS:  # the names before predicted DVs existed: read off the test video
-        return name, "oracle", "oracle"
-    return name, "-", "-"
+def seed_systems() -> list[System]:
+    """The recipe's table for the seed's feature systems and every recognition mode: what a score
+    name means where no table of syntheses is given."""
+    dnn = [(s, False) for s in "ABCDE"] + [("DV", True), ("PHDV", True)]
+    return recipe_systems(dnn, "conf/dnn/default.yaml", "conf/hsmm.yaml", "conf/dominance.yaml", list(RECOGNITION))
 
 
 def _paper_ref(name: str) -> str:
@@ -99,15 +58,18 @@ def _cell(s: dict, key: str, fmt: str = ".3f") -> str:
     return f"{s[key]['mean']:{fmt}} ({s[key]['std']:{fmt}})"
 
 
-def _row(name, s, label: str | None = None, timing: bool = False):
-    base, test, train = split_name(name)
-    paper_name = "PH" if base == PH_SYSTEM and label == "PH" else base
-    ref = _paper_ref(paper_name) if test != "predicted" else "- | -"  # the paper's DV rows used oracle DVs
-    shown = label or ("DV-decode" if base == "DVdecode" else base)
-    iod = _cell(s, "landmark_iod", ".2f")
+def _row(name: str, s: dict, system: System | None, shown: str, timing: bool = False) -> str:
+    """A row of the results tables: ``shown`` as the system, its DV condition, scores and the seed's
+    figures (only where the row is the seed's condition: aligned timings, no predicted DVs)."""
+    if system is None:
+        test, train, ref = "-", "-", _paper_ref(name)
+    else:
+        test, train = system.dvs_at_test, system.dvs_in_training
+        seed = system.features if system.family == "dnn" else system.name
+        ref = _paper_ref(seed) if test != "predicted" and not timing else "- | -"
     if timing:
-        ref = "- | -"
-        shown = f"{shown} | {split_timing(name)[1]}"
+        shown = f"{shown} | {TIMINGS[system.timing]}"
+    iod = _cell(s, "landmark_iod", ".2f")
     return (
         f"| {shown} | {test} | {train} | {_cell(s, 'correlation')} | {_cell(s, 'rmse')} | {_cell(s, 'rmse_centred')} | "
         f"{_cell(s, 'landmark_px', '.2f')} | {iod} | {s['gv_ratio']['mean']:.2f} | {ref} |"
@@ -143,7 +105,7 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
         "- Phone timings: " + p.get("phone_timings", "forced alignment of each test utterance's audio (stage 1)") + "."
     )
     lines.append(
-        "- DVs: *predicted* from those phones by stage 12 (no video), unless a row says *oracle*: read off the "
+        "- DVs: *predicted* from those phones by stage 5 (no video), unless a row says *oracle*: read off the "
         "test utterance's own video by stage 4, information a user animating a new sentence does not have. "
         "DNNs trained on *oracle* DVs saw stage 4's DVs of the training videos; *predicted (jackknife)* ones "
         "saw the training set's DVs as predicted by predictors that did not see those utterances."
@@ -168,14 +130,13 @@ def _pct(x) -> str:
     return "-" if x is None or x != x else f"{100 * x:.1f}%"
 
 
-def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -> list[str]:
+def _audio_section(
+    scores: dict, recognised: list[System], table: list[System], recognition: dict[str, dict]
+) -> list[str]:
     """The rows of syntheses from recognised phones, each recognition mode beside the transcript's
-    forced alignment (the aligned row of the same system)."""
-    names = [n for n in scores if split_asr(n)[1] is not None]
-    if not names:
+    forced alignment (the same system's row on aligned timings)."""
+    if not recognised:
         return []
-    order = list(RECOGNITION)
-    names.sort(key=lambda n: (split_asr(n)[0], order.index(split_asr(n)[1]) if split_asr(n)[1] in order else 99, n))
     cols = (
         "system",
         "phones from",
@@ -196,30 +157,29 @@ def _audio_section(scores: dict, recognition: dict[str, dict], used: set[str]) -
         iod = _cell(s, "landmark_iod", ".2f")
         return f"{_cell(s, 'correlation')} | {_cell(s, 'rmse')} | {_cell(s, 'landmark_px', '.2f')} | {iod}"
 
-    shown_bases = set()
-    for n in names:
-        base, mode = split_asr(n)
-        label = "PH" if split_name(base)[0] == PH_SYSTEM else base
-        if base in scores and base not in shown_bases:
-            shown_bases.add(base)
-            rows.append(
-                f"| {label} | the transcript, forced-aligned (stage 1) |" + " - |" * 6 + f" {visual(scores[base])} |"
-            )
-        r = recognition.get(mode, {})
+    shown_twins = set()
+    for s in recognised:
+        twin = s.aligned_twin(table)
+        label = s.label if s.dvs == "-" else twin.name if twin else s.name
+        if twin is not None and twin.name in scores and twin.name not in shown_twins:
+            shown_twins.add(twin.name)
+            aligned = visual(scores[twin.name])
+            rows.append(f"| {label} | the transcript, forced-aligned (stage 1) |" + " - |" * 6 + f" {aligned} |")
+        r = recognition.get(s.recognition, {})
         b = r.get("boundaries", {})
         wer = "- (no words)" if r and r.get("wer") is None else _pct((r.get("wer") or {}).get("rate"))
         mad = f"{b['mean_abs_diff_ms']:.1f}" if b.get("mean_abs_diff_ms") == b.get("mean_abs_diff_ms") and b else "-"
         rows.append(
-            f"| {label} | {RECOGNITION.get(mode, mode)} | {wer} | {_pct((r.get('per') or {}).get('rate'))} | "
+            f"| {label} | {RECOGNITION.get(s.recognition, s.recognition)} | {wer} | "
+            f"{_pct((r.get('per') or {}).get('rate'))} | "
             f"{_pct(b.get('matched_share'))} | {mad} | {_pct(b.get('within_tolerance'))} | "
-            f"{_pct(r.get('fallback_share'))} | {visual(scores[n])} |"
+            f"{_pct(r.get('fallback_share'))} | {visual(scores[s.name])} |"
         )
-        used.add(n)
     return (
         [
             "## From audio alone: phones recognised, no transcript, no video",
             "",
-            "Each test recording's phones recognised by pocketsphinx (its bundled en-us acoustic model; stage 16), "
+            "Each test recording's phones recognised by pocketsphinx (its bundled en-us acoustic model; stage 11), "
             "then the same synthesis as the rows above, next to the same network on the phones force-aligned to the "
             "transcript. Scored against the transcript: word error rate (WER; the phone loop's pseudo-words count as "
             "errors), phone error rate (PER), and phone boundary agreement: the recognised and the aligned phone "
@@ -240,7 +200,7 @@ def _hsmm_notes(scores: dict) -> list[str]:
     if "HSMM" not in scores:
         return []
     out = [
-        "HSMM: the baseline of stage 8, five-state hidden semi-Markov models of the full-context phone labels "
+        "HSMM: the baseline of stages 8-9, five-state hidden semi-Markov models of the full-context phone labels "
         "(no DVs), decision-tree clustered with MDL, with the state durations fitted to the same aligned phone "
         "timings as the networks and MLPG over the states' means and variances (exp/hsmm/report.md)."
     ]
@@ -273,7 +233,7 @@ def _dominance_notes(scores: dict) -> list[str]:
     if "Dominance" not in scores:
         return []
     return [
-        "Dominance: the Cohen & Massaro (1993) coarticulation model of stage 18 (not in the paper): a target per "
+        "Dominance: the Cohen & Massaro (1993) coarticulation model of stages 8-9 (not in the paper): a target per "
         "phone and AAM coefficient, blended by dominance functions per phone class whose parameters emcee "
         "sampled (targets integrated out); the posterior median, on the same aligned phone timings "
         "(exp/dominance/report.md).",
@@ -281,16 +241,22 @@ def _dominance_notes(scores: dict) -> list[str]:
     ]
 
 
-def articulation_label(name: str) -> str:
-    """How a system is named in the articulation table: as in the tables above, DVs and timing said."""
+def articulation_label(name: str, system: System | None) -> str:
+    """How a system is named in the articulation table: its label, its DVs and phone timings said."""
     if name == "reference":
         return "reference (tracked)"
-    base, test, train = split_name(name)
-    shown = "PH" if base == PH_SYSTEM and split_timing(name)[1] == "aligned" else base
-    parts = [f"DVs {test}" + (f", trained on {train}" if train not in ("-", test) else "")] if test != "-" else []
-    if split_timing(name)[1] != "aligned":
-        parts.append(split_timing(name)[1])
-    return shown + (f" ({'; '.join(parts)})" if parts else "")
+    if system is None:
+        return name
+    test, train = system.dvs_at_test, system.dvs_in_training
+    parts = []
+    if test != "-":
+        trained = f", trained on {train}" if system.family == "dnn" and train != test else ""
+        parts.append(f"DVs {test}{trained}")
+    if system.timing == "recognised":
+        parts.append(RECOGNITION.get(system.recognition, system.recognition))
+    elif system.timing != "aligned":
+        parts.append(TIMINGS[system.timing])
+    return system.label + (f" ({'; '.join(parts)})" if parts else "")
 
 
 def write_results(
@@ -300,41 +266,34 @@ def write_results(
     protocol: dict | None = None,
     recognition: dict | None = None,
     articulation: dict | None = None,
+    table: list[System] | None = None,
 ) -> None:
+    """RESULTS.md of the scored systems (``scores``: name -> system_scores), each placed by its row of
+    the table of syntheses (``table``; default: the seed's systems, seed_systems()): the seed's Table 5
+    (synthesis without video, the baselines), text-only and audio-only syntheses beside their
+    aligned-timing rows, Table 3, the oracle conditions, then any system the table does not place."""
+    table = seed_systems() if table is None else table
+    by_name = {s.name: s for s in table}
     header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines = ["# Results", "", *header_lines()] + _protocol(protocol, num_utts)
-    used: set[str] = set()
 
-    def rows(names, labels=None):
-        out = []
-        for n in names:
-            if n in scores and n not in used:
-                if not labels or n not in labels:  # PH is system D: its row is in both tables
-                    used.add(n)
-                out.append(_row(n, scores[n], (labels or {}).get(n)))
-        return out
+    def scored(name_of_table: str) -> list[System]:
+        return [s for s in table if name_of_table in s.in_tables and s.name in scores]
 
-    headline = rows(
-        [PH_SYSTEM, "DV_pred", "DV_matched", "PHDV_pred", "PHDV_matched", "DVdecode_pred"], {PH_SYSTEM: "PH"}
-    )
-    hsmm = rows(["HSMM"])
-    dominance = rows(["Dominance"])
-    if headline or hsmm or dominance:
-        lines += [f"## Speech units, synthesis without video ({PAPER}, Table 5)", ""] + header + headline
-        lines += hsmm or [f"| HSMM | - | - | not run (stage 8) | | | | | | {_paper_ref('HSMM')} |"]
-        lines += dominance
+    units = [_row(s.name, scores[s.name], s, s.label) for s in scored("units")]
+    if not any(s.family == "hsmm" for s in scored("units")):  # the seed's baseline is always in its table
+        units.append(f"| HSMM | - | - | not run (stages 8-9) | | | | | | {_paper_ref('HSMM')} |")
+    if len(units) > 1 or "HSMM" in scores:
+        lines += [f"## Speech units, synthesis without video ({PAPER}, Table 5)", ""] + header + units
         lines += [""] + _hsmm_notes(scores) + _dominance_notes(scores)
-    text_names = [n for n in scores if split_timing(n)[1] != "aligned"]
-    bases = sorted(
-        {split_timing(n)[0] for n in text_names}, key=lambda b: (split_name(b)[0] not in (PH_SYSTEM, "PH"), b)
-    )
-    order = [x for b in bases for x in [b] + [b + suffix for suffix in TIMINGS]]
     text = []  # the aligned-timing rows again, each above its text-only rows
-    for n in order:
-        if n in scores:
-            text.append(_row(n, scores[n], "PH" if split_name(n)[0] == PH_SYSTEM else None, True))
-            if n in text_names:  # the aligned rows stay in their own tables too
-                used.add(n)
+    shown_twins = set()
+    for s in scored("text"):
+        twin = s.aligned_twin(table)
+        if twin is not None and twin.name in scores and twin.name not in shown_twins:
+            shown_twins.add(twin.name)
+            text.append(_row(twin.name, scores[twin.name], twin, twin.label, True))
+        text.append(_row(s.name, scores[s.name], s, s.label, True))
     if text:
         timing_header = [
             "| " + " | ".join(COLUMNS[:1] + ("phone timings",) + COLUMNS[1:]) + " |",
@@ -345,7 +304,7 @@ def write_results(
                 "## From text alone: phone timings predicted, no audio, no video",
                 "",
                 "Each sentence synthesised from its text (front end, letter to sound, duration model of "
-                "stage 14), next to the same network on the aligned phone timings of the rows above. Its timing "
+                "stage 10), next to the same network on the aligned phone timings of the rows above. Its timing "
                 "is its own, so it is laid onto the reference time axis before scoring: *warped through the phone "
                 "boundaries* (piecewise linear through the predicted and the aligned boundaries, which leaves "
                 "timing errors inside phones only) or *stretched end to end* (one linear stretch, which keeps "
@@ -357,12 +316,12 @@ def write_results(
             + text
             + [""]
         )
-    lines += _audio_section(scores, recognition or {}, used)
-    table3 = rows(list("ABCDE"))
+    lines += _audio_section(scores, scored("audio"), table, recognition or {})
+    table3 = [_row(s.name, scores[s.name], s, s.features) for s in scored("features")]
     if table3:
         lines += [f"## Frame-level feature combinations, no DVs, no video ({PAPER}, Table 3)", ""] + header + table3
         lines.append("")
-    oracle = rows(["DV_oracle", "PHDV_oracle", "DV", "PHDV", "DVdecode_oracle"])
+    oracle = [_row(s.name, scores[s.name], s, s.label) for s in scored("oracle")]
     if oracle:
         lines += (
             [
@@ -376,7 +335,8 @@ def write_results(
             + oracle
             + [""]
         )
-    others = rows(sorted(scores))
+    placed = {s.name for s in table if s.in_tables}
+    others = [_row(n, scores[n], by_name.get(n), n) for n in sorted(scores) if n not in placed]
     if others:
         lines += ["## Other systems", ""] + header + others + [""]
     if articulation:
@@ -391,14 +351,14 @@ def write_results(
             "less at open vowels and closes less at bilabials than the reference. The tracked reference itself "
             "against dlib on the video frames is in exp/aam/report/test/RESULTS.md.",
             "",
-            *table_lines({articulation_label(n): f for n, f in articulation.items()}, "system"),
+            *table_lines({articulation_label(n, by_name.get(n)): f for n, f in articulation.items()}, "system"),
             "",
         ]
     with atomic_write(path) as f:
         f.write("\n".join(lines))
 
 
-def figure1(refs, syns: dict, utt: str, phones, png: Path, coefficient: int = 4, rate: float = 100.0) -> None:
+def figure1(refs, syns: dict, utt: str, phones, png: Path, rate: float, coefficient: int = 4) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

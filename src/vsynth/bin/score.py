@@ -1,9 +1,10 @@
-"""Stage 10: score systems against the tracked reference and write the results.
+"""Stage 5: score systems against the tracked reference and write the results.
 
-  dnn_score <ref-feats.scp> <out-dir> <name>=<synth-feats.scp> ...
-Writes <out>/<name>.json per system, <out>/RESULTS.md (tables shaped as Tables 3 and 5 of Thangthai et al. 2016)
-and, with --figure-utt and --phones-ctm, <out>/figure1.png: one coefficient over time, the reference
-against the systems, with phone boundaries as vertical lines."""
+  score [--systems exp/systems.tsv] <ref-feats.scp> <out-dir> <name>=<synth-feats.scp> ...
+Writes <out>/<name>.json per system, <out>/RESULTS.md (tables shaped as Tables 3 and 5 of Thangthai et al.
+2016; each system placed by its row of the table of syntheses) and, with --phones-ctm,
+<out>/figure1.png: one coefficient over time, the reference against the systems, with phone
+boundaries as vertical lines."""
 
 import argparse
 import json
@@ -12,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from vsynth.dnn.report import figure1, write_results
-from vsynth.dnn.score import system_scores
+from vsynth.scoring.report import figure1, seed_systems, write_results
+from vsynth.scoring.score import system_scores
+from vsynth.systems import read_systems
 from vsynth.utils.fileio import atomic_write
-from vsynth.utils.kaldi_io import load_scp  # noqa: E402
+from vsynth.utils.kaldi_io import load_scp
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -25,7 +27,8 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--phones-ctm", help="phone boundaries for the figure")
     parser.add_argument("--aam-dir", help="the AAM model dir (aam.npz, background.json), for the landmark error")
     parser.add_argument("--protocol", help="JSON of the protocol the table opens with (corpus, counts, network)")
-    parser.add_argument("--asr-dir", help="recognition scores, <dir>/<mode>/score.json, for the *_asr_<mode> rows")
+    parser.add_argument("--asr-dir", help="recognition scores (<dir>/<mode>/score.json) of the recognised rows")
+    parser.add_argument("--systems", dest="table", help="the table of syntheses (default: the seed's systems)")
     parser.add_argument("ref_scp")
     parser.add_argument("out_dir")
     parser.add_argument("systems", nargs="+", help="name=feats.scp")
@@ -33,12 +36,17 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-
     args = get_parser().parse_args(argv)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     from vsynth.data.datadir import stream_rate
 
+    try:
+        table = read_systems(args.table) if args.table else seed_systems()
+    except ValueError as e:
+        print(f"score: ERROR: {e}", file=sys.stderr)
+        return 1
+    by_name = {s.name: s for s in table}
     refs = load_scp(args.ref_scp)
     rate = stream_rate(args.ref_scp)  # the reference's frame rate (its data dir's); every system's must be it
     protocol = json.loads(Path(args.protocol).read_text()) if args.protocol else {}
@@ -56,32 +64,30 @@ def main(argv=None) -> int:
     for item in args.systems:
         name, _, scp = item.partition("=")
         if stream_rate(scp) != rate:
-            print(f"dnn_score: ERROR: system {name} ({scp}) is at {stream_rate(scp):g} fps, the reference "
+            print(f"score: ERROR: system {name} ({scp}) is at {stream_rate(scp):g} fps, the reference "
                   f"{args.ref_scp} at {rate:g}", file=sys.stderr)
             return 1
         syns[name] = load_scp(scp)
         try:
             scores[name] = system_scores(refs, syns[name], shape_model=shape_model, iod=iod)
         except ValueError as e:
-            print(f"dnn_score: ERROR: system {name} ({scp}): {e}", file=sys.stderr)
+            print(f"score: ERROR: system {name} ({scp}): {e}", file=sys.stderr)
             return 1
         with atomic_write(out / f"{name}.json") as f:
             json.dump(scores[name], f, indent=1)
         s = scores[name]
         print(
-            f"dnn_score: {name}: correlation {s['correlation']['mean']:.3f} ({s['correlation']['std']:.3f}), "
+            f"score: {name}: correlation {s['correlation']['mean']:.3f} ({s['correlation']['std']:.3f}), "
             f"RMSE {s['rmse']['mean']:.3f} ({s['rmse']['std']:.3f}), means removed {s['rmse_centred']['mean']:.3f}, "
             f"GV ratio {s['gv_ratio']['mean']:.2f}"
             + (f", landmarks {s['landmark_px']['mean']:.2f} px" if "landmark_px" in s else "")
         )
     recognition = {}
     if args.asr_dir:
-        from vsynth.dnn.report import split_asr
-
         for name in scores:
-            mode = split_asr(name)[1]
-            f = Path(args.asr_dir) / str(mode) / "score.json"
-            if mode and f.is_file():
+            mode = by_name[name].recognition if name in by_name else "-"
+            f = Path(args.asr_dir) / mode / "score.json"
+            if mode != "-" and f.is_file():
                 recognition[mode] = json.loads(f.read_text())
     phones = None
     if args.phones_ctm:
@@ -91,7 +97,7 @@ def main(argv=None) -> int:
     articulation = None
     if shape_model is not None and phones is not None:
         from vsynth.aam.articulation import articulation as measure
-        from vsynth.dnn.score import landmarks
+        from vsynth.scoring.score import landmarks
 
         def to_points(coefficients):
             return landmarks(shape_model[0], coefficients, shape_model[1])
@@ -101,7 +107,7 @@ def main(argv=None) -> int:
             articulation[name] = measure({u: m for u, m in stream.items() if u in refs}, phones, rate, to_points)
         with atomic_write(out / "articulation.json") as f:
             json.dump(articulation, f, indent=1)
-    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation)
+    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation, table)
     if phones is not None:
         utt = args.figure_utt or sorted(refs)[0]
         shown = {n: syns[n] for n in args.figure_systems.split(",") if n in syns} or syns

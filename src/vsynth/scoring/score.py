@@ -1,4 +1,4 @@
-"""Stage 10: objective scores, as in Thangthai et al. (2016): per utterance, the correlation and RMSE between the
+"""Stage 12: objective scores, as in Thangthai et al. (2016): per utterance, the correlation and RMSE between the
 synthesised and the tracked reference AAM coefficients, averaged over the first five coefficients;
 then mean and standard deviation over the test utterances. RMSE is in the units of the AAM vector
 (combined-model coefficients). Also the global-variance ratio, synthesis over reference, and two

@@ -93,6 +93,44 @@ def gv_statistics(statics: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return v.mean(0), np.maximum(v.var(0), 1e-12 * np.maximum(v.mean(0) ** 2, 1e-30))
 
 
+def gv_objective(
+    means: np.ndarray, variances: np.ndarray, gv_mean: np.ndarray, gv_var: np.ndarray, gv_weight: float = 1.0
+):
+    """The objective that mlpg_gv minimises (Toda & Tokuda 2007, as in HTS), times 3T: per dimension,
+    -(log N(Wc; mu, Sigma) + 3T gv_weight log N(v(c); gv_mean, gv_var)) up to constants, where v(c)
+    is the variance of the static trajectory c over the utterance. Returns (f, scale): f(z) gives the
+    value and its exact gradient at the scaled statics z (dimension-major, (D * T,)), c = z * scale;
+    the statics are scaled to unit training deviation, so that L-BFGS's tolerances mean the same for
+    every speaker's units."""
+    from scipy import sparse
+
+    means = np.asarray(means, np.float64)
+    t, d3 = means.shape
+    d = d3 // 3
+    systems = normal_equations(means, variances)
+    big_a = sparse.block_diag([a for a, _ in systems], format="csr")
+    big_b = np.concatenate([b for _, b in systems])
+    var = np.broadcast_to(np.asarray(variances, np.float64), means.shape)
+    mu_v = np.asarray(gv_mean, np.float64)[:d]
+    prec_v = 1.0 / np.asarray(gv_var, np.float64)[:d]
+    scale = np.repeat(np.sqrt(var[:, :d].mean(0)), t)
+    gv_w = gv_weight * 3 * t  # the model term at weight 1, the GV term at 3T: the same optimum
+
+    def objective(z):
+        x = z * scale
+        ax = big_a @ x
+        model = 0.5 * x @ ax - big_b @ x
+        c = x.reshape(d, t)
+        centred = c - c.mean(1, keepdims=True)
+        v = (centred**2).mean(1)
+        diff = v - mu_v
+        value = model + gv_w * 0.5 * np.sum(prec_v * diff**2)
+        grad = (ax - big_b) + np.repeat(gv_w * prec_v * diff, t) * (2.0 / t) * centred.ravel()
+        return value, grad * scale
+
+    return objective, scale
+
+
 def mlpg_gv(
     means: np.ndarray,
     variances: np.ndarray,
@@ -105,9 +143,8 @@ def mlpg_gv(
     w * log N(Wc; mu, Sigma) + gv_weight * log N(v(c); gv_mean, gv_var), where v(c) is the variance of
     the static trajectory c over the utterance and w = 1 / (3T), HTS's weight of the model term (the
     number of windows times the frames). Starts, as HTS does, from the MLPG solution scaled about its
-    mean to the GV mean, then runs L-BFGS with the exact gradient to convergence. Utterances shorter
-    than 3 frames get plain MLPG."""
-    from scipy import sparse
+    mean to the GV mean, then runs L-BFGS with the exact gradient (gv_objective) to convergence.
+    Utterances shorter than 3 frames get plain MLPG."""
     from scipy.optimize import minimize
 
     means = np.asarray(means, np.float64)
@@ -116,30 +153,8 @@ def mlpg_gv(
     c0 = mlpg(means, variances)
     if t < 3:
         return c0
-    systems = normal_equations(means, variances)
-    big_a = sparse.block_diag([a for a, _ in systems], format="csr")
-    big_b = np.concatenate([b for _, b in systems])
-    var = np.broadcast_to(np.asarray(variances, np.float64), means.shape)
+    objective, scale = gv_objective(means, variances, gv_mean, gv_var, gv_weight)
     mu_v = np.asarray(gv_mean, np.float64)[:d]
-    prec_v = 1.0 / np.asarray(gv_var, np.float64)[:d]
-    # The objective is minimised times 3T (the model term at weight 1, the GV term at 3T), the same
-    # optimum, and the statics are scaled to unit training deviation, so that L-BFGS's tolerances mean
-    # the same for every speaker's units.
-    scale = np.repeat(np.sqrt(var[:, :d].mean(0)), t)
-    gv_w = gv_weight * 3 * t
-
-    def objective(z):  # z: the scaled statics, dimension-major (d * t,)
-        x = z * scale
-        ax = big_a @ x
-        model = 0.5 * x @ ax - big_b @ x
-        c = x.reshape(d, t)
-        centred = c - c.mean(1, keepdims=True)
-        v = (centred**2).mean(1)
-        diff = v - mu_v
-        value = model + gv_w * 0.5 * np.sum(prec_v * diff**2)
-        grad = (ax - big_b) + np.repeat(gv_w * prec_v * diff, t) * (2.0 / t) * centred.ravel()
-        return value, grad * scale
-
     mean0 = c0.mean(0)
     ratio = np.sqrt(mu_v / np.maximum(c0.var(0), 1e-30))
     start = (mean0 + ratio * (c0 - mean0)).T.ravel() / scale

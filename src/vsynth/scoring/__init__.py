@@ -1,0 +1,1 @@
+"""Scoring every system against the tracked reference, and the results report."""

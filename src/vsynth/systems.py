@@ -1,0 +1,196 @@
+"""The table of syntheses: every system the recipe trains, synthesises, scores and renders, written
+once (``exp/systems.tsv``) and read by column, never by parsing a system's name.
+
+One row a synthesis of the test set:
+
+- ``name``: the key of its scores (``exp/results/<name>.json``) and of the options that pick
+  systems (``--abtest-systems``); unique.
+- ``label``: how the seed's tables name it (system D is the seed's "PH" of Table 5).
+- ``family``: the model family, which decides how it is trained and synthesised (``dnn``, ``hsmm``,
+  ``dominance``, ``dvdecode``; a new family adds its rows and its steps).
+- ``features``: the feature system (``conf/features/<features>.yaml``) of a DNN, else ``-``.
+- ``config``: the model's config file (``-`` where there is none).
+- ``dvs``: where its DVs come from: ``-`` (no DV inputs), ``oracle`` (read off each video, in
+  training and at test), ``pred`` (predicted at test, oracle in training), ``matched`` (predicted
+  at test and, by jackknife, in training).
+- ``timing``: where the test utterance's phone timings come from: ``aligned`` (forced alignment of
+  the audio), ``text`` (predicted from text, warped through the aligned phone boundaries to be
+  scored), ``text_ends`` (predicted, stretched end to end), ``recognised`` (phones recognised from
+  the audio alone).
+- ``recognition``: the recognition mode of a ``recognised`` row, else ``-``.
+- ``tables``: the tables of the results report the row goes in, comma-separated (``units``: the
+  seed's Table 5, synthesis without video; ``features``: Table 3; ``oracle``; ``text``; ``audio``).
+- ``model_dir``, ``synth_dir``: where the trained model and the test synthesis
+  (``<synth_dir>/feats.scp``) live.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import astuple, dataclass, fields
+from pathlib import Path
+
+from vsynth.utils.fileio import atomic_write
+
+SEED_LABELS = {"D": "PH", "DVdecode": "DV-decode"}  # the seed calls system D "PH" in its Table 5
+DV_CONDITIONS = {  # dvs column -> (DVs of the test utterances, DVs the DNN was trained on)
+    "-": ("-", "-"),
+    "oracle": ("oracle", "oracle"),
+    "pred": ("predicted", "oracle"),
+    "matched": ("predicted", "predicted (jackknife)"),
+}
+TIMINGS = {  # timing column -> how the report describes it
+    "aligned": "aligned",
+    "text": "text only, warped through the phone boundaries",
+    "text_ends": "text only, stretched end to end",
+    "recognised": "recognised",
+}
+RECOGNITION = {  # recognition mode -> how the report describes it
+    "lm": "general English LM",
+    "lm_fallback": "general English LM, phone loop where unreliable",
+    "grammar": "GRID grammar (JSGF)",
+    "words": "GRID word list",
+    "allphone": "phone loop (allphone)",
+}
+TABLES = ("units", "features", "oracle", "text", "audio")
+TEXT_SUFFIXES = {"text": "_text", "text_ends": "_text_ends"}  # text rows are named <aligned row><suffix>
+
+
+@dataclass(frozen=True)
+class System:
+    name: str
+    label: str
+    family: str
+    features: str
+    config: str
+    dvs: str
+    timing: str
+    recognition: str
+    tables: str
+    model_dir: str
+    synth_dir: str
+
+    @property
+    def dvs_at_test(self) -> str:
+        return DV_CONDITIONS[self.dvs][0]
+
+    @property
+    def dvs_in_training(self) -> str:
+        return "no DNN" if self.family == "dvdecode" and self.dvs != "-" else DV_CONDITIONS[self.dvs][1]
+
+    @property
+    def in_tables(self) -> list[str]:
+        return [t for t in self.tables.split(",") if t and t != "-"]
+
+    def aligned_twin(self, table: list[System]) -> System | None:
+        """The row of the same model and DVs on aligned timings, which text and audio rows stand beside."""
+        for s in table:
+            same = s.model_dir == self.model_dir and s.dvs == self.dvs and s.family == self.family
+            if same and s.timing == "aligned":
+                return s
+        return None
+
+
+COLUMNS = tuple(f.name for f in fields(System))
+
+
+def check_row(s: System, where: str) -> None:
+    """Raise ValueError, naming ``where`` and the column, on a value outside the table's vocabulary."""
+    for column, allowed in (("dvs", DV_CONDITIONS), ("timing", TIMINGS)):
+        if getattr(s, column) not in allowed:
+            raise ValueError(f"{where}: {column} '{getattr(s, column)}' is not one of {', '.join(allowed)}")
+    if (s.timing == "recognised") != (s.recognition != "-"):
+        raise ValueError(f"{where}: a recognition mode goes with timing 'recognised' and only with it")
+    bad = [t for t in s.in_tables if t not in TABLES]
+    if bad:
+        raise ValueError(f"{where}: unknown table(s) {', '.join(bad)} (known: {', '.join(TABLES)})")
+    if any(not v or any(c.isspace() for c in v) for v in astuple(s)):
+        raise ValueError(f"{where}: empty value or whitespace in a value")
+
+
+def read_systems(path) -> list[System]:
+    """The table at ``path``; errors name the file and line."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: no table of syntheses (run ./run.sh, which writes it before its stages)")
+    rows = list(csv.reader(path.read_text().splitlines(), delimiter="\t"))
+    if not rows or tuple(rows[0]) != COLUMNS:
+        raise ValueError(f"{path}: line 1 must name the columns {' '.join(COLUMNS)}")
+    table, names = [], set()
+    for number, row in enumerate(rows[1:], 2):
+        if len(row) != len(COLUMNS):
+            raise ValueError(f"{path}:{number}: {len(row)} columns, expected {len(COLUMNS)}")
+        s = System(*row)
+        check_row(s, f"{path}:{number}")
+        if s.name in names:
+            raise ValueError(f"{path}:{number}: system {s.name} is listed twice")
+        names.add(s.name)
+        table.append(s)
+    return table
+
+
+def write_systems(table: list[System], path) -> bool:
+    """Write the table (atomically, and only where it changed: stages that read it stay up to date).
+    Returns whether it was written."""
+    for number, s in enumerate(table, 2):
+        check_row(s, f"{path}:{number}")
+    text = "\n".join("\t".join(r) for r in [COLUMNS, *map(astuple, table)]) + "\n"
+    path = Path(path)
+    if path.is_file() and path.read_text() == text:
+        return False
+    with atomic_write(path) as f:
+        f.write(text)
+    return True
+
+
+def recipe_systems(
+    dnn_systems: list[tuple[str, bool]],
+    dnn_config: str,
+    hsmm_config: str,
+    dominance_config: str,
+    asr_modes: list[str],
+    exp: str = "exp",
+) -> list[System]:
+    """The systems of the recipe: each DNN feature system (``(name, uses DVs)``) of stage 8, those
+    with DV inputs on oracle, predicted and matched DVs; the DV decoder on oracle and predicted DVs;
+    the HSMM and dominance baselines; the PH system and the matched DV systems from text alone
+    (stage 10); the best no-video network (PH+DV matched, else PH) from recognised phones (stage 11).
+    A DNN config other than ``default.yaml`` trains into ``exp/dnn_<system>_<config name>``."""
+    stem = Path(dnn_config).stem
+    suffix = "" if stem == "default" else f"_{stem}"
+
+    def dnn(name, features, dvs, tables, model, synth="test"):
+        d = f"{exp}/dnn_{model}{suffix}"
+        return System(name, SEED_LABELS.get(features, features), "dnn", features, dnn_config, dvs, "aligned", "-",
+                      tables, d, f"{d}/synth/{synth}")
+
+    table = []
+    for features, has_dvs in dnn_systems:
+        if not has_dvs:
+            tables = "units,features" if features == "D" else "features" if features in ("A", "B", "C", "E") else "-"
+            table.append(dnn(features, features, "-", tables, features))
+            continue
+        table.append(dnn(f"{features}_oracle", features, "oracle", "oracle", features))
+        table.append(dnn(f"{features}_pred", features, "pred", "units", features, "test_dvpred"))
+        table.append(dnn(f"{features}_matched", features, "matched", "units", f"{features}_matched"))
+    for dvs, tables in (("oracle", "oracle"), ("pred", "units")):
+        d = f"{exp}/dvdecode/test_{dvs}"
+        table.append(System(f"DVdecode_{dvs}", SEED_LABELS["DVdecode"], "dvdecode", "-", "-", dvs, "aligned", "-",
+                            tables, f"{exp}/dv", d))
+    for name, family, config in (("HSMM", "hsmm", hsmm_config), ("Dominance", "dominance", dominance_config)):
+        d = f"{exp}/{family}"
+        table.append(System(name, name, family, "-", config, "-", "aligned", "-", "units", d, f"{d}/synth/test"))
+    # The networks a user synthesises with (no video): PH, and each DV system trained on predicted DVs.
+    no_video = [s for s in table if s.family == "dnn" and (s.dvs == "matched" or s.dvs == "-" and s.features == "D")]
+    for s in no_video:
+        for timing, name_suffix in TEXT_SUFFIXES.items():
+            synth = {"text": "test_text_warped", "text_ends": "test_text_ends"}[timing]
+            table.append(System(s.name + name_suffix, s.label, s.family, s.features, s.config, s.dvs, timing, "-",
+                                "text", s.model_dir, f"{s.model_dir}/synth/{synth}"))
+    if no_video:
+        best = no_video[-1]  # PH+DV on predicted DVs where it is trained, else PH
+        for mode in asr_modes:
+            table.append(System(f"{best.name}_asr_{mode}", best.label, best.family, best.features, best.config,
+                                best.dvs, "recognised", mode, "audio", best.model_dir,
+                                f"{best.model_dir}/synth/test_asr_{mode}"))
+    return table

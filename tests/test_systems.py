@@ -1,0 +1,82 @@
+"""The table of syntheses (vsynth.systems): what the recipe registers, how the table is read and
+checked, and the tool the stages ask."""
+
+import pytest
+from conftest import ROOT, run
+
+from vsynth.systems import COLUMNS, System, read_systems, recipe_systems, write_systems
+
+PY = str(ROOT / ".venv/bin/python")
+
+
+def _table():
+    dnn = [("A", False), ("D", False), ("PHDV", True)]
+    return recipe_systems(dnn, "conf/dnn/tiny.yaml", "conf/hsmm.yaml", "conf/dominance.yaml", ["lm", "grammar"])
+
+
+def test_the_recipe_registers_each_condition_once():
+    table = _table()
+    by_name = {s.name: s for s in table}
+    assert len(by_name) == len(table)
+    assert [s.name for s in table if s.family == "dnn" and s.timing == "aligned"] == [
+        "A", "D", "PHDV_oracle", "PHDV_pred", "PHDV_matched"
+    ]
+    d = by_name["D"]
+    assert (d.label, d.tables, d.model_dir) == ("PH", "units,features", "exp/dnn_D_tiny")  # the seed's PH is D
+    pred, matched = by_name["PHDV_pred"], by_name["PHDV_matched"]
+    assert pred.model_dir == by_name["PHDV_oracle"].model_dir == "exp/dnn_PHDV_tiny"  # one network, two inputs
+    assert pred.synth_dir == "exp/dnn_PHDV_tiny/synth/test_dvpred" and matched.model_dir == "exp/dnn_PHDV_matched_tiny"
+    assert (matched.dvs_at_test, matched.dvs_in_training) == ("predicted", "predicted (jackknife)")
+    assert by_name["DVdecode_pred"].dvs_in_training == "no DNN" and by_name["HSMM"].config == "conf/hsmm.yaml"
+    # From text: PH and the matched DV system; from audio: the best no-video network only.
+    assert [s.name for s in table if s.timing.startswith("text")] == [
+        "D_text", "D_text_ends", "PHDV_matched_text", "PHDV_matched_text_ends"
+    ]
+    audio = [s for s in table if s.timing == "recognised"]
+    assert [(s.name, s.recognition) for s in audio] == [
+        ("PHDV_matched_asr_lm", "lm"), ("PHDV_matched_asr_grammar", "grammar")
+    ]
+    assert all(s.aligned_twin(table) is matched for s in audio)
+    assert by_name["D_text"].aligned_twin(table) is d
+
+
+def test_the_table_round_trips_and_names_bad_lines(tmp_path):
+    path = tmp_path / "systems.tsv"
+    table = _table()
+    assert write_systems(table, path) and not write_systems(table, path)  # unchanged: not rewritten
+    assert read_systems(path) == table
+    lines = path.read_text().splitlines()
+    assert lines[0].split("\t") == list(COLUMNS)
+    for bad, message in (
+        (lines + [lines[1]], ":{n}: system A is listed twice"),
+        (lines + [lines[1].replace("\t-\taligned", "\tfuzzy\taligned").replace("A\t", "Z\t", 1)], ":{n}: dvs 'fuzzy'"),
+        (lines + ["A\tB"], ":{n}: 2 columns, expected 11"),
+        (["name\tfamily"] + lines[1:], ":? line 1 must name the columns"),
+    ):
+        path.write_text("\n".join(bad) + "\n")
+        with pytest.raises(ValueError, match=message.format(n=len(bad)).replace("?", "")):
+            read_systems(path)
+    with pytest.raises(ValueError, match="a recognition mode goes with timing 'recognised'"):
+        write_systems([System(*(["x"] * 5), "-", "aligned", "lm", "units", "m", "s")], path)
+    with pytest.raises(ValueError, match="no table of syntheses"):
+        read_systems(tmp_path / "missing.tsv")
+
+
+def test_the_tool_writes_the_table_and_selects_rows(tmp_path):
+    path = tmp_path / "systems.tsv"
+    confs = ["--dnn-conf", "conf/dnn/default.yaml", "--hsmm-conf", "h.yaml", "--dominance-conf", "d.yaml"]
+    proc = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "D DV", *confs, "--asr-modes", "lm",
+                "--exp", str(tmp_path / "exp"), str(path)], ROOT)
+    assert f"{path}: 13 systems" in proc.stdout
+    assert read_systems(path)[3].name == "DV_matched"  # DV has DV inputs: conf/features/DV.yaml says so
+    select = [PY, "-m", "vsynth.bin.systems", "select"]
+    rows = run([*select, "--family", "dnn", "--dvs", "- pred", "--columns", "name,dvs", str(path)], ROOT).stdout
+    assert rows.splitlines() == ["D -", "DV_pred pred", "D_text -", "D_text_ends -"]
+    (tmp_path / "exp/hsmm/synth/test").mkdir(parents=True)
+    (tmp_path / "exp/hsmm/synth/test/.done").write_text("")
+    done = run([*select, "--names", "HSMM Dominance", "--done", "true", "--scp", str(path)], ROOT).stdout
+    assert done == f"HSMM={tmp_path}/exp/hsmm/synth/test/feats.scp\n"
+    unknown = run([*select, "--names", "HSMM PHDV_matched", str(path)], ROOT, check=False)
+    assert unknown.returncode == 1 and "has no system PHDV_matched" in unknown.stderr
+    bad = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "Q", *confs, str(path)], ROOT, check=False)
+    assert bad.returncode == 1 and "Q.yaml: no such feature system" in bad.stderr
