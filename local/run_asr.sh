@@ -29,15 +29,18 @@ for f in "$table" "$modes" "$data/wav.scp" "$data/text" "$data/phones.ctm"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
 
-python3 -m vsynth.bin.systems select --timing recognised --columns recognition,dvs,model_dir,synth_dir "$table" |
-  while read -r mode dvs model out; do
-    opts=$(awk -v m="$mode" '$1 == m { $1 = ""; print; found = 1 } END { exit !found }' "$modes") ||
-      { echo "$0: $modes has no recognition mode '$mode' (its modes: $(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs))" >&2; exit 1; }
-    read -r -a opts <<< "$opts"
-    steps/recognise.sh --nj "$nj" --cmd "$cmd" "${opts[@]}" --reference "$data" "$data" "$w/$mode" "$w/$mode/data"
-    grep -h "^score_recognition:" "$w/$mode/log/score.log"
-    synth_dvs=none
-    [ "$dvs" = matched ] && synth_dvs=predicted
-    steps/synth_from_phones.sh --gv "$gv" --gv-weight "$gv_weight" --dvs "$synth_dvs" --name "$(basename "$out")" \
-      --synth-dir "$out" "$w/$mode/data" "$w/$mode" "$w/$mode" "$model"
-  done
+listed=$(python3 -m vsynth.bin.systems select --timing recognised --columns recognition,dvs,model_dir,synth_dir "$table")
+mapfile -t rows <<< "$listed"   # read first: the steps below must not read the rows as their input
+for row in "${rows[@]}"; do
+  [ -n "$row" ] || continue
+  read -r mode dvs model out <<< "$row"
+  opts=$(awk -v m="$mode" '$1 == m { $1 = ""; print; found = 1 } END { exit !found }' "$modes") ||
+    { echo "$0: $modes has no recognition mode '$mode' (its modes: $(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs))" >&2; exit 1; }
+  read -r -a opts <<< "$opts"
+  steps/recognise.sh --nj "$nj" --cmd "$cmd" "${opts[@]}" --reference "$data" "$data" "$w/$mode" "$w/$mode/data"
+  grep -h "^score_recognition:" "$w/$mode/log/score.log"
+  synth_dvs=none
+  [ "$dvs" = matched ] && synth_dvs=predicted
+  steps/synth_from_phones.sh --gv "$gv" --gv-weight "$gv_weight" --dvs "$synth_dvs" --name "$(basename "$out")" \
+    --synth-dir "$out" "$w/$mode/data" "$w/$mode" "$w/$mode" "$model"
+done

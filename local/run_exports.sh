@@ -27,20 +27,24 @@ curves=$5
 [ -f "$table" ] || { echo "$0: expected file $table to exist" >&2; exit 1; }
 
 for family in hsmm dominance; do
-  python3 -m vsynth.bin.systems select --family "$family" --done true --columns label,model_dir,synth_dir "$table" |
-    while read -r label dir out; do
-      steps/render.sh --nj "$nj" --caption "$label (no video)" --side-by-side true "$test_data" "$out/feats.scp" \
-        "$model" "$dir/video"
-    done
+  listed=$(python3 -m vsynth.bin.systems select --family "$family" --done true --columns label,model_dir,synth_dir "$table")
+  mapfile -t rows <<< "$listed"   # read first: the renderer must not read the rows as its input
+  for row in "${rows[@]}"; do
+    [ -n "$row" ] || continue
+    read -r label dir out <<< "$row"
+    steps/render.sh --nj "$nj" --caption "$label (no video)" --side-by-side true "$test_data" "$out/feats.scp" \
+      "$model" "$dir/video"
+  done
 done
 ref=()
 [ -f "$test_data/feats.scp" ] && ref=(--reference-scp "$test_data/feats.scp" --plot-utt "$(head -n 1 "$test_data/utt2spk" | cut -d' ' -f1)")
 shapes=()
-python3 -m vsynth.bin.systems select --names "$curve_systems" --done true --scp "$table" > "$curves.list.tmp" || {
-  rm -f "$curves.list.tmp"; exit 1; }
-while IFS='=' read -r name scp; do
-  steps/export_curves.sh --fps "$curve_fps" --name "$name" "${ref[@]}" "${shapes[@]}" "$scp" "$train_data" "$model" \
-    "$curves/$name"
+listed=$(python3 -m vsynth.bin.systems select --names "$curve_systems" --done true --scp "$table")
+mapfile -t rows <<< "$listed"
+for row in "${rows[@]}"; do
+  [ -n "$row" ] || continue
+  name=${row%%=*}
+  steps/export_curves.sh --fps "$curve_fps" --name "$name" "${ref[@]}" "${shapes[@]}" "${row#*=}" "$train_data" \
+    "$model" "$curves/$name"
   [ "${#shapes[@]}" -gt 0 ] || shapes=(--shapes "$curves/$name/mouth_shapes.json")
-done < "$curves.list.tmp"
-rm -f "$curves.list.tmp"
+done

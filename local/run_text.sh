@@ -51,9 +51,11 @@ steps/synth_from_phones.sh --gv "$gv" --gv-weight "$gv_weight" --dvs predicted -
 for timing in text text_ends; do
   anchors=phones
   [ "$timing" = text_ends ] && anchors=ends
-  python3 -m vsynth.bin.systems select --timing "$timing" --columns model_dir,synth_dir "$table" |
-    while read -r model out; do
-      steps/warp_to_reference.sh --anchors "$anchors" "$data" "$w/align/phones.ctm" \
-        "$model/synth/$(basename "$text_data")/feats.scp" "$out"
-    done
+  listed=$(python3 -m vsynth.bin.systems select --timing "$timing" --columns model_dir,synth_dir "$table")
+  mapfile -t rows <<< "$listed"
+  for row in "${rows[@]}"; do
+    read -r model out <<< "$row"
+    steps/warp_to_reference.sh --anchors "$anchors" "$data" "$w/align/phones.ctm" \
+      "$model/synth/$(basename "$text_data")/feats.scp" "$out"
+  done
 done
