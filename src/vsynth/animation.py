@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.utils.fileio import atomic_write
+
 # Rhubarb Lip Sync's mouth shapes (its README: A closed for P B M; B slightly open, teeth together, most
 # consonants and EE; C open, EH AE; D wide open, AA; E slightly rounded, AO ER; F puckered, UW OW W;
 # G upper teeth on the lower lip, F V; H tongue raised, long L; X idle) and the phones that show them.
@@ -190,7 +192,6 @@ def export_utterance(utt: str, stream: np.ndarray, rate: float, fps: float, to_p
 
 def write_exports(doc: dict, out: Path) -> None:
     """<out>/<utt>.json, <utt>.csv (one row a frame) and <utt>.rhubarb.tsv, each written atomically."""
-    from vsynth.utils.fileio import atomic_write
 
     utt = doc["utterance"]
     with atomic_write(out / f"{utt}.json") as f:

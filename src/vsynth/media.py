@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import struct
 import wave
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,7 +95,6 @@ def _riff_data_shortfall(path: str) -> tuple[int, int] | None:
     """(declared, present) bytes of a RIFF wav's data chunk when the file holds fewer than its
     header declares (a truncated wav, which FFmpeg would read to its end without a word); None
     when complete, not a RIFF file, or streamed (size fields left at 0 or 0xFFFFFFFF)."""
-    import struct
 
     size = os.path.getsize(path)
     with open(path, "rb") as f:

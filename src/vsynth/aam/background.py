@@ -16,8 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.aam.detect import inter_ocular, landmarks68
 from vsynth.aam.model import AAM
+from vsynth.aam.render import Renderer
 from vsynth.media import write_png
+from vsynth.utils.fileio import atomic_write
 
 
 def neutral_score(model: AAM, shape: np.ndarray) -> float:
@@ -45,8 +48,6 @@ def write_background(
     max_iod_frames: int = 20,
 ) -> dict:
 
-    from vsynth.aam.detect import inter_ocular, landmarks68
-    from vsynth.utils.fileio import atomic_write
 
     k = choose_background(model, frames, shapes)
     _, pose = model.params_from_shape(shapes[k])
@@ -80,7 +81,6 @@ def write_background(
 
 def background_renderer(model: AAM, background: np.ndarray, info: dict):
     """The renderer every system shares: colour-matched to the background frame."""
-    from vsynth.aam.render import Renderer
 
     return Renderer(model, reference=(background, np.asarray(info["shape"], float)))
 

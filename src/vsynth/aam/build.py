@@ -10,8 +10,10 @@ from vsynth.aam.background import write_background
 from vsynth.aam.bootstrap import annotations_by_utt, existing_annotations, pts_path
 from vsynth.aam.config import AamConfig
 from vsynth.aam.model import AAM, build_aam
+from vsynth.aam.montage import write_montage
 from vsynth.landmarks import read_pts
 from vsynth.media import read_video, video_frame_rate
+from vsynth.utils.fileio import atomic_write
 
 
 def build_from_annotations(
@@ -19,8 +21,6 @@ def build_from_annotations(
 ) -> AAM:
     """Build and save ``<model_dir>/aam.npz``, ``aam.json`` (dimensions, variance kept, frames used)
     and ``montage.png``."""
-    from vsynth.aam.montage import write_montage
-    from vsynth.utils.fileio import atomic_write
 
     landmark_dir, model_dir = Path(landmark_dir), Path(model_dir)
     frames = existing_annotations(landmark_dir, set(videos))

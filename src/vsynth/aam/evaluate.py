@@ -8,10 +8,11 @@ import os
 
 import numpy as np
 
+from vsynth.aam.articulation import PHONE_CLASSES, aperture_width, phone_centres, summarise
 from vsynth.aam.detect import inter_ocular, landmarks68, to34
 from vsynth.aam.model import AAM
-from vsynth.aam.render import Renderer
-from vsynth.media import write_png
+from vsynth.aam.render import Renderer, caption
+from vsynth.media import read_video, video_frame_rate, write_png
 
 
 def load_track(track_dir: str | os.PathLike, utt: str) -> dict:
@@ -26,7 +27,6 @@ def load_track(track_dir: str | os.PathLike, utt: str) -> dict:
 def tracking_accuracy(videos: dict[str, str], track_dir, every: int = 5) -> dict:
     """Mean point-to-point error of the tracked 34 points against dlib's, over every ``every``-th
     frame, normalised by dlib's inter-ocular distance; also per landmark group."""
-    from vsynth.media import read_video
 
     errors, groups = [], []
     reinits = lost = 0
@@ -62,8 +62,6 @@ def tracked_articulation(videos: dict[str, str], track_dir, phones: dict) -> dic
     """Articulation (:mod:`vsynth.aam.articulation`) of the tracked points and of dlib's on the same
     video frames, the centre frames of the open vowels, rounded vowels and bilabials; frames where
     dlib finds no face are left out of both."""
-    from vsynth.aam.articulation import PHONE_CLASSES, aperture_width, phone_centres, summarise
-    from vsynth.media import read_video, video_frame_rate
 
     got = {src: ({n: [] for n in PHONE_CLASSES}, {n: [] for n in PHONE_CLASSES}) for src in ("tracked", "dlib")}
     for utt, path in sorted(videos.items()):
@@ -109,8 +107,6 @@ def reconstruction(model: AAM, videos: dict[str, str], track_dir, every: int = 1
     bias: the ceiling is of the AAM vector and the frame's lighting (two numbers per channel)."""
     from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
-    from vsynth.media import read_video
-
     renderer = Renderer(model)
     psnr, ssim, de = [], [], []
     examples = []
@@ -140,8 +136,6 @@ def reconstruction(model: AAM, videos: dict[str, str], track_dir, every: int = 1
 
 def write_strip(examples: list, png: str | os.PathLike) -> None:
     """A PNG strip: for each example, the real frame's lower face above its reconstruction."""
-
-    from vsynth.aam.render import caption
 
     tiles = []
     for utt, k, real, synth in examples:

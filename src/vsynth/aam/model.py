@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.aam.warp import PiecewiseAffineWarp, margin_operator
+from vsynth.utils.fileio import atomic_path
 
 
 def _centre_scale(shape: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -99,7 +100,7 @@ class AAM:
     mean_pose: np.ndarray = field(default_factory=lambda: np.zeros(4))  # mean pose of the training frames
     # "gain_bias": each frame's colour texture is normalised photometrically before the appearance
     # PCA (per channel, the gain and bias that best map the reference texture onto it are undone),
-    # so lighting stays out of the AAM vector; "none": raw textures (models built before the option).
+    # so lighting stays out of the AAM vector; "none": raw textures.
     photometric: str = "none"
     photometric_reference: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (P * C,) the reference
     variance_kept: dict = field(default_factory=dict)
@@ -239,8 +240,6 @@ class AAM:
 
     # --- persistence ------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> None:
-        from vsynth.utils.fileio import atomic_path
-
         arrays = {k: v for k, v in self.__dict__.items() if isinstance(v, np.ndarray) and k != "_sampler_rows"}
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as f:
@@ -259,11 +258,13 @@ class AAM:
             raise FileNotFoundError(f"{path}: no AAM model (run stage 2)")
         z = np.load(path, allow_pickle=True)
         scalars = ("shape_weight", "channels", "variance_kept", "photometric")
+        if not set(scalars) <= set(z.files) or "mean_pose" not in z.files:
+            raise ValueError(f"{path}: an AAM saved by an older vsynth; rerun stage 2 (./run.sh --stage 2)")
         kwargs = {k: z[k] for k in z.files if k not in scalars}
         return cls(
             shape_weight=float(z["shape_weight"]),
             channels=int(z["channels"]),
-            photometric=str(z["photometric"]) if "photometric" in z.files else "none",
+            photometric=str(z["photometric"]),
             variance_kept=dict(z["variance_kept"].tolist()),
             **kwargs,
         )

@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from vsynth.aam.model import AAM
+from vsynth.utils.fileio import atomic_path
 
 
 @njit(cache=True, boundscheck=False)
@@ -177,8 +178,6 @@ def write_video(
 ) -> None:
     """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional mono int16 audio as AAC."""
     import av
-
-    from vsynth.utils.fileio import atomic_path
 
     h, w = frames[0].shape[:2]
     h2, w2 = h + h % 2, w + w % 2

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import random
 from pathlib import Path
 
 import cv2
@@ -25,6 +26,8 @@ import numpy as np
 from vsynth.aam.bootstrap import PTS_NAME, annotations_by_utt, existing_annotations, pts_path
 from vsynth.aam.detect import inter_ocular, landmarks68, to34
 from vsynth.landmarks import JAW, LIPS, NOSTRILS, NUM_POINTS, PtsError, read_pts, write_pts
+from vsynth.media import read_video, tile_grid, write_png
+from vsynth.utils.fileio import atomic_write
 
 APPLIED = "overrides.txt"  # in the landmarks dir: the overrides applied by the last build
 REPLACED = "replaced"  # in the landmarks dir: the landmarks the overrides replaced, to restore them
@@ -87,7 +90,6 @@ def apply_overrides(override_dir: str | os.PathLike | None, landmark_dir: str | 
             dst.unlink()
         write_pts(dst, pts)
         counts["applied"] += 1
-    from vsynth.utils.fileio import atomic_write
 
     with atomic_write(record) as f:
         f.writelines(f"{name}\n" for name in sorted(current))
@@ -139,7 +141,6 @@ def tile(frame: np.ndarray, point_sets: list[tuple[np.ndarray, dict | None]], ti
 def contact_sheet(videos: dict[str, str], landmark_dir: str | os.PathLike, png: str | os.PathLike, columns: int = 8):
     """Every annotated training frame with its 34 points, titled ``<utt>_<frame> (source)`` and
     framed by source (yellow: override, white: shipped, grey: dlib). Returns the number of tiles."""
-    from vsynth.media import read_video, tile_grid, write_png
 
     landmark_dir = Path(landmark_dir)
     where = sources(landmark_dir)
@@ -173,10 +174,6 @@ def disagreements(
     fit ends more than ``threshold`` (a share of dlib's inter-ocular distance, mean over the 34
     points) from dlib's points. Writes ``<out>/disagreements.{txt,png,json}`` and, for each listed
     frame, ``<out>/pts/<utt>_<frame>.{dlib,aam}.pts`` as starting points of an override."""
-    import random
-
-    from vsynth.media import read_video, tile_grid, write_png
-    from vsynth.utils.fileio import atomic_write
 
     landmark_dir, out = Path(landmark_dir), Path(out_dir)
     where = sources(landmark_dir)

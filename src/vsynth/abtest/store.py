@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import hashlib
 import io
 import secrets
 import sqlite3
@@ -109,8 +110,6 @@ class Store:
                 )
 
     def _fingerprint(self) -> str:
-        import hashlib
-
         d = self.definition
         h = hashlib.sha256(repr((d.systems, d.pairs, d.reference)).encode())
         for s in d.sentences:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -253,7 +254,6 @@ class Recogniser:
             except AlignError as e:
                 raise RecogniseError(f"{what}: {e}") from e
         if grammar is None:  # a word loop: a uniform unigram, far faster to search than a looping FSG
-            import tempfile
 
             with tempfile.TemporaryDirectory() as tmp:
                 arpa = Path(tmp) / "words.arpa"

@@ -17,6 +17,7 @@ import numpy as np
 
 from vsynth.data.ctm import Segment
 from vsynth.phones import CMUDICT_PHONES, SHORT_PAUSE, SILENCE, normalise_phone
+from vsynth.text.lexicon import cmudict
 
 FRAMES_PER_SECOND = 100  # pocketsphinx frames of 10 ms
 SAMPLE_RATE = 16000
@@ -60,8 +61,6 @@ class PhoneAligner:
         pron = self._extra.get(word)
         if pron is None:
             if self._cmudict is None:
-                from vsynth.text.lexicon import cmudict
-
                 self._cmudict = cmudict()
             prons = self._cmudict.get(word)
             pron = prons[0] if prons else None

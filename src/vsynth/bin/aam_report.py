@@ -7,6 +7,9 @@ utterance, <out>/<utt>_side_by_side.mp4 (real | AAM reconstruction, with the aud
 
 import os
 
+from vsynth.aam.articulation import table_lines
+from vsynth.data.ctm import read_ctm
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -51,8 +54,6 @@ def main(argv=None) -> int:
     outputs = [("accuracy", acc), ("reconstruction", rec)]
     art = None
     if args.phones_ctm:
-        from vsynth.data.ctm import read_ctm
-
         art = tracked_articulation(videos, args.track_dir, read_ctm(args.phones_ctm))
         outputs.append(("articulation", art))
     for name, figures in outputs:
@@ -98,8 +99,6 @@ def main(argv=None) -> int:
         "",
     ]
     if art is not None:
-        from vsynth.aam.articulation import table_lines
-
         table += [
             "Articulation at phone centres (video frames), the tracked points against dlib's on the same frames:",
             "",

@@ -9,6 +9,9 @@
 
 import os
 
+from vsynth.aam import review
+from vsynth.aam.config import load_aam_config
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -39,8 +42,6 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from vsynth.aam import review
-
     args = get_parser().parse_args(argv)
     videos = read_dict(args.video_scp)
     if args.command == "overrides":
@@ -53,7 +54,6 @@ def main(argv=None) -> int:
         if counts["ignored"]:
             print(f"aam_review: {counts['ignored']} overrides name utterances that are not in training; ignored")
         return 0
-    from vsynth.aam.config import load_aam_config
     from vsynth.aam.fit import Fitter
     from vsynth.aam.model import AAM
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import yaml
 
 from vsynth.dnn.data import load_frames, load_stats
+from vsynth.dnn.distributed import init_from_env, shutdown
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_dnn_config, train
 from vsynth.utils.fileio import atomic_write
@@ -32,8 +33,6 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from vsynth.dnn.distributed import init_from_env, shutdown
-
     args = get_parser().parse_args(argv)
     world = init_from_env()
     try:

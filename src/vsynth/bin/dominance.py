@@ -14,15 +14,17 @@ getting through is an error). A killed fit resumes from <exp>/chain.npz (its che
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from vsynth.corpus.info import header_lines
-from vsynth.data.datadir import write_frame_rate
+from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import stream_frame_rate, write_frame_rate
 from vsynth.dominance.fit import DominanceModel, fit, load_training, posterior_samples
 from vsynth.dominance.model import PARAMS, DominanceError, dominance_curve, load_dominance_config
-from vsynth.utils.fileio import atomic_write, write_json
+from vsynth.utils.fileio import atomic_write, read_table, write_json
 from vsynth.utils.kaldi_io import write_ark
 
 START = {  # how the walkers started, by fit.json's laplace_start
@@ -49,9 +51,6 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def cmd_train(args) -> int:
-    from dataclasses import replace
-
-    from vsynth.data.datadir import stream_frame_rate
 
     config = load_dominance_config(args.config)
     data = Path(args.data_dir)
@@ -86,9 +85,6 @@ def cmd_train(args) -> int:
 
 
 def cmd_synth(args) -> int:
-    from vsynth.data.ctm import read_ctm
-    from vsynth.utils.fileio import read_table
-
     exp, data, out = Path(args.exp_dir), Path(args.data_dir), Path(args.out_dir)
     model = DominanceModel.load(exp / "model.npz")
     phones = read_ctm(data / "phones.ctm")

@@ -10,6 +10,7 @@ import argparse
 import json
 from pathlib import Path
 
+from vsynth.dnn.systems import num_dvs_of, read_system
 from vsynth.features.dump import compute_stats, dump_set
 from vsynth.features.frames import dimension
 from vsynth.utils.fileio import atomic_write
@@ -52,8 +53,6 @@ def main(argv=None) -> int:
         stats = compute_stats(args.dump_dir, args.stats)
         print(f"dump_features: statistics of {int(stats['outputs_frames'])} frames of {args.dump_dir} -> {args.stats}")
     else:
-        from vsynth.dnn.systems import num_dvs_of, read_system
-
         num_dvs = num_dvs_of(args.dv_model)
         dims = {}
         for path in args.systems:

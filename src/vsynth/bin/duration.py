@@ -20,6 +20,7 @@ from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment, format_ctm_lines, read_ctm
 from vsynth.duration.model import (
     DurationError,
+    evaluate,
     load_duration_config,
     load_duration_model,
     read_label_dir,
@@ -70,8 +71,6 @@ def _train(args) -> int:
 
 
 def _score(args) -> int:
-    from vsynth.duration.model import evaluate
-
     out = Path(args.out_dir)
     model = load_duration_model(out / "duration.pt", out)
     scores = {}

@@ -3,6 +3,9 @@ data dir with them (<data>/dv.ctm). Writes <exp>/{dv_model.npz,inventory.json,re
 
 import os
 
+from vsynth.data.datadir import feat_dim, read_frame_rate
+from vsynth.utils.kaldi_io import load_scp
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -15,9 +18,6 @@ from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv
 
 
 def _feats(data: Path) -> tuple[dict, float]:
-    from vsynth.data.datadir import feat_dim, read_frame_rate
-    from vsynth.utils.kaldi_io import load_scp
-
     return load_scp(data / "feats.scp", dim=feat_dim(data)), read_frame_rate(data)
 
 

@@ -10,7 +10,12 @@ dv_predict score <exp> <name>=<oracle-dv.ctm>,<predicted-dv.ctm>,<label-dir> ...
     <exp>/{report.md,scores.json}: the predictor and the phone baseline against the oracle DVs
 """
 
+import json
 import os
+
+from vsynth.data.datadir import stream_rate
+from vsynth.dnn.systems import system_groups
+from vsynth.dv.learn import dv_symbol, load_dv_config, load_dv_model
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -80,10 +85,6 @@ def _train(args, log) -> int:
 
 
 def _setup(args):
-    from vsynth.data.datadir import stream_rate
-    from vsynth.dnn.systems import system_groups
-    from vsynth.dv.learn import dv_symbol, load_dv_config, load_dv_model
-
     dv_config = Path(args.dv_model).parent / "dv.yaml"  # stage 4's resolved settings, beside its model
     config = P.load_predictor_config(args.config, load_dv_config(dv_config).min_length_ms)
     if args.frame_rate is None:
@@ -94,8 +95,6 @@ def _setup(args):
 
 
 def _fold(args, log) -> int:
-    import json
-
     config, system, names = _setup(args)
     exp = Path(args.exp_dir)
     weights = P.load_predictor(exp / "predictor.pt").weights  # tuned on dev by "train"
@@ -115,8 +114,6 @@ def _fold(args, log) -> int:
 
 
 def _merge(args, log) -> int:
-    import json
-
     exp = Path(args.exp_dir)
     folds = sorted((exp / "train").glob("fold.*.ctm"), key=lambda p: int(p.name.split(".")[1]))
     if not folds:
@@ -162,8 +159,6 @@ def _predict(args, log) -> int:
 
 
 def _score(args, log) -> int:
-    import json
-
     exp = Path(args.exp_dir)
     table = json.loads((exp / "baseline.json").read_text())
     rate = P.load_predictor(exp / "predictor.pt").rate

@@ -19,7 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.animation import RHUBARB, AnimationError, build_prototypes, export_utterance, plot_opening, write_exports
+from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import read_frame_rate, stream_rate
+from vsynth.scoring.score import landmarks
 from vsynth.utils.fileio import atomic_write
+from vsynth.utils.kaldi_io import iter_scp, load_scp
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -52,7 +56,6 @@ def _decoder(aam_dir: str):
     synthetic corpus) the neutral mouth width."""
     from vsynth.aam.background import load_background
     from vsynth.aam.model import AAM
-    from vsynth.scoring.score import landmarks
 
     model = AAM.load(Path(aam_dir) / "aam.npz")
     _, info = load_background(aam_dir)
@@ -67,16 +70,12 @@ def _decoder(aam_dir: str):
 
 
 def cmd_shapes(args) -> int:
-    from vsynth.data.datadir import read_frame_rate
-
     build_shapes(args.data_dir, args.aam_dir, args.shapes_json, args.rate or read_frame_rate(args.data_dir))
     return 0
 
 
 def build_shapes(data_dir: str, aam_dir: str, shapes_json: str, rate: float) -> None:
     """The mouth-shape prototypes of a training set (its tracked frames at its phones' centres)."""
-    from vsynth.data.ctm import read_ctm
-    from vsynth.utils.kaldi_io import iter_scp
 
     to_points, _, _ = _decoder(aam_dir)
     phones = read_ctm(Path(data_dir) / "phones.ctm")
@@ -105,11 +104,8 @@ def build_shapes(data_dir: str, aam_dir: str, shapes_json: str, rate: float) -> 
 
 
 def cmd_export(args) -> int:
-    from vsynth.utils.kaldi_io import load_scp
-
     if args.fps <= 0 or args.min_cue < 0:
         raise AnimationError(f"--fps must be positive and --min-cue not negative, got {args.fps} and {args.min_cue}")
-    from vsynth.data.datadir import read_frame_rate, stream_rate
 
     if args.shapes_from:
         build_shapes(args.shapes_from, args.aam_dir, args.shapes_json, args.rate or read_frame_rate(args.shapes_from))

@@ -15,6 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from vsynth.data.ctm import read_ctm
+from vsynth.media import MediaError, probe_video, read_audio, read_video
 from vsynth.utils.fileio import atomic_path, atomic_write, read_dict
 
 
@@ -58,7 +59,6 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from vsynth.aam.render import write_video
-    from vsynth.media import MediaError, probe_video, read_audio, read_video
 
     args = get_parser().parse_args(argv)
     data, out = Path(args.data_dir), Path(args.out_dir)

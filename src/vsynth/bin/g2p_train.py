@@ -5,6 +5,7 @@ Writes <out>/g2p.npz (the model), <out>/heldout.txt (the held-out words, never s
 <out>/examples.txt (held-out words with the model's and CMUdict's pronunciations)."""
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -66,7 +67,6 @@ def main(argv=None) -> int:
         for w in sample:
             mark = "ok " if any(hyps[w] == r for r in entries[w]) else "ERR"
             f.write(f"{mark} {w:<20} {' '.join(hyps[w]):<40} | {' / '.join(' '.join(r) for r in entries[w])}\n")
-    import json
 
     with atomic_write(out / "scores.json") as f:
         json.dump(scores, f, indent=1)

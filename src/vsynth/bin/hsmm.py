@@ -16,12 +16,13 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from vsynth.corpus.info import header_lines
-from vsynth.data.datadir import write_frame_rate
+from vsynth.data.datadir import stream_frame_rate, write_frame_rate
 from vsynth.hsmm.model import (
     HsmmError,
     attach_features,
@@ -68,9 +69,6 @@ def _check_share(kept: int, bad: list[str], where: str, min_share: float) -> Non
 
 
 def cmd_train(args) -> int:
-    from dataclasses import replace
-
-    from vsynth.data.datadir import stream_frame_rate
 
     config = load_hsmm_config(args.config)
     config = replace(config, frame_rate=stream_frame_rate(args.data_dir, config.frame_rate, args.config))

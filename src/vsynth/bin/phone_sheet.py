@@ -13,6 +13,7 @@ import numpy as np
 from vsynth.aam.background import background_renderer, load_background
 from vsynth.aam.model import AAM
 from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import stream_rate
 from vsynth.media import write_png
 from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
@@ -61,7 +62,6 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
 
-    from vsynth.data.datadir import stream_rate
 
     args = get_parser().parse_args(argv)
     args.feats_rate = args.feats_rate or stream_rate(args.feats_scp)

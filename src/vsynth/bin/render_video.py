@@ -11,6 +11,8 @@ video frames' centres)."""
 
 import os
 
+from vsynth.data.datadir import stream_rate
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -69,8 +71,6 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     feats = load_scp(args.feats_scp, dim=model.dim)  # the model's dimension; finite values
     if args.feats_rate is None:
-        from vsynth.data.datadir import stream_rate
-
         args.feats_rate = stream_rate(args.feats_scp)
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
         mat = feats[utt]

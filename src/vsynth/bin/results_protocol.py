@@ -6,6 +6,8 @@ import json
 import sys
 from pathlib import Path
 
+from vsynth.corpus.info import NAMES, load
+
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -28,7 +30,6 @@ def main(argv=None) -> int:
     for item in args.sets:
         name, _, d = item.partition("=")
         counts[name] = sum(1 for line in (Path(d) / "utt2spk").read_text().splitlines() if line.strip())
-    from vsynth.corpus.info import NAMES, load
 
     protocol = {
         "corpus": NAMES.get(args.corpus, args.corpus),

@@ -13,8 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.aam.articulation import articulation as measure
+from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import stream_rate
 from vsynth.scoring.report import figure1, seed_systems, write_results
-from vsynth.scoring.score import system_scores
+from vsynth.scoring.score import landmarks, system_scores
 from vsynth.systems import read_systems
 from vsynth.utils.fileio import atomic_write
 from vsynth.utils.kaldi_io import load_scp
@@ -39,7 +42,6 @@ def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    from vsynth.data.datadir import stream_rate
 
     try:
         table = read_systems(args.table) if args.table else seed_systems()
@@ -91,14 +93,9 @@ def main(argv=None) -> int:
                 recognition[mode] = json.loads(f.read_text())
     phones = None
     if args.phones_ctm:
-        from vsynth.data.ctm import read_ctm
-
         phones = read_ctm(args.phones_ctm)
     articulation = None
     if shape_model is not None and phones is not None:
-        from vsynth.aam.articulation import articulation as measure
-        from vsynth.scoring.score import landmarks
-
         def to_points(coefficients):
             return landmarks(shape_model[0], coefficients, shape_model[1])
 

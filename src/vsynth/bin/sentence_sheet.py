@@ -10,6 +10,7 @@ import numpy as np
 
 from vsynth.bin.phone_sheet import _crop, _label, mouth_painter
 from vsynth.data.ctm import read_ctm
+from vsynth.data.datadir import stream_rate
 from vsynth.media import tile_grid, write_png
 from vsynth.phones import SHORT_PAUSE, SILENCE
 from vsynth.utils.fileio import read_dict
@@ -37,7 +38,6 @@ def _title(text: str, width: int) -> np.ndarray:
 
 def main(argv=None) -> int:
 
-    from vsynth.data.datadir import stream_rate
 
     args = get_parser().parse_args(argv)
     args.feats_rate = args.feats_rate or stream_rate(args.feats_scp)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from vsynth.data.ctm import CtmError, read_ctm
 from vsynth.phones import PHONE_TO_ID
-from vsynth.utils.fileio import TableError, c_sorted, read_table, write_table, write_text_if_changed
+from vsynth.utils.fileio import TableError, c_sorted, read_table, write_table, write_text, write_text_if_changed
 
 REQUIRED = ("video.scp", "text", "utt2spk", "spk2utt")
 # Utterance-indexed tables that are not scp files.
@@ -197,7 +197,6 @@ def stream_rate(path: str | os.PathLike) -> float:
 
 def write_frame_rate(directory: str | os.PathLike, rate: float) -> None:
     """``<directory>/frame_rate``, beside the stream written there."""
-    from vsynth.utils.fileio import write_text
 
     write_text(Path(directory) / "frame_rate", f"{rate:g}\n")
 

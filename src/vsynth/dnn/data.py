@@ -10,8 +10,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vsynth.data.datadir import read_frame_rate
 from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
 from vsynth.features.outputs import floor_std
+from vsynth.utils.kaldi_io import load_scp
 
 if TYPE_CHECKING:
     from vsynth.dnn.systems import FeatureSystem
@@ -49,8 +51,6 @@ def load_frames(
     """The frames of a dump dir as a feature system sees them, its windows in frames at the dump's
     ``frame_rate``; with ``outputs=False`` the inputs alone (a dump made from labels with no AAM
     stream has no outputs.scp, and synthesis needs none)."""
-    from vsynth.data.datadir import read_frame_rate
-    from vsynth.utils.kaldi_io import load_scp
 
     d = Path(dump_dir)
     groups, window = system.groups, system.window(read_frame_rate(d))
@@ -64,18 +64,19 @@ def load_frames(
     if len(num_mean) != len(NUMERIC_NAMES):
         raise ValueError(f"{d}: statistics of {len(num_mean)} numerics, the features have {len(NUMERIC_NAMES)}")
     # Numerics outside the training range (a longer sentence, a count never seen) are clipped to it,
-    # and counted per utterance; statistics of older builds have no range and clip nothing.
-    low, high = stats.get("numerics_min"), stats.get("numerics_max")
+    # and counted per utterance.
+    if "numerics_min" not in stats or "numerics_max" not in stats:
+        raise ValueError(f"{d}: statistics written by an older vsynth (no numerics range); rerun stage 7")
+    low, high = stats["numerics_min"], stats["numerics_max"]
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
     actives, denses, targets, offsets, clipped = [], [], [], [0], {}
     for utt in utts:
         raw = np.asarray(nums[utt], np.float64)
-        if low is not None:
-            inside = np.clip(raw, low, high)
-            outside = int(np.any(inside != raw, axis=1).sum())
-            if outside:
-                clipped[utt] = outside
-            raw = inside
+        inside = np.clip(raw, low, high)
+        outside = int(np.any(inside != raw, axis=1).sum())
+        if outside:
+            clipped[utt] = outside
+        raw = inside
         c = Compact(np.asarray(ids[utt]).astype(np.int32), (raw - num_mean) / num_std)
         act, dense, _ = active_indices(c, groups, num_dvs, window)
         actives.append(act)

@@ -7,7 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from vsynth.features.frames import WINDOW_MS, Compact, active_indices, window_frames
+from vsynth.features.frames import (
+    ALL_GROUPS,
+    ID_COLUMNS,
+    NUMERIC_NAMES,
+    WINDOW_MS,
+    Compact,
+    active_indices,
+    window_frames,
+)
 
 
 @dataclass(frozen=True)
@@ -26,7 +34,6 @@ class FeatureSystem:
 def read_system(path) -> FeatureSystem:
     """A feature system file: ``groups: [...]``, a non-empty list of known group names, and
     optionally ``window_ms`` (default 160, the seed's K = 33 frames at 100 fps). Errors name the file."""
-    from vsynth.features.frames import ALL_GROUPS
     from vsynth.utils.config import ConfigError, read_settings
 
     path = Path(path)
@@ -54,8 +61,6 @@ def system_groups(features_dir: str, name: str) -> FeatureSystem:
 
 
 def dense_positions(groups: list[str], num_dvs: int, window: int) -> np.ndarray:
-    from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES
-
     c = Compact(np.zeros((1, len(ID_COLUMNS)), np.int32), np.zeros((1, len(NUMERIC_NAMES)), np.float32))
     return active_indices(c, groups, num_dvs, window)[2]
 

@@ -17,7 +17,8 @@ from vsynth.dnn.data import FrameSet
 from vsynth.dnn.distributed import shard_dropout, wrap
 from vsynth.dnn.model import DNN
 from vsynth.dnn.sparse import LazySGD
-from vsynth.utils.fileio import write_json
+from vsynth.utils.config import load_dataclass
+from vsynth.utils.fileio import save_torch, write_json
 
 
 @dataclass
@@ -46,8 +47,6 @@ class DnnConfig:
 
 
 def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
-    from vsynth.utils.config import load_dataclass
-
     return load_dataclass(DnnConfig, path)
 
 
@@ -293,8 +292,6 @@ def _provenance_change(recorded, now: dict) -> str:
 
 
 def _save(state: dict, path: Path) -> None:
-    from vsynth.utils.fileio import save_torch
-
     save_torch(state, path)
 
 

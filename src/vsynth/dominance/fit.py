@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.data.ctm import read_ctm
 from vsynth.dominance.model import (
     PARAMS,
     DominanceConfig,
@@ -37,7 +38,9 @@ from vsynth.dominance.model import (
     solve_targets,
     unpack,
 )
+from vsynth.phones import PHONES
 from vsynth.utils.fileio import atomic_path
+from vsynth.utils.kaldi_io import iter_scp
 
 CHUNK = 200  # steps between checkpoints
 
@@ -104,8 +107,6 @@ class Posterior:
 def load_training(phones_ctm, feats_scp, rate: float, tolerance: int = 5) -> tuple[list[Utterance], list[str]]:
     """The utterances with both phones and AAM frames, cut to the phones' extent; the others, and those
     whose phones and frames disagree by more than ``tolerance`` frames, named in the second list."""
-    from vsynth.data.ctm import read_ctm
-    from vsynth.utils.kaldi_io import iter_scp
 
     phones = read_ctm(phones_ctm)
     utts, bad = [], []
@@ -125,8 +126,6 @@ def load_training(phones_ctm, feats_scp, rate: float, tolerance: int = 5) -> tup
 
 
 def problem_of(utts: list[Utterance], config: DominanceConfig, coefficients: int | None, stride: int) -> Problem:
-    from vsynth.phones import PHONES
-
     phones = list(PHONES)
     classes = list(config.classes)
     class_of = {p: classes.index(g) for g, members in config.classes.items() for p in members}

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsynth.data.ctm import Segment
+from vsynth.phones import PHONES
 
 PARAMS = ("alpha", "theta_before", "theta_after", "c")
 
@@ -72,7 +73,6 @@ class DominanceConfig:
 
 def load_dominance_config(path, phones: list[str] | None = None) -> DominanceConfig:
     """The config of ``path``; its classes must partition ``phones`` (vsynth's 41 by default)."""
-    from vsynth.phones import PHONES
     from vsynth.utils.config import load_dataclass
 
     c = load_dataclass(DominanceConfig, path, error=DominanceError)

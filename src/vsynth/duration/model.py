@@ -23,10 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from vsynth.data.ctm import Segment
+from vsynth.dnn.infer import Mlp, numpy_state
 from vsynth.labels.classes import is_phone_question
 from vsynth.labels.context import read_label_scps
 from vsynth.labels.questions import parse_questions
 from vsynth.phones import SHORT_PAUSE, SILENCE
+from vsynth.utils.fileio import save_torch
+from vsynth.utils.torchfile import load
 
 HTK_PER_SECOND = 10_000_000
 _DV_FIELD = re.compile(r"/A:[^/]*")
@@ -170,7 +173,6 @@ class DurationModel:
     def forward(self):
         """The network's forward pass in numpy (:class:`vsynth.dnn.infer.Mlp`; a trained torch
         module's weights converted once)."""
-        from vsynth.dnn.infer import Mlp, numpy_state
 
         return self.net if isinstance(self.net, Mlp) else Mlp(numpy_state(self.net))
 
@@ -184,8 +186,6 @@ class DurationModel:
         return np.array([self.phone_means.get(p, overall) for p in u.phones])
 
     def save(self, path) -> None:
-        from vsynth.utils.fileio import save_torch
-
         save_torch(
             {
                 "config": asdict(self.config),
@@ -204,8 +204,6 @@ class DurationModel:
 def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
     """The model saved in ``path`` (read without torch: prediction runs the network forwards only);
     its question file is written into ``work_dir``."""
-    from vsynth.dnn.infer import Mlp
-    from vsynth.utils.torchfile import load
 
     obj = load(path)
     config = DurationConfig(**obj["config"])

@@ -21,6 +21,7 @@ from vsynth.data.ctm import Segment, overlapping
 from vsynth.dv.cluster import DvModel, learn
 from vsynth.dv.segment import boundaries
 from vsynth.media import tile_grid, write_png
+from vsynth.utils.fileio import atomic_path, atomic_write
 
 
 @dataclass
@@ -110,8 +111,6 @@ def phone_cooccurrence(where, labels, phones: dict[str, list[Segment]], frame_ra
 
 
 def save_dv_model(model: DvModel, path: str | os.PathLike) -> None:
-    from vsynth.utils.fileio import atomic_path
-
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez(
@@ -144,7 +143,6 @@ def learn_dvs(
     jobs: int = 1,
 ) -> tuple[DvModel, dict[str, list[Segment]], dict]:
     """``jobs``: k-means restarts run in parallel (the result does not depend on it)."""
-    from vsynth.utils.fileio import atomic_write
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -227,8 +225,6 @@ def label_utterances(
 
 
 def write_report(stats: dict, counts: np.ndarray, inventory: list, path) -> None:
-    from vsynth.utils.fileio import atomic_write
-
     hist, edges = np.histogram(counts, bins=[0, 1, 10, 25, 50, 100, 200, 400, 10**9])
     lines = [
         "# Dynamic visemes",

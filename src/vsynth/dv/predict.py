@@ -33,7 +33,8 @@ import itertools
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from collections import Counter
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -41,6 +42,11 @@ import numpy as np
 
 from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment
+from vsynth.dnn.infer import SparseNetwork, log_softmax, numpy_state
+from vsynth.features.frames import active_indices, compact_features, dimension
+from vsynth.features.outputs import floor_std
+from vsynth.utils.fileio import atomic_write, save_torch
+from vsynth.utils.torchfile import load
 
 if TYPE_CHECKING:
     from vsynth.dnn.systems import FeatureSystem
@@ -117,7 +123,6 @@ def num_frames_of(st: Structure, rate: float) -> int:
 def phone_structures(label_dir) -> dict[str, Structure]:
     """The phones of every utterance of a stage-6 label dir, without DVs: phone-only labels
     (``make_labels.sh --dv-ctm none``), or labels with a DV tier, which is checked and dropped."""
-    from dataclasses import replace
 
     return {
         utt: replace(load_labels(utt, phone_path, dv_path), dvs=None)
@@ -137,7 +142,6 @@ class Inputs:
 
 def frame_inputs(structures: dict[str, Structure], groups: list[str], rate: float, window: int) -> Inputs:
     """The inputs of the utterances at ``rate`` fps, their unit windows ``window`` frames each side."""
-    from vsynth.features.frames import active_indices, compact_features, dimension
 
     acts, dens, offsets, pos = [], [], [0], None
     for utt, st in structures.items():
@@ -336,7 +340,6 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
 
     from vsynth.dnn.model import DNN
     from vsynth.dnn.train import optimisers, run_epoch
-    from vsynth.features.outputs import floor_std
 
     torch.set_num_threads(config.threads)
     mean, std = inputs.dense.mean(0), floor_std(inputs.dense.std(0)).astype(np.float32)
@@ -368,7 +371,6 @@ def log_posteriors(model, inputs: Inputs, mean: np.ndarray, std: np.ndarray) -> 
     """Per utterance, the (frames, DVs) log posteriors of the classifier: ``model`` a
     :class:`vsynth.dnn.infer.SparseNetwork` (a loaded predictor's) or the torch DNN just trained
     (run through its weights in the same numpy code)."""
-    from vsynth.dnn.infer import SparseNetwork, log_softmax, numpy_state
 
     net = model if isinstance(model, SparseNetwork) else SparseNetwork(numpy_state(model))
     dense = _normalise(inputs, mean, std)
@@ -440,7 +442,6 @@ def compare(
 
 def phone_baseline(train: dict[str, Structure], train_dvs: dict[str, list[Segment]], rate: float) -> dict[str, str]:
     """The trivial predictor: each phone's most frequent DV over the training frames it covers."""
-    from collections import Counter
 
     counts: dict[str, Counter] = {}
     overall: Counter = Counter()
@@ -506,7 +507,6 @@ class Predictor:
 
     def save(self, path) -> None:
         """Saved with torch (the classifier the torch DNN that :func:`fit` trained)."""
-        from vsynth.utils.fileio import save_torch
 
         state = {
             "config": asdict(self.config),
@@ -528,8 +528,6 @@ class Predictor:
 def load_predictor(path) -> Predictor:
     """A saved predictor, its classifier a :class:`vsynth.dnn.infer.SparseNetwork` (read without
     torch: prediction runs it forwards only)."""
-    from vsynth.dnn.infer import SparseNetwork
-    from vsynth.utils.torchfile import load
 
     if not Path(path).is_file():
         raise FileNotFoundError(f"{path}: no DV predictor (run stage 5)")
@@ -635,8 +633,6 @@ def jackknife(
 
 
 def write_report(figures: dict, path, trials: list[dict], timings: dict) -> None:
-    from vsynth.utils.fileio import atomic_write
-
     lines = [
         "# DV prediction from phones (stage 5)",
         "",

@@ -15,11 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.data.datadir import feat_dim, read_frame_rate
 from vsynth.features.frames import compact_features
 from vsynth.features.outputs import RunningStats, with_deltas
 from vsynth.labels.context import LabelError, load_labels, read_label_scps
 from vsynth.utils.fileio import atomic_path, write_text
-from vsynth.utils.kaldi_io import ArchiveError, check_matrix, write_ark
+from vsynth.utils.kaldi_io import ArchiveError, check_matrix, iter_scp, load_scp, write_ark
 
 
 class StreamLengthError(ValueError):
@@ -57,9 +58,6 @@ def dump_set(
     labels = read_label_scps(label_dir)
     feats = None
     if data_dir is not None:
-        from vsynth.data.datadir import feat_dim, read_frame_rate
-        from vsynth.utils.kaldi_io import load_scp
-
         data = Path(data_dir)
         if read_frame_rate(data) != rate:
             raise ValueError(f"{data}/frame_rate: {read_frame_rate(data):g} fps, not the inputs' {rate:g}")
@@ -114,7 +112,6 @@ def compute_stats(dump_dir: str | os.PathLike, out_path: str | os.PathLike) -> d
     """Mean, standard deviation and range of the numerics and outputs of a (training) dump, and the
     global-variance statistics of its static outputs."""
     from vsynth.mlpg import gv_statistics
-    from vsynth.utils.kaldi_io import iter_scp
 
     d = Path(dump_dir)
     stats = {}

@@ -39,12 +39,15 @@ from pathlib import Path
 
 import numpy as np
 
+from vsynth.data.datadir import feat_dim
 from vsynth.features.outputs import with_deltas
 from vsynth.hsmm.core import NEG, forward_backward, gaussian_logpdf, viterbi
 from vsynth.hsmm.tree import Tree, build_tree, ml_gaussian
 from vsynth.labels.context import LabelError, parse_labels, read_label_scps
 from vsynth.labels.questions import Question, QuestionFileError, parse_question_text, parse_questions
 from vsynth.phones import PHONES
+from vsynth.utils.config import load_dataclass
+from vsynth.utils.fileio import atomic_path
 
 _DV_FIELD = re.compile(r"/A:[^/]*")
 NO_DV = "/A:x^x-x+x=x@x"
@@ -84,8 +87,6 @@ class HsmmConfig:
 
 
 def load_hsmm_config(path) -> HsmmConfig:
-    from vsynth.utils.config import load_dataclass
-
     c = load_dataclass(HsmmConfig, path)
     if c.num_states < 1 or c.boundary_margin < 0 or c.mdl_factor <= 0 or c.var_floor <= 0:
         raise ValueError(f"{path}: need num_states >= 1, boundary_margin >= 0, mdl_factor > 0 and var_floor > 0")
@@ -154,7 +155,6 @@ def read_label_dir(label_dir, rate: float, utts=None) -> tuple[list[Utt], list[s
 def attach_features(utts: list[Utt], data_dir, tolerance: int) -> tuple[list[Utt], list[str]]:
     """Each utterance's AAM features (data_dir/feats.scp) with deltas; its last phone is cut or
     stretched to the stream's length where they differ by at most ``tolerance`` frames."""
-    from vsynth.data.datadir import feat_dim
     from vsynth.utils.kaldi_io import load_scp
 
     feats = load_scp(Path(data_dir) / "feats.scp", dim=feat_dim(data_dir))
@@ -372,8 +372,6 @@ class HsmmModel:
         return states, self.duration_tree.leaves_of(answers)
 
     def save(self, path) -> None:
-        from vsynth.utils.fileio import atomic_path
-
         arrays = {
             "means": self.means,
             "variances": self.variances,

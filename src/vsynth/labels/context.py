@@ -38,6 +38,8 @@ from pathlib import Path
 from vsynth.data.ctm import Segment, overlapping
 from vsynth.labels.syllabify import syllabify
 from vsynth.phones import SHORT_PAUSE, SILENCE, VOWELS
+from vsynth.text.lexicon import cmudict
+from vsynth.utils.fileio import read_dict
 
 NON_SPEECH = (SILENCE, SHORT_PAUSE)
 
@@ -101,8 +103,6 @@ class StressLexicon:
     lexicon.txt, the front end's pronunciations, letter-to-sound ones included)."""
 
     def __init__(self, extra: dict[str, list[str]] | None = None):
-        from vsynth.text.lexicon import cmudict
-
         self._dict = cmudict()
         self._extra = {word: [pron] + [p for p in self._dict.get(word, []) if p != pron]
                        for word, pron in (extra or {}).items()}
@@ -277,7 +277,6 @@ _DV_LINE = re.compile(r"^(?P<start>\d+) (?P<end>\d+) [^\s^]+\^[^\s-]+-(?P<dv>[^\
 
 def read_label_scps(label_dir: str | os.PathLike) -> dict[str, tuple[str, str | None]]:
     """``{utt: (phone label path, DV label path or None)}`` of a stage-6 label dir."""
-    from vsynth.utils.fileio import read_dict
 
     d = Path(label_dir)
     if not (d / "labels.scp").is_file():

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import shutil
 from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -40,6 +41,7 @@ from vsynth.synthetic.text import (
     assign_durations,
     make_sentences,
 )
+from vsynth.utils.config import load_dataclass
 from vsynth.utils.fileio import atomic_path, atomic_write, read_dict, write_table
 
 SPEAKER = "synth"
@@ -91,7 +93,6 @@ class SyntheticConfig:
 
 def load_config(path: str | os.PathLike | None = None, **overrides) -> SyntheticConfig:
     """Read a YAML config (unknown keys are errors), apply overrides that are not None, validate."""
-    from vsynth.utils.config import load_dataclass
 
     config = load_dataclass(SyntheticConfig, path, SyntheticConfigError, **overrides)
     config.validate()
@@ -293,7 +294,6 @@ def write_preview(corpus_dir: str | os.PathLike, png: str | os.PathLike, num_utt
 
 def write_data_dirs(corpus_dir: str | os.PathLike, data_dir: str | os.PathLike) -> dict[str, int]:
     """Write ``<data>/{train,dev,test}`` (video.scp, text, utt2spk, spk2utt, phones.ctm, words.ctm)."""
-    import shutil
 
     from vsynth.data.datadir import subset_data_dir, utt2spk_to_spk2utt
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from vsynth.data.ctm import Segment
 from vsynth.phones import CMUDICT_PHONES, SHORT_PAUSE, SILENCE, VOWELS, normalise_phone
+from vsynth.text.lexicon import cmudict
 
 FRAMES_PER_SECOND = 100  # timings are quantised to 10 ms frames
 
@@ -139,8 +140,6 @@ class Lexicon:
     """Pronunciations from CMUdict (first variant)."""
 
     def __init__(self):
-        from vsynth.text.lexicon import cmudict
-
         self._dict = cmudict()
 
     def lookup(self, word: str) -> Word:

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 from vsynth.data.ctm import Segment
 from vsynth.phones import SHORT_PAUSE, SILENCE, normalise_phone
+from vsynth.text.lexicon import cmudict
 from vsynth.text.normalise import MAJOR, Sentence, TextError, normalise
+from vsynth.utils.fileio import atomic_write
 
 UTT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 PHONE_SPAN = 0.1  # placeholder duration of each phone in the untimed CTM, s (>= the phrase threshold)
@@ -23,8 +25,6 @@ class Lexicon:
     """CMUdict first, then the letter-to-sound model. ``lookup`` returns (stressed phones, source)."""
 
     def __init__(self, g2p_path: str | os.PathLike | None):
-        from vsynth.text.lexicon import cmudict
-
         self._dict = cmudict()
         self._g2p_path = g2p_path
         self._g2p = None
@@ -122,7 +122,6 @@ class Frontend:
 
 def write_lexicon(path: str | os.PathLike, prons: dict[str, tuple[list[str], str]]) -> None:
     """A Kaldi-style lexicon.txt: ``<word> <phone> ...`` (stressed ARPAbet), sorted."""
-    from vsynth.utils.fileio import atomic_write
 
     with atomic_write(path) as f:
         f.writelines(f"{w} {' '.join(p)}\n" for w, (p, _) in sorted(prons.items()))

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsynth.text.lexicon import cmudict
+
 WORD = re.compile(r"[a-z']*[a-z][a-z']*")  # the words the model spells: letters and apostrophes
 EPS = "_"  # the empty chunk
 BOS, EOS = "<s>", "</s>"
@@ -30,7 +32,6 @@ BOS, EOS = "<s>", "</s>"
 
 def cmudict_entries() -> dict[str, list[list[str]]]:
     """CMUdict's alphabetic words with their pronunciations in the dictionary's order (stressed)."""
-    from vsynth.text.lexicon import cmudict
 
     return {w: prons for w, prons in cmudict().items() if WORD.fullmatch(w)}
 

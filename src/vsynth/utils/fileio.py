@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import io
+import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import Iterable, Iterator
@@ -108,7 +111,6 @@ def read_dict(path: str | os.PathLike, allow_empty_value: bool = False) -> dict[
 def save_torch(obj, path: str | os.PathLike) -> None:
     """``torch.save`` atomically and byte-reproducibly: saved through a buffer, the archive's inner
     folder is always "archive", not the (random) temporary file's name."""
-    import io
 
     import torch
 
@@ -122,7 +124,6 @@ def _interned(obj):
     """``obj`` with every string interned: pickle then shares equal strings the same way whether
     they were built in this process or read back from a checkpoint (a resumed run's files are then
     byte-identical to an uninterrupted run's)."""
-    import sys
 
     if isinstance(obj, str):
         return sys.intern(obj)
@@ -168,7 +169,6 @@ def c_sorted(keys: Iterable[str]) -> list[str]:
 
 def write_json(obj, path: str | os.PathLike) -> None:
     """``obj`` as indented JSON, written atomically."""
-    import json
 
     with atomic_write(path) as f:
         json.dump(obj, f, indent=1)

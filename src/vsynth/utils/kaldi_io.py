@@ -8,7 +8,7 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
-from vsynth.utils.fileio import atomic_path
+from vsynth.utils.fileio import atomic_path, read_table
 
 
 def write_ark(stem: str | os.PathLike, items: Iterable[tuple[str, np.ndarray]]) -> Path:
@@ -56,7 +56,6 @@ def check_matrix(mat: np.ndarray, where: str, utt: str, dim: int | None = None, 
 def iter_scp(scp: str | os.PathLike, dim: int | None = None, finite: bool = True) -> Iterator[tuple[str, np.ndarray]]:
     """The matrices of an scp in file order, each read and checked (dimension, finiteness); a
     missing, truncated or corrupt archive raises ArchiveError naming the scp, utterance and file."""
-    from vsynth.utils.fileio import read_table
 
     scp = str(scp)
     if not os.path.isfile(scp):
