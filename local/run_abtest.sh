@@ -24,7 +24,7 @@ model=$3
 dir=$4
 [ -f "$table" ] || { echo "$0: expected file $table to exist" >&2; exit 1; }
 
-chosen=$(python3 -m vsynth.bin.systems select --names "$systems" --done true --scp "$table")
+chosen=$(python3 -m vsynth.bin.systems select --names "$systems" --skip-unknown --done true --scp "$table")
 mapfile -t chosen <<< "$chosen"
 if [ -z "${chosen[0]}" ] || [ "${#chosen[@]}" -lt 2 ]; then
   echo "$0: no A/B test to package: fewer than two of the systems \"$systems\" have test syntheses (stage 9)"

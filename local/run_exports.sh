@@ -39,7 +39,7 @@ done
 ref=()
 [ -f "$test_data/feats.scp" ] && ref=(--reference-scp "$test_data/feats.scp" --plot-utt "$(head -n 1 "$test_data/utt2spk" | cut -d' ' -f1)")
 shapes=()
-listed=$(python3 -m vsynth.bin.systems select --names "$curve_systems" --done true --scp "$table")
+listed=$(python3 -m vsynth.bin.systems select --names "$curve_systems" --skip-unknown --done true --scp "$table")
 mapfile -t rows <<< "$listed"
 for row in "${rows[@]}"; do
   [ -n "$row" ] || continue

@@ -40,7 +40,7 @@ def test_help_lists_every_stage():
     table = [line.split()[0] for line in lines[lines.index(next(x for x in lines if x.startswith("Stages"))) + 1 :]]
     assert [n for n in table if n.isdigit()] == [str(n) for n in range(15)]  # numbered in the order they run
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
-    assert f"parallel jobs ({os.cpu_count()}: the cores)" in proc.stderr
+    assert f"parallel jobs ({len(os.sched_getaffinity(0))}: the cores)" in proc.stderr  # nproc
 
 
 RATE = 50.0  # the modelling rate of test_synthetic_recipe_stages (tests/data/aam_tiny_50fps.yaml)

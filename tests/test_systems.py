@@ -78,5 +78,7 @@ def test_the_tool_writes_the_table_and_selects_rows(tmp_path):
     assert done == f"HSMM={tmp_path}/exp/hsmm/synth/test/feats.scp\n"
     unknown = run([*select, "--names", "HSMM PHDV_matched", str(path)], ROOT, check=False)
     assert unknown.returncode == 1 and "has no system PHDV_matched" in unknown.stderr
+    skipped = run([*select, "--names", "PHDV_matched,HSMM", "--skip-unknown", str(path)], ROOT)
+    assert skipped.stdout == "HSMM\n" and "has no system PHDV_matched: left out" in skipped.stderr
     bad = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "Q", *confs, str(path)], ROOT, check=False)
     assert bad.returncode == 1 and "Q.yaml: no such feature system" in bad.stderr

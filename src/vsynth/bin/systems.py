@@ -33,6 +33,7 @@ def get_parser() -> argparse.ArgumentParser:
     s.add_argument("--dvs", help="these DV conditions only, space-separated (e.g. \"- pred matched\": no oracle)")
     s.add_argument("--scp", action="store_true", help="print <name>=<synth_dir>/feats.scp instead of --columns")
     s.add_argument("--names", help="these systems only, in this order (space- or comma-separated); unknown names fail")
+    s.add_argument("--skip-unknown", action="store_true", help="with --names: name the unknown ones and go on")
     s.add_argument("--done", choices=("true", "false"), default="false")
     s.add_argument("--columns", default="name", help=f"comma-separated, of: {','.join(COLUMNS)}")
     s.add_argument("table")
@@ -71,9 +72,12 @@ def main(argv=None) -> int:
         by_name = {s.name: s for s in table}
         names = args.names.replace(",", " ").split()
         unknown = [n for n in names if n not in by_name]
-        if unknown:
+        if unknown and not args.skip_unknown:
             print(f"systems: ERROR: {args.table} has no system {', '.join(unknown)}", file=sys.stderr)
             return 1
+        if unknown:
+            print(f"systems: {args.table} has no system {', '.join(unknown)}: left out", file=sys.stderr)
+            names = [n for n in names if n in by_name]
         table = [by_name[n] for n in names]
     for s in table:
         if args.family and s.family != args.family or args.timing and s.timing != args.timing:
