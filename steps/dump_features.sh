@@ -11,8 +11,8 @@ set -euo pipefail
 tolerance_ms=50    # how far two streams of an utterance may differ in length (5 frames at 100 fps)
 min_fraction=0.95
 outputs=auto       # true | false | auto (true where <data>/feats.scp exists)
-frame_rate=        # frame rate of the inputs without outputs (default: <dv-exp-dir>/frame_rate, the
-                   # modelling rate stage 4 learnt the DVs at; with outputs: <data>/frame_rate)
+frame_rate=        # frame rate of the inputs (default: <dv-exp-dir>/frame_rate, the modelling rate stage 4
+                   # learnt the DVs at); with outputs, <data>/frame_rate must be the same
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -49,8 +49,7 @@ if [ "$outputs" = true ]; then
   inputs+=("$data/feats.scp")
   source=$data
 fi
-rate=$frame_rate
-[ "$outputs" = true ] && rate=$(cat "$data/frame_rate")
+rate=$frame_rate   # the inputs' rate, which the AAM stream's (<data>/frame_rate, checked by the tool) must equal
 tolerance=$(awk -v ms="$tolerance_ms" -v r="$rate" 'BEGIN { printf "%d", ms * r / 1000 + 0.5 }')  # frames
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv && inputs+=("$dv")
