@@ -144,7 +144,7 @@ def test_every_declared_config_range_is_enforced_naming_the_key(tmp_path):
                     load(bad, **({key: value} if key in given else {}))
                 assert str(bad) in str(e.value), (name, key)
                 checked += 1
-    assert checked > 60
+    assert checked > 60, checked
     for key, value in (("margin", 7), ("tolerance", -1), ("bad_sigma", -3)):  # the cases
         bad = tmp_path / f"aam_{key}.yaml"
         bad.write_text(f"base: {ROOT / 'conf/aam.yaml'}\n{key}: {value}\n")

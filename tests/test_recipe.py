@@ -653,3 +653,23 @@ def test_python_lint():
     ruff = shutil.which("ruff") or str(ROOT / ".venv/bin/ruff")
     proc = subprocess.run([ruff, "check", "src", "tests"], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_tools_set_their_thread_count_before_numpy_loads():
+    """A tool that pins OMP_NUM_THREADS does so before anything that loads numpy: OpenBLAS reads it
+    once, and another thread count sums in another order (the DV decoder then places a few
+    boundaries elsewhere). Only standard-library imports may come before the setting."""
+    import ast
+    import sys
+
+    pinned = 0
+    for path in sorted((ROOT / "src/vsynth/bin").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        for k, node in enumerate(tree.body):
+            if "os.environ.setdefault(\"OMP_NUM_THREADS\"" in ast.unparse(node).replace("'", '"'):
+                pinned += 1
+                before = [n for n in tree.body[:k] if isinstance(n, (ast.Import, ast.ImportFrom))]
+                names = [a.name for n in before if isinstance(n, ast.Import) for a in n.names]
+                names += [n.module for n in before if isinstance(n, ast.ImportFrom)]
+                assert all(m.split(".")[0] in sys.stdlib_module_names for m in names), (path.name, names)
+    assert pinned >= 5

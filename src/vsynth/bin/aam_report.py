@@ -7,9 +7,6 @@ utterance, <out>/<utt>_side_by_side.mp4 (real | AAM reconstruction, with the aud
 
 import os
 
-from vsynth.aam.articulation import table_lines
-from vsynth.data.ctm import read_ctm
-
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -18,6 +15,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from vsynth.aam.articulation import table_lines  # noqa: E402
 from vsynth.aam.evaluate import (  # noqa: E402
     load_track,
     reconstruction,
@@ -28,6 +26,7 @@ from vsynth.aam.evaluate import (  # noqa: E402
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
 from vsynth.corpus.info import header_lines  # noqa: E402
+from vsynth.data.ctm import read_ctm  # noqa: E402
 from vsynth.media import read_video, read_wav, video_frame_rate  # noqa: E402
 from vsynth.utils.fileio import atomic_write, read_dict  # noqa: E402
 
@@ -41,7 +40,6 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("track_dir")
     parser.add_argument("out_dir")
     return parser
-
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
@@ -109,7 +107,6 @@ def main(argv=None) -> int:
         f.write("\n".join(table))
     print("\n".join(table))
     return 0
-
 
 if __name__ == "__main__":
     from vsynth.utils.cli import run_main

@@ -9,15 +9,14 @@
 
 import os
 
-from vsynth.aam import review
-from vsynth.aam.config import load_aam_config
-
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from vsynth.aam import review  # noqa: E402
+from vsynth.aam.config import load_aam_config  # noqa: E402
 from vsynth.landmarks import PtsError  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
 
@@ -39,7 +38,6 @@ def get_parser() -> argparse.ArgumentParser:
     r.add_argument("model_dir")
     r.add_argument("out_dir")
     return parser
-
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
@@ -78,7 +76,6 @@ def main(argv=None) -> int:
         f"frames checked disagree by over {100 * args.threshold:g}% of the IOD ({out}/disagreements.txt)"
     )
     return 0
-
 
 if __name__ == "__main__":
     from vsynth.utils.cli import run_main

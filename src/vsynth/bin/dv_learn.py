@@ -3,9 +3,6 @@ data dir with them (<data>/dv.ctm). Writes <exp>/{dv_model.npz,inventory.json,re
 
 import os
 
-from vsynth.data.datadir import feat_dim, read_frame_rate
-from vsynth.utils.kaldi_io import load_scp
-
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -13,13 +10,17 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
-from vsynth.data.datadir import write_frame_rate  # noqa: E402
+from vsynth.data.datadir import (  # noqa: E402
+    feat_dim,
+    read_frame_rate,
+    write_frame_rate,  # noqa: E402
+)
 from vsynth.dv.learn import label_utterances, learn_dvs, load_dv_config, load_dv_model  # noqa: E402
+from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 
 def _feats(data: Path) -> tuple[dict, float]:
     return load_scp(data / "feats.scp", dim=feat_dim(data)), read_frame_rate(data)
-
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -30,7 +31,6 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("train_dir")
     parser.add_argument("exp_dir")
     return parser
-
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
@@ -66,7 +66,6 @@ def main(argv=None) -> int:
         write_ctm(d / "dv.ctm", label_utterances(feats, model, config, rate))
         print(f"dv_learn: labelled {len(feats)} utterances of {d}")
     return 0
-
 
 if __name__ == "__main__":
     from vsynth.utils.cli import run_main

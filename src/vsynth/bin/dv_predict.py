@@ -13,10 +13,6 @@ dv_predict score <exp> <name>=<oracle-dv.ctm>,<predicted-dv.ctm>,<label-dir> ...
 import json
 import os
 
-from vsynth.data.datadir import stream_rate
-from vsynth.dnn.systems import system_groups
-from vsynth.dv.learn import dv_symbol, load_dv_config, load_dv_model
-
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -25,7 +21,10 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from vsynth.data.ctm import read_ctm, write_ctm  # noqa: E402
+from vsynth.data.datadir import stream_rate  # noqa: E402
+from vsynth.dnn.systems import system_groups  # noqa: E402
 from vsynth.dv import predict as P  # noqa: E402
+from vsynth.dv.learn import dv_symbol, load_dv_config, load_dv_model  # noqa: E402
 from vsynth.features.frames import uses_dvs  # noqa: E402
 from vsynth.labels.context import LabelError  # noqa: E402
 from vsynth.utils.fileio import atomic_write, write_json  # noqa: E402
@@ -59,7 +58,6 @@ def get_parser() -> argparse.ArgumentParser:
     s.add_argument("sets", nargs="+", help="name=oracle-dv.ctm,predicted-dv.ctm,label-dir")
     return parser
 
-
 def _train(args, log) -> int:
     config, system, names = _setup(args)
     if uses_dvs(system.groups):
@@ -83,7 +81,6 @@ def _train(args, log) -> int:
     write_json(timings, exp / "timings.json")
     return 0
 
-
 def _setup(args):
     dv_config = Path(args.dv_model).parent / "dv.yaml"  # stage 4's resolved settings, beside its model
     config = P.load_predictor_config(args.config, load_dv_config(dv_config).min_length_ms)
@@ -92,7 +89,6 @@ def _setup(args):
     system = system_groups(args.features_dir, config.features)
     names = [dv_symbol(k) for k in range(len(load_dv_model(args.dv_model).centroids))]
     return config, system, names
-
 
 def _fold(args, log) -> int:
     config, system, names = _setup(args)
@@ -112,7 +108,6 @@ def _fold(args, log) -> int:
     log(f"jackknife fold {args.fold}: predicted DVs of {len(jack)} utterances, {len(bad)} skipped")
     return 0
 
-
 def _merge(args, log) -> int:
     exp = Path(args.exp_dir)
     folds = sorted((exp / "train").glob("fold.*.ctm"), key=lambda p: int(p.name.split(".")[1]))
@@ -131,7 +126,6 @@ def _merge(args, log) -> int:
     write_json(timings, exp / "timings.json")
     log(f"training set: predicted DVs of {len(ctm)} utterances by a {len(folds)}-fold jackknife, {len(bad)} skipped")
     return 0
-
 
 def _predict(args, log) -> int:
     predictor = P.load_predictor(args.predictor)
@@ -156,7 +150,6 @@ def _predict(args, log) -> int:
         f"for {seconds:.0f} s of speech"
     )
     return 0
-
 
 def _score(args, log) -> int:
     exp = Path(args.exp_dir)
@@ -183,7 +176,6 @@ def _score(args, log) -> int:
     P.write_report(figures, exp / "report.md", trials, timings)
     return 0
 
-
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     log = P.log_to()
@@ -193,7 +185,6 @@ def main(argv=None) -> int:
     except (LabelError, ValueError, FileNotFoundError) as e:
         print(f"dv_predict: ERROR: {e}", file=sys.stderr)
         return 1
-
 
 if __name__ == "__main__":
     from vsynth.utils.cli import run_main

@@ -11,8 +11,6 @@ video frames' centres)."""
 
 import os
 
-from vsynth.data.datadir import stream_rate
-
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
@@ -26,6 +24,7 @@ from vsynth.aam.background import background_renderer, load_background  # noqa: 
 from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
 from vsynth.aam.track import downsample  # noqa: E402
+from vsynth.data.datadir import stream_rate  # noqa: E402
 from vsynth.media import MediaError, read_video, read_wav  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
 from vsynth.utils.kaldi_io import load_scp  # noqa: E402
@@ -37,7 +36,6 @@ def render_frames(renderer: Renderer, mat: np.ndarray, background: np.ndarray, i
     n = max(1, int(round(len(mat) / feats_rate * rate)))
     c = downsample(mat, feats_rate, rate, n) if len(mat) > 1 else np.repeat(mat, n, 0)
     return renderer.paint_frames(c, np.asarray(info["pose"], float), background)
-
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -51,7 +49,6 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("feats_scp")
     parser.add_argument("out_dir")
     return parser
-
 
 def main(argv=None) -> int:
     import cv2
@@ -93,7 +90,6 @@ def main(argv=None) -> int:
         write_video(out / f"{utt}.mp4", rendered, info["frame_rate"], audio, sample_rate)
     print(f"render_video: wrote {len(feats)} videos to {out}")
     return 0
-
 
 if __name__ == "__main__":
     from vsynth.utils.cli import run_main
