@@ -413,7 +413,7 @@ def test_scores_match_hand_computed_values():
         system_scores({"a": ref, "c": ref}, {"a": syn})
 
 
-def test_centred_rmse_and_landmark_error_match_hand_computed_values():
+def test_scores_rmse_means_removed_and_landmark_error_match_hand_computed_values():
     """RMSE with the means removed, and the landmark error in pixels and % of the IOD, by hand: a
     two-mode AAM whose modes move every landmark by 1/sqrt(34) in x and in y, at a pose that doubles
     the size."""
