@@ -444,6 +444,8 @@ def test_scores_rmse_means_removed_and_landmark_error_match_hand_computed_values
     px = (2 * 5 / np.sqrt(34) + 0 + 0) / 3
     assert s["landmark_px"] == pytest.approx(px) and s["landmark_iod"] == pytest.approx(100 * px / 40.0)
     assert "landmark_iod" not in utterance_scores(a, b, 2, shape_model=(model, pose))
+    one = utterance_scores(a[:1], b[:1], 2, shape_model=(model, pose))  # a frame of more coefficients than frames
+    assert one["landmark_px"] == pytest.approx(2 * 5 / np.sqrt(34))
     total = system_scores({"u": a, "v": a}, {"u": b, "v": a}, 2, shape_model=(model, pose), iod=40.0)
     assert total["landmark_px"] == {"mean": pytest.approx(px / 2), "std": pytest.approx(px / 2)}
 
