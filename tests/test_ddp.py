@@ -13,6 +13,7 @@ import torch
 from conftest import ROOT, link_recipe, run
 
 from vsynth.dnn.distributed import World
+from vsynth.features.frames import NUMERIC_NAMES
 from vsynth.features.outputs import with_deltas
 from vsynth.utils.kaldi_io import write_ark
 
@@ -91,7 +92,7 @@ def _fake_dump(dump: Path, rng: np.random.Generator) -> None:
             y = table[ph] + 0.1 * rng.normal(size=(n, 10))
             utt = f"spk-{name}{u:02d}"
             ids.append((utt, c))
-            nums.append((utt, rng.normal(size=(n, 28)).astype(np.float32)))
+            nums.append((utt, rng.normal(size=(n, len(NUMERIC_NAMES))).astype(np.float32)))
             outs.append((utt, with_deltas(y).astype(np.float32)))
         (dump / name).mkdir(parents=True)
         for stem, items in (("ids", ids), ("numerics", nums), ("outputs", outs)):

@@ -12,7 +12,7 @@ from vsynth.dnn.data import FrameSet
 from vsynth.dnn.infer import load_trained
 from vsynth.dnn.model import DNN
 from vsynth.dnn.train import evaluate, load_dnn_config, optimisers, train
-from vsynth.features.frames import Compact, active_indices, dimension, expand
+from vsynth.features.frames import NUMERIC_NAMES, Compact, active_indices, dimension, expand
 from vsynth.features.outputs import DELTA_WINDOWS, with_deltas
 from vsynth.mlpg import gv_statistics, mlpg, mlpg_gv
 from vsynth.scoring.score import system_scores, utterance_scores
@@ -29,7 +29,7 @@ def _random_compact(n, rng):
     ids[:, 0], ids[:, 6] = ph, dv
     ids[:, 1:6] = rng.integers(0, 41, (n, 5))
     ids[:, 7:12] = rng.integers(0, NUM_DVS + 1, (n, 5))
-    return Compact(ids, rng.normal(size=(n, 28)).astype(np.float32))
+    return Compact(ids, rng.normal(size=(n, len(NUMERIC_NAMES))).astype(np.float32))
 
 
 def test_sparse_first_layer_equals_dense_one_hot_layer():
@@ -351,12 +351,12 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
     compute_stats(tmp_path / "train", tmp_path / "stats.npz")
     stats = load_stats(tmp_path / "stats.npz")
     assert stats["numerics_std"][col] == 1.0 and stats["numerics_min"][col] == stats["numerics_max"][col] == 6.0
-    groups = FeatureSystem(["phrase"])  # phrase_syl_pos, phrase_syls, phrase_word_pos, phrase_words
+    groups = FeatureSystem(["phrase"])  # phrase_{syl,word}_{fwd,bwd}, phrase_syls, ..., phrase_words last
     test = load_frames(tmp_path / "test", groups, NUM_DVS, stats, outputs=False)
-    assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 3] == 0.0)
-    assert test.clipped == {"t": 30}
+    assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 5] == 0.0)
+    assert test.clipped == {"t": 30} and "phrase_words 8 > 6" in test.outside["t"]
     train = load_frames(tmp_path / "train", groups, NUM_DVS, stats)
-    assert train.clipped == {} and np.all(train.dense[:, 3] == 0.0)
+    assert train.clipped == {} and np.all(train.dense[:, 5] == 0.0)
 
 
 def test_the_papers_protocol_is_pinned():

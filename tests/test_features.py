@@ -213,12 +213,14 @@ def test_system_dimensions_match_the_seed():
     for name in ("A", "B", "C", "D", "E", "DV", "PHDV"):
         groups = yaml.safe_load((ROOT / "conf/features" / f"{name}.yaml").read_text())["groups"]
         dims[name] = dimension(groups, 160, WINDOW)
-    higher = 4 + 2 + 4 + 3  # syllable, word, phrase and utterance numerics
+    # syllable, word, phrase and utterance numerics; a position in a word or phrase is two (from its
+    # start and from its end, vsynth.features.generalise)
+    higher = 4 + 3 + 6 + 3
     assert dims["D"] == 33 * 41 + 41 * 5 + 57 + 3 + 1 + 1 + higher
     assert dims["A"] == 41 + 57 + 41 * 5 + higher
     assert dims["E"] == dims["D"] - 57 and dims["B"] == dims["A"] + 4 and dims["C"] == dims["A"] - 41 + 33 * 41 + 1
-    assert dims["DV"] == 33 * 161 + 161 * 5 + 3 + 1 + 1 + 1 + 4 + 2 + 4 + 3
-    assert dims["PHDV"] == dims["D"] + dims["DV"] - (2 + 4 + 3)
+    assert dims["DV"] == 33 * 161 + 161 * 5 + 3 + 1 + 1 + 1 + 4 + 3 + 6 + 3
+    assert dims["PHDV"] == dims["D"] + dims["DV"] - (3 + 6 + 3)
     with pytest.raises(ValueError, match="unknown feature group 'ph_magic'"):
         dimension(["ph_magic"], 160, WINDOW)
 
@@ -312,9 +314,14 @@ def test_syllable_word_phrase_and_utterance_numerics_match_a_direct_count():
                     want.update(syl_dv_start=third == 0, syl_dv_middle=third == 1, syl_dv_end=third == 2)
                 in_phrase = [x for x in syllables if st.words[x[0]].phrase == word.phrase]
                 words_in_phrase = sorted({x[0] for x in in_phrase})
-                want.update(word_syl_pos=s + 1, word_syls=len(word.syllables))
-                want.update(phrase_syl_pos=in_phrase.index((w, s)) + 1, phrase_syls=len(in_phrase))
-                want.update(phrase_word_pos=words_in_phrase.index(w) + 1, phrase_words=len(words_in_phrase))
+                for level, pos, count in (
+                    ("word_syl", s + 1, len(word.syllables)),
+                    ("phrase_syl", in_phrase.index((w, s)) + 1, len(in_phrase)),
+                    ("phrase_word", words_in_phrase.index(w) + 1, len(words_in_phrase)),
+                ):  # first, last or medial: each count from an edge capped at 2
+                    want[f"{level}_fwd"], want[f"{level}_bwd"] = min(pos, 2), min(count - pos + 1, 2)
+                want.update(word_syls=len(word.syllables), phrase_syls=len(in_phrase))
+                want["phrase_words"] = len(words_in_phrase)
                 want["utt_syl_pos"] = (syllables.index((w, s)) + 1) / len(syllables)
                 want["utt_word_pos"] = (w + 1) / len(st.words)
                 want["utt_phrase_pos"] = (word.phrase + 1) / st.num_phrases

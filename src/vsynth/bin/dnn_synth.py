@@ -19,6 +19,7 @@ from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.infer import load_trained
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.features.frames import uses_dvs
+from vsynth.features.generalise import clip_warning
 from vsynth.mlpg import mlpg, mlpg_gv
 from vsynth.utils.kaldi_io import write_ark
 
@@ -76,14 +77,11 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 1
-    if data.clipped:
-        names = ", ".join(f"{u} ({n})" for u, n in sorted(data.clipped.items())[:5])
-        more = f" and {len(data.clipped) - 5} more" if len(data.clipped) > 5 else ""
-        print(
-            f"dnn_synth: WARNING: {len(data.clipped)} utterances of {args.dump_dir}/{args.set_name} have numeric "
-            f"inputs outside the training range, clipped to it (frames): {names}{more}",
-            file=sys.stderr,
-        )
+    for k, utt in enumerate(data.utts):  # once per sentence, with the share of its frames
+        if utt in data.clipped:
+            frames = int(data.offsets[k + 1] - data.offsets[k])
+            warning = clip_warning("dnn_synth", utt, data.clipped[utt], frames, "frames", data.outside[utt])
+            print(warning, file=sys.stderr)
     mean, std = stats["outputs_mean"], stats["outputs_std"]
     try:
         model = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs, data.window), len(mean))

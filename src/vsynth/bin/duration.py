@@ -14,20 +14,18 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from vsynth.corpus.info import header_lines
-from vsynth.data.ctm import Segment, format_ctm_lines, read_ctm
+from vsynth.data.ctm import format_ctm_lines, read_ctm
 from vsynth.duration.model import (
     DurationError,
     evaluate,
     load_duration_config,
     load_duration_model,
     read_label_dir,
-    timed_segments,
+    time_utterance,
     train,
 )
-from vsynth.phones import SHORT_PAUSE
+from vsynth.features.generalise import clip_warning
 from vsynth.utils.fileio import atomic_write, write_json
 
 
@@ -118,23 +116,13 @@ def _predict(args) -> int:
     phones, words = read_ctm(untimed / "phones.ctm"), read_ctm(untimed / "words.ctm")
     utts = read_label_dir(args.untimed_labels)
     feat = model.featuriser()
-    rate = model.config.frame_rate
     phone_lines, word_lines = [], []
     for utt in sorted(phones):
         if utt not in utts:
             raise DurationError(f"utterance {utt}: no labels in {args.untimed_labels}")
-        u, segs = utts[utt], phones[utt]
-        if u.phones != [s.symbol for s in segs]:
-            raise DurationError(f"utterance {utt}: its labels and {untimed / 'phones.ctm'} name different phones")
-        floors = np.array([s.end - s.start if s.symbol == SHORT_PAUSE else 0.0 for s in segs])
-        timed = timed_segments(u.phones, model.predict_frames(u, feat), floors, rate)
-        # Words keep their phones: a word spans its first phone's start to its last phone's end.
-        new_words = []
-        for w in words.get(utt, []):
-            idx = [i for i, s in enumerate(segs) if s.start >= w.start - 1e-6 and s.end <= w.end + 1e-6]
-            if not idx:
-                raise DurationError(f"utterance {utt}: word '{w.symbol}' covers no phone")
-            new_words.append(Segment(timed[idx[0]].start, timed[idx[-1]].end, w.symbol))
+        timed, new_words, outside = time_utterance(model, utts[utt], phones[utt], words.get(utt, []), feat)
+        if outside.any():
+            log(clip_warning("duration", utt, int(outside.sum()), len(outside), "phones", model.outside(utts[utt])))
         phone_lines += format_ctm_lines(utt, timed)
         word_lines += format_ctm_lines(utt, new_words)
     align = Path(args.align_out)

@@ -12,6 +12,7 @@ import numpy as np
 
 from vsynth.data.datadir import read_frame_rate
 from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
+from vsynth.features.generalise import InputRange
 from vsynth.features.outputs import floor_std
 from vsynth.utils.kaldi_io import load_scp
 
@@ -29,6 +30,7 @@ class FrameSet:
     dim: int  # dense input dimension of the system
     window: int  # frames each side of the unit windows, at the dump's frame rate
     clipped: dict[str, int] = field(default_factory=dict)  # utterance -> frames with a numeric clipped
+    outside: dict[str, str] = field(default_factory=dict)  # utterance -> which numerics, how far
 
 
     def __len__(self) -> int:
@@ -64,18 +66,18 @@ def load_frames(
     if len(num_mean) != len(NUMERIC_NAMES):
         raise ValueError(f"{d}: statistics of {len(num_mean)} numerics, the features have {len(NUMERIC_NAMES)}")
     # Numerics outside the training range (a longer sentence, a count never seen) are clipped to it,
-    # and counted per utterance.
+    # and counted per utterance (vsynth.features.generalise).
     if "numerics_min" not in stats or "numerics_max" not in stats:
         raise ValueError(f"{d}: statistics written by an older vsynth (no numerics range); rerun stage 7")
-    low, high = stats["numerics_min"], stats["numerics_max"]
+    numeric_range = InputRange(stats["numerics_min"], stats["numerics_max"])
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
-    actives, denses, targets, offsets, clipped = [], [], [], [0], {}
+    actives, denses, targets, offsets, clipped, outside = [], [], [], [0], {}, {}
     for utt in utts:
         raw = np.asarray(nums[utt], np.float64)
-        inside = np.clip(raw, low, high)
-        outside = int(np.any(inside != raw, axis=1).sum())
-        if outside:
-            clipped[utt] = outside
+        inside, rows = numeric_range.clip(raw)
+        if rows.any():
+            clipped[utt] = int(rows.sum())
+            outside[utt] = numeric_range.outside(raw, NUMERIC_NAMES)
         raw = inside
         c = Compact(np.asarray(ids[utt]).astype(np.int32), (raw - num_mean) / num_std)
         act, dense, _ = active_indices(c, groups, num_dvs, window)
@@ -100,4 +102,5 @@ def load_frames(
         dimension(groups, num_dvs, window),
         window,
         clipped,
+        outside,
     )

@@ -5,8 +5,12 @@ Zen et al. (2013) and NNSVS.
 Inputs, per phone, from its stage-6 label with everything derived from the video left out (the
 ``/A:`` DV field is cut before reading, so labels with or without a DV tier give the same inputs):
 - the answers to the question file's questions (phone identity of LL/L/C/R/RR, phone classes);
-- every numeric field after the quinphone (positions in syllable, word, phrase and utterance, counts,
-  stress), z-normalised on the training set, with a flag where the field is ``x`` (not applicable).
+- every numeric field after the quinphone (:data:`LABEL_FIELDS`: positions in syllable, word,
+  phrase and utterance, counts, stress), with a flag where the field is ``x`` (not applicable); each
+  position counted forwards or backwards from its unit's edge is capped at
+  :data:`vsynth.features.generalise.EDGE_CAP`, and every field is clipped to its training range
+  before it is z-normalised, so that a sentence longer than any in training reads as the longest
+  one, its medial words as medial (:mod:`vsynth.features.generalise`).
 Output: the duration in 10 ms frames, z-normalised. Silences and pauses are phones like any other,
 so the sentence-initial and -final silences and the pauses get predicted durations too.
 The baseline is each phone's training-set mean duration.
@@ -24,6 +28,7 @@ import numpy as np
 
 from vsynth.data.ctm import Segment
 from vsynth.dnn.infer import Mlp, numpy_state
+from vsynth.features.generalise import InputRange, cap_position
 from vsynth.labels.classes import is_phone_question
 from vsynth.labels.context import read_label_scps
 from vsynth.labels.questions import parse_questions
@@ -35,6 +40,18 @@ HTK_PER_SECOND = 10_000_000
 _DV_FIELD = re.compile(r"/A:[^/]*")
 _LINE = re.compile(r"^(\d+) (\d+) (\S+)$")
 _CENTRE = re.compile(r"^[^\^]+\^[^-]+-([^+]+)\+")
+
+
+# The numeric fields of a phone label (vsynth.labels.context's format), in their order; the
+# positions (_fwd, _bwd) count from their unit's start or end.
+LABEL_FIELDS = (
+    "phone_in_syl_fwd", "phone_in_syl_bwd",
+    "syl_stress", "syl_phones", "syl_in_word_fwd", "syl_in_word_bwd", "syl_in_phrase_fwd", "syl_in_phrase_bwd",
+    "word_syls", "word_in_phrase_fwd", "word_in_phrase_bwd",
+    "phrase_syls", "phrase_words", "phrase_in_utt_fwd", "phrase_in_utt_bwd",
+    "utt_syls", "utt_words", "utt_phrases",
+)
+_POSITIONS = np.array([n.endswith(("_fwd", "_bwd")) for n in LABEL_FIELDS])
 
 
 class DurationError(ValueError):
@@ -87,16 +104,21 @@ class Utterance:
 
 
 def read_label_file(utt: str, path: str | os.PathLike) -> Utterance:
+    return label_utterance(utt, Path(path).read_text(encoding="utf-8").splitlines(), path)
+
+
+def label_utterance(utt: str, lines: list[str], where: str | os.PathLike = "labels") -> Utterance:
+    """The :class:`Utterance` of an utterance's phone-label lines (stage 6's format)."""
     starts, ends, labels = [], [], []
-    for n, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
+    for n, line in enumerate(lines, 1):
         m = _LINE.match(line.strip())
         if not m or not _CENTRE.match(m.group(3)):
-            raise DurationError(f"utterance {utt}: {path}:{n}: not a full-context label line: '{line}'")
+            raise DurationError(f"utterance {utt}: {where}:{n}: not a full-context label line: '{line}'")
         starts.append(int(m.group(1)))
         ends.append(int(m.group(2)))
         labels.append(_DV_FIELD.sub("", m.group(3)))
     if not labels:
-        raise DurationError(f"utterance {utt}: {path} has no labels")
+        raise DurationError(f"utterance {utt}: {where} has no labels")
     return Utterance(utt, labels, np.array(starts, dtype=np.int64), np.array(ends, dtype=np.int64))
 
 
@@ -110,7 +132,8 @@ def durations(u: Utterance, rate: float) -> np.ndarray:
 
 class Featuriser:
     """Label -> input vector: the answers to the phone questions (classes and identities; the
-    positions and counts come in as numbers), then numeric fields with their not-applicable flags."""
+    positions and counts come in as numbers), then the numeric fields (positions from an edge
+    capped) with their not-applicable flags."""
 
     def __init__(self, questions_path: str | os.PathLike):
         self.questions = [
@@ -118,26 +141,29 @@ class Featuriser:
             for q in parse_questions(questions_path)
             if is_phone_question(q.name) and not any("/A:" in p for p in q.patterns)
         ]
-        self.num_numeric: int | None = None
 
     @staticmethod
     def numeric_fields(label: str) -> list[str]:
         return re.findall(r"[0-9]+|x", label[label.index("@") :])
 
+    @property
+    def numeric_columns(self) -> slice:
+        """The columns of :meth:`raw` that hold the numeric fields' values (then come their flags)."""
+        return slice(len(self.questions), len(self.questions) + len(LABEL_FIELDS))
+
     def raw(self, labels: list[str], where: str) -> np.ndarray:
         rows = []
         for lab in labels:
             fields = self.numeric_fields(lab)
-            if self.num_numeric is None:
-                self.num_numeric = len(fields)
-            if len(fields) != self.num_numeric:
+            if len(fields) != len(LABEL_FIELDS):
                 raise DurationError(
-                    f"{where}: label '{lab}' has {len(fields)} numeric fields, expected {self.num_numeric}"
+                    f"{where}: label '{lab}' has {len(fields)} numeric fields, expected {len(LABEL_FIELDS)}"
                 )
             answers = [float(q(lab)) for q in self.questions]
-            values = [0.0 if f == "x" else float(f) for f in fields]
+            values = np.array([0.0 if f == "x" else float(f) for f in fields])
+            values[_POSITIONS] = cap_position(values[_POSITIONS])
             flags = [float(f == "x") for f in fields]
-            rows.append(answers + values + flags)
+            rows.append(answers + list(values) + flags)
         return np.array(rows, dtype=np.float32)
 
 
@@ -162,12 +188,10 @@ class DurationModel:
     target_std: float
     phone_means: dict[str, float]  # the baseline, frames
     net: object  # the torch module when trained, a vsynth.dnn.infer.Mlp when loaded
-    num_numeric: int
+    numeric_range: InputRange  # the numeric fields' training range (LABEL_FIELDS, positions capped)
 
     def featuriser(self) -> Featuriser:
-        f = Featuriser(self.questions_path)
-        f.num_numeric = self.num_numeric
-        return f
+        return Featuriser(self.questions_path)
 
     @cached_property
     def forward(self):
@@ -176,10 +200,21 @@ class DurationModel:
 
         return self.net if isinstance(self.net, Mlp) else Mlp(numpy_state(self.net))
 
-    def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
-        x = (self.featuriser() if featuriser is None else featuriser).raw(u.labels, f"utterance {u.utt}")
+    def predict(self, u: Utterance, featuriser: Featuriser | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Each phone's duration (frames), and a mask of the phones whose inputs lay outside the
+        training range (clipped into it)."""
+        f = self.featuriser() if featuriser is None else featuriser
+        x, outside = clip_numerics(f, f.raw(u.labels, f"utterance {u.utt}"), self.numeric_range)
         z = self.forward((x - self.mean) / self.std)[:, 0]
-        return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames)
+        return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames), outside
+
+    def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
+        return self.predict(u, featuriser)[0]
+
+    def outside(self, u: Utterance) -> str:
+        """Which numeric fields of ``u`` lie outside the training range, for a warning."""
+        f = self.featuriser()
+        return self.numeric_range.outside(f.raw(u.labels, f"utterance {u.utt}")[:, f.numeric_columns], LABEL_FIELDS)
 
     def baseline_frames(self, u: Utterance) -> np.ndarray:
         overall = float(np.mean(list(self.phone_means.values())))
@@ -194,7 +229,8 @@ class DurationModel:
                 "std": self.std,
                 "target": [self.target_mean, self.target_std],
                 "phone_means": self.phone_means,
-                "num_numeric": self.num_numeric,
+                "numeric_low": self.numeric_range.low,
+                "numeric_high": self.numeric_range.high,
                 "state": self.net.state_dict(),
             },
             path,
@@ -206,6 +242,11 @@ def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
     its question file is written into ``work_dir``."""
 
     obj = load(path)
+    if "numeric_low" not in obj:
+        raise DurationError(
+            f"{path}: a duration model without its inputs' training range (written before issue 39); retrain it "
+            "(stage 10)"
+        )
     config = DurationConfig(**obj["config"])
     q = Path(work_dir) / "questions.hed"
     if not q.is_file() or q.read_text(encoding="utf-8") != obj["questions"]:
@@ -214,8 +255,17 @@ def load_duration_model(path, work_dir: str | os.PathLike) -> DurationModel:
     if net.in_dim != len(obj["mean"]) or len(net.layers) != config.hidden_layers + 1:
         raise DurationError(f"{path}: the network's layers do not match its config and its {len(obj['mean'])} inputs")
     return DurationModel(
-        config, str(q), obj["mean"], obj["std"], *obj["target"], obj["phone_means"], net, obj["num_numeric"]
+        config, str(q), obj["mean"], obj["std"], *obj["target"], obj["phone_means"], net,
+        InputRange(obj["numeric_low"], obj["numeric_high"]),
     )
+
+
+def clip_numerics(f: Featuriser, x: np.ndarray, numeric_range: InputRange) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` (:meth:`Featuriser.raw` rows) with its numeric fields clipped to ``numeric_range``, and
+    the mask of rows that had one outside."""
+    x = x.copy()
+    x[:, f.numeric_columns], outside = numeric_range.clip(x[:, f.numeric_columns])
+    return x, outside
 
 
 def train(
@@ -229,7 +279,9 @@ def train(
     feat = Featuriser(questions_path)
     x_tr = np.concatenate([feat.raw(u.labels, f"utterance {u.utt}") for u in train_utts.values()])
     y_tr = np.concatenate([durations(u, config.frame_rate) for u in train_utts.values()]).astype(np.float32)
+    numeric_range = InputRange.fit(x_tr[:, feat.numeric_columns])
     x_dv = np.concatenate([feat.raw(u.labels, f"utterance {u.utt}") for u in dev_utts.values()])
+    x_dv = clip_numerics(feat, x_dv, numeric_range)[0]
     y_dv = np.concatenate([durations(u, config.frame_rate) for u in dev_utts.values()]).astype(np.float32)
     nq = len(feat.questions)
     mean, std = x_tr.mean(0), x_tr.std(0)
@@ -269,7 +321,7 @@ def train(
             if stale >= config.patience:
                 break
     net.load_state_dict(best_state)
-    model = DurationModel(config, str(questions_path), mean, std, tm, ts, phone_means, net, feat.num_numeric)
+    model = DurationModel(config, str(questions_path), mean, std, tm, ts, phone_means, net, numeric_range)
     return model, {"epochs": len(history), "dev_rmse_ms": history, "best_dev_rmse_ms": best}
 
 
@@ -306,6 +358,26 @@ def evaluate(model: DurationModel, utts: dict[str, Utterance]) -> dict:
         "dnn": _figures(dnn, refs, speech, rate),
         "baseline": _figures(base, refs, speech, rate),
     }
+
+
+def time_utterance(
+    model: DurationModel, u: Utterance, phones: list[Segment], words: list[Segment], featuriser: Featuriser
+) -> tuple[list[Segment], list[Segment], np.ndarray]:
+    """The front end's untimed phones and words of ``u`` timed by the model: a pause keeps at least
+    its untimed length (the front end's floor), a word spans its phones. Returns the timed phones,
+    the timed words and the mask of phones whose inputs were clipped to the training range."""
+    if u.phones != [s.symbol for s in phones]:
+        raise DurationError(f"utterance {u.utt}: its labels and its untimed phones name different phones")
+    floors = np.array([s.end - s.start if s.symbol == SHORT_PAUSE else 0.0 for s in phones])
+    frames, outside = model.predict(u, featuriser)
+    timed = timed_segments(u.phones, frames, floors, model.config.frame_rate)
+    new_words = []
+    for w in words:
+        idx = [i for i, s in enumerate(phones) if s.start >= w.start - 1e-6 and s.end <= w.end + 1e-6]
+        if not idx:
+            raise DurationError(f"utterance {u.utt}: word '{w.symbol}' covers no phone")
+        new_words.append(Segment(timed[idx[0]].start, timed[idx[-1]].end, w.symbol))
+    return timed, new_words, outside
 
 
 def timed_segments(phones: list[str], frames: np.ndarray, floors: np.ndarray, rate: float) -> list[Segment]:

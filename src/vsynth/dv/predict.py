@@ -44,6 +44,7 @@ from vsynth.corpus.info import header_lines
 from vsynth.data.ctm import Segment
 from vsynth.dnn.infer import SparseNetwork, log_softmax, numpy_state
 from vsynth.features.frames import active_indices, compact_features, dimension
+from vsynth.features.generalise import InputRange
 from vsynth.features.outputs import floor_std
 from vsynth.utils.fileio import atomic_write, save_torch
 from vsynth.utils.torchfile import load
@@ -330,12 +331,13 @@ def to_segments(path: list[tuple[int, int, int]], rate: float) -> list[Segment]:
 
 
 # --- the classifier -------------------------------------------------------------------------------
-def _normalise(inputs: Inputs, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
-    return ((inputs.dense - mean) / std).astype(np.float32)
+def _normalise(inputs: Inputs, mean: np.ndarray, std: np.ndarray, dense_range: InputRange) -> np.ndarray:
+    """The dense inputs clipped to their training range (vsynth.features.generalise), z-normalised."""
+    return ((dense_range.clip(inputs.dense)[0] - mean) / std).astype(np.float32)
 
 
 def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarray, num_dvs: int, log=print):
-    """A DNN with a softmax over the DVs; returns (model, dense mean, dense std)."""
+    """A DNN with a softmax over the DVs; returns (model, dense mean, dense std, dense range)."""
     import torch
 
     from vsynth.dnn.model import DNN
@@ -343,7 +345,8 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
 
     torch.set_num_threads(config.threads)
     mean, std = inputs.dense.mean(0), floor_std(inputs.dense.std(0)).astype(np.float32)
-    dense = _normalise(inputs, mean, std)
+    dense_range = InputRange.fit(inputs.dense)
+    dense = _normalise(inputs, mean, std, dense_range)
     torch.manual_seed(config.seed)
     model = DNN(inputs.dim, inputs.positions, num_dvs, config.hidden_layers, config.hidden_units, config.dropout)
     opt, lazy = optimisers(model, config.learning_rate, config.momentum)
@@ -364,16 +367,18 @@ def train_classifier(config: PredictorConfig, inputs: Inputs, targets: np.ndarra
             f"({time.time() - t0:.1f} s)"
         )
     model.eval()
-    return model, mean, std
+    return model, mean, std, dense_range
 
 
-def log_posteriors(model, inputs: Inputs, mean: np.ndarray, std: np.ndarray) -> dict[str, np.ndarray]:
+def log_posteriors(
+    model, inputs: Inputs, mean: np.ndarray, std: np.ndarray, dense_range: InputRange
+) -> dict[str, np.ndarray]:
     """Per utterance, the (frames, DVs) log posteriors of the classifier: ``model`` a
     :class:`vsynth.dnn.infer.SparseNetwork` (a loaded predictor's) or the torch DNN just trained
     (run through its weights in the same numpy code)."""
 
     net = model if isinstance(model, SparseNetwork) else SparseNetwork(numpy_state(model))
-    dense = _normalise(inputs, mean, std)
+    dense = _normalise(inputs, mean, std, dense_range)
     out = {}
     for k, utt in enumerate(inputs.utts):
         s, e = inputs.offsets[k], inputs.offsets[k + 1]
@@ -481,6 +486,7 @@ class Predictor:
     model: object  # the torch DNN when fitted, a vsynth.dnn.infer.SparseNetwork when loaded
     mean: np.ndarray
     std: np.ndarray
+    dense_range: InputRange  # the dense inputs' training range, which every input is clipped to
     stats: DecoderStats
     weights: dict  # WEIGHTS: prior_scale, duration_weight, transition_weight, segment_bonus
     rate: float
@@ -490,7 +496,7 @@ class Predictor:
     def predict(self, structures: dict[str, Structure], log=None) -> tuple[dict[str, list[Segment]], dict[str, str]]:
         """DV CTMs of the utterances, and {utt: reason} for those with no DV path."""
         inputs = frame_inputs(structures, self.groups, self.rate, self.window)
-        posts = log_posteriors(self.model, inputs, self.mean, self.std)
+        posts = log_posteriors(self.model, inputs, self.mean, self.std, self.dense_range)
         out, bad = {}, {}
         for utt in inputs.utts:
             try:
@@ -516,6 +522,8 @@ class Predictor:
             "positions": self.model.dense_positions.numpy(),
             "mean": self.mean,
             "std": self.std,
+            "dense_low": self.dense_range.low,
+            "dense_high": self.dense_range.high,
             "stats": asdict(self.stats),
             "weights": self.weights,
             "rate": self.rate,
@@ -532,7 +540,7 @@ def load_predictor(path) -> Predictor:
     if not Path(path).is_file():
         raise FileNotFoundError(f"{path}: no DV predictor (run stage 5)")
     s = load(path)
-    if "window" not in s or set(s["config"]) != {f.name for f in fields(PredictorConfig)}:
+    if "dense_low" not in s or set(s["config"]) != {f.name for f in fields(PredictorConfig)}:
         raise ValueError(f"{path}: a DV predictor saved by an older vsynth; rerun stage 5 (./run.sh --stage 5)")
     config = PredictorConfig(**s["config"])
     model = SparseNetwork(s["model"], str(path))
@@ -545,6 +553,7 @@ def load_predictor(path) -> Predictor:
         model,
         s["mean"],
         s["std"],
+        InputRange(s["dense_low"], s["dense_high"]),
         DecoderStats(**s["stats"]),
         s["weights"],
         s["rate"],
@@ -569,18 +578,18 @@ def fit(
     groups, window = system.groups, system.window(rate)
     inputs = frame_inputs(use, groups, rate, window)
     targets = np.concatenate([frame_targets(dvs[u], num_frames_of(st, rate), dv_index, rate) for u, st in use.items()])
-    model, mean, std = train_classifier(config, inputs, targets, len(dv_names), log)
+    model, mean, std, dense_range = train_classifier(config, inputs, targets, len(dv_names), log)
     stats = decoder_stats([dvs[u] for u in use], dv_index, rate, config.log_std_floor)
     if weights is None:
         weights = {name: getattr(config, name)[0] for name in WEIGHTS}
-    return Predictor(config, groups, model, mean, std, stats, weights, rate, len(dv_names), window)
+    return Predictor(config, groups, model, mean, std, dense_range, stats, weights, rate, len(dv_names), window)
 
 
 def tune(predictor: Predictor, dev: dict[str, Structure], dev_dvs: dict[str, list[Segment]], log=print) -> list[dict]:
     """Grid search of the decoder weights on dev, by boundary F1 + frame accuracy; sets the best."""
     use = {u: st for u, st in dev.items() if u in dev_dvs}
     inputs = frame_inputs(use, predictor.groups, predictor.rate, predictor.window)
-    posts = log_posteriors(predictor.model, inputs, predictor.mean, predictor.std)
+    posts = log_posteriors(predictor.model, inputs, predictor.mean, predictor.std, predictor.dense_range)
     c = predictor.config
     trials = []
     for values in itertools.product(*(getattr(c, name) for name in WEIGHTS)):

@@ -1,0 +1,99 @@
+"""Numeric inputs that hold for a sentence unlike any in training (issue 39): one implementation for
+every model that reads the labels' positions and counts (the duration model, the AAM networks, the
+DV predictor).
+
+Every training sentence of a corpus like GRID has the same six-word shape, and a user types
+anything: a 40-word sentence has words at phrase positions 7 to 40 and counts of 40 that training
+never saw. Two rules keep those inputs inside what the models learnt:
+
+- **Positions are distances from the unit's edges, capped** (:func:`edge_positions`): a position
+  counted forwards and the same counted backwards, each at most :data:`EDGE_CAP`. What a position
+  carries for timing and articulation is its nearness to a boundary (phrase-initial and -final
+  lengthening, the first and last syllables of a word); past the cap every unit is "medial", as
+  the medial units of a training sentence are. A word 10 of 20 is (2, 2), as the second to fifth
+  words of a six-word GRID sentence are: a combination the models saw, where the uncapped pair (10,
+  11) is one they never did. The cap is 2 (first, last, or neither): at 3, GRID's medial words
+  split into its colour word (2, 3), its preposition and letter (3, 3) and its digit (3, 2), and a
+  typed sentence's medial words took the durations of GRID's shortest ones, a preposition's and a
+  letter's (the length sweep at 3: 0.74 of the speaker's per-phone means against 0.91 at 2, dev
+  phone RMSE 60.1 against 60.8 ms); the second word of a short sentence took the colour word's.
+  Relative positions (position / count, in (0, 1]) need no cap and stay as they are (the utterance
+  level of the seed's Table 1).
+- **Every numeric input is clipped to its training range** (:class:`InputRange`), after the models'
+  own normalisation statistics are taken: a count of 40 words reads as the longest count training
+  saw, never as 20 standard deviations beyond it. Each clipped frame or phone is counted, so a
+  synthesis can say how much of a sentence lay outside what the model knows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+EDGE_CAP = 2  # positions from a unit's start or end beyond this are "medial"
+
+
+def edge_positions(forward, count, cap: int = EDGE_CAP):
+    """(forward, backward) position of element ``forward`` (1-based) of ``count``, each capped at
+    ``cap``; works on numbers and arrays alike."""
+    forward = np.asarray(forward)
+    backward = np.asarray(count) - forward + 1
+    return np.minimum(forward, cap), np.minimum(backward, cap)
+
+
+def cap_position(position, cap: int = EDGE_CAP):
+    """One capped position (a forward or a backward count from the edge, 1-based)."""
+    return np.minimum(np.asarray(position), cap)
+
+
+@dataclass
+class InputRange:
+    """The per-column range of a model's numeric inputs in training; :meth:`clip` brings any input
+    into it."""
+
+    low: np.ndarray
+    high: np.ndarray
+
+    @classmethod
+    def fit(cls, x: np.ndarray) -> InputRange:
+        x = np.asarray(x, np.float64)
+        if x.ndim != 2 or not len(x):
+            raise ValueError(f"an input range needs a non-empty (rows, columns) array, not {x.shape}")
+        return cls(x.min(0), x.max(0))
+
+    def __post_init__(self):
+        self.low, self.high = np.asarray(self.low, np.float64), np.asarray(self.high, np.float64)
+        if self.low.shape != self.high.shape or np.any(self.low > self.high):
+            raise ValueError("an input range needs low <= high, column by column")
+
+    def clip(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``x`` clipped column by column, and a (rows,) mask of the rows that had a value outside."""
+        x = np.asarray(x)
+        if x.shape[-1] != len(self.low):
+            raise ValueError(f"inputs of {x.shape[-1]} columns, a range of {len(self.low)}")
+        inside = np.clip(x, self.low, self.high).astype(x.dtype, copy=False)
+        return inside, np.any(inside != x, axis=-1)
+
+    def outside(self, x: np.ndarray, names: list[str] | tuple[str, ...]) -> str:
+        """The columns of ``x`` outside the range, as 'name value > high' (the most extreme value of
+        each), for a warning."""
+        x = np.asarray(x, np.float64)
+        parts = []
+        for j, name in enumerate(names):
+            hi, lo = x[:, j].max(), x[:, j].min()
+            if hi > self.high[j]:
+                parts.append(f"{name} {hi:g} > {self.high[j]:g}")
+            if lo < self.low[j]:
+                parts.append(f"{name} {lo:g} < {self.low[j]:g}")
+        return ", ".join(parts)
+
+
+def clip_warning(who: str, utt: str, rows: int, total: int, what: str, detail: str = "") -> str:
+    """The one line a synthesis prints for a sentence whose inputs it clipped."""
+    share = 100.0 * rows / max(total, 1)
+    more = f" ({detail})" if detail else ""
+    return (
+        f"{who}: WARNING: {utt}: {rows} of {total} {what} ({share:.0f}%) have inputs outside the training "
+        f"range{more}, clipped to it"
+    )
