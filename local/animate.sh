@@ -26,7 +26,8 @@ speaker=              # speaker id prefixing the utterance ids (default: the tra
 utt=                  # id of the sentence argument (default: <speaker>-say-<hash of the text>)
 wav=                  # the sentence argument's audio: phone timings by forced alignment, audio muxed
 wav_scp=              # audio of --sentences: "<id> <wav>" lines (with --ids true)
-timed=                # a data dir with text, phones.ctm and words.ctm (and wav.scp, muxed): no front end
+timed=                # a data dir with text, phones.ctm and words.ctm (and wav.scp or audio.scp, muxed): no front end
+audio_scp=            # "<id> <file>": the recordings muxed into the mp4s as they are (default: the --wav audio)
 g2p=exp/g2p/g2p.npz   # letter-to-sound model (stage 10)
 duration=exp/duration # phone duration model (stage 10)
 nj=1                  # rendering jobs
@@ -42,7 +43,7 @@ usage() {
   echo "e.g.: $0 \"Call me at 3 pm on May 5th, 2027!\" exp/say/call"
   echo "Options: --system <name> (default $system) --dvs predicted|none|auto --sentences <file> --ids true|false"
   echo "         --speaker <id> --utt <id> --wav <file> --wav-scp <scp> --timed <data-dir> --g2p <npz> --duration <dir>"
-  echo "         --nj <n>"
+  echo "         --audio-scp <scp> --nj <n>"
   exit 1
 }
 if [ -n "$sentences" ] || [ -n "$timed" ]; then
@@ -106,10 +107,29 @@ else
   [ -f "$sentences" ] || { echo "$0: expected file $sentences to exist" >&2; exit 1; }
   input=$sentences   # read where it is, so that errors name the user's file and line
 fi
+# Everything the outputs depend on: a rerun with none of it changed does nothing, and keeps the log.
+deps=("$exp/best.pt" "$exp/input.json" exp/aam/model/aam.npz exp/aam/model/background.json)
+if [ -n "$timed" ]; then
+  for f in text phones.ctm words.ctm wav.scp audio.scp; do [ -f "$timed/$f" ] && deps+=("$timed/$f"); done
+else
+  deps+=("$input")
+  [ -f "$g2p" ] && deps+=("$g2p")
+fi
+[ "$mode" = text ] && deps+=("$duration/duration.pt")
+[ -n "$wav" ] && deps+=("$wav")
+for f in "$wav_scp" "$audio_scp"; do [ -n "$f" ] && deps+=("$f"); done
+[ "$dvs" = predicted ] && deps+=(exp/dvpred/predictor.pt exp/dv/dv_model.npz)
+request="$system $dvs $mode $ids $speaker $utt"
+if [ -f "$out/.done" ] && utils/up_to_date.sh --options "$request" "$out/.request" "${deps[@]}"; then
+  echo "$0: $out is up to date; nothing to do"
+  while read -r u _; do echo "  $out/$u.mp4"; done < "$out/text"
+  exit 0
+fi
 echo "$cmdline" > "$out/log/cmdline"
 
 log=$out/log/animate.log
 : > "$log"
+touch "$out/log/.start"   # the logs this run writes (nested ones too) are newer: fail() reads them
 num_steps=8
 [ "$dvs" = predicted ] || num_steps=6
 [ "$mode" = timed ] && num_steps=$((num_steps - 2))
@@ -135,15 +155,28 @@ step() {  # run one stage script into the log, with its progress lines; on failu
   echo "animate: [$n/$num_steps] $what"
   "$@" >> "$log" 2>&1 || fail "$1"
 }
-fail() {
-  grep -h "ERROR\|WARNING\|expected\|did not come through" "$log" >&2 || tail -n 20 "$log" >&2
+fail() {  # the cause, from this run's logs (the nested logs of the step too), then where to look
+  local logs
+  mapfile -t logs < <(find "$out/log" "$w" -name "*.log" -newer "$out/log/.start" 2>/dev/null | sort)
+  grep -h "ERROR\|Error\|expected\|did not come through" "$log" "${logs[@]}" 2>/dev/null | sort -u >&2 \
+    || tail -n 20 "$log" >&2
   echo "$0: ERROR: failed in $1; see $log" >&2
   exit 1
+}
+clipped() {  # one line a sentence whose inputs lay outside the models' training range (vsynth.features.generalise)
+  local u parts
+  while read -r u _; do
+    parts=$(grep -h "WARNING: $u: .* have inputs outside the training range" "$log" | sort -u | sed -E \
+      -e 's/^dnn_synth: /AAM network: /' -e 's/^duration: /duration model: /' \
+      -e 's/WARNING: [^:]+: //' -e 's/ have inputs outside the training range//' -e 's/, clipped to it$//' \
+      | paste -sd ';' - | sed 's/;/; /g')
+    [ -z "$parts" ] || echo "animate: WARNING: $u: inputs outside the models' training range, clipped: $parts" >&2
+  done < "$d/text"
 }
 if [ "$mode" = timed ]; then
   timing="given ($timed)"
   mkdir -p "$d" "$w/align"
-  for f in text phones.ctm wav.scp utt2spk spk2utt; do
+  for f in text phones.ctm wav.scp audio.scp utt2spk spk2utt; do
     [ -f "$timed/$f" ] && put "$d/$f" < "$timed/$f"
   done
   [ -f "$d/utt2spk" ] || { awk -v s="$speaker" '{print $1, s}' "$d/text" | put "$d/utt2spk"; }
@@ -166,6 +199,7 @@ if [ "$mode" = audio ]; then
       exit 1
     fi
   fi
+  if [ -n "$audio_scp" ]; then utils/filter_scp.sh "$d/text" "$audio_scp" | put "$d/audio.scp"; else rm -f "$d/audio.scp"; fi
   timing="aligned to the audio"
   step "phone timings: forced alignment" steps/align_phones.sh --nj 1 "$d" "$w/align"
 elif [ "$mode" = text ]; then
@@ -176,12 +210,13 @@ synth=$w/synth/$system
 step "labels, DVs, inputs, DNN" steps/synth_from_phones.sh --dvs "$dvs" --name set --synth-dir "$synth" \
   "$d" "$w/align" "$w" "$exp"
 step "rendering" steps/render.sh --nj "$nj" "$d" "$synth/feats.scp" exp/aam/model "$w/video/$system"
+clipped
 
 titles=$d/text.orig   # the sentences as typed, where the front end kept them
 [ -f "$titles" ] || titles=$d/text
 # The outputs beside the logs; redone only when the synthesis or the system changed.
 if ! utils/up_to_date.sh --options "$system $mode" "$out/.done" "$synth/.done" "$w/video/$system/.done"; then
-  rm -f "$out/.done"
+  rm -f "$out/.done" "$out/.request"
   python3 -m vsynth.bin.aam_landmarks exp/aam/model "$synth/feats.scp" "$out/landmarks" >> "$log" 2>&1
   cp "$synth/feats.ark" "$out/aam.ark"
   utils/atomic_write.sh "$out/aam.scp" sed "s#$(cd "$synth" && pwd)/feats.ark#$(cd "$out" && pwd)/aam.ark#" "$synth/feats.scp"
@@ -196,6 +231,7 @@ if ! utils/up_to_date.sh --options "$system $mode" "$out/.done" "$synth/.done" "
   done
   utils/mark_done.sh --options "$system $mode" --output "$out/aam.scp" "$out/.done" "$synth/.done" "$w/video/$system/.done"
 fi
+utils/mark_done.sh --options "$request" "$out/.request" "${deps[@]}"
 num=$(wc -l < "$d/text")
 echo "$0: $num sentence(s) -> $out/*.mp4 (system $system, DVs $dvs, phone timings $timing)"
 while read -r u _; do

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Lip sync from audio alone: a recording in, the speaker's animation out, with no transcript and no
-# video. Each recording (any format FFmpeg reads, any sample rate; resampled to 16 kHz mono) is
+# video. Each recording (any format FFmpeg reads, any sample rate; resampled to 16 kHz mono for
+# recognition, muxed into the mp4 as it is) is
 # recognised with pocketsphinx's bundled en-us models (steps/recognise.sh: the general language model,
 # a JSGF grammar or a word list, or the phone loop, which also takes over where the words are
 # unreliable), long recordings cut at pauses into pieces; then the same synthesis as local/animate.sh
@@ -117,10 +118,10 @@ if [ -n "$transcript" ] || [ -n "$text" ]; then
   echo "lipsync: [2/2] a transcript was given: forced alignment instead of recognition"
   if [ -n "$transcript" ]; then
     local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --utt "$(cut -d' ' -f1 "$w/src/wav.scp")" \
-      --wav "$(cut -d' ' -f2 "$w/src/wav.scp")" "$transcript" "$out"
+      --wav "$(cut -d' ' -f2 "$w/src/wav.scp")" --audio-scp "$w/src/audio.list" "$transcript" "$out"
   else
     local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --ids true --sentences "$text" \
-      --wav-scp "$w/src/wav.scp" "$out"
+      --wav-scp "$w/src/wav.scp" --audio-scp "$w/src/audio.list" "$out"
   fi
   exit 0
 fi
@@ -145,6 +146,9 @@ if ! wait "$pid"; then
   exit 1
 fi
 [ ! -s "$w/asr/fallbacks" ] || sed 's/^ */lipsync: /' "$w/asr/fallbacks"
+# The mp4s carry the recordings as given (their own sample rate and channels), not the 16 kHz mono
+# the recogniser read.
+utils/filter_scp.sh "$w/data/text" "$w/src/audio.list" | put "$w/data/audio.scp"
 local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --timed "$w/data" "$out"
 put "$out/recognition.tsv" < "$w/asr/recognition.tsv"
 echo "$0: recognised ($mode):"

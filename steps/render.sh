@@ -2,7 +2,7 @@
 # Render AAM feature streams (synthesised or tracked feats.scp, at the rate of the frame_rate beside
 # it: utils/stream_rate.sh) with the AAM renderer
 # over the speaker background stored with the model (stage 2): <out>/<utt>.mp4, H.264, with the
-# audio of <data>/wav.scp muxed where present. No utterance's video is opened, unless
+# audio of <data>/audio.scp (else <data>/wav.scp) muxed where present. No utterance's video is opened, unless
 # --side-by-side true puts the real one (<data>/video.scp) on the left for comparison. Runs over nj jobs.
 set -euo pipefail
 
@@ -36,7 +36,11 @@ if [ "$side_by_side" = true ]; then
   extra+=(--video-scp "$data/video.scp")
   inputs+=("$data/video.scp")
 fi
-[ -f "$data/wav.scp" ] && extra+=(--wav-scp "$data/wav.scp") && inputs+=("$data/wav.scp")
+# The audio muxed: <data>/audio.scp (the recordings as given: their own rate and channels) where
+# present, else <data>/wav.scp.
+audio=$data/audio.scp
+[ -f "$audio" ] || audio=$data/wav.scp
+[ -f "$audio" ] && extra+=(--wav-scp "$audio") && inputs+=("$audio")
 . utils/lock.sh "$dir"
 if utils/up_to_date.sh --options "$side_by_side $caption" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"

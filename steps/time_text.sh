@@ -30,7 +30,12 @@ fi
 rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
-steps/make_labels.sh --dv-ctm none "$data/untimed" "$data/untimed" "$dir/labels_untimed" > "$dir/log/labels_untimed.log"
+if ! steps/make_labels.sh --dv-ctm none "$data/untimed" "$data/untimed" "$dir/labels_untimed" \
+    > "$dir/log/labels_untimed.log" 2>&1; then
+  grep "ERROR\|WARNING\|expected" "$dir/log/labels_untimed.log" >&2 || tail -n 20 "$dir/log/labels_untimed.log" >&2
+  echo "$0: ERROR: labelling the untimed phones of $data failed; see $dir/log/labels_untimed.log" >&2
+  exit 1
+fi
 python3 -m vsynth.bin.duration predict "$2" "$data/untimed" "$dir/labels_untimed" "$dir" 2>&1 | tee "$dir/log/predict.log"
 utils/atomic_write.sh "$data/phones.ctm" < "$dir/phones.ctm"
 utils/mark_done.sh --output "$data/phones.ctm" "$dir/.done" "${inputs[@]}"

@@ -226,6 +226,45 @@ def test_written_video_decodes_to_its_frames(synthetic_clips, tmp_path):
     assert 10 * np.log10(255**2 / ((back - src) ** 2).mean()) > 35
 
 
+def test_a_recording_is_muxed_as_it_is_and_the_index_comes_first(synthetic_clips, tmp_path):
+    """Lip sync keeps the recording's own audio: a 44.1 kHz stereo mp3 goes into the mp4 at 44.1 kHz
+    in two channels, each channel its own (not the 16 kHz mono the recogniser reads); and every mp4
+    is laid out for the web, its index (moov) before its data (mdat)."""
+    import av
+
+    from vsynth.aam.render import write_video
+    from vsynth.media import read_audio_native
+
+    t = np.arange(44100) / 44100
+    stereo = np.stack([np.sin(2 * np.pi * 440 * t), np.sin(2 * np.pi * 660 * t)], 1) * 8000
+    mp3 = tmp_path / "speech.mp3"
+    with av.open(str(mp3), "w") as c:
+        s = c.add_stream("mp3", rate=44100)
+        s.layout = "stereo"
+        frame = av.AudioFrame.from_ndarray(stereo.astype(np.int16).reshape(1, -1), format="s16", layout="stereo")
+        frame.sample_rate = 44100
+        for p in s.encode(frame):
+            c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+    audio, rate = read_audio_native(mp3)
+    assert rate == 44100 and audio.shape[1] == 2 and abs(len(audio) - 44100) < 3000
+    frames = [f for f in synthetic_clips[3][0][:25]]
+    write_video(tmp_path / "v.mp4", frames, 25.0, audio, rate)
+    data = (tmp_path / "v.mp4").read_bytes()
+    assert 0 < data.find(b"moov") < data.find(b"mdat")
+    with av.open(str(tmp_path / "v.mp4")) as c:
+        stream = c.streams.audio[0]
+        assert (stream.rate, stream.channels) == (44100, 2)
+        decoded = np.concatenate([f.to_ndarray().reshape(2, -1) for f in c.decode(stream)], 1)  # AAC: planar
+    spectra = np.abs(np.fft.rfft(decoded[:, 4096:4096 + 16384], axis=1))
+    peaks = np.fft.rfftfreq(16384, 1 / 44100)[spectra.argmax(1)]
+    assert abs(peaks[0] - 440) < 10 and abs(peaks[1] - 660) < 10  # left stays left, right right
+    write_video(tmp_path / "m.mp4", frames, 25.0, audio[:, 0], rate)  # mono stays mono
+    with av.open(str(tmp_path / "m.mp4")) as c:
+        assert c.streams.audio[0].channels == 1
+
+
 def test_warp_unwarp_round_trip(model, synthetic_clips):
     frames, lms = synthetic_clips[3]
     image, shape = frames[20], lms[20]

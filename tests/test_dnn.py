@@ -120,7 +120,7 @@ def test_numpy_forward_passes_match_the_torch_modules_and_need_no_torch(tmp_path
         net = SparseNetwork(numpy_state(m))
         assert np.abs(net(active, dense) - ref.numpy()).max() < 1e-5
         assert np.abs(log_softmax(net(active, dense)) - torch.log_softmax(ref, 1).numpy()).max() < 1e-5
-    config = DurationConfig(2, 8, 0.3, 1e-3, 4, 1, 1, 0, 1, 100.0, 1)
+    config = DurationConfig(2, 8, 0.3, 1e-3, 4, 1, 1, 0, 1, 100.0, 1, [])
     mlp = _mlp(config, 6)
     mlp.eval()
     x = rng.normal(size=(9, 6)).astype(np.float32)
@@ -329,7 +329,8 @@ def test_gv_statistics_are_the_moments_of_the_utterance_variances():
 def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
     """A numeric that is 6 in every training sentence (as phrase_words is on GRID) and 8 in a test one
     was a z-score of 2e6 under the old floor of 1e-6 on the standard deviation. Now it is clipped to
-    the training range, counted per utterance, and normalised to 0."""
+    the training range and normalised to 0, as in training; it is not counted as outside (a column
+    constant in training taught the model nothing of its values), one that varied is."""
     from vsynth.dnn.data import load_frames, load_stats
     from vsynth.dnn.systems import FeatureSystem
     from vsynth.features.dump import compute_stats
@@ -337,13 +338,14 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
     from vsynth.utils.kaldi_io import write_ark
 
     rng = np.random.default_rng(0)
-    col = NUM_INDEX["phrase_words"]
-    for name, value, utts in (("train", 6.0, ["a", "b", "c"]), ("test", 8.0, ["t"])):
+    col, varied = NUM_INDEX["phrase_words"], NUM_INDEX["phrase_syls"]
+    for name, value, utts in (("train", 6.0, ["a", "b", "c"]), ("test", 8.0, ["t", "u"])):
         d = tmp_path / name
         d.mkdir()
         items = [(u, _random_compact(30, rng)) for u in utts]
-        for u, c in items:
+        for k, (u, c) in enumerate(items):
             c.numerics[:, col] = value
+            c.numerics[:, varied] = np.arange(30) % 5 + 1 if name == "train" else 6 + 4 * (u == "u")
         write_ark(d / "ids", [(u, c.ids.astype(np.float32)) for u, c in items])
         write_ark(d / "numerics", [(u, c.numerics) for u, c in items])
         write_ark(d / "outputs", [(u, rng.normal(size=(30, 6)).astype(np.float32)) for u, _ in items])
@@ -354,7 +356,9 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
     groups = FeatureSystem(["phrase"])  # phrase_{syl,word}_{fwd,bwd}, phrase_syls, ..., phrase_words last
     test = load_frames(tmp_path / "test", groups, NUM_DVS, stats, outputs=False)
     assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 5] == 0.0)
-    assert test.clipped == {"t": 30} and "phrase_words 8 > 6" in test.outside["t"]
+    assert "phrase_syls 10 > 5" in test.outside["u"] and "phrase_syls 6 > 5" in test.outside["t"]
+    assert "phrase_words" not in test.outside["t"] + test.outside["u"]
+    assert np.allclose(test.dense[:30, 2], test.dense[30:, 2])  # 6 and 10 syllables both read as 5
     train = load_frames(tmp_path / "train", groups, NUM_DVS, stats)
     assert train.clipped == {} and np.all(train.dense[:, 5] == 0.0)
 

@@ -338,3 +338,52 @@ def test_frames_past_the_labels_end_take_the_last_segments():
     exact, padded = compact_features(st, frames, dv_index, 100.0), compact_features(st, frames + 3, dv_index, 100.0)
     assert np.array_equal(padded.ids[:frames], exact.ids)
     assert (padded.ids[frames:] == exact.ids[-1]).all()
+
+
+def test_positions_from_both_edges_are_capped_and_inputs_clipped_to_the_training_range():
+    """vsynth.features.generalise: the one implementation the duration model, the AAM networks and
+    the DV predictor share. Word 10 of 20 reads as GRID's medial words do (2, 2), the first and last
+    words keep their edges; a count past the training range reads as its end and is counted, one
+    constant in training is clipped but not counted."""
+    from vsynth.features.generalise import EDGE_CAP, InputRange, clip_warning, edge_positions
+
+    assert EDGE_CAP == 2
+    fwd, bwd = edge_positions(np.arange(1, 21), 20)
+    assert list(zip(fwd[[0, 1, 9, 18, 19]], bwd[[0, 1, 9, 18, 19]])) == [(1, 2), (2, 2), (2, 2), (2, 2), (2, 1)]
+    assert edge_positions(1, 1) == (1, 1) and edge_positions(3, 6) == (2, 2)
+    r = InputRange.fit(np.array([[1.0, 6.0], [5.0, 6.0], [3.0, 6.0]]))
+    inside, outside = r.clip(np.array([[0.0, 6.0], [4.0, 9.0], [7.0, 6.0]]))
+    assert inside.tolist() == [[1.0, 6.0], [4.0, 6.0], [5.0, 6.0]] and outside.tolist() == [True, False, True]
+    assert r.outside(np.array([[0.0, 9.0], [7.0, 6.0]]), ["words", "utt_words"]) == "words 7 > 5, words 0 < 1"
+    with pytest.raises(ValueError, match="3 columns, a range of 2"):
+        r.clip(np.zeros((1, 3)))
+    assert clip_warning("dnn_synth", "u1", 30, 120, "frames", "phrase_syls 10 > 5") == (
+        "dnn_synth: WARNING: u1: 30 of 120 frames (25%) have inputs outside the training range (phrase_syls 10 > 5), "
+        "clipped to it"
+    )
+
+
+def test_a_long_sentences_medial_words_read_as_medial_in_the_frame_inputs():
+    """A 20-word phrase: every word but the first and last has the (2, 2) position of a medial word,
+    at the word and phrase levels alike; counts stay counts (clipped later, to the training range)."""
+    from vsynth.labels.context import StressLexicon, build_structure
+
+    words = ["the", "cat"] * 10
+    pron = {"the": ["dh", "ah"], "cat": ["k", "ae", "t"]}
+    phones, wsegs, t = [Segment(0.0, 0.1, "sil")], [], 0.1
+    for w in words:
+        start = t
+        for p in pron[w]:
+            phones.append(Segment(round(t, 2), round(t + 0.1, 2), p))
+            t += 0.1
+        wsegs.append(Segment(round(start, 2), round(t, 2), w))
+    phones.append(Segment(round(t, 2), round(t + 0.1, 2), "sil"))
+    st = build_structure("u", phones, wsegs, words, StressLexicon())
+    c = compact_features(st, int(round((t + 0.1) * 100)), {}, 100.0)
+    n = c.numerics
+    for f in (15, 500, len(n) - 15):  # inside the first word, word 10, the last word
+        fwd, bwd = n[f, NUM_INDEX["phrase_word_fwd"]], n[f, NUM_INDEX["phrase_word_bwd"]]
+        k = [i for i, w in enumerate(st.words) if phones[st.words[i].phones[0]].start <= f / 100 + 0.005 <
+             phones[st.words[i].phones[-1]].end][0]
+        assert (fwd, bwd) == (min(k + 1, 2), min(20 - k, 2)), (f, k)
+        assert n[f, NUM_INDEX["phrase_words"]] == 20

@@ -344,6 +344,7 @@ def _lipsync(recipe: Path, env: dict) -> None:
     assert "recognition (lm)" in proc.stdout and "[6/6] rendering" in proc.stdout, proc.stdout
     info = probe_video(out / "synth-speech.mp4")
     assert info.has_audio and abs(info.num_frames / info.frame_rate - 2.8) < 0.1, info
+    assert info.audio_rate == 22050  # the recording's own, not the recogniser's 16 kHz
     for f in ("text", "phones.ctm", "words.ctm", "aam.scp", "landmarks.scp", "recognition.tsv", "synth-speech.png"):
         assert (out / f).is_file(), f
     assert (out / "text").read_text().startswith("synth-speech ")
@@ -509,34 +510,43 @@ def _animate(recipe: Path, env: dict) -> None:
     assert not info.has_audio and abs(info.num_frames / info.frame_rate - end) < 0.1, info
     assert (say / "synth-call.png").stat().st_size > 1000 and (say / "log/animate.log").is_file()
     before = {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()}
-    run(cmd, recipe, env=env)
+    log = (say / "log/animate.log").read_text()
+    again = run(cmd, recipe, env=env)
     assert {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()} == before
-    assert (say / "log/animate.log").read_text().count("nothing to do") >= 8
-    # Bad sentences: each named, nothing written, what was there kept.
+    assert "is up to date; nothing to do" in again.stdout and "[1/8]" not in again.stdout, again.stdout
+    assert (say / "log/animate.log").read_text() == log  # the log of the run that made the outputs, kept
+    assert 0 < (say / "synth-call.mp4").read_bytes().find(b"moov") < (say / "synth-call.mp4").read_bytes().find(b"mdat")
+    # Bad sentences: every bad line named with its file, line and id in one pass, nothing written,
+    # what was there kept; blank lines are not bad.
     bad = recipe / "bad.txt"
-    bad.write_text("synth-a Fine.\nsynth-b\nsynth-c ?!...\nsynth-d Привет мир\n")
+    bad.write_text("synth-a Fine.\nsynth-b\n\nsynth-c ?!...\nsynth-d Привет мир\nsynth-a Again.\n\n")
     fail = run(
         ["local/animate.sh", *system, "--ids", "true", "--sentences", str(bad), str(say)], recipe, env=env, check=False
     )
-    assert fail.returncode != 0 and "bad.txt:2: sentence synth-b is empty" in fail.stderr, fail.stderr
-    bad.write_text("synth-a Fine.\nsynth-c ?!...\nsynth-d Привет мир\n")
-    fail = run(
-        ["local/animate.sh", *system, "--ids", "true", "--sentences", str(bad), str(say)], recipe, env=env, check=False
-    )
-    assert (
-        "sentence synth-c: no words to say" in fail.stderr and "sentence synth-d: unsupported character" in fail.stderr
-    )
+    assert fail.returncode != 0, fail.stderr
+    for message in (
+        "bad.txt:2: sentence synth-b is empty",
+        "bad.txt:4: sentence synth-c: no words to say",
+        "bad.txt:5: sentence synth-d: unsupported character",
+        "bad.txt:6: sentence synth-a: utterance id synth-a given twice (first on line 1)",
+    ):
+        assert message in fail.stderr, (message, fail.stderr)
     assert {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()} == before
     empty = run(["local/animate.sh", *system, "  ", str(recipe / "out/e")], recipe, env=env, check=False)
     assert empty.returncode != 0 and "the sentence is empty" in empty.stderr
     # A file of plain sentences, one of them very long: ids from the file name and line numbers.
-    long = recipe / "long.txt"
+    # A file name with a space in it, a blank line between the sentences: ids from the file name
+    # (made of id characters) and the line numbers; the clipped inputs said once a sentence.
+    long = recipe / "long text.txt"
     words = "and then the green bird sat by the old blue bin at nine"
-    long.write_text(f"Hello there.\n{' '.join([words] * 2)}, which was 2 hours.\n")
+    long.write_text(f"Hello there.\n\n{' '.join([words] * 3)}, which was 2 hours.\n")
     out = recipe / "out/long"
-    run(["local/animate.sh", *system, "--sentences", str(long), str(out)], recipe, env=env)
-    assert sorted(p.name for p in out.glob("*.mp4")) == ["synth-long-0001.mp4", "synth-long-0002.mp4"]
-    assert probe_video(out / "synth-long-0002.mp4").num_frames > 5 * probe_video(out / "synth-long-0001.mp4").num_frames
+    proc = run(["local/animate.sh", *system, "--sentences", str(long), str(out)], recipe, env=env)
+    assert sorted(p.name for p in out.glob("*.mp4")) == ["synth-long_text-0001.mp4", "synth-long_text-0003.mp4"]
+    frames = [probe_video(out / f"synth-long_text-000{k}.mp4").num_frames for k in (1, 3)]
+    assert frames[1] > 5 * frames[0]
+    clipped = [ln for ln in proc.stderr.splitlines() if "synth-long_text-0003: inputs outside" in ln]
+    assert len(clipped) == 1 and "AAM network: " in clipped[0] and " frames (" in clipped[0], proc.stderr
     # With audio: timings from forced alignment; its failures and a system without DVs are clear.
     noise = recipe / "noise.wav"
     write_wav(noise, np.random.default_rng(0).normal(0, 300, 4800).astype(np.int16), 16000)

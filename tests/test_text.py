@@ -3,7 +3,6 @@ text-only synthesis."""
 
 from __future__ import annotations
 
-import re
 import socket
 import string
 import subprocess
@@ -38,6 +37,23 @@ NORMALISATION = [  # typed text -> words, with "|," after a word for a minor bre
     ("rock & roll", "rock and roll"),
     ("bin blue at f two now", "bin blue at f two now"),
     ("  WELL,   well ,well  ", "well|, well|, well"),
+    # dates: ISO, day/month/year (the locale rule), month/day/year where only that reads, written forms
+    ("Due 2025-12-05.", "due the fifth of december twenty twenty five"),
+    ("on 12/05/2025 or 12.05.25", "on the twelfth of may twenty twenty five or the twelfth of may twenty five"),
+    ("by 12/25/2025, not 31/02/2025", "by the twenty fifth of december twenty twenty five|, not three one zero two two "
+     "zero two five"),
+    ("5 May 2027 and May 5, 2027 or Dec. 5th", "the fifth of may twenty twenty seven and may fifth|, twenty twenty "
+     "seven or december fifth"),
+    ("May I go in May?", "may i go in may"),
+    # digit strings read digit by digit, zeros kept; ranges; decimals and thousands
+    ("Call 555-0199 or 555-123-4567.", "call five five five zero one nine nine or five five five one two three four "
+     "five six seven"),
+    ("+44 20 7946 0958 or (020) 7946 0958", "plus four four two zero seven nine four six zero nine five eight or zero "
+     "two zero seven nine four six zero nine five eight"),
+    ("agent 007, room 05", "agent zero zero seven|, room zero five"),
+    ("3-5 or 3\u20135 times, 1990-1995",
+     "three to five or three to five times|, nineteen ninety to nineteen ninety five"),
+    ("3.5 kilos, 1,000 people, 0.5 litres", "three point five kilos|, one thousand people|, zero point five litres"),
 ]
 
 
@@ -70,23 +86,58 @@ def test_normalisation_errors_name_the_sentence(text, message):
 
 
 def test_read_sentences(tmp_path):
-    from vsynth.text.frontend import read_sentences
+    from vsynth.text.frontend import SentenceFileError, read_sentences
 
     f = tmp_path / "s.txt"
-    f.write_text("Hello there.\nGood bye!\n")
-    assert read_sentences(f, False, "s1-s") == [("s1-s-0001", "Hello there."), ("s1-s-0002", "Good bye!")]
-    f.write_text("u2 Hello there.\nu1 Good bye!\n")
-    assert read_sentences(f, True, "x") == [("u2", "Hello there."), ("u1", "Good bye!")]
-    for content, message in (
-        ("Hello.\n\nBye.\n", ":2: sentence s1-s-0002 is empty"),
-        ("u1 Hello.\nu1 Bye.\n", ":2: utterance id u1 given twice"),
-        ("u1 Hello.\nu2\n", ":2: sentence u2 is empty"),
-        ("u/1 Hello.\n", ":1: bad utterance id 'u/1'"),
-        ("", "no sentences"),
-    ):
-        f.write_text(content)
-        with pytest.raises(TextError, match=re.escape(message)):
-            read_sentences(f, "u1" in content or "u/1" in content, "s1-s")
+    f.write_text("Hello there.\n\nGood bye!\n\n")  # blank lines (a trailing one too) are skipped
+    assert read_sentences(f, False, "s1-s") == [
+        ("s1-s-0001", "Hello there.", f"{f}:1"), ("s1-s-0003", "Good bye!", f"{f}:3")
+    ]
+    f.write_text("u2 Hello there.\n   \nu1 Good bye!\n")
+    assert [r[:2] for r in read_sentences(f, True, "x")] == [("u2", "Hello there."), ("u1", "Good bye!")]
+    # An id prefix from a file name with spaces in it is made of id characters.
+    assert read_sentences(f, False, "s1-my sentences (v2)")[0][0] == "s1-my_sentences__v2_-0001"
+    # Every bad line in one pass, each with its file, line and id.
+    f.write_text("u1 Hello.\nu2\nu1 Bye.\nu/1 Hi.\n\nu3 Fine.\nu3 Again.\n")
+    with pytest.raises(SentenceFileError) as e:
+        read_sentences(f, True, "s1-s")
+    assert e.value.problems == [
+        f"{f}:2: sentence u2 is empty",
+        f"{f}:3: sentence u1: utterance id u1 given twice (first on line 1)",
+        f"{f}:4: bad utterance id 'u/1' (letters, digits, '_', '-', '.')",
+        f"{f}:7: sentence u3: utterance id u3 given twice (first on line 6)",
+    ]
+    f.write_text("\n\n")
+    with pytest.raises(TextError, match="no sentences"):
+        read_sentences(f, False, "s1-s")
+
+
+def test_unknown_words_are_spelt_only_when_capitals_or_unpronounceable():
+    from vsynth.text.lexicon import cmudict
+    from vsynth.text.normalise import pronounceable
+
+    d = cmudict()
+    assert "blorpax" not in d and "fnurk" not in d and "nasa" in d
+    words = normalise("u", "The fnurk and the Zanthor read XKCD, xkcd, mvp and NASA at BLORPAX.", d.__contains__).words
+    assert words == "the fnurk and the zanthor read x k c d x k c d m v p and nasa at b l o r p a x".split()
+    assert pronounceable("fnurk") and pronounceable("rhythm") and pronounceable("strengths")
+    assert not pronounceable("xkcd") and not pronounceable("mvp") and not pronounceable("tchtchk")
+
+
+def test_letter_to_sound_is_not_trained_on_spelt_acronyms():
+    """CMUdict spells acronyms (fbi EH F B IY AY): trained on them, letter to sound spelt the start of
+    an unknown word that begins as one does (fnurk EH F EH N ER K)."""
+    from vsynth.text.g2p import cmudict_entries, spells_out
+    from vsynth.text.lexicon import cmudict
+
+    d = cmudict()
+    letters = {c: [p.rstrip("012") for p in d[c][0]] for c in string.ascii_lowercase}
+    assert spells_out("fbi", d["fbi"][0], letters) and spells_out("nba", d["nba"][0], letters)
+    assert not spells_out("appeal", d["appeal"][0], letters) and not spells_out("beat", d["beat"][0], letters)
+    entries = cmudict_entries()
+    assert "fbi" not in entries and "nba" not in entries and "appeal" in entries
+    assert entries["fnma"] == [d["fnma"][1]]  # its spelling left out, "fannie mae" kept
+    assert 100 < len([w for w in d if w.isalpha() and w not in entries]) < 400
 
 
 # --- letter to sound ---------------------------------------------------------------------------
@@ -224,8 +275,9 @@ def test_frontend_command_writes_nothing_on_a_bad_line(tmp_path):
     bad.write_text(f"u1 Hello.\nu2 ?!\nu3 Привет\nu4 {long_line}\n")
     proc = subprocess.run([*cmd, str(bad), str(out)], capture_output=True, text=True)
     assert proc.returncode == 1
-    assert "sentence u2: no words to say" in proc.stderr and "sentence u3: unsupported character" in proc.stderr
-    assert "2 of 4 sentences cannot be read; nothing written" in proc.stderr
+    assert f"{bad}:2: sentence u2: no words to say" in proc.stderr
+    assert f"{bad}:3: sentence u3: unsupported character" in proc.stderr
+    assert f"2 bad line(s) in {bad}; nothing written" in proc.stderr
     assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
@@ -345,3 +397,46 @@ def test_warp_maps_the_phone_boundaries():
     assert np.allclose(same, feats, atol=1e-5)  # its own timing: unchanged
     stretched = warp(feats, hyp, ref, 80, 100.0, phones=False)
     assert np.allclose(stretched[:, 0], np.clip(t_ref * 0.75, 0.005, 0.595), atol=1e-5)
+
+
+def _synthetic_speaker(root):
+    """A duration model trained on the synthetic corpus's speaker (300 sentences of 7-10 words,
+    per-phone durations with stress and phrase-final lengthening), and the corpus dir."""
+    from vsynth.duration.model import label_utterance, load_duration_config, train
+    from vsynth.labels.context import StressLexicon, build_structure, full_context_labels
+    from vsynth.synthetic.corpus import load_config, plan_corpus
+
+    corpus = root / "corpus"
+    utts = plan_corpus(load_config(num_utts=300, seed=0), corpus)
+    split = {u: name for name in ("train", "dev") for u in (corpus / f"{name}.list").read_text().split()}
+    lexicon = StressLexicon()
+    sets = {"train": {}, "dev": {}}
+    for u in utts:
+        if u.utt in split:
+            st = build_structure(u.utt, u.phones, u.word_segments, u.text.split(), lexicon)
+            sets[split[u.utt]][u.utt] = label_utterance(u.utt, full_context_labels(st))
+    config = load_duration_config(ROOT / "conf/duration.yaml")
+    q = ROOT / "conf/questions/questions_vsynth.hed"
+    model, _ = train(config, q, sets["train"], sets["dev"], log=lambda m: None)
+    return model, corpus
+
+
+def test_typed_sentences_of_any_length_keep_the_speakers_rate(tmp_path):
+    """The length sweep (vsynth.duration.sweep, the code of steps/time_text.sh) on the synthetic
+    speaker: sentences of 4 to 128 words of its own vocabulary, drawn at random (not its grammar's
+    seven to ten), each within 20% of the speaker's words per minute and of its per-phone pace.
+    Before issue 39 the positions and counts of a long sentence extrapolated: 128 words came out at
+    a small fraction of the rate."""
+    from vsynth.duration.sweep import LENGTHS, by_length, run_sweep, speaker_rate, sweep_sentences
+    from vsynth.synthetic.text import DEFAULT_SLOTS
+    from vsynth.text.frontend import Frontend, Lexicon
+
+    model, corpus = _synthetic_speaker(tmp_path)
+    speaker = speaker_rate(corpus / "phones.ctm", corpus / "words.ctm")
+    words = sorted({w for slot in DEFAULT_SLOTS.values() for w in slot})
+    rows = run_sweep(Frontend(Lexicon(None)), model, sweep_sentences(words, LENGTHS, per_length=5))
+    results = by_length(rows)
+    assert list(results) == list(LENGTHS)
+    for n, r in results.items():
+        assert abs(r["wpm"] / speaker["wpm"] - 1) <= 0.2, (n, r, speaker)
+        assert abs(r["phone_mean_ratio"] - 1) <= 0.2, (n, r)

@@ -146,6 +146,32 @@ def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
     return samples
 
 
+def read_audio_native(path: str | os.PathLike) -> tuple[np.ndarray, int]:
+    """The first audio stream of a media file (any format FFmpeg reads) as it was recorded: its own
+    sample rate and channels (more than two are mixed down to stereo), int16 samples of shape
+    (samples, channels). For muxing a recording into a video unchanged; the models read
+    :func:`read_audio`'s 16 kHz mono."""
+    import av
+
+    path = str(path)
+    with _decoding(path, "audio"):
+        with av.open(path) as container:
+            if not container.streams.audio:
+                raise MediaError(f"{path}: no audio stream")
+            stream = container.streams.audio[0]
+            channels = 1 if stream.channels == 1 else 2
+            resampler = av.AudioResampler(format="s16", layout="mono" if channels == 1 else "stereo", rate=stream.rate)
+            rate, chunks = stream.rate, []
+            for frame in container.decode(stream):
+                for out in resampler.resample(frame):
+                    chunks.append(out.to_ndarray().reshape(-1, channels))
+            for out in resampler.resample(None):
+                chunks.append(out.to_ndarray().reshape(-1, channels))
+    if not chunks:
+        raise MediaError(f"{path}: the audio stream holds no samples")
+    return np.concatenate(chunks).astype(np.int16), rate
+
+
 def write_wav(path: str | os.PathLike, samples: np.ndarray, sample_rate: int) -> None:
     """Write mono int16 PCM atomically."""
     with atomic_path(path) as tmp:

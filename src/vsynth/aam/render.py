@@ -176,20 +176,27 @@ def write_video(
     sample_rate: int = 16000,
     crf: int = 18,
 ) -> None:
-    """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional mono int16 audio as AAC."""
+    """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional int16 audio as AAC:
+    ``audio`` of shape (samples,) or (samples, channels), one or two channels, at ``sample_rate``.
+    The index (moov) comes first ("fast start"), so that a browser plays the file while it loads."""
     import av
 
     h, w = frames[0].shape[:2]
     h2, w2 = h + h % 2, w + w % 2
     with atomic_path(path) as tmp:
-        with av.open(str(tmp), "w", format="mp4") as container:
+        with av.open(str(tmp), "w", format="mp4", container_options={"movflags": "+faststart"}) as container:
             vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
             vs.width, vs.height, vs.pix_fmt = w2, h2, "yuv420p"
             vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": "mbtree=0"}
             astream = None
             if audio is not None:
+                samples = np.asarray(audio, np.int16)
+                samples = samples.reshape(len(samples), -1)
+                if samples.shape[1] not in (1, 2):
+                    raise ValueError(f"{path}: audio of {samples.shape[1]} channels (one or two are muxed)")
+                layout = "mono" if samples.shape[1] == 1 else "stereo"
                 astream = container.add_stream("aac", rate=sample_rate)
-                astream.layout = "mono"
+                astream.layout = layout
             for k, f in enumerate(frames):
                 if (h2, w2) != (h, w):
                     f = cv2.copyMakeBorder(f, 0, h2 - h, 0, w2 - w, cv2.BORDER_REPLICATE)
@@ -203,10 +210,9 @@ def write_video(
             for packet in vs.encode():
                 container.mux(packet)
             if astream is not None:
-                samples = np.asarray(audio, np.int16)
                 for i in range(0, len(samples), 1024):
-                    chunk = samples[i : i + 1024]
-                    af = av.AudioFrame.from_ndarray(chunk[None, :], format="s16", layout="mono")
+                    chunk = np.ascontiguousarray(samples[i : i + 1024])
+                    af = av.AudioFrame.from_ndarray(chunk.reshape(1, -1), format="s16", layout=layout)
                     af.sample_rate = sample_rate
                     af.pts = i
                     af.time_base = Fraction(1, sample_rate)

@@ -25,7 +25,7 @@ from vsynth.aam.model import AAM  # noqa: E402
 from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
 from vsynth.aam.track import downsample  # noqa: E402
 from vsynth.data.datadir import stream_rate  # noqa: E402
-from vsynth.media import MediaError, read_video, read_wav  # noqa: E402
+from vsynth.media import MediaError, read_audio_native, read_video  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
 from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
         audio, sample_rate = None, 16000
         if utt in wavs:
             try:
-                audio, sample_rate = read_wav(wavs[utt])
+                audio, sample_rate = read_audio_native(wavs[utt])
             except MediaError as e:
                 print(f"render_video: ERROR: utterance {utt}: {e}", file=sys.stderr)
                 return 1

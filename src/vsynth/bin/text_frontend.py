@@ -9,11 +9,12 @@ phones.ctm with sil at both ends and sp at each phrase break, words.ctm). Any ba
 before anything is written, with one error per bad line naming it."""
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
 from vsynth.data.ctm import format_ctm_lines
-from vsynth.text.frontend import Frontend, Lexicon, read_sentences, write_lexicon
+from vsynth.text.frontend import Frontend, Lexicon, read_sentence_lines, write_lexicon
 from vsynth.text.normalise import TextError
 from vsynth.utils.fileio import atomic_write
 
@@ -37,6 +38,11 @@ def _write(path: Path, lines: list[str]) -> None:
         f.writelines(lines)
 
 
+def _line_order(message: str) -> int:
+    m = re.match(r".*?:(\d+): ", message)
+    return int(m.group(1)) if m else 0
+
+
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     if min(args.pause_minor, args.pause_major) < args.pause_threshold:
@@ -47,27 +53,29 @@ def main(argv=None) -> int:
         )
         return 1
     prefix = args.prefix or f"{args.speaker}-{Path(args.sentences).stem}"
+    # Every bad line is reported, with its file, line and id, before anything is written.
+    rows, lexicon = [], {}
     try:
-        sentences = read_sentences(args.sentences, args.ids == "true", prefix)
-    except (TextError, OSError) as e:
+        sentences, errors = read_sentence_lines(args.sentences, args.ids == "true", prefix)
+    except OSError as e:
         print(f"text_frontend: ERROR: {e}", file=sys.stderr)
         return 1
     frontend = Frontend(Lexicon(args.g2p), args.pause_minor, args.pause_major)
-    errors, rows, lexicon = [], [], {}
-    for utt, line in sentences:
+    for utt, line, where in sentences:
         try:
             sent = frontend.sentence(utt, line)
             phones, words, prons = frontend.untimed(sent)
         except TextError as e:
-            errors.append(str(e))
+            errors.append(f"{where}: {e}")
             continue
         rows.append((utt, line, sent, phones, words))
         lexicon.update(prons)
-    for e in errors:
-        print(f"text_frontend: ERROR: {e}", file=sys.stderr)
     if errors:
+        errors.sort(key=_line_order)
+        for e in errors:
+            print(f"text_frontend: ERROR: {e}", file=sys.stderr)
         print(
-            f"text_frontend: {len(errors)} of {len(sentences)} sentences cannot be read; nothing written",
+            f"text_frontend: {len(errors)} bad line(s) in {args.sentences}; nothing written",
             file=sys.stderr,
         )
         return 1

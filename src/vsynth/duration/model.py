@@ -80,6 +80,7 @@ class DurationConfig:
     threads: int
     frame_rate: float  # frames per second of the durations (the labels' grid, 100)
     min_frames: int  # shortest phone placed
+    ignore_fields: list[str]  # numeric label fields left out of the inputs (LABEL_FIELDS' names)
 
 
 def load_duration_config(path) -> DurationConfig:
@@ -88,6 +89,11 @@ def load_duration_config(path) -> DurationConfig:
     config = load_dataclass(DurationConfig, path)
     if config.min_frames < 1 or config.frame_rate <= 0 or config.max_epochs < 1:
         raise ValueError(f"{path}: need min_frames >= 1, frame_rate > 0 and max_epochs >= 1")
+    unknown = sorted(set(config.ignore_fields) - set(LABEL_FIELDS))
+    if unknown:
+        raise ValueError(
+            f"{path}: ignore_fields: no label field {', '.join(unknown)} (known: {', '.join(LABEL_FIELDS)})"
+        )
     return config
 
 
@@ -135,12 +141,14 @@ class Featuriser:
     positions and counts come in as numbers), then the numeric fields (positions from an edge
     capped) with their not-applicable flags."""
 
-    def __init__(self, questions_path: str | os.PathLike):
+    def __init__(self, questions_path: str | os.PathLike, ignore_fields=()):
         self.questions = [
             q
             for q in parse_questions(questions_path)
             if is_phone_question(q.name) and not any("/A:" in p for p in q.patterns)
         ]
+        self.kept = np.array([n not in ignore_fields for n in LABEL_FIELDS])
+        self.names = tuple(n for n, k in zip(LABEL_FIELDS, self.kept) if k)  # the numeric inputs
 
     @staticmethod
     def numeric_fields(label: str) -> list[str]:
@@ -149,7 +157,7 @@ class Featuriser:
     @property
     def numeric_columns(self) -> slice:
         """The columns of :meth:`raw` that hold the numeric fields' values (then come their flags)."""
-        return slice(len(self.questions), len(self.questions) + len(LABEL_FIELDS))
+        return slice(len(self.questions), len(self.questions) + len(self.names))
 
     def raw(self, labels: list[str], where: str) -> np.ndarray:
         rows = []
@@ -162,8 +170,8 @@ class Featuriser:
             answers = [float(q(lab)) for q in self.questions]
             values = np.array([0.0 if f == "x" else float(f) for f in fields])
             values[_POSITIONS] = cap_position(values[_POSITIONS])
-            flags = [float(f == "x") for f in fields]
-            rows.append(answers + list(values) + flags)
+            flags = np.array([float(f == "x") for f in fields])
+            rows.append(answers + list(values[self.kept]) + list(flags[self.kept]))
         return np.array(rows, dtype=np.float32)
 
 
@@ -191,7 +199,7 @@ class DurationModel:
     numeric_range: InputRange  # the numeric fields' training range (LABEL_FIELDS, positions capped)
 
     def featuriser(self) -> Featuriser:
-        return Featuriser(self.questions_path)
+        return Featuriser(self.questions_path, self.config.ignore_fields)
 
     @cached_property
     def forward(self):
@@ -214,7 +222,7 @@ class DurationModel:
     def outside(self, u: Utterance) -> str:
         """Which numeric fields of ``u`` lie outside the training range, for a warning."""
         f = self.featuriser()
-        return self.numeric_range.outside(f.raw(u.labels, f"utterance {u.utt}")[:, f.numeric_columns], LABEL_FIELDS)
+        return self.numeric_range.outside(f.raw(u.labels, f"utterance {u.utt}")[:, f.numeric_columns], f.names)
 
     def baseline_frames(self, u: Utterance) -> np.ndarray:
         overall = float(np.mean(list(self.phone_means.values())))
@@ -276,7 +284,7 @@ def train(
     torch.manual_seed(config.seed)
     torch.set_num_threads(config.threads)
     rng = np.random.default_rng(config.seed)
-    feat = Featuriser(questions_path)
+    feat = Featuriser(questions_path, config.ignore_fields)
     x_tr = np.concatenate([feat.raw(u.labels, f"utterance {u.utt}") for u in train_utts.values()])
     y_tr = np.concatenate([durations(u, config.frame_rate) for u in train_utts.values()]).astype(np.float32)
     numeric_range = InputRange.fit(x_tr[:, feat.numeric_columns])

@@ -40,15 +40,20 @@ def read_word_list(path: str | os.PathLike) -> list[str]:
     return words
 
 
-def sweep_sentences(words: list[str], lengths=LENGTHS, per_length: int = 3, seed: int = 0) -> list[tuple[str, str]]:
-    """``per_length`` sentences of each length, words drawn with replacement by a seeded generator,
-    with no punctuation inside (one phrase: the hardest case for the durations); ids
-    ``len<length>-<k>``."""
+def sweep_sentences(
+    words: list[str], lengths=LENGTHS, per_length: int = 3, seed: int = 0, comma_every: int = 0
+) -> list[tuple[str, str]]:
+    """``per_length`` sentences of each length, words drawn with replacement by a seeded generator;
+    with ``comma_every`` 0 no punctuation inside (one phrase: the hardest case for the durations),
+    else a comma after every ``comma_every`` words. Ids ``len<length>-<k>``."""
     rng = random.Random(seed)
     out = []
     for n in lengths:
         for k in range(per_length):
-            text = " ".join(rng.choice(words) for _ in range(n))
+            drawn = [rng.choice(words) for _ in range(n)]
+            if comma_every:
+                drawn = [w + ("," if (i + 1) % comma_every == 0 and i + 1 < n else "") for i, w in enumerate(drawn)]
+            text = " ".join(drawn)
             out.append((f"len{n:03d}-{k}", text[0].upper() + text[1:] + "."))
     return out
 
@@ -60,6 +65,8 @@ class Rate:
     wpm: float
     syllables_per_s: float
     median_phone_ms: float  # speech phones
+    pauses: int  # sp inside the speech
+    median_pause_ms: float  # nan without pauses
 
     def dict(self) -> dict:
         return asdict(self)
@@ -72,13 +79,25 @@ def rate_of(phones: list[Segment], words: list[Segment]) -> Rate:
     span = spoken[-1].end - spoken[0].start
     speech = [p for p in phones if p.symbol not in (SILENCE, SHORT_PAUSE)]
     syllables = sum(p.symbol in VOWELS for p in speech)
+    pauses = [p.end - p.start for p in phones if p.symbol == SHORT_PAUSE and spoken[0].start < p.start < spoken[-1].end]
     return Rate(
         len(spoken),
         span,
         60.0 * len(spoken) / span,
         syllables / span,
         float(np.median([p.end - p.start for p in speech]) * 1000),
+        len(pauses),
+        float(np.median(pauses) * 1000) if pauses else float("nan"),
     )
+
+
+def phone_mean_ratio(phones: list[Segment], means: dict[str, float], rate: float) -> float:
+    """The speech phones' total duration over the speaker's mean durations of the same phones (the
+    duration model's per-phone baseline, frames at ``rate``; a phone training never had takes the
+    mean of the means): 1 is the speaker's average pace, whatever the words."""
+    overall = float(np.mean(list(means.values())))
+    speech = [p for p in phones if p.symbol not in (SILENCE, SHORT_PAUSE)]
+    return sum(p.end - p.start for p in speech) / (sum(means.get(p.symbol, overall) for p in speech) / rate)
 
 
 def speaker_rate(phones_ctm: str | os.PathLike, words_ctm: str | os.PathLike) -> dict:
@@ -89,12 +108,17 @@ def speaker_rate(phones_ctm: str | os.PathLike, words_ctm: str | os.PathLike) ->
     if not rates:
         raise ValueError(f"{phones_ctm}, {words_ctm}: no utterance in both")
     speech = [d for u in phones for d in [p.end - p.start for p in phones[u] if p.symbol not in (SILENCE, SHORT_PAUSE)]]
+    pauses = [r.median_pause_ms for r in rates if r.pauses]
     return {
         "utterances": len(rates),
         "words": float(np.median([r.words for r in rates])),
         "wpm": float(np.median([r.wpm for r in rates])),
+        "wpm_p5": float(np.percentile([r.wpm for r in rates], 5)),
+        "wpm_p95": float(np.percentile([r.wpm for r in rates], 95)),
         "syllables_per_s": float(np.median([r.syllables_per_s for r in rates])),
         "median_phone_ms": float(np.median(speech) * 1000),
+        "utterances_with_pauses": len(pauses),
+        "median_pause_ms": float(np.median(pauses)) if pauses else float("nan"),
     }
 
 
@@ -111,21 +135,28 @@ def time_text(frontend: Frontend, model: DurationModel, utt: str, text: str, pau
 
 
 def run_sweep(frontend: Frontend, model: DurationModel, sentences: list[tuple[str, str]]) -> list[dict]:
+    """Each sentence timed from its text: its :class:`Rate`, its :func:`phone_mean_ratio`, the share of
+    its phones whose inputs were clipped, and its length with silences (s)."""
     rows = []
     for utt, text in sentences:
         phones, words, clipped = time_text(frontend, model, utt, text)
         r = rate_of(phones, words)
-        rows.append({"utt": utt, "length": int(utt[3:6]), **r.dict(), "clipped": clipped,
-                     "total_s": phones[-1].end})
+        ratio = phone_mean_ratio(phones, model.phone_means, model.config.frame_rate)
+        rows.append({"utt": utt, "length": int(utt[3:6]), **r.dict(), "phone_mean_ratio": ratio,
+                     "clipped": clipped, "total_s": phones[-1].end})
     return rows
 
 
+FIGURES = ("wpm", "syllables_per_s", "median_phone_ms", "phone_mean_ratio", "median_pause_ms", "speech_s", "total_s",
+           "clipped")
+
+
 def by_length(rows: list[dict]) -> dict[int, dict]:
-    """Per sentence length, the mean over its sentences of each figure."""
+    """Per sentence length, the mean over its sentences of each figure (pauses: over those with one)."""
     out = {}
     for n in sorted({r["length"] for r in rows}):
         sel = [r for r in rows if r["length"] == n]
-        out[n] = {k: float(np.mean([r[k] for r in sel])) for k in
-                  ("wpm", "syllables_per_s", "median_phone_ms", "speech_s", "total_s", "clipped")}
+        out[n] = {k: float(np.nanmean([r[k] for r in sel])) if any(r[k] == r[k] for r in sel) else float("nan")
+                  for k in FIGURES}
         out[n]["sentences"] = len(sel)
     return out

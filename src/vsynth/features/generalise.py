@@ -67,20 +67,30 @@ class InputRange:
         if self.low.shape != self.high.shape or np.any(self.low > self.high):
             raise ValueError("an input range needs low <= high, column by column")
 
+    @property
+    def varying(self) -> np.ndarray:
+        """The columns that varied in training. A column constant there (GRID's six words an
+        utterance) taught the model nothing of its values: clipped to its one value, it reads as
+        every training input did, and it is not counted as outside."""
+        return self.high > self.low
+
     def clip(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``x`` clipped column by column, and a (rows,) mask of the rows that had a value outside."""
+        """``x`` clipped column by column, and a (rows,) mask of the rows that had a value outside
+        the range of a column that varied in training."""
         x = np.asarray(x)
         if x.shape[-1] != len(self.low):
             raise ValueError(f"inputs of {x.shape[-1]} columns, a range of {len(self.low)}")
         inside = np.clip(x, self.low, self.high).astype(x.dtype, copy=False)
-        return inside, np.any(inside != x, axis=-1)
+        return inside, np.any((inside != x)[..., self.varying], axis=-1)
 
     def outside(self, x: np.ndarray, names: list[str] | tuple[str, ...]) -> str:
-        """The columns of ``x`` outside the range, as 'name value > high' (the most extreme value of
-        each), for a warning."""
+        """The varying columns of ``x`` outside the range, as 'name value > high' (the most extreme
+        value of each), for a warning."""
         x = np.asarray(x, np.float64)
         parts = []
         for j, name in enumerate(names):
+            if not self.varying[j]:
+                continue
             hi, lo = x[:, j].max(), x[:, j].min()
             if hi > self.high[j]:
                 parts.append(f"{name} {hi:g} > {self.high[j]:g}")

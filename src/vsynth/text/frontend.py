@@ -51,35 +51,65 @@ class Lexicon:
             raise TextError(f"{where}: {e}") from e
 
 
-def read_sentences(path: str | os.PathLike, with_ids: bool, prefix: str) -> list[tuple[str, str]]:
-    """(utterance id, text) of each line. With ``with_ids`` each line is ``<id> <sentence>``; otherwise
-    the id is ``<prefix>-<line number, 4 digits>``. Raises TextError naming the line."""
-    out, seen = [], set()
+class SentenceFileError(TextError):
+    """The bad lines of a sentence file, every one of them: ``problems`` holds one message a line,
+    each naming the file, the line and the sentence's id."""
+
+    def __init__(self, problems: list[str]):
+        super().__init__("\n".join(problems))
+        self.problems = problems
+
+
+def safe_prefix(prefix: str) -> str:
+    """An id prefix made of the characters utterance ids may hold (a file name with spaces in it)."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", prefix).lstrip("_.-") or "s"
+
+
+def read_sentence_lines(
+    path: str | os.PathLike, with_ids: bool, prefix: str
+) -> tuple[list[tuple[str, str, str]], list[str]]:
+    """(utterance id, text, where) of each good line that holds a sentence, ``where`` its
+    ``<file>:<line>``, and a message for each bad line. With ``with_ids`` each line is ``<id>
+    <sentence>``; otherwise the id is ``<prefix>-<line number, 4 digits>`` (:func:`safe_prefix`), so
+    that an id names its line. Blank lines are skipped. Every bad line (a bad or repeated id, an id
+    with no sentence) is found in one pass, each message naming the file, the line and the id."""
+    out, seen, problems = [], {}, []
+    prefix = safe_prefix(prefix)
     with open(path, encoding="utf-8") as f:
         try:
             lines = f.read().splitlines()
         except UnicodeDecodeError as e:
-            raise TextError(f"{path}: not UTF-8 text ({e})") from e
+            return [], [f"{path}: not UTF-8 text ({e})"]
     for n, line in enumerate(lines, 1):
         where = f"{path}:{n}"
+        if not line.strip():
+            continue
         if with_ids:
             parts = line.strip().split(maxsplit=1)
-            if not parts:
-                raise TextError(f"{where}: empty line (expected '<id> <sentence>')")
             utt, text = parts[0], parts[1] if len(parts) > 1 else ""
             if not UTT_ID.fullmatch(utt):
-                raise TextError(f"{where}: bad utterance id '{utt}' (letters, digits, '_', '-', '.')")
+                problems.append(f"{where}: bad utterance id '{utt}' (letters, digits, '_', '-', '.')")
+                continue
         else:
             utt, text = f"{prefix}-{n:04d}", line
         if not text.strip():
-            raise TextError(f"{where}: sentence {utt} is empty")
-        if utt in seen:
-            raise TextError(f"{where}: utterance id {utt} given twice")
-        seen.add(utt)
-        out.append((utt, text))
-    if not out:
-        raise TextError(f"{path}: no sentences")
-    return out
+            problems.append(f"{where}: sentence {utt} is empty")
+        elif utt in seen:
+            problems.append(f"{where}: sentence {utt}: utterance id {utt} given twice (first on line {seen[utt]})")
+        else:
+            seen[utt] = n
+            out.append((utt, text, where))
+    if not out and not problems:
+        problems.append(f"{path}: no sentences")
+    return out, problems
+
+
+def read_sentences(path: str | os.PathLike, with_ids: bool, prefix: str) -> list[tuple[str, str, str]]:
+    """:func:`read_sentence_lines`' sentences; raises :class:`SentenceFileError` with every bad line."""
+    rows, problems = read_sentence_lines(path, with_ids, prefix)
+    if problems:
+        raise SentenceFileError(problems)
+    return rows
 
 
 @dataclass

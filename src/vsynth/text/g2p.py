@@ -30,10 +30,32 @@ EPS = "_"  # the empty chunk
 BOS, EOS = "<s>", "</s>"
 
 
-def cmudict_entries() -> dict[str, list[list[str]]]:
-    """CMUdict's alphabetic words with their pronunciations in the dictionary's order (stressed)."""
+def spells_out(word: str, pron: list[str], letters: dict[str, list[str]]) -> bool:
+    """Whether ``pron`` spells ``word`` letter by letter from its start (CMUdict's acronyms: fbi EH F
+    B IY AY, nba EH N B IY EY): it begins with the names of the word's first two letters, the first a
+    consonant (a vowel-initial word such as appeal AH P IY L would pass for a spelling)."""
+    if len(word) < 2 or not word[:2].isalpha() or word[0] in "aeiou":
+        return False
+    plain = [p.rstrip("012") for p in pron]
+    prefix = letters[word[0]] + letters[word[1]]
+    return plain[: len(prefix)] == prefix
 
-    return {w: prons for w, prons in cmudict().items() if WORD.fullmatch(w)}
+
+def cmudict_entries() -> dict[str, list[list[str]]]:
+    """CMUdict's alphabetic words with their pronunciations in the dictionary's order (stressed),
+    less the pronunciations that spell their word out (:func:`spells_out`, about 225): trained on
+    them, the model spelt the first letters of an unknown word that starts as an acronym does
+    (fnurk EH F EH N ER K); the front end spells the words it cannot pronounce itself."""
+
+    d = cmudict()
+    letters = {c: [p.rstrip("012") for p in d[c][0]] for c in "abcdefghijklmnopqrstuvwxyz"}
+    out = {}
+    for w, prons in d.items():
+        if WORD.fullmatch(w):
+            kept = [p for p in prons if not spells_out(w, p, letters)]
+            if kept:
+                out[w] = kept
+    return out
 
 
 def split_heldout(words: list[str], fraction: float, seed: int) -> tuple[list[str], list[str]]:

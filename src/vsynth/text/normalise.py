@@ -5,16 +5,28 @@
   that names it.
 - Numbers become words with num2words: cardinals (``1,250``, ``-3``, ``3.14``), ordinals (``5th``),
   years (a bare four-digit number from 1100 to 2099), times (``3:30``, ``3 pm``), percentages and
-  simple currency (``$12.50``, ``£3``, ``€40``).
+  simple currency (``$12.50``, ``£3``, ``€40``); ranges ``3-5`` and ``3–5`` are "three to five".
+- Digit strings that are not quantities are read digit by digit, their leading zeros kept
+  (``007`` "zero zero seven"): telephone-style numbers (``555-0199``, ``555-123-4567``,
+  ``(020) 7946 0958``, ``+44 20 7946 0958``) and any number written with a leading zero.
+- Dates: ISO ``2025-12-05`` and numeric ``12/05/2025`` (also ``12.05.2025``, ``12-05-2025``, two-digit
+  years) are read "the twelfth of may twenty twenty five". The locale rule: a numeric date is
+  day/month/year, as in British English (the GRID speakers'), unless its first field cannot be a
+  month-day pair that way round (``12/25/2025``: the second field is over 12 and the first is not),
+  when it is month/day/year; a date with no valid reading either way is read as digits. Written
+  dates: ``5 May 2027`` -> "the fifth of may ...", ``May 5, 2027`` and ``May 5th`` -> "may fifth ...".
 - Common abbreviations are expanded (``Dr.`` -> ``doctor``, ``e.g.`` -> ``for example``, ``St.`` ->
-  ``saint`` before a name, else ``street``); capitalised
-  letter strings that CMUdict does not know (``BBC``) are spelt out letter by letter.
+  ``saint`` before a name, else ``street``). A word CMUdict does not know is spelt out letter by
+  letter when it is written in capitals (``BBC``) or cannot be pronounced as a word (no vowel
+  letter, or more than five consonant letters in a row: ``xkcd``, ``mvp``); any other (``fnurk``)
+  goes to letter to sound.
 - Punctuation becomes phrase breaks: ``, ; : ( ) -- ...`` a minor break, ``. ! ?`` inside the line a
   major one; quotes are not read. Each break is a pause (``sp``) in the phone sequence; the line's ends are silences.
 """
 
 from __future__ import annotations
 
+import calendar
 import re
 import unicodedata
 from dataclasses import dataclass, field
@@ -65,9 +77,18 @@ _FOLD = {
     "\u2026": "...",
     "\u00a0": " ",
 }
+MONTHS = ("january", "february", "march", "april", "may", "june", "july", "august", "september", "october",
+          "november", "december")
+_MONTH_ABBREVIATIONS = {m[:3]: m for m in MONTHS} | {"sept": "september"}
+_DIGIT_NAMES = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine")
 _ALLOWED = re.compile(r"[A-Za-z0-9\s.,;:!?'\"()\[\]\-/&+@=#%$£€]")
 _TOKEN = re.compile(
-    r"""(?P<money>[$£€](?:\d{1,3}(?:,\d{3})+|\d+)(?:\.\d+)?)
+    r"""(?P<date_iso>\d{4}-\d{2}-\d{2})(?![\d-])
+      | (?P<date_numeric>\d{1,2}(?P<sep>[/.-])\d{1,2}(?P=sep)(?:\d{4}|\d{2}))(?![\d/.-]\d)
+      | (?P<telephone>\+\d{1,3}(?:[\x20-]\(?\d{1,5}\)?){2,}|\(\d{2,5}\)\x20?\d{3,4}(?:[\x20-]\d{3,4}){1,2}
+          |\d{2,5}(?:-\d{2,5}){2,}|\d{2,5}-0\d{1,4}|\d{3}-\d{4})(?![\d-])
+      | (?P<range>\d+(?:\.\d+)?-\d+(?:\.\d+)?)(?![\d-])
+      | (?P<money>[$£€](?:\d{1,3}(?:,\d{3})+|\d+)(?:\.\d+)?)
       | (?P<time>\d{1,2}:\d\d)
       | (?P<ordinal>\d+(?:st|nd|rd|th))\b
       | (?P<number>-?(?:\d{1,3}(?:,\d{3})+|\d+)(?:\.\d+)?%?)
@@ -101,6 +122,7 @@ class Sentence:
 
 
 def _fold(text: str, where: str) -> str:
+    text = re.sub(r"(?<=\d)[\u2013\u2014](?=\d)", "-", text)  # 3–5: a range, not a break
     text = "".join(_FOLD.get(ch, ch) for ch in text)
     out = []
     for ch in unicodedata.normalize("NFKD", text):
@@ -147,6 +169,62 @@ def _year_or_number(token: str) -> list[str]:
     return _cardinal(token)
 
 
+def _digits(token: str) -> list[str]:
+    """Digit by digit, zeros kept: telephone numbers, codes (``+`` is "plus")."""
+    return (["plus"] if token.startswith("+") else []) + [_DIGIT_NAMES[int(c)] for c in token if c.isdigit()]
+
+
+def _two_digit_year(yy: str) -> list[str]:
+    return ["oh", _DIGIT_NAMES[int(yy[1])]] if yy[0] == "0" else _say(int(yy))
+
+
+def _date(day: int, month: int, year: str) -> list[str] | None:
+    """"the <day>th of <month> <year>", or None where day and month cannot be a date."""
+    if not 1 <= month <= 12:
+        return None
+    leap_year = int(year) if len(year) == 4 else 2000  # a two-digit year: any leap year will do
+    if not 1 <= day <= calendar.monthrange(leap_year, month)[1]:
+        return None
+    said = _say(int(year), to="year") if len(year) == 4 else _two_digit_year(year)
+    return ["the"] + _say(day, to="ordinal") + ["of", MONTHS[month - 1]] + said
+
+
+def _numeric_date(token: str) -> list[str]:
+    """ISO (year-month-day) or numeric (day/month/year, else month/day/year: the module's locale
+    rule) dates; digit by digit where neither reading is a date."""
+    parts = re.split(r"[/.-]", token)
+    if len(parts[0]) == 4:
+        words = _date(int(parts[2]), int(parts[1]), parts[0])
+    else:
+        day, month, year = int(parts[0]), int(parts[1]), parts[2]
+        words = _date(day, month, year) or _date(month, day, year)
+    return words or _digits(token)
+
+
+def _month(token: str) -> str | None:
+    """The month a capitalised word names (``May``, ``Dec``, ``Sept.``), else None."""
+    key = token.lower().rstrip(".")
+    if not token[:1].isupper():
+        return None
+    return key if key in MONTHS else _MONTH_ABBREVIATIONS.get(key)
+
+
+def _day(token: str) -> int | None:
+    m = re.fullmatch(r"(\d{1,2})(?:st|nd|rd|th)?", token)
+    return int(m.group(1)) if m and 1 <= int(m.group(1)) <= 31 else None
+
+
+_CONSONANT_RUN = re.compile(r"[^aeiouy']{6,}")
+
+
+def pronounceable(word: str) -> bool:
+    """Whether letter to sound can read ``word`` as a word: it has a vowel letter (y counts after the
+    first letter) and no more than five consonant letters in a row (strengths has five)."""
+    w = word.lower()
+    has_vowel = any(c in "aeiou" for c in w) or "y" in w[1:]
+    return has_vowel and not _CONSONANT_RUN.search(w)
+
+
 def normalise(utt: str, text: str, known_word=lambda w: True) -> Sentence:
     """``text`` as words and breaks. ``known_word`` tells the dictionary's words apart, so that
     unknown all-capital strings are spelt out. Raises TextError naming ``utt``."""
@@ -158,10 +236,22 @@ def normalise(utt: str, text: str, known_word=lambda w: True) -> Sentence:
     if covered != len(folded):
         raise TextError(f"{where}: cannot read '{folded}'")
     tokens = [(k, t) for k, t in tokens if k not in ("space", "hyphen", "quote")]
+    day_after_month = set()  # tokens read as the day of the month before them (May 5 -> may fifth)
     for i, (kind, tok) in enumerate(tokens):
         nxt = tokens[i + 1] if i + 1 < len(tokens) else (None, "")
         prev = tokens[i - 1] if i > 0 else (None, "")
-        if kind == "money":
+        if kind in ("date_iso", "date_numeric"):
+            sent.words += _numeric_date(tok)
+        elif kind == "telephone":
+            sent.words += _digits(tok)
+        elif kind == "range":
+            low, high = tok.split("-")
+            sent.words += _year_or_number(low) + ["to"] + _year_or_number(high)
+        elif kind in ("number", "ordinal") and i in day_after_month:
+            sent.words += _say(_day(tok), to="ordinal")
+        elif kind == "number" and _day(tok) and nxt[0] == "word" and _month(nxt[1]):
+            sent.words += ["the"] + _say(_day(tok), to="ordinal") + ["of"]  # 5 May -> the fifth of may
+        elif kind == "money":
             sent.words += _money(tok)
         elif kind == "time":
             h, m = tok.split(":")
@@ -177,7 +267,11 @@ def normalise(utt: str, text: str, known_word=lambda w: True) -> Sentence:
             core = tok.rstrip("%")
             negative = core.startswith("-")
             core = core.lstrip("-")
-            sent.words += (["minus"] if negative else []) + _year_or_number(core) + (["percent"] if percent else [])
+            if re.fullmatch(r"0\d+", core):  # a leading zero: a code, not a quantity (007)
+                said = _digits(core)
+            else:
+                said = _year_or_number(core)
+            sent.words += (["minus"] if negative else []) + said + (["percent"] if percent else [])
         elif kind in ("abbrev", "word"):
             key = tok.lower().rstrip(".")
             after_number = prev[0] in ("number", "time")
@@ -189,11 +283,18 @@ def normalise(utt: str, text: str, known_word=lambda w: True) -> Sentence:
                 sent.words += ABBREVIATIONS[key].split()
             elif kind == "abbrev" and "." in key:  # initials: U.S. -> u s
                 sent.words += [c for c in key if c.isalpha()]
-            elif tok.isupper() and len(tok) > 1 and not known_word(key):
-                sent.words += list(key)  # BBC -> b b c
+            elif _month(tok) and nxt[0] in ("number", "ordinal") and _day(nxt[1]):
+                sent.words.append(_month(tok))
+                day_after_month.add(i + 1)
+            elif not known_word(key) and ((tok.isupper() and len(tok) > 1) or not pronounceable(key)):
+                sent.words += [c for c in key if c.isalpha()]  # BBC -> b b c, xkcd -> x k c d
+            elif kind == "abbrev" and _month(tok) and tok.endswith("."):
+                sent.words.append(_month(tok))
             else:
                 sent.words.append(key)
-            if kind == "abbrev" and tok.endswith(".") and key not in ABBREVIATIONS and "." not in key:
+            month_abbreviation = key in _MONTH_ABBREVIATIONS and key not in MONTHS  # Dec. 5
+            if kind == "abbrev" and tok.endswith(".") and key not in ABBREVIATIONS and "." not in key \
+                    and not month_abbreviation:
                 sent.add_break(MAJOR)  # a word ending a sentence
         elif kind in (MAJOR, MINOR):
             sent.add_break(kind)
