@@ -94,6 +94,19 @@ abspath() { echo "$(cd "$(dirname "$1")" && pwd)/$(basename "$1")"; }
 dups=$(cut -d' ' -f1 "$w/src/audio.list.tmp" | uniq -d)
 [ -z "$dups" ] || { echo "$0: ERROR: two recordings would both be named: $dups (rename one, or give --list)" >&2; exit 1; }
 put "$w/src/audio.list" < "$w/src/audio.list.tmp"
+rm -f "$w/src/audio.list.tmp"
+
+# Everything the outputs depend on: a rerun with none of it changed does nothing, and keeps the log.
+deps=("$w/src/audio.list" "exp/dnn_$system/best.pt" exp/aam/model/aam.npz exp/aam/model/background.json)
+while read -r _ path; do deps+=("$path"); done < "$w/src/audio.list"
+for f in "$grammar" "$words" "$text"; do [ -n "$f" ] && deps+=("$f"); done
+request="$mode $fallback $min_confidence $system $speaker $max_piece $max_duration $transcript"
+if [ -f "$out/.done" ] && utils/up_to_date.sh --options "$request" "$out/.lipsync" "${deps[@]}"; then
+  echo "$0: $out is up to date; nothing to do"
+  while read -r u _; do echo "  $out/$u.mp4"; done < "$out/text"
+  exit 0
+fi
+finish() { utils/mark_done.sh --options "$request" "$out/.lipsync" "${deps[@]}"; }
 
 log=$out/log/lipsync.log
 : > "$log"
@@ -116,6 +129,7 @@ fi
 
 if [ -n "$transcript" ] || [ -n "$text" ]; then
   echo "lipsync: [2/2] a transcript was given: forced alignment instead of recognition"
+  rm -f "$out/.lipsync"   # the outputs are about to change
   if [ -n "$transcript" ]; then
     local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --utt "$(cut -d' ' -f1 "$w/src/wav.scp")" \
       --wav "$(cut -d' ' -f2 "$w/src/wav.scp")" --audio-scp "$w/src/audio.list" "$transcript" "$out"
@@ -123,6 +137,7 @@ if [ -n "$transcript" ] || [ -n "$text" ]; then
     local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --ids true --sentences "$text" \
       --wav-scp "$w/src/wav.scp" --audio-scp "$w/src/audio.list" "$out"
   fi
+  finish
   exit 0
 fi
 
@@ -149,7 +164,9 @@ fi
 # The mp4s carry the recordings as given (their own sample rate and channels), not the 16 kHz mono
 # the recogniser read.
 utils/filter_scp.sh "$w/data/text" "$w/src/audio.list" | put "$w/data/audio.scp"
+rm -f "$out/.lipsync"   # the outputs are about to change
 local/animate.sh --system "$system" --speaker "$speaker" --nj "$nj" --timed "$w/data" "$out"
 put "$out/recognition.tsv" < "$w/asr/recognition.tsv"
+finish
 echo "$0: recognised ($mode):"
 while read -r u t; do echo "  $u: $t"; done < "$w/data/text"

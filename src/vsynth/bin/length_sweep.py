@@ -87,8 +87,10 @@ def plot(path: Path, results: dict, speaker: dict, compare: dict) -> None:
                 continue  # its words are longer: words per minute do not compare
             ax.plot(list(per), [r[key] for r in per.values()], "o-", label=name)
         for name, per in compare.items():
-            ax.plot(list(per), [r[key] for r in per.values()], "x--", label=name)
+            ax.plot(list(per), [r[key] for r in per.values()], "x--", label=f"{name} (short words, one phrase)")
         ax.set_xscale("log", base=2)
+        lengths = sorted({n for per in results.values() for n in per})
+        ax.set_xticks(lengths, [str(n) for n in lengths])
         if key == "median_phone_ms":
             ax.set_yscale("log")
         ax.set_xlabel("words in the sentence")
