@@ -353,14 +353,14 @@ def test_a_numeric_constant_in_training_does_not_blow_up_at_test_time(tmp_path):
     compute_stats(tmp_path / "train", tmp_path / "stats.npz")
     stats = load_stats(tmp_path / "stats.npz")
     assert stats["numerics_std"][col] == 1.0 and stats["numerics_min"][col] == stats["numerics_max"][col] == 6.0
-    groups = FeatureSystem(["phrase"])  # phrase_{syl,word}_{fwd,bwd}, phrase_syls, ..., phrase_words last
+    groups = FeatureSystem(["phrase"])  # phrase_syl_rel, phrase_syls, phrase_word_rel, phrase_words
     test = load_frames(tmp_path / "test", groups, NUM_DVS, stats, outputs=False)
-    assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 5] == 0.0)
+    assert np.all(np.isfinite(test.dense)) and np.all(test.dense[:, 3] == 0.0)
     assert "phrase_syls 10 > 5" in test.outside["u"] and "phrase_syls 6 > 5" in test.outside["t"]
     assert "phrase_words" not in test.outside["t"] + test.outside["u"]
-    assert np.allclose(test.dense[:30, 2], test.dense[30:, 2])  # 6 and 10 syllables both read as 5
+    assert np.allclose(test.dense[:30, 1], test.dense[30:, 1])  # 6 and 10 syllables both read as 5
     train = load_frames(tmp_path / "train", groups, NUM_DVS, stats)
-    assert train.clipped == {} and np.all(train.dense[:, 5] == 0.0)
+    assert train.clipped == {} and np.all(train.dense[:, 3] == 0.0)
 
 
 def test_the_papers_protocol_is_pinned():

@@ -213,14 +213,12 @@ def test_system_dimensions_match_the_seed():
     for name in ("A", "B", "C", "D", "E", "DV", "PHDV"):
         groups = yaml.safe_load((ROOT / "conf/features" / f"{name}.yaml").read_text())["groups"]
         dims[name] = dimension(groups, 160, WINDOW)
-    # syllable, word, phrase and utterance numerics; a position in a word or phrase is two (from its
-    # start and from its end, vsynth.features.generalise)
-    higher = 4 + 3 + 6 + 3
+    higher = 4 + 2 + 4 + 3  # syllable, word, phrase and utterance numerics
     assert dims["D"] == 33 * 41 + 41 * 5 + 57 + 3 + 1 + 1 + higher
     assert dims["A"] == 41 + 57 + 41 * 5 + higher
     assert dims["E"] == dims["D"] - 57 and dims["B"] == dims["A"] + 4 and dims["C"] == dims["A"] - 41 + 33 * 41 + 1
-    assert dims["DV"] == 33 * 161 + 161 * 5 + 3 + 1 + 1 + 1 + 4 + 3 + 6 + 3
-    assert dims["PHDV"] == dims["D"] + dims["DV"] - (3 + 6 + 3)
+    assert dims["DV"] == 33 * 161 + 161 * 5 + 3 + 1 + 1 + 1 + 4 + 2 + 4 + 3
+    assert dims["PHDV"] == dims["D"] + dims["DV"] - (2 + 4 + 3)
     with pytest.raises(ValueError, match="unknown feature group 'ph_magic'"):
         dimension(["ph_magic"], 160, WINDOW)
 
@@ -314,13 +312,9 @@ def test_syllable_word_phrase_and_utterance_numerics_match_a_direct_count():
                     want.update(syl_dv_start=third == 0, syl_dv_middle=third == 1, syl_dv_end=third == 2)
                 in_phrase = [x for x in syllables if st.words[x[0]].phrase == word.phrase]
                 words_in_phrase = sorted({x[0] for x in in_phrase})
-                for level, pos, count in (
-                    ("word_syl", s + 1, len(word.syllables)),
-                    ("phrase_syl", in_phrase.index((w, s)) + 1, len(in_phrase)),
-                    ("phrase_word", words_in_phrase.index(w) + 1, len(words_in_phrase)),
-                ):  # first, last or medial: each count from an edge capped at 2
-                    want[f"{level}_fwd"], want[f"{level}_bwd"] = min(pos, 2), min(count - pos + 1, 2)
-                want.update(word_syls=len(word.syllables), phrase_syls=len(in_phrase))
+                want.update(word_syl_rel=(s + 1) / len(word.syllables), word_syls=len(word.syllables))
+                want.update(phrase_syl_rel=(in_phrase.index((w, s)) + 1) / len(in_phrase), phrase_syls=len(in_phrase))
+                want.update(phrase_word_rel=(words_in_phrase.index(w) + 1) / len(words_in_phrase))
                 want["phrase_words"] = len(words_in_phrase)
                 want["utt_syl_pos"] = (syllables.index((w, s)) + 1) / len(syllables)
                 want["utt_word_pos"] = (w + 1) / len(st.words)
@@ -342,15 +336,17 @@ def test_frames_past_the_labels_end_take_the_last_segments():
 
 def test_positions_from_both_edges_are_capped_and_inputs_clipped_to_the_training_range():
     """vsynth.features.generalise: the one implementation the duration model, the AAM networks and
-    the DV predictor share. Word 10 of 20 reads as GRID's medial words do (2, 2), the first and last
-    words keep their edges; a count past the training range reads as its end and is counted, one
+    the DV predictor share. For the duration model word 10 of 20 reads as GRID's medial words do
+    (2, 2), the first and last words keep their edges; for the networks it is at 0.5, as GRID's
+    third word of six; a count past the training range reads as its end and is counted, one
     constant in training is clipped but not counted."""
-    from vsynth.features.generalise import EDGE_CAP, InputRange, clip_warning, edge_positions
+    from vsynth.features.generalise import EDGE_CAP, InputRange, clip_warning, edge_positions, relative_position
 
     assert EDGE_CAP == 2
     fwd, bwd = edge_positions(np.arange(1, 21), 20)
     assert list(zip(fwd[[0, 1, 9, 18, 19]], bwd[[0, 1, 9, 18, 19]])) == [(1, 2), (2, 2), (2, 2), (2, 2), (2, 1)]
     assert edge_positions(1, 1) == (1, 1) and edge_positions(3, 6) == (2, 2)
+    assert relative_position(10, 20) == 0.5 == relative_position(3, 6) and relative_position(20, 20) == 1.0
     r = InputRange.fit(np.array([[1.0, 6.0], [5.0, 6.0], [3.0, 6.0]]))
     inside, outside = r.clip(np.array([[0.0, 6.0], [4.0, 9.0], [7.0, 6.0]]))
     assert inside.tolist() == [[1.0, 6.0], [4.0, 6.0], [5.0, 6.0]] and outside.tolist() == [True, False, True]
@@ -363,9 +359,10 @@ def test_positions_from_both_edges_are_capped_and_inputs_clipped_to_the_training
     )
 
 
-def test_a_long_sentences_medial_words_read_as_medial_in_the_frame_inputs():
-    """A 20-word phrase: every word but the first and last has the (2, 2) position of a medial word,
-    at the word and phrase levels alike; counts stay counts (clipped later, to the training range)."""
+def test_a_long_sentences_positions_stay_inside_what_training_saw_in_the_frame_inputs():
+    """A 20-word phrase: a word's position is relative, in (0, 1] (word 10 at 0.5, where GRID's
+    third word of six is), so it never leaves the range of GRID's phrases; counts stay counts
+    (clipped later, to the training range, where the networks read them)."""
     from vsynth.labels.context import StressLexicon, build_structure
 
     words = ["the", "cat"] * 10
@@ -382,8 +379,8 @@ def test_a_long_sentences_medial_words_read_as_medial_in_the_frame_inputs():
     c = compact_features(st, int(round((t + 0.1) * 100)), {}, 100.0)
     n = c.numerics
     for f in (15, 500, len(n) - 15):  # inside the first word, word 10, the last word
-        fwd, bwd = n[f, NUM_INDEX["phrase_word_fwd"]], n[f, NUM_INDEX["phrase_word_bwd"]]
         k = [i for i, w in enumerate(st.words) if phones[st.words[i].phones[0]].start <= f / 100 + 0.005 <
              phones[st.words[i].phones[-1]].end][0]
-        assert (fwd, bwd) == (min(k + 1, 2), min(20 - k, 2)), (f, k)
-        assert n[f, NUM_INDEX["phrase_words"]] == 20
+        assert n[f, NUM_INDEX["phrase_word_rel"]] == pytest.approx((k + 1) / 20), (f, k)
+        assert n[f, NUM_INDEX["phrase_words"]] == 20 and 0 < n[f, NUM_INDEX["phrase_syl_rel"]] <= 1
+    assert {round(float(v), 3) for v in n[:, NUM_INDEX["word_syl_rel"]]} == {0.0, 1.0}  # silence; monosyllables

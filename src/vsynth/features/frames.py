@@ -4,9 +4,10 @@ Compact form of an utterance at the modelling frame rate (T frames; 100 fps by d
 - ``ids`` (T, 12) int: phone id of the frame, its phone context (LL L C R RR, ids of the phone
   segments around), and the same for DVs (DV ids offset by 1; 0 is padding);
 - ``numerics`` (T, len(NUMERIC_NAMES)) float: positions, counts and spans (names below); a position
-  in a word or phrase is two inputs, counted from its start (``_fwd``) and from its end (``_bwd``),
-  each capped (:func:`vsynth.features.generalise.edge_positions`), so that a sentence longer than
-  any in training has medial words that read as medial.
+  in a word, a phrase or the utterance is relative, position / count in (0, 1]
+  (:func:`vsynth.features.generalise.relative_position`), so that a sentence longer than any in
+  training has positions inside the range training saw (its counts are clipped to it where the
+  networks read them).
 The window of unit identities (K = 2 * window + 1 frames: ``window`` frames before and after,
 padded with sil / no DV; the seed's K = 33 at 100 fps, 160 ms each side, :data:`WINDOW_MS`) and the
 57 acoustic classes of the current phone are derived from ``ids`` at expansion, so nothing sparse
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsynth.data.ctm import Segment
-from vsynth.features.generalise import edge_positions
+from vsynth.features.generalise import relative_position
 from vsynth.labels.classes import ACOUSTIC_CLASSES, VISUAL_CLASSES
 from vsynth.labels.context import Structure
 from vsynth.phones import PHONE_TO_ID, PHONES, SILENCE
@@ -50,14 +51,11 @@ NUMERIC_NAMES = (
     "syl_dv_middle",
     "syl_dv_end",
     "syl_dvs",
-    "word_syl_fwd",
-    "word_syl_bwd",
+    "word_syl_rel",
     "word_syls",
-    "phrase_syl_fwd",
-    "phrase_syl_bwd",
+    "phrase_syl_rel",
     "phrase_syls",
-    "phrase_word_fwd",
-    "phrase_word_bwd",
+    "phrase_word_rel",
     "phrase_words",
     "utt_syl_pos",
     "utt_word_pos",
@@ -90,8 +88,8 @@ NUMERIC_GROUPS = {
     "dv_phones": ["dv_phones"],
     "syl_ph": ["syl_start", "syl_middle", "syl_end", "syl_phones"],
     "syl_dv": ["syl_dv_start", "syl_dv_middle", "syl_dv_end", "syl_dvs"],
-    "word": ["word_syl_fwd", "word_syl_bwd", "word_syls"],
-    "phrase": ["phrase_syl_fwd", "phrase_syl_bwd", "phrase_syls", "phrase_word_fwd", "phrase_word_bwd", "phrase_words"],
+    "word": ["word_syl_rel", "word_syls"],
+    "phrase": ["phrase_syl_rel", "phrase_syls", "phrase_word_rel", "phrase_words"],
     "utterance": ["utt_syl_pos", "utt_word_pos", "utt_phrase_pos"],
 }
 ALL_GROUPS = tuple(ONE_HOT_GROUPS) + tuple(CLASS_TABLES) + tuple(NUMERIC_GROUPS)
@@ -203,12 +201,9 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
             row[NUM_INDEX["syl_dvs"]] = len(st.dvs_in_syllable(w, s))
         sylls = st.syllables_in_phrase(word.phrase)
         words = st.words_in_phrase(word.phrase)
-        for level, position, count in (
-            ("word_syl", s + 1, len(word.syllables)),
-            ("phrase_syl", sylls.index((w, s)) + 1, len(sylls)),
-            ("phrase_word", words.index(w) + 1, len(words)),
-        ):
-            row[NUM_INDEX[f"{level}_fwd"]], row[NUM_INDEX[f"{level}_bwd"]] = edge_positions(position, count)
+        row[NUM_INDEX["word_syl_rel"]] = relative_position(s + 1, len(word.syllables))
+        row[NUM_INDEX["phrase_syl_rel"]] = relative_position(sylls.index((w, s)) + 1, len(sylls))
+        row[NUM_INDEX["phrase_word_rel"]] = relative_position(words.index(w) + 1, len(words))
         row[NUM_INDEX["word_syls"]] = len(word.syllables)
         row[NUM_INDEX["phrase_syls"]] = len(sylls)
         row[NUM_INDEX["phrase_words"]] = len(words)

@@ -4,25 +4,27 @@ DV predictor).
 
 Every training sentence of a corpus like GRID has the same six-word shape, and a user types
 anything: a 40-word sentence has words at phrase positions 7 to 40 and counts of 40 that training
-never saw. Two rules keep those inputs inside what the models learnt:
+never saw. Three rules keep those inputs inside what the models learnt:
 
-- **Positions are distances from the unit's edges, capped** (:func:`edge_positions`): a position
-  counted forwards and the same counted backwards, each at most :data:`EDGE_CAP`. What a position
-  carries for timing and articulation is its nearness to a boundary (phrase-initial and -final
-  lengthening, the first and last syllables of a word); past the cap every unit is "medial", as
-  the medial units of a training sentence are. A word 10 of 20 is (2, 2), as the second to fifth
-  words of a six-word GRID sentence are: a combination the models saw, where the uncapped pair (10,
-  11) is one they never did. The cap is 2 (first, last, or neither): at 3, GRID's medial words
-  split into its colour word (2, 3), its preposition and letter (3, 3) and its digit (3, 2), and a
-  typed sentence's medial words took the durations of GRID's shortest ones, a preposition's and a
-  letter's (the length sweep at 3: 0.74 of the speaker's per-phone means against 0.91 at 2, dev
-  phone RMSE 60.1 against 60.8 ms); the second word of a short sentence took the colour word's.
-  Relative positions (position / count, in (0, 1]) need no cap and stay as they are (the utterance
-  level of the seed's Table 1).
-- **Every numeric input is clipped to its training range** (:class:`InputRange`), after the models'
-  own normalisation statistics are taken: a count of 40 words reads as the longest count training
-  saw, never as 20 standard deviations beyond it. Each clipped frame or phone is counted, so a
-  synthesis can say how much of a sentence lay outside what the model knows.
+- **The AAM networks and the DV predictor read relative positions** (:func:`relative_position`,
+  position / count in (0, 1], as the seed's utterance level of Table 1 already is): the seed's
+  "position and number" of a syllable in its word and phrase and of a word in its phrase. On a
+  six-word GRID phrase a relative position is the absolute one rescaled, so the networks see what
+  the seed's features say; a 20-word sentence's word 10 is at 0.5, as GRID's third word is, where
+  its absolute position 10 was clipped to 6, the last word's.
+- **The duration model reads distances from the unit's edges, capped** (:func:`edge_positions`): a
+  position counted forwards and the same counted backwards, each at most :data:`EDGE_CAP` (first,
+  last, or medial). Timing is where position matters most (phrase-initial and -final lengthening),
+  and where GRID's grammar confounds it most: its second word is always a colour, its fourth a
+  letter. With relative or finer positions the model gave every typed sentence's second word the
+  colour word's length and its medial words a preposition's and a letter's (the length sweep with a
+  cap of 3: 0.74 of the speaker's per-phone means against 0.91 at 2, dev phone RMSE 60.1 against
+  60.8 ms). A word 10 of 20 is (2, 2), as GRID's second to fifth words are.
+- **Every numeric input is clipped to its training range** (:class:`InputRange`), by every model
+  that reads them, after its normalisation statistics are taken: a count of 40 words reads as the
+  longest count training saw, never as 20 standard deviations beyond it. Each clipped frame or phone
+  is counted (a column constant in training is clipped and not counted: the model learnt nothing of
+  it), so a synthesis can say how much of a sentence lay outside what the model knows.
 """
 
 from __future__ import annotations
@@ -40,6 +42,13 @@ def edge_positions(forward, count, cap: int = EDGE_CAP):
     forward = np.asarray(forward)
     backward = np.asarray(count) - forward + 1
     return np.minimum(forward, cap), np.minimum(backward, cap)
+
+
+def relative_position(forward, count):
+    """Element ``forward`` (1-based) of ``count`` as position / count, in (0, 1]: the seed's position
+    and number (Table 1) in a form that stays inside (0, 1] at any length. On GRID's six-word
+    phrases it is the absolute position rescaled, so it carries what the seed's does."""
+    return np.asarray(forward, dtype=float) / np.asarray(count, dtype=float)
 
 
 def cap_position(position, cap: int = EDGE_CAP):
