@@ -532,6 +532,14 @@ def _animate(recipe: Path, env: dict) -> None:
     ):
         assert message in fail.stderr, (message, fail.stderr)
     assert {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()} == before
+    # A step that fails deep inside: its cause, not only the step's name, on the terminal.
+    broken = recipe / "exp/duration_broken"
+    broken.mkdir()
+    (broken / "duration.pt").write_bytes(b"not a model")
+    fail = run(["local/animate.sh", *system, "--duration", str(broken), "Hello there.", "out/b"], recipe, env=env,
+               check=False)
+    assert fail.returncode != 0 and "failed in steps/time_text.sh" in fail.stderr
+    assert "duration_broken/duration.pt: not a readable model file" in fail.stderr, fail.stderr
     empty = run(["local/animate.sh", *system, "  ", str(recipe / "out/e")], recipe, env=env, check=False)
     assert empty.returncode != 0 and "the sentence is empty" in empty.stderr
     # A file of plain sentences, one of them very long: ids from the file name and line numbers.

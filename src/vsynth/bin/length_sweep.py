@@ -54,16 +54,20 @@ def _fmt(x: float, spec: str) -> str:
 def table(results: dict, speaker: dict) -> list[str]:
     wpm = speaker["wpm"]
     lines = [
-        "| condition | words | wpm | wpm / speaker's | syllables/s | median phone (ms) | / per-phone means | "
+        "| condition | words | wpm | wpm / speaker's | syllables/s | phone 10/50/90% (ms) | / per-phone means | "
         "median pause (ms) | length (s) | phones clipped |",
         "|---|---|---|---|---|---|---|---|---|---|",
+        f"| the speaker (forced alignment) | {speaker['words']:.0f} | {wpm:.0f} | 1.00 | "
+        f"{speaker['syllables_per_s']:.2f} | {speaker['p10_phone_ms']:.0f} / {speaker['median_phone_ms']:.0f} / "
+        f"{speaker['p90_phone_ms']:.0f} | - | {_fmt(speaker['median_pause_ms'], '.0f')} | - | - |",
     ]
     for name, per in results.items():
         for n, r in per.items():
             lines.append(
                 f"| {name} | {n} | {r['wpm']:.0f} | {r['wpm'] / wpm:.2f} | {r['syllables_per_s']:.2f} | "
-                f"{r['median_phone_ms']:.0f} | {r['phone_mean_ratio']:.2f} | {_fmt(r['median_pause_ms'], '.0f')} | "
-                f"{r['total_s']:.1f} | {r['clipped']:.0%} |"
+                f"{r['p10_phone_ms']:.0f} / {r['median_phone_ms']:.0f} / {r['p90_phone_ms']:.0f} | "
+                f"{r['phone_mean_ratio']:.2f} | {_fmt(r['median_pause_ms'], '.0f')} | {r['total_s']:.1f} | "
+                f"{r['clipped']:.0%} |"
             )
     return lines
 

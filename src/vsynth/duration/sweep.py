@@ -65,6 +65,8 @@ class Rate:
     wpm: float
     syllables_per_s: float
     median_phone_ms: float  # speech phones
+    p10_phone_ms: float
+    p90_phone_ms: float
     pauses: int  # sp inside the speech
     median_pause_ms: float  # nan without pauses
 
@@ -86,6 +88,8 @@ def rate_of(phones: list[Segment], words: list[Segment]) -> Rate:
         60.0 * len(spoken) / span,
         syllables / span,
         float(np.median([p.end - p.start for p in speech]) * 1000),
+        float(np.percentile([p.end - p.start for p in speech], 10) * 1000),
+        float(np.percentile([p.end - p.start for p in speech], 90) * 1000),
         len(pauses),
         float(np.median(pauses) * 1000) if pauses else float("nan"),
     )
@@ -117,6 +121,8 @@ def speaker_rate(phones_ctm: str | os.PathLike, words_ctm: str | os.PathLike) ->
         "wpm_p95": float(np.percentile([r.wpm for r in rates], 95)),
         "syllables_per_s": float(np.median([r.syllables_per_s for r in rates])),
         "median_phone_ms": float(np.median(speech) * 1000),
+        "p10_phone_ms": float(np.percentile(speech, 10) * 1000),
+        "p90_phone_ms": float(np.percentile(speech, 90) * 1000),
         "utterances_with_pauses": len(pauses),
         "median_pause_ms": float(np.median(pauses)) if pauses else float("nan"),
     }
@@ -147,8 +153,8 @@ def run_sweep(frontend: Frontend, model: DurationModel, sentences: list[tuple[st
     return rows
 
 
-FIGURES = ("wpm", "syllables_per_s", "median_phone_ms", "phone_mean_ratio", "median_pause_ms", "speech_s", "total_s",
-           "clipped")
+FIGURES = ("wpm", "syllables_per_s", "median_phone_ms", "p10_phone_ms", "p90_phone_ms", "phone_mean_ratio",
+           "median_pause_ms", "speech_s", "total_s", "clipped")
 
 
 def by_length(rows: list[dict]) -> dict[int, dict]:
