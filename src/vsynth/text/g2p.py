@@ -43,9 +43,9 @@ def spells_out(word: str, pron: list[str], letters: dict[str, list[str]]) -> boo
 
 def cmudict_entries() -> dict[str, list[list[str]]]:
     """CMUdict's alphabetic words with their pronunciations in the dictionary's order (stressed),
-    less the pronunciations that spell their word out (:func:`spells_out`, about 225): trained on
-    them, the model spelt the first letters of an unknown word that starts as an acronym does
-    (fnurk EH F EH N ER K); the front end spells the words it cannot pronounce itself."""
+    less the pronunciations that spell their word out (:func:`spells_out`: 220, and 160 words with no
+    other): trained on them, the model spelt the first letters of an unknown word that starts as an
+    acronym does (fnurk EH F EH N ER K); the front end spells the words it cannot pronounce itself."""
 
     d = cmudict()
     letters = {c: [p.rstrip("012") for p in d[c][0]] for c in "abcdefghijklmnopqrstuvwxyz"}
