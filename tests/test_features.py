@@ -340,12 +340,12 @@ def test_positions_from_both_edges_are_capped_and_inputs_clipped_to_the_training
     (2, 2), the first and last words keep their edges; for the networks it is at 0.5, as GRID's
     third word of six; a count past the training range reads as its end and is counted, one
     constant in training is clipped but not counted."""
-    from vsynth.features.generalise import EDGE_CAP, InputRange, clip_warning, edge_positions, relative_position
+    from vsynth.features.generalise import EDGE_CAP, InputRange, cap_position, clip_warning, relative_position
 
     assert EDGE_CAP == 2
-    fwd, bwd = edge_positions(np.arange(1, 21), 20)
+    fwd, bwd = cap_position(np.arange(1, 21)), cap_position(np.arange(20, 0, -1))  # words of a 20-word phrase
     assert list(zip(fwd[[0, 1, 9, 18, 19]], bwd[[0, 1, 9, 18, 19]])) == [(1, 2), (2, 2), (2, 2), (2, 2), (2, 1)]
-    assert edge_positions(1, 1) == (1, 1) and edge_positions(3, 6) == (2, 2)
+    assert (cap_position(3), cap_position(4)) == (2, 2)  # GRID's third word of six from its start, and from its end
     assert relative_position(10, 20) == 0.5 == relative_position(3, 6) and relative_position(20, 20) == 1.0
     r = InputRange.fit(np.array([[1.0, 6.0], [5.0, 6.0], [3.0, 6.0]]))
     inside, outside = r.clip(np.array([[0.0, 6.0], [4.0, 9.0], [7.0, 6.0]]))

@@ -12,7 +12,7 @@ never saw. Three rules keep those inputs inside what the models learnt:
   six-word GRID phrase a relative position is the absolute one rescaled, so the networks see what
   the seed's features say; a 20-word sentence's word 10 is at 0.5, as GRID's third word is, where
   its absolute position 10 was clipped to 6, the last word's.
-- **The duration model reads distances from the unit's edges, capped** (:func:`edge_positions`): a
+- **The duration model reads distances from the unit's edges, capped** (:func:`cap_position`): a
   position counted forwards and the same counted backwards, each at most :data:`EDGE_CAP` (first,
   last, or medial). Timing is where position matters most (phrase-initial and -final lengthening),
   and where GRID's grammar confounds it most: its second word is always a colour, its fourth a
@@ -36,14 +36,6 @@ import numpy as np
 EDGE_CAP = 2  # positions from a unit's start or end beyond this are "medial"
 
 
-def edge_positions(forward, count, cap: int = EDGE_CAP):
-    """(forward, backward) position of element ``forward`` (1-based) of ``count``, each capped at
-    ``cap``; works on numbers and arrays alike."""
-    forward = np.asarray(forward)
-    backward = np.asarray(count) - forward + 1
-    return np.minimum(forward, cap), np.minimum(backward, cap)
-
-
 def relative_position(forward, count):
     """Element ``forward`` (1-based) of ``count`` as position / count, in (0, 1]: the seed's position
     and number (Table 1) in a form that stays inside (0, 1] at any length. On GRID's six-word
@@ -52,7 +44,8 @@ def relative_position(forward, count):
 
 
 def cap_position(position, cap: int = EDGE_CAP):
-    """One capped position (a forward or a backward count from the edge, 1-based)."""
+    """A position counted from its unit's start or end (1-based, the label's forward and backward
+    fields), capped at ``cap``: 1 and 2 for the first and the second, 2 for every unit further in."""
     return np.minimum(np.asarray(position), cap)
 
 
