@@ -440,3 +440,14 @@ def test_typed_sentences_of_any_length_keep_the_speakers_rate(tmp_path):
     for n, r in results.items():
         assert abs(r["wpm"] / speaker["wpm"] - 1) <= 0.2, (n, r, speaker)
         assert abs(r["phone_mean_ratio"] - 1) <= 0.2, (n, r)
+    # What lay outside the training range is counted and named: a 128-word sentence's counts.
+    assert results[128]["clipped"] == 1.0 and results[8]["clipped"] < 1.0
+    from vsynth.duration.model import label_utterance
+    from vsynth.labels.context import StressLexicon, build_structure, full_context_labels
+
+    frontend = Frontend(Lexicon(None))
+    sent = frontend.sentence("u", " ".join(words[:40]))
+    phones, wsegs, _ = frontend.untimed(sent)
+    u = label_utterance("u", full_context_labels(build_structure("u", phones, wsegs, sent.words, StressLexicon())))
+    frames, outside, detail = model.predict(u)
+    assert outside.all() and "utt_words 40 > " in detail and len(frames) == len(phones)

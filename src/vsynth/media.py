@@ -112,11 +112,12 @@ def _riff_data_shortfall(path: str) -> tuple[int, int] | None:
             f.seek(n + (n & 1), os.SEEK_CUR)
 
 
-def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
-    """Decode the first audio stream of a media file (any format FFmpeg reads) to mono int16 at
-    ``sample_rate``, resampling and downmixing as needed. A file that holds less audio than its
-    header declares (a truncated wav, or a container whose stated duration the stream falls well
-    short of) is an error that names it."""
+def _decode_audio(path: str | os.PathLike, sample_rate: int | None, mono: bool) -> tuple[np.ndarray, int]:
+    """The first audio stream of a media file (any format FFmpeg reads) as int16 samples of shape
+    (samples, channels) and its rate: resampled to ``sample_rate`` (None: the stream's own) and
+    mixed down to mono, or else to at most two channels. A file that holds less audio than its header
+    declares (a truncated wav, or a container whose stated duration the stream falls well short of)
+    is an error that names it."""
     import av
 
     path = str(path)
@@ -129,39 +130,12 @@ def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
         with av.open(path) as container:
             if not container.streams.audio:
                 raise MediaError(f"{path}: no audio stream")
-            declared = container.duration / 1e6 if container.duration else None
-            resampler = av.AudioResampler(format="s16", layout="mono", rate=sample_rate)
-            chunks = []
-            for frame in container.decode(container.streams.audio[0]):
-                for out in resampler.resample(frame):
-                    chunks.append(out.to_ndarray().reshape(-1))
-            for out in resampler.resample(None):
-                chunks.append(out.to_ndarray().reshape(-1))
-    if not chunks:
-        raise MediaError(f"{path}: the audio stream holds no samples")
-    samples = np.concatenate(chunks).astype(np.int16)
-    got = len(samples) / sample_rate
-    if declared and got < 0.9 * declared - 0.1:
-        raise MediaError(f"{path}: truncated: decoded {got:.2f} s of the {declared:.2f} s its container declares")
-    return samples
-
-
-def read_audio_native(path: str | os.PathLike) -> tuple[np.ndarray, int]:
-    """The first audio stream of a media file (any format FFmpeg reads) as it was recorded: its own
-    sample rate and channels (more than two are mixed down to stereo), int16 samples of shape
-    (samples, channels). For muxing a recording into a video unchanged; the models read
-    :func:`read_audio`'s 16 kHz mono."""
-    import av
-
-    path = str(path)
-    with _decoding(path, "audio"):
-        with av.open(path) as container:
-            if not container.streams.audio:
-                raise MediaError(f"{path}: no audio stream")
             stream = container.streams.audio[0]
-            channels = 1 if stream.channels == 1 else 2
-            resampler = av.AudioResampler(format="s16", layout="mono" if channels == 1 else "stereo", rate=stream.rate)
-            rate, chunks = stream.rate, []
+            declared = container.duration / 1e6 if container.duration else None
+            channels = 1 if mono or stream.channels == 1 else 2
+            rate = sample_rate or stream.rate
+            resampler = av.AudioResampler(format="s16", layout="mono" if channels == 1 else "stereo", rate=rate)
+            chunks = []
             for frame in container.decode(stream):
                 for out in resampler.resample(frame):
                     chunks.append(out.to_ndarray().reshape(-1, channels))
@@ -169,7 +143,26 @@ def read_audio_native(path: str | os.PathLike) -> tuple[np.ndarray, int]:
                 chunks.append(out.to_ndarray().reshape(-1, channels))
     if not chunks:
         raise MediaError(f"{path}: the audio stream holds no samples")
-    return np.concatenate(chunks).astype(np.int16), rate
+    samples = np.concatenate(chunks).astype(np.int16)
+    got = len(samples) / rate
+    if declared and got < 0.9 * declared - 0.1:
+        raise MediaError(f"{path}: truncated: decoded {got:.2f} s of the {declared:.2f} s its container declares")
+    return samples, rate
+
+
+def read_audio(path: str | os.PathLike, sample_rate: int = 16000) -> np.ndarray:
+    """Decode the first audio stream of a media file (any format FFmpeg reads) to mono int16 at
+    ``sample_rate``, resampling and downmixing as needed; a truncated file is an error that names it
+    (:func:`_decode_audio`)."""
+    return _decode_audio(path, sample_rate, mono=True)[0][:, 0]
+
+
+def read_audio_native(path: str | os.PathLike) -> tuple[np.ndarray, int]:
+    """The first audio stream of a media file as it was recorded: its own sample rate and channels
+    (more than two are mixed down to stereo), int16 samples of shape (samples, channels), and the
+    rate. For muxing a recording into a video unchanged; the models read :func:`read_audio`'s 16 kHz
+    mono."""
+    return _decode_audio(path, None, mono=False)
 
 
 def write_wav(path: str | os.PathLike, samples: np.ndarray, sample_rate: int) -> None:

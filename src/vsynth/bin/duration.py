@@ -120,9 +120,9 @@ def _predict(args) -> int:
     for utt in sorted(phones):
         if utt not in utts:
             raise DurationError(f"utterance {utt}: no labels in {args.untimed_labels}")
-        timed, new_words, outside = time_utterance(model, utts[utt], phones[utt], words.get(utt, []), feat)
+        timed, new_words, outside, detail = time_utterance(model, utts[utt], phones[utt], words.get(utt, []), feat)
         if outside.any():
-            log(clip_warning("duration", utt, int(outside.sum()), len(outside), "phones", model.outside(utts[utt])))
+            log(clip_warning("duration", utt, int(outside.sum()), len(outside), "phones", detail))
         phone_lines += format_ctm_lines(utt, timed)
         word_lines += format_ctm_lines(utt, new_words)
     align = Path(args.align_out)

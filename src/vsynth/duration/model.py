@@ -208,21 +208,18 @@ class DurationModel:
 
         return self.net if isinstance(self.net, Mlp) else Mlp(numpy_state(self.net))
 
-    def predict(self, u: Utterance, featuriser: Featuriser | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Each phone's duration (frames), and a mask of the phones whose inputs lay outside the
-        training range (clipped into it)."""
+    def predict(self, u: Utterance, featuriser: Featuriser | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+        """Each phone's duration (frames), the mask of the phones whose inputs lay outside the
+        training range (clipped into it), and which inputs those were, for a warning ("" if none)."""
         f = self.featuriser() if featuriser is None else featuriser
-        x, outside = clip_numerics(f, f.raw(u.labels, f"utterance {u.utt}"), self.numeric_range)
+        raw = f.raw(u.labels, f"utterance {u.utt}")
+        x, outside = clip_numerics(f, raw, self.numeric_range)
         z = self.forward((x - self.mean) / self.std)[:, 0]
-        return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames), outside
+        detail = self.numeric_range.outside(raw[:, f.numeric_columns], f.names) if outside.any() else ""
+        return np.maximum(z * self.target_std + self.target_mean, self.config.min_frames), outside, detail
 
     def predict_frames(self, u: Utterance, featuriser: Featuriser | None = None) -> np.ndarray:
         return self.predict(u, featuriser)[0]
-
-    def outside(self, u: Utterance) -> str:
-        """Which numeric fields of ``u`` lie outside the training range, for a warning."""
-        f = self.featuriser()
-        return self.numeric_range.outside(f.raw(u.labels, f"utterance {u.utt}")[:, f.numeric_columns], f.names)
 
     def baseline_frames(self, u: Utterance) -> np.ndarray:
         overall = float(np.mean(list(self.phone_means.values())))
@@ -370,14 +367,15 @@ def evaluate(model: DurationModel, utts: dict[str, Utterance]) -> dict:
 
 def time_utterance(
     model: DurationModel, u: Utterance, phones: list[Segment], words: list[Segment], featuriser: Featuriser
-) -> tuple[list[Segment], list[Segment], np.ndarray]:
+) -> tuple[list[Segment], list[Segment], np.ndarray, str]:
     """The front end's untimed phones and words of ``u`` timed by the model: a pause keeps at least
     its untimed length (the front end's floor), a word spans its phones. Returns the timed phones,
-    the timed words and the mask of phones whose inputs were clipped to the training range."""
+    the timed words, the mask of phones whose inputs were clipped to the training range and which
+    inputs those were (:meth:`DurationModel.predict`)."""
     if u.phones != [s.symbol for s in phones]:
         raise DurationError(f"utterance {u.utt}: its labels and its untimed phones name different phones")
     floors = np.array([s.end - s.start if s.symbol == SHORT_PAUSE else 0.0 for s in phones])
-    frames, outside = model.predict(u, featuriser)
+    frames, outside, detail = model.predict(u, featuriser)
     timed = timed_segments(u.phones, frames, floors, model.config.frame_rate)
     new_words = []
     for w in words:
@@ -385,7 +383,7 @@ def time_utterance(
         if not idx:
             raise DurationError(f"utterance {u.utt}: word '{w.symbol}' covers no phone")
         new_words.append(Segment(timed[idx[0]].start, timed[idx[-1]].end, w.symbol))
-    return timed, new_words, outside
+    return timed, new_words, outside, detail
 
 
 def timed_segments(phones: list[str], frames: np.ndarray, floors: np.ndarray, rate: float) -> list[Segment]:

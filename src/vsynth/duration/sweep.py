@@ -136,7 +136,7 @@ def time_text(frontend: Frontend, model: DurationModel, utt: str, text: str, pau
         utt, phones, words, sent.words, StressLexicon({w: p for w, (p, _) in prons.items()}), pause_threshold
     )
     u = label_utterance(utt, full_context_labels(st), f"sentence {utt}")
-    timed, timed_words, outside = time_utterance(model, u, phones, words, model.featuriser())
+    timed, timed_words, outside, _ = time_utterance(model, u, phones, words, model.featuriser())
     return timed, timed_words, float(outside.mean())
 
 
