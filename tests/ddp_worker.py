@@ -69,10 +69,12 @@ def main() -> int:
     parser.add_argument("--die-after-epoch", type=int, default=0)
     args = parser.parse_args()
     world = init_from_env()
+    finished = False
     try:
         train_once(Path(args.out), world, args.resume, args.die_after_epoch)
+        finished = True
     finally:
-        shutdown()
+        shutdown(finished)
     return 0
 
 

@@ -35,10 +35,12 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     world = init_from_env()
+    rc = None
     try:
-        return _train(args, world)
+        rc = _train(args, world)
+        return rc
     finally:
-        shutdown()
+        shutdown(finished=rc == 0)
 
 
 def _train(args, world) -> int:

@@ -91,8 +91,15 @@ def init_from_env() -> World | None:
     return World(dist.get_rank(), dist.get_world_size())
 
 
-def shutdown() -> None:
+def shutdown(finished: bool = False) -> None:
+    """Leave the process group. ``finished``: every process got here at the end of the same run, so
+    they first meet at a barrier: none then tears its connections down while a peer's last
+    collective is still in flight (gloo aborted a process at exit, "terminate called without an
+    active exception", in about one of seven two-process runs of tests/test_ddp.py under load).
+    After a failure there is no barrier (the peers may never come)."""
     if dist.is_initialized():
+        if finished:
+            dist.barrier()
         dist.destroy_process_group()
 
 
