@@ -1,4 +1,5 @@
-"""Stage 9: synthesis of a dumped set with a trained system: forward pass, de-normalisation, MLPG
+"""Stage 9: synthesis of a dumped set with a trained system (the seed's DNN frame by frame, a
+sequence model of vsynth.dnn.seq utterance by utterance): forward pass, de-normalisation, MLPG
 with the per-dimension variances of the training outputs (with --gv, MLPG considering the global
 variance of the training trajectories, Toda & Tokuda 2007). Writes <out>/feats.{ark,scp} (static AAM
 trajectories at the archives' frame rate).
@@ -17,6 +18,7 @@ import numpy as np
 from vsynth.data.datadir import read_frame_rate, write_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.infer import load_trained
+from vsynth.dnn.seqinfer import load_seq_trained
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.features.frames import uses_dvs
 from vsynth.features.generalise import clip_warning
@@ -83,8 +85,13 @@ def main(argv=None) -> int:
             warning = clip_warning("dnn_synth", utt, data.clipped[utt], frames, "frames", data.outside[utt])
             print(warning, file=sys.stderr)
     mean, std = stats["outputs_mean"], stats["outputs_std"]
+    positions = dense_positions(groups, num_dvs, data.window)
     try:
-        model = load_trained(exp / "best.pt", data.dim, dense_positions(groups, num_dvs, data.window), len(mean))
+        if info.get("model", "dnn") == "dnn":
+            model = load_trained(exp / "best.pt", data.dim, positions, len(mean))
+        else:  # a sequence model (vsynth.dnn.seq): the whole utterance at once
+            rate = read_frame_rate(Path(args.dump_dir) / args.set_name)
+            model = load_seq_trained(exp / "best.pt", rate, data.dim, len(positions), len(mean))
     except ValueError as e:
         print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
         return 1

@@ -8,14 +8,17 @@ batch_size, split among the processes (vsynth.dnn.distributed), and process 0 wr
 
 import argparse
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import yaml
 
+from vsynth.data.datadir import read_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.distributed import init_from_env, shutdown
+from vsynth.dnn.seq import SeqConfig
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
-from vsynth.dnn.train import load_dnn_config, train
+from vsynth.dnn.train import load_network_config, train
 from vsynth.utils.fileio import atomic_write
 from vsynth.utils.stamp import signature
 
@@ -45,7 +48,9 @@ def main(argv=None) -> int:
 
 def _train(args, world) -> int:
     main_process = world is None or world.rank == 0
-    config = load_dnn_config(args.config)
+    config = load_network_config(args.config)
+    if isinstance(config, SeqConfig) and world is not None:
+        raise ValueError(f"{args.config}: a sequence model ({config.model}) trains in one process (no --num-procs)")
     system = system_groups(args.features_dir, args.features)
     groups = system.groups
     num_dvs = num_dvs_of(args.dv_model)
@@ -70,16 +75,16 @@ def _train(args, world) -> int:
         "num_dvs": num_dvs,
         **{str(p.relative_to(dump)) if p.is_relative_to(dump) else "dv_model": signature(p) for p in sources},
     }
-    history = train(
-        config,
-        train_set,
-        dev_set,
-        dense_positions(groups, num_dvs, train_set.window),
-        out,
-        args.resume == "true",
-        provenance=provenance,
-        world=world,
-    )
+    positions = dense_positions(groups, num_dvs, train_set.window)
+    if isinstance(config, SeqConfig):
+        from vsynth.dnn.seqtrain import train_seq
+
+        rate = read_frame_rate(Path(args.dump_dir) / "train")
+        history = train_seq(config, train_set, dev_set, positions, stats, rate, out, args.resume == "true",
+                            provenance=provenance)
+    else:
+        history = train(config, train_set, dev_set, positions, out, args.resume == "true", provenance=provenance,
+                        world=world)
     if main_process:
         print(f"dnn_train: {len(history['dev'])} epochs, best dev loss {min(history['dev']):.4f}")
     return 0
@@ -88,11 +93,12 @@ def _train(args, world) -> int:
 def _describe(args, config, train_set, dev_set, system, num_dvs, out: Path, world) -> None:
     """config.yaml, input.json and the log's first line."""
     with atomic_write(out / "config.yaml") as f:
-        yaml.safe_dump(vars(config), f, sort_keys=True)
+        yaml.safe_dump(asdict(config), f, sort_keys=True)
     with atomic_write(out / "input.json") as f:
         json.dump(
             {
                 "features": args.features,
+                "model": getattr(config, "model", "dnn"),
                 "groups": system.groups,
                 "window_ms": system.window_ms,
                 "window": train_set.window,

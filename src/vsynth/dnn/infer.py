@@ -107,6 +107,9 @@ def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int)
         raise ValueError(f"{path}: not a readable checkpoint ({str(e).split(': ', 1)[-1]})") from None
     if not isinstance(state, dict) or not isinstance(state.get("model"), dict):
         raise ValueError(f"{path}: not a checkpoint of this trainer")
+    if isinstance(state.get("arch"), dict):
+        model = state["arch"].get("model")
+        raise ValueError(f"{path}: a checkpoint of sequence model '{model}', not of the seed's DNN")
     net = SparseNetwork(state["model"], str(path))
     if (net.dim, net.dense_dim, net.out_dim) != (data_dim, len(dense_positions), out_dim):
         raise ValueError(

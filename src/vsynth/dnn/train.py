@@ -44,10 +44,27 @@ class DnnConfig:
     min_delta: float  # what counts as better
     seed: int
     threads: int
+    model: str = "dnn"  # the seed's network; another model is a sequence model's config (vsynth.dnn.seq)
 
 
 def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
-    return load_dataclass(DnnConfig, path)
+    from vsynth.utils.config import ConfigError, read_settings
+
+    model = read_settings(path, ConfigError).get("model", "dnn")
+    if model != "dnn":
+        raise ConfigError(f"{path}: setting 'model' is '{model}': a sequence model's config, not the DNN's")
+    config = load_dataclass(DnnConfig, path)
+    if config.model != "dnn":
+        raise ConfigError(f"{path}: setting 'model' is '{config.model}': a sequence model's config, not the DNN's")
+    return config
+
+
+def load_network_config(path: str | os.PathLike):
+    """The config of any network of stage 8: the seed's DNN (:class:`DnnConfig`, no ``model`` key or
+    ``model: dnn``) or a sequence model (:class:`vsynth.dnn.seq.SeqConfig`)."""
+    from vsynth.dnn.seq import is_seq_config, load_seq_config
+
+    return load_seq_config(path) if is_seq_config(path) else load_dnn_config(path)
 
 
 def build_model(config: DnnConfig, data: FrameSet, dense_positions: np.ndarray) -> DNN:
