@@ -10,7 +10,8 @@ from conftest import ROOT
 
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.mge import MlpgFunction, generation_terms, mlpg_transpose
-from vsynth.dnn.seq import SeqConfig, build_seq_model, check_arch, load_seq_config
+from vsynth.dnn.seq import build_seq_model
+from vsynth.dnn.seqconfig import SeqConfig, check_arch, load_seq_config
 from vsynth.dnn.seqinfer import SeqNetwork, load_seq_trained
 from vsynth.dnn.seqtrain import pad_batch, train_seq
 from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
@@ -31,6 +32,9 @@ BASE = dict(
 MODELS = {
     "ffn": dict(model="ffn", hidden_layers=2),
     "window": dict(model="window", hidden_layers=2, input_window_ms=30.0, output_window_ms=20.0),
+    "window_taps": dict(
+        model="window", hidden_layers=1, input_window_ms=40.0, output_window_ms=10.0, input_step_ms=20.0
+    ),
     "bgru": dict(model="rnn", cell="gru", layers=2, bidirectional=True),
     "blstm": dict(model="rnn", cell="lstm", layers=2, bidirectional=True),
     "lstm": dict(model="rnn", cell="lstm", layers=1, bidirectional=False),
@@ -103,7 +107,8 @@ def test_padded_batches_give_each_utterance_what_it_gets_alone_and_zero_past_its
 # to the first frame, a causal one not before the change (beyond its frame's own phone window).
 @pytest.mark.parametrize("name,first_changed", [
     ("bgru", 0), ("blstm", 0), ("transformer", 0), ("blstm_r3", 0),
-    ("window", 22 - 3 - 3 - 2), ("ffn", 22 - 3), ("lstm", 22 - 3), ("causal_tf", 22 - 3),
+    ("window", 22 - 3 - 3 - 2), ("window_taps", 22 - 3 - 4 - 1),
+    ("ffn", 22 - 3), ("lstm", 22 - 3), ("causal_tf", 22 - 3),
 ])
 def test_bidirectional_models_see_later_inputs_and_causal_ones_do_not(name, first_changed):
     rng = np.random.default_rng(2)

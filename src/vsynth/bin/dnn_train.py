@@ -16,7 +16,7 @@ import yaml
 from vsynth.data.datadir import read_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
 from vsynth.dnn.distributed import init_from_env, shutdown
-from vsynth.dnn.seq import SeqConfig
+from vsynth.dnn.seqconfig import SeqConfig
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_network_config, train
 from vsynth.utils.fileio import atomic_write

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from vsynth.dnn.seq import MODELS, frames_each_side, sinusoids
+from vsynth.dnn.seqconfig import MODELS, config_from_arch, frames_each_side, sinusoids, window_taps
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -41,9 +41,9 @@ class SeqNetwork:
         self.r = int(arch.get("frames_per_step", 1))
         if arch["model"] == "window":
             self.reach_out = frames_each_side(arch["output_window_ms"], rate)
-            self.reach_in = frames_each_side(arch["input_window_ms"], rate)
+            self.taps, self.step = window_taps(config_from_arch(arch), rate)
             self.out_dim = self.out_w.shape[1] // (2 * self.reach_out + 1)
-            if self.s["window_in.weight"].shape[2] != 2 * self.reach_in + 1:
+            if self.s["window_in.weight"].shape[2] != 2 * self.taps + 1:
                 raise ValueError(f"{where}: its input window does not fit features at {rate:g} fps")
         elif arch["model"] in ("rnn", "transformer"):
             self.out_dim = self.out_w.shape[1] // self.r
@@ -77,13 +77,12 @@ class SeqNetwork:
 
     def _window(self, x: np.ndarray) -> np.ndarray:
         t, u = x.shape
-        w = self.s["window_in.weight"]  # (H, U, K)
-        k = w.shape[2]
-        reach = k // 2
+        w = self.s["window_in.weight"]  # (H, U, 2 taps + 1)
+        reach = self.taps * self.step
         padded = np.vstack([np.zeros((reach, u), np.float32), x, np.zeros((reach, u), np.float32)])
         h = np.full((t, w.shape[0]), 0.0, np.float32) + self.s["window_in.bias"]
-        for j in range(k):  # the convolution as a sum over the window's taps
-            h += padded[j : j + t] @ w[:, :, j].T
+        for j in range(w.shape[2]):  # the dilated convolution as a sum over the window's taps
+            h += padded[j * self.step : j * self.step + t] @ w[:, :, j].T
         h = np.tanh(h)
         k = 0
         while f"hidden.{k}.weight" in self.s:

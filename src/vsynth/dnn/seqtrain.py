@@ -15,7 +15,8 @@ import torch
 
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.mge import frame_loss, generation_terms
-from vsynth.dnn.seq import SeqConfig, SeqModel, build_seq_model, check_arch
+from vsynth.dnn.seq import SeqModel, build_seq_model
+from vsynth.dnn.seqconfig import SeqConfig, check_arch
 from vsynth.dnn.train import TrainingError, _load_checkpoint, _provenance_change, plot_curve
 from vsynth.utils.fileio import save_torch, write_json
 

@@ -62,7 +62,7 @@ def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
 def load_network_config(path: str | os.PathLike):
     """The config of any network of stage 8: the seed's DNN (:class:`DnnConfig`, no ``model`` key or
     ``model: dnn``) or a sequence model (:class:`vsynth.dnn.seq.SeqConfig`)."""
-    from vsynth.dnn.seq import is_seq_config, load_seq_config
+    from vsynth.dnn.seqconfig import is_seq_config, load_seq_config
 
     return load_seq_config(path) if is_seq_config(path) else load_dnn_config(path)
 
