@@ -29,6 +29,8 @@ dvpred_conf=conf/dvpred.yaml     # the DV predictor (stage 5)
 dnn_conf=conf/dnn/default.yaml   # the networks and their training (stage 8)
 dnn_num_procs=1      # stage 8: processes per network (>1: data-parallel, torchrun; each job takes that many cores)
 dnn_systems="A B C D E DV PHDV"  # feature systems of the DNNs (conf/features/<system>.yaml; D is the seed's PH)
+seq_confs=conf/dnn/blstm_mge.yaml  # stage 8: sequence models (conf/dnn/*.yaml with a model: key; docs/fidelity.md)
+seq_systems="D PHDV"  # the feature systems each is trained on (DV systems on predicted DVs only)
 hsmm_conf=conf/hsmm.yaml         # the HSMM baseline (stages 8-9)
 dominance_conf=conf/dominance.yaml  # the dominance model (stages 8-9)
 mlpg_gv=false        # stage 9: MLPG with global variance (Toda & Tokuda 2007) for the DNNs
@@ -65,6 +67,9 @@ Options (defaults as set now):
   --dnn-num-procs <n>   processes per network ($dnn_num_procs); more than 1 trains each data-parallel (torchrun)
   --dnn-systems <list>  the DNNs' feature systems ($dnn_systems); those with DV inputs are
                         also trained and tested on predicted DVs
+  --seq-confs <list>    sequence models beside the DNNs ($seq_confs; "" for none): each a config
+                        of conf/dnn with a model: key (blstm, transformer, window, ffn_mge...)
+  --seq-systems <list>  the feature systems each sequence model is trained on ($seq_systems)
   --hsmm-conf <file>    the HSMM baseline ($hsmm_conf)
   --dominance-conf <file>  the Cohen-Massaro dominance model ($dominance_conf)
   --mlpg-gv true|false  MLPG with global variance for the DNNs ($mlpg_gv; docs/fidelity.md)
@@ -88,7 +93,8 @@ Stages (in the order they run; every system is a row of exp/systems.tsv, the tab
   9  synthesis             the models, the test set's inputs    -> each row's synth dir (feats.scp), aligned timings
   10 text only             data/test/text                       -> exp/g2p, exp/duration, exp/tts, synth/test_text*
   11 audio only            data/test/wav.scp                    -> exp/asr/test/<mode>, synth/test_asr_<mode>
-  12 scoring               the syntheses, data/test/feats.scp   -> exp/results/{RESULTS.md,*.json,figure1.png}, RESULTS.md
+  12 scoring               the syntheses, data/test/feats.scp   -> exp/results/{RESULTS.md,*.json,figure1.png}, RESULTS.md;
+                           no-video networks on data/dev        -> exp/results/dev, exp/default_system (chosen on dev)
   13 rendering, exports    the best no-video system, baselines  -> exp/results/video, exp/{hsmm,dominance}/video, exp/curves
   14 A/B test              --abtest-systems' syntheses          -> exp/abtest/{test.json,video}
 (Stage numbers before this table's release meant other stages; they are not accepted as the old ones.)
@@ -116,7 +122,8 @@ modes=local/$corpus/asr_modes
 sets="train dev test"
 systems=exp/systems.tsv
 python3 -m vsynth.bin.systems write --dnn-systems "$dnn_systems" --dnn-conf "$dnn_conf" --hsmm-conf "$hsmm_conf" \
-  --dominance-conf "$dominance_conf" --asr-modes "$asr_modes" "$systems"
+  --dominance-conf "$dominance_conf" --asr-modes "$asr_modes" --seq-confs "$seq_confs" --seq-systems "$seq_systems" \
+  "$systems"
 
 if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
   log "Stage 0: data preparation: $corpus -> data/{train,dev,test}"
@@ -220,6 +227,8 @@ fi
 
 if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
   log "Stage 12: scoring: the syntheses vs data/test/feats.scp -> exp/results/{RESULTS.md,*.json,figure1.png}"
+  # the default of local/animate.sh and local/lipsync.sh: the no-video network best on dev, never on test
+  steps/choose_system.sh --gv "$mlpg_gv" --gv-weight "$gv_weight" "$systems" data/dev exp/results/dev
   steps/score.sh --systems "$systems" --figure-systems B,C,PHDV_matched,HSMM,Dominance --aam-dir exp/aam/model \
     --asr-dir exp/asr/test --corpus "$corpus" --dnn-conf "$dnn_conf" --gv "$mlpg_gv" --gv-weight "$gv_weight" \
     data/test exp/results

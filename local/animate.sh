@@ -18,7 +18,8 @@
 # e.g. local/animate.sh "The quick brown fox jumps over the lazy dog." exp/say/fox
 set -euo pipefail
 
-system=PHDV_matched   # exp/dnn_<system>: PHDV_matched (trained on predicted DVs), PHDV, DV, D (PH), ...
+system=auto           # exp/dnn_<system>: auto (exp/default_system, the no-video network best on dev, stage 12;
+                      # PHDV_matched before it exists), PHDV_matched, D (PH), D_blstm_mge, PHDV_matched_blstm_mge, ...
 dvs=auto              # predicted | none | auto (predicted where the system has DV inputs)
 sentences=            # a file of sentences, one a line, instead of the sentence argument
 ids=false             # true: each line of --sentences is "<id> <sentence>"
@@ -53,6 +54,10 @@ else
   [ $# -eq 2 ] || usage
   text=$1
   out=$2
+fi
+if [ "$system" = auto ]; then
+  system=PHDV_matched
+  [ -s exp/default_system ] && system=$(cat exp/default_system)
 fi
 exp=exp/dnn_$system
 for f in "$exp/best.pt" "$exp/input.json" exp/aam/model/background.json exp/dv/dv_model.npz; do

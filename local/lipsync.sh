@@ -28,7 +28,7 @@ min_confidence=0.0    # lm mode: fall back under this mean word posterior; 0 (on
 list=                 # "<id> <audio>" lines instead of audio arguments
 transcript=           # what the one recording says: forced alignment instead of recognition
 text=                 # "<id> <text>" lines, the transcripts of --list (forced alignment)
-system=PHDV_matched   # exp/dnn_<system>
+system=auto           # exp/dnn_<system>; auto: exp/default_system (best on dev, stage 12), else PHDV_matched
 speaker=              # speaker id prefixing the utterance ids (default: the training set's)
 max_piece=20          # longest piece recognised at once (s)
 max_duration=3600     # longest recording accepted (s)
@@ -61,6 +61,10 @@ if [ -n "$transcript" ] && { [ -n "$list" ] || [ ${#inputs[@]} -ne 1 ]; }; then
   exit 1
 fi
 [ -n "$text" ] && [ -z "$list" ] && { echo "$0: ERROR: --text goes with --list" >&2; exit 1; }
+if [ "$system" = auto ]; then
+  system=PHDV_matched
+  [ -s exp/default_system ] && system=$(cat exp/default_system)
+fi
 for f in exp/dnn_$system/best.pt exp/aam/model/background.json; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh first)" >&2; exit 1; }
 done

@@ -30,21 +30,28 @@ dv=$4
 [ -f "$table" ] || { echo "$0: expected file $table to exist" >&2; exit 1; }
 [[ "$num_procs" =~ ^[1-9][0-9]*$ ]] || { echo "$0: --num-procs $num_procs: must be a positive integer" >&2; exit 1; }
 
-# One line per model: the command that trains it, longest first: dominance (its sampler), the DNNs
-# with DV inputs, the other DNNs, the HSMM.
+# One line per model: the command that trains it, longest first: the sequence models (one process
+# each), dominance (its sampler), the DNNs with DV inputs, the other DNNs, the HSMM.
 mkdir -p "$log_dir"
 list=$log_dir/train_systems.list
+dnn_rows=$(python3 -m vsynth.bin.systems select --family dnn --timing aligned --columns model,features,dvs,config,model_dir "$table")
 {
+  while read -r model features dvs config dir; do
+    [ -n "$model" ] && [ "$model" != dnn ] || continue
+    d=$dump
+    [ "$dvs" = matched ] && d=$dump_predicted
+    echo "steps/train_dnn.sh $features $config $d $dv $dir"
+  done <<< "$dnn_rows" | awk '!seen[$NF]++'
   python3 -m vsynth.bin.systems select --family dominance --columns config,model_dir "$table" | sort -u |
     while read -r config dir; do echo "steps/train_dominance.sh --dominance-config $config $data $dir"; done
   for with_dvs in true false; do
-    python3 -m vsynth.bin.systems select --family dnn --timing aligned --columns features,dvs,config,model_dir "$table" |
-      while read -r features dvs config dir; do
-        { [ "$dvs" = - ] && [ "$with_dvs" = true ]; } || { [ "$dvs" != - ] && [ "$with_dvs" = false ]; } && continue
-        d=$dump
-        [ "$dvs" = matched ] && d=$dump_predicted
-        echo "steps/train_dnn.sh --num-procs $num_procs $features $config $d $dv $dir"
-      done | awk '!seen[$NF]++'   # a model dir once (oracle and pred rows share their network)
+    while read -r model features dvs config dir; do
+      [ "$model" = dnn ] || continue
+      { [ "$dvs" = - ] && [ "$with_dvs" = true ]; } || { [ "$dvs" != - ] && [ "$with_dvs" = false ]; } && continue
+      d=$dump
+      [ "$dvs" = matched ] && d=$dump_predicted
+      echo "steps/train_dnn.sh --num-procs $num_procs $features $config $d $dv $dir"
+    done <<< "$dnn_rows" | awk '!seen[$NF]++'   # a model dir once (oracle and pred rows share their network)
   done
   python3 -m vsynth.bin.systems select --family hsmm --columns config,model_dir "$table" | sort -u |
     while read -r config dir; do echo "steps/train_hsmm.sh --hsmm-config $config $labels $data $dir"; done

@@ -218,6 +218,8 @@ def test_synthetic_recipe_stages(recipe):
         str(ROOT / "tests/data/dnn_tiny.yaml"),
         "--dnn-systems",
         "D DV PHDV",
+        "--seq-confs",
+        str(ROOT / "tests/data/seq_tiny.yaml"),
         "--dominance-conf",
         str(ROOT / "tests/data/dominance_tiny.yaml"),
         "--g2p-conf",
@@ -262,12 +264,14 @@ def test_synthetic_recipe_stages(recipe):
         "DVdecode_oracle",
         "DVdecode_pred",
         "HSMM",
+        "D_seq_tiny",
+        "PHDV_matched_seq_tiny",
     ):
         scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
         assert scores["utterances"] == len(refs) and scores["coefficients"] == 5
         assert f" {scores['correlation']['mean']:.3f} (" in results  # the table shows these scores
         assert scores["landmark_px"]["mean"] >= 0 and "rmse_centred" in scores
-        if name in ("D", "DV_oracle", "PHDV_oracle", "HSMM"):
+        if name in ("D", "DV_oracle", "PHDV_oracle", "HSMM", "D_seq_tiny"):
             # At 50 fps two are weaker than at 100 (one test utterance): DV alone, 6 DVs, whose tiny network
             # gets half the updates per epoch (0.46 measured), and the HSMM, whose 5 states per phone get
             # half the frames (0.49).
@@ -275,6 +279,15 @@ def test_synthetic_recipe_stages(recipe):
             assert scores["correlation"]["mean"] > floor, (name, scores["correlation"])
             assert scores["rmse"]["mean"] < 0.8 * mean_rmse, (name, scores["rmse"], mean_rmse)
     assert (recipe / "exp/dnn_PHDV_matched_dnn_tiny/curve.png").is_file()
+    # the sequence model: trained on the phones (and on predicted DVs), named with its class in the table
+    assert "| PH, blstm+mge | - | - | " in results
+    assert "| PHDV, blstm+mge | predicted | predicted (jackknife) |" in results
+    assert json.loads((recipe / "exp/dnn_D_seq_tiny/input.json").read_text())["model"] == "rnn"
+    # the default of animate.sh and lipsync.sh, chosen on dev among the no-video networks
+    chosen = (recipe / "exp/default_system").read_text().strip()
+    dev_scores = {p.stem for p in (recipe / "exp/results/dev").glob("*.json")}
+    assert dev_scores == {"D", "DV_matched", "PHDV_matched", "D_seq_tiny", "PHDV_matched_seq_tiny"}, dev_scores
+    assert (recipe / f"exp/dnn_{chosen}/best.pt").is_file() and "has the highest correlation" in proc.stdout
     assert (recipe / "exp/dnn_PHDV_dnn_tiny/stats.npz").is_file()
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
     videos = sorted((recipe / "exp/results/video").glob("*.mp4"))
@@ -443,7 +456,7 @@ def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     assert "## From text alone" in results and "text only, warped through the phone boundaries" in results
     dominance = json.loads((recipe / "exp/results/Dominance.json").read_text())
     assert f"| Dominance | - | - | {dominance['correlation']['mean']:.3f} (" in results
-    for name in ("D_text", "D_text_ends", "PHDV_matched_text", "DV_matched_text_ends"):
+    for name in ("D_text", "D_text_ends", "PHDV_matched_text", "DV_matched_text_ends", "D_seq_tiny_text"):
         scores = json.loads((recipe / "exp/results" / f"{name}.json").read_text())
         assert f" {scores['correlation']['mean']:.3f} (" in results
         assert scores["utterances"] == len(read_table(recipe / "data/test/utt2spk"))

@@ -202,18 +202,22 @@ def toy_data(rng, n_utts=6):
     return data, {"outputs_mean": mean, "outputs_std": std}
 
 
-@pytest.mark.parametrize("loss", ["mse", "mge"])
+@pytest.mark.parametrize("loss", ["mse", "mge", "mse then mge"])
 def test_training_is_deterministic_given_its_seed_and_resumes_to_the_same_files(tmp_path, loss):
     rng = np.random.default_rng(6)
     data, stats = toy_data(rng)
     dev, _ = toy_data(rng, 3)
     dev.targets = ((dev.targets * stats["outputs_std"] + stats["outputs_mean"] - stats["outputs_mean"])
                    / stats["outputs_std"]).astype(np.float32)
-    c = config("blstm", loss=loss, dropout=0.2, max_epochs=3)
+    refine = dict(loss="mge", mse_epochs=1, mge_learning_rate=0.001) if loss == "mse then mge" else dict(loss=loss)
+    c = config("blstm", dropout=0.2, max_epochs=3, **refine)
     logs = []
     h1 = train_seq(c, data, dev, positions(), stats, RATE, tmp_path / "a", log=logs.append)
     h2 = train_seq(c, data, dev, positions(), stats, RATE, tmp_path / "b", log=logs.append)
     assert h1["dev"] == h2["dev"] and len(h1["dev"]) == 3
+    if loss == "mse then mge":  # epoch 1 on the frame MSE, then MGE from its network
+        assert h1["dev"][0] == h1["dev_frame_mse"][0] and h1["dev"][1:] == h1["dev_generation"][1:]
+        assert any("MGE from the frame-MSE network" in line for line in logs)
     short = dataclasses.replace(c, max_epochs=2)  # a run stopped after epoch 2, then resumed
     train_seq(short, data, dev, positions(), stats, RATE, tmp_path / "c", log=logs.append)
     h3 = train_seq(c, data, dev, positions(), stats, RATE, tmp_path / "c", resume=True, log=logs.append)
@@ -289,3 +293,24 @@ def test_configs_name_an_unknown_model_or_a_bad_setting_by_its_key(tmp_path):
 
     with pytest.raises(ConfigError, match="a sequence model's config, not the DNN's"):
         load_dnn_config(_write(tmp_path, good))
+
+
+def test_a_multi_task_model_learns_the_dvs_beside_the_trajectory_and_synthesises_without_them(tmp_path):
+    rng = np.random.default_rng(8)
+    data, stats = toy_data(rng, 6)
+    data.dv_ids = np.concatenate([np.repeat(np.arange(1, 4), 10)[: int(n)] for n in np.diff(data.offsets)])
+    c = config("blstm", dv_weight=0.5, max_epochs=2)
+    history = train_seq(c, data, data, positions(), stats, RATE, tmp_path / "m", log=lambda *_: None)
+    assert len(history["dev_dv_accuracy"]) == 2 and 0.0 <= history["dev_dv_accuracy"][-1] <= 1.0
+    state = torch.load(tmp_path / "m/best.pt", weights_only=False)
+    assert state["dv_classes"] == 4 and "dv_head.weight" in state["model"]
+    # synthesis reads the AAM head only, and the same with or without the DV head's weights
+    net = load_seq_trained(tmp_path / "m/best.pt", RATE, data.dim, data.dense.shape[1], OUT)
+    model = build_seq_model(c, data.dim, positions(), OUT, RATE, dv_classes=4).eval()
+    model.load_state_dict(state["model"])
+    with torch.no_grad():
+        expected = model(*pad_batch(data, [0], with_targets=False)[:3])[0].numpy()
+    np.testing.assert_allclose(net(data.active[: data.offsets[1]], data.dense[: data.offsets[1]]), expected, atol=2e-5)
+    data.dv_ids = None
+    with pytest.raises(ValueError, match="needs the frames' DV ids"):
+        train_seq(c, data, data, positions(), stats, RATE, tmp_path / "n", log=lambda *_: None)

@@ -50,7 +50,7 @@ def test_the_table_round_trips_and_names_bad_lines(tmp_path):
     for bad, message in (
         (lines + [lines[1]], ":{n}: system A is listed twice"),
         (lines + [lines[1].replace("\t-\taligned", "\tfuzzy\taligned").replace("A\t", "Z\t", 1)], ":{n}: dvs 'fuzzy'"),
-        (lines + ["A\tB"], ":{n}: 2 columns, expected 11"),
+        (lines + ["A\tB"], ":{n}: 2 columns, expected 12"),
         (["name\tfamily"] + lines[1:], ":? line 1 must name the columns"),
     ):
         path.write_text("\n".join(bad) + "\n")
@@ -58,6 +58,8 @@ def test_the_table_round_trips_and_names_bad_lines(tmp_path):
             read_systems(path)
     with pytest.raises(ValueError, match="a recognition mode goes with timing 'recognised'"):
         write_systems([System(*(["x"] * 5), "-", "aligned", "lm", "units", "m", "s")], path)
+    with pytest.raises(ValueError, match="a DNN-family row names its model"):
+        write_systems([System("x", "x", "dnn", "D", "c", "-", "aligned", "-", "units", "m", "s")], path)
     with pytest.raises(ValueError, match="no table of syntheses"):
         read_systems(tmp_path / "missing.tsv")
 
@@ -82,3 +84,35 @@ def test_the_tool_writes_the_table_and_selects_rows(tmp_path):
     assert skipped.stdout == "HSMM\n" and "has no system PHDV_matched: left out" in skipped.stderr
     bad = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "Q", *confs, str(path)], ROOT, check=False)
     assert bad.returncode == 1 and "Q.yaml: no such feature system" in bad.stderr
+
+
+def test_sequence_models_are_registered_on_the_inputs_a_user_has(tmp_path):
+    dnn = [("D", False), ("PHDV", True)]
+    seq = [("conf/dnn/blstm_mge.yaml", "blstm+mge")]
+    table = recipe_systems(dnn, "conf/dnn/default.yaml", "conf/hsmm.yaml", "conf/dominance.yaml", ["lm"],
+                           seq_confs=seq, seq_features=dnn)
+    by_name = {s.name: s for s in table}
+    ph, phdv = by_name["D_blstm_mge"], by_name["PHDV_matched_blstm_mge"]
+    assert (ph.features, ph.dvs, ph.model, ph.model_dir) == ("D", "-", "blstm+mge", "exp/dnn_D_blstm_mge")
+    assert (phdv.dvs, phdv.dvs_in_training, phdv.config) == ("matched", "predicted (jackknife)", seq[0][0])
+    assert not any(s.model == "blstm+mge" and s.dvs in ("oracle", "pred") for s in table)  # no video, ever
+    assert ph.shown == "PH, blstm+mge" and not ph.is_seed_model and by_name["D"].is_seed_model
+    # every timing source a user has: aligned, text (both layings), recognised
+    for row in (ph, phdv):
+        timings = sorted(s.timing for s in table if s.model_dir == row.model_dir)
+        assert timings == ["aligned", "recognised", "text", "text_ends"]
+    assert by_name["D_blstm_mge_text"].aligned_twin(table) is ph
+    assert by_name["PHDV_matched_asr_lm"].model == "dnn"  # the seed's best no-video network keeps its row
+    path = tmp_path / "systems.tsv"
+    write_systems(table, path)
+    assert read_systems(path) == table
+    # the tool reads each config: a bad one is named with its key
+    confs = ["--dnn-conf", "conf/dnn/default.yaml", "--hsmm-conf", "h.yaml", "--dominance-conf", "d.yaml"]
+    proc = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "D", "--seq-confs", "conf/dnn/blstm_mge.yaml",
+                "--seq-systems", "D", *confs, str(path)], ROOT)
+    assert [s.model for s in read_systems(path) if s.name.startswith("D_blstm")] == ["blstm+mge"] * 3
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("base: " + str(ROOT / "conf/dnn/blstm_mge.yaml") + "\nmodel: cnn\n")
+    proc = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "D", "--seq-confs", str(bad), *confs,
+                str(path)], ROOT, check=False)
+    assert proc.returncode == 1 and "setting 'model' must be one of" in proc.stderr and str(bad) in proc.stderr

@@ -22,6 +22,10 @@ One row a synthesis of the test set:
   seed's Table 5, synthesis without video; ``features``: Table 3; ``oracle``; ``text``; ``audio``).
 - ``model_dir``, ``synth_dir``: where the trained model and the test synthesis
   (``<synth_dir>/feats.scp``) live.
+- ``model``: the network class and its loss of a DNN-family row: ``dnn`` (the seed's feed-forward
+  network, frame MSE) or a sequence model of :mod:`vsynth.dnn.seq` (``blstm+mge``, ``transformer``,
+  ``window``, ...), else ``-``. Which inputs it reads is its feature system's (``features``): PH
+  systems (D) read the phone columns of stage 7's archives and none of the DV tier.
 """
 
 from __future__ import annotations
@@ -69,6 +73,7 @@ class System:
     tables: str
     model_dir: str
     synth_dir: str
+    model: str = "-"
 
     @property
     def dvs_at_test(self) -> str:
@@ -77,6 +82,16 @@ class System:
     @property
     def dvs_in_training(self) -> str:
         return "no DNN" if self.family == "dvdecode" and self.dvs != "-" else DV_CONDITIONS[self.dvs][1]
+
+    @property
+    def shown(self) -> str:
+        """How the report names the row: its label, and a sequence model's class (``PH, blstm+mge``)."""
+        return self.label if self.model in ("-", "dnn") else f"{self.label}, {self.model}"
+
+    @property
+    def is_seed_model(self) -> bool:
+        """Whether the row is one of the seed's systems (its scores stand beside the paper's)."""
+        return self.model in ("-", "dnn")
 
     @property
     def in_tables(self) -> list[str]:
@@ -106,6 +121,8 @@ def check_row(s: System, where: str) -> None:
         raise ValueError(f"{where}: unknown table(s) {', '.join(bad)} (known: {', '.join(TABLES)})")
     if any(not v or any(c.isspace() for c in v) for v in astuple(s)):
         raise ValueError(f"{where}: empty value or whitespace in a value")
+    if (s.family == "dnn") == (s.model == "-"):
+        raise ValueError(f"{where}: a DNN-family row names its model (dnn or a sequence model), and only such a row")
 
 
 def read_systems(path) -> list[System]:
@@ -150,19 +167,26 @@ def recipe_systems(
     dominance_config: str,
     asr_modes: list[str],
     exp: str = "exp",
+    seq_confs: list[tuple[str, str]] = (),
+    seq_features: list[tuple[str, bool]] = (),
 ) -> list[System]:
     """The systems of the recipe: each DNN feature system (``(name, uses DVs)``) of stage 8, those
     with DV inputs on oracle, predicted and matched DVs; the DV decoder on oracle and predicted DVs;
     the HSMM and dominance baselines; the PH system and the matched DV systems from text alone
     (stage 10); the best no-video network (PH+DV matched, else PH) from recognised phones (stage 11).
-    A DNN config other than ``default.yaml`` trains into ``exp/dnn_<system>_<config name>``."""
+    A DNN config other than ``default.yaml`` trains into ``exp/dnn_<system>_<config name>``.
+
+    Each sequence model (``seq_confs``: (config file, model tag)) is trained on each of
+    ``seq_features`` ((name, uses DVs)): a PH system on its phones, a DV system on predicted
+    (jackknife) DVs only (the conditions a user has), ``exp/dnn_<row name>``; each row also
+    synthesises from text alone and from recognised phones."""
     stem = Path(dnn_config).stem
     suffix = "" if stem == "default" else f"_{stem}"
 
     def dnn(name, features, dvs, tables, model, synth="test"):
         d = f"{exp}/dnn_{model}{suffix}"
         return System(name, SEED_LABELS.get(features, features), "dnn", features, dnn_config, dvs, "aligned", "-",
-                      tables, d, f"{d}/synth/{synth}")
+                      tables, d, f"{d}/synth/{synth}", "dnn")
 
     table = []
     for features, has_dvs in dnn_systems:
@@ -180,17 +204,29 @@ def recipe_systems(
     for name, family, config in (("HSMM", "hsmm", hsmm_config), ("Dominance", "dominance", dominance_config)):
         d = f"{exp}/{family}"
         table.append(System(name, name, family, "-", config, "-", "aligned", "-", "units", d, f"{d}/synth/test"))
+    seq_rows = []
+    for config, tag in seq_confs:
+        stem = Path(config).stem
+        for features, has_dvs in seq_features:
+            name = f"{features}_matched_{stem}" if has_dvs else f"{features}_{stem}"
+            d = f"{exp}/dnn_{name}"
+            seq_rows.append(System(name, SEED_LABELS.get(features, features), "dnn", features, config,
+                                   "matched" if has_dvs else "-", "aligned", "-", "units", d, f"{d}/synth/test", tag))
+    table += seq_rows
     # The networks a user synthesises with (no video): PH, and each DV system trained on predicted DVs.
     no_video = [s for s in table if s.family == "dnn" and (s.dvs == "matched" or s.dvs == "-" and s.features == "D")]
+    no_video += [s for s in seq_rows if s not in no_video]
     for s in no_video:
         for timing, name_suffix in TEXT_SUFFIXES.items():
             synth = {"text": "test_text_warped", "text_ends": "test_text_ends"}[timing]
             table.append(System(s.name + name_suffix, s.label, s.family, s.features, s.config, s.dvs, timing, "-",
-                                "text", s.model_dir, f"{s.model_dir}/synth/{synth}"))
-    if no_video:
-        best = no_video[-1]  # PH+DV on predicted DVs where it is trained, else PH
+                                "text", s.model_dir, f"{s.model_dir}/synth/{synth}", s.model))
+    seed_no_video = [s for s in no_video if s not in seq_rows]
+    # from recognised phones: the seed's PH+DV on predicted DVs where it is trained (else PH), and
+    # every sequence model's row
+    for best in seed_no_video[-1:] + seq_rows:
         for mode in asr_modes:
             table.append(System(f"{best.name}_asr_{mode}", best.label, best.family, best.features, best.config,
                                 best.dvs, "recognised", mode, "audio", best.model_dir,
-                                f"{best.model_dir}/synth/test_asr_{mode}"))
+                                f"{best.model_dir}/synth/test_asr_{mode}", best.model))
     return table

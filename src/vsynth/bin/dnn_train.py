@@ -55,8 +55,9 @@ def _train(args, world) -> int:
     groups = system.groups
     num_dvs = num_dvs_of(args.dv_model)
     stats = load_stats(Path(args.dump_dir) / "stats.npz")
-    train_set = load_frames(Path(args.dump_dir) / "train", system, num_dvs, stats)
-    dev_set = load_frames(Path(args.dump_dir) / "dev", system, num_dvs, stats)
+    multi = bool(getattr(config, "dv_weight", 0))  # a multi-task model's DV targets: the dump's DV tier
+    train_set = load_frames(Path(args.dump_dir) / "train", system, num_dvs, stats, dv_ids=multi)
+    dev_set = load_frames(Path(args.dump_dir) / "dev", system, num_dvs, stats, dv_ids=multi)
     if dev_set.window != train_set.window:
         raise ValueError(f"{args.dump_dir}: train and dev are dumped at different frame rates")
     out = Path(args.exp_dir)

@@ -31,6 +31,7 @@ class FrameSet:
     window: int  # frames each side of the unit windows, at the dump's frame rate
     clipped: dict[str, int] = field(default_factory=dict)  # utterance -> frames with a numeric clipped
     outside: dict[str, str] = field(default_factory=dict)  # utterance -> which numerics, how far
+    dv_ids: np.ndarray | None = None  # (N,) the frames' DV ids (0: none), the targets of a multi-task model
 
 
     def __len__(self) -> int:
@@ -49,10 +50,12 @@ def load_frames(
     stats: dict[str, np.ndarray],
     utts: list[str] | None = None,
     outputs: bool = True,
+    dv_ids: bool = False,
 ) -> FrameSet:
     """The frames of a dump dir as a feature system sees them, its windows in frames at the dump's
     ``frame_rate``; with ``outputs=False`` the inputs alone (a dump made from labels with no AAM
-    stream has no outputs.scp, and synthesis needs none)."""
+    stream has no outputs.scp, and synthesis needs none); with ``dv_ids=True`` each frame's DV id
+    as well (the dump's DV tier, whatever the system reads: the targets of a multi-task model)."""
 
     d = Path(dump_dir)
     groups, window = system.groups, system.window(read_frame_rate(d))
@@ -71,7 +74,7 @@ def load_frames(
         raise ValueError(f"{d}: statistics written by an older vsynth (no numerics range); rerun stage 7")
     numeric_range = InputRange(stats["numerics_min"], stats["numerics_max"])
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
-    actives, denses, targets, offsets, clipped, outside = [], [], [], [0], {}, {}
+    actives, denses, targets, offsets, clipped, outside, dvs = [], [], [], [0], {}, {}, []
     for utt in utts:
         raw = np.asarray(nums[utt], np.float64)
         inside, rows = numeric_range.clip(raw)
@@ -80,6 +83,7 @@ def load_frames(
             outside[utt] = numeric_range.outside(raw, NUMERIC_NAMES)
         raw = inside
         c = Compact(np.asarray(ids[utt]).astype(np.int32), (raw - num_mean) / num_std)
+        dvs.append(c.ids[:, ID_COLUMNS.index("dv")].astype(np.int64))
         act, dense, _ = active_indices(c, groups, num_dvs, window)
         actives.append(act)
         denses.append(dense)
@@ -103,4 +107,5 @@ def load_frames(
         window,
         clipped,
         outside,
+        np.concatenate(dvs) if dv_ids else None,
     )

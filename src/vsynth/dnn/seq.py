@@ -90,12 +90,19 @@ class EncoderLayer(nn.Module):
 
 class SeqModel(nn.Module):
     """One of :data:`MODELS` over padded batches: forward(active (B, T, A), dense (B, T, nd),
-    mask (B, T)) -> (B, T, out_dim), zero at padded frames."""
+    mask (B, T)) -> (B, T, out_dim), zero at padded frames.
 
-    def __init__(self, config: SeqConfig, dim: int, dense_positions: np.ndarray, out_dim: int, rate: float):
+    With ``dv_classes`` > 0 (a multi-task model, ``dv_weight`` > 0) a second linear head reads the
+    same last hidden layer and predicts each frame's DV (class 0: none), which ``forward(...,
+    with_dvs=True)`` returns beside the AAM outputs as logits (B, T, dv_classes)."""
+
+    def __init__(
+        self, config: SeqConfig, dim: int, dense_positions: np.ndarray, out_dim: int, rate: float, dv_classes: int = 0
+    ):
         super().__init__()
         self.config = config
         self.out_dim = out_dim
+        self.dv_classes = dv_classes
         c = config
         self.input = FrameInput(dim, dense_positions, c.input_units)
         self.drop = nn.Dropout(c.dropout)
@@ -123,19 +130,35 @@ class SeqModel(nn.Module):
             )
             self.norm = nn.LayerNorm(c.hidden_units)
             last = c.hidden_units
+        r = c.frames_per_step if c.model in ("rnn", "transformer") else 1
         if c.model in ("rnn", "transformer"):
             out_dim = out_dim * c.frames_per_step
         self.output = nn.Linear(last, out_dim)
+        if dv_classes:
+            self.dv_head = nn.Linear(last, dv_classes * r)
 
-    def forward(self, active: torch.Tensor, dense: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    def _heads(self, y: torch.Tensor, t: int, with_dvs: bool, per_step: int = 1):
+        """The AAM outputs (and the DV logits) of the last hidden layer ``y`` (B, steps, H)."""
+        b = y.shape[0]
+        out = self.output(y).reshape(b, -1, self.out_dim)[:, :t]
+        if not with_dvs:
+            return out
+        if not self.dv_classes:
+            raise ValueError("this model has no DV head (dv_weight 0)")
+        return out, self.dv_head(y).reshape(b, -1, self.dv_classes)[:, :t]
+
+    def forward(self, active: torch.Tensor, dense: torch.Tensor, mask: torch.Tensor, with_dvs: bool = False):
         c = self.config
         m = mask.unsqueeze(-1)
         x = self.drop(self.input(active, dense, mask))
         if c.model == "ffn":
             for layer in self.hidden:
                 x = self.drop(torch.tanh(layer(x)))
-            return self.output(x) * m
+            heads = self._heads(x, x.shape[1], with_dvs)
+            return (heads[0] * m, heads[1]) if with_dvs else heads * m
         if c.model == "window":
+            if with_dvs:
+                raise ValueError("the sliding-window model has no DV head")
             x = self.drop(torch.tanh(self.window_in(x.transpose(1, 2)).transpose(1, 2)))
             for layer in self.hidden:
                 x = self.drop(torch.tanh(layer(x)))
@@ -153,7 +176,7 @@ class SeqModel(nn.Module):
             packed = nn.utils.rnn.pack_padded_sequence(x, lengths, batch_first=True, enforce_sorted=False)
             y, _ = self.rnn(packed)
             y, _ = nn.utils.rnn.pad_packed_sequence(y, batch_first=True, total_length=steps)
-            y = self.output(self.drop(y))
+            y = self.drop(y)
         else:
             x = self.project(x) + torch.from_numpy(sinusoids(steps, c.hidden_units))
             bias = torch.zeros(b, 1, steps, steps)
@@ -162,8 +185,9 @@ class SeqModel(nn.Module):
                 bias = bias.masked_fill(torch.ones(steps, steps, dtype=torch.bool).triu(1), float("-inf"))
             for layer in self.layers:
                 x = layer(self.drop(x), bias)
-            y = self.output(self.norm(x))
-        return y.reshape(b, steps * r, self.out_dim)[:, :t] * m
+            y = self.norm(x)
+        heads = self._heads(y, t, with_dvs)
+        return (heads[0] * m, heads[1]) if with_dvs else heads * m
 
 
 def overlap_average(pred: torch.Tensor, mask: torch.Tensor, reach: int, out_dim: int) -> torch.Tensor:
@@ -185,8 +209,10 @@ def overlap_average(pred: torch.Tensor, mask: torch.Tensor, reach: int, out_dim:
     return total / count.clamp(min=1.0) * m
 
 
-def build_seq_model(config: SeqConfig, dim: int, dense_positions: np.ndarray, out_dim: int, rate: float) -> SeqModel:
+def build_seq_model(
+    config: SeqConfig, dim: int, dense_positions: np.ndarray, out_dim: int, rate: float, dv_classes: int = 0
+) -> SeqModel:
     torch.manual_seed(config.seed)
-    return SeqModel(config, dim, dense_positions, out_dim, rate)
+    return SeqModel(config, dim, dense_positions, out_dim, rate, dv_classes)
 
 

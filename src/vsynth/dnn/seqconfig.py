@@ -36,6 +36,7 @@ class SeqConfig:
         "variance_weight": "[0, inf)", "hidden_layers": "[0, inf)", "layers": "[1, inf)", "heads": "[1, inf)",
         "ff_units": "[1, inf)", "input_window_ms": "[0, inf)", "output_window_ms": "[0, inf)",
         "weight_decay": "[0, inf)", "frames_per_step": "[1, inf)", "input_step_ms": "[0, inf)",
+        "mse_epochs": "[0, inf)", "mge_learning_rate": "[0, inf)", "dv_weight": "[0, inf)",
     }
 
     model: str
@@ -54,6 +55,9 @@ class SeqConfig:
     weight_decay: float = 0.0
     mse_weight: float = 0.0  # MGE: weight of the frame MSE on static + deltas beside the trajectory's error
     variance_weight: float = 0.0  # weight of the log variance ratio of each trajectory to the reference's
+    dv_weight: float = 0.0  # > 0: multi-task, a DV head beside the AAM's, its cross-entropy weighted so
+    mse_epochs: int = 0  # MGE: the first epochs train on the frame MSE, then MGE refines (Wu & Wang 2006)
+    mge_learning_rate: float = 0.0  # MGE: the learning rate once it refines (0: learning_rate)
     hidden_layers: int = 2
     input_window_ms: float = 150.0
     output_window_ms: float = 50.0
@@ -97,8 +101,14 @@ def load_seq_config(path: str | os.PathLike) -> SeqConfig:
         raise ConfigError(
             f"{path}: setting 'heads' ({config.heads}) must divide hidden_units ({config.hidden_units})"
         )
-    if config.loss == "mse" and config.mse_weight:
-        raise ConfigError(f"{path}: setting 'mse_weight' goes with loss mge (the loss mse is the frame MSE)")
+    for key in ("mse_weight", "mse_epochs", "mge_learning_rate"):
+        if config.loss == "mse" and getattr(config, key):
+            raise ConfigError(f"{path}: setting '{key}' goes with loss mge (the loss mse is the frame MSE)")
+    if config.dv_weight and model == "window":
+        raise ConfigError(f"{path}: setting 'dv_weight': the sliding-window model has no DV head")
+    if config.mse_epochs >= config.max_epochs:
+        raise ConfigError(f"{path}: setting 'mse_epochs' ({config.mse_epochs}) leaves no MGE epoch of max_epochs "
+                          f"({config.max_epochs})")
     return config
 
 

@@ -44,6 +44,20 @@ def pad_batch(data: FrameSet, index, with_targets: bool = True):
     return (*tensors, None if targets is None else torch.from_numpy(targets), lengths)
 
 
+def pad_dvs(data: FrameSet, index) -> torch.Tensor:
+    """The DV ids (B, T) of the utterances ``index``, -1 past each one's end (ignored by the loss)."""
+    spans = [slice(int(data.offsets[k]), int(data.offsets[k + 1])) for k in index]
+    out = np.full((len(spans), max(s.stop - s.start for s in spans)), -1, np.int64)
+    for i, s in enumerate(spans):
+        out[i, : s.stop - s.start] = data.dv_ids[s]
+    return torch.from_numpy(out)
+
+
+def dv_loss(logits: torch.Tensor, dvs: torch.Tensor) -> torch.Tensor:
+    """The multi-task model's DV cross-entropy over the real frames."""
+    return torch.nn.functional.cross_entropy(logits.reshape(-1, logits.shape[-1]), dvs.reshape(-1), ignore_index=-1)
+
+
 class Loss:
     """A config's training loss over a padded batch: the frame MSE (``mse``) or the MLPG
     trajectory's error (``mge``) plus ``mse_weight`` times the frame MSE; either plus
@@ -54,34 +68,47 @@ class Loss:
         self.mean = np.asarray(stats["outputs_mean"], np.float64)
         self.std = np.asarray(stats["outputs_std"], np.float64)
 
-    def __call__(self, pred, targets, mask, lengths) -> torch.Tensor:
+    def __call__(self, pred, targets, mask, lengths, loss: str | None = None) -> torch.Tensor:
         c = self.config
-        if c.loss == "mse" and not c.variance_weight:
+        loss = loss or c.loss
+        if loss == "mse" and not c.variance_weight:
             return frame_loss(pred, targets, mask)
         generation, spread = generation_terms(pred, targets, lengths, self.mean, self.std)
-        loss = frame_loss(pred, targets, mask) if c.loss == "mse" else generation
-        if c.loss == "mge" and c.mse_weight:
-            loss = loss + c.mse_weight * frame_loss(pred, targets, mask)
-        return loss + c.variance_weight * spread if c.variance_weight else loss
+        value = frame_loss(pred, targets, mask) if loss == "mse" else generation
+        if loss == "mge" and c.mse_weight:
+            value = value + c.mse_weight * frame_loss(pred, targets, mask)
+        return value + c.variance_weight * spread if c.variance_weight else value
 
 
-def evaluate(model: SeqModel, data: FrameSet, loss: Loss, batch: int = 16) -> dict[str, float]:
+def evaluate(model: SeqModel, data: FrameSet, loss: Loss, batch: int = 16, kind: str | None = None) -> dict[str, float]:
     """The dev set's training loss, frame MSE and trajectory error (MGE, no extra terms), each a
     mean over its frames."""
     model.eval()
     totals = {"loss": 0.0, "frame_mse": 0.0, "generation": 0.0}
+    multi = model.dv_classes > 0
+    if multi:
+        totals.update(dv_loss=0.0, dv_accuracy=0.0)
     frames = 0
     with torch.no_grad():
         for i in range(0, len(data.utts), batch):
             index = list(range(i, min(i + batch, len(data.utts))))
             active, dense, mask, targets, lengths = pad_batch(data, index)
-            pred = model(active, dense, mask)
             n = sum(lengths)
-            totals["loss"] += float(loss(pred, targets, mask, lengths)) * n
+            if multi:
+                pred, logits = model(active, dense, mask, with_dvs=True)
+                dvs = pad_dvs(data, index)
+                totals["dv_loss"] += float(dv_loss(logits, dvs)) * n
+                totals["dv_accuracy"] += float(((logits.argmax(-1) == dvs) & (dvs >= 0)).sum())
+            else:
+                pred = model(active, dense, mask)
+            totals["loss"] += float(loss(pred, targets, mask, lengths, kind)) * n
             totals["frame_mse"] += float(frame_loss(pred, targets, mask)) * n
             totals["generation"] += float(generation_terms(pred, targets, lengths, loss.mean, loss.std)[0]) * n
             frames += n
-    return {k: v / frames for k, v in totals.items()}
+    out = {k: v / frames for k, v in totals.items()}
+    if multi:  # the training loss holds the DV term too
+        out["loss"] += loss.config.dv_weight * out["dv_loss"]
+    return out
 
 
 def train_seq(
@@ -104,11 +131,18 @@ def train_seq(
     torch.set_num_threads(config.threads)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    model = build_seq_model(config, train_set.dim, dense_positions, train_set.targets.shape[1], rate)
+    dv_classes = 0
+    if config.dv_weight:
+        if train_set.dv_ids is None or dev_set.dv_ids is None:
+            raise ValueError(f"{out}: a multi-task model (dv_weight {config.dv_weight}) needs the frames' DV ids")
+        dv_classes = int(max(train_set.dv_ids.max(), dev_set.dv_ids.max())) + 1
+    model = build_seq_model(config, train_set.dim, dense_positions, train_set.targets.shape[1], rate, dv_classes)
     opt = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     loss_of = Loss(config, stats)
     rng = np.random.default_rng(config.seed)
     history = {"train": [], "dev": [], "dev_frame_mse": [], "dev_generation": []}
+    if config.dv_weight:
+        history.update(dev_dv_loss=[], dev_dv_accuracy=[])
     best, since_best, start, seconds = float("inf"), 0, 1, []
     checkpoints = sorted(out.glob("epoch-*.pt"), key=lambda p: int(p.stem.split("-")[1]))
     state = _load_checkpoint(checkpoints[-1]) if resume and checkpoints else None
@@ -136,15 +170,31 @@ def train_seq(
         log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
     n_utts = len(train_set.utts)
     for epoch in range(start, config.max_epochs + 1):
-        if since_best >= config.patience:
+        # MGE refining the network the frame MSE trained first (its best epoch of mse_epochs, patience
+        # aside), with a fresh optimiser at mge_learning_rate; the dev loss changes meaning, so the best
+        # so far starts afresh
+        kind = "mse" if epoch <= config.mse_epochs else config.loss
+        if config.mse_epochs and epoch == config.mse_epochs + 1:
+            model.load_state_dict(_load_checkpoint(out / "best.pt")["model"])
+            opt = torch.optim.Adam(model.parameters(), lr=config.mge_learning_rate or config.learning_rate,
+                                   weight_decay=config.weight_decay)
+            best, since_best = float("inf"), 0
+            log(f"epoch {epoch}: MGE from the frame-MSE network of dev loss {min(history['dev']):.4f}")
+        if since_best >= config.patience and kind == config.loss:
             break
         t0 = time.time()
         model.train()
         order = rng.permutation(n_utts)
         total, frames = 0.0, 0
         for i in range(0, n_utts, config.batch_utts):
-            active, dense, mask, targets, lengths = pad_batch(train_set, order[i : i + config.batch_utts])
-            loss = loss_of(model(active, dense, mask), targets, mask, lengths)
+            index = order[i : i + config.batch_utts]
+            active, dense, mask, targets, lengths = pad_batch(train_set, index)
+            if dv_classes:
+                pred, logits = model(active, dense, mask, with_dvs=True)
+                loss = loss_of(pred, targets, mask, lengths, kind)
+                loss = loss + config.dv_weight * dv_loss(logits, pad_dvs(train_set, index))
+            else:
+                loss = loss_of(model(active, dense, mask), targets, mask, lengths, kind)
             opt.zero_grad()
             loss.backward()
             if config.grad_clip:
@@ -152,7 +202,7 @@ def train_seq(
             opt.step()
             total += float(loss.detach()) * sum(lengths)
             frames += sum(lengths)
-        dev = evaluate(model, dev_set, loss_of)
+        dev = evaluate(model, dev_set, loss_of, kind=kind)
         for name, value in (("training", total / frames), ("dev", dev["loss"])):
             if not math.isfinite(value):
                 raise TrainingError(
@@ -163,6 +213,9 @@ def train_seq(
         history["dev"].append(dev["loss"])
         history["dev_frame_mse"].append(dev["frame_mse"])
         history["dev_generation"].append(dev["generation"])
+        if dv_classes:
+            history["dev_dv_loss"].append(dev["dv_loss"])
+            history["dev_dv_accuracy"].append(dev["dv_accuracy"])
         seconds.append(time.time() - t0)
         write_json(seconds, out / "timings.json")
         improved = dev["loss"] < best - config.min_delta
@@ -181,6 +234,7 @@ def train_seq(
             "config": asdict(config),
             "provenance": provenance,
             "numpy_rng": rng.bit_generator.state,
+            "dv_classes": dv_classes,
             "torch_rng": torch.get_rng_state(),
         }
         if improved:
@@ -188,8 +242,11 @@ def train_seq(
         save_torch(state, out / f"epoch-{epoch}.pt")
         log(
             f"epoch {epoch}: train {history['train'][-1]:.4f} dev {dev['loss']:.4f} (frame MSE "
-            f"{dev['frame_mse']:.4f}, trajectory {dev['generation']:.4f}; {seconds[-1]:.1f} s, "
+            f"{dev['frame_mse']:.4f}, trajectory {dev['generation']:.4f}"
+            + (f", DV accuracy {dev['dv_accuracy']:.3f}" if dv_classes else "")
+            + f"; {seconds[-1]:.1f} s, "
             f"{frames / seconds[-1]:.0f} frames/s)" + (" *" if improved else "")
+            + (f" [{kind}]" if config.mse_epochs else "")
         )
     if not (out / "best.pt").is_file() or not math.isfinite(best):
         raise TrainingError(f"{out}: the dev loss never improved in {len(history['dev'])} epoch(s); no model was kept")

@@ -65,7 +65,7 @@ def _row(name: str, s: dict, system: System | None, shown: str, timing: bool = F
     else:
         test, train = system.dvs_at_test, system.dvs_in_training
         seed = system.features if system.family == "dnn" else system.name
-        ref = _paper_ref(seed) if test != "predicted" and not timing else "- | -"
+        ref = _paper_ref(seed) if test != "predicted" and not timing and system.is_seed_model else "- | -"
     if timing:
         shown = f"{shown} | {TIMINGS[system.timing]}"
     iod = _cell(s, "landmark_iod", ".2f")
@@ -159,7 +159,9 @@ def _audio_section(
     shown_twins = set()
     for s in recognised:
         twin = s.aligned_twin(table)
-        label = s.label if s.dvs == "-" else twin.name if twin else s.name
+        label = s.shown if s.dvs == "-" else twin.name if twin else s.name
+        if s.dvs != "-" and not s.is_seed_model:
+            label += f", {s.model}"
         if twin is not None and twin.name in scores and twin.name not in shown_twins:
             shown_twins.add(twin.name)
             aligned = visual(scores[twin.name])
@@ -255,7 +257,7 @@ def articulation_label(name: str, system: System | None) -> str:
         parts.append(RECOGNITION.get(system.recognition, system.recognition))
     elif system.timing != "aligned":
         parts.append(TIMINGS[system.timing])
-    return system.label + (f" ({'; '.join(parts)})" if parts else "")
+    return system.shown + (f" ({'; '.join(parts)})" if parts else "")
 
 
 def write_results(
@@ -279,7 +281,7 @@ def write_results(
     def scored(name_of_table: str) -> list[System]:
         return [s for s in table if name_of_table in s.in_tables and s.name in scores]
 
-    units = [_row(s.name, scores[s.name], s, s.label) for s in scored("units")]
+    units = [_row(s.name, scores[s.name], s, s.shown) for s in scored("units")]
     if not any(s.family == "hsmm" for s in scored("units")):  # the seed's baseline is always in its table
         units.append(f"| HSMM | - | - | not run (stages 8-9) | | | | | | {_paper_ref('HSMM')} |")
     if len(units) > 1 or "HSMM" in scores:
@@ -291,8 +293,8 @@ def write_results(
         twin = s.aligned_twin(table)
         if twin is not None and twin.name in scores and twin.name not in shown_twins:
             shown_twins.add(twin.name)
-            text.append(_row(twin.name, scores[twin.name], twin, twin.label, True))
-        text.append(_row(s.name, scores[s.name], s, s.label, True))
+            text.append(_row(twin.name, scores[twin.name], twin, twin.shown, True))
+        text.append(_row(s.name, scores[s.name], s, s.shown, True))
     if text:
         timing_header = [
             "| " + " | ".join(COLUMNS[:1] + ("phone timings",) + COLUMNS[1:]) + " |",
