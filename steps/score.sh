@@ -54,6 +54,7 @@ if [ -n "$corpus" ]; then
   gv_arg=()
   [ "$gv" = true ] && gv_arg=(--gv-weight "$gv_weight")
   protocol=$dir/protocol.json
+  [ -n "$systems" ] && gv_arg+=(--systems "$systems")
   python3 -m vsynth.bin.results_protocol "${gv_arg[@]}" --corpus "$corpus" --dnn-conf "$dnn_conf" \
     --speaker "$(cut -d' ' -f1 "$sets/train/spk2utt" | head -n 1)" --corpus-info "$sets/corpus.json" \
     "train=$sets/train" "dev=$sets/dev" "test=$data" > "$protocol.tmp"

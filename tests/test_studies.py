@@ -167,3 +167,28 @@ def test_the_data_report_counts_each_shares_utterances_and_minutes(tmp_path):
     (tmp_path / "s0.25/dump/train/utt2num_frames").unlink()
     with pytest.raises(FileNotFoundError, match="utt2num_frames: no frame counts"):
         study_report.main(args)
+
+
+def test_the_builds_report_gives_each_systems_spread_over_builds(tmp_path):
+    from vsynth.bin import builds_report
+
+    def build(name, d_corr, hsmm_corr, dev=None):
+        results = tmp_path / name / "exp/results"
+        (results / "dev").mkdir(parents=True)
+        for system, c in (("D", d_corr), ("HSMM", hsmm_corr)):
+            s = {"correlation": {"mean": c}, "rmse": {"mean": 240.0}, "rmse_centred": {"mean": 120.0 + c}}
+            (results / f"{system}.json").write_text(json.dumps(s))
+        if dev is not None:
+            (results / "dev/D.json").write_text(json.dumps({"correlation": {"mean": dev}}))
+        return f"{name}={tmp_path / name}"
+
+    builds = [build("a", 0.80, 0.76, 0.78), build("b", 0.82, 0.76), build("c", 0.81, 0.77, 0.79)]
+    assert builds_report.main(["--systems", "D HSMM Nope", str(tmp_path / "out"), *builds]) == 0
+    text = (tmp_path / "out/RESULTS.md").read_text()
+    assert "| D | 0.800 | 0.820 | 0.810 | 0.810 | 0.010 | 0.020 |" in text
+    assert "| HSMM | 0.760 | 0.760 | 0.770 | 0.763 | 0.006 | 0.010 |" in text
+    assert "## dev: correlation" in text and "| D | 0.780 | - | 0.790 | 0.785 | 0.007 | 0.010 |" in text
+    assert "Nope" not in text
+    scores = json.loads((tmp_path / "out/results.json").read_text())["scores"]
+    assert scores["test"]["D"]["b"]["correlation"] == 0.82
+    assert builds_report.main(["--systems", "D", str(tmp_path / "out"), "x=" + str(tmp_path / "none")]) == 1

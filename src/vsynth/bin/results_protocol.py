@@ -16,6 +16,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--dnn-conf", required=True)
     parser.add_argument("--phone-timings", default="forced alignment of each test utterance's audio (stage 1)")
     parser.add_argument("--gv-weight", type=float, help="stage 9's MLPG with global variance, at this weight")
+    parser.add_argument("--systems", help="the table of syntheses: its sequence models are described too")
     parser.add_argument("--corpus-info", help="stage 0's record of the corpus (data/corpus.json): root, split, video")
     parser.add_argument("sets", nargs="+", help="name=<data-dir>")
     return parser
@@ -47,6 +48,16 @@ def main(argv=None) -> int:
             else "MLPG (Tokuda et al. 2000), the variances of the training outputs, no global variance"
         ),
     }
+    if args.systems:
+        from vsynth.dnn.seqconfig import describe, load_seq_config
+        from vsynth.systems import read_systems
+
+        seq = {}
+        for row in read_systems(args.systems):
+            if not row.is_seed_model and row.config not in seq:
+                seq[row.config] = f"{row.model}: {describe(load_seq_config(row.config))}; {row.config}"
+        if seq:
+            protocol["sequence_models"] = list(seq.values())
     info = load(args.corpus_info) if args.corpus_info else None
     if info:
         protocol.update(root=info.get("root", ""), split=info.get("split", ""), video=info["video"])

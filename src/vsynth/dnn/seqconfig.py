@@ -163,3 +163,31 @@ def model_tag(config: SeqConfig) -> str:
     elif name == "transformer" and config.causal:
         name = "causal-transformer"
     return name + ("+mge" if config.loss == "mge" else "")
+
+
+def describe(config: SeqConfig) -> str:
+    """One line of a results protocol: the network and its training."""
+    c = config
+    if c.model == "rnn":
+        net = f"{c.layers} x {c.hidden_units} {c.cell.upper()}" + (" each way" if c.bidirectional else " (causal)")
+    elif c.model == "transformer":
+        net = (f"{c.layers}-layer Transformer encoder ({c.hidden_units} units, {c.heads} heads, feed-forward "
+               f"{c.ff_units}{', causal' if c.causal else ''})")
+    elif c.model == "window":
+        net = (f"sliding window: {c.input_window_ms:g} ms each side in (taps every {c.input_step_ms:g} ms), "
+               f"{c.output_window_ms:g} ms each side out, {c.hidden_layers} x {c.hidden_units} tanh")
+    else:
+        net = f"{c.hidden_layers} x {c.hidden_units} tanh after the first layer"
+    stepped = c.model in ("rnn", "transformer") and c.frames_per_step > 1
+    steps = f" over {c.frames_per_step}-frame steps" if stepped else ""
+    if c.loss == "mge" and c.mse_epochs:
+        loss = (f"frame MSE for {c.mse_epochs} epochs, then MGE at lr {c.mge_learning_rate or c.learning_rate:g}")
+    else:
+        loss = "MGE" if c.loss == "mge" else "frame MSE"
+    extra = "".join(
+        f", {name} {value:g}" for name, value in (("variance weight", c.variance_weight), ("DV weight", c.dv_weight))
+        if value
+    )
+    return (f"{net}{steps}, a {c.input_units}-unit tanh input layer, dropout {c.dropout:g}; {loss}{extra}; Adam lr "
+            f"{c.learning_rate:g}, {c.batch_utts} utterances a batch, at most {c.max_epochs} epochs with early "
+            f"stopping on dev (patience {c.patience})")

@@ -71,13 +71,14 @@ class Loss:
     def __call__(self, pred, targets, mask, lengths, loss: str | None = None) -> torch.Tensor:
         c = self.config
         loss = loss or c.loss
-        if loss == "mse" and not c.variance_weight:
+        variance_weight = c.variance_weight if loss == c.loss else 0.0  # not in the frame-MSE epochs of MGE
+        if loss == "mse" and not variance_weight:
             return frame_loss(pred, targets, mask)
         generation, spread = generation_terms(pred, targets, lengths, self.mean, self.std)
         value = frame_loss(pred, targets, mask) if loss == "mse" else generation
         if loss == "mge" and c.mse_weight:
             value = value + c.mse_weight * frame_loss(pred, targets, mask)
-        return value + c.variance_weight * spread if c.variance_weight else value
+        return value + variance_weight * spread if variance_weight else value
 
 
 def evaluate(model: SeqModel, data: FrameSet, loss: Loss, batch: int = 16, kind: str | None = None) -> dict[str, float]:

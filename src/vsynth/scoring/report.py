@@ -98,6 +98,8 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
         lines.append(f"- Test utterances: {num_utts}.")
     if p.get("network"):
         lines.append(f"- Network: {p['network']}.")
+    for line in p.get("sequence_models", []):
+        lines.append(f"- Sequence model {line} (src/vsynth/dnn/seq.py; the same MLPG).")
     if p.get("generation"):
         lines.append(f"- Parameter generation of the DNNs: {p['generation']}.")
     lines.append(
