@@ -81,6 +81,7 @@ def test_the_dv_predictor_config_states_every_value_and_its_decoder_grid(tmp_pat
 CONFIGS = {
     "AamConfig": ("vsynth.aam.config", "load_aam_config", "conf/aam.yaml"),
     "DnnConfig": ("vsynth.dnn.train", "load_dnn_config", "conf/dnn/default.yaml"),
+    "SeqConfig": ("vsynth.dnn.seqconfig", "load_seq_config", "conf/dnn/window.yaml"),
     "DvConfig": ("vsynth.dv.learn", "load_dv_config", "conf/dv.yaml"),
     "PredictorConfig": ("vsynth.dv.predict", "load_predictor_config", "conf/dvpred.yaml", {"min_ms": 40.0}),
     "HsmmConfig": ("vsynth.hsmm.model", "load_hsmm_config", "conf/hsmm.yaml"),

@@ -7,4 +7,5 @@ frames_per_step: 2
 batch_utts: 4
 learning_rate: 0.01
 max_epochs: 6
+mse_epochs: 3
 patience: 10

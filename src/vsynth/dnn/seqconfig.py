@@ -89,10 +89,10 @@ def load_seq_config(path: str | os.PathLike) -> SeqConfig:
     model = values.get("model")
     if model not in MODELS:
         raise ConfigError(f"{path}: setting 'model' must be one of dnn, {', '.join(MODELS)}, got {model!r}")
+    config = load_dataclass(SeqConfig, path)  # types and ranges first, of every key given
     stray = sorted(k for k in values if k in SPECIFIC and k not in MODEL_SETTINGS[model])
     if stray:
         raise ConfigError(f"{path}: setting(s) {', '.join(stray)} do not apply to model '{model}'")
-    config = load_dataclass(SeqConfig, path)
     if config.loss not in LOSSES:
         raise ConfigError(f"{path}: setting 'loss' must be one of {', '.join(LOSSES)}, got {config.loss!r}")
     if config.cell not in ("gru", "lstm"):

@@ -161,9 +161,12 @@ def _audio_section(
     shown_twins = set()
     for s in recognised:
         twin = s.aligned_twin(table)
-        label = s.shown if s.dvs == "-" else twin.name if twin else s.name
-        if s.dvs != "-" and not s.is_seed_model:
-            label += f", {s.model}"
+        if s.dvs == "-":
+            label = s.shown
+        elif s.is_seed_model:
+            label = twin.name if twin else s.name
+        else:
+            label = f"{s.shown}, DVs {s.dvs_at_test}"
         if twin is not None and twin.name in scores and twin.name not in shown_twins:
             shown_twins.add(twin.name)
             aligned = visual(scores[twin.name])
