@@ -3,7 +3,9 @@
 # a transcript, audio recognised): phone-only labels (stage 6), DVs predicted from the phones
 # (stage 5), labels with those DVs (stage 6), network inputs from the labels (stage 7, no outputs)
 # and each DNN's forward pass + MLPG (stage 9). <data-dir> holds text and phones.ctm, <align-dir> the
-# word CTM (words.ctm) that goes with them. Writes <work>/{labels_ph,dvpred,labels,dump/<name>} and
+# word CTM (words.ctm) that goes with them. Writes <work>/{labels_ph,dvpred,labels,dump/<name>} (with
+# --dvs none the inputs go to <work>/dump_ph/<name>, so that a phone-only and a DV system of the same
+# recognised or typed phones keep their inputs side by side and a rerun of either does nothing) and
 # each system's trajectories in <dnn-exp>/synth/<name>/feats.scp (or --synth-dir, with one system).
 # Each step prints a progress line "synth_from_phones: [k/n] <what>"; a rerun does nothing.
 set -euo pipefail
@@ -57,8 +59,10 @@ if [ "$dvs" = predicted ]; then
   steps/make_labels.sh --dv-ctm "$w/dvpred/dv.ctm" "$data" "$align" "$w/labels"
   labels=$w/labels
 fi
+dump=$w/dump
+[ "$dvs" = none ] && dump=$w/dump_ph
 progress "network inputs"
-steps/dump_features.sh --outputs false "$data" "$labels" "$dv_dir" "$w/dump/$name"
+steps/dump_features.sh --outputs false "$data" "$labels" "$dv_dir" "$dump/$name"
 for e in "${exps[@]}"; do
   features=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["features"])' "$e/input.json")
   require=false   # a system with DV inputs reads the predicted DVs, and must find them
@@ -67,5 +71,5 @@ for e in "${exps[@]}"; do
   out=()
   [ -n "$synth_dir" ] && out=(--out-dir "$synth_dir")
   steps/synth_dnn.sh --gv "$gv" --gv-weight "$gv_weight" --require-dvs "$require" --features-dir "$features_dir" "${out[@]}" --name "$name" \
-    "$e" "$w/dump" "$name" "$dv_dir"
+    "$e" "$dump" "$name" "$dv_dir"
 done

@@ -650,6 +650,17 @@ def _no_video_path(recipe: Path, env: dict) -> None:
                 gap = np.abs(np.asarray(a[utt]) - np.asarray(b[utt])).max(0) / std
                 assert gap.max() <= 1e-3, (system, utt, gap)
         assert len(list((recipe / "exp/nv/video").glob("*.mp4"))) == len(read_table(nv / "utt2spk"))
+        # A phone-only and a DV system on the same phones in one work dir (stage 11 does this per
+        # recognition mode): each keeps its own inputs, so that a rerun of either does nothing.
+        sfp = "steps/synth_from_phones.sh --name nv data/novideo exp/align/novideo exp/nv/sfp"
+        ph = f"{sfp.replace('--name', '--dvs none --name')} exp/dnn_D_seq_tiny"
+        dv = f"{sfp} exp/dnn_PHDV_matched_dnn_tiny"
+        for cmd in (ph, dv):
+            run(cmd, recipe, env=env)
+        for cmd in (ph, dv):
+            again = run(cmd, recipe, env=env).stdout
+            assert "redoing" not in again and "up to date" in again, (cmd, again[-1500:])
+        assert (recipe / "exp/nv/sfp/dump_ph/nv/.done").is_file() and (recipe / "exp/nv/sfp/dump/nv/.done").is_file()
         # A system trained without DVs asked for predicted DVs: a clear error, nothing written.
         bad = run(
             "steps/synth_dnn.sh --require-dvs true --name x exp/dnn_D_dnn_tiny exp/nv/dump novideo exp/dv",

@@ -2,6 +2,8 @@
 that chooses on dev and shows test beside it."""
 
 import json
+from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -120,6 +122,19 @@ def test_the_seeds_report_gives_each_systems_spread_and_chooses_no_seed(tmp_path
     assert "| PHDV | predicted | 3 | 0.7650 ± 0.0040 (0.7610-0.7690) |" in spread
     assert "up to 0.0057" in spread and "under about 0.011" in spread  # 2 sqrt(2) x 0.004
     assert "no spread over training runs" in table and (out / "seeds.png").is_file()
+    assert "(the DNN of conf/dnn/default.yaml: 3 x 256 tanh" in table  # no config kept: the shipped DNN's words
+    # The network is named from the config its dir kept: here a BLSTM-MGE (local/study_seeds.sh --dnn-conf).
+    from vsynth.dnn.seqconfig import SeqConfig
+
+    shipped = SeqConfig(model="rnn", loss="mge", input_units=256, hidden_units=128, dropout=0.1, learning_rate=1e-3,
+                        batch_utts=16, max_epochs=14, patience=3, min_delta=1e-4, seed=1, threads=1, mse_epochs=8,
+                        mge_learning_rate=1e-4, cell="lstm", frames_per_step=4)
+    config = "".join(f"{k}: {v}\n" for k, v in asdict(shipped).items())
+    for line in lines:
+        Path(line.split()[4], "config.yaml").write_text(config)
+    _, _, table = _report(tmp_path, "seeds", lines)
+    assert "(a sequence model: 2 x 128 LSTM each way over 4-frame steps" in table
+    assert "frame MSE for 8 epochs, then MGE" in table and "conf/dnn/default.yaml" not in table
 
 
 def test_the_study_scripts_refuse_to_run_before_the_build(recipe):

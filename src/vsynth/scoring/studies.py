@@ -101,6 +101,25 @@ def _size(setting: str, exp: Path) -> dict:
     }
 
 
+def network_description(config: Path) -> str:
+    """What a trained network is, from the config its exp dir kept (config.yaml, every setting written
+    out): the seed's DNN or a sequence model (its class, size and loss); the shipped DNN's words where
+    the dir kept none."""
+    from vsynth.utils.config import read_settings
+
+    if not config.is_file():
+        return ("the DNN of conf/dnn/default.yaml: 3 x 256 tanh, dropout 0.5, SGD with momentum, batch 100, "
+                "early stopping on dev")
+    c = read_settings(config)
+    if c.get("model", "dnn") == "dnn":
+        return (f"the DNN: {c['hidden_layers']} x {c['hidden_units']} tanh, dropout {c['dropout']:g}, SGD with "
+                f"momentum, batch {c['batch_size']}, early stopping on dev")
+    from vsynth.dnn.seqconfig import SeqConfig, describe
+
+    names = set(SeqConfig.__dataclass_fields__)
+    return "a sequence model: " + describe(SeqConfig(**{k: v for k, v in c.items() if k in names}))
+
+
 def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rate: float) -> list[dict]:
     """One row per network: its setting, early-stopping epoch, and dev and test scores."""
     rows = []
@@ -126,6 +145,7 @@ def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rat
         rows.append(
             {
                 "system": system,
+                "exp": exp,
                 "dvs": "predicted" if dump.endswith("dvpred") else ("oracle" if study == "dvs" else "-"),
                 **x,
                 "best_epoch": best,
@@ -242,8 +262,8 @@ STUDIES = {
     ),
     "seeds": Study(
         "Training noise: the shipped systems retrained with other seeds",
-        "Each network is a shipped system (conf/dnn/default.yaml: 3 x 256 tanh, dropout 0.5, SGD with momentum, "
-        "batch 100, early stopping on dev) trained afresh with only its seed changed: the weights' initialisation, "
+        "Each network is a shipped system ({network}) trained afresh with only its seed changed: the weights' "
+        "initialisation, "
         "the order of the batches and the dropout masks. Seed 0 is the build's. The features, the DVs and their "
         "predictor are the build's for every seed, so the spread is the DNN's training noise alone. No seed is "
         "chosen: the spread is what a difference between two single networks must exceed. " + _METRICS,
@@ -353,7 +373,8 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
             )
         return lines
 
-    lines = [f"# {study.title.format(rate=rate)}", "", *header_lines(), study.intro.format(rate=rate), ""]
+    intro = study.intro.format(rate=rate, network=network_description(Path(rows[0]["exp"]) / "config.yaml"))
+    lines = [f"# {study.title.format(rate=rate)}", "", *header_lines(), intro, ""]
     lines += table([r for r in rows if r["dvs"] != "oracle"])
     oracle = [r for r in rows if r["dvs"] == "oracle"]
     if oracle:
