@@ -95,10 +95,9 @@ def log_softmax(z: np.ndarray) -> np.ndarray:
     return z - np.log(np.exp(z).sum(-1, keepdims=True))
 
 
-def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> SparseNetwork:
-    """The network of a stage-8 checkpoint (best.pt), for inputs of ``data_dim`` dimensions (the
-    dense part at ``dense_positions``) and ``out_dim`` outputs; a file that is not such a checkpoint
-    or does not fit is a ValueError naming it."""
+def read_checkpoint(path) -> dict:
+    """A trainer's checkpoint as a dict with its ``model`` weights; a file that is none is a
+    ValueError naming it."""
     from vsynth.utils.torchfile import load
 
     try:
@@ -107,6 +106,14 @@ def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int)
         raise ValueError(f"{path}: not a readable checkpoint ({str(e).split(': ', 1)[-1]})") from None
     if not isinstance(state, dict) or not isinstance(state.get("model"), dict):
         raise ValueError(f"{path}: not a checkpoint of this trainer")
+    return state
+
+
+def load_trained(path, data_dim: int, dense_positions: np.ndarray, out_dim: int) -> SparseNetwork:
+    """The network of a stage-8 checkpoint (best.pt), for inputs of ``data_dim`` dimensions (the
+    dense part at ``dense_positions``) and ``out_dim`` outputs; a file that is not such a checkpoint
+    or does not fit is a ValueError naming it."""
+    state = read_checkpoint(path)
     if isinstance(state.get("arch"), dict):
         model = state["arch"].get("model")
         raise ValueError(f"{path}: a checkpoint of sequence model '{model}', not of the seed's DNN")

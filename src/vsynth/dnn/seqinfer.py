@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from vsynth.dnn.infer import read_checkpoint
 from vsynth.dnn.seqconfig import MODELS, config_from_arch, frames_each_side, sinusoids, window_taps
 
 
@@ -173,14 +174,7 @@ def load_seq_trained(path, rate: float, data_dim: int, dense_dim: int, out_dim: 
     """The network of a sequence model's checkpoint (best.pt) for inputs of ``data_dim`` dimensions
     (``dense_dim`` of them dense) and ``out_dim`` outputs at ``rate`` fps; a file that is not such a
     checkpoint, or does not fit, is a ValueError naming it."""
-    from vsynth.utils.torchfile import load
-
-    try:
-        state = load(path)
-    except ValueError as e:
-        raise ValueError(f"{path}: not a readable checkpoint ({str(e).split(': ', 1)[-1]})") from None
-    if not isinstance(state, dict) or not isinstance(state.get("model"), dict):
-        raise ValueError(f"{path}: not a checkpoint of this trainer")
+    state = read_checkpoint(path)
     if "arch" not in state:
         raise ValueError(f"{path}: a checkpoint of the seed's DNN, not of a sequence model")
     net = SeqNetwork(state["model"], state["arch"], rate, str(path))

@@ -4,7 +4,6 @@ per epoch and the best, resuming that gives the same files as a run that was nev
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict
@@ -17,7 +16,7 @@ from vsynth.dnn.data import FrameSet
 from vsynth.dnn.mge import frame_loss, generation_terms
 from vsynth.dnn.seq import SeqModel, build_seq_model
 from vsynth.dnn.seqconfig import SeqConfig, check_arch
-from vsynth.dnn.train import TrainingError, _load_checkpoint, _provenance_change, plot_curve
+from vsynth.dnn.train import TrainingError, _load_checkpoint, _provenance_change, plot_curve, resumed_seconds
 from vsynth.utils.fileio import save_torch, write_json
 
 
@@ -163,11 +162,7 @@ def train_seq(
         torch.set_rng_state(state["torch_rng"])
         history = {k: list(v) for k, v in state["history"].items()}
         best, since_best, start = state["best"], state["since_best"], state["epoch"] + 1
-        try:
-            seconds = json.loads((out / "timings.json").read_text())[: start - 1]
-        except (OSError, ValueError):
-            seconds = []
-        seconds += [float("nan")] * (start - 1 - len(seconds))
+        seconds = resumed_seconds(out, start)
         log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
     n_utts = len(train_set.utts)
     for epoch in range(start, config.max_epochs + 1):

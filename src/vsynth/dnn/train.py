@@ -163,13 +163,17 @@ def _resume(out: Path, resume: bool, provenance: dict, model: DNN, opt, lazy: La
     lazy.load_state_dict(state["optimizer"]["sparse"])
     history = {"train": state["history"]["train"], "dev": state["history"]["dev"]}
     start_epoch = state["epoch"] + 1
+    log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
+    return history, state["best"], state["since_best"], start_epoch, resumed_seconds(out, start_epoch)
+
+
+def resumed_seconds(out: Path, start_epoch: int) -> list[float]:
+    """The seconds of the epochs before ``start_epoch`` that timings.json kept (NaN where it lost them)."""
     try:
         seconds = json.loads((out / "timings.json").read_text())[: start_epoch - 1]
     except (OSError, ValueError):
         seconds = []
-    seconds += [float("nan")] * (start_epoch - 1 - len(seconds))
-    log(f"resuming from {checkpoints[-1]} (epoch {state['epoch']})")
-    return history, state["best"], state["since_best"], start_epoch, seconds
+    return seconds + [float("nan")] * (start_epoch - 1 - len(seconds))
 
 
 def _check_finite(out: Path, epoch: int, losses: dict, learning_rate: float) -> None:
