@@ -8,16 +8,18 @@
 # through db.sh as usual). Seed 0 is the shipped configs: give --with-build <dir> to use a finished
 # default build as its row. A build that finished is not run again. Then the report over the builds:
 # per system of --systems, its test (and dev, where scored) correlation, RMSE and RMSE with means
-# removed in each build, their mean, standard deviation and range: <root>/RESULTS.md, results.json.
+# removed in each build, their mean, standard deviation and range, and each system's paired difference
+# from --against (default D) build by build: <root>/RESULTS.md, results.json.
 # About 25 minutes a build on 2 cores (docs/speed.md).
 #   local/study_builds.sh [--seeds "1 2"] [--with-build <dir>] [--systems "D PHDV_matched HSMM ..."]
-#                         [--run-opts "..."] <root>
+#                         [--against D] [--run-opts "..."] <root>
 set -euo pipefail
 
 seeds="1 2"
 with_build=
 systems="D PHDV_matched DV_matched HSMM D_blstm_mge PHDV_matched_blstm_mge D_text D_blstm_mge_text"
 run_opts=
+against=D
 . ./path.sh
 . utils/parse_options.sh
 
@@ -57,4 +59,4 @@ for s in $seeds; do
   grep "Successfully finished" "$b/build.log" | tail -n 1
   touch "$b/.study_builds_done"
 done
-python3 -m vsynth.bin.builds_report --systems "$systems" "$root" "${builds[@]}"
+python3 -m vsynth.bin.builds_report --systems "$systems" --against "$against" "$root" "${builds[@]}"

@@ -204,6 +204,9 @@ def test_the_builds_report_gives_each_systems_spread_over_builds(tmp_path):
     assert "| HSMM | 0.760 | 0.760 | 0.770 | 0.763 | 0.006 | 0.010 |" in text
     assert "## dev: correlation" in text and "| D | 0.780 | - | 0.790 | 0.785 | 0.007 | 0.010 |" in text
     assert "Nope" not in text
+    # Paired against D, build by build: the HSMM is below it in every build (-0.04, -0.06, -0.04).
+    assert "## test: correlation, paired difference from D" in text
+    assert "| HSMM | -0.040 | -0.060 | -0.040 | -0.047 | 0.012 | -0.060 | -0.040 | yes |" in text
     scores = json.loads((tmp_path / "out/results.json").read_text())["scores"]
     assert scores["test"]["D"]["b"]["correlation"] == 0.82
     assert builds_report.main(["--systems", "D", str(tmp_path / "out"), "x=" + str(tmp_path / "none")]) == 1
