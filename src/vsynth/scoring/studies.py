@@ -373,7 +373,8 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
             )
         return lines
 
-    intro = study.intro.format(rate=rate, network=network_description(Path(rows[0]["exp"]) / "config.yaml"))
+    network = network_description(Path(rows[0]["exp"]) / "config.yaml") if "{network}" in study.intro else ""
+    intro = study.intro.format(rate=rate, network=network)
     lines = [f"# {study.title.format(rate=rate)}", "", *header_lines(), intro, ""]
     lines += table([r for r in rows if r["dvs"] != "oracle"])
     oracle = [r for r in rows if r["dvs"] == "oracle"]
