@@ -16,18 +16,26 @@ from vsynth.dnn.data import FrameSet
 from vsynth.dnn.mge import frame_loss, generation_terms
 from vsynth.dnn.seq import SeqModel, build_seq_model
 from vsynth.dnn.seqconfig import SeqConfig, check_arch
-from vsynth.dnn.train import TrainingError, _load_checkpoint, _provenance_change, plot_curve, resumed_seconds
+from vsynth.dnn.train import (
+    TrainingError,
+    _check_finite,
+    _load_checkpoint,
+    _provenance_change,
+    plot_curve,
+    resumed_seconds,
+)
 from vsynth.utils.fileio import save_torch, write_json
 
 
-def utterance_slices(data: FrameSet) -> list[slice]:
-    return [slice(int(data.offsets[k]), int(data.offsets[k + 1])) for k in range(len(data.utts))]
+def _spans(data: FrameSet, index) -> list[slice]:
+    """The frames of the utterances ``index`` of a frame set."""
+    return [slice(int(data.offsets[k]), int(data.offsets[k + 1])) for k in index]
 
 
 def pad_batch(data: FrameSet, index, with_targets: bool = True):
     """Padded tensors of the utterances ``index`` of a frame set: active (B, T, A) int64, dense
     (B, T, nd), mask (B, T), targets (B, T, out) or None, and their lengths."""
-    spans = [slice(int(data.offsets[k]), int(data.offsets[k + 1])) for k in index]
+    spans = _spans(data, index)
     lengths = [s.stop - s.start for s in spans]
     b, t = len(spans), max(lengths)
     active = np.zeros((b, t, data.active.shape[1]), np.int64)
@@ -45,7 +53,7 @@ def pad_batch(data: FrameSet, index, with_targets: bool = True):
 
 def pad_dvs(data: FrameSet, index) -> torch.Tensor:
     """The DV ids (B, T) of the utterances ``index``, -1 past each one's end (ignored by the loss)."""
-    spans = [slice(int(data.offsets[k]), int(data.offsets[k + 1])) for k in index]
+    spans = _spans(data, index)
     out = np.full((len(spans), max(s.stop - s.start for s in spans)), -1, np.int64)
     for i, s in enumerate(spans):
         out[i, : s.stop - s.start] = data.dv_ids[s]
@@ -67,17 +75,27 @@ class Loss:
         self.mean = np.asarray(stats["outputs_mean"], np.float64)
         self.std = np.asarray(stats["outputs_std"], np.float64)
 
-    def __call__(self, pred, targets, mask, lengths, loss: str | None = None) -> torch.Tensor:
+    def _variance_weight(self, loss: str) -> float:
+        return self.config.variance_weight if loss == self.config.loss else 0.0  # not in MGE's frame-MSE epochs
+
+    def combine(self, frame, generation, spread, loss: str | None = None):
+        """The loss ``loss`` (default the config's) from its terms: the frame MSE, the trajectory's
+        error and the log variance ratio (:func:`generation_terms`)."""
         c = self.config
         loss = loss or c.loss
-        variance_weight = c.variance_weight if loss == c.loss else 0.0  # not in the frame-MSE epochs of MGE
-        if loss == "mse" and not variance_weight:
-            return frame_loss(pred, targets, mask)
-        generation, spread = generation_terms(pred, targets, lengths, self.mean, self.std)
-        value = frame_loss(pred, targets, mask) if loss == "mse" else generation
+        variance_weight = self._variance_weight(loss)
+        value = frame if loss == "mse" else generation
         if loss == "mge" and c.mse_weight:
-            value = value + c.mse_weight * frame_loss(pred, targets, mask)
+            value = value + c.mse_weight * frame
         return value + variance_weight * spread if variance_weight else value
+
+    def __call__(self, pred, targets, mask, lengths, loss: str | None = None) -> torch.Tensor:
+        loss = loss or self.config.loss
+        frame = frame_loss(pred, targets, mask)
+        if loss == "mse" and not self._variance_weight(loss):
+            return frame
+        generation, spread = generation_terms(pred, targets, lengths, self.mean, self.std)
+        return self.combine(frame, generation, spread, loss)
 
 
 def evaluate(model: SeqModel, data: FrameSet, loss: Loss, batch: int = 16, kind: str | None = None) -> dict[str, float]:
@@ -101,9 +119,11 @@ def evaluate(model: SeqModel, data: FrameSet, loss: Loss, batch: int = 16, kind:
                 totals["dv_accuracy"] += float(((logits.argmax(-1) == dvs) & (dvs >= 0)).sum())
             else:
                 pred = model(active, dense, mask)
-            totals["loss"] += float(loss(pred, targets, mask, lengths, kind)) * n
-            totals["frame_mse"] += float(frame_loss(pred, targets, mask)) * n
-            totals["generation"] += float(generation_terms(pred, targets, lengths, loss.mean, loss.std)[0]) * n
+            frame = frame_loss(pred, targets, mask)
+            generation, spread = generation_terms(pred, targets, lengths, loss.mean, loss.std)
+            totals["loss"] += float(loss.combine(frame, generation, spread, kind)) * n
+            totals["frame_mse"] += float(frame) * n
+            totals["generation"] += float(generation) * n
             frames += n
     out = {k: v / frames for k, v in totals.items()}
     if multi:  # the training loss holds the DV term too
@@ -199,12 +219,7 @@ def train_seq(
             total += float(loss.detach()) * sum(lengths)
             frames += sum(lengths)
         dev = evaluate(model, dev_set, loss_of, kind=kind)
-        for name, value in (("training", total / frames), ("dev", dev["loss"])):
-            if not math.isfinite(value):
-                raise TrainingError(
-                    f"{out}: epoch {epoch}: the {name} loss is {value} (non-finite inputs or targets, or a"
-                    f" learning rate of {config.learning_rate} too high for this network)"
-                )
+        _check_finite(out, epoch, {"training": total / frames, "dev": dev["loss"]}, config.learning_rate)
         history["train"].append(total / frames)
         history["dev"].append(dev["loss"])
         history["dev_frame_mse"].append(dev["frame_mse"])

@@ -53,10 +53,7 @@ def load_dnn_config(path: str | os.PathLike) -> DnnConfig:
     model = read_settings(path, ConfigError).get("model", "dnn")
     if model != "dnn":
         raise ConfigError(f"{path}: setting 'model' is '{model}': a sequence model's config, not the DNN's")
-    config = load_dataclass(DnnConfig, path)
-    if config.model != "dnn":
-        raise ConfigError(f"{path}: setting 'model' is '{config.model}': a sequence model's config, not the DNN's")
-    return config
+    return load_dataclass(DnnConfig, path)
 
 
 def load_network_config(path: str | os.PathLike):
