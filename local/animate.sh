@@ -55,10 +55,7 @@ else
   text=$1
   out=$2
 fi
-if [ "$system" = auto ]; then
-  system=PHDV_matched
-  [ -s exp/default_system ] && system=$(cat exp/default_system)
-fi
+[ "$system" = auto ] && system=$(utils/default_system.sh)
 exp=exp/dnn_$system
 for f in "$exp/best.pt" "$exp/input.json" exp/aam/model/background.json exp/dv/dv_model.npz; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh first)" >&2; exit 1; }

@@ -61,10 +61,7 @@ if [ -n "$transcript" ] && { [ -n "$list" ] || [ ${#inputs[@]} -ne 1 ]; }; then
   exit 1
 fi
 [ -n "$text" ] && [ -z "$list" ] && { echo "$0: ERROR: --text goes with --list" >&2; exit 1; }
-if [ "$system" = auto ]; then
-  system=PHDV_matched
-  [ -s exp/default_system ] && system=$(cat exp/default_system)
-fi
+[ "$system" = auto ] && system=$(utils/default_system.sh)
 for f in exp/dnn_$system/best.pt exp/aam/model/background.json; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh first)" >&2; exit 1; }
 done

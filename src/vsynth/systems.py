@@ -86,7 +86,7 @@ class System:
     @property
     def shown(self) -> str:
         """How the report names the row: its label, and a sequence model's class (``PH, blstm+mge``)."""
-        return self.label if self.model in ("-", "dnn") else f"{self.label}, {self.model}"
+        return self.label if self.is_seed_model else f"{self.label}, {self.model}"
 
     @property
     def is_seed_model(self) -> bool:
