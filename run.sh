@@ -125,11 +125,27 @@ modes=local/$corpus/asr_modes
 [ -n "$asr_modes" ] || asr_modes=$(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs)
 sets="train dev test"
 systems=exp/systems.tsv
+# Paths travel through the table of syntheses and job lists as space-separated words: one with a
+# space or tab is refused here, naming the option, rather than split somewhere later.
+for opt in corpus_dir test_list dev_list landmark_overrides synthetic_conf aam_conf dv_conf dvpred_conf dnn_conf \
+  hsmm_conf dominance_conf g2p_conf duration_conf; do
+  case "${!opt}" in
+    *[[:space:]]*) echo "$0: ERROR: --${opt//_/-} '${!opt}': paths with spaces or tabs are not supported (the table of syntheses and the job lists are space-separated); move or link it to a path without" >&2; exit 1 ;;
+  esac
+done
+for c in $seq_confs; do [ -f "$c" ] || { echo "$0: ERROR: --seq-confs: $c is not a file (a path with a space is split into words: not supported)" >&2; exit 1; }; done
+# Every settings file given, checked before any work (keys, types, ranges; one line naming file and key).
+configs=(aam="$aam_conf" dv="$dv_conf" dvpred="$dvpred_conf" dnn="$dnn_conf" hsmm="$hsmm_conf"
+  dominance="$dominance_conf" g2p="$g2p_conf" duration="$duration_conf")
+for c in $seq_confs; do configs+=(dnn="$c"); done
+python3 -m vsynth.bin.show_config --check "${configs[@]}"
+
 python3 -m vsynth.bin.systems write --dnn-systems "$dnn_systems" --dnn-conf "$dnn_conf" --hsmm-conf "$hsmm_conf" \
   --dominance-conf "$dominance_conf" --asr-modes "$asr_modes" --seq-confs "$seq_confs" --seq-systems "$seq_systems" \
   "$systems"
 
 if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
+  export VSYNTH_STAGE=0   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 0: data preparation: $corpus -> data/{train,dev,test}"
   local/data_prep.sh --nj "$nj" --cmd "$train_cmd" --speaker "$speaker" --corpus-dir "$corpus_dir" \
     --test-list "$test_list" --dev-list "$dev_list" --test-fraction "$test_fraction" --dev-fraction "$dev_fraction" \
@@ -138,6 +154,7 @@ if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
 fi
 
 if [ "$stage" -le 1 ] && [ "$stop_stage" -ge 1 ]; then
+  export VSYNTH_STAGE=1   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 1: phone forced alignment: data/{train,dev,test}/{wav.scp,text} -> data/*/phones.ctm"
   for x in $sets; do
     steps/align_phones.sh --nj "$nj" --cmd "$train_cmd" "data/$x" "exp/align/$x"
@@ -145,6 +162,7 @@ if [ "$stage" -le 1 ] && [ "$stop_stage" -ge 1 ]; then
 fi
 
 if [ "$stage" -le 2 ] && [ "$stop_stage" -ge 2 ]; then
+  export VSYNTH_STAGE=2   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 2: AAM landmark bootstrap and model: data/train/video.scp -> exp/aam/model"
   overrides=$landmark_overrides   # the default, conf/landmarks, only where the recipe dir has one
   [ "$overrides" = conf/landmarks ] && [ ! -d conf/landmarks ] && overrides=
@@ -154,6 +172,7 @@ if [ "$stage" -le 2 ] && [ "$stop_stage" -ge 2 ]; then
 fi
 
 if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
+  export VSYNTH_STAGE=3   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 3: AAM tracking at $(python3 -m vsynth.bin.show_config "$aam_conf" | sed -n 's/^frame_rate: *//p') fps: data/{train,dev,test}/video.scp -> data/*/feats.scp, exp/aam/track/*"
   for x in $sets; do
     steps/aam_track.sh --nj "$nj" --cmd "$train_cmd" --aam-config "$aam_conf" "data/$x" exp/aam/model "exp/aam/track/$x"
@@ -162,11 +181,13 @@ if [ "$stage" -le 3 ] && [ "$stop_stage" -ge 3 ]; then
 fi
 
 if [ "$stage" -le 4 ] && [ "$stop_stage" -ge 4 ]; then
+  export VSYNTH_STAGE=4   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 4: dynamic visemes: data/train/feats.scp -> exp/dv, data/{train,dev,test}/dv.ctm"
   steps/dv_train.sh --nj "$nj" --dv-config "$dv_conf" data/train exp/dv data/dev data/test
 fi
 
 if [ "$stage" -le 5 ] && [ "$stop_stage" -ge 5 ]; then
+  export VSYNTH_STAGE=5   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 5: DV prediction from the phones: phone-only labels -> exp/dvpred/{train (jackknife),dev,test}/dv.ctm"
   for x in $sets; do
     steps/make_labels.sh --dv-ctm none "data/$x" "exp/align/$x" "exp/labels_ph/$x"
@@ -182,6 +203,7 @@ if [ "$stage" -le 5 ] && [ "$stop_stage" -ge 5 ]; then
 fi
 
 if [ "$stage" -le 6 ] && [ "$stop_stage" -ge 6 ]; then
+  export VSYNTH_STAGE=6   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 6: contextual labels: data/*/{text,phones.ctm}, words.ctm, DVs -> exp/labels/*, exp/labels_dvpred/*"
   for x in $sets; do
     steps/make_labels.sh "data/$x" "exp/align/$x" "exp/labels/$x"
@@ -190,6 +212,7 @@ if [ "$stage" -le 6 ] && [ "$stop_stage" -ge 6 ]; then
 fi
 
 if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
+  export VSYNTH_STAGE=7   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 7: feature archives: labels, data/*/feats.scp -> dump/*, dump_dvpred/* (test: inputs only)"
   for d in dump dump_dvpred; do
     labels=exp/labels
@@ -204,23 +227,27 @@ if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
 fi
 
 if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
+  export VSYNTH_STAGE=8   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 8: training every model of $systems (DNNs, HSMM, dominance): dump*/ -> exp/dnn_*, exp/hsmm, exp/dominance"
   steps/train_systems.sh --nj "$nj" --cmd "$train_cmd" --num-procs "$dnn_num_procs" \
     "$systems" data/train exp/labels_ph/train exp/dv
 fi
 
 if [ "$stage" -le 9 ] && [ "$stop_stage" -ge 9 ]; then
+  export VSYNTH_STAGE=9   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 9: synthesis of the test set on its aligned phone timings by every system of $systems"
   steps/synth_systems.sh --nj "$nj" --cmd "$decode_cmd" --gv "$mlpg_gv" --gv-weight "$gv_weight" "$systems" data/test
 fi
 
 if [ "$stage" -le 10 ] && [ "$stop_stage" -ge 10 ]; then
+  export VSYNTH_STAGE=10   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 10: text-only synthesis of the test set: data/test/text -> exp/tts/test, exp/dnn_*/synth/test_text*"
   local/run_text.sh --nj "$nj" --cmd "$train_cmd" --g2p-conf "$g2p_conf" --duration-conf "$duration_conf" \
     --gv "$mlpg_gv" --gv-weight "$gv_weight" "$systems" data/test exp/tts/test
 fi
 
 if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
+  export VSYNTH_STAGE=11   # recorded in each marker of the stage (a refusal names the stage to rerun)
   if [ -f data/test/wav.scp ]; then
     log "Stage 11: audio-only lip sync of the test set ($asr_modes): data/test/wav.scp -> exp/asr/test"
     local/run_asr.sh --nj "$nj" --cmd "$decode_cmd" --gv "$mlpg_gv" --gv-weight "$gv_weight" \
@@ -231,6 +258,7 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
 fi
 
 if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
+  export VSYNTH_STAGE=12   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 12: scoring: the syntheses vs data/test/feats.scp -> exp/results/{RESULTS.md,*.json,figure1.png}"
   # the default of local/animate.sh and local/lipsync.sh: the no-video network best on dev, never on test
   steps/choose_system.sh --gv "$mlpg_gv" --gv-weight "$gv_weight" "$systems" data/dev exp/results/dev
@@ -243,6 +271,7 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
 fi
 
 if [ "$stage" -le 13 ] && [ "$stop_stage" -ge 13 ]; then
+  export VSYNTH_STAGE=13   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 13: rendering the best no-video system and the baselines; animation curves -> exp/results/video, exp/curves"
   mapfile -t no_video < <(python3 -m vsynth.bin.systems select --family dnn --timing aligned --dvs "- pred matched" \
     --done true --scp "$systems")
@@ -269,6 +298,7 @@ if [ "$stage" -le 13 ] && [ "$stop_stage" -ge 13 ]; then
 fi
 
 if [ "$stage" -le 14 ] && [ "$stop_stage" -ge 14 ]; then
+  export VSYNTH_STAGE=14   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 14: the viewers' A/B test of $abtest_systems -> exp/abtest"
   local/run_abtest.sh --nj "$nj" --systems "$abtest_systems" "$systems" data/test exp/aam/model exp/abtest
 fi

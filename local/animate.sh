@@ -37,6 +37,7 @@ face_motion=exp/aam/face_motion/face_motion.json  # the speaker's head motion an
 
 cmdline="$0 $*"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 usage() {
@@ -124,7 +125,7 @@ fi
 for f in "$wav_scp" "$audio_scp"; do [ -n "$f" ] && deps+=("$f"); done
 [ "$dvs" = predicted ] && deps+=(exp/dvpred/predictor.pt exp/dv/dv_model.npz)
 request="$system $dvs $mode $ids $speaker $utt"
-if [ -f "$out/.done" ] && utils/up_to_date.sh --options "$request" "$out/.request" "${deps[@]}"; then
+if [ -f "$out/.done" ] && up_to_date --options "$request" "$out/.request" "${deps[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   while read -r u _; do echo "  $out/$u.mp4"; done < "$out/text"
   exit 0
@@ -226,7 +227,7 @@ clipped
 titles=$d/text.orig   # the sentences as typed, where the front end kept them
 [ -f "$titles" ] || titles=$d/text
 # The outputs beside the logs; redone only when the synthesis or the system changed.
-if ! utils/up_to_date.sh --options "$system $mode" "$out/.done" "$synth/.done" "$w/video/$system/.done"; then
+if ! up_to_date --options "$system $mode" "$out/.done" "$synth/.done" "$w/video/$system/.done"; then
   rm -f "$out/.done" "$out/.request"
   python3 -m vsynth.bin.aam_landmarks exp/aam/model "$synth/feats.scp" "$out/landmarks" >> "$log" 2>&1
   cp "$synth/feats.ark" "$out/aam.ark"

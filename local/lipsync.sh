@@ -37,6 +37,7 @@ face_motion=exp/aam/face_motion/face_motion.json  # the speaker's head motion an
 
 cmdline="$0 $*"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 usage() {
@@ -103,7 +104,7 @@ deps=("$w/src/audio.list" "exp/dnn_$system/best.pt" exp/aam/model/aam.npz exp/aa
 while read -r _ path; do deps+=("$path"); done < "$w/src/audio.list"
 for f in "$grammar" "$words" "$text"; do [ -n "$f" ] && deps+=("$f"); done
 request="$mode $fallback $min_confidence $system $speaker $max_piece $max_duration $transcript"
-if [ -f "$out/.done" ] && utils/up_to_date.sh --options "$request" "$out/.lipsync" "${deps[@]}"; then
+if [ -f "$out/.done" ] && up_to_date --options "$request" "$out/.lipsync" "${deps[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   while read -r u _; do echo "  $out/$u.mp4"; done < "$out/text"
   exit 0
@@ -113,7 +114,7 @@ finish() { utils/mark_done.sh --options "$request" "$out/.lipsync" "${deps[@]}";
 log=$out/log/lipsync.log
 : > "$log"
 echo "lipsync: [1/2] checking and converting the audio to 16 kHz mono"
-if ! utils/up_to_date.sh --options "$max_duration" "$w/src/.done" "$w/src/audio.list"; then
+if ! up_to_date --options "$max_duration" "$w/src/.done" "$w/src/audio.list"; then
   rm -f "$w/src/.done"
   python3 -m vsynth.bin.prepare_audio --max-duration "$max_duration" --wav-dir "$w/wav" "$w/src/audio.list" \
     "$w/src/wav.scp.tmp" "$w/src/bad" >> "$log" 2>&1

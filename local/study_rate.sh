@@ -18,6 +18,7 @@ dnn_conf=conf/dnn/default.yaml
 dir=exp/studies/rate
 . ./cmd.sh
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 for f in data/{train,dev,test}/feats.scp exp/labels_ph/{train,dev,test}/.done "conf/features/$system.yaml" "$dnn_conf"; do
@@ -33,7 +34,7 @@ for r in $rates; do
   w=$dir/r$r
   for x in train dev test; do
     utils/copy_data_dir.sh "data/$x" "$w/data/$x"  # its stream: resampled below
-    if ! utils/up_to_date.sh --options "$r" "$w/data/$x/.done" "data/$x/feats.scp"; then
+    if ! up_to_date --options "$r" "$w/data/$x/.done" "data/$x/feats.scp"; then
       python3 -m vsynth.bin.resample_feats --rate "$r" "data/$x/feats.scp" "$w/data/$x" > "$w/data/$x/resample.log"
       utils/atomic_write.sh "$w/data/$x/feat_dim" < "data/$x/feat_dim"
       utils/mark_done.sh --options "$r" --output "$w/data/$x/feats.scp" "$w/data/$x/.done" "data/$x/feats.scp"

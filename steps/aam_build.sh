@@ -20,6 +20,7 @@ review_threshold=0.05   # disagreements listed above this share of the inter-ocu
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 2 ]; then
@@ -33,7 +34,7 @@ dir=$2
 for f in "$data/video.scp" "$aam_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate aam --files "$aam_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 . utils/lock.sh "$dir"
 inputs=("${config_files[@]}")
@@ -53,7 +54,7 @@ if [ "$(python3 -m vsynth.bin.show_config "$aam_config" | sed -n 's/^phone_frame
   fi
 fi
 review() {  # the contact sheet and the disagreement list of the model just built (or up to date)
-  if utils/up_to_date.sh --options "$review_threshold" "$dir/review/.done" "$dir/model/aam.npz" "$dir/landmarks"; then
+  if up_to_date --options "$review_threshold" "$dir/review/.done" "$dir/model/aam.npz" "$dir/landmarks"; then
     return 0
   fi
   mkdir -p "$dir/review"
@@ -64,7 +65,7 @@ review() {  # the contact sheet and the disagreement list of the model just buil
 }
 # Up to date when no config changed and no video was added or changed since the build: stage 3
 # drops the training videos it cannot track from video.scp, which does not invalidate the model.
-if utils/up_to_date.sh "$dir/model/.done" "${inputs[@]}" && [ -f "$dir/model/video.scp" ] \
+if up_to_date "$dir/model/.done" "${inputs[@]}" && [ -f "$dir/model/video.scp" ] \
     && [ -z "$(comm -13 "$dir/model/video.scp" "$data/video.scp")" ]; then
   if [ ! -f "$dir/model/background.json" ]; then  # a model built before it had a background
     python3 -m vsynth.bin.aam_build --config "$aam_config" --background-only "$data/video.scp" "$dir/landmarks" \

@@ -9,6 +9,7 @@ every=5   # compare every n-th frame with dlib
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -31,7 +32,7 @@ if [ -f "$data/phones.ctm" ]; then  # the articulation at phone centres
   inputs+=("$data/phones.ctm")
   extra+=(--phones-ctm "$data/phones.ctm")
 fi
-if utils/up_to_date.sh --options "$every" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$every" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -15,6 +15,7 @@ min_fraction=0.95
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -29,11 +30,11 @@ dir=$3
 for f in "$data/video.scp" "$model" "$aam_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$aam_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate aam --files "$aam_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 . utils/lock.sh "$dir" "$data"
 inputs=("$data/video.scp" "$model" "${config_files[@]}")
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $data/feats.scp is up to date; nothing to do"
   exit 0
 fi
@@ -66,7 +67,24 @@ $cmd JOB=1:"$nj" "$dir/log/track.JOB.log" \
 for name in feats.scp landmarks.scp pose.scp utt2num_frames reinits bridged bad; do
   parts=()
   for n in $(seq "$nj"); do parts+=("$dir/job.$n/$name"); done
-  utils/atomic_write.sh "$dir/$name" cat "${parts[@]}"
+  utils/atomic_write.sh "$dir/$name.all" cat "${parts[@]}"
+done
+# What the scps (and the data dir's feats.scp) point at: hard links to this run's archives under
+# archives/<their digest>, never job.*/*.ark, which a later run writes anew: an interrupted rerun
+# leaves the old scps pointing at the old bytes, and a finished one removes the old links.
+gen=$(cat "$dir"/job.*/{feats,landmarks,pose}.ark | sha256sum | cut -c1-16)
+mkdir -p "$dir/archives/$gen"
+for name in feats landmarks pose; do
+  for n in $(seq "$nj"); do ln -f "$dir/job.$n/$name.ark" "$dir/archives/$gen/$name.$n.ark"; done
+done
+for name in feats.scp landmarks.scp pose.scp utt2num_frames reinits bridged bad; do
+  if [[ $name == *.scp ]]; then
+    sed -E "s#/job\.([0-9]+)/(feats|landmarks|pose)\.ark:([0-9]+)\$#/archives/$gen/\2.\1.ark:\3#" "$dir/$name.all" \
+      | utils/atomic_write.sh "$dir/$name"
+  else
+    utils/atomic_write.sh "$dir/$name" < "$dir/$name.all"
+  fi
+  rm -f "$dir/$name.all"
 done
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
@@ -79,7 +97,8 @@ utils/atomic_write.sh "$data/frame_rate" python3 -c \
   "import sys; from vsynth.aam.config import load_aam_config; print(load_aam_config(sys.argv[1]).frame_rate)" "$aam_config"
 utils/atomic_write.sh "$data/feat_dim" python3 -c \
   "import sys; from vsynth.aam.model import AAM; print(AAM.load(sys.argv[1]).dim)" "$model"
-utils/fix_data_dir.sh "$data"
+utils/fix_data_dir.sh --recorded-by "stage ${VSYNTH_STAGE:-?} ($0)" "$data"
 utils/validate_data_dir.sh "$data"
-utils/mark_done.sh --output "$data/feats.scp" --output "$data/frame_rate" --output "$data/feat_dim" \
+utils/mark_done.sh --per-utterance --output "$data/feats.scp" --output "$data/frame_rate" --output "$data/feat_dim" \
   --output "$data/utt2num_frames" --output "$dir/landmarks.scp" "$dir/.done" "${inputs[@]}"
+find "$dir/archives" -mindepth 1 -maxdepth 1 ! -name "$gen" -exec rm -rf {} +

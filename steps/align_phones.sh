@@ -14,6 +14,7 @@ min_fraction=0.95
 cmdline="$0 $*"  # recorded in the output dir, with the number of jobs
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 2 ]; then
@@ -39,7 +40,7 @@ done
 . utils/lock.sh "$dir" "$data"
 inputs=("$data/wav.scp" "$data/text")
 [ -f "$data/lexicon.txt" ] && inputs+=("$data/lexicon.txt")
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $data/phones.ctm is up to date; nothing to do"
   exit 0
 fi
@@ -80,6 +81,6 @@ if [ -f "$data/words.ctm" ]; then
     | tee "$dir/log/word_boundaries.log"
 fi
 utils/atomic_write.sh "$data/phones.ctm" < "$dir/phones.ctm"
-utils/fix_data_dir.sh "$data"
+utils/fix_data_dir.sh --recorded-by "stage ${VSYNTH_STAGE:-?} ($0)" "$data"
 utils/validate_data_dir.sh --need-video false "$data"
-utils/mark_done.sh --output "$data/phones.ctm" --output "$dir/words.ctm" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --output "$data/phones.ctm" --output "$dir/words.ctm" "$dir/.done" "${inputs[@]}"

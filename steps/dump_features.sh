@@ -17,6 +17,7 @@ frame_rate=        # frame rate of the inputs (default: <dv-exp-dir>/frame_rate,
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -55,7 +56,7 @@ dv_model=none
 [ -f "$dv" ] && dv_model=$dv && inputs+=("$dv")
 . utils/lock.sh "$dir"
 options="outputs=$outputs tolerance=$tolerance frame_rate=$frame_rate"
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -69,4 +70,4 @@ python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction"
   "$data/utt2spk" "$dir/utt2num_frames" "$dir/bad"
 outs=(--output "$dir/ids.scp" --output "$dir/numerics.scp" --output "$dir/utt2num_frames" --output "$dir/frame_rate")
 [ "$outputs" = true ] && outs+=(--output "$dir/outputs.scp")
-utils/mark_done.sh --options "$options" "${outs[@]}" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$options" "${outs[@]}" "$dir/.done" "${inputs[@]}"

@@ -7,6 +7,7 @@ set -euo pipefail
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -23,7 +24,7 @@ for f in "$dv" "$ctm" "$aam"; do
 done
 . utils/lock.sh "$dir"
 inputs=("$dv" "$ctm" "$aam")
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -32,4 +33,4 @@ mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 dim=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["dim"])' "$aam")
 python3 -m vsynth.bin.dv_decode --dim "$dim" "$dv" "$ctm" "$dir" 2>&1 | tee "$dir/log/dv_decode.log"
-utils/mark_done.sh "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance "$dir/.done" "${inputs[@]}"

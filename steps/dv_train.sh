@@ -13,6 +13,7 @@ nj=1                    # k-means restarts run in parallel (the DVs do not depen
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -lt 2 ]; then
@@ -27,7 +28,7 @@ shift 2
 for f in "$train/feats.scp" "$train/phones.ctm" "$dv_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$dv_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate dv --files "$dv_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 inputs=("$train/feats.scp" "$train/phones.ctm" "${config_files[@]}")
 for d in "$@"; do
@@ -35,7 +36,7 @@ for d in "$@"; do
   inputs+=("$d/feats.scp")
 done
 . utils/lock.sh "$dir" "$train" "$@"
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir and the DV labels are up to date; nothing to do"
   exit 0
 fi

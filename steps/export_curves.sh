@@ -18,6 +18,7 @@ shapes=
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -47,7 +48,7 @@ for f in "${inputs[@]}"; do
 done
 options="$fps $min_cue $name $reference_scp $plot_utt"
 . utils/lock.sh "$out"
-if utils/up_to_date.sh --options "$options" "$out/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
@@ -57,4 +58,4 @@ echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.export_curves export --fps "$fps" --min-cue "$min_cue" --name "$name" \
   ${reference_scp:+--reference-scp "$reference_scp"} ${plot_utt:+--plot-utt "$plot_utt"} \
   "${build[@]}" "$feats" "$aam" "$shapes" "$out" 2>&1 | tee "$out/log/export.log"
-utils/mark_done.sh --options "$options" "${outputs[@]}" "$out/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$options" "${outputs[@]}" "$out/.done" "${inputs[@]}"

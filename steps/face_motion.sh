@@ -12,6 +12,7 @@ seed=0           # seed of the subset and of every rendered video's motion
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -29,7 +30,7 @@ done
 inputs=("$data/video.scp" "$model/background.png" "$model/background.json")
 options="max_videos=$max_videos seed=$seed"
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -9,6 +9,7 @@ features_dir=conf/features
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -30,7 +31,7 @@ systems=("$features_dir"/*.yaml)
 . utils/lock.sh "$dir"
 inputs=("$dump/.done" "$dump/outputs.scp" "${systems[@]}")
 [ "$dv_model" != none ] && inputs+=("$dv_model")
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $stats and $dir/dims.json are up to date; nothing to do"
   exit 0
 fi

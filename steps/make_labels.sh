@@ -16,6 +16,7 @@ min_fraction=0.95
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -44,7 +45,7 @@ if [ "$dv_ctm" != none ]; then
   inputs+=("$dv_ctm")
 fi
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh --options "$pause_threshold" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$pause_threshold" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/labels.scp is up to date; nothing to do"
   exit 0
 fi
@@ -57,4 +58,4 @@ python3 -m vsynth.bin.make_labels --pause-threshold "$pause_threshold" --dv-ctm 
   2>&1 | tee "$dir/log/make_labels.log"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$data/utt2spk" "$dir/labels.scp" "$dir/bad"
-utils/mark_done.sh --options "$pause_threshold" --output "$dir/labels.scp" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$pause_threshold" --output "$dir/labels.scp" "$dir/.done" "${inputs[@]}"

@@ -19,6 +19,7 @@ seed=0              # the test's seed: each viewer's draw derives from it and th
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -lt 5 ]; then
@@ -57,7 +58,7 @@ fi
 [ -f "$data/text" ] && extra+=(--text "$data/text") && inputs+=("$data/text")
 options="$reference|$pairs|$name|$seed|${systems[*]}"
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/test.json is up to date; nothing to do"
   exit 0
 fi

@@ -9,6 +9,7 @@ min_fraction=0.95
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -24,7 +25,7 @@ for f in "$labels/.done" "$predictor"; do
 done
 . utils/lock.sh "$dir"
 inputs=("$labels/.done" "$predictor")
-if utils/up_to_date.sh --options "$min_fraction" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$min_fraction" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir/dv.ctm is up to date; nothing to do"
   exit 0
 fi
@@ -35,4 +36,4 @@ python3 -m vsynth.bin.dv_predict predict --min-fraction "$min_fraction" "$predic
   | tee "$dir/log/predict.log"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$labels/labels.scp" "$dir/dv.ctm" "$dir/bad"
-utils/mark_done.sh --options "$min_fraction" --output "$dir/dv.ctm" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$min_fraction" --output "$dir/dv.ctm" "$dir/.done" "${inputs[@]}"

@@ -25,6 +25,7 @@ min_fraction=0.95
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -55,7 +56,7 @@ if [ -n "$reference" ]; then
   inputs+=("$reference/text" "$reference/phones.ctm")
 fi
 . utils/lock.sh "$dir" "$data"
-if utils/up_to_date.sh --options "${opts[*]} $reference" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "${opts[*]} $reference" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -106,5 +107,5 @@ if [ -n "$reference" ]; then
   python3 -m vsynth.bin.score_recognition --mode "$shown" --utt-list "$src/wav.scp" "$reference/text" "$reference/phones.ctm" "$dir" \
     "$dir/score.json" | tee "$dir/log/score.log"
 fi
-utils/mark_done.sh --options "${opts[*]} $reference" --output "$data/text" --output "$data/phones.ctm" \
+utils/mark_done.sh --per-utterance --options "${opts[*]} $reference" --output "$data/text" --output "$data/phones.ctm" \
   "$dir/.done" "${inputs[@]}"

@@ -15,6 +15,7 @@ face_motion=      # the speaker's head motion and blinks (steps/face_motion.sh's
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -51,7 +52,7 @@ audio=$data/audio.scp
 [ -f "$audio" ] && extra+=(--wav-scp "$audio") && inputs+=("$audio")
 . utils/lock.sh "$dir"
 options="$side_by_side $caption${face_motion:+ $face_motion}"   # a still head: the options of before
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -71,4 +72,4 @@ $cmd JOB=1:"$nj" "$dir/log/render.JOB.log" \
 echo "$0: $(find "$dir" -maxdepth 1 -name '*.mp4' | wc -l) videos in $dir"
 outs=()
 while read -r utt _; do outs+=(--output "$dir/$utt.mp4"); done < "$feats"
-utils/mark_done.sh --options "$options" "${outs[@]}" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$options" "${outs[@]}" "$dir/.done" "${inputs[@]}"

@@ -23,6 +23,7 @@ gv_weight=1
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -lt 2 ] || { [ $# -eq 2 ] && [ -z "$systems" ]; }; then
@@ -81,7 +82,7 @@ if [ -n "$asr_dir" ]; then
   fi
 fi
 options="figure_systems=$figure_systems systems=${items[*]} words=$word_train,$word_dev,$word_classes"
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

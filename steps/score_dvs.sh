@@ -7,6 +7,7 @@ set -euo pipefail
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -lt 2 ]; then
@@ -25,7 +26,7 @@ for item in "$@"; do
   done
 done
 . utils/lock.sh "$dir/score"
-if utils/up_to_date.sh --options "$*" "$dir/score/.done" "${inputs[@]}"; then
+if up_to_date --options "$*" "$dir/score/.done" "${inputs[@]}"; then
   echo "$0: $dir/report.md is up to date; nothing to do"
   exit 0
 fi

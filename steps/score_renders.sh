@@ -12,6 +12,7 @@ ceiling=          # the name of the reconstruction's row
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -lt 3 ]; then
@@ -32,7 +33,7 @@ done
 [ -f "$data/video.scp" ] || { echo "$0: expected file $data/video.scp to exist" >&2; exit 1; }
 . utils/lock.sh "$dir"
 options="ceiling=$ceiling $*"
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -14,6 +14,7 @@ gv_weight=1        # weight of the GV term (HTS's default)
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -40,7 +41,7 @@ inputs=("$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp" "$dump/$set_n
 [ "$dv_model" != none ] && inputs+=("$dv_model")
 opts=$require_dvs   # what else the output depends on (as before GV existed, where it is off)
 [ "$gv" = true ] && opts="$opts gv=$gv_weight"
-if utils/up_to_date.sh --options "$opts" "$out/.done" "${inputs[@]}"; then
+if up_to_date --options "$opts" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
@@ -52,4 +53,4 @@ mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.dnn_synth --features-dir "$features_dir" "${extra[@]}" "$dir" "$dump" "$set_name" "$dv_model" \
   "$out" 2>&1 | tee "$out/log/synth.log"
-utils/mark_done.sh --options "$opts" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$opts" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"

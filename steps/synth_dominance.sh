@@ -6,6 +6,7 @@ set -euo pipefail
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -21,7 +22,7 @@ for f in "$dir/.done" "$dir/model.npz" "$data/phones.ctm"; do
 done
 . utils/lock.sh "$out"
 inputs=("$dir/.done" "$dir/model.npz" "$data/phones.ctm")
-if utils/up_to_date.sh "$out/.done" "${inputs[@]}"; then
+if up_to_date "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
@@ -29,4 +30,4 @@ rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.dominance synth "$dir" "$data" "$out" 2>&1 | tee "$out/log/synth.log"
-utils/mark_done.sh --output "$out/feats.scp" "$out/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --output "$out/feats.scp" "$out/.done" "${inputs[@]}"

@@ -11,6 +11,7 @@ gv=config   # true | false | config (the model's conf/hsmm.yaml setting)
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -27,7 +28,7 @@ for f in "$dir/.done" "$dir/model.npz" "$labels/.done"; do
 done
 . utils/lock.sh "$out"
 inputs=("$dir/.done" "$dir/model.npz" "$labels/.done")
-if utils/up_to_date.sh --options "$timing $gv" "$out/.done" "${inputs[@]}"; then
+if up_to_date --options "$timing $gv" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   exit 0
 fi
@@ -35,4 +36,4 @@ rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"
 python3 -m vsynth.bin.hsmm synth --timing "$timing" --gv "$gv" "$dir" "$labels" "$out" 2>&1 | tee "$out/log/synth.log"
-utils/mark_done.sh --options "$timing $gv" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$timing $gv" --output "$out/feats.scp" "$out/.done" "${inputs[@]}"

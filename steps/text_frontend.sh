@@ -14,6 +14,7 @@ pause_major=0.3       # shortest pause at a major break (. ! ? inside a line), s
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -30,7 +31,7 @@ inputs=("$sentences")
 [ -f "$g2p" ] && inputs+=("$g2p")
 options="$ids $prefix $pause_minor $pause_major $speaker"
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh --options "$options" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -41,4 +42,4 @@ extra=()
 python3 -m vsynth.bin.text_frontend --g2p "$g2p" --speaker "$speaker" --ids "$ids" "${extra[@]}" \
   --pause-minor "$pause_minor" --pause-major "$pause_major" "$sentences" "$dir" 2> >(tee "$dir/log/frontend.log" >&2)
 echo "$cmdline" > "$dir/cmdline"
-utils/mark_done.sh --options "$options" --output "$dir/text" --output "$dir/utt2spk" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$options" --output "$dir/text" --output "$dir/utt2spk" "$dir/.done" "${inputs[@]}"

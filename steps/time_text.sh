@@ -8,6 +8,7 @@ set -euo pipefail
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -23,7 +24,7 @@ for f in "$data/untimed/phones.ctm" "$data/untimed/words.ctm" "$model"; do
 done
 . utils/lock.sh "$dir" "$data"
 inputs=("$data/untimed" "$model")
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -38,4 +39,4 @@ if ! steps/make_labels.sh --dv-ctm none "$data/untimed" "$data/untimed" "$dir/la
 fi
 python3 -m vsynth.bin.duration predict "$2" "$data/untimed" "$dir/labels_untimed" "$dir" 2>&1 | tee "$dir/log/predict.log"
 utils/atomic_write.sh "$data/phones.ctm" < "$dir/phones.ctm"
-utils/mark_done.sh --output "$data/phones.ctm" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --output "$data/phones.ctm" "$dir/.done" "${inputs[@]}"

@@ -15,6 +15,7 @@ num_procs=1
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 5 ]; then
@@ -34,7 +35,7 @@ for f in "$features_dir/$system.yaml" "$config" "$dump/stats.npz" "$dump/train/i
 done
 dv_model=none
 [ -f "$dv" ] && dv_model=$dv
-files=$(python3 -m vsynth.bin.show_config --files "$config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate dnn --files "$config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 . utils/lock.sh "$dir"
 # What the network is trained on: its settings, its inputs, the archives and statistics, the DVs.
@@ -43,7 +44,7 @@ for x in train dev; do
   for name in ids numerics outputs; do inputs+=("$dump/$x/$name.scp"); done
 done
 [ "$dv_model" != none ] && inputs+=("$dv_model")
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is trained; nothing to do"
   exit 0
 fi

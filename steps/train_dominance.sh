@@ -10,6 +10,7 @@ dominance_config=conf/dominance.yaml
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 2 ]; then
@@ -23,11 +24,11 @@ dir=$2
 for f in "$data/phones.ctm" "$data/feats.scp" "$dominance_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$dominance_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate dominance --files "$dominance_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 inputs=("$data/phones.ctm" "$data/feats.scp" "${config_files[@]}")
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

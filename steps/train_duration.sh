@@ -11,6 +11,7 @@ questions=conf/questions/questions_vsynth.hed
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -lt 3 ]; then
@@ -26,12 +27,12 @@ shift 3
 for f in "$train/.done" "$dev/.done" "$duration_config" "$questions"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$duration_config")
+files=$(python3 -m vsynth.bin.show_config --validate duration --files "$duration_config")
 mapfile -t config_files <<< "$files"
 inputs=("$train/.done" "$dev/.done" "$questions" "${config_files[@]}")
 for item in "$@"; do inputs+=("${item#*=}/.done"); done
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh --options "$*" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$*" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -40,7 +41,7 @@ mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 utils/atomic_write.sh "$dir/duration.yaml" python3 -m vsynth.bin.show_config "$duration_config"
 trained=("$train/.done" "$dev/.done" "$questions" "${config_files[@]}")
-if ! utils/up_to_date.sh "$dir/.trained" "${trained[@]}"; then
+if ! up_to_date "$dir/.trained" "${trained[@]}"; then
   python3 -m vsynth.bin.duration train --config "$duration_config" --questions "$questions" "$train" "$dev" "$dir" \
     2>&1 | tee "$dir/log/train.log"
   utils/mark_done.sh --output "$dir/duration.pt" "$dir/.trained" "${trained[@]}"

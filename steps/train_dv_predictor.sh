@@ -15,6 +15,7 @@ cmd=utils/run_local.sh
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 6 ]; then
@@ -33,12 +34,12 @@ dir=$6
 for f in "$train/.done" "$train_dvs" "$dev/.done" "$dev_dvs" "$dv" "$dvpred_config"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$dvpred_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate dvpred --files "$dvpred_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 features=$(python3 -m vsynth.bin.show_config "$dvpred_config" | sed -n 's/^features: *//p')
 inputs=("$train/.done" "$train_dvs" "$dev/.done" "$dev_dvs" "$dv" "${config_files[@]}" "$features_dir/$features.yaml")
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

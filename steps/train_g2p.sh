@@ -11,6 +11,7 @@ nj=2   # processes scoring the held-out words
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 1 ]; then
@@ -21,10 +22,10 @@ if [ $# -ne 1 ]; then
 fi
 dir=$1
 [ -f "$g2p_config" ] || { echo "$0: expected file $g2p_config to exist" >&2; exit 1; }
-files=$(python3 -m vsynth.bin.show_config --files "$g2p_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate g2p --files "$g2p_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh "$dir/.done" "${config_files[@]}"; then
+if up_to_date "$dir/.done" "${config_files[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -10,6 +10,7 @@ questions=conf/questions/questions_vsynth.hed
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 3 ]; then
@@ -24,11 +25,11 @@ dir=$3
 for f in "$labels/.done" "$data/feats.scp" "$hsmm_config" "$questions"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-files=$(python3 -m vsynth.bin.show_config --files "$hsmm_config")  # the config and its base chain
+files=$(python3 -m vsynth.bin.show_config --validate hsmm --files "$hsmm_config")  # the config and its base chain
 mapfile -t config_files <<< "$files"
 inputs=("$labels/.done" "$data/feats.scp" "$questions" "${config_files[@]}")
 . utils/lock.sh "$dir"
-if utils/up_to_date.sh "$dir/.done" "${inputs[@]}"; then
+if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi

@@ -9,6 +9,7 @@ anchors=phones   # phones: through every matched phone boundary; ends: one linea
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 4 ]; then
@@ -25,7 +26,7 @@ for f in "$ref/phones.ctm" "$ref/feats.scp" "$hyp" "$feats"; do
 done
 . utils/lock.sh "$dir"
 inputs=("$ref/phones.ctm" "$ref/feats.scp" "$hyp" "$feats")
-if utils/up_to_date.sh --options "$anchors" "$dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$anchors" "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is up to date; nothing to do"
   exit 0
 fi
@@ -33,4 +34,4 @@ rm -f "$dir/.done"
 mkdir -p "$dir/log"
 echo "$cmdline" > "$dir/cmdline"
 python3 -m vsynth.bin.warp_feats --anchors "$anchors" "$hyp" "$ref/phones.ctm" "$ref/feats.scp" "$feats" "$dir" 2>&1 | tee "$dir/log/warp.log"
-utils/mark_done.sh --options "$anchors" --output "$dir/feats.scp" "$dir/.done" "${inputs[@]}"
+utils/mark_done.sh --per-utterance --options "$anchors" --output "$dir/feats.scp" "$dir/.done" "${inputs[@]}"

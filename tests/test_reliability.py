@@ -79,6 +79,25 @@ def one_line_error(proc: subprocess.CompletedProcess, *culprits: str) -> str:
     return out
 
 
+def refused(proc: subprocess.CompletedProcess, *culprits: str) -> str:
+    """A step refused (exit 3) with one line naming the culprits, before any work (the chain of stamps)."""
+    out = one_line_error(proc, "refusing to run", *culprits)
+    assert proc.returncode == 3, out
+    return out
+
+
+def adopt(recipe: Path, *paths: str) -> None:
+    """Take files made in place of a stage's outputs as sources (python -m vsynth.bin.stamp forget)."""
+    out = sh(recipe, [PY, "-m", "vsynth.bin.stamp", "forget", *paths], check=True).stdout
+    assert out.count("forgotten") == len(paths), out
+
+
+def unchained(recipe: Path, cmd, **kw) -> subprocess.CompletedProcess:
+    """One step tried on inputs made by hand, its own marker checked alone (VSYNTH_CHECK_CHAIN=false):
+    what the stages before it say about those inputs is the chain's business, tested apart."""
+    return run(cmd, recipe, env=_env(recipe) | {"VSYNTH_CHECK_CHAIN": "false"}, **kw)
+
+
 def _bytes(paths) -> dict:
     """Each file's SHA-256: equal dicts are equal bytes, and a failing comparison prints hashes, not a
     byte diff that pytest would take minutes to compute."""
@@ -165,10 +184,13 @@ def test_non_finite_features_are_skipped_and_named_under_the_95_percent_rule(r6)
     _write_raw_ark(r6 / "nan_feats", sorted(feats.items()))
     shutil.copy(r6 / "nan_feats.scp", data / "feats.scp")
     dump = ["steps/dump_features.sh", "data/train", "exp/labels/train", "exp/dv", "dump/train"]
-    proc = sh(r6, dump)  # 1 of 10 bad: under 95%, the stage stops
+    refused(sh(r6, dump), "stage 3", "data/train/feats.scp", "./run.sh --stage 3")  # not what stage 3 wrote
+    adopt(r6, "data/train/feats.scp")
+    refused(sh(r6, dump), "stage 4", "data/train/feats.scp")  # the DV model was learnt on the old features
+    proc = unchained(r6, dump, check=False)  # 1 of 10 bad: under 95%, the stage stops
     one_line_error(proc, f"skipping {victim}", "non-finite values (NaN or inf) at frame 5", "fewer than 95%")
     assert not (r6 / "dump/train/.done").exists()
-    relaxed = sh(r6, ["steps/dump_features.sh", "--min-fraction", "0.8", *dump[1:]], check=True)
+    relaxed = unchained(r6, ["steps/dump_features.sh", "--min-fraction", "0.8", *dump[1:]], check=True)
     assert f"skipping {victim}" in relaxed.stdout + relaxed.stderr and (r6 / "dump/train/.done").is_file()
     assert victim not in dict(read_table(r6 / "dump/train/ids.scp"))
 
@@ -181,7 +203,10 @@ def test_non_finite_training_targets_stop_the_trainer_naming_the_frame(r6):
     outs[victim][7, 0] = np.inf
     _write_raw_ark(r6 / "dump/train/outputs_inf", sorted(outs.items()))
     shutil.copy(r6 / "dump/train/outputs_inf.scp", r6 / "dump/train/outputs.scp")
-    proc = sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"])
+    train = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"]
+    refused(sh(r6, train), "stage 7", "dump/train/outputs.scp")
+    adopt(r6, "dump/train/outputs.scp")
+    proc = unchained(r6, train, check=False)
     one_line_error(proc, "dump/train/outputs.scp", f"utterance {victim}", "at frame 7")
     assert not (r6 / "exp/dnn_PH/.done").exists() and not (r6 / "exp/dnn_PH/best.pt").exists()
 
@@ -202,7 +227,10 @@ def test_a_truncated_archive_names_the_scp_the_utterance_and_the_file(r6):
     with open(short, "r+b") as f:
         f.truncate(short.stat().st_size - 200)
     (data / "feats.scp").write_text("".join(f"{u} {v.replace(ark, str(short))}\n" for u, v in rows))
-    proc = sh(r6, ["steps/dv_train.sh", "--dv-config", "my/dv.yaml", "data/train", "exp/dv", "data/dev", "data/test"])
+    dv = ["steps/dv_train.sh", "--dv-config", "my/dv.yaml", "data/train", "exp/dv", "data/dev", "data/test"]
+    refused(sh(r6, dv), "stage 3", "data/train/feats.scp")
+    adopt(r6, "data/train/feats.scp")
+    proc = sh(r6, dv)
     one_line_error(proc, "data/train/feats.scp", f"utterance {rows[-1][0]}", str(short), "truncated or corrupt")
     assert not (r6 / "exp/dv/.done").exists()
     assert (r6 / "exp/dv/dv_model.npz").is_file()  # the model of the last good run is still there
@@ -211,13 +239,14 @@ def test_a_truncated_archive_names_the_scp_the_utterance_and_the_file(r6):
 def test_a_stream_of_the_wrong_dimension_is_refused_at_read_time(r6):
     data = r6 / "data/train"
     shutil.copy(r6 / "exp/aam/track/train/landmarks.scp", data / "feats.scp")  # 68 numbers a frame, not 10
+    adopt(r6, "data/train/feats.scp")
     utt = _utts(data)[0]
     for cmd, done in (
         (["steps/dv_train.sh", "--dv-config", "my/dv.yaml", "data/train", "exp/dv"], "exp/dv/.done"),
         (["steps/dump_features.sh", "data/train", "exp/labels/train", "exp/dv", "dump/train"], "dump/train/.done"),
     ):
         (r6 / done).unlink()
-        proc = sh(r6, cmd)
+        proc = unchained(r6, cmd, check=False)
         one_line_error(proc, "data/train/feats.scp", utt, "expected 10 dimensions per frame", "x68 matrix")
         assert not (r6 / done).exists()
     proc = sh(r6, ["utils/validate_data_dir.sh", "data/train"])
@@ -231,7 +260,10 @@ def test_a_pose_of_the_wrong_dimension_is_refused_by_the_renderer(r6):
     info = json.loads(js.read_text())
     info["pose"] = info["pose"][:3]
     js.write_text(json.dumps(info))
-    proc = sh(r6, ["steps/render.sh", "data/test", "data/test/feats.scp", "exp/aam/model", "exp/video"])
+    render = ["steps/render.sh", "data/test", "data/test/feats.scp", "exp/aam/model", "exp/video"]
+    refused(sh(r6, render), "stage 2", "exp/aam/model/background.json")
+    adopt(r6, "exp/aam/model/background.json")
+    proc = sh(r6, render)
     one_line_error(proc, str(js.relative_to(r6)), "'pose' must be 4 finite numbers")
     assert not (r6 / "exp/video/.done").exists() and not list((r6 / "exp/video").glob("*.mp4"))
 
@@ -297,16 +329,21 @@ def test_the_track_cache_follows_the_video_not_the_utterance_id(r6):
 
 
 def test_a_video_changed_in_place_after_a_finished_stage_is_tracked_again(r6):
-    data = r6 / "data/train"
-    utts = _utts(data)
-    before = _feats(r6)
-    videos = dict(read_table(data / "video.scp"))
-    shutil.copyfile(videos[utts[1]], videos[utts[0]])  # same path, other content
-    proc = _track(r6)
-    assert "redoing: input data/train/video.scp changed" in proc.stdout  # the scp's files count
-    assert np.array_equal(_feats(r6)[utts[0]], before[utts[1]])
-    again = _track(r6)
+    test, train = (_utts(r6 / "data" / x) for x in ("test", "train"))
+    videos = dict(read_table(r6 / "data/test/video.scp")) | dict(read_table(r6 / "data/train/video.scp"))
+    before = _feats(r6, "train")
+    shutil.copyfile(videos[train[1]], videos[test[0]])  # same path, other content
+    proc = sh(r6, ["steps/aam_track.sh", "--nj", "1", "--aam-config", "my/aam.yaml", "data/test", "exp/aam/model",
+                   "exp/aam/track/test"], check=True)
+    assert "redoing: input data/test/video.scp changed" in proc.stdout  # the scp's files count
+    assert np.array_equal(_feats(r6, "test")[test[0]], before[train[1]])
+    again = sh(r6, ["steps/aam_track.sh", "--nj", "1", "--aam-config", "my/aam.yaml", "data/test", "exp/aam/model",
+                    "exp/aam/track/test"], check=True)
     assert "nothing to do" in again.stdout
+    # A training video changed in place: the AAM was built from it, so tracking refuses until stage 2 is rerun.
+    shutil.copyfile(videos[train[1]], videos[train[0]])
+    refused(sh(r6, ["steps/aam_track.sh", "--nj", "2", "--aam-config", "my/aam.yaml", "data/train", "exp/aam/model",
+                    "exp/aam/track/train"]), "stage 2", "exp/aam/model/video.scp", "./run.sh --stage 2")
 
 
 def test_comments_in_a_config_do_not_count_its_values_do(r6):
@@ -346,6 +383,8 @@ def test_synthesis_depends_on_the_statistics_and_dv_model_it_reads(r6):
     changed = {k: stats[k] * (1.5 if k == "outputs_std" else 1) for k in stats.files}
     with open(r6 / "exp/dnn_PH/stats.npz", "wb") as f:
         np.savez(f, **changed)
+    refused(sh(r6, synth), "exp/dnn_PH/stats.npz", "steps/train_dnn.sh D my/dnn.yaml dump exp/dv exp/dnn_PH")
+    adopt(r6, "exp/dnn_PH/stats.npz")  # on purpose: synthesis takes it as it is now
     proc = sh(r6, synth, check=True)
     assert "redoing: input exp/dnn_PH/stats.npz changed" in proc.stdout
 
@@ -577,7 +616,10 @@ def test_an_empty_frame_rate_is_named(r6):
     (r6 / "data/train/frame_rate").write_text("")
     one_line_error(sh(r6, ["utils/validate_data_dir.sh", "data/train"]), "data/train/frame_rate")
     (r6 / "dump/train/.done").unlink()
-    proc = sh(r6, ["steps/dump_features.sh", "data/train", "exp/labels/train", "exp/dv", "dump/train"])
+    dump = ["steps/dump_features.sh", "data/train", "exp/labels/train", "exp/dv", "dump/train"]
+    refused(sh(r6, dump), "stage 3", "data/train/frame_rate")
+    adopt(r6, "data/train/frame_rate")
+    proc = sh(r6, dump)
     one_line_error(proc, "data/train/frame_rate", "expected one positive number")
     assert not (r6 / "dump/train/.done").exists()
 
@@ -588,21 +630,24 @@ def test_a_marker_is_never_written_over_incomplete_outputs(r6):
     with open(ark, "r+b") as f:
         f.truncate(Path(ark).stat().st_size // 2)
     proc = sh(r6, ["utils/mark_done.sh", "--output", str(scp), "dump/train/.done2", "data/train/text"])
-    one_line_error(proc, ark, str(scp), "is shorter")
+    one_line_error(proc, ark, str(scp), "is cut short")
     assert not (r6 / "dump/train/.done2").exists()
     ark = read_table(r6 / "dump/test/ids.scp")[-1][1].rsplit(":", 1)[0]
     # The finished stage itself notices its outputs are gone.
     Path(ark).unlink()
     dump = ["steps/dump_features.sh", "--outputs", "false", "data/test", "exp/labels/test", "exp/dv", "dump/test"]
     proc = sh(r6, dump)
-    assert f"redoing: {ark}, named in output" in proc.stdout and proc.returncode == 0
+    assert "redoing: it wrote dump/test/ids.scp, which was changed or damaged" in proc.stdout and proc.returncode == 0
 
 
 def test_a_damaged_model_file_is_one_line(r6):
     sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"], check=True)
     best = r6 / "exp/dnn_PH/best.pt"
     best.write_bytes(best.read_bytes()[:500])
-    proc = sh(r6, ["steps/synth_dnn.sh", "exp/dnn_PH", "dump", "test", "exp/dv"])
+    synth = ["steps/synth_dnn.sh", "exp/dnn_PH", "dump", "test", "exp/dv"]
+    refused(sh(r6, synth), "exp/dnn_PH/best.pt", "damaged")
+    adopt(r6, "exp/dnn_PH/best.pt")
+    proc = sh(r6, synth)
     one_line_error(proc, "exp/dnn_PH/best.pt", "not a readable checkpoint")
     assert not (r6 / "exp/dnn_PH/synth/test/.done").exists()
 

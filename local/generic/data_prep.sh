@@ -22,6 +22,7 @@ min_fraction=0.95        # fewest share of utterances that must come through
 cmdline="$0 $*"
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 2 ]; then
@@ -47,7 +48,7 @@ options="speaker=$speaker test_fraction=$test_fraction dev_fraction=$dev_fractio
 options="$options test_list=$test_list dev_list=$dev_list"
 
 . utils/lock.sh "$local_dir"
-if utils/up_to_date.sh --options "$options" "$local_dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$local_dir/.done" "${inputs[@]}"; then
   echo "$0: $data/{train,dev,test} are up to date with $root; nothing to do"
   exit 0
 fi

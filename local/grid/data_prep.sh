@@ -22,6 +22,7 @@ min_fraction=0.95                    # fewest share of utterances that must come
 cmdline="$0 $*"  # recorded in the output dir, with the number of jobs
 echo "$cmdline"
 . ./path.sh
+. utils/stamps.sh
 . utils/parse_options.sh
 
 if [ $# -ne 2 ]; then
@@ -47,7 +48,7 @@ fi
 options="speaker=$speaker num_test=$num_test dev_fraction=$dev_fraction seed=$seed"
 
 . utils/lock.sh "$local_dir"
-if utils/up_to_date.sh --options "$options" "$local_dir/.done" "${inputs[@]}"; then
+if up_to_date --options "$options" "$local_dir/.done" "${inputs[@]}"; then
   echo "$0: $data/{train,dev,test} are up to date with $root; nothing to do"
   exit 0
 fi

@@ -82,6 +82,11 @@ def dump_set(
                 if diff:
                     trims.append(f"{utt} {diff}\n")
                 num_frames = len(y)
+            if st.dvs and not dv_index:
+                raise ValueError(
+                    f"{label_dir}: utterance {utt}: its labels hold DVs ({st.dvs[0].symbol}) but no DV model was given "
+                    "(stage 4's dv_model.npz, which names the DV inventory): rerun from stage 4"
+                )
             if st.dvs:
                 dv_frames = int(round(st.dvs[-1].end * rate))
                 check_lengths(utt, dv_frames, num_frames, tolerance)

@@ -31,7 +31,20 @@ class ConfigError(ValueError):
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads ``1e-3``/``5E+2`` as floats (YAML 1.2's rule)."""
+    """SafeLoader that also reads ``1e-3``/``5E+2`` as floats (YAML 1.2's rule) and refuses a key
+    given twice in one mapping (YAML's spec forbids it; PyYAML would silently keep the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                lines = f"lines {seen[key] + 1} and {key_node.start_mark.line + 1}"
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"setting '{key}' given twice ({lines})", key_node.start_mark
+                )
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.add_implicit_resolver(
@@ -190,4 +203,9 @@ def load_dataclass(
             raise error(f"{where}: setting '{name}' must be of type {_type_name(tp)}, got {got}")
         if name in ranges and not in_range(value, ranges[name]):
             raise error(f"{where}: setting '{name}' must lie in {ranges[name]}, got {value!r}")
-    return cls(**values)
+    try:
+        return cls(**values)
+    except ValueError as e:  # the class's own checks (__post_init__): the file named, as for the above
+        if path and str(path) not in str(e):
+            raise type(e)(f"{where}: {e}") from None
+        raise

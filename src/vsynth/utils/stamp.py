@@ -1,62 +1,151 @@
-"""Completion markers that remember what a stage's outputs were made from.
+"""Completion markers that remember what a stage's outputs were made from, and by which run of the
+stages before it (a chain of stamps).
 
-A stage's ``.done`` holds, as JSON, a signature of each of its inputs and options, and of each of
-its outputs. The stage is up to date when the marker exists, every input still has the recorded
-signature and every output still exists; otherwise it is redone and the reason is said.
+A stage's ``.done`` holds, as JSON, a signature of each of its inputs, its options and each of its
+outputs, the stage number and command that wrote it, a run id (new each time the stage really
+runs), and for each input that another stage wrote, that stage's marker and run id (its producer).
 
-An input's signature is what the output depends on, not when the file was touched:
+``check`` answers one of three things about a stage about to run (``VSYNTH_CHECK_CHAIN=false``
+checks only the stage's own marker, as before the chain: for trying one step on inputs made by
+hand; a later run with the chain redoes what that step wrote):
+
+- **up to date** (0): its marker exists, every input and output still has the recorded signature,
+  and every producer is the very run it read;
+- **redo** (1): something it reads changed, or a producer was redone since, or an output was
+  damaged; the reason is said;
+- **refuse** (3): a producer is not finished and current: its marker is missing (never finished,
+  or killed mid-run: a stage removes its marker before it redoes anything), its outputs were
+  changed or damaged since it wrote them, its own inputs changed since it ran (a settings file
+  edited and the stage not rerun), or one of *its* producers is in such a state, and so on up the
+  chain. The one line names the earliest such stage and the command that reruns it
+  (``./run.sh --stage N`` goes on through every later stage).
+
+Signatures are what an output depends on, never when a file was touched:
 
 - a settings file (``.yaml``): its parsed settings, so comments and layout do not count;
 - an utterance-indexed table (``text``, ``utt2*``, ``*.scp``, ``*.ctm``): a hash of each
-  utterance's lines and, in an scp, of the size and modification time of the file the utterance
-  points at (replacing a video or an archive in place redoes the stage). The table still holds
-  when it only lost utterances: later stages drop the utterances they cannot use from the data
-  dir (fix_data_dir), and what remains is still what the stage read;
-- another file up to 1 MiB (small models, other markers): its content hash;
-- a larger file: its size and modification time;
-- a directory: the size and modification time of every file under it (logs, locks, backups and
-  temporary files aside), settings files by their parsed settings.
+  utterance's lines and, in an scp, of the content of the file the utterance points at;
+- any other file: its content (SHA-256). Digests of large files are kept in a cache keyed by the
+  file's inode, size and modification time (``exp/.digests.json``), so a check reads a file again
+  only after it changed, and a copied or restored corpus with new times is not a change;
+- a directory: the signature of every file under it (logs, locks, backups, temporary files aside).
+
+**Utterance sets.** Removing utterances from an input table counts as a change for every stage
+whose output depends on the set (models, statistics, DVs, networks, scores: the default). A stage
+with per-utterance outputs (marked ``per_utterance``) drops them instead: the lost utterances'
+lines are removed from its output tables, nothing is redone, and it says so. Utterances that the
+recipe itself dropped from a data dir (``fix_data_dir --recorded-by``, listed in the data dir's
+``.dropped``) are not a change: an undisturbed run drops them at the same place.
 
 Before a marker is written the outputs are verified: each exists and is not empty, and every
-archive an output scp points at exists and is long enough for the offset the scp gives.
+record an output scp points at lies wholly inside its archive (a Kaldi matrix or vector header is
+read and its size checked against the file), so an archive cut short is named, not marked done.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import os
+import struct
+import uuid
 from pathlib import Path
 
-VERSION = 1
+VERSION = 2
 SMALL = 1 << 20
-SKIP_NAMES = {".lock", ".backup", "log", "__pycache__"}
+REGISTRY = ".producers"
+DROPPED = ".dropped"
+SKIP_NAMES = {".lock", ".backup", "log", "__pycache__", REGISTRY, REGISTRY + ".lock", DROPPED}
+
+UP_TO_DATE, REDO, REFUSE = 0, 1, 3
 
 
 class StampError(ValueError):
     """An output that fails verification; names the file."""
 
 
-def _hash_bytes(path: Path) -> str:
+# --------------------------------------------------------------------------------------- digests
+
+
+class _DigestCache:
+    """SHA-256 of large files, keyed by (path, inode, size, mtime): kept across processes in
+    ``$VSYNTH_DIGESTS`` or ``exp/.digests.json`` where the working directory has an ``exp``."""
+
+    def __init__(self):
+        self.path: Path | None = None
+        self.table: dict[str, list] | None = None
+        self.dirty = False
+
+    def _load(self) -> None:
+        if self.table is not None:
+            return
+        env = os.environ.get("VSYNTH_DIGESTS")
+        self.path = Path(env) if env else (Path("exp/.digests.json") if Path("exp").is_dir() else None)
+        self.table = {}
+        if self.path is not None:
+            with contextlib.suppress(OSError, ValueError):
+                table = json.loads(self.path.read_text(encoding="utf-8"))
+                if isinstance(table, dict):
+                    self.table = table
+
+    def digest(self, path: str, st: os.stat_result) -> str:
+        self._load()
+        key = os.path.realpath(path)
+        stamp = [st.st_ino, st.st_size, st.st_mtime_ns]
+        hit = self.table.get(key)
+        if hit is not None and hit[:3] == stamp:
+            return hit[3]
+        digest = _hash_bytes(path)
+        self.table[key] = stamp + [digest]
+        self.dirty = True
+        return digest
+
+    def save(self) -> None:
+        if not self.dirty or self.path is None:
+            return
+        from vsynth.utils.fileio import write_text
+
+        with contextlib.suppress(OSError):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with open(str(self.path) + ".lock", "a") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                merged = {}
+                with contextlib.suppress(OSError, ValueError):
+                    merged = json.loads(self.path.read_text(encoding="utf-8"))
+                merged.update(self.table)
+                merged = {k: v for k, v in merged.items() if os.path.exists(k)}
+                write_text(self.path, json.dumps(merged, sort_keys=True) + "\n")
+        self.dirty = False
+
+
+DIGESTS = _DigestCache()
+
+
+def _hash_bytes(path: str | os.PathLike) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 16), b""):
+        for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
 
 
-def _stat(path: str) -> str:
+def content(path: str) -> str:
+    """The content digest of a file ("missing" when it is not there)."""
     try:
         st = os.stat(path)
     except OSError:
         return "missing"
-    return f"{st.st_size}:{st.st_mtime_ns}"
+    if st.st_size <= SMALL:
+        try:
+            return _hash_bytes(path)
+        except OSError:
+            return "missing"
+    return DIGESTS.digest(path, st)
 
 
-def scp_targets(path: Path) -> list[tuple[str, int | None]]:
-    """The files an scp points at, with the byte offset of each entry (None for whole files)."""
-    return [(target, offset) for _, target, offset in scp_entries(path)]
-
+# ------------------------------------------------------------------------------ utterance tables
 
 KEYED_NAMES = {"text", "utt2spk", "utt2num_frames", "utt2dur"}
 
@@ -64,23 +153,6 @@ KEYED_NAMES = {"text", "utt2spk", "utt2num_frames", "utt2dur"}
 def is_keyed(path: Path) -> bool:
     """An utterance-indexed table (``text``, ``utt2*``, ``*.scp``, ``*.ctm``)."""
     return path.name in KEYED_NAMES or path.suffix in (".scp", ".ctm")
-
-
-def keyed_signature(path: Path) -> dict:
-    """``{"utts": {utt: hash of its lines (and, in an scp, of the size and time of its file)}}``."""
-    lines: dict[str, list[bytes]] = {}
-    with open(path, "rb") as f:
-        for raw in f:
-            key = raw.split(maxsplit=1)[0].decode("utf-8", "replace") if raw.strip() else ""
-            lines.setdefault(key, []).append(raw)
-    targets = {utt: target for utt, target, _ in scp_entries(path)} if path.suffix == ".scp" else {}
-    out = {}
-    for utt, rows in lines.items():
-        h = hashlib.sha256(b"".join(rows))
-        if utt in targets:
-            h.update(_stat(targets[utt]).encode())
-        out[utt] = h.hexdigest()[:16]
-    return {"utts": out}
 
 
 def scp_entries(path: Path) -> list[tuple[str, str, int | None]]:
@@ -100,13 +172,60 @@ def scp_entries(path: Path) -> list[tuple[str, str, int | None]]:
     return out
 
 
-def same(recorded, now) -> bool:
-    """Whether an input still holds: equal, or an utterance-indexed table that only lost utterances
-    (a later stage's fix_data_dir drops what it could not use; what remains is still what was read)."""
+def scp_targets(path: Path) -> list[tuple[str, int | None]]:
+    """The files an scp points at, with the byte offset of each entry (None for whole files)."""
+    return [(target, offset) for _, target, offset in scp_entries(path)]
+
+
+def _key(raw: bytes) -> str:
+    return raw.split(maxsplit=1)[0].decode("utf-8", "replace") if raw.strip() else ""
+
+
+def keyed_signature(path: Path) -> dict:
+    """``{"utts": {utt: hash of its lines (and, in an scp, of the content of its file)}}``."""
+    lines: dict[str, list[bytes]] = {}
+    with open(path, "rb") as f:
+        for raw in f:
+            lines.setdefault(_key(raw), []).append(raw)
+    targets = {utt: target for utt, target, _ in scp_entries(path)} if path.suffix == ".scp" else {}
+    digests: dict[str, str] = {}
+    out = {}
+    for utt, rows in lines.items():
+        h = hashlib.sha256(b"".join(rows))
+        if utt in targets:
+            target = targets[utt]
+            if target not in digests:
+                digests[target] = content(target)
+            h.update(digests[target].encode())
+        out[utt] = h.hexdigest()[:16]
+    return {"utts": out}
+
+
+def dropped_by_recipe(table: str | os.PathLike) -> set[str]:
+    """Utterances the recipe's own stages dropped from the data dir that holds ``table``."""
+    path = Path(table).parent / DROPPED
+    try:
+        return {line.split()[0] for line in path.read_text(encoding="utf-8").splitlines() if line.strip()}
+    except OSError:
+        return set()
+
+
+def compare(path: str, recorded, now) -> tuple[str, list[str]]:
+    """("same" | "lost" | "changed", the lost utterances) of an input against its recorded signature.
+
+    "lost": an utterance table that only lost utterances, none of them dropped by the recipe itself."""
     if isinstance(recorded, dict) and isinstance(now, dict) and set(recorded) == set(now) == {"utts"}:
         rec, cur = recorded["utts"], now["utts"]
-        return bool(cur) and all(rec.get(u) == h for u, h in cur.items())
-    return recorded == now
+        if not cur or any(rec.get(u) != h for u, h in cur.items()):
+            return "changed", []
+        lost = sorted(set(rec) - set(cur))
+        if lost:
+            lost = sorted(set(lost) - dropped_by_recipe(path))
+        return ("lost", lost) if lost else ("same", [])
+    return ("same", []) if recorded == now else ("changed", [])
+
+
+# ----------------------------------------------------------------------------------- signatures
 
 
 def file_signature(path: Path) -> str | dict:
@@ -120,15 +239,22 @@ def file_signature(path: Path) -> str | dict:
             return "settings:" + hashlib.sha256(json.dumps(parsed, sort_keys=True, default=str).encode()).hexdigest()
         except Exception:  # noqa: BLE001 - an unreadable config: its bytes (its loader will say what is wrong)
             pass
-    st = path.stat()
-    return _hash_bytes(path) if st.st_size <= SMALL else f"{st.st_size}:{st.st_mtime_ns}"
+    return content(str(path))
 
 
 def _skipped(name: str) -> bool:
-    return name in SKIP_NAMES or (name.startswith(".") and ".tmp" in name)
+    return name in SKIP_NAMES or (name.startswith(".") and (".tmp" in name or name.endswith(".info")))
 
 
-def signature(path: str | os.PathLike) -> object:
+_SIGNATURES: dict[str, object] = {}
+
+
+def signature(path: str | os.PathLike, cached: bool = False) -> object:
+    """A file's or directory's signature (see the module); ``cached`` reuses one computed earlier
+    in this process (the checks of a chain read the same inputs several times)."""
+    key = os.path.abspath(path)
+    if cached and key in _SIGNATURES:
+        return _SIGNATURES[key]
     p = Path(path)
     if p.is_dir():
         out = {}
@@ -137,53 +263,352 @@ def signature(path: str | os.PathLike) -> object:
             for name in sorted(files):
                 if not _skipped(name):
                     f = Path(root) / name
-                    out[str(f.relative_to(p))] = file_signature(f) if f.suffix in (".yaml", ".yml") else _stat(str(f))
-        return out
-    if p.is_file():
-        return file_signature(p)
-    return None
+                    out[str(f.relative_to(p))] = file_signature(f) if f.suffix in (".yaml", ".yml") else content(str(f))
+        sig: object = out
+    elif p.is_file():
+        sig = file_signature(p)
+    else:
+        sig = None
+    _SIGNATURES[key] = sig
+    return sig
 
 
-def _load(marker: Path) -> dict | None:
+def _forget_signature(path: str) -> None:
+    _SIGNATURES.pop(os.path.abspath(path), None)
+
+
+# ------------------------------------------------------------------------------------ producers
+
+
+def _registry(directory: str) -> dict:
     try:
-        stamp = json.loads(marker.read_text(encoding="utf-8"))
+        table = json.loads((Path(directory) / REGISTRY).read_text(encoding="utf-8"))
+        return table if isinstance(table, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def _register(marker: str, outputs: list[str]) -> None:
+    """Record ``marker`` as the producer of each output, in a ``.producers`` beside it."""
+    from vsynth.utils.fileio import write_text
+
+    by_dir: dict[str, list[str]] = {}
+    for out in outputs:
+        out = os.path.abspath(out)
+        by_dir.setdefault(os.path.dirname(out), []).append(os.path.basename(out))
+    for directory, names in by_dir.items():
+        with open(os.path.join(directory, REGISTRY + ".lock"), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            table = _registry(directory)
+            rel = os.path.relpath(os.path.abspath(marker), directory)
+            if all(table.get(n) == rel for n in names):
+                continue
+            table.update({n: rel for n in names})
+            write_text(Path(directory) / REGISTRY, json.dumps(table, indent=1, sort_keys=True) + "\n")
+
+
+def forget(path: str) -> bool:
+    """Forget which stage wrote ``path`` (a file a person or another tool made in its place): its
+    stage no longer lists it as an output, so what reads it takes it as a source. Whether a stage
+    was recorded as writing it."""
+    from vsynth.utils.fileio import write_text
+
+    directory, name = os.path.split(os.path.abspath(path))
+    table = _registry(directory)
+    if name not in table:
+        return False
+    marker = os.path.normpath(os.path.join(directory, table.pop(name)))
+    write_text(Path(directory) / REGISTRY, json.dumps(table, indent=1, sort_keys=True) + "\n")
+    stamp = _load(marker)
+    if stamp is not None:
+        target = os.path.abspath(path)
+        stamp["outputs"] = {p: v for p, v in stamp["outputs"].items() if os.path.abspath(p) != target}
+        write_text(marker, json.dumps(stamp, indent=1, sort_keys=True) + "\n")
+    return True
+
+
+def _is_stamp(path: str) -> bool:
+    """A marker this module wrote (of any version), or the record left by one a stage removed to
+    redo its work; a ``.done`` of another tool (an empty touch file, a cache's note) is not."""
+    if os.path.isfile(path + ".info"):
+        return True
+    try:
+        with open(path, encoding="utf-8") as f:
+            head = f.read(64)
+    except (OSError, UnicodeDecodeError):
+        return False
+    return head.lstrip().startswith("{") and '"' in head and os.path.getsize(path) > 0 and _has_version(path)
+
+
+def _has_version(path: str) -> bool:
+    try:
+        stamp = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(stamp, dict) and "version" in stamp and "inputs" in stamp
+
+
+def producer_of(path: str, marker: str | None = None) -> str | None:
+    """The marker of the stage that wrote ``path``: the one registered for it (or for a directory
+    above it), else a ``.done`` in the nearest directory above it below the working directory;
+    None for a source (the corpus, a config) or the stage's own marker."""
+    own = os.path.abspath(marker) if marker else None
+    top = os.path.abspath(".")
+    cur = os.path.abspath(path)
+    while True:
+        if os.path.isdir(cur):
+            implicit = os.path.join(cur, ".done")
+            if _is_stamp(implicit):
+                return None if implicit == own else implicit
+        parent, name = os.path.split(cur)
+        rel = _registry(parent).get(name)
+        if rel is not None:
+            found = os.path.normpath(os.path.join(parent, rel))
+            return None if found == own else found
+        if parent == cur or cur == top:
+            return None
+        cur = parent
+
+
+# -------------------------------------------------------------------------------------- markers
+
+
+def _load(marker: str | os.PathLike) -> dict | None:
+    try:
+        stamp = json.loads(Path(marker).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
     return stamp if isinstance(stamp, dict) and stamp.get("version") == VERSION else None
 
 
-def check(marker: str | os.PathLike, inputs: list[str], options: str = "") -> str | None:
-    """None when the stage is up to date, else the reason it is not."""
-    marker = Path(marker)
-    if not marker.is_file():
-        return "not done yet"
-    stamp = _load(marker)
-    if stamp is None:
-        return f"{marker} was written by an older vsynth or is damaged"
-    if stamp.get("options", "") != options:
-        return f"its options changed ({stamp.get('options', '')!r} -> {options!r})"
-    recorded = stamp.get("inputs", {})
-    inputs = list(dict.fromkeys(inputs))  # an input named twice is one input
-    if sorted(recorded) != sorted(inputs):
-        return "its list of inputs changed"
-    for path in inputs:
-        now = signature(path)
+def _rel(path: str) -> str:
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
+
+
+def how_to_rerun(stamp: dict | None, marker: str) -> str:
+    """The command that reruns the stage that writes ``marker``."""
+    if stamp and stamp.get("stage") not in (None, ""):
+        return f"rerun from stage {stamp['stage']}: ./run.sh --stage {stamp['stage']}"
+    if stamp and stamp.get("command"):
+        return f"rerun it: {stamp['command']}"
+    return f"rerun the step that writes {_rel(marker)}"
+
+
+def _who(stamp: dict | None, marker: str) -> str:
+    if stamp and stamp.get("stage") not in (None, ""):
+        return f"stage {stamp['stage']} ({_rel(marker)})"
+    return _rel(marker)
+
+
+def _inputs_reason(stamp: dict) -> tuple[str | None, list[tuple[str, list[str]]]]:
+    """Why a marker's recorded inputs no longer hold (None when they do), and the inputs that only
+    lost utterances (a per-utterance stage drops them rather than redoing)."""
+    losses = []
+    for path, recorded in stamp.get("inputs", {}).items():
+        now = signature(path, cached=True)
         if now is None:
-            return f"input {path} is missing"
-        if not same(recorded[path], now):
-            return f"input {path} changed"
-    for path in stamp.get("outputs", {}):
+            return f"input {path} went missing", []
+        verdict, lost = compare(path, recorded, now)
+        if verdict == "changed":
+            return f"input {path} changed", []
+        if verdict == "lost":
+            if not stamp.get("per_utterance"):
+                shown = ", ".join(lost[:3]) + (" ..." if len(lost) > 3 else "")
+                return f"input {path} lost {len(lost)} utterance(s) ({shown}): the set changed", []
+            losses.append((path, lost))
+    return None, losses
+
+
+def _outputs_reason(stamp: dict) -> str | None:
+    """Why a stage's recorded outputs no longer hold, as what follows "which" (None when they do)."""
+    for path, recorded in stamp.get("outputs", {}).items():
         if not os.path.exists(path):
-            return f"output {path} is missing"
-        if path.endswith(".scp"):
-            for target, _ in scp_targets(Path(path)):
-                if not os.path.exists(target):
-                    return f"{target}, named in output {path}, is missing"
+            return f"wrote {path}, which has gone missing (damaged)"
+        if recorded == "dir":
+            continue
+        now = signature(path, cached=True)
+        verdict, _ = compare(path, recorded, now)
+        if verdict == "changed":
+            return (
+                f"wrote {path}, which was changed or damaged since (damaged; a file made in its place on "
+                f"purpose is adopted with: python3 -m vsynth.bin.stamp forget {path})"
+            )
     return None
 
 
+class Chain:
+    """The checks of one process, each marker judged once."""
+
+    def __init__(self):
+        self.judged: dict[str, tuple[str, str] | None] = {}
+
+    def current(self, marker: str) -> tuple[str, str] | None:
+        """None when ``marker``'s stage is finished and current, all the way up its chain; else
+        (the marker of the earliest stage at fault, what is wrong with it)."""
+        marker = os.path.abspath(marker)
+        if marker in self.judged:
+            return self.judged[marker]
+        self.judged[marker] = None  # a loop in the chain is not a fault of its own
+        verdict = self._judge(marker)
+        self.judged[marker] = verdict
+        return verdict
+
+    def _judge(self, marker: str) -> tuple[str, str] | None:
+        if not os.path.isfile(marker):
+            return marker, "has not finished (never run to its end, or stopped mid-run)"
+        stamp = _load(marker)
+        if stamp is None:
+            return marker, "has a marker from an older vsynth or a damaged one"
+        for path, prod in stamp.get("producers", {}).items():
+            fault = self.current(prod["marker"])
+            if fault is not None:
+                return fault
+            now = _load(prod["marker"])
+            if now is None or now.get("run") != prod.get("run"):
+                return marker, f"was made from an earlier run of {_who(now, prod['marker'])} (its input {path})"
+        reason, losses = _inputs_reason(stamp)
+        if reason is None and losses:
+            path, lost = losses[0]
+            reason = f"input {path} lost {len(lost)} utterance(s) (a rerun drops them)"
+        if reason is not None:
+            return marker, "ran before its " + reason
+        reason = _outputs_reason(stamp)
+        if reason is not None:
+            return marker, reason
+        return None
+
+
+def _producers(marker: str, inputs: list[str]) -> dict[str, str]:
+    out = {}
+    for path in inputs:
+        prod = producer_of(path, marker)
+        if prod is not None:
+            out[path] = prod
+    return out
+
+
+def refusal(marker: str, inputs: list[str], chain: Chain | None = None) -> str | None:
+    """The one line that refuses the stage, when something it reads is not finished and current."""
+    chain = chain or Chain()
+    for path, prod in _producers(marker, inputs).items():
+        fault = chain.current(prod)
+        if fault is not None:
+            culprit, why = fault
+            stamp = _load(culprit) or _info(culprit)
+            via = "comes from" if os.path.abspath(culprit) == os.path.abspath(prod) else "depends on"
+            return (
+                f"refusing to run: its input {path} {via} {_who(stamp, culprit)}, which {why}; "
+                f"{how_to_rerun(stamp, culprit)}"
+            )
+    return None
+
+
+def _info(marker: str) -> dict | None:
+    try:
+        return json.loads(Path(marker + ".info").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def check(marker: str | os.PathLike, inputs: list[str], options: str = "", say=print) -> tuple[int, str | None]:
+    """(UP_TO_DATE | REDO | REFUSE, the reason) of a stage about to run."""
+    marker = str(marker)
+    inputs = list(dict.fromkeys(inputs))  # an input named twice is one input
+    chained = os.environ.get("VSYNTH_CHECK_CHAIN", "true") != "false"
+    refused = refusal(marker, inputs, Chain()) if chained else None
+    if refused is not None:
+        return REFUSE, refused
+    if not os.path.isfile(marker):
+        return REDO, "not done yet"
+    stamp = _load(marker)
+    if stamp is None:
+        return REDO, f"{marker} was written by an older vsynth or is damaged"
+    if stamp.get("options", "") != options:
+        return REDO, f"its options changed ({stamp.get('options', '')!r} -> {options!r})"
+    recorded = stamp.get("inputs", {})
+    if sorted(recorded) != sorted(inputs):
+        return REDO, "its list of inputs changed"
+    producers = _producers(marker, inputs) if chained else {}
+    old = stamp.get("producers", {}) if chained else {}
+    for path in inputs:
+        now_prod = producers.get(path)
+        before = old.get(path)
+        if (now_prod is None) != (before is None):
+            return REDO, f"the stage that writes its input {path} changed"
+        if now_prod is not None:
+            current = _load(now_prod)
+            moved = os.path.abspath(before["marker"]) != os.path.abspath(now_prod)
+            if moved or current.get("run") != before.get("run"):
+                return REDO, f"{_who(current, now_prod)} was redone since (its input {path})"
+    reason, losses = _inputs_reason(stamp)
+    if reason is not None:
+        return REDO, reason
+    reason = _outputs_reason(stamp)
+    if reason is not None:
+        return REDO, "it " + reason.split(" (damaged")[0] + " (damaged)"
+    if losses:
+        _drop(marker, stamp, losses, say)
+    return UP_TO_DATE, None
+
+
+def _drop(marker: str, stamp: dict, losses: list[tuple[str, list[str]]], say) -> None:
+    """A per-utterance stage whose inputs lost utterances: remove them from its output tables and
+    re-mark it (the same run: what remains was made by it)."""
+    from vsynth.utils.fileio import write_text
+
+    lost = sorted({u for _, us in losses for u in us})
+    for path in stamp.get("outputs", {}):
+        p = Path(path)
+        if p.is_file() and is_keyed(p):
+            with open(p, "rb") as f:
+                rows = f.readlines()
+            kept = [r for r in rows if _key(r) not in set(lost)]
+            if len(kept) != len(rows):
+                if not kept:
+                    raise StampError(f"{path}: dropping {len(lost)} utterance(s) would leave it empty")
+                with open(p, "wb") as f:
+                    f.writelines(kept)
+                _forget_signature(path)
+    stamp["inputs"] = {path: signature(path) for path in stamp["inputs"]}
+    stamp["outputs"] = {
+        path: ("dir" if rec == "dir" else signature(path)) for path, rec in stamp["outputs"].items()
+    }
+    write_text(marker, json.dumps(stamp, indent=1, sort_keys=True) + "\n")
+    shown = ", ".join(lost[:5]) + (" ..." if len(lost) > 5 else "")
+    say(
+        f"{marker}: {len(lost)} utterance(s) left its inputs ({shown}): dropped from its outputs, nothing redone "
+        "(its outputs are per utterance)"
+    )
+
+
+# ------------------------------------------------------------------------------- verifying output
+
+
+def _record_end(f, offset: int) -> int | None:
+    """The end of the Kaldi binary record at ``offset`` (None where its type is not known here)."""
+    f.seek(offset)
+    head = f.read(2)
+    if head != b"\0B":
+        return None
+    kind = f.read(3)
+    sizes = {b"FM ": 4, b"DM ": 8, b"FV ": 4, b"DV ": 8}
+    if kind not in sizes:
+        return None
+    if kind.endswith(b"M "):
+        raw = f.read(10)
+        if len(raw) < 10 or raw[0] != 4 or raw[5] != 4:
+            return -1
+        rows, cols = struct.unpack("<i", raw[1:5])[0], struct.unpack("<i", raw[6:10])[0]
+        return offset + 2 + 3 + 10 + rows * cols * sizes[kind]
+    raw = f.read(5)
+    if len(raw) < 5 or raw[0] != 4:
+        return -1
+    return offset + 2 + 3 + 5 + struct.unpack("<i", raw[1:5])[0] * sizes[kind]
+
+
 def verify_output(path: str) -> None:
-    """Raise StampError unless ``path`` exists, is not empty and (an scp) points at complete files."""
+    """Raise StampError unless ``path`` exists, is not empty and (an scp) points at complete records."""
     p = Path(path)
     if p.is_dir():
         return
@@ -191,32 +616,83 @@ def verify_output(path: str) -> None:
         raise StampError(f"output {path} was not written")
     if p.stat().st_size == 0:
         raise StampError(f"output {path} is empty")
-    if p.suffix == ".scp":
-        sizes: dict[str, int] = {}
-        for target, offset in scp_targets(p):
-            if target not in sizes:
+    if p.suffix != ".scp":
+        return
+    handles: dict[str, object] = {}
+    try:
+        for utt, target, offset in scp_entries(p):
+            if target not in handles:
                 if not os.path.isfile(target):
                     raise StampError(f"{target}, named in output {path}, does not exist")
-                sizes[target] = os.path.getsize(target)
-            if offset is not None and offset >= sizes[target]:
+                handles[target] = open(target, "rb")  # noqa: SIM115 - closed below
+            f = handles[target]
+            size = os.fstat(f.fileno()).st_size
+            if offset is None:
+                continue
+            if offset >= size:
                 raise StampError(
-                    f"{target}, named in output {path}, is shorter ({sizes[target]} bytes) than offset {offset}"
+                    f"{target}, named in output {path}, is cut short: {size} bytes, the record of {utt} is at {offset}"
                 )
+            end = _record_end(f, offset)
+            if end is not None and (end < 0 or end > size):
+                raise StampError(
+                    f"{target}, named in output {path}: the record of {utt} at offset {offset} is cut short "
+                    f"(the archive has {size} bytes)"
+                )
+    finally:
+        for f in handles.values():
+            f.close()
 
 
-def write(marker: str | os.PathLike, inputs: list[str], outputs: list[str], options: str = "") -> None:
-    """Verify the outputs, then write the marker atomically."""
+def _command() -> str:
+    """The command line of the step that marks (the parent of this process), where it can be read."""
+    try:
+        raw = Path(f"/proc/{os.getppid()}/cmdline").read_bytes()
+    except OSError:
+        return ""
+    args = [a.decode("utf-8", "replace") for a in raw.split(b"\0") if a]
+    if args and os.path.basename(args[0]) in ("bash", "sh"):
+        args = args[1:]
+    import shlex
+
+    return " ".join(shlex.quote(a) for a in args)
+
+
+def write(
+    marker: str | os.PathLike, inputs: list[str], outputs: list[str], options: str = "", per_utterance: bool = False
+) -> None:
+    """Verify the outputs, then write the marker atomically and register it as their producer."""
     from vsynth.utils.fileio import write_text
 
+    marker = str(marker)
     for path in outputs:
         verify_output(path)
+    inputs = list(dict.fromkeys(inputs))
     missing = [p for p in inputs if not os.path.exists(p)]
     if missing:
         raise StampError(f"input {missing[0]} disappeared while the stage ran")
+    producers = {}
+    chained = os.environ.get("VSYNTH_CHECK_CHAIN", "true") != "false"
+    for path, prod in _producers(marker, inputs).items():
+        stamp = _load(prod)
+        if stamp is None and not chained:
+            continue
+        if stamp is None:
+            raise StampError(f"input {path}: the stage that writes it ({prod}) did not finish while this one ran")
+        producers[path] = {"marker": os.path.relpath(prod), "run": stamp.get("run")}
     stamp = {
         "version": VERSION,
+        "run": uuid.uuid4().hex,
+        "stage": os.environ.get("VSYNTH_STAGE", ""),
+        "command": _command(),
+        "per_utterance": per_utterance,
         "options": options,
         "inputs": {p: signature(p) for p in inputs},
         "outputs": {p: signature(p) if not Path(p).is_dir() else "dir" for p in outputs},
+        "producers": producers,
     }
-    write_text(marker, json.dumps(stamp, indent=1, sort_keys=True) + "\n")
+    text = json.dumps(stamp, indent=1, sort_keys=True) + "\n"
+    write_text(marker, text)
+    # What a consumer names when this marker is gone (the stage removes it before redoing).
+    write_text(marker + ".info", json.dumps({k: stamp[k] for k in ("stage", "command")}) + "\n")
+    _register(marker, [o for o in outputs])
