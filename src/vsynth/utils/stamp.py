@@ -196,6 +196,9 @@ def keyed_signature(path: Path) -> dict:
             target = targets[utt]
             if target not in digests:
                 digests[target] = content(target)
+            if digests[target] == "missing":
+                out[utt] = "missing"  # its file is gone (compare: a change, except upstream)
+                continue
             h.update(digests[target].encode())
         out[utt] = h.hexdigest()[:16]
     return {"utts": out}
@@ -210,12 +213,15 @@ def dropped_by_recipe(table: str | os.PathLike) -> set[str]:
         return set()
 
 
-def compare(path: str, recorded, now) -> tuple[str, list[str]]:
+def compare(path: str, recorded, now, upstream: bool = False) -> tuple[str, list[str]]:
     """("same" | "lost" | "changed", the lost utterances) of an input against its recorded signature.
 
-    "lost": an utterance table that only lost utterances, none of them dropped by the recipe itself."""
+    "lost": an utterance table that only lost utterances, none of them dropped by the recipe itself.
+    ``upstream``: utterances whose file (in an scp) is gone are not a change."""
     if isinstance(recorded, dict) and isinstance(now, dict) and set(recorded) == set(now) == {"utts"}:
         rec, cur = recorded["utts"], now["utts"]
+        if upstream:
+            cur = {u: h for u, h in cur.items() if h != "missing"} or {u: rec.get(u) for u in cur if u in rec}
         if not cur or any(rec.get(u) != h for u, h in cur.items()):
             return "changed", []
         lost = sorted(set(rec) - set(cur))
@@ -348,6 +354,13 @@ def _has_version(path: str) -> bool:
     return isinstance(stamp, dict) and "version" in stamp and "inputs" in stamp
 
 
+def _reads(marker: str, path: str) -> bool:
+    """Whether ``marker``'s stage lists ``path`` among its inputs (a file in its dir it read, not wrote)."""
+    stamp = _load(marker) or _info(marker) or {}
+    target = os.path.abspath(path)
+    return any(os.path.abspath(p) == target for p in stamp.get("inputs", {}))
+
+
 def producer_of(path: str, marker: str | None = None) -> str | None:
     """The marker of the stage that wrote ``path``: the one registered for it (or for a directory
     above it), else a ``.done`` in the nearest directory above it below the working directory;
@@ -358,7 +371,7 @@ def producer_of(path: str, marker: str | None = None) -> str | None:
     while True:
         if os.path.isdir(cur):
             implicit = os.path.join(cur, ".done")
-            if _is_stamp(implicit):
+            if _is_stamp(implicit) and not _reads(implicit, path):
                 return None if implicit == own else implicit
         parent, name = os.path.split(cur)
         rel = _registry(parent).get(name)
@@ -401,15 +414,19 @@ def _who(stamp: dict | None, marker: str) -> str:
     return _rel(marker)
 
 
-def _inputs_reason(stamp: dict) -> tuple[str | None, list[tuple[str, list[str]]]]:
+def _inputs_reason(stamp: dict, upstream: bool = False) -> tuple[str | None, list[tuple[str, list[str]]]]:
     """Why a marker's recorded inputs no longer hold (None when they do), and the inputs that only
-    lost utterances (a per-utterance stage drops them rather than redoing)."""
+    lost utterances (a per-utterance stage drops them rather than redoing). ``upstream``: judging a
+    stage before the one about to run, where an input that is gone (a corpus moved away, a test
+    set's videos deleted once tracked) does not make what it made wrong; only a changed one does."""
     losses = []
     for path, recorded in stamp.get("inputs", {}).items():
         now = signature(path, cached=True)
+        if now is None and upstream:
+            continue
         if now is None:
             return f"input {path} went missing", []
-        verdict, lost = compare(path, recorded, now)
+        verdict, lost = compare(path, recorded, now, upstream)
         if verdict == "changed":
             return f"input {path} changed", []
         if verdict == "lost":
@@ -420,15 +437,18 @@ def _inputs_reason(stamp: dict) -> tuple[str | None, list[tuple[str, list[str]]]
     return None, losses
 
 
-def _outputs_reason(stamp: dict) -> str | None:
-    """Why a stage's recorded outputs no longer hold, as what follows "which" (None when they do)."""
+def _outputs_reason(stamp: dict, upstream: bool = False) -> str | None:
+    """Why a stage's recorded outputs no longer hold, as what follows "which" (None when they do).
+    ``upstream``: an output that is gone is the business of the stage that reads it (it says so)."""
     for path, recorded in stamp.get("outputs", {}).items():
+        if not os.path.exists(path) and upstream:
+            continue
         if not os.path.exists(path):
             return f"wrote {path}, which has gone missing (damaged)"
         if recorded == "dir":
             continue
         now = signature(path, cached=True)
-        verdict, _ = compare(path, recorded, now)
+        verdict, _ = compare(path, recorded, now, upstream)
         if verdict == "changed":
             return (
                 f"wrote {path}, which was changed or damaged since (damaged; a file made in its place on "
@@ -467,13 +487,13 @@ class Chain:
             now = _load(prod["marker"])
             if now is None or now.get("run") != prod.get("run"):
                 return marker, f"was made from an earlier run of {_who(now, prod['marker'])} (its input {path})"
-        reason, losses = _inputs_reason(stamp)
+        reason, losses = _inputs_reason(stamp, upstream=True)
         if reason is None and losses:
             path, lost = losses[0]
             reason = f"input {path} lost {len(lost)} utterance(s) (a rerun drops them)"
         if reason is not None:
             return marker, "ran before its " + reason
-        reason = _outputs_reason(stamp)
+        reason = _outputs_reason(stamp, upstream=True)
         if reason is not None:
             return marker, reason
         return None
@@ -694,5 +714,6 @@ def write(
     text = json.dumps(stamp, indent=1, sort_keys=True) + "\n"
     write_text(marker, text)
     # What a consumer names when this marker is gone (the stage removes it before redoing).
-    write_text(marker + ".info", json.dumps({k: stamp[k] for k in ("stage", "command")}) + "\n")
+    info = {"stage": stamp["stage"], "command": stamp["command"], "inputs": list(stamp["inputs"])}
+    write_text(marker + ".info", json.dumps(info) + "\n")
     _register(marker, [o for o in outputs])
