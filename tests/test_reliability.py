@@ -666,3 +666,200 @@ def test_an_expected_failure_keeps_its_traceback_in_the_log_not_on_screen(r6):
     out = one_line_error(proc, "aam_track: ERROR:", "(traceback in ")
     kept = Path(out.split("(traceback in ")[1].split(")")[0])
     assert "Traceback (most recent call last)" in kept.read_text()
+
+
+# ---------------------------------------------------------------------------------------------
+# The chain of stamps (issue 46): every stage checks that what it reads is finished and current
+
+
+def _markers(recipe: Path) -> dict:
+    """Every completion marker's bytes (by digest): a rerun that does nothing rewrites none."""
+    return _bytes(sorted(p for p in recipe.glob("**/.done") if "cache" not in p.parts))
+
+
+def _run_stages(recipe: Path, first: int, last: int, check: bool = False, **kw) -> subprocess.CompletedProcess:
+    return sh(recipe, ["./run.sh", "--stage", str(first), "--stop-stage", str(last), *_stage_args()], check=check, **kw)
+
+
+def test_a_noop_rerun_of_every_stage_rewrites_nothing(r6):
+    before = _markers(r6)
+    outputs = _bytes([r6 / "data/train/feats.scp", r6 / "dump/train/outputs.scp", r6 / "exp/dv/dv_model.npz"])
+    proc = _run_stages(r6, 0, 7, check=True)
+    assert "redoing" not in proc.stdout, proc.stdout
+    assert _markers(r6) == before and _bytes(outputs) == outputs
+
+
+def test_aam_settings_changed_and_stage_2_rerun_refuse_a_later_stage_alone(r6):
+    """The probe's case: the old trajectories were rendered through the new AAM."""
+    conf = r6 / "my/aam.yaml"
+    conf.write_text(conf.read_text().replace("dim: 10", "dim: 8"))
+    _run_stages(r6, 2, 2, check=True)
+    render = ["steps/render.sh", "data/test", "data/test/feats.scp", "exp/aam/model", "exp/video"]
+    out = refused(sh(r6, render), "stage 3 (exp/aam/track/test/.done)", "an earlier run of stage 2",
+                  "./run.sh --stage 3")
+    assert len(out.strip().splitlines()) == 2  # the command echoed, then the one line
+    assert not (r6 / "exp/video/.done").exists() and not list((r6 / "exp/video").glob("*.mp4"))
+    # The same for every stage that reads stage 3's tracks, however far down.
+    refused(sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_x"]), "stage 3")
+    # --stage 3 goes on: tracking and all that follows are redone, then the render runs.
+    proc = _run_stages(r6, 3, 7, check=True)
+    assert "redoing" in proc.stdout
+    assert int((r6 / "data/test/feat_dim").read_text()) == 8
+    sh(r6, render, check=True)
+
+
+def test_a_settings_file_edited_and_its_stage_not_rerun_refuses_the_stages_after_it(r6):
+    conf = r6 / "my/dv.yaml"
+    conf.write_text(conf.read_text() + "seed: 5\n")
+    before = _markers(r6)
+    proc = _run_stages(r6, 5, 5)
+    refused(proc, "stage 4 (exp/dv/.done)", "its input my/dv.yaml changed", "./run.sh --stage 4")
+    assert _markers(r6) == before
+    # the stage itself redoes on it
+    assert "redoing: input my/dv.yaml changed" in _run_stages(r6, 4, 4, check=True).stdout
+
+
+def test_a_network_retrained_refuses_the_old_synthesis_to_its_readers(r6):
+    """The probe's case: RESULTS.md printed the new network's description beside the old network's scores."""
+    train = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_PH"]
+    synth = ["steps/synth_dnn.sh", "exp/dnn_PH", "dump", "test", "exp/dv"]
+    sh(r6, train, check=True)
+    sh(r6, synth, check=True)
+    render = ["steps/render.sh", "data/test", "exp/dnn_PH/synth/test/feats.scp", "exp/aam/model", "exp/dnn_PH/video"]
+    sh(r6, render, check=True)
+    conf = r6 / "my/dnn.yaml"
+    conf.write_text(conf.read_text() + "seed: 9\n")
+    sh(r6, train, check=True)
+    out = refused(sh(r6, render), "exp/dnn_PH/synth/test/.done", "an earlier run of exp/dnn_PH/.done",
+                  "rerun it: steps/synth_dnn.sh exp/dnn_PH dump test exp/dv")
+    assert "redoing" not in out
+    assert "redoing: exp/dnn_PH/.done was redone since" in sh(r6, synth, check=True).stdout
+    assert "redoing" in sh(r6, render, check=True).stdout
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_synthesis_refuses_a_training_killed_mid_run(r6, sig):
+    """The probe's case: a half-trained best.pt was synthesised and marked done."""
+    exp = r6 / "exp/dnn_k"
+    cmd = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", str(exp)]
+    proc = _start(r6, cmd)
+    t0 = time.time()
+    while not (exp / "epoch-2.pt").is_file():
+        assert proc.poll() is None and time.time() - t0 < 120
+        time.sleep(0.05)
+    os.killpg(proc.pid, sig)
+    proc.wait()
+    assert (exp / "best.pt").is_file() and not (exp / ".done").exists()
+    out = refused(sh(r6, ["steps/synth_dnn.sh", str(exp), "dump", "test", "exp/dv"]), "exp/dnn_k/.done",
+                  "has not finished", "steps/train_dnn.sh")
+    assert not (exp / "synth/test/.done").exists() and not (exp / "synth/test/feats.scp").exists(), out
+
+
+def test_stage_4_killed_halfway_refuses_stages_5_to_7(r6):
+    """The probe's case: train labelled with the new DV inventory, dev and test with the old."""
+    conf = r6 / "my/dv.yaml"
+    conf.write_text(conf.read_text() + "seed: 11\n")
+    before = _markers(r6)
+    dv = ["steps/dv_train.sh", "--dv-config", "my/dv.yaml", "data/train", "exp/dv", "data/dev", "data/test"]
+    t_model = (r6 / "exp/dv/dv_model.npz").stat().st_mtime_ns
+    _kill_when(_start(r6, dv), lambda: (r6 / "exp/dv/dv_model.npz").stat().st_mtime_ns != t_model, poll=0.01,
+               may_finish=True)
+    if (r6 / "exp/dv/.done").exists():  # it finished before the kill: kill it at its start instead
+        (r6 / "exp/dv/.done").unlink()
+    dvpred = r6 / "exp/dvpred/.done"
+    proc = _run_stages(r6, 5, 7)
+    refused(proc, "stage 4 (exp/dv/.done)", "has not finished", "./run.sh --stage 4")
+    assert _bytes([dvpred]) == {str(dvpred): before[str(dvpred)]}
+    _run_stages(r6, 4, 7, check=True)
+
+
+def test_an_utterance_removed_from_train_is_a_change_for_what_depends_on_the_set(r6):
+    """The probe's case: stages 3-7 said "nothing to do" and the models still included it."""
+    data = r6 / "data/train"
+    victim = _utts(data)[3]
+    for name in ("text", "utt2spk", "video.scp", "phones.ctm", "feats.scp", "utt2num_frames", "words.ctm"):
+        if (data / name).is_file():
+            rows = (data / name).read_text().splitlines(keepends=True)
+            (data / name).write_text("".join(r for r in rows if r.split(maxsplit=1)[0] != victim))
+    sh(r6, ["utils/fix_data_dir.sh", "data/train"], check=True)  # by hand: no record of the recipe's
+    # One stage alone refuses: the stages before it made their outputs from the old set.
+    refused(_run_stages(r6, 7, 7), "lost 1 utterance", victim)
+    model = _sha(r6 / "exp/dv/dv_model.npz")
+    proc = _run_stages(r6, 1, 7, check=True)
+    out = proc.stdout
+    assert f"1 utterance(s) left its inputs ({victim}): dropped from its outputs, nothing redone" in out, out
+    assert "exp/dv/.done: redoing" in out and "lost 1 utterance(s)" in out, out
+    assert _sha(r6 / "exp/dv/dv_model.npz") != model
+    for scp in ("dump/train/ids.scp", "dump/train/outputs.scp", "exp/labels/train/labels.scp"):
+        assert victim not in dict(read_table(r6 / scp)), scp
+    assert "redoing" not in _run_stages(r6, 1, 7, check=True).stdout  # and then it holds
+
+
+def test_a_damaged_archive_of_a_finished_stage_is_named_not_up_to_date(r6):
+    ark = read_table(r6 / "dump/train/outputs.scp")[-1][1].rsplit(":", 1)[0]
+    with open(ark, "r+b") as f:
+        f.truncate(Path(ark).stat().st_size - 64)
+    refused(sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_x"]),
+            "stage 7 (dump/train/.done)", "dump/train/outputs.scp", "damaged", "./run.sh --stage 7")
+    proc = _run_stages(r6, 7, 7, check=True)
+    assert "redoing: it wrote dump/train/outputs.scp, which was changed or damaged since (damaged)" in proc.stdout, (
+        proc.stdout
+    )
+    read_all = "import sys, kaldiio; [v.shape for v in kaldiio.load_scp(sys.argv[1]).values()]"
+    sh(r6, [PY, "-c", read_all, "dump/train/outputs.scp"], check=True)
+
+
+def test_stage_3_interrupted_never_leaves_an_scp_on_another_runs_archive(r6):
+    before = _feats(r6)
+    scp = (r6 / "data/train/feats.scp").read_bytes()
+    conf = r6 / "my/aam.yaml"
+    conf.write_text(conf.read_text() + "max_iterations: 3\n")  # tracked anew, the model unchanged
+    # Stage 3 alone refuses (the model's stage read the settings file); stage 2 rebuilds the same bytes.
+    refused(_run_stages(r6, 3, 3), "stage 2", "my/aam.yaml changed")
+    _run_stages(r6, 2, 2, check=True)
+    exp = r6 / "exp/aam/track/train"
+    arks = {p: p.stat().st_mtime_ns for p in exp.glob("job.*/feats.ark")}
+    cmd = ["steps/aam_track.sh", "--nj", "2", "--aam-config", "my/aam.yaml", "data/train", "exp/aam/model", str(exp)]
+    _kill_when(_start(r6, cmd), lambda: any(p.stat().st_mtime_ns != t for p, t in arks.items() if p.exists()),
+               poll=0.005)
+    assert (r6 / "data/train/feats.scp").read_bytes() == scp
+    after = _feats(r6)  # the old scp reads the old archives, whole
+    assert after.keys() == before.keys() and all(np.array_equal(after[u], before[u]) for u in before)
+    refused(sh(r6, ["steps/dv_train.sh", "--dv-config", "my/dv.yaml", "data/train", "exp/dv"]), "stage 3",
+            "has not finished")
+    sh(r6, cmd, check=True)
+    assert (r6 / "data/train/feats.scp").read_bytes() != scp
+
+
+def test_a_bad_config_stops_the_stage_before_any_cleanup(r6):
+    exp = r6 / "exp/aam/track/train"
+    tracks = _bytes(sorted(exp.glob("job.*/utt/*.npz")) + sorted(exp.glob("job.*/*.ark")))
+    conf = r6 / "my/aam.yaml"
+    text = conf.read_text()
+    for bad, culprits in (
+        ("max_iteratoins: 3\n", ("my/aam.yaml", "unknown setting(s) max_iteratoins")),
+        ("dim: 4\ndim: 5\n", ("my/aam.yaml", "setting 'dim' given twice")),
+        ("photometric: sometimes\n", ("my/aam.yaml", "photometric must be none or gain_bias")),
+        ("margin: [1]\n", ("my/aam.yaml", "setting 'margin' must be of type float")),
+    ):
+        conf.write_text(text + bad)
+        for proc in (_run_stages(r6, 3, 3), sh(r6, ["steps/aam_track.sh", "--aam-config", "my/aam.yaml", "data/train",
+                                                     "exp/aam/model", str(exp)])):
+            out = one_line_error(proc, *culprits)
+            assert "refusing" not in out
+        assert _bytes(tracks) == tracks and (exp / ".done").is_file()
+
+
+def test_labels_with_dvs_and_no_dv_model_are_named(r6):
+    (r6 / "exp/dv/dv_model.npz").unlink()
+    proc = sh(r6, ["steps/dump_features.sh", "data/dev", "exp/labels/dev", "exp/dv", "dump/dev_x"])
+    one_line_error(proc, "exp/labels/dev", "its labels hold DVs", "no DV model was given", "stage 4")
+    assert "KeyError" not in proc.stdout + proc.stderr
+
+
+def test_a_path_with_a_space_is_refused_naming_the_option(r6):
+    spaced = r6 / "my confs"
+    spaced.mkdir()
+    shutil.copy(r6 / "my/dnn.yaml", spaced / "dnn.yaml")
+    proc = sh(r6, ["./run.sh", "--stage", "8", "--dnn-conf", str(spaced / "dnn.yaml"), *_stage_args()])
+    one_line_error(proc, "--dnn-conf", "paths with spaces or tabs are not supported")

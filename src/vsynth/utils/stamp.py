@@ -2,8 +2,11 @@
 stages before it (a chain of stamps).
 
 A stage's ``.done`` holds, as JSON, a signature of each of its inputs, its options and each of its
-outputs, the stage number and command that wrote it, a run id (new each time the stage really
-runs), and for each input that another stage wrote, that stage's marker and run id (its producer).
+outputs, the stage number and command that wrote it, a run id (a digest of what the run made: a
+stage redone to the very same bytes keeps it), and for each input that another stage wrote, that
+stage's marker and run id (its producer). A stage that starts its work leaves ``<marker>.info``
+(stage, command, inputs) and removes its marker, so that until it finishes, every file under its
+directory and every output it declared reads as "not finished".
 
 ``check`` answers one of three things about a stage about to run (``VSYNTH_CHECK_CHAIN=false``
 checks only the stage's own marker, as before the chain: for trying one step on inputs made by
@@ -50,7 +53,6 @@ import hashlib
 import json
 import os
 import struct
-import uuid
 from pathlib import Path
 
 VERSION = 2
@@ -480,23 +482,43 @@ class Chain:
         stamp = _load(marker)
         if stamp is None:
             return marker, "has a marker from an older vsynth or a damaged one"
+        faults = []
         for path, prod in stamp.get("producers", {}).items():
             fault = self.current(prod["marker"])
             if fault is not None:
-                return fault
+                faults.append(fault)
+                continue
             now = _load(prod["marker"])
             if now is None or now.get("run") != prod.get("run"):
-                return marker, f"was made from an earlier run of {_who(now, prod['marker'])} (its input {path})"
+                who = _who(now, prod["marker"])
+                faults.append((marker, f"was made from an earlier run of {who} (its input {path})"))
+        if faults:
+            return earliest(faults)
         reason, losses = _inputs_reason(stamp, upstream=True)
         if reason is None and losses:
             path, lost = losses[0]
-            reason = f"input {path} lost {len(lost)} utterance(s) (a rerun drops them)"
+            shown = ", ".join(lost[:3]) + (" ..." if len(lost) > 3 else "")
+            reason = f"input {path} lost {len(lost)} utterance(s) ({shown}; a rerun drops them)"
         if reason is not None:
             return marker, "ran before its " + reason
         reason = _outputs_reason(stamp, upstream=True)
         if reason is not None:
             return marker, reason
         return None
+
+
+def _stage_number(marker: str) -> float:
+    stamp = _load(marker) or _info(marker) or {}
+    try:
+        return float(stamp.get("stage"))
+    except (TypeError, ValueError):
+        return float("inf")
+
+
+def earliest(faults: list[tuple[str, str]]) -> tuple[str, str]:
+    """The fault of the earliest stage (by stage number; the first found where none is known):
+    rerunning from it redoes the others."""
+    return min(faults, key=lambda f: _stage_number(f[0]))
 
 
 def _producers(marker: str, inputs: list[str]) -> dict[str, str]:
@@ -511,17 +533,18 @@ def _producers(marker: str, inputs: list[str]) -> dict[str, str]:
 def refusal(marker: str, inputs: list[str], chain: Chain | None = None) -> str | None:
     """The one line that refuses the stage, when something it reads is not finished and current."""
     chain = chain or Chain()
+    faults = []
     for path, prod in _producers(marker, inputs).items():
         fault = chain.current(prod)
         if fault is not None:
-            culprit, why = fault
-            stamp = _load(culprit) or _info(culprit)
-            via = "comes from" if os.path.abspath(culprit) == os.path.abspath(prod) else "depends on"
-            return (
-                f"refusing to run: its input {path} {via} {_who(stamp, culprit)}, which {why}; "
-                f"{how_to_rerun(stamp, culprit)}"
-            )
-    return None
+            faults.append((fault, path, prod))
+    if not faults:
+        return None
+    (culprit, why), path, prod = min(faults, key=lambda f: _stage_number(f[0][0]))
+    stamp = _load(culprit) or _info(culprit)
+    via = "comes from" if os.path.abspath(culprit) == os.path.abspath(prod) else "depends on"
+    who = _who(stamp, culprit)
+    return f"refusing to run: its input {path} {via} {who}, which {why}; {how_to_rerun(stamp, culprit)}"
 
 
 def _info(marker: str) -> dict | None:
@@ -540,6 +563,7 @@ def check(marker: str | os.PathLike, inputs: list[str], options: str = "", say=p
     if refused is not None:
         return REFUSE, refused
     if not os.path.isfile(marker):
+        _started(marker, inputs)
         return REDO, "not done yet"
     stamp = _load(marker)
     if stamp is None:
@@ -570,6 +594,18 @@ def check(marker: str | os.PathLike, inputs: list[str], options: str = "", say=p
     if losses:
         _drop(marker, stamp, losses, say)
     return UP_TO_DATE, None
+
+
+def _started(marker: str, inputs: list[str]) -> None:
+    """Leave ``<marker>.info`` (stage, command, inputs) as the stage starts its work: until its
+    marker is written, what reads the files under the marker's dir is told the stage has not
+    finished, and which command reruns it."""
+    from vsynth.utils.fileio import write_text
+
+    with contextlib.suppress(OSError):
+        Path(marker).parent.mkdir(parents=True, exist_ok=True)
+        info = {"stage": os.environ.get("VSYNTH_STAGE", ""), "command": _command(), "inputs": inputs}
+        write_text(marker + ".info", json.dumps(info) + "\n")
 
 
 def _drop(marker: str, stamp: dict, losses: list[tuple[str, list[str]]], say) -> None:
@@ -678,6 +714,16 @@ def _command() -> str:
     return " ".join(shlex.quote(a) for a in args)
 
 
+def _run_id(outputs: dict, inputs: list[str], options: str) -> str:
+    """What the stage's consumers depend on: a digest of its outputs' content (directories whole),
+    so that a stage redone to the very same bytes does not redo what reads it; a stage that names
+    no output file is identified by its inputs and options."""
+    made = {p: (signature(p) if sig == "dir" else sig) for p, sig in outputs.items()}
+    if not outputs:
+        made = {"inputs": {p: signature(p, cached=True) for p in inputs}, "options": options}
+    return hashlib.sha256(json.dumps(made, sort_keys=True, default=str).encode()).hexdigest()[:32]
+
+
 def write(
     marker: str | os.PathLike, inputs: list[str], outputs: list[str], options: str = "", per_utterance: bool = False
 ) -> None:
@@ -700,15 +746,16 @@ def write(
         if stamp is None:
             raise StampError(f"input {path}: the stage that writes it ({prod}) did not finish while this one ran")
         producers[path] = {"marker": os.path.relpath(prod), "run": stamp.get("run")}
+    outputs_sig = {p: signature(p) if not Path(p).is_dir() else "dir" for p in outputs}
     stamp = {
         "version": VERSION,
-        "run": uuid.uuid4().hex,
+        "run": _run_id(outputs_sig, inputs, options),
         "stage": os.environ.get("VSYNTH_STAGE", ""),
         "command": _command(),
         "per_utterance": per_utterance,
         "options": options,
         "inputs": {p: signature(p) for p in inputs},
-        "outputs": {p: signature(p) if not Path(p).is_dir() else "dir" for p in outputs},
+        "outputs": outputs_sig,
         "producers": producers,
     }
     text = json.dumps(stamp, indent=1, sort_keys=True) + "\n"
