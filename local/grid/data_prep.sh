@@ -79,7 +79,16 @@ utils/fix_data_dir.sh "$all"
 python3 -m vsynth.bin.check_survivors --what "$0" --min-fraction "$min_fraction" \
   "$local_dir/candidates.list" "$all/utt2spk" "$local_dir/bad_utts.prep" "$local_dir/bad_utts.extract"
 
+# A test-only set (every utterance on the test list: new clips to score or synthesise with models
+# trained elsewhere) has no train or dev dir; the stages that train refuse it, saying so.
+sets=()
 for x in train dev test; do
+  if [ "$x" != test ] && [ ! -s "$local_dir/$x.list" ]; then
+    echo "$0: no $x utterances: a test-only set (data/$x is not written; score it with trained models)"
+    rm -rf "${data:?}/$x"
+    continue
+  fi
+  sets+=("$x")
   rm -rf "$data/$x.tmp"
   utils/subset_data_dir.sh --utt-list "$local_dir/$x.list" "$all" "$data/$x.tmp"
   utils/validate_data_dir.sh "$data/$x.tmp"
@@ -87,13 +96,14 @@ done
 # Every test utterance of the list must be there: a smaller test set would score something else.
 python3 -m vsynth.bin.check_survivors --what "$0 (test set)" --min-fraction 1 \
   "$local_dir/test.list" "$data/test.tmp/utt2spk" "$local_dir/bad_utts.prep" "$local_dir/bad_utts.extract"
-for x in train dev test; do
+for x in "${sets[@]}"; do
   rm -rf "${data:?}/$x"
   mv "$data/$x.tmp" "$data/$x"
 done
 echo "$root" | utils/atomic_write.sh "$local_dir/corpus_root"
 echo "$split" | utils/atomic_write.sh "$local_dir/split"
-utils/mark_done.sh --options "$options" --output "$data/train/utt2spk" --output "$data/dev/utt2spk" \
-  --output "$data/test/utt2spk" "$local_dir/.done" "${inputs[@]}"
+outs=()
+for x in "${sets[@]}"; do outs+=(--output "$data/$x/utt2spk"); done
+utils/mark_done.sh --options "$options" "${outs[@]}" "$local_dir/.done" "${inputs[@]}"
 echo "$0: speaker $speaker: $split"
-echo "$0: train/dev/test = $(wc -l < "$data/train/utt2spk")/$(wc -l < "$data/dev/utt2spk")/$(wc -l < "$data/test/utt2spk") utterances"
+echo "$0: train/dev/test = $(for x in train dev test; do [ -f "$data/$x/utt2spk" ] && wc -l < "$data/$x/utt2spk" || echo 0; done | paste -sd/) utterances"

@@ -30,6 +30,10 @@ def get_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    import os
+    import time
+
+    t0 = time.perf_counter()
     args = get_parser().parse_args(argv)
     try:
         if args.action == "forget":
@@ -50,6 +54,10 @@ def main(argv=None) -> int:
         return 0
     finally:
         DIGESTS.save()
+        times = os.environ.get("VSYNTH_STAMP_TIMES")  # tests/bench/noop_rerun.sh: the cost of the checks
+        if times:
+            with open(times, "a", encoding="utf-8") as f:
+                f.write(f"{args.action} {time.perf_counter() - t0:.4f} {args.marker}\n")
 
 
 if __name__ == "__main__":

@@ -22,10 +22,12 @@ def corpus_info(corpus: str, data: str | os.PathLike) -> dict:
 
     data = Path(data)
     local = data / "local" / corpus
-    utt2spk = {x: read_table(data / x / "utt2spk") for x in ("train", "dev", "test")}
+    # a test-only set (new clips scored with trained models) has no train or dev dir
+    utt2spk = {x: read_table(data / x / "utt2spk") if (data / x).is_dir() else [] for x in ("train", "dev", "test")}
+    first_set = next(x for x in ("train", "dev", "test") if utt2spk[x])
     speakers = sorted({spk for rows in utt2spk.values() for _, spk in rows})
     counts = {x: len(rows) for x, rows in utt2spk.items()}
-    first = read_table(data / "train" / "video.scp")[0][1]
+    first = read_table(data / first_set / "video.scp")[0][1]
     video = probe_video(first, decode=False)
     split = (local / "split").read_text(encoding="utf-8").strip() if (local / "split").is_file() else ""
     if corpus == "synthetic" and not split:
@@ -40,9 +42,9 @@ def corpus_info(corpus: str, data: str | os.PathLike) -> dict:
         "split": split,
         "utterances": counts,
         "video": {"frame_rate": round(video.frame_rate, 3), "width": video.width, "height": video.height},
-        "audio": (data / "train" / "wav.scp").is_file(),
+        "audio": (data / first_set / "wav.scp").is_file(),
         "phone_timings": "shipped with the corpus"
-        if (data / "train" / "phone_timings").is_file() or not (data / "train" / "wav.scp").is_file()
+        if (data / first_set / "phone_timings").is_file() or not (data / first_set / "wav.scp").is_file()
         else "forced alignment of the audio (stage 1)",
     }
 
