@@ -863,3 +863,22 @@ def test_a_path_with_a_space_is_refused_naming_the_option(r6):
     shutil.copy(r6 / "my/dnn.yaml", spaced / "dnn.yaml")
     proc = sh(r6, ["./run.sh", "--stage", "8", "--dnn-conf", str(spaced / "dnn.yaml"), *_stage_args()])
     one_line_error(proc, "--dnn-conf", "paths with spaces or tabs are not supported")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_a_recipe_run_stopped_at_a_stage_boundary_resumes_to_the_same_bytes(r6, sig):
+    outputs = [*(r6 / "dump/train").glob("*.ark"), *(r6 / "dump_dvpred/train").glob("*.ark"), r6 / "data/dev/dv.ctm",
+               r6 / "exp/dvpred/predictor.pt", r6 / "exp/labels/train/labels.scp"]
+    reference = _bytes(outputs)
+    later = _bytes([r6 / "exp/dvpred/.done", r6 / "dump/train/.done"])
+    (r6 / "exp/dv/.done").unlink()  # stage 4 redone: to the same bytes, so the later stages stay done
+    proc = _start(r6, ["./run.sh", "--stage", "4", "--stop-stage", "7", *_stage_args()])
+    t0 = time.time()
+    while not (r6 / "exp/dv/.done").is_file():
+        assert proc.poll() is None and time.time() - t0 < 120
+        time.sleep(0.01)
+    os.killpg(proc.pid, sig)
+    proc.wait()
+    rerun = _run_stages(r6, 4, 7, check=True)
+    assert "exp/dv/.done: redoing" not in rerun.stdout and "redoing" not in rerun.stdout, rerun.stdout
+    assert _bytes(outputs) == reference and _bytes(later) == later

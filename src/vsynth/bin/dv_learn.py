@@ -28,13 +28,36 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--aam", help="aam.npz, to draw the montage")
     parser.add_argument("--jobs", type=int, default=1, help="k-means restarts run in parallel (same result)")
     parser.add_argument("--label", nargs="*", default=[], help="more data dirs to label (dev, test)")
+    parser.add_argument("--label-only", action="store_true",
+                        help="learn nothing: label the --label dirs with the DV model of exp_dir (train_dir unused)")
     parser.add_argument("train_dir")
     parser.add_argument("exp_dir")
     return parser
 
+def _label(args, config) -> int:
+    """New data dirs labelled with a trained DV model (steps/dv_label.sh); the model is not touched."""
+
+    exp = Path(args.exp_dir)
+    if not (exp / "dv_model.npz").is_file():
+        print(f"dv_learn: ERROR: {exp}/dv_model.npz: no DV model (stage 4 learns it)", file=sys.stderr)
+        return 1
+    model = load_dv_model(exp / "dv_model.npz")
+    rate = read_frame_rate(exp)
+    for d in map(Path, args.label):
+        feats, other = _feats(d)
+        if other != rate:
+            print(f"dv_learn: ERROR: {d} is at {other:g} fps, the DVs of {exp} at {rate:g}", file=sys.stderr)
+            return 1
+        write_ctm(d / "dv.ctm", label_utterances(feats, model, config, rate))
+        print(f"dv_learn: labelled {len(feats)} utterances of {d} with {exp}/dv_model.npz")
+    return 0
+
+
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     config = load_dv_config(args.config)
+    if args.label_only:
+        return _label(args, config)
     train = Path(args.train_dir)
     for f in ("feats.scp", "frame_rate", "phones.ctm"):
         if not (train / f).is_file():

@@ -6,8 +6,9 @@ dv_predict train [--config C] <train-labels> <train-dv.ctm> <dev-labels> <dev-dv
     train/dv.ctm}
 dv_predict predict <predictor.pt> <label-dir> <out-dir>
     <out-dir>/dv.ctm of every utterance of a label dir (its phone tier only), <out-dir>/bad
-dv_predict score <exp> <name>=<oracle-dv.ctm>,<predicted-dv.ctm>,<label-dir> ...
-    <exp>/{report.md,scores.json}: the predictor and the phone baseline against the oracle DVs
+dv_predict score [--out-dir <dir>] <exp> <name>=<oracle-dv.ctm>,<predicted-dv.ctm>,<label-dir> ...
+    <exp>/{report.md,scores.json} (or <dir>/...: a new set scored without touching the model's own
+    report): the predictor and the phone baseline against the oracle DVs
 """
 
 import json
@@ -54,6 +55,7 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("label_dir")
     p.add_argument("out_dir")
     s = sub.add_parser("score")
+    s.add_argument("--out-dir", default="", help="where report.md and scores.json go (default: the predictor's dir)")
     s.add_argument("exp_dir")
     s.add_argument("sets", nargs="+", help="name=oracle-dv.ctm,predicted-dv.ctm,label-dir")
     return parser
@@ -172,8 +174,10 @@ def _score(args, log) -> int:
         )
     trials = json.loads((exp / "tuning.json").read_text())["trials"]
     timings = json.loads((exp / "timings.json").read_text()) if (exp / "timings.json").is_file() else {}
-    write_json(figures, exp / "scores.json")
-    P.write_report(figures, exp / "report.md", trials, timings)
+    out = Path(args.out_dir) if args.out_dir else exp
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(figures, out / "scores.json")
+    P.write_report(figures, out / "report.md", trials, timings)
     return 0
 
 def main(argv=None) -> int:
