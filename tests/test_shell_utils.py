@@ -122,7 +122,7 @@ def test_up_to_date_marker_records_what_the_outputs_were_made_from(tmp_path):
     assert run([check, *args, str(tmp_path / "gone")], tmp_path, check=False).returncode == 1
     out.unlink()
     proc = run([check, *args], tmp_path, check=False)
-    assert proc.returncode == 1 and f"output {out} is missing" in proc.stdout
+    assert proc.returncode == 1 and f"it wrote {out}, which has gone missing" in proc.stdout
     # A marker of an older vsynth (an empty file) is not trusted.
     marker.write_text("")
     assert run([check, *args], tmp_path, check=False).returncode == 1
