@@ -167,6 +167,11 @@ def test_data_prep_on_real_grid_subset(recipe, tmp_path, grid):
         assert 2.9 < w.getnframes() / 16000 < 3.1
 
 
+BOOKKEEPING = (  # per-run names and the stamps' records, not data
+    r"(wav|bad_utts\.extract)\.\d+|num_jobs$|cmdline$|\.lock$|\.done(\.info)?$|\.producers(\.lock)?$|\.dropped$"
+)
+
+
 def test_data_prep_same_bytes_for_any_nj(recipe, tmp_path):
     root = tmp_path / "grid"
     ids = _fake_corpus(root, 9, set())
@@ -181,7 +186,7 @@ def test_data_prep_same_bytes_for_any_nj(recipe, tmp_path):
             if p.is_file()
             and "split" not in str(p)
             and "/log/" not in str(p)
-            and not re.match(r"(wav|bad_utts\.extract)\.\d+|num_jobs$|cmdline$|\.lock$|\.done$", p.name)  # bookkeeping
+            and not re.match(BOOKKEEPING, p.name)
         }
     assert outputs[1] == outputs[3]
     assert sum(k.endswith(".wav") for k in outputs[1]) == 9
