@@ -882,3 +882,22 @@ def test_a_recipe_run_stopped_at_a_stage_boundary_resumes_to_the_same_bytes(r6, 
     rerun = _run_stages(r6, 4, 7, check=True)
     assert "exp/dv/.done: redoing" not in rerun.stdout and "redoing" not in rerun.stdout, rerun.stdout
     assert _bytes(outputs) == reference and _bytes(later) == later
+
+
+def test_a_new_set_is_labelled_and_scored_by_the_trained_models_leaving_them_unchanged(r6):
+    """Issue 46's item 6: new clips of the speaker through the recipe's own steps, not workarounds."""
+    models = sorted([*(r6 / "exp/dv").glob("*"), *(r6 / "exp/dvpred").glob("*")])
+    models = _bytes([p for p in models if p.is_file()])
+    new = r6 / "data/new"
+    sh(r6, ["utils/copy_data_dir.sh", "data/dev", "data/new"], check=True)
+    for name in ("feats.scp", "frame_rate", "feat_dim", "phones.ctm", "utt2num_frames"):
+        shutil.copy(r6 / "data/dev" / name, new / name)
+    (new / "dv.ctm").unlink(missing_ok=True)
+    sh(r6, ["steps/dv_label.sh", "exp/dv", "data/new", "exp/dv_label/new"], check=True)
+    assert (new / "dv.ctm").read_bytes() == (r6 / "data/dev/dv.ctm").read_bytes()  # the same model, the same DVs
+    assert "nothing to do" in sh(r6, ["steps/dv_label.sh", "exp/dv", "data/new", "exp/dv_label/new"], check=True).stdout
+    item = "new=data/new/dv.ctm,exp/dvpred/dev/dv.ctm,exp/labels_ph/dev"
+    sh(r6, ["steps/score_dvs.sh", "--out-dir", "exp/dvpred_new", "exp/dvpred", item], check=True)
+    report = (r6 / "exp/dvpred_new/report.md").read_text()
+    assert "| new |" in report
+    assert _bytes(models) == models  # the trained models and their reports by digest

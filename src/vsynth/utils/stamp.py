@@ -56,7 +56,6 @@ import struct
 from pathlib import Path
 
 VERSION = 2
-SMALL = 1 << 20
 REGISTRY = ".producers"
 DROPPED = ".dropped"
 SKIP_NAMES = {".lock", ".backup", "log", "__pycache__", REGISTRY, REGISTRY + ".lock", DROPPED}
@@ -71,38 +70,67 @@ class StampError(ValueError):
 # --------------------------------------------------------------------------------------- digests
 
 
+def _stat_key(path: str) -> list | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return [st.st_ino, st.st_size, st.st_mtime_ns]
+
+
 class _DigestCache:
-    """SHA-256 of large files, keyed by (path, inode, size, mtime): kept across processes in
-    ``$VSYNTH_DIGESTS`` or ``exp/.digests.json`` where the working directory has an ``exp``."""
+    """What is kept across processes, in ``$VSYNTH_DIGESTS`` or ``exp/.digests.json`` where the
+    working directory has an ``exp``: the SHA-256 of each file read, and the signature of each
+    file signed, each valid while the files it was made from keep their inode, size and
+    modification time (as git's index trusts a file's stat). A no-op rerun then reads no file's
+    content twice."""
 
     def __init__(self):
         self.path: Path | None = None
-        self.table: dict[str, list] | None = None
+        self.digests: dict[str, list] | None = None
+        self.signatures: dict[str, dict] = {}
         self.dirty = False
 
     def _load(self) -> None:
-        if self.table is not None:
+        if self.digests is not None:
             return
         env = os.environ.get("VSYNTH_DIGESTS")
         self.path = Path(env) if env else (Path("exp/.digests.json") if Path("exp").is_dir() else None)
-        self.table = {}
+        self.digests, self.signatures = {}, {}
         if self.path is not None:
             with contextlib.suppress(OSError, ValueError):
                 table = json.loads(self.path.read_text(encoding="utf-8"))
-                if isinstance(table, dict):
-                    self.table = table
+                if isinstance(table, dict) and table.get("version") == VERSION:
+                    self.digests = table.get("digests", {})
+                    self.signatures = table.get("signatures", {})
 
     def digest(self, path: str, st: os.stat_result) -> str:
         self._load()
         key = os.path.realpath(path)
         stamp = [st.st_ino, st.st_size, st.st_mtime_ns]
-        hit = self.table.get(key)
+        hit = self.digests.get(key)
         if hit is not None and hit[:3] == stamp:
             return hit[3]
         digest = _hash_bytes(path)
-        self.table[key] = stamp + [digest]
+        self.digests[key] = stamp + [digest]
         self.dirty = True
         return digest
+
+    def signature(self, key: str):
+        """The cached signature of ``key`` while every file it was made from is as it was, else None."""
+        self._load()
+        hit = self.signatures.get(key)
+        if hit is None:
+            return None
+        for dep, stamp in hit["deps"]:
+            if _stat_key(dep) != stamp:
+                return None
+        return hit["sig"]
+
+    def keep(self, key: str, sig, deps: list[str]) -> None:
+        self._load()
+        self.signatures[key] = {"sig": sig, "deps": [[d, _stat_key(d)] for d in deps]}
+        self.dirty = True
 
     def save(self) -> None:
         if not self.dirty or self.path is None:
@@ -113,11 +141,16 @@ class _DigestCache:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             with open(str(self.path) + ".lock", "a") as lock:
                 fcntl.flock(lock, fcntl.LOCK_EX)
-                merged = {}
+                merged = {"digests": {}, "signatures": {}}
                 with contextlib.suppress(OSError, ValueError):
-                    merged = json.loads(self.path.read_text(encoding="utf-8"))
-                merged.update(self.table)
-                merged = {k: v for k, v in merged.items() if os.path.exists(k)}
+                    old = json.loads(self.path.read_text(encoding="utf-8"))
+                    if isinstance(old, dict) and old.get("version") == VERSION:
+                        merged = old
+                merged["digests"].update(self.digests)
+                merged["signatures"].update(self.signatures)
+                merged["digests"] = {k: v for k, v in merged["digests"].items() if os.path.exists(k)}
+                merged["signatures"] = {k: v for k, v in merged["signatures"].items() if os.path.exists(k)}
+                merged["version"] = VERSION
                 write_text(self.path, json.dumps(merged, sort_keys=True) + "\n")
         self.dirty = False
 
@@ -139,12 +172,10 @@ def content(path: str) -> str:
         st = os.stat(path)
     except OSError:
         return "missing"
-    if st.st_size <= SMALL:
-        try:
-            return _hash_bytes(path)
-        except OSError:
-            return "missing"
-    return DIGESTS.digest(path, st)
+    try:
+        return DIGESTS.digest(path, st)
+    except OSError:
+        return "missing"
 
 
 # ------------------------------------------------------------------------------ utterance tables
@@ -237,8 +268,24 @@ def compare(path: str, recorded, now, upstream: bool = False) -> tuple[str, list
 
 
 def file_signature(path: Path) -> str | dict:
+    """A file's signature, from the cache while the file (and, for an scp, each file it points at)
+    keeps its inode, size and time."""
+    key = os.path.abspath(path)
+    cached = DIGESTS.signature(key)
+    if cached is not None:
+        return cached
+    deps = [key]
     if is_keyed(path):
-        return keyed_signature(path)
+        sig = keyed_signature(path)
+        if path.suffix == ".scp":
+            deps += sorted({t for _, t, _ in scp_entries(path)})
+    else:
+        sig = _file_signature(path)
+    DIGESTS.keep(key, sig, deps)
+    return sig
+
+
+def _file_signature(path: Path) -> str | dict:
     if path.suffix in (".yaml", ".yml"):
         from vsynth.utils.config import yaml_load
 
@@ -388,12 +435,22 @@ def producer_of(path: str, marker: str | None = None) -> str | None:
 # -------------------------------------------------------------------------------------- markers
 
 
+_LOADED: dict[str, tuple[list | None, dict | None]] = {}
+
+
 def _load(marker: str | os.PathLike) -> dict | None:
+    key = os.path.abspath(marker)
+    stat = _stat_key(key)
+    hit = _LOADED.get(key)
+    if hit is not None and hit[0] == stat and stat is not None:
+        return hit[1]
     try:
         stamp = json.loads(Path(marker).read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
-    return stamp if isinstance(stamp, dict) and stamp.get("version") == VERSION else None
+        stamp = None
+    stamp = stamp if isinstance(stamp, dict) and stamp.get("version") == VERSION else None
+    _LOADED[key] = (stat, stamp)
+    return stamp
 
 
 def _rel(path: str) -> str:
