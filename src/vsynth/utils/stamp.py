@@ -251,6 +251,8 @@ def compare(path: str, recorded, now, upstream: bool = False) -> tuple[str, list
 
     "lost": an utterance table that only lost utterances, none of them dropped by the recipe itself.
     ``upstream``: utterances whose file (in an scp) is gone are not a change."""
+    if recorded == now:
+        return "same", []
     if isinstance(recorded, dict) and isinstance(now, dict) and set(recorded) == set(now) == {"utts"}:
         rec, cur = recorded["utts"], now["utts"]
         if upstream:
