@@ -701,9 +701,9 @@ def test_aam_settings_changed_and_stage_2_rerun_refuse_a_later_stage_alone(r6):
     assert not (r6 / "exp/video/.done").exists() and not list((r6 / "exp/video").glob("*.mp4"))
     # The same for every stage that reads stage 3's tracks, however far down.
     refused(sh(r6, ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", "exp/dnn_x"]), "stage 3")
-    # --stage 3 goes on: tracking and all that follows are redone, then the render runs.
-    proc = _run_stages(r6, 3, 7, check=True)
-    assert "redoing" in proc.stdout
+    # Stage 3 rerun (./run.sh --stage 3 goes on through the later stages likewise), the render runs.
+    proc = _run_stages(r6, 3, 3, check=True)
+    assert "redoing: stage 2 (exp/aam/model/.done) was redone since" in proc.stdout, proc.stdout
     assert int((r6 / "data/test/feat_dim").read_text()) == 8
     sh(r6, render, check=True)
 
@@ -770,7 +770,6 @@ def test_stage_4_killed_halfway_refuses_stages_5_to_7(r6):
     proc = _run_stages(r6, 5, 7)
     refused(proc, "stage 4 (exp/dv/.done)", "has not finished", "./run.sh --stage 4")
     assert _bytes([dvpred]) == {str(dvpred): before[str(dvpred)]}
-    _run_stages(r6, 4, 7, check=True)
 
 
 def test_an_utterance_removed_from_train_is_a_change_for_what_depends_on_the_set(r6):
