@@ -34,16 +34,10 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("exp_dir")
     return parser
 
-def _label(args, config) -> int:
-    """New data dirs labelled with a trained DV model (steps/dv_label.sh); the model is not touched."""
-
-    exp = Path(args.exp_dir)
-    if not (exp / "dv_model.npz").is_file():
-        print(f"dv_learn: ERROR: {exp}/dv_model.npz: no DV model (stage 4 learns it)", file=sys.stderr)
-        return 1
+def _label_dirs(dirs: list[str], exp: Path, config, rate: float) -> int:
+    """Write each data dir's dv.ctm with the DV model of ``exp`` (its DVs at ``rate``)."""
     model = load_dv_model(exp / "dv_model.npz")
-    rate = read_frame_rate(exp)
-    for d in map(Path, args.label):
+    for d in map(Path, dirs):
         feats, other = _feats(d)
         if other != rate:
             print(f"dv_learn: ERROR: {d} is at {other:g} fps, the DVs of {exp} at {rate:g}", file=sys.stderr)
@@ -51,6 +45,15 @@ def _label(args, config) -> int:
         write_ctm(d / "dv.ctm", label_utterances(feats, model, config, rate))
         print(f"dv_learn: labelled {len(feats)} utterances of {d} with {exp}/dv_model.npz")
     return 0
+
+
+def _label(args, config) -> int:
+    """New data dirs labelled with a trained DV model (steps/dv_label.sh); the model is not touched."""
+    exp = Path(args.exp_dir)
+    if not (exp / "dv_model.npz").is_file():
+        print(f"dv_learn: ERROR: {exp}/dv_model.npz: no DV model (stage 4 learns it)", file=sys.stderr)
+        return 1
+    return _label_dirs(args.label, exp, config, read_frame_rate(exp))
 
 
 def main(argv=None) -> int:
@@ -80,15 +83,8 @@ def main(argv=None) -> int:
         f"dv_learn: {stats['gestures']} gestures ({stats['gestures_per_second']:.2f}/s, mean "
         f"{stats['mean_frames']:.1f} frames) in {config.num_classes} DVs; sizes {stats['cluster_size']}"
     )
-    model = load_dv_model(Path(args.exp_dir) / "dv_model.npz")
-    for d in map(Path, args.label):
-        feats, other = _feats(d)
-        if other != rate:
-            print(f"dv_learn: ERROR: {d} is at {other:g} fps, the DVs learnt at {rate:g} ({train})", file=sys.stderr)
-            return 1
-        write_ctm(d / "dv.ctm", label_utterances(feats, model, config, rate))
-        print(f"dv_learn: labelled {len(feats)} utterances of {d}")
-    return 0
+    return _label_dirs(args.label, Path(args.exp_dir), config, rate)
+
 
 if __name__ == "__main__":
     from vsynth.utils.cli import run_main

@@ -22,7 +22,7 @@ def _dvpred(path):
 
 
 def _dnn(path):
-    from vsynth.dnn.train import load_network_config
+    from vsynth.dnn.config import load_network_config
 
     return load_network_config(path)
 
