@@ -400,9 +400,10 @@ def _start(recipe: Path, cmd: list[str]) -> subprocess.Popen:
                             start_new_session=True)
 
 
-def _kill_when(proc: subprocess.Popen, ready, timeout: float = 120, poll: float = 0.05, may_finish=False) -> bool:
-    """Kill the run (its whole process group, -9) once ``ready()``; returns whether it was killed
-    (False only where ``may_finish`` and the run ended first)."""
+def _kill_when(proc: subprocess.Popen, ready, timeout: float = 120, poll: float = 0.05, may_finish=False,
+               sig=signal.SIGKILL) -> bool:
+    """Kill the run (its whole process group, -9 or ``sig``) once ``ready()``; returns whether it was
+    killed (False only where ``may_finish`` and the run ended first)."""
     t0 = time.time()
     while not ready():
         if proc.poll() is not None:
@@ -410,7 +411,7 @@ def _kill_when(proc: subprocess.Popen, ready, timeout: float = 120, poll: float 
             return False
         assert time.time() - t0 < timeout, "kill point never reached"
         time.sleep(poll)
-    os.killpg(proc.pid, signal.SIGKILL)
+    os.killpg(proc.pid, sig)
     proc.wait()
     return True
 
@@ -742,13 +743,7 @@ def test_synthesis_refuses_a_training_killed_mid_run(r6, sig):
     """The probe's case: a half-trained best.pt was synthesised and marked done."""
     exp = r6 / "exp/dnn_k"
     cmd = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", str(exp)]
-    proc = _start(r6, cmd)
-    t0 = time.time()
-    while not (exp / "epoch-2.pt").is_file():
-        assert proc.poll() is None and time.time() - t0 < 120
-        time.sleep(0.05)
-    os.killpg(proc.pid, sig)
-    proc.wait()
+    _kill_when(_start(r6, cmd), lambda: (exp / "epoch-2.pt").is_file(), sig=sig)
     assert (exp / "best.pt").is_file() and not (exp / ".done").exists()
     out = refused(sh(r6, ["steps/synth_dnn.sh", str(exp), "dump", "test", "exp/dv"]), "exp/dnn_k/.done",
                   "has not finished", "steps/train_dnn.sh")
@@ -871,13 +866,8 @@ def test_a_recipe_run_stopped_at_a_stage_boundary_resumes_to_the_same_bytes(r6, 
     reference = _bytes(outputs)
     later = _bytes([r6 / "exp/dvpred/.done", r6 / "dump/train/.done"])
     (r6 / "exp/dv/.done").unlink()  # stage 4 redone: to the same bytes, so the later stages stay done
-    proc = _start(r6, ["./run.sh", "--stage", "4", "--stop-stage", "7", *_stage_args()])
-    t0 = time.time()
-    while not (r6 / "exp/dv/.done").is_file():
-        assert proc.poll() is None and time.time() - t0 < 120
-        time.sleep(0.01)
-    os.killpg(proc.pid, sig)
-    proc.wait()
+    run_sh = ["./run.sh", "--stage", "4", "--stop-stage", "7", *_stage_args()]
+    _kill_when(_start(r6, run_sh), lambda: (r6 / "exp/dv/.done").is_file(), poll=0.01, sig=sig)
     rerun = _run_stages(r6, 4, 7, check=True)
     assert "exp/dv/.done: redoing" not in rerun.stdout and "redoing" not in rerun.stdout, rerun.stdout
     assert _bytes(outputs) == reference and _bytes(later) == later
