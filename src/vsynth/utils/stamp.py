@@ -205,11 +205,6 @@ def scp_entries(path: Path) -> list[tuple[str, str, int | None]]:
     return out
 
 
-def scp_targets(path: Path) -> list[tuple[str, int | None]]:
-    """The files an scp points at, with the byte offset of each entry (None for whole files)."""
-    return [(target, offset) for _, target, offset in scp_entries(path)]
-
-
 def _key(raw: bytes) -> str:
     return raw.split(maxsplit=1)[0].decode("utf-8", "replace") if raw.strip() else ""
 
@@ -387,14 +382,9 @@ def forget(path: str) -> bool:
 def _is_stamp(path: str) -> bool:
     """A marker this module wrote (of any version), or the record left by one a stage removed to
     redo its work; a ``.done`` of another tool (an empty touch file, a cache's note) is not."""
-    if os.path.isfile(path + ".info"):
+    if os.path.isfile(path + ".info") or _load(path) is not None:
         return True
-    try:
-        with open(path, encoding="utf-8") as f:
-            head = f.read(64)
-    except (OSError, UnicodeDecodeError):
-        return False
-    return head.lstrip().startswith("{") and '"' in head and os.path.getsize(path) > 0 and _has_version(path)
+    return _has_version(path)  # an older vsynth's marker (refused as such)
 
 
 def _has_version(path: str) -> bool:
@@ -566,6 +556,11 @@ class Chain:
         return None
 
 
+def _chained() -> bool:
+    """Whether the chain is checked (``VSYNTH_CHECK_CHAIN=false``: a step's own marker alone)."""
+    return os.environ.get("VSYNTH_CHECK_CHAIN", "true") != "false"
+
+
 def _stage_number(marker: str) -> float:
     stamp = _load(marker) or _info(marker) or {}
     try:
@@ -592,14 +587,16 @@ def _producers(marker: str, inputs: list[str]) -> dict[str, str]:
 def refusal(marker: str, inputs: list[str], chain: Chain | None = None) -> str | None:
     """The one line that refuses the stage, when something it reads is not finished and current."""
     chain = chain or Chain()
-    faults = []
+    faults, read_as = [], {}
     for path, prod in _producers(marker, inputs).items():
         fault = chain.current(prod)
-        if fault is not None:
-            faults.append((fault, path, prod))
+        if fault is not None and fault not in read_as:
+            faults.append(fault)
+            read_as[fault] = (path, prod)
     if not faults:
         return None
-    (culprit, why), path, prod = min(faults, key=lambda f: _stage_number(f[0][0]))
+    culprit, why = earliest(faults)
+    path, prod = read_as[(culprit, why)]
     stamp = _load(culprit) or _info(culprit)
     via = "comes from" if os.path.abspath(culprit) == os.path.abspath(prod) else "depends on"
     who = _who(stamp, culprit)
@@ -617,7 +614,7 @@ def check(marker: str | os.PathLike, inputs: list[str], options: str = "", say=p
     """(UP_TO_DATE | REDO | REFUSE, the reason) of a stage about to run."""
     marker = str(marker)
     inputs = list(dict.fromkeys(inputs))  # an input named twice is one input
-    chained = os.environ.get("VSYNTH_CHECK_CHAIN", "true") != "false"
+    chained = _chained()
     refused = refusal(marker, inputs, Chain()) if chained else None
     if refused is not None:
         return REFUSE, refused
@@ -797,7 +794,7 @@ def write(
     if missing:
         raise StampError(f"input {missing[0]} disappeared while the stage ran")
     producers = {}
-    chained = os.environ.get("VSYNTH_CHECK_CHAIN", "true") != "false"
+    chained = _chained()
     for path, prod in _producers(marker, inputs).items():
         stamp = _load(prod)
         if stamp is None and not chained:
