@@ -41,6 +41,8 @@ asr_modes=           # recognition modes of stage 11 (default: every mode of loc
 curve_fps=30         # stage 13: frame rate of the exported animation curves (24, 25, 30, 60...)
 face_motion=true     # stage 13's videos with the speaker's head motion and blinks (stage 2's model); false: a still head
 abtest_systems="PHDV_matched HSMM"  # stage 14's A/B test (the seed's: DNN PH+DV against the HMM)
+package_dir=exp/package  # stage 15: the model package (vsynth say/serve --model, vsynth.api)
+package_licence=     # stage 15: the data's licence in the package (default: the corpus recipe's)
 
 help_message=$(cat <<EOM
 Usage: $0 [options]
@@ -83,6 +85,9 @@ Options (defaults as set now):
   --face-motion true|false  stage 13's videos with the speaker's own head motion and blinks ($face_motion;
                         the A/B test's stay still: they compare lips)
   --abtest-systems <list>  systems of the A/B test ($abtest_systems), fixed in advance
+  --package-dir <dir>   stage 15's model package ($package_dir)
+  --package-licence <text>  the data licence its manifest states (default: the corpus recipe's; a generic
+                        corpus must give one)
 Stages (in the order they run; every system is a row of exp/systems.tsv, the table of syntheses):
   0  data preparation      corpus root (db.sh)                  -> data/{train,dev,test}, data/corpus
   1  phone alignment       data/*/{wav.scp,text}                -> data/*/phones.ctm, exp/align/*
@@ -101,6 +106,8 @@ Stages (in the order they run; every system is a row of exp/systems.tsv, the tab
   13 rendering, exports    the best no-video system, baselines  -> exp/results/video, exp/{hsmm,dominance}/video, exp/curves,
                            dlib on the renders and the real video -> exp/results/renders/RESULTS.md
   14 A/B test              --abtest-systems' syntheses          -> exp/abtest/{test.json,video}
+  15 model package         the no-video networks and their models -> exp/package (manifest.json; vsynth say,
+                                                                   vsynth serve, vsynth.api)
 (Stage numbers before this table's release meant other stages; they are not accepted as the old ones.)
 EOM
 )
@@ -128,7 +135,7 @@ systems=exp/systems.tsv
 # Paths travel through the table of syntheses and job lists as space-separated words: one with a
 # space or tab is refused here, naming the option, rather than split somewhere later.
 for opt in corpus_dir test_list dev_list landmark_overrides synthetic_conf aam_conf dv_conf dvpred_conf dnn_conf \
-  hsmm_conf dominance_conf g2p_conf duration_conf; do
+  hsmm_conf dominance_conf g2p_conf duration_conf package_dir; do
   case "${!opt}" in
     *[[:space:]]*) echo "$0: ERROR: --${opt//_/-} '${!opt}': paths with spaces or tabs are not supported (the table of syntheses and the job lists are space-separated); move or link it to a path without" >&2; exit 1 ;;
   esac
@@ -301,5 +308,10 @@ if [ "$stage" -le 14 ] && [ "$stop_stage" -ge 14 ]; then
   export VSYNTH_STAGE=14   # recorded in each marker of the stage (a refusal names the stage to rerun)
   log "Stage 14: the viewers' A/B test of $abtest_systems -> exp/abtest"
   local/run_abtest.sh --nj "$nj" --systems "$abtest_systems" "$systems" data/test exp/aam/model exp/abtest
+fi
+if [ "$stage" -le 15 ] && [ "$stop_stage" -ge 15 ]; then
+  export VSYNTH_STAGE=15   # recorded in each marker of the stage (a refusal names the stage to rerun)
+  log "Stage 15: the model package -> $package_dir"
+  steps/export_model.sh --licence "$package_licence" . "$package_dir"
 fi
 log "Successfully finished. [elapsed=${SECONDS}s]"

@@ -38,7 +38,7 @@ def test_help_lists_every_stage():
     proc = run(["./run.sh", "--help"], ROOT)
     lines = proc.stderr.splitlines()
     table = [line.split()[0] for line in lines[lines.index(next(x for x in lines if x.startswith("Stages"))) + 1 :]]
-    assert [n for n in table if n.isdigit()] == [str(n) for n in range(15)]  # numbered in the order they run
+    assert [n for n in table if n.isdigit()] == [str(n) for n in range(16)]  # numbered in the order they run
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
     assert f"parallel jobs ({len(os.sched_getaffinity(0))}: the cores)" in proc.stderr  # nproc
 
@@ -306,6 +306,7 @@ def test_synthetic_recipe_stages(recipe):
     _text_only(recipe, env, args, dnn)
     _animate(recipe, env)
     _lipsync(recipe, env)
+    _package(recipe, env, args, dnn)
     _aam_settings_invalidate_tracks(recipe, env, str(ROOT / "tests/data/aam_tiny_50fps.yaml"))
 
 
@@ -606,6 +607,118 @@ def _animate(recipe: Path, env: dict) -> None:
     assert "DVs predicted" in proc.stdout and "aligned to the audio" in proc.stdout
     info = probe_video(out / f"synth-{clip}.mp4")
     assert info.has_audio and abs(info.num_frames / info.frame_rate - 3.0) <= 0.12, info  # GRID's 3 s
+
+
+# A fresh process that loads a package with the recipe dir out of sight: the API's trajectories of
+# local/animate.sh's sentence (from the text, and from animate's own timings), an mp4, the JSON.
+_API_PROBE = """
+import json, sys
+from vsynth.api import Synthesizer
+import numpy as np
+synth = Synthesizer.load(sys.argv[1], "PHDV_matched")
+text = synth.from_text("Call me at 3 pm on May 5th, Mr. Snorblewick!", "synth-call")
+timed = synth.from_phones(open("phones.ctm").read(), open("words.ctm").read(), utt="synth-call")
+np.save("text.npy", text.aam)
+np.save("timed.npy", timed.aam)
+text.render("call.mp4", fps=25)
+frames = list(text.frames(fps=10))
+doc = text.to_dict(fps=25)
+json.dump({"phones": [[p.start, p.end, p.symbol] for p in text.phones], "frames": len(frames),
+           "doc_frames": len(doc["landmarks"]), "keys": sorted(doc)}, open("out.json", "w"))
+"""
+
+
+def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
+    """Stage 15's model package: loaded in a fresh process that cannot see the recipe dir, it gives
+    local/animate.sh's trajectories for the same sentence; a tampered file, or another format version,
+    is refused naming it; the command and the HTTP service use it (the service's bad-input cases in
+    tests/test_service.py)."""
+    import json
+
+    import kaldiio
+    import numpy as np
+
+    from vsynth.media import probe_video
+    from vsynth.package import PackageError, open_package
+
+    proc = run(["./run.sh", "--stage", "15", "--stop-stage", "15", *args, *dnn], recipe, env=env)
+    assert "export_model: " in proc.stdout and "-> exp/package" in proc.stdout, proc.stdout[-2000:]
+    again = run(["./run.sh", "--stage", "15", "--stop-stage", "15", *args, *dnn], recipe, env=env)
+    assert "exp/package is up to date; nothing to do" in again.stdout, again.stdout[-2000:]
+    pkg = open_package(recipe / "exp/package")  # every hash checked
+    m = pkg.manifest
+    assert m["format_version"] == 1 and m["speaker"] == "synth" and "Apache-2.0" in m["licence"]
+    assert set(m["systems"]) == {"D", "DV_matched", "PHDV_matched", "D_seq_tiny", "PHDV_matched_seq_tiny"}
+    chosen = (recipe / "exp/default_system").read_text().strip()
+    assert f"exp/dnn_{chosen}" == next(r.split("\t")[9] for r in (recipe / "exp/systems.tsv").read_text().splitlines()
+                                       if r.split("\t")[0] == m["default_system"])
+    assert m["systems"]["PHDV_matched"]["test_scores"]["aligned"]["correlation"] == round(
+        json.loads((recipe / "exp/results/PHDV_matched.json").read_text())["correlation"]["mean"], 4)
+    assert {"aam/aam.npz", "dvpred/predictor.pt", "duration/duration.pt", "g2p/g2p.npz", "curves/mouth_shapes.json",
+            "systems/PHDV_matched/best.pt", "systems/D_seq_tiny/features.yaml"} <= set(m["files"])
+    # A copy elsewhere, the recipe dir renamed away while a fresh process uses it.
+    away = Path(tempfile.mkdtemp(prefix="vsynth-package-"))
+    try:
+        shutil.copytree(recipe / "exp/package", away / "pkg")
+        for f in ("phones.ctm", "words.ctm"):
+            shutil.copy(recipe / "out/say" / f, away / f)
+        hidden = recipe.with_name(recipe.name + ".hidden")
+        recipe.rename(hidden)
+        try:
+            probe = subprocess.run([str(ROOT / ".venv/bin/python"), "-c", _API_PROBE, "pkg"], cwd=away,
+                                   capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
+        finally:
+            hidden.rename(recipe)
+        assert probe.returncode == 0, probe.stderr[-3000:]
+        ref = dict(kaldiio.load_scp(str(recipe / "out/say/aam.scp")))["synth-call"]
+        std = np.load(recipe / "exp/dnn_PHDV_matched_dnn_tiny/stats.npz")["outputs_std"][: ref.shape[1]]
+        for name in ("text", "timed"):  # the recipe's trajectories, to 1e-3 of the training deviation
+            got = np.load(away / f"{name}.npy")
+            assert got.shape == ref.shape and np.abs((got - ref) / std).max() < 1e-3, (name, np.abs(got - ref).max())
+        out = json.loads((away / "out.json").read_text())
+        ctm = [ln.split() for ln in (recipe / "out/say/phones.ctm").read_text().splitlines()]
+        assert [p[2] for p in out["phones"]] == [c[4] for c in ctm]
+        assert abs(out["phones"][-1][1] - (float(ctm[-1][2]) + float(ctm[-1][3]))) < 1e-6
+        info = probe_video(away / "call.mp4")
+        assert info.frame_rate == 25 and abs(info.num_frames / 25 - len(ref) / RATE) < 0.05, info
+        assert out["frames"] == round(len(ref) / RATE * 10) and out["doc_frames"] == info.num_frames
+        assert {"phones", "words", "dvs", "landmarks", "curves", "visemes"} <= set(out["keys"])
+        # The command, cold: one sentence to an mp4 and a JSON; a bad sentence named, nothing written.
+        vsynth = str(ROOT / ".venv/bin/vsynth")
+        pkg_dir = str(away / "pkg")
+        say = run([vsynth, "say", "Hello there.", "-o", str(away / "hello.mp4"), "--json", "--model", pkg_dir], away)
+        assert "hello there" in say.stdout and (away / "hello.json").is_file() and probe_video(away / "hello.mp4")
+        bad = run([vsynth, "say", "😀", "-o", str(away / "bad.mp4"), "--model", str(away / "pkg")], away, check=False)
+        assert bad.returncode == 1 and "unsupported character" in bad.stderr and not (away / "bad.mp4").exists()
+        lines = away / "list.txt"
+        lines.write_text("a1 Good morning.\na2 Good night.\na3 See you soon.\n")
+        jobs = run([vsynth, "say", "--ids", "--sentences", str(lines), "--nj", "2", "-o", str(away / "many"),
+                    "--model", str(away / "pkg"), "--cmd", str(ROOT / "utils/run_local.sh")], away)
+        assert sorted(p.name for p in (away / "many").glob("*.mp4")) == ["a1.mp4", "a2.mp4", "a3.mp4"], jobs.stdout
+        assert len(list((away / "many/log").glob("say.*.log"))) == 2
+        info_out = run([vsynth, "info", str(away / "pkg")], away).stdout
+        assert "every hash checked" in info_out and "system PHDV_matched" in info_out
+        # The HTTP service, for real on a free loopback port, with its bad-input cases; stopped.
+        from service_cases import check_service
+
+        grid_wav = recipe / "bbaf2n.wav"  # written by _animate where GRID is here
+        check_service(vsynth, away / "pkg", away, (grid_wav, "bin blue at f two now") if grid_wav.is_file() else None)
+        # Refused: a tampered file (named), another format version, both before any work.
+        stats = away / "pkg/systems/PHDV_matched/stats.npz"
+        stats.write_bytes(stats.read_bytes()[:-1] + bytes([stats.read_bytes()[-1] ^ 1]))
+        try:
+            open_package(away / "pkg")
+            raise AssertionError("a tampered package was opened")
+        except PackageError as e:
+            assert str(stats) in str(e) and "SHA-256" in str(e)
+        serve = run([vsynth, "serve", "--model", str(away / "pkg"), "--port", "0"], away, check=False, timeout=60)
+        assert serve.returncode == 1 and str(stats) in serve.stderr and "listening" not in serve.stdout
+        manifest = json.loads((away / "pkg/manifest.json").read_text())
+        (away / "pkg/manifest.json").write_text(json.dumps({**manifest, "format_version": 99}))
+        old = run([vsynth, "say", "Hi.", "-o", str(away / "hi.mp4"), "--model", str(away / "pkg")], away, check=False)
+        assert old.returncode == 1 and "format version 99" in old.stderr
+    finally:
+        shutil.rmtree(away, ignore_errors=True)
 
 
 def _no_video_path(recipe: Path, env: dict) -> None:

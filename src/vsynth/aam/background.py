@@ -85,6 +85,20 @@ def background_renderer(model: AAM, background: np.ndarray, info: dict):
     return Renderer(model, reference=(background, np.asarray(info["shape"], float)))
 
 
+def render_stream(renderer, mat: np.ndarray, background: np.ndarray, info: dict, feats_rate: float,
+                  fps: float | None = None) -> list[np.ndarray]:
+    """Frames at ``fps`` (default: the background video's frame rate) of an AAM stream at
+    ``feats_rate``, painted over the background at its pose: the stream brought to the frames'
+    centres by the inverse of the tracking's upsampling (cubic spline). Every render of a synthesis
+    goes through here (stage 9's videos, ``local/animate.sh``, :mod:`vsynth.api`)."""
+    from vsynth.aam.track import downsample
+
+    rate = fps or info["frame_rate"]
+    n = max(1, int(round(len(mat) / feats_rate * rate)))
+    c = downsample(mat, feats_rate, rate, n) if len(mat) > 1 else np.repeat(mat, n, 0)
+    return renderer.paint_frames(c, np.asarray(info["pose"], float), background)
+
+
 def load_background(model_dir: str | os.PathLike) -> tuple[np.ndarray, dict]:
     import cv2
 

@@ -323,9 +323,21 @@ def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray) -> np.nda
 def apply(model: FaceMotion, frames: list[np.ndarray], utt: str, shut: np.ndarray | None = None) -> list[np.ndarray]:
     """A video's frames (rendered at the background's pose) with the model's blinks (given the shut-eyes
     patch, :meth:`FaceMotion.shut_eyes`) and head motion."""
+    head, closure = tracks(model, len(frames), utt)
+    return apply_tracks(model, frames, head, closure, shut)
+
+
+def tracks(model: FaceMotion, num_frames: int, utt: str) -> tuple[np.ndarray, np.ndarray]:
+    """The head motion and eyelid closure of a video of ``num_frames`` frames, drawn from the
+    generator seeded by its utterance id (the same video every time)."""
     rng = _rng(model, utt)
-    head = head_track(model, len(frames), rng)
-    closure = blink_track(model, len(frames), rng)
+    head = head_track(model, num_frames, rng)
+    return head, blink_track(model, num_frames, rng)
+
+
+def apply_tracks(model: FaceMotion, frames: list[np.ndarray], head: np.ndarray, closure: np.ndarray,
+                 shut: np.ndarray | None = None) -> list[np.ndarray]:
+    """:func:`apply` of frames given their rows of :func:`tracks` (a video drawn a few frames at a time)."""
     origin = np.asarray(model.origin, float)
     if shut is None or not len(frames):
         return [move_head(f, h, origin) for f, h in zip(frames, head)]

@@ -13,16 +13,12 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from vsynth.data.datadir import read_frame_rate, write_frame_rate
-from vsynth.dnn.data import load_frames, load_stats
-from vsynth.dnn.infer import load_trained
-from vsynth.dnn.seqinfer import load_seq_trained
-from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
+from vsynth.dnn.data import load_frames
+from vsynth.dnn.synthesis import SynthesisError, check_gv, load_system, trajectories
+from vsynth.dnn.systems import num_dvs_of, system_groups
 from vsynth.features.frames import uses_dvs
 from vsynth.features.generalise import clip_warning
-from vsynth.mlpg import mlpg, mlpg_gv
 from vsynth.utils.kaldi_io import write_ark
 
 
@@ -50,62 +46,32 @@ def main(argv=None) -> int:
     exp = Path(args.exp_dir)
     info = json.loads((exp / "input.json").read_text())
     system = system_groups(args.features_dir, info["features"])
-    groups = system.groups
-    if args.require_dvs and not uses_dvs(groups):
+    if args.require_dvs and not uses_dvs(system.groups):
         print(
             f"dnn_synth: ERROR: {exp} (system {info['features']}) was trained without DV inputs; predicted DVs "
             "would not change its output. Use a system with DV features (DV, PHDV).",
             file=sys.stderr,
         )
         return 1
-    stats_path = Path(args.stats) if args.stats else exp / "stats.npz"
-    if not stats_path.is_file():
-        print(f"dnn_synth: ERROR: {stats_path}: no normalisation statistics (stage 8 writes them)", file=sys.stderr)
-        return 1
-    num_dvs = num_dvs_of(args.dv_model)
-    stats = load_stats(stats_path)
-    if args.gv and "gv_mean" not in stats:
-        print(
-            f"dnn_synth: ERROR: {stats_path} holds no global-variance statistics (written by stage 7 since "
-            "MLPG with GV exists); rerun stages 7 and 8, or synthesise without --gv",
-            file=sys.stderr,
-        )
-        return 1
-    data = load_frames(Path(args.dump_dir) / args.set_name, system, num_dvs, stats, outputs=False)
-    if data.dim != info["input_dim"]:
-        print(
-            f"dnn_synth: ERROR: {exp} was trained on inputs of {info['input_dim']} dimensions, but "
-            f"{args.dump_dir}/{args.set_name} gives {data.dim} for system {info['features']}",
-            file=sys.stderr,
-        )
+    dump = Path(args.dump_dir) / args.set_name
+    rate = read_frame_rate(dump)
+    try:
+        ts = load_system(exp, args.features_dir, num_dvs_of(args.dv_model), rate, args.stats)
+        if args.gv:
+            check_gv(ts)
+        data = load_frames(dump, ts.system, ts.num_dvs, ts.stats, outputs=False)
+        ts.check(data, str(dump))
+    except SynthesisError as e:
+        print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
         return 1
     for k, utt in enumerate(data.utts):  # once per sentence, with the share of its frames
         if utt in data.clipped:
             frames = int(data.offsets[k + 1] - data.offsets[k])
             warning = clip_warning("dnn_synth", utt, data.clipped[utt], frames, "frames", data.outside[utt])
             print(warning, file=sys.stderr)
-    mean, std = stats["outputs_mean"], stats["outputs_std"]
-    positions = dense_positions(groups, num_dvs, data.window)
-    try:
-        if info.get("model", "dnn") == "dnn":
-            model = load_trained(exp / "best.pt", data.dim, positions, len(mean))
-        else:  # a sequence model (vsynth.dnn.seq): the whole utterance at once
-            rate = read_frame_rate(Path(args.dump_dir) / args.set_name)
-            model = load_seq_trained(exp / "best.pt", rate, data.dim, len(positions), len(mean))
-    except ValueError as e:
-        print(f"dnn_synth: ERROR: {e}", file=sys.stderr)
-        return 1
-    items = []
-    for k, utt in enumerate(data.utts):
-        s, e = data.offsets[k], data.offsets[k + 1]
-        pred = model(data.active[s:e], data.dense[s:e])
-        if args.gv:
-            traj = mlpg_gv(pred * std + mean, std**2, stats["gv_mean"], stats["gv_var"], args.gv_weight)
-        else:
-            traj = mlpg(pred * std + mean, std**2)
-        items.append((utt, traj.astype(np.float32)))
+    items = trajectories(ts, data, args.gv, args.gv_weight)
     write_ark(Path(args.out_dir) / "feats", items)
-    write_frame_rate(args.out_dir, read_frame_rate(Path(args.dump_dir) / args.set_name))
+    write_frame_rate(args.out_dir, rate)
     how = f" (MLPG with GV, weight {args.gv_weight:g})" if args.gv else ""
     print(f"dnn_synth: synthesised {len(items)} utterances of {args.dump_dir}/{args.set_name} with {exp}{how}")
     return 0

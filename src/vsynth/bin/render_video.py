@@ -22,22 +22,14 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from vsynth.aam.background import background_renderer, load_background  # noqa: E402
+from vsynth.aam.background import background_renderer, load_background, render_stream  # noqa: E402
 from vsynth.aam.model import AAM  # noqa: E402
-from vsynth.aam.render import Renderer, caption, write_video  # noqa: E402
-from vsynth.aam.track import downsample  # noqa: E402
+from vsynth.aam.render import caption, write_video  # noqa: E402
 from vsynth.data.datadir import stream_rate  # noqa: E402
 from vsynth.media import MediaError, read_audio_native, read_video  # noqa: E402
 from vsynth.utils.fileio import read_dict  # noqa: E402
 from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
-
-def render_frames(renderer: Renderer, mat: np.ndarray, background: np.ndarray, info: dict, feats_rate: float):
-    """Video-rate frames of an AAM stream at ``feats_rate`` painted over the background at its pose."""
-    rate = info["frame_rate"]
-    n = max(1, int(round(len(mat) / feats_rate * rate)))
-    c = downsample(mat, feats_rate, rate, n) if len(mat) > 1 else np.repeat(mat, n, 0)
-    return renderer.paint_frames(c, np.asarray(info["pose"], float), background)
 
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -83,7 +75,7 @@ def main(argv=None) -> int:
         args.feats_rate = stream_rate(args.feats_scp)
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
         mat = feats[utt]
-        rendered = render_frames(renderer, mat, background, info, args.feats_rate)
+        rendered = render_stream(renderer, mat, background, info, args.feats_rate)
         if motion is not None:
             rendered = apply(motion, rendered, utt, shut)
         if utt in videos:

@@ -31,23 +31,34 @@ class CtmError(ValueError):
 
 def read_ctm(path: str | os.PathLike) -> dict[str, list[Segment]]:
     """Read a CTM into ``{utt: [Segment, ...]}``, keeping file order within each utterance."""
-    out: dict[str, list[Segment]] = {}
     with open(path, encoding="utf-8") as f:
-        for lineno, line in enumerate(f, 1):
-            parts = line.split()
-            if len(parts) != 5:
-                raise CtmError(
-                    f"{path}:{lineno}: expected 5 fields '<utt> <channel> <start> <dur> <symbol>', got {len(parts)}"
-                )
-            utt, _channel, start_s, dur_s, symbol = parts
-            try:
-                start, dur = float(start_s), float(dur_s)
-            except ValueError:
-                raise CtmError(f"{path}:{lineno}: utterance {utt}: start/duration are not numbers") from None
-            if start < 0 or dur <= 0:
-                raise CtmError(f"{path}:{lineno}: utterance {utt}: negative start or non-positive duration")
-            out.setdefault(utt, []).append(Segment(start, start + dur, symbol))
+        return parse_ctm_lines(f, path)
+
+
+def parse_ctm_lines(lines: Iterable[str], where: str | os.PathLike = "CTM") -> dict[str, list[Segment]]:
+    """:func:`read_ctm` of CTM lines in hand (errors name ``where``, the line and the utterance)."""
+    out: dict[str, list[Segment]] = {}
+    for lineno, line in enumerate(lines, 1):
+        parts = line.split()
+        if len(parts) != 5:
+            raise CtmError(
+                f"{where}:{lineno}: expected 5 fields '<utt> <channel> <start> <dur> <symbol>', got {len(parts)}"
+            )
+        utt, _channel, start_s, dur_s, symbol = parts
+        try:
+            start, dur = float(start_s), float(dur_s)
+        except ValueError:
+            raise CtmError(f"{where}:{lineno}: utterance {utt}: start/duration are not numbers") from None
+        if start < 0 or dur <= 0:
+            raise CtmError(f"{where}:{lineno}: utterance {utt}: negative start or non-positive duration")
+        out.setdefault(utt, []).append(Segment(start, start + dur, symbol))
     return out
+
+
+def as_written(utt: str, segments: Iterable[Segment], decimals: int = 2) -> list[Segment]:
+    """``segments`` as a CTM file holds them (times rounded to ``decimals``, the recipe's stages
+    pass CTMs between them as files): what the next stage reads back."""
+    return parse_ctm_lines(format_ctm_lines(utt, segments, decimals)).get(utt, [])
 
 
 def format_ctm_lines(utt: str, segments: Iterable[Segment], decimals: int = 2) -> list[str]:

@@ -58,51 +58,75 @@ def load_frames(
     as well (the dump's DV tier, whatever the system reads: the targets of a multi-task model)."""
 
     d = Path(dump_dir)
-    groups, window = system.groups, system.window(read_frame_rate(d))
     ids = load_scp(d / "ids.scp", dim=len(ID_COLUMNS))
     nums = load_scp(d / "numerics.scp", dim=len(NUMERIC_NAMES))
     if outputs and not (d / "outputs.scp").is_file():
         raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 7 without AAM features)")
     outs = load_scp(d / "outputs.scp", dim=len(stats["outputs_mean"])) if outputs else None
     utts = sorted(ids.keys()) if utts is None else utts
+    items = ((u, ids[u], nums[u], None if outs is None else outs[u]) for u in utts)
+    return frame_set(items, system, num_dvs, stats, system.window(read_frame_rate(d)), str(d), dv_ids)
+
+
+def frame_set(
+    items,
+    system: FeatureSystem,
+    num_dvs: int,
+    stats: dict[str, np.ndarray],
+    window: int,
+    where: str = "inputs",
+    dv_ids: bool = False,
+) -> FrameSet:
+    """The :class:`FrameSet` of utterances in hand: ``items`` yields ``(utt, ids, numerics,
+    outputs or None)``, the compact archives' matrices (stage 7's float32 ids and numerics; the
+    outputs with deltas). :func:`load_frames` reads them from a dump; synthesis in memory
+    (:mod:`vsynth.api`) gives those stage 7 would have written, so both take the same frames."""
+    groups = system.groups
     num_mean, num_std = stats["numerics_mean"], floor_std(stats["numerics_std"])
     if len(num_mean) != len(NUMERIC_NAMES):
-        raise ValueError(f"{d}: statistics of {len(num_mean)} numerics, the features have {len(NUMERIC_NAMES)}")
+        raise ValueError(f"{where}: statistics of {len(num_mean)} numerics, the features have {len(NUMERIC_NAMES)}")
     # Numerics outside the training range (a longer sentence, a count never seen) are clipped to it,
     # and counted per utterance (vsynth.features.generalise).
     if "numerics_min" not in stats or "numerics_max" not in stats:
-        raise ValueError(f"{d}: statistics written by an older vsynth (no numerics range); rerun stage 7")
+        raise ValueError(f"{where}: statistics written by an older vsynth (no numerics range); rerun stage 7")
     numeric_range = InputRange(stats["numerics_min"], stats["numerics_max"])
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
-    actives, denses, targets, offsets, clipped, outside, dvs = [], [], [], [0], {}, {}, []
-    for utt in utts:
-        raw = np.asarray(nums[utt], np.float64)
+    utts, actives, denses, targets, offsets, clipped, outside, dvs = [], [], [], [], [0], {}, {}, []
+    have_outputs = None
+    for utt, ids, nums, y in items:
+        utts.append(utt)
+        raw = np.asarray(nums, np.float64)
         inside, rows = numeric_range.clip(raw)
         if rows.any():
             clipped[utt] = int(rows.sum())
             outside[utt] = numeric_range.outside(raw, NUMERIC_NAMES)
         raw = inside
-        c = Compact(np.asarray(ids[utt]).astype(np.int32), (raw - num_mean) / num_std)
+        c = Compact(np.asarray(ids).astype(np.int32), (raw - num_mean) / num_std)
         dvs.append(c.ids[:, ID_COLUMNS.index("dv")].astype(np.int64))
         act, dense, _ = active_indices(c, groups, num_dvs, window)
         actives.append(act)
         denses.append(dense)
-        if outs is None:
+        have_outputs = y is not None
+        if y is None:
             offsets.append(offsets[-1] + len(act))
             continue
-        y = np.asarray(outs[utt])
+        y = np.asarray(y)
         if len(y) != len(act):
-            raise ValueError(f"{d}: utterance {utt}: {len(act)} input frames but {len(y)} output frames")
+            raise ValueError(f"{where}: utterance {utt}: {len(act)} input frames but {len(y)} output frames")
         if y.shape[1] != len(out_mean):
-            raise ValueError(f"{d}: utterance {utt}: outputs of {y.shape[1]} dimensions, statistics of {len(out_mean)}")
+            raise ValueError(
+                f"{where}: utterance {utt}: outputs of {y.shape[1]} dimensions, statistics of {len(out_mean)}"
+            )
         targets.append(((y - out_mean) / out_std).astype(np.float32))
         offsets.append(offsets[-1] + len(y))
+    if not utts:
+        raise ValueError(f"{where}: no utterances")
     return FrameSet(
         utts,
         np.array(offsets),
         np.vstack(actives),
         np.vstack(denses).astype(np.float32),
-        np.vstack(targets) if targets else np.zeros((offsets[-1], 0), np.float32),
+        np.vstack(targets) if have_outputs else np.zeros((offsets[-1], 0), np.float32),
         dimension(groups, num_dvs, window),
         window,
         clipped,

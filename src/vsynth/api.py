@@ -1,0 +1,443 @@
+"""The Python API of a trained speaker: load a model package once, animate text, timed phones or a
+recording in memory, and get the animation's phones, words, visemes, AAM trajectory, landmarks,
+mouth curves, frames or mp4.
+
+    from vsynth.api import Synthesizer
+    synth = Synthesizer.load("exp/package")          # a package dir or .tar (steps/export_model.sh)
+    anim = synth.from_text("Call me at 3 pm.")
+    anim.render("call.mp4")                          # H.264, the speaker background's 25 fps
+    anim.landmarks(fps=30)                           # (frames, 34, 2) px of the background
+
+One synthesis path: each step here is the recipe's own code, given what the recipe's stages pass
+each other as files in memory instead, rounded as those files round it (CTM times to 10 ms, the
+archives' float32): the text front end (stage 10's ``steps/text_frontend.sh``), the duration model
+(``steps/time_text.sh``), the labels (stage 6, :func:`vsynth.labels.context.build_structure`), the
+DV predictor (stage 5), the compact inputs (stage 7, :func:`vsynth.features.frames.compact_features`),
+the network and MLPG (stage 9, :mod:`vsynth.dnn.synthesis`) and the renderer over the speaker
+background (:func:`vsynth.aam.background.render_stream`). ``tests/test_recipe.py`` checks that a
+package's trajectories equal ``local/animate.sh``'s for the same sentence to 1e-5, in a process
+with one BLAS thread as the recipe's tools run (importing this module first sets
+``OMP_NUM_THREADS=1`` unless it is set): with more threads float32 sums may differ in their last
+bits, which can move a predicted DV boundary by a frame where two paths tie.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # noqa: E402  (before numpy: the recipe's tools run one thread)
+
+import json  # noqa: E402
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from vsynth.data.ctm import Segment, as_written, parse_ctm_lines
+from vsynth.package import Package, PackageError, open_package
+
+
+class InputError(ValueError):
+    """Text, phones or audio that cannot be animated; the message names the input."""
+
+
+def _segments(x, what: str) -> list[Segment]:
+    """Segments of ``(start, end, symbol)`` rows, Segment objects, or CTM lines/text of one utterance."""
+    if isinstance(x, (str, os.PathLike)) and not isinstance(x, str) or (isinstance(x, str) and "\n" not in x
+                                                                       and os.path.isfile(x)):
+        x = Path(x).read_text(encoding="utf-8")
+    if isinstance(x, str):
+        ctm = parse_ctm_lines(x.splitlines(), what)
+        if len(ctm) != 1:
+            raise InputError(f"{what}: a CTM of one utterance expected, got {len(ctm)}")
+        return next(iter(ctm.values()))
+    out = []
+    for k, s in enumerate(x):
+        if isinstance(s, Segment):
+            out.append(s)
+            continue
+        try:
+            start, end, symbol = s
+            out.append(Segment(float(start), float(end), str(symbol)))
+        except (TypeError, ValueError):
+            raise InputError(f"{what}: item {k}: expected (start, end, symbol), got {s!r}") from None
+    if not out:
+        raise InputError(f"{what}: empty")
+    return out
+
+
+@dataclass
+class Animation:
+    """One animated utterance. ``aam``: the static AAM trajectory (frames, dim) at ``rate`` fps,
+    frame k standing for the time (k + 0.5) / rate; ``phones``, ``words``, ``dvs``: time-marked
+    segments (s); ``timing``: where the phone timings came from (``text``: the duration model,
+    ``given``, ``audio``: forced alignment)."""
+
+    utt: str
+    text: list[str]  # the normalised words
+    phones: list[Segment]
+    words: list[Segment]
+    dvs: list[Segment] | None
+    aam: np.ndarray
+    rate: float
+    system: str
+    timing: str
+    warnings: list[str] = field(default_factory=list)
+    audio: tuple[np.ndarray, int] | None = None  # the recording it was aligned to (samples, rate)
+    _synth: Synthesizer | None = field(default=None, repr=False)
+
+    @property
+    def duration(self) -> float:
+        return len(self.aam) / self.rate
+
+    def landmarks(self, fps: float | None = None) -> np.ndarray:
+        """The 34 landmarks (frames, 34, 2) in pixels of the speaker background, at ``fps``
+        (default: the model's rate), resampled as the animation curves are."""
+        from vsynth.animation import resample
+
+        frames = self.aam if fps is None else resample(np.asarray(self.aam, float), self.rate, fps)
+        return self._synth._to_points(frames)
+
+    def curves(self, fps: float = 30.0, min_cue: float = 0.06) -> dict:
+        """The animation-curve document of stage 13's exports (:func:`vsynth.animation.export_utterance`):
+        landmarks, lip opening, mouth width, protrusion, jaw opening, Rhubarb-style viseme weights and
+        cues, at ``fps``."""
+        from vsynth.animation import export_utterance
+
+        s = self._synth
+        if s.mouth_shapes is None:
+            raise PackageError(f"{s.package.path}: the package has no mouth shapes (curves/mouth_shapes.json)")
+        if fps <= 0:
+            raise InputError(f"fps must be positive, got {fps}")
+        iod, unit = s._unit
+        return export_utterance(self.utt, self.aam, self.rate, fps, s._to_points, s._neutral, iod, s.mouth_shapes,
+                                min_cue, unit)
+
+    def to_dict(self, fps: float = 30.0, landmarks: bool = True, curves: bool = True) -> dict:
+        """JSON-ready: text, phones, words, DVs, and at ``fps`` the landmarks and curves."""
+        seg = lambda xs: [{"start": round(s.start, 3), "end": round(s.end, 3), "symbol": s.symbol} for s in xs]  # noqa: E731
+        out = {"utterance": self.utt, "system": self.system, "timing": self.timing, "words": seg(self.words),
+               "phones": seg(self.phones), "dvs": seg(self.dvs or []), "duration": round(self.duration, 3),
+               "fps": fps, "warnings": self.warnings}
+        if curves and self._synth.mouth_shapes is not None:
+            doc = self.curves(fps)
+            out["curves"] = doc["curves"]
+            out["visemes"] = {k: doc["visemes"][k] for k in ("shapes", "shape", "cues")}
+            out["visemes"]["weights"] = doc["visemes"]["weights"]
+            out["units"] = doc["units"]
+            if landmarks:
+                out["landmarks"] = doc["landmarks"]
+        elif landmarks:
+            out["landmarks"] = np.round(self.landmarks(fps), 3).tolist()
+        return out
+
+    def frames(self, fps: float | None = None, face_motion: bool = True, block: int = 25) -> Iterator[np.ndarray]:
+        """The video's BGR frames one at a time (painted ``block`` at a time), at ``fps`` (default:
+        the speaker background's frame rate), with the speaker's head motion and blinks where the
+        package has them (drawn from the utterance id, as ``local/animate.sh`` does)."""
+        from vsynth.aam.track import downsample
+
+        s = self._synth
+        renderer, background, info = s._renderer
+        rate = fps or info["frame_rate"]
+        n = max(1, int(round(len(self.aam) / self.rate * rate)))
+        c = downsample(self.aam, self.rate, rate, n) if len(self.aam) > 1 else np.repeat(self.aam, n, 0)
+        motion = s._motion if face_motion else None
+        if motion is not None:
+            from vsynth.aam.face_motion import apply_tracks, tracks
+
+            head, closure = tracks(motion[0], n, self.utt)
+        pose = np.asarray(info["pose"], float)
+        for i in range(0, n, block):
+            painted = renderer.paint_frames(c[i : i + block], pose, background)
+            if motion is not None:
+                painted = apply_tracks(motion[0], painted, head[i : i + block], closure[i : i + block], motion[1])
+            yield from painted
+
+    def render(self, path: str | os.PathLike, fps: float | None = None, audio=None, face_motion: bool = True,
+               crf: int = 18) -> Path:
+        """Writes the mp4 (H.264, fast start) at ``fps``; ``audio``: a file or (samples, rate) to mux
+        (default: the recording a ``from_audio`` animation was aligned to)."""
+        from vsynth.aam.render import write_video
+
+        rate = fps or self._synth._renderer[2]["frame_rate"]
+        samples = None
+        if audio is None and self.audio is not None:
+            audio = self.audio
+        if audio is not None:
+            if isinstance(audio, (str, os.PathLike)):
+                from vsynth.media import read_audio_native
+
+                samples, sr = read_audio_native(audio)
+            else:
+                samples, sr = audio
+        write_video(path, list(self.frames(rate, face_motion)), rate, samples, sr if samples is not None else 16000,
+                    crf=crf)
+        return Path(path)
+
+
+class Synthesizer:
+    """A trained speaker loaded from its package (:mod:`vsynth.package`): the models once, then any
+    number of animations. ``system``: one of the package's systems (default: the one chosen on
+    dev, the manifest's ``default_system``)."""
+
+    def __init__(self, package: Package, system: str | None = None):
+        from vsynth.dnn.synthesis import load_system
+        from vsynth.dv.learn import dv_symbol
+        from vsynth.features.frames import uses_dvs
+
+        self.package = package
+        m = package.manifest
+        self.system = system or package.default_system
+        if self.system not in m["systems"]:
+            raise PackageError(f"{package.path}: no system {self.system!r} (it has {', '.join(m['systems'])})")
+        self.rate = float(m["frame_rate"])
+        self.settings = m["frontend"]
+        with np.load(package.file("dv/dv_model.npz")) as z:
+            num_dvs = len(z["centroids"])
+        self.dv_index = {dv_symbol(k): k for k in range(num_dvs)}
+        d = package.path / "systems" / self.system
+        self.trained = load_system(d, d / "features.yaml", num_dvs, self.rate)
+        self.uses_dvs = uses_dvs(self.trained.system.groups)
+        self.predictor = None
+        if self.uses_dvs:
+            from vsynth.dv.predict import load_predictor
+
+            self.predictor = load_predictor(package.file("dvpred/predictor.pt"))
+
+    @classmethod
+    def load(cls, package: str | os.PathLike, system: str | None = None, check: bool = True) -> Synthesizer:
+        """The package at ``package`` (a dir or .tar), every file checked against its manifest's hash."""
+        return cls(open_package(package, check=check), system)
+
+    # -- the models loaded on first use --------------------------------------------------------------
+
+    @cached_property
+    def frontend(self):
+        from vsynth.text.frontend import Frontend, Lexicon
+
+        g2p = self.package.file("g2p/g2p.npz") if self.package.has("g2p/g2p.npz") else None
+        return Frontend(Lexicon(g2p), self.settings["pause_minor"], self.settings["pause_major"])
+
+    @cached_property
+    def _duration(self):
+        from vsynth.duration.model import load_duration_model
+
+        model = load_duration_model(self.package.file("duration/duration.pt"), self.package.path / "duration")
+        return model, model.featuriser()
+
+    @cached_property
+    def _aam(self):
+        from vsynth.aam.background import load_background
+        from vsynth.aam.model import AAM
+
+        model = AAM.load(self.package.file("aam/aam.npz"))
+        background, info = load_background(self.package.path / "aam")
+        return model, background, info
+
+    @cached_property
+    def _renderer(self):
+        from vsynth.aam.background import background_renderer
+
+        model, background, info = self._aam
+        return background_renderer(model, background, info), background, info
+
+    @cached_property
+    def _motion(self):
+        if not self.package.has("aam/face_motion.json"):
+            return None
+        from vsynth.aam.face_motion import load_model
+
+        return load_model(self.package.file("aam/face_motion.json"))
+
+    @cached_property
+    def mouth_shapes(self) -> dict | None:
+        name = "curves/mouth_shapes.json"
+        return json.loads(self.package.file(name).read_text()) if self.package.has(name) else None
+
+    def _to_points(self, frames: np.ndarray) -> np.ndarray:
+        from vsynth.scoring.score import landmarks
+
+        model, _, info = self._aam
+        return landmarks(model, np.asarray(frames), np.array(info["pose"]))
+
+    @property
+    def _neutral(self) -> np.ndarray:
+        return np.asarray(self._aam[2]["shape"], float)
+
+    @property
+    def _unit(self) -> tuple[float, str]:
+        iod = self._aam[2].get("inter_ocular_px")
+        if iod:
+            return float(iod), "IOD"
+        n = self._neutral
+        return float(np.linalg.norm(n[0] - n[6])), "mouth widths at rest (no IOD in background.json)"
+
+    # -- animation -------------------------------------------------------------------------------------
+
+    def from_text(self, text: str, utt: str = "say") -> Animation:
+        """Typed text: normalised, pronounced (CMUdict, then letter to sound), phrased at its
+        punctuation and timed by the duration model."""
+        from vsynth.duration.model import DurationError, label_utterance, time_utterance
+        from vsynth.labels.context import LabelError, StressLexicon, build_structure, full_context_labels
+        from vsynth.text.normalise import TextError
+
+        if not isinstance(text, str) or not text.strip():
+            raise InputError("the text is empty")
+        try:
+            sent = self.frontend.sentence(utt, text)
+            phones, words, prons = self.frontend.untimed(sent)
+        except TextError as e:
+            raise InputError(str(e)) from None
+        phones, words = as_written(utt, phones), as_written(utt, words)
+        lexicon = StressLexicon({w: p for w, (p, _) in prons.items()})
+        model, featuriser = self._duration
+        warnings = []
+        try:
+            st = build_structure(utt, phones, words, sent.words, lexicon, self.settings["pause_threshold"])
+            u = label_utterance(utt, full_context_labels(st))
+            timed, timed_words, outside, detail = time_utterance(model, u, phones, words, featuriser)
+        except (LabelError, DurationError) as e:
+            raise InputError(f"sentence {utt}: {e}") from None
+        if outside.any():
+            from vsynth.features.generalise import clip_warning
+
+            warnings.append(_warning("duration model", clip_warning("duration", utt, int(outside.sum()),
+                                                                      len(outside), "phones", detail)))
+        return self._animate(utt, sent.words, as_written(utt, timed), as_written(utt, timed_words), lexicon, "text",
+                             warnings)
+
+    def from_phones(self, phones, words, text: Iterable[str] | None = None, utt: str = "phones") -> Animation:
+        """Timed phones and words (lists of ``(start, end, symbol)`` in s, Segments, or the CTM text of
+        one utterance, as ``local/animate.sh --timed`` reads): ``sil``/``sp`` and the 41-phone set of
+        conf/phones.txt; ``text``: the words (default: the word segments' symbols)."""
+        from vsynth.labels.context import StressLexicon
+        from vsynth.phones import normalise_phone
+
+        phones = as_written(utt, _segments(phones, "phones"))
+        words = as_written(utt, _segments(words, "words"))
+        try:
+            phones = [replace(p, symbol=normalise_phone(p.symbol)) for p in phones]
+        except (KeyError, ValueError) as e:
+            raise InputError(f"phones: {e}") from None
+        text = list(text) if text is not None else [w.symbol for w in words if w.symbol not in ("sil", "sp")]
+        return self._animate(utt, text, phones, words, StressLexicon(), "given", [])
+
+    def from_audio(self, wav, transcript: str | None = None, utt: str = "audio") -> Animation:
+        """A recording (a file, or ``(samples, rate)``) with its transcript: the transcript through the
+        front end, the phones force-aligned to the audio (stage 1's pocketsphinx aligner); the
+        recording is muxed into the render. Without a transcript, the phones are recognised from the
+        audio (the general English language model, as ``local/lipsync.sh``'s default)."""
+        from vsynth.align.sphinx import SAMPLE_RATE, AlignError, PhoneAligner
+        from vsynth.labels.context import StressLexicon
+        from vsynth.media import MediaError, read_audio, read_audio_native
+        from vsynth.text.normalise import TextError
+
+        try:
+            if isinstance(wav, (str, os.PathLike)):
+                samples16 = read_audio(wav, SAMPLE_RATE)
+                native = read_audio_native(wav)
+            else:
+                samples, sr = wav
+                native = (np.asarray(samples), int(sr))
+                samples16 = _resample(np.asarray(samples), int(sr), SAMPLE_RATE)
+        except MediaError as e:
+            raise InputError(f"audio: {e}") from None
+        if len(samples16) < SAMPLE_RATE // 10:
+            raise InputError(f"audio: {len(samples16) / SAMPLE_RATE:.2f} s of audio, too short to animate")
+        if transcript is None:
+            return self._recognised(utt, samples16, native)
+        if not transcript.strip():
+            raise InputError("the transcript is empty")
+        try:
+            sent = self.frontend.sentence(utt, transcript)
+            _, _, prons = self.frontend.untimed(sent)
+        except TextError as e:
+            raise InputError(str(e)) from None
+        extra = {w: p for w, (p, _) in prons.items()}
+        try:
+            alignment = PhoneAligner(extra).align(utt, samples16, sent.words)
+        except AlignError as e:
+            raise InputError(f"audio: {e}") from None
+        anim = self._animate(utt, sent.words, as_written(utt, alignment.phones), as_written(utt, alignment.words),
+                             StressLexicon(extra), "audio", [])
+        anim.audio = native
+        return anim
+
+    def _recognised(self, utt: str, samples16: np.ndarray, native) -> Animation:
+        from vsynth.align.recognise import RecogniseError, Recogniser
+        from vsynth.labels.context import StressLexicon
+
+        try:
+            rec = Recogniser("lm").recognise(utt, samples16)
+        except RecogniseError as e:
+            raise InputError(f"audio: {e}") from None
+        words = [w for w in rec.words if w.symbol not in ("sil", "sp")]
+        anim = self._animate(utt, [w.symbol for w in words], as_written(utt, rec.phones), as_written(utt, rec.words),
+                             StressLexicon(), "recognised", [])
+        anim.audio = native
+        return anim
+
+    def _animate(self, utt, text, phones, words, lexicon, timing, warnings) -> Animation:
+        """Stages 6 (labels), 5 (DVs predicted from them), 6 again (with the DVs), 7 (inputs), 9."""
+        from vsynth.dnn.data import frame_set
+        from vsynth.dnn.synthesis import trajectories
+        from vsynth.features.dump import StreamLengthError, check_lengths
+        from vsynth.features.frames import compact_features
+        from vsynth.labels.context import LabelError, build_structure, dv_labels, full_context_labels, parse_labels
+
+        threshold = self.settings["pause_threshold"]
+        try:
+            st = build_structure(utt, phones, words, text, lexicon, threshold)
+            st = parse_labels(utt, full_context_labels(st))  # what stage 6's files hold
+            dvs = None
+            if self.uses_dvs:
+                pred, bad = self.predictor.predict({utt: st})
+                if utt not in pred:
+                    raise InputError(f"sentence {utt}: no DV path: {bad.get(utt)}")
+                dvs = as_written(utt, pred[utt])
+                full = build_structure(utt, phones, words, text, lexicon, threshold, dvs)
+                st = parse_labels(utt, full_context_labels(full), dv_labels(full))
+            num_frames = int(round(st.phones[-1].end * self.rate))
+            if num_frames < 1:
+                raise InputError(f"sentence {utt}: its phones cover no frame")
+            if st.dvs:
+                check_lengths(utt, int(round(st.dvs[-1].end * self.rate)), num_frames, 5)
+            c = compact_features(st, num_frames, self.dv_index, self.rate)
+        except (LabelError, StreamLengthError) as e:
+            raise InputError(f"sentence {utt}: {e}") from None
+        ts = self.trained
+        frames = frame_set([(utt, c.ids.astype(np.float32), c.numerics.astype(np.float32), None)], ts.system,
+                           ts.num_dvs, ts.stats, ts.window, f"sentence {utt}")
+        ts.check(frames, f"sentence {utt}")
+        if utt in frames.clipped:
+            from vsynth.features.generalise import clip_warning
+
+            warnings.append(_warning("AAM network", clip_warning("dnn_synth", utt, frames.clipped[utt], len(frames),
+                                                                  "frames", frames.outside[utt])))
+        aam = trajectories(ts, frames)[0][1]
+        return Animation(utt, list(text), phones, words, dvs, aam, self.rate, self.system, timing, warnings,
+                         _synth=self)
+
+
+def _warning(model: str, line: str) -> str:
+    """A tool's warning line as the API's: '<model>: <what>' (the tool's name and utterance dropped)."""
+    what = line.split("WARNING: ", 1)[-1]
+    return f"{model}: {what.split(': ', 1)[-1]}"
+
+
+def _resample(samples: np.ndarray, rate: int, to: int) -> np.ndarray:
+    """int16 mono samples at ``to`` Hz (polyphase, as vsynth.media's decoder does)."""
+    from math import gcd
+
+    from scipy.signal import resample_poly
+
+    x = np.asarray(samples, np.float64)
+    if x.ndim > 1:
+        x = x.mean(axis=1)
+    if rate != to:
+        g = gcd(rate, to)
+        x = resample_poly(x, to // g, rate // g)
+    return np.clip(np.round(x), -32768, 32767).astype(np.int16)

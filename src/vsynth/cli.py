@@ -1,0 +1,291 @@
+"""The ``vsynth`` command: a trained speaker's model package, used from the shell.
+
+  vsynth say "<text>" -o out.mp4 --model <package>       typed text -> mp4 (or .json: the timings,
+                                                           landmarks, visemes and mouth curves)
+  vsynth say --sentences list.txt -o <dir> --model <package> [--nj N]
+                                                           one sentence a line -> <dir>/<id>.mp4
+  vsynth lipsync speech.wav -o out.mp4 --model <package> [--transcript "<text>"]
+  vsynth export <recipe-dir> <package-dir> [--tar]        a trained recipe dir -> its package
+  vsynth info <package>                                   what a package holds, and its scores
+  vsynth serve --model <package> [--host 127.0.0.1] [--port 8080]   the HTTP service (vsynth.service)
+
+Run ``vsynth <command> --help`` for each command's options.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import shlex  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+
+def _model_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", "-m", default=os.environ.get("VSYNTH_MODEL"),
+                   help="the model package: a dir or .tar of steps/export_model.sh (default: $VSYNTH_MODEL)")
+    p.add_argument("--system", help="one of the package's systems (default: the package's, chosen on dev)")
+
+
+def _output_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=float, help="frame rate of the video and curves (default: the speaker's video's, "
+                   "30 for curves)")
+    p.add_argument("--still", action="store_true", help="a still head (no head motion or blinks)")
+    p.add_argument("--json", action="store_true", help="also write <out>.json (timings, landmarks, visemes, curves)")
+
+
+def get_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vsynth", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="<command>")
+    p = sub.add_parser("say", help="animate typed text", description="Animate typed text: an mp4 of the speaker "
+                       "saying it (or, with an output ending in .json, its timings, landmarks, visemes and curves).")
+    p.add_argument("text", nargs="*", help="the sentence (words joined by spaces)")
+    p.add_argument("--sentences", help="a file of sentences, one a line (blank lines skipped); -o is then a dir")
+    p.add_argument("--ids", action="store_true", help="each line of --sentences is '<id> <sentence>'")
+    p.add_argument("--utt", help="the sentence's id (names its head motion and blinks; default 'say')")
+    p.add_argument("-o", "--output", required=True, help="the mp4 or .json to write (a dir with --sentences)")
+    p.add_argument("--nj", type=int, default=1, help="jobs for --sentences, each loading the package once")
+    p.add_argument("--cmd", help="the job runner for --nj (default: $decode_cmd of a recipe's cmd.sh, else "
+                   "utils/run_local.sh; utils/slurm.sh puts the jobs on a Slurm cluster)")
+    _model_arg(p)
+    _output_args(p)
+    p = sub.add_parser("lipsync", help="animate a recording", description="Animate a recording: the phones "
+                       "force-aligned to its transcript (or recognised without one), the audio muxed.")
+    p.add_argument("audio", help="a recording (wav, or any format FFmpeg reads)")
+    p.add_argument("--transcript", help="what is said (default: recognised from the audio)")
+    p.add_argument("--utt", default="audio", help="the recording's id")
+    p.add_argument("-o", "--output", required=True, help="the mp4 or .json to write")
+    _model_arg(p)
+    _output_args(p)
+    p = sub.add_parser("export", help="package a trained recipe dir",
+                       description="Write the model package of a recipe dir that ./run.sh trained.")
+    p.add_argument("recipe_dir")
+    p.add_argument("package_dir")
+    p.add_argument("--systems", help="comma-separated systems of exp/systems.tsv (default: every no-video DNN)")
+    p.add_argument("--licence", help="the data's licence (default: the corpus recipe's)")
+    p.add_argument("--tar", action="store_true", help="also write <package-dir>.tar")
+    p = sub.add_parser("info", help="what a package holds")
+    p.add_argument("package")
+    p = sub.add_parser("serve", help="the HTTP service", description="Serve a package over HTTP (vsynth.service): "
+                       "POST /v1/animate, GET /healthz, GET /openapi.json.")
+    _model_arg(p)
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--api-key-file", help="a file holding the API key clients send as X-API-Key "
+                   "(default: $VSYNTH_API_KEY; none: no key needed)")
+    p.add_argument("--workers", type=int, default=1, help="synthesis threads")
+    p.add_argument("--queue", type=int, default=8, help="requests waiting beyond the running ones before 503")
+    p.add_argument("--log-file", help="structured (JSON lines) request log (default: stderr)")
+    return parser
+
+
+def _fail(msg: str) -> int:
+    print(f"vsynth: ERROR: {msg}", file=sys.stderr)
+    return 1
+
+
+def _load(args):
+    from vsynth.api import Synthesizer
+
+    if not args.model:
+        raise ValueError("no model package given (--model <dir or .tar>, or $VSYNTH_MODEL)")
+    return Synthesizer.load(args.model, args.system)
+
+
+def _write(anim, out: Path, args, json_also: bool) -> None:
+    import json
+
+    from vsynth.utils.fileio import atomic_write
+
+    if out.suffix == ".json" or json_also:
+        js = out if out.suffix == ".json" else out.with_suffix(".json")
+        with atomic_write(js) as f:
+            json.dump(anim.to_dict(fps=args.fps or 30.0), f)
+    if out.suffix != ".json":
+        anim.render(out, fps=args.fps, face_motion=not args.still)
+    for w in anim.warnings:
+        print(f"vsynth: WARNING: {w}", file=sys.stderr)
+
+
+def _say(args) -> int:
+    from vsynth.api import InputError
+    from vsynth.package import PackageError
+
+    if args.sentences:
+        if args.text:
+            return _fail("give the sentence or --sentences, not both")
+        return _say_list(args)
+    if not args.text:
+        return _fail("no text (vsynth say \"<sentence>\" -o out.mp4)")
+    out = Path(args.output)
+    if out.suffix not in (".mp4", ".json"):
+        return _fail(f"{out}: the output is an .mp4 or a .json")
+    try:
+        synth = _load(args)
+        anim = synth.from_text(" ".join(args.text), args.utt or "say")
+        _write(anim, out, args, args.json)
+    except (InputError, PackageError, ValueError, OSError) as e:
+        return _fail(str(e))
+    print(f"vsynth: {' '.join(anim.text)}: {anim.duration:.2f} s, {len(anim.phones)} phones -> {out}")
+    return 0
+
+
+def _say_list(args) -> int:
+    from tqdm import tqdm
+
+    from vsynth.api import InputError
+    from vsynth.package import PackageError
+    from vsynth.text.frontend import read_sentence_lines
+
+    src = Path(args.sentences)
+    out = Path(args.output)
+    try:
+        rows, problems = read_sentence_lines(src, args.ids, src.stem)
+    except OSError as e:
+        return _fail(str(e))
+    if problems:
+        for p in problems:
+            print(f"vsynth: ERROR: {p}", file=sys.stderr)
+        return _fail(f"{len(problems)} bad line(s) in {src}; nothing written")
+    out.mkdir(parents=True, exist_ok=True)
+    if args.nj > 1 and len(rows) > 1:
+        return _say_jobs(args, rows, out)
+    try:
+        synth = _load(args)
+    except (PackageError, ValueError, OSError) as e:
+        return _fail(str(e))
+    failed = 0
+    for utt, text, where in tqdm(rows, desc="vsynth say", disable=len(rows) < 5, file=sys.stderr):
+        try:
+            _write(synth.from_text(text, utt), out / f"{utt}.mp4", args, args.json)
+        except (InputError, ValueError) as e:
+            print(f"vsynth: ERROR: {where}: {e}", file=sys.stderr)
+            failed += 1
+    print(f"vsynth: {len(rows) - failed} of {len(rows)} sentences -> {out}/<id>.mp4")
+    return 1 if failed else 0
+
+
+def _runner(cmd: str | None) -> list[str]:
+    if cmd:
+        return shlex.split(cmd)
+    if os.environ.get("decode_cmd"):
+        return shlex.split(os.environ["decode_cmd"])
+    local = Path(__file__).resolve().parents[2] / "utils/run_local.sh"
+    if not local.is_file():
+        raise FileNotFoundError("no job runner: give --cmd (e.g. utils/run_local.sh of the vsynth source tree)")
+    return [str(local)]
+
+
+def _say_jobs(args, rows, out: Path) -> int:
+    """The sentences split over ``--nj`` jobs of the recipe's job runner, each loading the package once."""
+    nj = min(args.nj, len(rows))
+    split = out / "split"
+    split.mkdir(exist_ok=True)
+    for j in range(nj):
+        part = rows[j::nj]
+        (split / f"{j + 1}.txt").write_text("".join(f"{u} {t.strip()}\n" for u, t, _ in part), encoding="utf-8")
+    cmd = [sys.executable, "-m", "vsynth.cli", "say", "--ids", "--sentences", str(split / "JOB.txt"),
+           "-o", str(out), "--model", str(Path(args.model).resolve())]
+    for flag, value in (("--system", args.system), ("--fps", args.fps)):
+        if value is not None:
+            cmd += [flag, str(value)]
+    cmd += ["--still"] * args.still + ["--json"] * args.json
+    (out / "log").mkdir(exist_ok=True)
+    try:
+        runner = _runner(args.cmd)
+    except FileNotFoundError as e:
+        return _fail(str(e))
+    proc = subprocess.run([*runner, f"JOB=1:{nj}", str(out / "log/say.JOB.log"), *cmd])
+    n = len(list(out.glob("*.mp4")))
+    print(f"vsynth: {nj} jobs: {n} videos in {out} (logs: {out}/log/say.*.log)")
+    return proc.returncode
+
+
+def _lipsync(args) -> int:
+    from vsynth.api import InputError
+    from vsynth.package import PackageError
+
+    out = Path(args.output)
+    if out.suffix not in (".mp4", ".json"):
+        return _fail(f"{out}: the output is an .mp4 or a .json")
+    if not Path(args.audio).is_file():
+        return _fail(f"{args.audio}: no such file")
+    try:
+        synth = _load(args)
+        anim = synth.from_audio(args.audio, args.transcript, args.utt)
+        _write(anim, out, args, args.json)
+    except (InputError, PackageError, ValueError, OSError) as e:
+        return _fail(str(e))
+    print(f"vsynth: {args.audio}: '{' '.join(anim.text)}' ({anim.timing}), {anim.duration:.2f} s -> {out}")
+    return 0
+
+
+def _export(args) -> int:
+    from vsynth.package import PackageError, export, write_tar
+
+    try:
+        export(args.recipe_dir, args.package_dir, args.systems.split(",") if args.systems else None, args.licence)
+        if args.tar:
+            write_tar(args.package_dir, f"{args.package_dir.rstrip('/')}.tar")
+            print(f"vsynth: {args.package_dir.rstrip('/')}.tar")
+    except (PackageError, OSError) as e:
+        return _fail(str(e))
+    return 0
+
+
+def _info(args) -> int:
+    from vsynth.package import PackageError, open_package
+
+    try:
+        pkg = open_package(args.package)
+    except PackageError as e:
+        return _fail(str(e))
+    m = pkg.manifest
+    size = sum((pkg.path / f).stat().st_size for f in m["files"])
+    print(f"{pkg.path}: vsynth model package, format {m['format_version']}, made by vsynth {m['vsynth_version']}")
+    print(f"  speaker {m['speaker']} of {m['corpus'].get('name')}; licence: {m['licence']}")
+    print(f"  {len(m['files'])} files, {size / 1e6:.1f} MB, every hash checked; AAM at {m['frame_rate']:g} fps")
+    for name, s in m["systems"].items():
+        sc = s["test_scores"].get("aligned") or {}
+        fig = f"test correlation {sc['correlation']:.3f}, RMSE {sc['rmse']:.3f}" if "rmse" in sc else "no test scores"
+        star = " (default)" if name == m["default_system"] else ""
+        print(f"  system {name}{star}: {s['label']}, {s['model']}, DVs {s['dvs']}; {fig}")
+    return 0
+
+
+def _serve(args) -> int:
+    from vsynth.package import PackageError
+
+    try:
+        from vsynth.service import serve
+    except ImportError as e:
+        return _fail(f"the service needs its web stack ({e}); run utils/setup_env.sh")
+    key = None
+    if args.api_key_file:
+        try:
+            key = Path(args.api_key_file).read_text(encoding="utf-8").strip()
+        except OSError as e:
+            return _fail(str(e))
+        if not key:
+            return _fail(f"{args.api_key_file}: empty API key")
+    elif os.environ.get("VSYNTH_API_KEY"):
+        key = os.environ["VSYNTH_API_KEY"]
+    try:
+        synth = _load(args)
+    except (PackageError, ValueError, OSError) as e:
+        return _fail(str(e))
+    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file)
+
+
+def main(argv=None) -> int:
+    args = get_parser().parse_args(argv)
+    return {"say": _say, "lipsync": _lipsync, "export": _export, "info": _info, "serve": _serve}[args.command](args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,359 @@
+"""The HTTP service of a model package: ``vsynth serve --model <package>`` (FastAPI on uvicorn).
+
+  POST /v1/animate   application/json {"text": "...", "format": "json"|"mp4", "fps": 30, ...}
+                     or a recording: Content-Type audio/wav, the WAV as the body, ?transcript=...&format=...
+                     -> JSON (words, phones, DVs, landmarks, mouth curves and viseme track at fps) or an mp4
+  GET  /healthz      the package, system and queue
+  GET  /openapi.json the API's description (OpenAPI 3)
+
+Every request is checked before any work: the text's length, the body's size (413, counted as it
+arrives), the content type (415), the recording's header (a WAV of at most ``max_audio_s``, 422),
+unknown JSON fields (422), the API key where one is set (401, header ``X-API-Key``). Nothing a
+request holds becomes a file-system path (a recording goes to a temporary file the service names).
+Synthesis runs on ``workers`` threads with at most ``queue`` requests waiting: beyond that the
+answer is 503 with Retry-After, not a pile-up. One JSON line a request goes to the log (time, id,
+route, kind, status, bytes, milliseconds). The web stack is ASGI (FastAPI, uvicorn) so that the
+streaming synthesis to come can use WebSockets on the same server.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import os
+import secrets
+import shutil
+import signal
+import struct
+import tempfile
+import threading
+import time
+import uuid
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Literal
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+from pydantic import BaseModel, ConfigDict, Field
+
+log = logging.getLogger("vsynth.service")
+
+
+@dataclass
+class Limits:
+    max_text: int = 1000  # characters of text
+    max_body: int = 20 * 1024 * 1024  # bytes of any request body (a 60 s 44.1 kHz stereo WAV is 10.6 MB)
+    max_audio_s: float = 60.0  # seconds of recording
+    min_fps: float = 1.0
+    max_fps: float = 120.0
+
+
+class AnimateText(BaseModel):
+    """Typed text to animate."""
+
+    model_config = ConfigDict(extra="forbid")
+    text: str = Field(min_length=1, description="the sentence(s), at most the service's max_text characters")
+    format: Literal["json", "mp4"] = Field("json", description="json: timings, landmarks, visemes, curves; mp4: video")
+    fps: float | None = Field(None, description="frame rate of the curves (default 30) or video (default: the "
+                              "speaker's)")
+    landmarks: bool = Field(True, description="include the 34 landmarks per frame (json)")
+    curves: bool = Field(True, description="include the mouth curves and the viseme track (json)")
+
+
+class Overload(Exception):
+    pass
+
+
+class Gate:
+    """At most ``workers`` running and ``queue`` waiting; one more is refused (503)."""
+
+    def __init__(self, workers: int, queue: int):
+        self.capacity = workers + queue
+        self.running = 0
+        self.lock = threading.Lock()
+        self.pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="vsynth")
+
+    async def run(self, fn, *args):
+        with self.lock:
+            if self.running >= self.capacity:
+                raise Overload
+            self.running += 1
+        try:
+            return await asyncio.wrap_future(self.pool.submit(fn, *args))
+        finally:
+            with self.lock:
+                self.running -= 1
+
+
+class BodyLimit:
+    """ASGI middleware: a body over ``max_body`` bytes (declared, or counted as it arrives) is
+    answered 413 after the rest is read and dropped (so that the client sees the answer)."""
+
+    def __init__(self, app, max_body: int):
+        self.app, self.max_body = app, max_body
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        t0 = time.perf_counter()
+        declared = dict(scope["headers"]).get(b"content-length")
+        if declared is not None and declared.isdigit() and int(declared) > self.max_body:
+            return await self._refuse(scope, receive, send, t0)
+        seen, started = 0, False
+
+        async def counted():
+            nonlocal seen
+            msg = await receive()
+            if msg["type"] == "http.request":
+                seen += len(msg.get("body", b""))
+                if seen > self.max_body:
+                    raise _TooLarge
+            return msg
+
+        async def watched(msg):
+            nonlocal started
+            started = started or msg["type"] == "http.response.start"
+            await send(msg)
+
+        try:
+            await self.app(scope, counted, watched)
+        except _TooLarge:
+            if not started:
+                await self._refuse(scope, receive, send, t0)
+
+    async def _refuse(self, scope, receive, send, t0) -> None:
+        await self._drain(receive)
+        response = _too_large(self.max_body)
+        await response(scope, receive, send)
+        log_request(uuid.uuid4().hex[:12], scope["method"], scope["path"], "-", 413, len(response.body), t0)
+
+    @staticmethod
+    async def _drain(receive) -> None:
+        while True:
+            msg = await receive()
+            if msg["type"] != "http.request" or not msg.get("more_body"):
+                return
+
+
+def log_request(rid: str, method: str, path: str, kind: str, status: int, size: int, t0: float) -> None:
+    """One JSON line a request: time, id, method, route, kind (text, audio), status, bytes, ms."""
+    log.info(json.dumps({"time": round(time.time(), 3), "id": rid, "method": method, "path": path, "kind": kind,
+                         "status": status, "bytes": size, "ms": round(1000 * (time.perf_counter() - t0), 1)}))
+
+
+class _TooLarge(Exception):
+    pass
+
+
+def _too_large(limit: int) -> JSONResponse:
+    return JSONResponse({"error": f"request body over {limit} bytes"}, status_code=413)
+
+
+def _error(status: int, message: str, **headers) -> JSONResponse:
+    return JSONResponse({"error": message}, status_code=status, headers=headers or None)
+
+
+def wav_seconds(head: bytes) -> float:
+    """The duration a WAV's header declares (RIFF/WAVE, its fmt and data chunks); ValueError for
+    anything else."""
+    if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+        raise ValueError("not a WAV recording (no RIFF/WAVE header)")
+    pos, rate, block = 12, None, None
+    while pos + 8 <= len(head):
+        cid, size = head[pos : pos + 4], struct.unpack("<I", head[pos + 4 : pos + 8])[0]
+        if cid == b"fmt ":
+            if size < 16 or pos + 24 > len(head):
+                raise ValueError("a WAV with a short fmt chunk")
+            _fmt, channels, rate, _bps, block = struct.unpack("<HHIIH", head[pos + 8 : pos + 22])
+            if not channels or not rate or not block:
+                raise ValueError("a WAV whose fmt chunk gives no channels, rate or sample size")
+        elif cid == b"data":
+            if rate is None:
+                raise ValueError("a WAV whose data comes before its fmt chunk")
+            return size / (rate * block)
+        pos += 8 + size + (size & 1)
+    raise ValueError("a WAV with no data chunk")
+
+
+def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int = 8,
+               limits: Limits | None = None) -> FastAPI:
+    """The ASGI app serving ``synth`` (a loaded :class:`vsynth.api.Synthesizer`)."""
+    from vsynth.api import InputError
+
+    limits = limits or Limits()
+    gate = Gate(workers, queue)
+    tmp_root = tempfile.mkdtemp(prefix="vsynth-serve-")
+    m = synth.package.manifest
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        yield
+        gate.pool.shutdown(wait=False, cancel_futures=True)
+        shutil.rmtree(tmp_root, ignore_errors=True)
+
+    app = FastAPI(title="vsynth", version=m["vsynth_version"], docs_url=None, redoc_url=None, lifespan=lifespan,
+                  description=f"Visual speech synthesis of speaker {m['speaker']} ({m['corpus'].get('name')}); "
+                  f"data licence: {m['licence']}.")
+    app.state.gate = gate
+
+    @app.middleware("http")
+    async def frame(request: Request, call_next):
+        rid = uuid.uuid4().hex[:12]
+        t0 = time.perf_counter()
+        request.state.kind = "-"
+        if api_key is not None and request.url.path != "/healthz":
+            given = request.headers.get("x-api-key", "")
+            if not secrets.compare_digest(given.encode(), api_key.encode()):
+                response = _error(401, "missing or wrong API key (header X-API-Key)")
+                _log(rid, request, response, t0)
+                return response
+        response = await call_next(request)
+        _log(rid, request, response, t0)
+        response.headers["X-Request-Id"] = rid
+        return response
+
+    def _log(rid, request, response, t0):
+        log_request(rid, request.method, request.url.path, getattr(request.state, "kind", "-"), response.status_code,
+                    int(response.headers.get("content-length", 0)), t0)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(request: Request, exc: RequestValidationError):
+        problems = [f"{'.'.join(str(x) for x in e['loc'] if x != 'body') or 'body'}: {e['msg']}" for e in exc.errors()]
+        return _error(422, "; ".join(problems))
+
+    @app.get("/healthz")
+    def healthz() -> dict:
+        """The service is up: its package, system and queue."""
+        return {"status": "ok", "speaker": m["speaker"], "system": synth.system, "systems": list(m["systems"]),
+                "running_or_waiting": gate.running, "capacity": gate.capacity}
+
+    def respond(anim, fmt: str, fps: float | None, landmarks: bool = True, curves: bool = True) -> Response:
+        if fmt == "json":
+            body = json.dumps(anim.to_dict(fps=fps or 30.0, landmarks=landmarks, curves=curves)).encode()
+            return Response(body, media_type="application/json")
+        path = os.path.join(tmp_root, f"{uuid.uuid4().hex}.mp4")
+        try:
+            anim.render(path, fps=fps)
+            with open(path, "rb") as f:
+                return Response(f.read(), media_type="video/mp4")
+        finally:
+            if os.path.exists(path):
+                os.unlink(path)
+
+    def check_fps(fps):
+        if fps is not None and not limits.min_fps <= fps <= limits.max_fps:
+            raise InputError(f"fps: {fps:g} is outside {limits.min_fps:g}-{limits.max_fps:g}")
+
+    async def run(request: Request, fn, *args):
+        try:
+            return await gate.run(fn, *args)
+        except Overload:
+            return _error(503, "the service is busy; try again", **{"Retry-After": "1"})
+        except InputError as e:
+            return _error(422, str(e))
+
+    @app.post(
+        "/v1/animate",
+        responses={200: {"content": {"application/json": {}, "video/mp4": {}}}, 401: {}, 413: {}, 415: {}, 422: {},
+                   503: {}},
+        openapi_extra={"requestBody": {"content": {
+            "application/json": {"schema": AnimateText.model_json_schema()},
+            "audio/wav": {"schema": {"type": "string", "format": "binary"}}}, "required": True}},
+    )
+    async def animate(request: Request, transcript: str | None = None, format: Literal["json", "mp4"] = "json",
+                      fps: float | None = None):
+        """Animate typed text (a JSON body) or a recording (an audio/wav body; the query's transcript,
+        else its words recognised). Answers JSON or an mp4, as ``format`` asks."""
+        ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
+        if ctype == "application/json":
+            request.state.kind = "text"
+            if transcript is not None:
+                return _error(422, "transcript: goes with a recording (audio/wav), not with text")
+            try:
+                req = AnimateText.model_validate_json(await request.body())
+            except ValueError as e:
+                errors = getattr(e, "errors", lambda: [])()
+                msg = "; ".join(f"{'.'.join(str(x) for x in err['loc']) or 'body'}: {err['msg']}" for err in errors)
+                return _error(422, msg or f"not a JSON request: {e}")
+            if len(req.text) > limits.max_text:
+                return _error(422, f"text: {len(req.text)} characters; at most {limits.max_text}")
+
+            def work():
+                check_fps(req.fps)
+                return respond(synth.from_text(req.text, "say"), req.format, req.fps, req.landmarks, req.curves)
+
+            return await run(request, work)
+        if ctype in ("audio/wav", "audio/x-wav", "audio/wave", "audio/vnd.wave"):
+            request.state.kind = "audio"
+            body = await request.body()
+            try:
+                seconds = wav_seconds(body[:4096])
+            except (ValueError, struct.error) as e:
+                return _error(422, f"body: {e}")
+            if seconds > limits.max_audio_s:
+                return _error(422, f"body: a recording of {seconds:.0f} s; at most {limits.max_audio_s:g} s")
+            if transcript is not None and len(transcript) > limits.max_text:
+                return _error(422, f"transcript: {len(transcript)} characters; at most {limits.max_text}")
+
+            def work():
+                check_fps(fps)
+                path = os.path.join(tmp_root, f"{uuid.uuid4().hex}.wav")
+                with open(path, "wb") as f:
+                    f.write(body)
+                try:
+                    anim = synth.from_audio(path, transcript, "audio")
+                    return respond(anim, format, fps)
+                finally:
+                    os.unlink(path)
+
+            return await run(request, work)
+        return _error(415, f"Content-Type {ctype or 'none'}: send application/json (text) or audio/wav (a recording)")
+
+    limited = BodyLimit(app, limits.max_body)
+    limited.fastapi = app
+    return limited
+
+
+def serve(synth, host: str, port: int, api_key: str | None = None, workers: int = 1, queue: int = 8,
+          log_file: str | None = None) -> int:
+    """Serve until SIGINT/SIGTERM. ``port`` 0 takes a free one; the line 'listening on <url>' names it."""
+    import socket
+
+    import uvicorn
+
+    handler = logging.FileHandler(log_file) if log_file else logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="vsynth-warm-") as d:  # every model loaded before the first request
+        synth.from_text("Hello.", "warm-up").render(os.path.join(d, "warm.mp4"))
+    warm = time.perf_counter() - t0
+    app = create_app(synth, api_key, workers, queue)
+    sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind((host, port))
+    sock.listen(128)  # connections wait in the backlog from here on, before uvicorn accepts them
+    url = f"http://{host}:{sock.getsockname()[1]}"
+    print(f"vsynth serve: {synth.package.path}, system {synth.system}; warm in {warm:.1f} s; listening on {url}",
+          flush=True)
+    config = uvicorn.Config(app, log_config=None, access_log=False, timeout_graceful_shutdown=5)
+
+    def stopped(sig, frame):  # uvicorn shuts down gracefully on SIGINT/SIGTERM, then raises it again here
+        raise _Stopped
+
+    signal.signal(signal.SIGTERM, stopped)
+    try:
+        uvicorn.Server(config).run(sockets=[sock])
+    except (_Stopped, KeyboardInterrupt):
+        pass
+    print("vsynth serve: stopped", flush=True)
+    return 0
+
+
+class _Stopped(Exception):
+    pass
+
