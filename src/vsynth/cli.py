@@ -79,7 +79,7 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("--api-key-file", help="a file holding the API key clients send as X-API-Key "
                    "(default: $VSYNTH_API_KEY; none: no key needed)")
     p.add_argument("--workers", type=int, default=1, help="synthesis threads")
-    p.add_argument("--queue", type=int, default=8, help="requests waiting beyond the running ones before 503")
+    p.add_argument("--queue", type=int, default=32, help="requests waiting beyond the running ones before 503")
     p.add_argument("--log-file", help="structured (JSON lines) request log (default: stderr)")
     return parser
 
