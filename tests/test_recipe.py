@@ -623,6 +623,9 @@ np.save("timed.npy", timed.aam)
 text.render("call.mp4", fps=25)
 frames = list(text.frames(fps=10))
 doc = text.to_dict(fps=25)
+import os
+if os.path.exists("grid.wav"):  # a GRID clip's audio and transcript: forced alignment, as animate.sh --wav
+    np.save("audio.npy", synth.from_audio("grid.wav", "bin blue at f two now", "synth-bbaf2n").aam)
 json.dump({"phones": [[p.start, p.end, p.symbol] for p in text.phones], "frames": len(frames),
            "doc_frames": len(doc["landmarks"]), "keys": sorted(doc)}, open("out.json", "w"))
 """
@@ -662,6 +665,9 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         shutil.copytree(recipe / "exp/package", away / "pkg")
         for f in ("phones.ctm", "words.ctm"):
             shutil.copy(recipe / "out/say" / f, away / f)
+        grid_wav = recipe / "bbaf2n.wav"  # written by _animate where GRID is here
+        if grid_wav.is_file():
+            shutil.copy(grid_wav, away / "grid.wav")
         hidden = recipe.with_name(recipe.name + ".hidden")
         recipe.rename(hidden)
         try:
@@ -675,6 +681,10 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         for name in ("text", "timed"):  # the recipe's trajectories, to 1e-3 of the training deviation
             got = np.load(away / f"{name}.npy")
             assert got.shape == ref.shape and np.abs((got - ref) / std).max() < 1e-3, (name, np.abs(got - ref).max())
+        if grid_wav.is_file():
+            aligned = dict(kaldiio.load_scp(str(recipe / "out/bbaf2n/aam.scp")))["synth-bbaf2n"]
+            got = np.load(away / "audio.npy")
+            assert got.shape == aligned.shape and np.abs((got - aligned) / std).max() < 1e-3
         out = json.loads((away / "out.json").read_text())
         ctm = [ln.split() for ln in (recipe / "out/say/phones.ctm").read_text().splitlines()]
         assert [p[2] for p in out["phones"]] == [c[4] for c in ctm]
@@ -698,10 +708,18 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         assert len(list((away / "many/log").glob("say.*.log"))) == 2
         info_out = run([vsynth, "info", str(away / "pkg")], away).stdout
         assert "every hash checked" in info_out and "system PHDV_matched" in info_out
+        if grid_wav.is_file():  # a recording: aligned to its transcript (muxed), or recognised
+            run([vsynth, "lipsync", str(grid_wav), "--transcript", "bin blue at f two now", "-o", str(away / "lip.mp4"),
+                 "--model", pkg_dir], away)
+            assert probe_video(away / "lip.mp4").has_audio
+            rec = run([vsynth, "lipsync", str(grid_wav), "-o", str(away / "rec.json"), "--model", pkg_dir], away)
+            assert json.loads((away / "rec.json").read_text())["timing"] == "recognised", rec.stdout
+        bad = run([vsynth, "lipsync", str(away / "list.txt"), "-o", str(away / "x.mp4"), "--model", pkg_dir], away,
+                  check=False)
+        assert bad.returncode == 1 and "list.txt" in bad.stderr and not (away / "x.mp4").exists()
         # The HTTP service, for real on a free loopback port, with its bad-input cases; stopped.
         from service_cases import check_service
 
-        grid_wav = recipe / "bbaf2n.wav"  # written by _animate where GRID is here
         check_service(vsynth, away / "pkg", away, (grid_wav, "bin blue at f two now") if grid_wav.is_file() else None)
         # Refused: a tampered file (named), another format version, both before any work.
         stats = away / "pkg/systems/PHDV_matched/stats.npz"
