@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Animate sentences nobody filmed: typed text in, an mp4 of the speaker saying each sentence out, with
-# its AAM trajectories and landmarks. The same stage code as the recipe, on a data dir that holds only
-# text: the text front end (normalisation, CMUdict, the stage-10 letter-to-sound model, phrase breaks),
+# its AAM trajectories and landmarks. The same code as the recipe, on a data dir that holds only text:
+# the text front end (normalisation, CMUdict, the stage-10 letter-to-sound model, phrase breaks) and
 # phone timings from the stage-10 duration model (or, given each sentence's audio, forced alignment,
-# stage 1), phone-only labels (stage 6), DVs predicted from the phones (stage 5), labels with those
-# DVs (stage 6), inputs from the labels (stage 7, no outputs), the DNN (stage 9) and the renderer over
-# the speaker background. Run ./run.sh first: it builds every model this uses.
+# stage 1) as stage scripts; then, in one process through vsynth.api over the recipe's models in place
+# (the code of `vsynth say` and the HTTP service), phone labels (stage 6), DVs predicted from them
+# (stage 5), labels with those DVs, the inputs (stage 7), the network with MLPG (stage 9) and the
+# renderer over the speaker background. Run ./run.sh first: it builds every model this uses.
 #   local/animate.sh [options] "<sentence>" <out-dir>
 #   local/animate.sh [options] --sentences <file> <out-dir>     (one sentence a line)
 #   local/animate.sh [options] --timed <data-dir> <out-dir>      (text and phone timings given, e.g. recognised
@@ -135,27 +136,13 @@ echo "$cmdline" > "$out/log/cmdline"
 log=$out/log/animate.log
 : > "$log"
 touch "$out/log/.start"   # the logs this run writes (nested ones too) are newer: fail() reads them
-num_steps=8
-[ "$dvs" = predicted ] || num_steps=6
-[ "$mode" = timed ] && num_steps=$((num_steps - 2))
+num_steps=4   # front end, phone timings, synthesis (labels, DVs, network, MLPG), rendering
+[ "$mode" = timed ] && num_steps=2
 n=0
 step() {  # run one stage script into the log, with its progress lines; on failure show its errors
   local what=$1
   shift
   echo "### $*" >> "$log"
-  if [ "$1" = steps/synth_from_phones.sh ]; then  # several steps in one: number its progress lines
-    local base=$n
-    if ! "$@" 2>&1 | tee -a "$log" | { k=0; while read -r line; do
-      case $line in
-        "synth_from_phones: ["*) k=$((k + 1)); echo "animate: [$((base + k))/$num_steps] ${line#*] }" ;;
-      esac
-    done; }; then
-      fail "$1"
-    fi
-    n=$((base + 3))   # its steps: labels, inputs, DNN, and with predicted DVs two more
-    [ "$dvs" = predicted ] && n=$((n + 2))
-    return
-  fi
   n=$((n + 1))
   echo "animate: [$n/$num_steps] $what"
   "$@" >> "$log" 2>&1 || fail "$1"
@@ -211,9 +198,6 @@ elif [ "$mode" = text ]; then
   timing="predicted from the text"
   step "phone timings: duration model" steps/time_text.sh "$d" "$duration" "$w/align"
 fi
-synth=$w/synth/$system
-step "labels, DVs, inputs, DNN" steps/synth_from_phones.sh --dvs "$dvs" --name set --synth-dir "$synth" \
-  "$d" "$w/align" "$w" "$exp"
 motion=()
 if [ -n "$face_motion" ] && [ -f "$face_motion" ]; then
   motion=(--face-motion "$face_motion")
@@ -221,27 +205,45 @@ elif [ -n "$face_motion" ] && [ "$face_motion" != exp/aam/face_motion/face_motio
   echo "$0: expected file $face_motion to exist" >&2
   exit 1
 fi
-step "rendering" steps/render.sh --nj "$nj" "${motion[@]}" "$d" "$synth/feats.scp" exp/aam/model "$w/video/$system"
-clipped
-
 titles=$d/text.orig   # the sentences as typed, where the front end kept them
 [ -f "$titles" ] || titles=$d/text
+# Synthesis and rendering in one process, through the API over the recipe's models in place
+# (vsynth.api, the code of vsynth say and the service): labels, DVs, network, MLPG, renders, sheets.
+synth=$w/synth/$system
+synth_inputs=("$d/text" "$d/phones.ctm" "$w/align/words.ctm" "$exp/best.pt" "$exp/input.json" "$exp/stats.npz"
+  exp/aam/model/aam.npz exp/aam/model/background.json exp/dv/dv_model.npz)
+for f in lexicon.txt audio.scp wav.scp; do [ -f "$d/$f" ] && synth_inputs+=("$d/$f"); done
+[ "$dvs" = predicted ] && synth_inputs+=(exp/dvpred/predictor.pt)
+[ ${#motion[@]} -gt 0 ] && synth_inputs+=("$face_motion")
+if ! up_to_date --options "$system ${motion[*]}" "$synth/.done" "${synth_inputs[@]}"; then
+  rm -rf "$synth"
+  echo "### python3 -m vsynth.bin.animate_synth" >> "$log"
+  if ! python3 -m vsynth.bin.animate_synth --nj "$nj" "${motion[@]}" --step $((n + 1)) --num-steps "$num_steps" \
+      --text "$titles" "$exp" "$d" "$w/align/words.ctm" "$synth" 2>&1 | tee -a "$log" | grep "^animate: \["; then
+    fail vsynth.bin.animate_synth
+  fi
+  [ -f "$synth/aam.scp" ] || fail vsynth.bin.animate_synth
+  utils/mark_done.sh --per-utterance --options "$system ${motion[*]}" --output "$synth/aam.scp" "$synth/.done" \
+    "${synth_inputs[@]}"
+fi
+n=$num_steps
+clipped
+
 # The outputs beside the logs; redone only when the synthesis or the system changed.
-if ! up_to_date --options "$system $mode" "$out/.done" "$synth/.done" "$w/video/$system/.done"; then
+if ! up_to_date --options "$system $mode" "$out/.done" "$synth/.done"; then
   rm -f "$out/.done" "$out/.request"
-  python3 -m vsynth.bin.aam_landmarks exp/aam/model "$synth/feats.scp" "$out/landmarks" >> "$log" 2>&1
-  cp "$synth/feats.ark" "$out/aam.ark"
-  utils/atomic_write.sh "$out/aam.scp" sed "s#$(cd "$synth" && pwd)/feats.ark#$(cd "$out" && pwd)/aam.ark#" "$synth/feats.scp"
-  python3 -m vsynth.bin.sentence_sheet --text "$titles" exp/aam/model "$synth/feats.scp" \
-    "$w/align/phones.ctm" "$w/align/words.ctm" "$out" >> "$log" 2>&1
+  for f in aam landmarks; do
+    cp "$synth/$f.ark" "$out/$f.ark"
+    utils/atomic_write.sh "$out/$f.scp" sed "s#$(cd "$synth" && pwd)/$f.ark#$(cd "$out" && pwd)/$f.ark#" "$synth/$f.scp"
+  done
   cp "$d/text" "$out/text"
   cp "$w/align/phones.ctm" "$out/phones.ctm"
   cp "$w/align/words.ctm" "$out/words.ctm"
-  for f in "$w/video/$system"/*.mp4; do
+  for f in "$synth"/*.mp4 "$synth"/*.png; do
     cp "$f" "$out/$(basename "$f").tmp"
     mv "$out/$(basename "$f").tmp" "$out/$(basename "$f")"
   done
-  utils/mark_done.sh --options "$system $mode" --output "$out/aam.scp" "$out/.done" "$synth/.done" "$w/video/$system/.done"
+  utils/mark_done.sh --options "$system $mode" --output "$out/aam.scp" "$out/.done" "$synth/.done"
 fi
 utils/mark_done.sh --options "$request" "$out/.request" "${deps[@]}"
 num=$(wc -l < "$d/text")

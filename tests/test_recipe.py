@@ -360,7 +360,7 @@ def _lipsync(recipe: Path, env: dict) -> None:
     out = recipe / "out/lipsync"
     cmd = [*_offline(), "local/lipsync.sh", *system, str(speech), str(out)]
     proc = run(cmd, recipe, env=env)
-    assert "recognition (lm)" in proc.stdout and "[6/6] rendering" in proc.stdout, proc.stdout
+    assert "recognition (lm)" in proc.stdout and "[2/2] rendering" in proc.stdout, proc.stdout
     info = probe_video(out / "synth-speech.mp4")
     assert info.has_audio and abs(info.num_frames / info.frame_rate - 2.8) < 0.1, info
     assert info.audio_rate == 22050  # the recording's own, not the recogniser's 16 kHz
@@ -516,7 +516,7 @@ def _animate(recipe: Path, env: dict) -> None:
     sentence = "Call me at 3 pm on May 5th, Mr. Snorblewick!"
     cmd = [*_offline(), "local/animate.sh", *system, "--utt", "synth-call", sentence, str(say)]
     proc = run(cmd, recipe, env=env)
-    assert "[8/8] rendering" in proc.stdout and "phone timings predicted from the text" in proc.stdout
+    assert "[4/4] rendering" in proc.stdout and "phone timings predicted from the text" in proc.stdout
     assert (say / "text").read_text() == "synth-call call me at three p m on may fifth mister snorblewick\n"
     assert "snorblewick" in (say / "work/text/data/oov.txt").read_text()
     phones = (say / "phones.ctm").read_text().splitlines()
@@ -532,7 +532,7 @@ def _animate(recipe: Path, env: dict) -> None:
     log = (say / "log/animate.log").read_text()
     again = run(cmd, recipe, env=env)
     assert {p: p.stat().st_mtime_ns for p in say.glob("*") if p.is_file()} == before
-    assert "is up to date; nothing to do" in again.stdout and "[1/8]" not in again.stdout, again.stdout
+    assert "is up to date; nothing to do" in again.stdout and "[1/4]" not in again.stdout, again.stdout
     assert (say / "log/animate.log").read_text() == log  # the log of the run that made the outputs, kept
     assert 0 < (say / "synth-call.mp4").read_bytes().find(b"moov") < (say / "synth-call.mp4").read_bytes().find(b"mdat")
     # Bad sentences: every bad line named with its file, line and id in one pass, nothing written,

@@ -157,9 +157,10 @@ class Animation:
             yield from painted
 
     def render(self, path: str | os.PathLike, fps: float | None = None, audio=None, face_motion: bool = True,
-               crf: int = 18) -> Path:
+               crf: int = 18, progress: bool = False) -> Path:
         """Writes the mp4 (H.264, fast start) at ``fps``; ``audio``: a file or (samples, rate) to mux
-        (default: the recording a ``from_audio`` animation was aligned to)."""
+        (default: the recording a ``from_audio`` animation was aligned to); ``progress``: a progress
+        bar of the frames on stderr."""
         from vsynth.aam.render import write_video
 
         rate = fps or self._synth._renderer[2]["frame_rate"]
@@ -173,8 +174,12 @@ class Animation:
                 samples, sr = read_audio_native(audio)
             else:
                 samples, sr = audio
-        write_video(path, list(self.frames(rate, face_motion)), rate, samples, sr if samples is not None else 16000,
-                    crf=crf)
+        frames = self.frames(rate, face_motion)
+        if progress:
+            from tqdm import tqdm
+
+            frames = tqdm(frames, total=max(1, int(round(self.duration * rate))), desc="render", unit="frame")
+        write_video(path, list(frames), rate, samples, sr if samples is not None else 16000, crf=crf)
         return Path(path)
 
 
@@ -198,14 +203,22 @@ class Synthesizer:
         with np.load(package.file("dv/dv_model.npz")) as z:
             num_dvs = len(z["centroids"])
         self.dv_index = {dv_symbol(k): k for k in range(num_dvs)}
-        d = package.path / "systems" / self.system
-        self.trained = load_system(d, d / "features.yaml", num_dvs, self.rate)
+        d = package.file(f"systems/{self.system}/input.json").parent
+        self.trained = load_system(d, package.file(f"systems/{self.system}/features.yaml"), num_dvs, self.rate)
         self.uses_dvs = uses_dvs(self.trained.system.groups)
         self.predictor = None
         if self.uses_dvs:
             from vsynth.dv.predict import load_predictor
 
             self.predictor = load_predictor(package.file("dvpred/predictor.pt"))
+
+    @classmethod
+    def from_recipe(cls, recipe: str | os.PathLike, model_dir: str | os.PathLike, **files) -> Synthesizer:
+        """The models of a trained recipe dir in place (:func:`vsynth.package.recipe_view`), with the
+        network of ``model_dir``: ``local/animate.sh``'s synthesis."""
+        from vsynth.package import recipe_view
+
+        return cls(recipe_view(recipe, model_dir, **files))
 
     @classmethod
     def load(cls, package: str | os.PathLike, system: str | None = None, check: bool = True) -> Synthesizer:
@@ -225,7 +238,8 @@ class Synthesizer:
     def _duration(self):
         from vsynth.duration.model import load_duration_model
 
-        model = load_duration_model(self.package.file("duration/duration.pt"), self.package.path / "duration")
+        path = self.package.file("duration/duration.pt")
+        model = load_duration_model(path, path.parent)
         return model, model.featuriser()
 
     @cached_property
@@ -234,7 +248,7 @@ class Synthesizer:
         from vsynth.aam.model import AAM
 
         model = AAM.load(self.package.file("aam/aam.npz"))
-        background, info = load_background(self.package.path / "aam")
+        background, info = load_background(self.package.file("aam/background.json").parent)
         return model, background, info
 
     @cached_property
@@ -309,10 +323,12 @@ class Synthesizer:
         return self._animate(utt, sent.words, as_written(utt, timed), as_written(utt, timed_words), lexicon, "text",
                              warnings)
 
-    def from_phones(self, phones, words, text: Iterable[str] | None = None, utt: str = "phones") -> Animation:
+    def from_phones(self, phones, words, text: Iterable[str] | None = None, utt: str = "phones",
+                    lexicon: dict[str, list[str]] | None = None) -> Animation:
         """Timed phones and words (lists of ``(start, end, symbol)`` in s, Segments, or the CTM text of
         one utterance, as ``local/animate.sh --timed`` reads): ``sil``/``sp`` and the 41-phone set of
-        conf/phones.txt; ``text``: the words (default: the word segments' symbols)."""
+        conf/phones.txt; ``text``: the words (default: the word segments' symbols); ``lexicon``:
+        stressed pronunciations of words CMUdict lacks (a front end's lexicon.txt)."""
         from vsynth.labels.context import StressLexicon
         from vsynth.phones import normalise_phone
 
@@ -323,7 +339,7 @@ class Synthesizer:
         except (KeyError, ValueError) as e:
             raise InputError(f"phones: {e}") from None
         text = list(text) if text is not None else [w.symbol for w in words if w.symbol not in ("sil", "sp")]
-        return self._animate(utt, text, phones, words, StressLexicon(), "given", [])
+        return self._animate(utt, text, phones, words, StressLexicon(lexicon), "given", [])
 
     def from_audio(self, wav, transcript: str | None = None, utt: str = "audio") -> Animation:
         """A recording (a file, or ``(samples, rate)``) with its transcript: the transcript through the

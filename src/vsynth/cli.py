@@ -107,7 +107,7 @@ def _write(anim, out: Path, args, json_also: bool) -> None:
         with atomic_write(js) as f:
             json.dump(anim.to_dict(fps=args.fps or 30.0), f)
     if out.suffix != ".json":
-        anim.render(out, fps=args.fps, face_motion=not args.still)
+        anim.render(out, fps=args.fps, face_motion=not args.still, progress=anim.duration > 30)
     for w in anim.warnings:
         print(f"vsynth: WARNING: {w}", file=sys.stderr)
 

@@ -67,12 +67,13 @@ def vsynth_version() -> str:
 class Package:
     path: Path  # the package dir
     manifest: dict
+    paths: dict[str, Path] | None = None  # a recipe dir's models in place (:func:`recipe_view`): name -> file
 
     def file(self, name: str) -> Path:
         """The package's file ``name`` (a manifest path); a PackageError where the package has none."""
         if name not in self.manifest["files"]:
             raise PackageError(f"{self.path}: the package holds no {name}")
-        return self.path / name
+        return self.paths[name] if self.paths is not None else self.path / name
 
     def has(self, name: str) -> bool:
         return name in self.manifest["files"]
@@ -164,6 +165,42 @@ def _unpack(tar: Path, cache: str | os.PathLike | None) -> Path:
             raise
     shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def recipe_view(recipe: str | os.PathLike, model_dir: str | os.PathLike, g2p: str | os.PathLike | None = None,
+                duration: str | os.PathLike | None = None, face_motion: str | os.PathLike | None = None) -> Package:
+    """The models of a trained recipe dir in place, as a package of one system (the network of
+    ``model_dir``, e.g. exp/dnn_PHDV_matched): what ``local/animate.sh`` synthesises with. Files
+    the recipe has not made (letter to sound, the duration model, head motion) are left out;
+    nothing is hashed (the recipe's own markers vouch for its files)."""
+    recipe = Path(recipe)
+    model_dir = Path(model_dir)
+    info = json.loads((model_dir / "input.json").read_text())
+    name = model_dir.name.removeprefix("dnn_")
+    paths = {
+        "aam/aam.npz": recipe / "exp/aam/model/aam.npz",
+        "aam/background.png": recipe / "exp/aam/model/background.png",
+        "aam/background.json": recipe / "exp/aam/model/background.json",
+        "dv/dv_model.npz": recipe / "exp/dv/dv_model.npz",
+        "dvpred/predictor.pt": recipe / "exp/dvpred/predictor.pt",
+        "duration/duration.pt": Path(duration) if duration else recipe / "exp/duration/duration.pt",
+        "g2p/g2p.npz": Path(g2p) if g2p else recipe / "exp/g2p/g2p.npz",
+        "aam/face_motion.json": Path(face_motion) if face_motion else Path("/nonexistent"),
+        "curves/mouth_shapes.json": next(iter(sorted((recipe / "exp/curves").glob("*/mouth_shapes.json"))),
+                                         Path("/nonexistent")),
+    }
+    for f in ("best.pt", "input.json", "stats.npz"):
+        paths[f"systems/{name}/{f}"] = model_dir / f
+    paths[f"systems/{name}/features.yaml"] = recipe / "conf/features" / f"{info['features']}.yaml"
+    paths = {k: v for k, v in paths.items() if v.is_file()}
+    rate_file = recipe / "exp/dv/frame_rate"
+    manifest = {
+        "format": FORMAT, "format_version": FORMAT_VERSION, "vsynth_version": vsynth_version(), "corpus": {},
+        "speaker": "", "licence": "", "frame_rate": float(rate_file.read_text()) if rate_file.is_file() else 100.0,
+        "frontend": {"pause_minor": 0.15, "pause_major": 0.3, "pause_threshold": 0.1},
+        "default_system": name, "systems": {name: {}}, "files": {k: "" for k in paths},
+    }
+    return Package(recipe, manifest, paths)
 
 
 # -- export ---------------------------------------------------------------------------------------
