@@ -44,6 +44,7 @@ rm -f "$marker"
 mkdir -p "$(dirname "$dir")/log"
 [ "$tar" = true ] && extra+=(--tar)
 python3 -m vsynth.bin.export_model "${extra[@]}" "$recipe" "$dir" 2>&1 | tee "$(dirname "$dir")/log/export_model.log"
-outputs=(--output "$dir/manifest.json")
+outputs=()   # every file of the package: one changed since makes the stage redo it
+while IFS= read -r f; do outputs+=(--output "$f"); done < <(find "$dir" -type f ! -name ".*" | sort)
 [ "$tar" = true ] && outputs+=(--output "$dir.tar")
 utils/mark_done.sh --options "$options" "${outputs[@]}" "$marker" "${inputs[@]}"

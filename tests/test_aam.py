@@ -466,3 +466,23 @@ def test_bootstrap_phone_frames_add_openings_and_closures_and_change_nothing_whe
                        phones=phones)
     assert counts == {"annotated": 4, "selected": 0, "landmarked": 0, "failed": 0}
     assert "holds 4 annotations it did not choose" in log.getvalue()
+
+
+def test_not_a_knot_spline_is_scipys_cubic_spline():
+    """The renderer's resampling (vsynth.aam.track.downsample) without scipy.interpolate: the same
+    values as scipy's CubicSpline with not-a-knot ends, on uniform and uneven knots."""
+    import numpy as np
+    from scipy.interpolate import CubicSpline
+
+    from vsynth.aam.track import downsample, not_a_knot_spline
+
+    rng = np.random.default_rng(3)
+    for n in (2, 3, 4, 5, 9, 300):
+        x = np.cumsum(rng.uniform(0.5, 1.5, n)) if n % 2 else (np.arange(n) + 0.5) / 100
+        y = rng.normal(0, 300, (n, 7))
+        t = np.sort(rng.uniform(x[0], x[-1], 50))
+        t[0], t[-1] = x[0], x[-1]
+        assert np.allclose(not_a_knot_spline(x, y, t), CubicSpline(x, y, axis=0)(t), rtol=0, atol=1e-9)
+    y = rng.normal(0, 300, (301, 30))
+    t_in, t_out = (np.arange(301) + 0.5) / 100, np.clip((np.arange(75) + 0.5) / 25, 0.005, 3.005)
+    assert np.allclose(downsample(y, 100, 25, 75), CubicSpline(t_in, y, axis=0)(t_out), rtol=0, atol=1e-9)

@@ -648,6 +648,10 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
     assert "export_model: " in proc.stdout and "-> exp/package" in proc.stdout, proc.stdout[-2000:]
     again = run(["./run.sh", "--stage", "15", "--stop-stage", "15", *args, *dnn], recipe, env=env)
     assert "exp/package is up to date; nothing to do" in again.stdout, again.stdout[-2000:]
+    with open(recipe / "exp/package/README.md", "a") as f:  # a package file changed: the stage redoes it
+        f.write("edited\n")
+    redo = run(["./run.sh", "--stage", "15", "--stop-stage", "15", *args, *dnn], recipe, env=env)
+    assert "changed or damaged since" in redo.stdout and "export_model: " in redo.stdout, redo.stdout[-2000:]
     pkg = open_package(recipe / "exp/package")  # every hash checked
     m = pkg.manifest
     assert m["format_version"] == 1 and m["speaker"] == "synth" and "Apache-2.0" in m["licence"]

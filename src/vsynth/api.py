@@ -203,6 +203,8 @@ class Synthesizer:
         with np.load(package.file("dv/dv_model.npz")) as z:
             num_dvs = len(z["centroids"])
         self.dv_index = {dv_symbol(k): k for k in range(num_dvs)}
+        for f in ("best.pt", "stats.npz"):  # checked (a package opened with check="used") before being read
+            package.file(f"systems/{self.system}/{f}")
         d = package.file(f"systems/{self.system}/input.json").parent
         self.trained = load_system(d, package.file(f"systems/{self.system}/features.yaml"), num_dvs, self.rate)
         self.uses_dvs = uses_dvs(self.trained.system.groups)
@@ -221,8 +223,9 @@ class Synthesizer:
         return cls(recipe_view(recipe, model_dir, **files))
 
     @classmethod
-    def load(cls, package: str | os.PathLike, system: str | None = None, check: bool = True) -> Synthesizer:
-        """The package at ``package`` (a dir or .tar), every file checked against its manifest's hash."""
+    def load(cls, package: str | os.PathLike, system: str | None = None, check: bool | str = True) -> Synthesizer:
+        """The package at ``package`` (a dir or .tar), every file checked against its manifest's hash
+        (``check="used"``: each file as it is first read; :func:`vsynth.package.open_package`)."""
         return cls(open_package(package, check=check), system)
 
     # -- the models loaded on first use --------------------------------------------------------------
@@ -239,6 +242,8 @@ class Synthesizer:
         from vsynth.duration.model import load_duration_model
 
         path = self.package.file("duration/duration.pt")
+        if self.package.has("duration/questions.hed"):
+            self.package.file("duration/questions.hed")
         model = load_duration_model(path, path.parent)
         return model, model.featuriser()
 
@@ -248,6 +253,7 @@ class Synthesizer:
         from vsynth.aam.model import AAM
 
         model = AAM.load(self.package.file("aam/aam.npz"))
+        self.package.file("aam/background.png")
         background, info = load_background(self.package.file("aam/background.json").parent)
         return model, background, info
 
@@ -264,6 +270,8 @@ class Synthesizer:
             return None
         from vsynth.aam.face_motion import load_model
 
+        if self.package.has("aam/face_motion_shut_eyes.png"):
+            self.package.file("aam/face_motion_shut_eyes.png")
         return load_model(self.package.file("aam/face_motion.json"))
 
     @cached_property

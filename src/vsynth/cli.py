@@ -89,12 +89,13 @@ def _fail(msg: str) -> int:
     return 1
 
 
-def _load(args):
+def _load(args, check="used"):
+    """The package's synthesizer; its files' hashes checked as each is read (the service: all at start)."""
     from vsynth.api import Synthesizer
 
     if not args.model:
         raise ValueError("no model package given (--model <dir or .tar>, or $VSYNTH_MODEL)")
-    return Synthesizer.load(args.model, args.system)
+    return Synthesizer.load(args.model, args.system, check=check)
 
 
 def _write(anim, out: Path, args, json_also: bool) -> None:
@@ -276,7 +277,7 @@ def _serve(args) -> int:
     elif os.environ.get("VSYNTH_API_KEY"):
         key = os.environ["VSYNTH_API_KEY"]
     try:
-        synth = _load(args)
+        synth = _load(args, check="all")
     except (PackageError, ValueError, OSError) as e:
         return _fail(str(e))
     return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file)

@@ -30,7 +30,7 @@ import json
 import os
 import shutil
 import tarfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 FORMAT = "vsynth-model"
@@ -68,12 +68,23 @@ class Package:
     path: Path  # the package dir
     manifest: dict
     paths: dict[str, Path] | None = None  # a recipe dir's models in place (:func:`recipe_view`): name -> file
+    lazy: bool = False  # each file's hash checked when it is first used (open_package(check="used"))
+    _checked: set = field(default_factory=set)
 
     def file(self, name: str) -> Path:
         """The package's file ``name`` (a manifest path); a PackageError where the package has none."""
         if name not in self.manifest["files"]:
             raise PackageError(f"{self.path}: the package holds no {name}")
-        return self.paths[name] if self.paths is not None else self.path / name
+        if self.paths is not None:
+            return self.paths[name]
+        path = self.path / name
+        if self.lazy and name not in self._checked:
+            if not path.is_file():
+                raise PackageError(f"{path}: missing from the package (the manifest lists it)")
+            if sha256_file(path) != self.manifest["files"][name]:
+                raise PackageError(f"{path}: does not match the manifest's SHA-256 (changed since the export)")
+            self._checked.add(name)
+        return path
 
     def has(self, name: str) -> bool:
         return name in self.manifest["files"]
@@ -127,17 +138,19 @@ def verify(path: Path, manifest: dict) -> None:
                 raise PackageError(f"{f}: not in the package's manifest (added since the export)")
 
 
-def open_package(path: str | os.PathLike, check: bool = True, cache: str | os.PathLike | None = None) -> Package:
-    """The package at ``path`` (a dir, or a .tar of one), its files checked against the manifest."""
+def open_package(path: str | os.PathLike, check: bool | str = True, cache: str | os.PathLike | None = None) -> Package:
+    """The package at ``path`` (a dir, or a .tar of one), its files checked against the manifest:
+    ``check`` True (or "all") every file now; "used": each file when first read (a one-sentence
+    command reads a quarter of a GRID package); False: none."""
     path = Path(path)
     if path.is_file() and tarfile.is_tarfile(path):
         path = _unpack(path, cache)
     elif not path.is_dir():
         raise PackageError(f"{path}: no model package there (a dir or a .tar made by steps/export_model.sh)")
     manifest = read_manifest(path)
-    if check:
+    if check is True or check == "all":
         verify(path, manifest)
-    return Package(path, manifest)
+    return Package(path, manifest, lazy=check == "used")
 
 
 def _unpack(tar: Path, cache: str | os.PathLike | None) -> Path:
@@ -352,7 +365,7 @@ def export(recipe: str | os.PathLike, out: str | os.PathLike, systems: list[str]
     else:
         os.replace(tmp, out)
     size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
-    log(f"export_model: {len(manifest['files']) + 1} files, {size / 1e6:.1f} MB, systems "
+    log(f"export_model: {len(manifest['files'])} files and the manifest, {size / 1e6:.1f} MB, systems "
         f"{', '.join(manifest['systems'])} (default {manifest['default_system']}) -> {out}")
     return manifest
 

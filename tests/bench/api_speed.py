@@ -6,6 +6,7 @@
 - the command, cold: ``vsynth say "<sentence>" -o out.mp4`` from process start to exit.
 
   taskset -c 0 .venv/bin/python tests/bench/api_speed.py exp/package [--text data/test/text] [--repeat 5]
+      [--system PHDV_matched]
 
 Sentences: the first 10 of a Kaldi text file (``<utt> <words>``; default: GRID-style commands).
 Prints a markdown table; the figures of record are in docs/speed.md.
@@ -37,6 +38,7 @@ def main() -> int:
     ap.add_argument("--text", help="a Kaldi text file: its first 10 sentences")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", help="write the figures here too")
+    ap.add_argument("--system", help="one of the package's systems (default: its default)")
     args = ap.parse_args()
     sentences = SENTENCES
     if args.text:
@@ -46,7 +48,7 @@ def main() -> int:
     t0 = time.perf_counter()
     from vsynth.api import Synthesizer
 
-    synth = Synthesizer.load(pkg)
+    synth = Synthesizer.load(pkg, args.system)
     load_s = time.perf_counter() - t0
     out = Path(tempfile.mkdtemp(prefix="vsynth-bench-"))
     # warm-up: every model loaded, the renderer's kernels compiled or read from numba's cache
@@ -71,6 +73,7 @@ def main() -> int:
     for k in range(args.repeat):
         t = time.perf_counter()
         cmd = [vsynth, "say", sentences[k % len(sentences)], "-o", str(out / f"cold{k}.mp4"), "--model", str(pkg)]
+        cmd += ["--system", args.system] if args.system else []
         subprocess.run(cmd, check=True, capture_output=True)
         cold.append(time.perf_counter() - t)
     med = statistics.median

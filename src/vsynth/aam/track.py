@@ -115,10 +115,45 @@ def upsample(values: np.ndarray, video_rate: float, target_rate: float) -> np.nd
 
 def downsample(values: np.ndarray, source_rate: float, video_rate: float, num_frames: int) -> np.ndarray:
     """The inverse of :func:`upsample`: values at the centres of ``num_frames`` video frames."""
-    from scipy.interpolate import CubicSpline
-
     values = np.asarray(values, float)
     t_in = (np.arange(len(values)) + 0.5) / source_rate
     t_out = np.clip((np.arange(num_frames) + 0.5) / video_rate, t_in[0], t_in[-1])
     flat = values.reshape(len(values), -1)
-    return CubicSpline(t_in, flat, axis=0)(t_out).reshape((num_frames,) + values.shape[1:])
+    return not_a_knot_spline(t_in, flat, t_out).reshape((num_frames,) + values.shape[1:])
+
+
+def not_a_knot_spline(x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """scipy's ``CubicSpline(x, y, axis=0)(t)`` (not-a-knot ends) for increasing knots ``x`` and
+    ``t`` within them: the knots' slopes from the same tridiagonal system, then the cubic Hermite
+    pieces. Without scipy.interpolate, whose import alone took 0.35-0.6 s of every render's start
+    (a one-sentence ``vsynth say``); tests/test_aam.py checks it against scipy. Fewer than four
+    knots go to scipy (its own special cases)."""
+    n = len(x)
+    y = np.asarray(y, float)
+    if n < 4:
+        from scipy.interpolate import CubicSpline
+
+        return CubicSpline(x, y, axis=0)(t)
+    from scipy.linalg import solve_banded
+
+    h = np.diff(x)
+    s = np.diff(y, axis=0) / h[:, None]
+    ab = np.zeros((3, n))  # the banded matrix: ab[0] above, ab[1] on, ab[2] below the diagonal
+    b = np.empty_like(y)
+    ab[0, 2:] = h[:-1]
+    ab[1, 1:-1] = 2 * (h[:-1] + h[1:])
+    ab[2, :-2] = h[1:]
+    b[1:-1] = 3 * (h[1:, None] * s[:-1] + h[:-1, None] * s[1:])
+    d = x[2] - x[0]
+    ab[1, 0], ab[0, 1] = h[1], d
+    b[0] = ((h[0] + 2 * d) * h[1] * s[0] + h[0] ** 2 * s[1]) / d
+    d = x[-1] - x[-3]
+    ab[1, -1], ab[2, -2] = h[-2], d
+    b[-1] = (h[-1] ** 2 * s[-2] + (2 * d + h[-1]) * h[-2] * s[-1]) / d
+    m = solve_banded((1, 1), ab, b, overwrite_ab=True, overwrite_b=True, check_finite=False)
+    k = np.clip(np.searchsorted(x, t, side="right") - 1, 0, n - 2)
+    dt = (t - x[k])[:, None]
+    hk = h[k][:, None]
+    c2 = (3 * s[k] - 2 * m[k] - m[k + 1]) / hk
+    c3 = (m[k] + m[k + 1] - 2 * s[k]) / hk**2
+    return y[k] + dt * (m[k] + dt * (c2 + dt * c3))
