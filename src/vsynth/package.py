@@ -25,13 +25,14 @@ the manifest's hashes (a file changed, missing, or added to a listed dir), namin
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
 import tarfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from vsynth.utils.fileio import sha256_file
 
 FORMAT = "vsynth-model"
 FORMAT_VERSION = 1
@@ -44,14 +45,6 @@ LICENCES = {  # the data licence of each corpus recipe (a package of a generic c
 
 class PackageError(ValueError):
     """A package that cannot be made or used; the message names the file."""
-
-
-def sha256_file(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def vsynth_version() -> str:
@@ -134,7 +127,7 @@ def verify(path: Path, manifest: dict) -> None:
     for d in sorted(listed_dirs - {"."}):
         for f in sorted((path / d).iterdir()):
             rel = f.relative_to(path).as_posix()
-            if rel not in files:
+            if rel not in files and not f.name.startswith("."):  # dotfiles: a recipe's markers, never read
                 raise PackageError(f"{f}: not in the package's manifest (added since the export)")
 
 
@@ -414,6 +407,6 @@ def write_tar(package: str | os.PathLike, tar: str | os.PathLike) -> None:
         with tarfile.open(tmp, "w", format=tarfile.PAX_FORMAT) as t:
             t.add(package, arcname=package.name, recursive=False, filter=clean)
             for p in sorted(package.rglob("*")):
-                if p.relative_to(package).parts[0].startswith("."):  # the recipe's markers, not the package's
+                if any(x.startswith(".") for x in p.relative_to(package).parts):  # the recipe's markers
                     continue
                 t.add(p, arcname=f"{package.name}/{p.relative_to(package).as_posix()}", recursive=False, filter=clean)

@@ -16,23 +16,16 @@ obvious answer); it is not one of ``systems``.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from vsynth.utils.fileio import sha256_file
+
 VERSION = 1
 REFERENCE = "reference"
-
-
-def sha256_file(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 @dataclass

@@ -173,3 +173,14 @@ def write_json(obj, path: str | os.PathLike) -> None:
     with atomic_write(path) as f:
         json.dump(obj, f, indent=1)
         f.write("\n")
+
+
+def sha256_file(path: str | os.PathLike) -> str:
+    """The SHA-256 of a file's bytes, read 1 MB at a time (hex)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

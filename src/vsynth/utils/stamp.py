@@ -159,11 +159,9 @@ DIGESTS = _DigestCache()
 
 
 def _hash_bytes(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    from vsynth.utils.fileio import sha256_file
+
+    return sha256_file(path)
 
 
 def content(path: str) -> str:
