@@ -158,7 +158,7 @@ fail() {  # the cause, from this run's logs (the nested logs of the step too), t
 clipped() {  # one line a sentence whose inputs lay outside the models' training range (vsynth.features.generalise)
   local u parts
   while read -r u _; do
-    parts=$(grep -h "WARNING: $u: .* have inputs outside the training range" "$log" | sort -u | sed -E \
+    parts=$( { grep -h "WARNING: $u: .* have inputs outside the training range" "$log" || true; } | sort -u | sed -E \
       -e 's/^dnn_synth: /AAM network: /' -e 's/^duration: /duration model: /' \
       -e 's/WARNING: [^:]+: //' -e 's/ have inputs outside the training range//' -e 's/, clipped to it$//' \
       | paste -sd ';' - | sed 's/;/; /g')

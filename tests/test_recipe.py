@@ -592,6 +592,13 @@ def _animate(recipe: Path, env: dict) -> None:
         check=False,
     )
     assert no_dvs.returncode != 0 and "trained without DV inputs" in no_dvs.stderr
+    # A system without DV inputs, and a sentence whose inputs all lie in the training range (a
+    # training sentence's own text): both once ended in a silent exit 1 after rendering.
+    seen = (recipe / "data/train/text").read_text().splitlines()[0].split(maxsplit=1)[1]
+    for sys_args, out_dir in ((["--system", "D_dnn_tiny"], "out/d"), (system, "out/seen")):
+        ok = run(["local/animate.sh", *sys_args, seen, out_dir], recipe, env=env)
+        assert len(list((recipe / out_dir).glob("*.mp4"))) == 1, ok.stdout
+    assert "inputs outside" not in ok.stderr, ok.stderr  # the PH+DV network on a sentence it was trained on
     root = grid_root()
     if root is None:
         return
