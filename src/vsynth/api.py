@@ -45,8 +45,7 @@ class InputError(ValueError):
 
 def _segments(x, what: str) -> list[Segment]:
     """Segments of ``(start, end, symbol)`` rows, Segment objects, or CTM lines/text of one utterance."""
-    if isinstance(x, (str, os.PathLike)) and not isinstance(x, str) or (isinstance(x, str) and "\n" not in x
-                                                                       and os.path.isfile(x)):
+    if isinstance(x, os.PathLike) or (isinstance(x, str) and "\n" not in x and os.path.isfile(x)):  # a CTM file
         x = Path(x).read_text(encoding="utf-8")
     if isinstance(x, str):
         ctm = parse_ctm_lines(x.splitlines(), what)
