@@ -303,15 +303,10 @@ class Synthesizer:
         punctuation and timed by the duration model."""
         from vsynth.duration.model import DurationError, label_utterance, time_utterance
         from vsynth.labels.context import LabelError, StressLexicon, build_structure, full_context_labels
-        from vsynth.text.normalise import TextError
 
         if not isinstance(text, str) or not text.strip():
             raise InputError("the text is empty")
-        try:
-            sent = self.frontend.sentence(utt, text)
-            phones, words, prons = self.frontend.untimed(sent)
-        except TextError as e:
-            raise InputError(str(e)) from None
+        sent, phones, words, prons = self._front_end(utt, text)
         phones, words = as_written(utt, phones), as_written(utt, words)
         lexicon = StressLexicon({w: p for w, (p, _) in prons.items()})
         model, featuriser = self._duration
@@ -329,6 +324,16 @@ class Synthesizer:
                                                                       len(outside), "phones", detail)))
         return self._animate(utt, sent.words, as_written(utt, timed), as_written(utt, timed_words), lexicon, "text",
                              warnings)
+
+    def _front_end(self, utt: str, text: str):
+        """The sentence, its untimed phones and words, and the pronunciations used (stage 10's front end)."""
+        from vsynth.text.normalise import TextError
+
+        try:
+            sent = self.frontend.sentence(utt, text)
+            return (sent, *self.frontend.untimed(sent))
+        except TextError as e:
+            raise InputError(str(e)) from None
 
     def from_phones(self, phones, words, text: Iterable[str] | None = None, utt: str = "phones",
                     lexicon: dict[str, list[str]] | None = None) -> Animation:
@@ -356,7 +361,6 @@ class Synthesizer:
         from vsynth.align.sphinx import SAMPLE_RATE, AlignError, PhoneAligner
         from vsynth.labels.context import StressLexicon
         from vsynth.media import MediaError, read_audio, read_audio_native
-        from vsynth.text.normalise import TextError
 
         try:
             if isinstance(wav, (str, os.PathLike)):
@@ -374,11 +378,7 @@ class Synthesizer:
             return self._recognised(utt, samples16, native)
         if not transcript.strip():
             raise InputError("the transcript is empty")
-        try:
-            sent = self.frontend.sentence(utt, transcript)
-            _, _, prons = self.frontend.untimed(sent)
-        except TextError as e:
-            raise InputError(str(e)) from None
+        sent, _, _, prons = self._front_end(utt, transcript)
         extra = {w: p for w, (p, _) in prons.items()}
         try:
             alignment = PhoneAligner(extra).align(utt, samples16, sent.words)

@@ -114,8 +114,6 @@ def _write(anim, out: Path, args, json_also: bool) -> None:
 
 
 def _say(args) -> int:
-    from vsynth.api import InputError
-    from vsynth.package import PackageError
 
     if args.sentences:
         if args.text:
@@ -123,17 +121,30 @@ def _say(args) -> int:
         return _say_list(args)
     if not args.text:
         return _fail("no text (vsynth say \"<sentence>\" -o out.mp4)")
+    anim = _one(args, lambda synth: synth.from_text(" ".join(args.text), args.utt or "say"))
+    if anim is None:
+        return 1
+    print(f"vsynth: {' '.join(anim.text)}: {anim.duration:.2f} s, {len(anim.phones)} phones -> {args.output}")
+    return 0
+
+
+def _one(args, animate):
+    """One animation, ``animate(synthesizer)``, written to ``args.output`` (.mp4 or .json); None
+    (the error said) where the output, the package or the input is bad."""
+    from vsynth.api import InputError
+    from vsynth.package import PackageError
+
     out = Path(args.output)
     if out.suffix not in (".mp4", ".json"):
-        return _fail(f"{out}: the output is an .mp4 or a .json")
+        _fail(f"{out}: the output is an .mp4 or a .json")
+        return None
     try:
-        synth = _load(args)
-        anim = synth.from_text(" ".join(args.text), args.utt or "say")
+        anim = animate(_load(args))
         _write(anim, out, args, args.json)
     except (InputError, PackageError, ValueError, OSError) as e:
-        return _fail(str(e))
-    print(f"vsynth: {' '.join(anim.text)}: {anim.duration:.2f} s, {len(anim.phones)} phones -> {out}")
-    return 0
+        _fail(str(e))
+        return None
+    return anim
 
 
 def _say_list(args) -> int:
@@ -208,21 +219,12 @@ def _say_jobs(args, rows, out: Path) -> int:
 
 
 def _lipsync(args) -> int:
-    from vsynth.api import InputError
-    from vsynth.package import PackageError
-
-    out = Path(args.output)
-    if out.suffix not in (".mp4", ".json"):
-        return _fail(f"{out}: the output is an .mp4 or a .json")
     if not Path(args.audio).is_file():
         return _fail(f"{args.audio}: no such file")
-    try:
-        synth = _load(args)
-        anim = synth.from_audio(args.audio, args.transcript, args.utt)
-        _write(anim, out, args, args.json)
-    except (InputError, PackageError, ValueError, OSError) as e:
-        return _fail(str(e))
-    print(f"vsynth: {args.audio}: '{' '.join(anim.text)}' ({anim.timing}), {anim.duration:.2f} s -> {out}")
+    anim = _one(args, lambda synth: synth.from_audio(args.audio, args.transcript, args.utt))
+    if anim is None:
+        return 1
+    print(f"vsynth: {args.audio}: '{' '.join(anim.text)}' ({anim.timing}), {anim.duration:.2f} s -> {args.output}")
     return 0
 
 
