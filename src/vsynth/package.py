@@ -43,6 +43,9 @@ LICENCES = {  # the data licence of each corpus recipe (a package of a generic c
 }
 
 
+FRONTEND = {"pause_minor": 0.15, "pause_major": 0.3, "pause_threshold": 0.1}  # the recipe's defaults (stages 6, 10)
+
+
 class PackageError(ValueError):
     """A package that cannot be made or used; the message names the file."""
 
@@ -72,10 +75,7 @@ class Package:
             return self.paths[name]
         path = self.path / name
         if self.lazy and name not in self._checked:
-            if not path.is_file():
-                raise PackageError(f"{path}: missing from the package (the manifest lists it)")
-            if sha256_file(path) != self.manifest["files"][name]:
-                raise PackageError(f"{path}: does not match the manifest's SHA-256 (changed since the export)")
+            _check_file(path, self.manifest["files"][name])
             self._checked.add(name)
         return path
 
@@ -112,17 +112,21 @@ def read_manifest(path: Path) -> dict:
     return manifest
 
 
+def _check_file(f: Path, digest: str) -> None:
+    """A package file is there and has the manifest's hash."""
+    if not f.is_file():
+        raise PackageError(f"{f}: missing from the package (the manifest lists it)")
+    if sha256_file(f) != digest:
+        raise PackageError(f"{f}: does not match the manifest's SHA-256 (changed since the export)")
+
+
 def verify(path: Path, manifest: dict) -> None:
     """Every file the manifest lists has its hash; no other file lies in the package's dirs."""
     files = manifest["files"]
     for name, digest in sorted(files.items()):
-        f = path / name
         if Path(name).is_absolute() or ".." in Path(name).parts:
             raise PackageError(f"{path / 'manifest.json'}: file {name!r} lies outside the package")
-        if not f.is_file():
-            raise PackageError(f"{f}: missing from the package (the manifest lists it)")
-        if sha256_file(f) != digest:
-            raise PackageError(f"{f}: does not match the manifest's SHA-256 (changed since the export)")
+        _check_file(path / name, digest)
     listed_dirs = {str(Path(n).parent) for n in files}
     for d in sorted(listed_dirs - {"."}):
         for f in sorted((path / d).iterdir()):
@@ -173,6 +177,12 @@ def _unpack(tar: Path, cache: str | os.PathLike | None) -> Path:
     return out
 
 
+def _modelling_rate(recipe: Path) -> float:
+    """The recipe's modelling frame rate (stage 4 on: exp/dv/frame_rate; 100 fps before it existed)."""
+    f = recipe / "exp/dv/frame_rate"
+    return float(f.read_text()) if f.is_file() else 100.0
+
+
 def recipe_view(recipe: str | os.PathLike, model_dir: str | os.PathLike, g2p: str | os.PathLike | None = None,
                 duration: str | os.PathLike | None = None, face_motion: str | os.PathLike | None = None) -> Package:
     """The models of a trained recipe dir in place, as a package of one system (the network of
@@ -199,11 +209,10 @@ def recipe_view(recipe: str | os.PathLike, model_dir: str | os.PathLike, g2p: st
         paths[f"systems/{name}/{f}"] = model_dir / f
     paths[f"systems/{name}/features.yaml"] = recipe / "conf/features" / f"{info['features']}.yaml"
     paths = {k: v for k, v in paths.items() if v.is_file()}
-    rate_file = recipe / "exp/dv/frame_rate"
     manifest = {
         "format": FORMAT, "format_version": FORMAT_VERSION, "vsynth_version": vsynth_version(), "corpus": {},
-        "speaker": "", "licence": "", "frame_rate": float(rate_file.read_text()) if rate_file.is_file() else 100.0,
-        "frontend": {"pause_minor": 0.15, "pause_major": 0.3, "pause_threshold": 0.1},
+        "speaker": "", "licence": "", "frame_rate": _modelling_rate(recipe),
+        "frontend": dict(FRONTEND),
         "default_system": name, "systems": {name: {}}, "files": {k: "" for k in paths},
     }
     return Package(recipe, manifest, paths)
@@ -306,8 +315,6 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
         if not src.is_file():
             raise PackageError(f"{src}: expected to exist (the package's {name}; run ./run.sh)")
     copies.update({n: p for n, p in optional.items() if p.is_file()})
-    rate_file = recipe / "exp/dv/frame_rate"  # the modelling rate (stage 4 on)
-    frame_rate = float(rate_file.read_text()) if rate_file.is_file() else 100.0
     background = json.loads(copies["aam/background.json"].read_text())
     manifest = {
         "format": FORMAT,
@@ -316,9 +323,9 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
         "corpus": {k: corpus.get(k) for k in ("corpus", "name", "split", "utterances", "video")},
         "speaker": corpus.get("speaker", ""),
         "licence": licence,
-        "frame_rate": frame_rate,
+        "frame_rate": _modelling_rate(recipe),
         "video_frame_rate": background.get("frame_rate"),
-        "frontend": {"pause_minor": 0.15, "pause_major": 0.3, "pause_threshold": 0.1},
+        "frontend": dict(FRONTEND),
         "default_system": default,
         "systems": manifest_systems,
     }
