@@ -301,6 +301,12 @@ class Synthesizer:
     def from_text(self, text: str, utt: str = "say") -> Animation:
         """Typed text: normalised, pronounced (CMUdict, then letter to sound), phrased at its
         punctuation and timed by the duration model."""
+        utt, text_words, phones, words, lexicon, warnings = self._timed_text(text, utt)
+        return self._animate(utt, text_words, phones, words, lexicon, "text", warnings)
+
+    def _timed_text(self, text: str, utt: str):
+        """(utt, words of the text, timed phones, timed words, lexicon, warnings) of typed text (stage
+        10's front end and duration model)."""
         from vsynth.duration.model import DurationError, label_utterance, time_utterance
         from vsynth.labels.context import LabelError, StressLexicon, build_structure, full_context_labels
 
@@ -322,8 +328,36 @@ class Synthesizer:
 
             warnings.append(_warning("duration model", clip_warning("duration", utt, int(outside.sum()),
                                                                       len(outside), "phones", detail)))
-        return self._animate(utt, sent.words, as_written(utt, timed), as_written(utt, timed_words), lexicon, "text",
-                             warnings)
+        return utt, sent.words, as_written(utt, timed), as_written(utt, timed_words), lexicon, warnings
+
+    def stream(self, utt: str = "stream", lexicon: dict[str, list[str]] | None = None) -> Stream:
+        """A streaming synthesis (:class:`Stream`) with this synthesizer's system, which must be a
+        streaming one (its feature system has a ``lookahead_ms``)."""
+        return Stream(self, utt, lexicon)
+
+    def stream_text(self, text: str, utt: str = "say") -> Iterator[np.ndarray]:
+        """Typed text as a stream: timed whole (the duration model reads the sentence), then given
+        to a :class:`Stream` one arrival unit (a word with its phones, or a pause) at a time, the
+        frames yielded as they come: (k, dim) static AAM vectors, k >= 0."""
+        from vsynth.labels.context import NON_SPEECH
+
+        utt, _, phones, words, lexicon, warnings = self._timed_text(text, utt)
+        st = Stream(self, utt)
+        st.lexicon, st.warnings = lexicon, warnings
+        spoken = iter([w for w in words if w.symbol not in NON_SPEECH])
+        i = 0
+        while i < len(phones):
+            if phones[i].symbol in NON_SPEECH:
+                yield st.push(phones[i : i + 1], [])
+                i += 1
+                continue
+            w = next(spoken)
+            j = i
+            while j < len(phones) and phones[j].symbol not in NON_SPEECH and phones[j].start < w.end - 1e-6:
+                j += 1
+            yield st.push(phones[i:j], [w])
+            i = j
+        yield st.finish()
 
     def _front_end(self, utt: str, text: str):
         """The sentence, its untimed phones and words, and the pronunciations used (stage 10's front end)."""
@@ -433,7 +467,7 @@ class Synthesizer:
             raise InputError(f"sentence {utt}: {e}") from None
         ts = self.trained
         frames = frame_set([(utt, c.ids.astype(np.float32), c.numerics.astype(np.float32), None)], ts.system,
-                           ts.num_dvs, ts.stats, ts.window, f"sentence {utt}")
+                           ts.num_dvs, ts.stats, ts.window, f"sentence {utt}", ahead=ts.system.input_ahead(ts.rate))
         ts.check(frames, f"sentence {utt}")
         if utt in frames.clipped:
             from vsynth.features.generalise import clip_warning
@@ -443,6 +477,163 @@ class Synthesizer:
         aam = trajectories(ts, frames)[0][1]
         return Animation(utt, list(text), phones, words, dvs, aam, self.rate, self.system, timing, warnings,
                          _synth=self)
+
+
+class Stream:
+    """Streaming synthesis with bounded look-ahead. The input comes as *arrival units* in time
+    order, each whole when it comes: a word with its timed phones, or a phone outside words (a
+    pause); :meth:`push` takes the next units and returns the static AAM frames (k, dim) that are
+    now final, :meth:`finish` ends the utterance and returns the rest. Frame t is given out once
+    the units up to t + the system's look-ahead have come (the network's inputs of frames up to
+    t + the MLPG's share are then fixed, :func:`vsynth.features.frames.bound_lookahead`, and the
+    sliding-window MLPG needs no more, :class:`vsynth.mlpg.StreamingMLPG`), so the frames a stream
+    gives equal the offline synthesis of the same system on the whole utterance
+    (``Synthesizer.from_phones``; stage 9 scores that).
+
+    Every push rebuilds the labels and inputs of the utterance so far (the recipe's own path, stages
+    6 and 7) and runs the network on the frames that became ready."""
+
+    def __init__(self, synth: Synthesizer, utt: str = "stream", lexicon: dict[str, list[str]] | None = None):
+        from vsynth.labels.context import StressLexicon
+        from vsynth.mlpg import StreamingMLPG
+
+        ts = synth.trained
+        if not ts.system.streaming:
+            raise InputError(f"system {synth.system} is not a streaming system (its feature system has no "
+                             "lookahead_ms); load a package's streaming system, e.g. D_stream")
+        self.synth, self.utt = synth, utt
+        self.lexicon = StressLexicon(lexicon)
+        self.rate = ts.rate
+        self.input_ahead = ts.system.input_ahead(ts.rate)
+        self.lookahead_ms = ts.system.lookahead_ms
+        self.phones: list[Segment] = []
+        self.words: list[Segment] = []
+        self.done = 0  # frames through the network
+        self.final = False
+        self._end = 0.0  # where the phones so far end, as given
+        self.warnings: list[str] = []
+        std = ts.stats["outputs_std"]
+        self.mlpg = StreamingMLPG(std**2, ts.system.mlpg_ahead(ts.rate))
+
+    @property
+    def emitted(self) -> int:
+        return len(self.mlpg.out)
+
+    @property
+    def end(self) -> float:
+        return self.phones[-1].end if self.phones else 0.0
+
+    def push(self, phones, words=(), final: bool = False) -> np.ndarray:
+        """The next arrival units: ``phones`` and ``words`` as ``(start, end, symbol)`` rows (s) or
+        Segments, continuing where the last push ended (the first phone at 0); every word whole
+        (all its phones in this push or before), every phone inside a word or a pause. Returns the
+        frames (k, dim) that became final, as float32."""
+        from vsynth.labels.context import NON_SPEECH
+        from vsynth.phones import normalise_phone
+
+        if self.final:
+            raise InputError(f"stream {self.utt}: the utterance has ended; start a new stream")
+        phones = list(phones)
+        words = list(words)
+        new_p = [] if not phones else _segments(phones, "phones")
+        new_w = [] if not words else _segments(words, "words")
+        try:
+            new_p = [replace(p, symbol=normalise_phone(p.symbol)) for p in new_p]
+        except (KeyError, ValueError) as e:
+            raise InputError(f"stream {self.utt}: phones: {e}") from None
+        t = self._end
+        for p in new_p:
+            if abs(p.start - t) > 1e-6:
+                what = "overlaps the phone before" if p.start < t else "leaves a gap after the phone before"
+                raise InputError(f"stream {self.utt}: phone '{p.symbol}' at {p.start:.3f}-{p.end:.3f} s {what} "
+                                 f"(which ends at {t:.3f} s): phones come in time order, each where the last ended")
+            if p.end <= p.start:
+                raise InputError(f"stream {self.utt}: phone '{p.symbol}' at {p.start:.3f} s has no duration")
+            t = p.end
+        last = self.words[-1].end if self.words else 0.0
+        for w in new_w:
+            if w.start < last - 1e-6 or w.end <= w.start:
+                raise InputError(f"stream {self.utt}: word '{w.symbol}' at {w.start:.3f}-{w.end:.3f} s is out of "
+                                 f"order or overlaps the word before (which ends at {last:.3f} s)")
+            if w.end > t + 1e-6:
+                raise InputError(f"stream {self.utt}: word '{w.symbol}' ends at {w.end:.3f} s, past its phones "
+                                 f"({t:.3f} s): a word comes whole, with all its phones")
+            last = w.end
+        phones_all, words_all = self.phones + new_p, self.words + [w for w in new_w if w.symbol not in NON_SPEECH]
+        for p in new_p:
+            mid = (p.start + p.end) / 2
+            if p.symbol not in NON_SPEECH and not any(w.start <= mid < w.end for w in words_all):
+                raise InputError(f"stream {self.utt}: phone '{p.symbol}' at {p.start:.3f} s is in no word given: "
+                                 "a word comes with its phones, a phone outside words is a pause (sil, sp)")
+        self.phones, self.words = as_written(self.utt, phones_all), as_written(self.utt, words_all)
+        self.final = final
+        self._end = t
+        if not self.phones:
+            return np.zeros((0, self.mlpg.d), np.float32)
+        return self._advance()
+
+    def finish(self) -> np.ndarray:
+        """Ends the utterance: the frames left."""
+        if self.final:
+            return np.zeros((0, self.mlpg.d), np.float32)
+        if not self.phones:
+            raise InputError(f"stream {self.utt}: no phones came")
+        return self.push([], [], final=True)
+
+    def _ready(self, num_frames: int) -> int:
+        """Frames whose inputs the units so far fix: all at the end, else those before the last
+        unit's first frame by more than the look-ahead."""
+        from vsynth.labels.context import NON_SPEECH
+
+        if self.final:
+            return num_frames
+        k = len(self.phones) - 1
+        if self.phones[k].symbol not in NON_SPEECH:  # the last unit is a word: its first phone
+            w = self.words[-1]
+            while k > 0 and self.phones[k - 1].symbol not in NON_SPEECH and self.phones[k - 1].start >= w.start - 1e-6:
+                k -= 1
+        start = self.phones[k].start
+        first = int(np.searchsorted((np.arange(num_frames + 1) + 0.5) / self.rate, start, side="left"))
+        return max(0, first - self.input_ahead)
+
+    def _advance(self) -> np.ndarray:
+        from vsynth.dnn.data import frame_set
+        from vsynth.features.frames import compact_features
+        from vsynth.labels.context import LabelError, build_structure, full_context_labels, parse_labels
+
+        synth, ts, utt = self.synth, self.synth.trained, self.utt
+        end = self.end
+        if self.final:
+            num_frames = int(round(end * self.rate))
+        else:  # the frames whose centres the phones so far cover
+            num_frames = int(np.sum((np.arange(int(end * self.rate) + 2) + 0.5) / self.rate < end))
+        ready = min(self._ready(num_frames), num_frames)
+        out = []
+        if ready > self.done:
+            text = [w.symbol for w in self.words]
+            try:
+                st = build_structure(utt, self.phones, self.words, text, self.lexicon,
+                                     synth.settings["pause_threshold"])
+                st = parse_labels(utt, full_context_labels(st))
+            except LabelError as e:
+                raise InputError(f"stream {utt}: {e}") from None
+            c = compact_features(st, num_frames, synth.dv_index, self.rate, final=self.final)
+            frames = frame_set([(utt, c.ids.astype(np.float32), c.numerics.astype(np.float32), None)], ts.system,
+                               ts.num_dvs, ts.stats, ts.window, f"stream {utt}", ahead=self.input_ahead)
+            pred = ts.model(frames.active[self.done : ready], frames.dense[self.done : ready])
+            mean, std = ts.stats["outputs_mean"], ts.stats["outputs_std"]
+            out.append(self.mlpg.push(pred * std + mean))
+            self.done = ready
+            if self.final and utt in frames.clipped:
+                from vsynth.features.generalise import clip_warning
+
+                self.warnings.append(_warning("AAM network", clip_warning(
+                    "dnn_synth", utt, frames.clipped[utt], len(frames), "frames", frames.outside[utt])))
+        if self.final:
+            out.append(self.mlpg.finish())
+        if not out:
+            return np.zeros((0, self.mlpg.d), np.float32)
+        return np.vstack(out).astype(np.float32)
 
 
 def _warning(model: str, line: str) -> str:

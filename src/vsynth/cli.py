@@ -81,6 +81,8 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="synthesis threads")
     p.add_argument("--queue", type=int, default=32, help="requests waiting beyond the running ones before 503")
     p.add_argument("--log-file", help="structured (JSON lines) request log (default: stderr)")
+    p.add_argument("--live-system", help="the streaming system of /v1/live and the live page (default: the "
+                   "package's first; 'none': no live synthesis)")
     return parser
 
 
@@ -280,9 +282,27 @@ def _serve(args) -> int:
         key = os.environ["VSYNTH_API_KEY"]
     try:
         synth = _load(args, check="all")
+        live = _live(synth, args.live_system)
     except (PackageError, ValueError, OSError) as e:
         return _fail(str(e))
-    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file)
+    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file, live)
+
+
+def _live(synth, name: str | None):
+    """The synthesizer of the package's streaming system (a feature system with lookahead_ms) for the
+    live endpoint: ``name``, or the first the package has; None for 'none' or where it has none."""
+    from vsynth.api import Synthesizer
+    from vsynth.package import PackageError
+
+    systems = synth.package.manifest["systems"]
+    streaming = [s for s, info in systems.items() if info.get("lookahead_ms") is not None]
+    if name == "none" or (name is None and not streaming):
+        return None
+    name = name or streaming[0]
+    if name not in streaming:
+        raise PackageError(f"{synth.package.path}: {name!r} is not one of its streaming systems "
+                           f"({', '.join(streaming) or 'none'})")
+    return synth if name == synth.system else Synthesizer(synth.package, name)
 
 
 def main(argv=None) -> int:

@@ -160,3 +160,82 @@ def mlpg_gv(
     start = (mean0 + ratio * (c0 - mean0)).T.ravel() / scale
     res = minimize(objective, start, jac=True, method="L-BFGS-B", options={"maxiter": max_iterations, "gtol": 1e-8})
     return (res.x * scale).reshape(d, t).T
+
+
+class StreamingMLPG:
+    """Sliding-window MLPG for streaming synthesis: frame t is generated from the network's outputs
+    of frames t - ``past`` .. t + ``ahead`` alone, the ``past`` frames pinned to the statics already
+    given out (variance ``pin`` times theirs), so the trajectory is continuous in value, velocity
+    and acceleration across frames and needs ``ahead`` frames of look-ahead, never the utterance.
+    :meth:`push` takes outputs as they come and returns the frames it can give; :meth:`finish`
+    the rest at the utterance's end. The offline scoring of a streaming system (stage 9) runs the
+    same object over the whole utterance (:meth:`run`), so its figures are the stream's.
+
+    Each frame is one small MLPG (at most past + 1 + ahead frames) per dimension, solved for all
+    dimensions at once as dense normal equations; the delta windows that run off the window are
+    dropped there as :func:`mlpg` drops them at the utterance's ends."""
+
+    def __init__(self, variances: np.ndarray, ahead: int, past: int = 2, pin: float = 1e-8):
+        if ahead < 0 or past < 0:
+            raise ValueError(f"a streaming MLPG needs ahead, past >= 0, got {ahead}, {past}")
+        self.var = np.asarray(variances, np.float64)
+        self.d = len(self.var) // 3
+        self.ahead, self.past, self.pin = ahead, past, pin
+        self.means = np.zeros((0, 3 * self.d))
+        self.out = np.zeros((0, self.d))
+        self._windows: dict[int, np.ndarray] = {}
+
+    def _w(self, t: int) -> np.ndarray:
+        """(3, t, t) the static, delta and delta-delta windows over ``t`` frames."""
+        if t not in self._windows:
+            w = np.zeros((3, t, t))
+            for k, taps in enumerate(DELTA_WINDOWS):
+                for o in (-1, 0, 1):
+                    if taps[o + 1] != 0:
+                        rows = np.arange(max(0, -o), min(t, t - o))
+                        w[k, rows, rows + o] = taps[o + 1]
+            self._windows[t] = w
+        return self._windows[t]
+
+    def _frame(self, t: int, end: int) -> np.ndarray:
+        s, e = max(0, t - self.past), min(end, t + self.ahead + 1)
+        n, d = e - s, self.d
+        mu = self.means[s:e].reshape(n, 3, d).copy()
+        var = np.broadcast_to(self.var.reshape(3, d), (n, 3, d)).copy()
+        pinned = t - s
+        mu[:pinned, 0] = self.out[s:t]
+        var[:pinned, 0] *= self.pin
+        var[[0, -1], 1:] = np.inf  # the delta windows run off the window
+        prec = 1.0 / var
+        w = self._w(n)
+        a = np.einsum("kts,tkj,ktu->jsu", w, prec, w)
+        b = np.einsum("kts,tkj->js", w, prec * mu)
+        return np.linalg.solve(a, b[..., None])[:, pinned, 0]
+
+    def push(self, means: np.ndarray) -> np.ndarray:
+        """Takes the next frames' means (k, 3D); returns the statics (m, D) of every frame whose
+        look-ahead is now in."""
+        self.means = np.vstack([self.means, np.asarray(means, np.float64).reshape(-1, 3 * self.d)])
+        return self._emit(len(self.means) - self.ahead)
+
+    def finish(self) -> np.ndarray:
+        """The statics of the frames left, at the utterance's end."""
+        return self._emit(len(self.means))
+
+    def _emit(self, upto: int) -> np.ndarray:
+        start = len(self.out)
+        if upto <= start:
+            return self.out[start:]
+        out = np.zeros((len(self.means), self.d))
+        out[:start] = self.out
+        for t in range(start, upto):
+            self.out = out[:t]  # the frames given out so far, which frame t's window pins
+            out[t] = self._frame(t, len(self.means))
+        self.out = out[:upto]
+        return self.out[start:]
+
+    def run(self, means: np.ndarray) -> np.ndarray:
+        """The statics (T, D) of a whole utterance's means, frame by frame as a stream makes them."""
+        self.push(means)
+        self.finish()
+        return self.out

@@ -299,7 +299,8 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
         for f in ("best.pt", "input.json", "stats.npz"):
             copies[f"systems/{name}/{f}"] = d / f
         copies[f"systems/{name}/features.yaml"] = features
-        dvs = uses_dvs(read_system(features).groups)
+        fs = read_system(features)
+        dvs = uses_dvs(fs.groups)
         if dvs:
             copies["dvpred/predictor.pt"] = recipe / "exp/dvpred/predictor.pt"
         manifest_systems[name] = {
@@ -308,6 +309,7 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
             "model": s.model,
             "dvs": "predicted from the phones" if dvs else "none",
             "trained_on": "predicted DVs (jackknife)" if s.dvs == "matched" else "phones",
+            "lookahead_ms": fs.lookahead_ms,  # a streaming system's (Synthesizer.stream); None: offline only
             "test_scores": {"aligned": _scores(recipe / "exp/results", name),
                             "text": _scores(recipe / "exp/results", f"{name}_text")},
         }

@@ -5,6 +5,9 @@
                      -> JSON (words, phones, DVs, landmarks, mouth curves and viseme track at fps) or an mp4
   GET  /healthz      the package, system and queue
   GET  /openapi.json the API's description (OpenAPI 3)
+  WS   /v1/live      streaming synthesis: text or phone timings in, AAM frames out (vsynth.live)
+  GET  /live         the live page: the speaker drawn in the browser from the AAM and the stream
+  GET  /v1/face      the face model the page draws with (once); /v1/face/background.png
 
 Every request is checked before any work: the text's length, the body's size (413, counted as it
 arrives), the content type (415), the recording's header (a WAV of at most ``max_audio_s``, 422),
@@ -180,11 +183,20 @@ def wav_seconds(head: bytes) -> float:
 
 
 def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int = 8,
-               limits: Limits | None = None) -> FastAPI:
-    """The ASGI app serving ``synth`` (a loaded :class:`vsynth.api.Synthesizer`)."""
+               limits: Limits | None = None, live=None, live_limits=None) -> FastAPI:
+    """The ASGI app serving ``synth`` (a loaded :class:`vsynth.api.Synthesizer`); ``live``: the
+    synthesizer of a streaming system for ``/v1/live`` and the live page (none: they answer that
+    the package has no streaming system)."""
+    from fastapi import WebSocket
+    from fastapi.responses import HTMLResponse
+
     from vsynth.api import InputError
+    from vsynth.live import LiveLimits, face_model, serve_live, web_file
 
     limits = limits or Limits()
+    live_limits = live_limits or LiveLimits()
+    live_pool = ThreadPoolExecutor(max_workers=max(2, workers), thread_name_prefix="vsynth-live")
+    live_count = {"open": 0}
     gate = Gate(workers, queue)
     tmp_root = tempfile.mkdtemp(prefix="vsynth-serve-")
     m = synth.package.manifest
@@ -192,6 +204,7 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
     async def lifespan(app):
         yield
         gate.pool.shutdown(wait=False, cancel_futures=True)
+        live_pool.shutdown(wait=False, cancel_futures=True)
         shutil.rmtree(tmp_root, ignore_errors=True)
 
     app = FastAPI(title="vsynth", version=m["vsynth_version"], docs_url=None, redoc_url=None, lifespan=lifespan,
@@ -204,7 +217,7 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
         rid = uuid.uuid4().hex[:12]
         t0 = time.perf_counter()
         request.state.kind = "-"
-        if api_key is not None and request.url.path != "/healthz":
+        if api_key is not None and request.url.path not in ("/healthz", "/live", "/live.js"):
             given = request.headers.get("x-api-key", "")
             if not secrets.compare_digest(given.encode(), api_key.encode()):
                 response = _error(401, "missing or wrong API key (header X-API-Key)")
@@ -228,7 +241,51 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
     def healthz() -> dict:
         """The service is up: its package, system and queue."""
         return {"status": "ok", "speaker": m["speaker"], "system": synth.system, "systems": list(m["systems"]),
-                "running_or_waiting": gate.running, "capacity": gate.capacity}
+                "running_or_waiting": gate.running, "capacity": gate.capacity,
+                "live_system": live.system if live is not None else None, "live_streams": live_count["open"]}
+
+    def no_live() -> JSONResponse:
+        return _error(404, "this package has no streaming system (a feature system with lookahead_ms, e.g. "
+                      "D_stream): the live page and /v1/live need one")
+
+    face_cache: dict = {}
+
+    @app.get("/v1/face")
+    async def face():
+        """The face model the live page draws the stream with: the AAM, the mesh, the background's
+        pose and colour correction (arrays as little-endian base64)."""
+        if live is None:
+            return no_live()
+        if "json" not in face_cache:
+            face_cache["json"] = json.dumps(face_model(live)).encode()
+        return Response(face_cache["json"], media_type="application/json")
+
+    @app.get("/v1/face/background.png")
+    async def background_png():
+        """The speaker background (PNG) the page paints the mouth into."""
+        return Response(live.package.file("aam/background.png").read_bytes() if live is not None else b"",
+                        media_type="image/png", status_code=200 if live is not None else 404)
+
+    @app.get("/live", response_class=HTMLResponse)
+    async def live_page():
+        """The live page: a text box, a play button; the speaker drawn from the stream."""
+        return HTMLResponse(web_file("live.html").decode("utf-8"))
+
+    @app.get("/live.js")
+    async def live_js():
+        return Response(web_file("live.js"), media_type="text/javascript")
+
+    async def run_sync(fn):
+        return await asyncio.get_running_loop().run_in_executor(live_pool, fn)
+
+    @app.websocket("/v1/live")
+    async def live_socket(ws: WebSocket):
+        if live is None:
+            await ws.accept()
+            await ws.send_text(json.dumps({"type": "error", "error": json.loads(no_live().body)["error"]}))
+            await ws.close(1008, "no streaming system")
+            return
+        await serve_live(ws, live, live_limits, run_sync, log.info, live_count, api_key)
 
     def respond(anim, fmt: str, fps: float | None, landmarks: bool = True, curves: bool = True) -> Response:
         if fmt == "json":
@@ -318,7 +375,7 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
 
 
 def serve(synth, host: str, port: int, api_key: str | None = None, workers: int = 1, queue: int = 8,
-          log_file: str | None = None) -> int:
+          log_file: str | None = None, live=None) -> int:
     """Serve until SIGINT/SIGTERM. ``port`` 0 takes a free one; the line 'listening on <url>' names it."""
     import socket
 
@@ -331,15 +388,19 @@ def serve(synth, host: str, port: int, api_key: str | None = None, workers: int 
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="vsynth-warm-") as d:  # every model loaded before the first request
         synth.from_text("Hello.", "warm-up").render(os.path.join(d, "warm.mp4"))
+    if live is not None:
+        for _ in live.stream_text("Hello.", "warm-up"):
+            pass
     warm = time.perf_counter() - t0
-    app = create_app(synth, api_key, workers, queue)
+    app = create_app(synth, api_key, workers, queue, live=live)
     sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind((host, port))
     sock.listen(128)  # connections wait in the backlog from here on, before uvicorn accepts them
     url = f"http://{host}:{sock.getsockname()[1]}"
-    print(f"vsynth serve: {synth.package.path}, system {synth.system}; warm in {warm:.1f} s; listening on {url}",
-          flush=True)
+    live_note = f", live {live.system} ({url}/live)" if live is not None else ", no live system"
+    print(f"vsynth serve: {synth.package.path}, system {synth.system}{live_note}; warm in {warm:.1f} s; "
+          f"listening on {url}", flush=True)
     config = uvicorn.Config(app, log_config=None, access_log=False, timeout_graceful_shutdown=5)
 
     def stopped(sig, frame):  # uvicorn shuts down gracefully on SIGINT/SIGTERM, then raises it again here

@@ -36,7 +36,7 @@ from pathlib import Path
 
 from vsynth.utils.fileio import atomic_write
 
-SEED_LABELS = {"D": "PH", "DVdecode": "DV-decode"}  # the seed calls system D "PH" in its Table 5
+SEED_LABELS = {"D": "PH", "DVdecode": "DV-decode", "D_stream": "PH-stream"}  # the seed calls system D "PH" in Table 5
 DV_CONDITIONS = {  # dvs column -> (DVs of the test utterances, DVs the DNN was trained on)
     "-": ("-", "-"),
     "oracle": ("oracle", "oracle"),
@@ -191,7 +191,8 @@ def recipe_systems(
     table = []
     for features, has_dvs in dnn_systems:
         if not has_dvs:
-            tables = "units,features" if features == "D" else "features" if features in ("A", "B", "C", "E") else "-"
+            tables = ("units,features" if features == "D" else "features" if features in ("A", "B", "C", "E")
+                      else "units" if features.endswith("_stream") else "-")
             table.append(dnn(features, features, "-", tables, features))
             continue
         table.append(dnn(f"{features}_oracle", features, "oracle", "oracle", features))

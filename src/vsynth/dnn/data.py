@@ -11,7 +11,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vsynth.data.datadir import read_frame_rate
-from vsynth.features.frames import ID_COLUMNS, NUMERIC_NAMES, Compact, active_indices, dimension
+from vsynth.features.frames import (
+    AHEAD_NAMES,
+    ID_COLUMNS,
+    NUM_INDEX,
+    NUMERIC_NAMES,
+    Compact,
+    active_indices,
+    bound_lookahead,
+    dimension,
+)
 from vsynth.features.generalise import InputRange
 from vsynth.features.outputs import floor_std
 from vsynth.utils.kaldi_io import load_scp
@@ -65,7 +74,8 @@ def load_frames(
     outs = load_scp(d / "outputs.scp", dim=len(stats["outputs_mean"])) if outputs else None
     utts = sorted(ids.keys()) if utts is None else utts
     items = ((u, ids[u], nums[u], None if outs is None else outs[u]) for u in utts)
-    return frame_set(items, system, num_dvs, stats, system.window(read_frame_rate(d)), str(d), dv_ids)
+    rate = read_frame_rate(d)
+    return frame_set(items, system, num_dvs, stats, system.window(rate), str(d), dv_ids, system.input_ahead(rate))
 
 
 def frame_set(
@@ -76,11 +86,14 @@ def frame_set(
     window: int,
     where: str = "inputs",
     dv_ids: bool = False,
+    ahead: int | None = None,
 ) -> FrameSet:
     """The :class:`FrameSet` of utterances in hand: ``items`` yields ``(utt, ids, numerics,
     outputs or None)``, the compact archives' matrices (stage 7's float32 ids and numerics; the
     outputs with deltas). :func:`load_frames` reads them from a dump; synthesis in memory
-    (:mod:`vsynth.api`) gives those stage 7 would have written, so both take the same frames."""
+    (:mod:`vsynth.api`) gives those stage 7 would have written, so both take the same frames.
+    ``ahead``: a streaming system's input look-ahead in frames (``system.input_ahead(rate)``): the
+    inputs as bounded by :func:`vsynth.features.frames.bound_lookahead`."""
     groups = system.groups
     num_mean, num_std = stats["numerics_mean"], floor_std(stats["numerics_std"])
     if len(num_mean) != len(NUMERIC_NAMES):
@@ -89,13 +102,19 @@ def frame_set(
     # and counted per utterance (vsynth.features.generalise).
     if "numerics_min" not in stats or "numerics_max" not in stats:
         raise ValueError(f"{where}: statistics written by an older vsynth (no numerics range); rerun stage 7")
-    numeric_range = InputRange(stats["numerics_min"], stats["numerics_max"])
+    low, high = np.array(stats["numerics_min"], np.float64), np.array(stats["numerics_max"], np.float64)
+    ahead_cols = [NUM_INDEX[n] for n in AHEAD_NAMES]  # when inputs become known: read by no group, never clipped
+    low[ahead_cols], high[ahead_cols] = -np.inf, np.inf
+    numeric_range = InputRange(low, high)
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
     utts, actives, denses, targets, offsets, clipped, outside, dvs = [], [], [], [], [0], {}, {}, []
     have_outputs = None
     for utt, ids, nums, y in items:
         utts.append(utt)
         raw = np.asarray(nums, np.float64)
+        ids = np.asarray(ids)
+        if ahead is not None:
+            ids, raw = bound_lookahead(ids, raw, ahead)
         inside, rows = numeric_range.clip(raw)
         if rows.any():
             clipped[utt] = int(rows.sum())
@@ -103,7 +122,7 @@ def frame_set(
         raw = inside
         c = Compact(np.asarray(ids).astype(np.int32), (raw - num_mean) / num_std)
         dvs.append(c.ids[:, ID_COLUMNS.index("dv")].astype(np.int64))
-        act, dense, _ = active_indices(c, groups, num_dvs, window)
+        act, dense, _ = active_indices(c, groups, num_dvs, window, ahead)
         actives.append(act)
         denses.append(dense)
         have_outputs = y is not None

@@ -75,6 +75,9 @@ def load_system(
             f"{exp} was trained on inputs of {info['input_dim']} dimensions, but system {info['features']} with "
             f"{num_dvs} DVs at {rate:g} fps gives {dim}"
         )
+    if system.streaming and info.get("model", "dnn") != "dnn":
+        raise SynthesisError(f"{exp}: a streaming feature system ({info['features']}) needs the frame-by-frame "
+                             f"network (model dnn), not {info.get('model')}")
     try:
         if info.get("model", "dnn") == "dnn":
             model = load_trained(exp / "best.pt", dim, positions, out_dim)
@@ -98,10 +101,14 @@ def trajectories(
     ts: TrainedSystem, frames: FrameSet, gv: bool = False, gv_weight: float = 1.0
 ) -> list[tuple[str, np.ndarray]]:
     """``(utt, static AAM trajectory, float32)`` of every utterance of ``frames``: the network's
-    outputs de-normalised, smoothed by MLPG (with GV where asked)."""
-    from vsynth.mlpg import mlpg, mlpg_gv
+    outputs de-normalised, smoothed by MLPG (with GV where asked). A streaming system's are smoothed
+    by the sliding-window MLPG its stream uses (:class:`vsynth.mlpg.StreamingMLPG`; GV, which needs
+    the whole utterance, does not apply to it), so that these are the frames its stream gives."""
+    from vsynth.mlpg import StreamingMLPG, mlpg, mlpg_gv
 
     stats = ts.stats
+    streaming = ts.system.streaming
+    gv = gv and not streaming
     if gv:
         check_gv(ts)
     mean, std = stats["outputs_mean"], stats["outputs_std"]
@@ -109,7 +116,9 @@ def trajectories(
     for k, utt in enumerate(frames.utts):
         s, e = frames.offsets[k], frames.offsets[k + 1]
         pred = ts.model(frames.active[s:e], frames.dense[s:e])
-        if gv:
+        if streaming:
+            traj = StreamingMLPG(std**2, ts.system.mlpg_ahead(ts.rate)).run(pred * std + mean)
+        elif gv:
             traj = mlpg_gv(pred * std + mean, std**2, stats["gv_mean"], stats["gv_var"], gv_weight)
         else:
             traj = mlpg(pred * std + mean, std**2)

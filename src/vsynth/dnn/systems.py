@@ -21,14 +21,37 @@ from vsynth.features.frames import (
 @dataclass(frozen=True)
 class FeatureSystem:
     """A feature system: its groups, and the reach of its unit windows (ph_window, dv_window) in
-    ms each side of the frame, so that the window means the same time span at any frame rate."""
+    ms each side of the frame, so that the window means the same time span at any frame rate.
+
+    A streaming system (``lookahead_ms`` set) makes each frame from the input up to that far ahead
+    of it, and is trained on inputs bounded so (:func:`vsynth.features.frames.bound_lookahead`):
+    of its look-ahead, ``mlpg_lookahead_ms`` goes to the sliding-window MLPG
+    (:class:`vsynth.mlpg.StreamingMLPG`: frames smoothed with that many frames of the network's
+    outputs ahead), the rest to the inputs (which must then be known that much further on)."""
 
     groups: list[str]
     window_ms: float = WINDOW_MS
+    lookahead_ms: float | None = None
+    mlpg_lookahead_ms: float = 40.0
 
     def window(self, rate: float) -> int:
         """Frames each side of the window at ``rate`` fps (16 at 100 fps for the seed's 160 ms)."""
         return window_frames(self.window_ms, rate)
+
+    @property
+    def streaming(self) -> bool:
+        return self.lookahead_ms is not None
+
+    def mlpg_ahead(self, rate: float) -> int:
+        """Frames of network outputs the streaming MLPG looks ahead (at most the look-ahead)."""
+        total = window_frames(self.lookahead_ms, rate)
+        return min(window_frames(self.mlpg_lookahead_ms, rate), total)
+
+    def input_ahead(self, rate: float) -> int | None:
+        """Frames ahead of a frame whose arrival units its inputs may read (None: offline, all)."""
+        if not self.streaming:
+            return None
+        return window_frames(self.lookahead_ms, rate) - self.mlpg_ahead(rate)
 
 
 def read_system(path) -> FeatureSystem:
@@ -40,19 +63,30 @@ def read_system(path) -> FeatureSystem:
     if not path.is_file():
         raise ConfigError(f"{path}: no such feature system")
     values = read_settings(path, ConfigError)
-    unknown = sorted(set(values) - {"groups", "window_ms"})
+    unknown = sorted(set(values) - {"groups", "window_ms", "lookahead_ms", "mlpg_lookahead_ms"})
     if unknown:
         raise ConfigError(f"{path}: unknown setting(s) {', '.join(unknown)}")
-    window_ms = values.get("window_ms", WINDOW_MS)
-    if isinstance(window_ms, bool) or not isinstance(window_ms, (int, float)) or not window_ms >= 0:
-        raise ConfigError(f"{path}: setting 'window_ms' must be a number of ms >= 0, got {window_ms!r}")
+    ms = {}
+    for key, default in (("window_ms", WINDOW_MS), ("lookahead_ms", None), ("mlpg_lookahead_ms", 40.0)):
+        v = values.get(key, default)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0):
+            raise ConfigError(f"{path}: setting '{key}' must be a number of ms >= 0, got {v!r}")
+        ms[key] = None if v is None else float(v)
     groups = values.get("groups")
     if not isinstance(groups, list) or not groups or not all(isinstance(g, str) for g in groups):
         raise ConfigError(f"{path}: setting 'groups' must be a non-empty list of feature group names, got {groups!r}")
     bad = [g for g in groups if g not in ALL_GROUPS]
     if bad:
         raise ConfigError(f"{path}: unknown feature group(s) {', '.join(bad)} (known: {', '.join(ALL_GROUPS)})")
-    return FeatureSystem(groups, float(window_ms))
+    if ms["lookahead_ms"] is not None:
+        from vsynth.features.frames import DV_GROUPS
+
+        dv = [g for g in groups if g in DV_GROUPS]
+        if dv:  # the DV predictor decodes whole utterances
+            raise ConfigError(f"{path}: a streaming system (lookahead_ms) cannot read the DV tier ({', '.join(dv)})")
+    elif "mlpg_lookahead_ms" in values:
+        raise ConfigError(f"{path}: setting 'mlpg_lookahead_ms' goes with 'lookahead_ms' (a streaming system)")
+    return FeatureSystem(groups, ms["window_ms"], ms["lookahead_ms"], ms["mlpg_lookahead_ms"])
 
 
 def system_groups(features_dir: str, name: str) -> FeatureSystem:

@@ -60,7 +60,11 @@ NUMERIC_NAMES = (
     "utt_syl_pos",
     "utt_word_pos",
     "utt_phrase_pos",
+    *("ahead_r", "ahead_rr", "ahead_phrase", "ahead_utt"),
 )
+# When each frame's inputs become known to a streaming synthesis (frames from the frame to the start
+# of the arrival unit that completes them; :func:`bound_lookahead`): no feature group reads them.
+AHEAD_NAMES = NUMERIC_NAMES[-4:]
 NUM_INDEX = {n: i for i, n in enumerate(NUMERIC_NAMES)}
 _SYL_POSITION = [NUM_INDEX[n] for n in ("syl_start", "syl_middle", "syl_end")]
 _SYL_DV_POSITION = [NUM_INDEX[n] for n in ("syl_dv_start", "syl_dv_middle", "syl_dv_end")]
@@ -150,8 +154,11 @@ def _position(idx: np.ndarray):
     return first, middle, last, length, length - offset
 
 
-def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], rate: float) -> Compact:
-    """The compact inputs of an utterance's labels (its :class:`Structure`, DV tier included)."""
+def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], rate: float,
+                     final: bool = True) -> Compact:
+    """The compact inputs of an utterance's labels (its :class:`Structure`, DV tier included);
+    ``final=False``: the structure is the start of an utterance whose next units are still to come
+    (a stream's): what its end would make known is not known yet (:func:`_ahead`)."""
     phones, dvs = st.phones, st.dvs
     ph_ids = np.array([PHONE_TO_ID[p.symbol] for p in phones])
     pf = segments_per_frame(phones, num_frames, rate)
@@ -227,7 +234,68 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
                 per_pair[k] = thirds(in_syl.index(dv), len(in_syl))
         covered = per_pair.any(1)[frame_pair.ravel()]
         num[np.ix_(covered, _SYL_DV_POSITION)] = per_pair[frame_pair.ravel()[covered]]
+    num[:, [NUM_INDEX[n] for n in AHEAD_NAMES]] = _ahead(st, pf, num_frames, rate, final)
     return Compact(ids, num)
+
+
+UNKNOWN = 1e9  # frames until what an utterance still to come makes known: never, as far as anyone knows
+
+
+def _ahead(st: Structure, pf: np.ndarray, num_frames: int, rate: float, final: bool = True) -> np.ndarray:
+    """(T, 4): for each frame t, the frames from t to the start of the arrival unit that makes its
+    next phone (R), the one after (RR), its phrase's extent and the utterance's extent known.
+
+    A streaming synthesis is given its input as *arrival units*, in time order, each whole with its
+    timings when it starts: a word with its phones, or a phone outside words (a pause). A unit
+    "starts" at the first frame whose centre its first phone covers (the frames of
+    :func:`segments_per_frame`). R is known once R's unit has started; the phrase's word and
+    syllable counts once the first word of the next phrase has (the last phrase: once the
+    utterance's last unit has); the utterance's counts once its last unit has. Frames of the current
+    phone's own unit are known when the frame is (a unit is whole from its start). Where the
+    structure is not ``final`` its last unit is not known to be the utterance's: the last phrase's
+    and the utterance's counts are not known at all (:data:`UNKNOWN`)."""
+    phones = st.phones
+    n = len(phones)
+    starts = np.array([p.start for p in phones])
+    centres = (np.arange(num_frames) + 0.5) / rate
+    first = np.searchsorted(centres, starts, side="left")  # first frame of each phone (its centre >= its start)
+    word_first = {}
+    for i, w in enumerate(st.phone_word):
+        if w is not None:
+            word_first.setdefault(w, i)
+    unit_first = np.array([i if w is None else word_first[w] for i, w in enumerate(st.phone_word)])
+    unit_start = first[unit_first]  # (phones,) start frame of each phone's arrival unit
+    last_unit = unit_start[-1] if final else UNKNOWN
+    phrase_known = {}
+    for p in range(st.num_phrases):
+        nxt = [word_first[w] for w, word in enumerate(st.words) if word.phrase == p + 1]
+        phrase_known[p] = first[min(nxt)] if nxt else last_unit
+    phrase_at = np.array([0 if ph is None else phrase_known[ph] for ph in st.phone_phrase])
+    t = np.arange(num_frames)
+    after = lambda k: np.where(pf + k < n, unit_start[np.minimum(pf + k, n - 1)], -1)  # noqa: E731  (padding: known)
+    r, rr = after(1), after(2)
+    phrase = np.where(np.array([ph is not None for ph in st.phone_phrase])[pf], phrase_at[pf], -1)
+    out = np.stack([np.maximum(r - t, 0) * (r >= 0), np.maximum(rr - t, 0) * (rr >= 0),
+                    np.maximum(phrase - t, 0) * (phrase >= 0), np.maximum(last_unit - t, 0)], 1)
+    return out.astype(np.float32)
+
+
+def bound_lookahead(ids: np.ndarray, numerics: np.ndarray, ahead: int) -> tuple[np.ndarray, np.ndarray]:
+    """The compact inputs (raw numerics) as a synthesis sees them when frame t is made with the
+    arrival units up to frame t + ``ahead`` (:func:`_ahead`): the next phones not yet known are
+    silence (the context's padding), the phrase's and the utterance's counts and positions not yet
+    known are 0 (as a silence frame has them). The unit window's frames past ``ahead`` are cut at
+    expansion (``ahead`` of :func:`active_indices`). Every value left is one the known units fix,
+    so the inputs of frame t are the same whether made from the whole utterance or from its units
+    up to t + ``ahead`` (tests/test_stream.py)."""
+    ids, numerics = ids.copy(), numerics.copy()
+    a = numerics[:, [NUM_INDEX[n] for n in AHEAD_NAMES]]
+    sil = PHONE_TO_ID[SILENCE]
+    ids[a[:, 0] > ahead, ID_COLUMNS.index("ph_r")] = sil
+    ids[a[:, 1] > ahead, ID_COLUMNS.index("ph_rr")] = sil
+    for k, group in ((2, "phrase"), (3, "utterance")):
+        numerics[np.ix_(a[:, k] > ahead, [NUM_INDEX[n] for n in NUMERIC_GROUPS[group]])] = 0.0
+    return ids, numerics
 
 
 def _unit_count(kind: str, num_dvs: int) -> int:
@@ -249,40 +317,45 @@ def dimension(groups: list[str], num_dvs: int, window: int) -> int:
     return d
 
 
-def _window_ids(column: np.ndarray, pad: int, window: int) -> np.ndarray:
-    """(T, 2 * window + 1) unit ids at frame offsets -window..+window, padded."""
+def _window_ids(column: np.ndarray, pad: int, window: int, ahead: int | None = None) -> np.ndarray:
+    """(T, 2 * window + 1) unit ids at frame offsets -window..+window, padded; offsets past
+    ``ahead`` (a streaming system's look-ahead) are padding too."""
     padded = np.r_[np.full(window, pad), column, np.full(window, pad)]
     idx = np.arange(len(column))[:, None] + np.arange(2 * window + 1)[None, :]
-    return padded[idx]
+    out = padded[idx]
+    if ahead is not None and ahead < window:
+        out[:, window + ahead + 1 :] = pad
+    return out
 
 
-def _one_hot_ids(c: Compact, group: str, window: int) -> np.ndarray:
+def _one_hot_ids(c: Compact, group: str, window: int, ahead: int | None = None) -> np.ndarray:
     """(T, width) unit ids whose one-hot blocks make up a one-hot group."""
     if group == "ph_centre":
         return c.ids[:, :1]
     if group == "dv_centre":
         return c.ids[:, 6:7]
     if group == "ph_window":
-        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE], window)
+        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE], window, ahead)
     if group == "dv_window":
-        return _window_ids(c.ids[:, 6], 0, window)
+        return _window_ids(c.ids[:, 6], 0, window, ahead)
     if group == "ph_context":
         return c.ids[:, 1:6]
     return c.ids[:, 7:12]
 
 
 def active_indices(
-    c: Compact, groups: list[str], num_dvs: int, window: int
+    c: Compact, groups: list[str], num_dvs: int, window: int, ahead: int | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(T, n_active) positions of the ones of the one-hot groups in the dense vector, (T, n_dense)
     the dense part (acoustic classes and numerics), and the dense part's positions, laid out as
-    :func:`expand` lays them out."""
+    :func:`expand` lays them out; ``ahead``: a streaming system's look-ahead in frames (the unit
+    windows cut past it, :func:`bound_lookahead`)."""
     offset = 0
     active, dense_cols, dense_pos = [], [], []
     for g in groups:
         if g in ONE_HOT_GROUPS:
             width, n = _width(g, window), _unit_count(ONE_HOT_GROUPS[g][0], num_dvs)
-            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g, window))
+            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g, window, ahead))
             offset += width * n
         elif g in CLASS_TABLES:
             table = CLASS_TABLES[g]
@@ -301,9 +374,9 @@ def active_indices(
     return act.astype(np.int64), dense.astype(np.float32), pos
 
 
-def expand(c: Compact, groups: list[str], num_dvs: int, window: int) -> np.ndarray:
+def expand(c: Compact, groups: list[str], num_dvs: int, window: int, ahead: int | None = None) -> np.ndarray:
     """The exact dense input vectors (T, dimension) of a system."""
-    act, dense, pos = active_indices(c, groups, num_dvs, window)
+    act, dense, pos = active_indices(c, groups, num_dvs, window, ahead)
     out = np.zeros((len(c.ids), dimension(groups, num_dvs, window)), np.float32)
     np.put_along_axis(out, act, 1.0, axis=1)
     out[:, pos] = dense

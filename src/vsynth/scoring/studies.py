@@ -35,6 +35,12 @@ SEED = {
         "networks trained to convergence) found 5 x 3000 best (0.88) and 1 x 512 nearly as good (0.85): "
         "\"increasing parameters further saw performance reduce\" (section 5.3)."
     ),
+    "lookahead": (
+        "The seed synthesises whole utterances: its inputs include utterance-level features and its MLPG "
+        "smooths over the utterance. Streaming systems in the field work with 70-170 ms of look-ahead "
+        "(Websdale et al. 2018); audio leading video becomes detectable at 45 ms, lagging at 125 ms "
+        "(ITU-R BT.1359)."
+    ),
     "seeds": (
         "The seed reports one network per configuration (Tables 2-5) with no spread over training runs and no "
         "significance test; it says only that its weights \"are initialised by a uniform function or a pre-training "
@@ -140,6 +146,8 @@ def study_rows(study: str, networks: list[list[str]], dev: Path, test: Path, rat
             x = _amount(float(setting), Path(dump), rate)
         elif study == "dvs":
             x = {"x": int(setting), "dvs_condition": kind, **_dv_prediction(Path(dump).parent / "dvpred")}
+        elif study == "lookahead":
+            x = {"x": float("nan") if setting == "offline" else float(setting)}
         else:
             x = {"x": float(setting)}
         rows.append(
@@ -260,6 +268,24 @@ STUDIES = {
         "all of GRID s1's training set",
         "data.png",
     ),
+    "lookahead": Study(
+        "Look-ahead study: streaming synthesis with bounded look-ahead",
+        "Each streaming network is the shipped streaming system (conf/features/D_stream.yaml, system D's inputs) "
+        "with only its look-ahead changed, trained afresh with the same DNN config and seed on its inputs as a "
+        "stream bounded by that look-ahead (vsynth.features.frames.bound_lookahead), and synthesised with the "
+        "sliding-window MLPG of its stream (vsynth.mlpg.StreamingMLPG): the frames its stream gives. Of each "
+        "look-ahead, a quarter (at most 40 ms) goes to the MLPG, the rest to the inputs. The offline row is system D "
+        "(the same inputs and network, the whole utterance known, MLPG over the utterance), trained afresh the same "
+        "way. Phone timings are the aligned ones. " + _COMMON,
+        ["look-ahead (ms)"],
+        lambda r: ["offline (whole utterance)" if np.isnan(r["x"]) else f"{r['x']:g}"],
+        lambda r: "offline" if np.isnan(r["x"]) else f"{r['x']:g} ms",
+        "look-ahead (ms)",
+        lambda rate: 160.0,
+        "the default, 160 ms",
+        "lookahead.png",
+        extra=lambda rows: _offline_gap(rows),
+    ),
     "seeds": Study(
         "Training noise: the shipped systems retrained with other seeds",
         "Each network is a shipped system ({network}) trained afresh with only its seed changed: the weights' "
@@ -278,6 +304,20 @@ STUDIES = {
         choose=False,
     ),
 }
+
+
+def _offline_gap(rows: list[dict]) -> list[str]:
+    """Each streaming network's correlation against the offline one's (dev and test)."""
+    offline = [r for r in rows if np.isnan(r["x"])]
+    if not offline:
+        return []
+    o = offline[0]
+    lines = ["## Against offline synthesis", "", "| look-ahead (ms) | dev correlation - offline | "
+             "test correlation - offline |", "|---|---|---|"]
+    for r in sorted((r for r in rows if not np.isnan(r["x"])), key=lambda r: r["x"]):
+        lines.append(f"| {r['x']:g} | {r['dev_correlation'] - o['dev_correlation']:+.4f} | "
+                     f"{r['test_correlation'] - o['test_correlation']:+.4f} |")
+    return [*lines, ""]
 
 
 def _spread(rows: list[dict]) -> list[str]:
@@ -422,6 +462,10 @@ def _plot(rows: list[dict], groups: list, png: Path, xlabel: str, seed_x: float,
         by_x = sorted((r for r in rows if _group(r) == g), key=lambda r: r["x"])
         xs = [r["x"] for r in by_x]
         label = _label(g)
+        if all(np.isnan(xs)):  # a reference without a setting (the look-ahead study's offline system)
+            line = ax.axhline(by_x[0]["dev_correlation"], lw=1, label=f"{label}, dev")
+            ax.axhline(by_x[0]["test_correlation"], ls="--", lw=1, color=line.get_color(), label=f"{label}, test")
+            continue
         (line,) = ax.plot(xs, [r["dev_correlation"] for r in by_x], "o-", label=f"{label}, dev")
         ax.plot(xs, [r["test_correlation"] for r in by_x], "s--", color=line.get_color(), label=f"{label}, test")
     ax.axvline(seed_x, color="0.6", lw=0.8, ls=":", label=seed_label)
