@@ -3,9 +3,10 @@
 # at look-aheads of 40, 80, 160 and 320 ms (--lookaheads), each trained afresh on the dumps of
 # ./run.sh on its inputs bounded by its look-ahead (the bound is applied as the frames are loaded:
 # nothing is dumped again) and synthesised with its stream's sliding-window MLPG, beside system D
-# offline (the same inputs and network on the whole utterance), trained afresh the same way. Of each
-# look-ahead a quarter, at most 40 ms, goes to the MLPG, the rest to the inputs. Scored on dev and
-# test; choose on dev. Writes exp/studies/lookahead/{RESULTS.md,lookahead.png,results.json}.
+# offline (the same inputs and network on the whole utterance), trained afresh the same way. The
+# MLPG takes blocks and a look-ahead of a quarter of each look-ahead, at most 40 ms each (160 ms:
+# the shipped split, 70 ms to the MLPG, 90 to the inputs). Scored on dev and test; choose on dev.
+# Writes exp/studies/lookahead/{RESULTS.md,lookahead.png,results.json}.
 # Time on GRID s1, 2 cores: about 1.5 min a network (5 networks: about 8 min).
 #   local/study_lookahead.sh [--nj 2] [--lookaheads "40 80 160 320"] [--dnn-conf conf/dnn/default.yaml]
 set -euo pipefail
@@ -31,8 +32,9 @@ for ms in $lookaheads; do
   conf=$dir/conf/l$ms
   mkdir -p "$conf"
   mlpg=$(python3 -c "print(min(40.0, $ms / 4))")
-  { grep -v -e '^lookahead_ms:' -e '^mlpg_lookahead_ms:' conf/features/D_stream.yaml
-    echo "lookahead_ms: $ms"; echo "mlpg_lookahead_ms: $mlpg"; } | utils/atomic_write.sh "$conf/D_stream.yaml"
+  { grep -v -e '^lookahead_ms:' -e '^mlpg_lookahead_ms:' -e '^mlpg_block_ms:' conf/features/D_stream.yaml
+    echo "lookahead_ms: $ms"; echo "mlpg_lookahead_ms: $mlpg"; echo "mlpg_block_ms: $mlpg"
+  } | utils/atomic_write.sh "$conf/D_stream.yaml"
   echo "D_stream dump $conf exp/dv $dir/dnn_D_stream_l$ms D_stream_l$ms $ms" >> "$dir/networks.list"
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks (D offline, D_stream at $lookaheads ms, $rate fps) on $nj cores -> $dir"

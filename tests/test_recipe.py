@@ -8,6 +8,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+import pytest
 import yaml
 from conftest import ROOT, run
 
@@ -218,7 +219,7 @@ def test_synthetic_recipe_stages(recipe):
         "--dnn-conf",
         str(ROOT / "tests/data/dnn_tiny.yaml"),
         "--dnn-systems",
-        "D DV PHDV",
+        "D DV PHDV D_stream",
         "--seq-confs",
         str(ROOT / "tests/data/seq_tiny.yaml"),
         "--dominance-conf",
@@ -282,12 +283,14 @@ def test_synthetic_recipe_stages(recipe):
     assert (recipe / "exp/dnn_PHDV_matched_dnn_tiny/curve.png").is_file()
     # the sequence model: trained on the phones (and on predicted DVs), named with its class in the table
     assert "| PH, blstm+mge | - | - | " in results
+    assert "| PH-stream | - | - | " in results  # the streaming system, scored as its stream gives its frames
     assert "| PHDV, blstm+mge | predicted | predicted (jackknife) |" in results
     assert json.loads((recipe / "exp/dnn_D_seq_tiny/input.json").read_text())["model"] == "rnn"
     # the default of animate.sh and lipsync.sh, chosen on dev among the no-video networks
     chosen = (recipe / "exp/default_system").read_text().strip()
     dev_scores = {p.stem for p in (recipe / "exp/results/dev").glob("*.json")}
-    assert dev_scores == {"D", "DV_matched", "PHDV_matched", "D_seq_tiny", "PHDV_matched_seq_tiny"}, dev_scores
+    assert dev_scores == {"D", "DV_matched", "PHDV_matched", "D_stream", "D_seq_tiny", "PHDV_matched_seq_tiny"}, \
+        dev_scores
     assert (recipe / f"exp/dnn_{chosen}/best.pt").is_file() and "has the highest correlation" in proc.stdout
     assert (recipe / "exp/dnn_PHDV_dnn_tiny/stats.npz").is_file()
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
@@ -662,7 +665,8 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
     pkg = open_package(recipe / "exp/package")  # every hash checked
     m = pkg.manifest
     assert m["format_version"] == 1 and m["speaker"] == "synth" and "Apache-2.0" in m["licence"]
-    assert set(m["systems"]) == {"D", "DV_matched", "PHDV_matched", "D_seq_tiny", "PHDV_matched_seq_tiny"}
+    assert set(m["systems"]) == {"D", "DV_matched", "PHDV_matched", "D_stream", "D_seq_tiny", "PHDV_matched_seq_tiny"}
+    assert m["systems"]["D_stream"]["lookahead_ms"] == 160 and m["systems"]["D"]["lookahead_ms"] is None
     chosen = (recipe / "exp/default_system").read_text().strip()
     assert f"exp/dnn_{chosen}" == next(r.split("\t")[9] for r in (recipe / "exp/systems.tsv").read_text().splitlines()
                                        if r.split("\t")[0] == m["default_system"])
@@ -732,6 +736,7 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         from service_cases import check_service
 
         check_service(vsynth, away / "pkg", away, (grid_wav, "bin blue at f two now") if grid_wav.is_file() else None)
+        _live(recipe, away)
         # Refused: a tampered file (named), another format version, both before any work.
         stats = away / "pkg/systems/PHDV_matched/stats.npz"
         stats.write_bytes(stats.read_bytes()[:-1] + bytes([stats.read_bytes()[-1] ^ 1]))
@@ -748,6 +753,48 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         assert old.returncode == 1 and "format version 99" in old.stderr
     finally:
         shutil.rmtree(away, ignore_errors=True)
+
+
+def _live(recipe: Path, away: Path) -> None:
+    """Streaming synthesis (issue 43): the package's streaming system given a test utterance's phones one
+    arrival unit at a time gives stage 9's synthesis of it, frame for frame; then the live endpoint and
+    page for real (tests/live_cases.py)."""
+    import kaldiio
+    import numpy as np
+
+    from vsynth.api import InputError, Synthesizer
+    from vsynth.data.ctm import read_ctm
+
+    synth = Synthesizer.load(away / "pkg", "D_stream")
+    phones, words = read_ctm(recipe / "exp/align/test/phones.ctm"), read_ctm(recipe / "exp/align/test/words.ctm")
+    stage9 = dict(kaldiio.load_scp(str(recipe / "exp/dnn_D_stream_dnn_tiny/synth/test/feats.scp")))
+    std = np.load(recipe / "exp/dnn_D_stream_dnn_tiny/stats.npz")["outputs_std"][:10]
+    from live_cases import TEXT, check_live, units
+
+    for utt in sorted(phones)[:3]:
+        rows = {k: [[s.start, s.end, s.symbol] for s in x[utt]] for k, x in (("phones", phones), ("words", words))}
+        stream, got = synth.stream(utt), []
+        pieces = units(rows["phones"], rows["words"])
+        for ph, wd in pieces:
+            got.append(stream.push(ph, wd))
+        before_end = sum(len(g) for g in got)
+        got.append(stream.finish())
+        got = np.vstack(got)
+        ref = stage9[utt]
+        assert got.shape == ref.shape and np.abs((got - ref) / std).max() < 1e-4, (utt, np.abs(got - ref).max())
+        # before the end was said: every block whose first frame lies 160 ms (8 frames) or more before the last
+        # unit's (the final silence's) first frame
+        first = int(np.ceil(pieces[-1][0][0][0] * RATE - 0.5))
+        block = synth.trained.system.mlpg(RATE)["block"]
+        assert before_end == (first - 8) // block * block, (utt, before_end, first)
+    with pytest.raises(InputError, match="not a streaming system"):
+        Synthesizer.load(away / "pkg", "D").stream()
+    timed = {k: [[s.start, s.end, s.symbol] for s in x[utt]] for k, x in (("phones", phones), ("words", words))}
+    long = "and then the green bird sat by the old blue bin at nine " * 17  # live_cases' slow reader's sentence
+    expected = {"timed": stage9[utt], "text": synth.from_text(TEXT, "live").aam,
+                "long": len(synth.from_text(long, "live").aam)}
+    figures = check_live(str(ROOT / ".venv/bin/vsynth"), away / "pkg", away, timed, std, expected)
+    print("live figures:", figures)
 
 
 def _no_video_path(recipe: Path, env: dict) -> None:

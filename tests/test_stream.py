@@ -55,8 +55,8 @@ def _units(phones, lexicon_words):
 
 def _inputs(st, frames, ahead, final):
     c = compact_features(st, frames, {}, RATE, final=final)
-    ids, nums = bound_lookahead(c.ids, c.numerics, ahead)
-    act, dense, _ = active_indices(Compact(ids, nums), GROUPS, 0, 16, ahead)
+    ids, nums, known = bound_lookahead(c.ids, c.numerics, ahead, 16)
+    act, dense, _ = active_indices(Compact(ids, nums, known), GROUPS, 0, 16)
     return ids, nums[:, KEEP], act, dense
 
 
@@ -95,15 +95,18 @@ def test_lookahead_bounds_the_inputs():
     st = build_structure(u.utt, u.phones, u.word_segments, u.text.split(), StressLexicon())
     frames = int(round(u.phones[-1].end * RATE))
     c = compact_features(st, frames, {}, RATE)
-    ids, nums = bound_lookahead(c.ids, c.numerics, 0)
+    ids, nums, known = bound_lookahead(c.ids, c.numerics, 0, 16)
     assert (nums[:-1, NUM_INDEX["utt_word_pos"]] == 0).all()  # the utterance's end is known at its last unit only
     assert (ids != c.ids).any()
-    ids, nums = bound_lookahead(c.ids, c.numerics, 10**6)
-    assert np.array_equal(ids, c.ids) and np.array_equal(nums, c.numerics)
-    # The unit window: nothing past the look-ahead.
-    act0, _, _ = active_indices(Compact(c.ids, c.numerics), ["ph_window"], 0, 16, 3)
+    # The unit window: a word begun is known to its end, the next unit not before it starts.
+    act0, _, _ = active_indices(Compact(ids, nums, known), ["ph_window"], 0, 16)
     act, _, _ = active_indices(Compact(c.ids, c.numerics), ["ph_window"], 0, 16)
-    assert np.array_equal(act0[:, :20], act[:, :20]) and not np.array_equal(act0, act)
+    assert np.array_equal(act0[:, :17], act[:, :17]) and not np.array_equal(act0, act)
+    start = nums[:, NUM_INDEX["unit_start"]]
+    for t in range(0, frames - 16, 7):
+        assert known[t].tolist() == [bool(start[t + k] <= t) for k in range(1, 17)]
+    ids, nums, known = bound_lookahead(c.ids, c.numerics, 10**6, 16)
+    assert np.array_equal(ids, c.ids) and np.array_equal(nums, c.numerics) and known.all()
 
 
 def _means(t=240, d=5, seed=0):
@@ -133,3 +136,27 @@ def test_streaming_mlpg_approaches_mlpg_with_lookahead():
     assert errors[-1] < 1e-3 * full.std()
     with pytest.raises(ValueError, match="ahead"):
         StreamingMLPG(v, -1)
+
+
+def test_streaming_mlpg_in_blocks_with_a_held_future():
+    """Blocks of 4 frames, each given out once 3 frames past its end are in; the window's future held
+    at its last prediction: the same pushed in pieces as run whole, near MLPG over the utterance.
+    (That the held future beats a free end is measured on GRID's dev set, docs/live.md: it depends
+    on the speaker's trajectories and the network's variances, not on any signal made up here.)"""
+    rng = np.random.default_rng(1)
+    t, d = 300, 4
+    time_s = np.arange(t)[:, None] / 100.0
+    x = np.sin(2 * np.pi * rng.uniform(3, 6, d) * time_s + rng.uniform(0, 6, d))
+    m = with_deltas(x) + rng.normal(scale=0.3, size=(t, 3 * d)) * np.r_[np.ones(d), 0.1 * np.ones(2 * d)]
+    v = np.r_[0.09 * np.ones(d), 0.0009 * np.ones(2 * d)]
+    whole = StreamingMLPG(v, 3, block=4, hold=20).run(m)
+    s, parts = StreamingMLPG(v, 3, block=4, hold=20), []
+    for i in range(0, t, 5):
+        parts.append(s.push(m[i : i + 5]))
+        assert s.emitted % 4 == 0 and s.emitted <= min(t, i + 5) - 3
+    parts.append(s.finish())
+    assert np.array_equal(np.vstack(parts), whole) and len(whole) == t
+    full = mlpg(m, v)
+    assert np.sqrt(((whole - full) ** 2).mean()) < 0.2 * x.std()
+    with pytest.raises(ValueError, match="block >= 1"):
+        StreamingMLPG(v, 3, block=0)

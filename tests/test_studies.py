@@ -137,9 +137,21 @@ def test_the_seeds_report_gives_each_systems_spread_and_chooses_no_seed(tmp_path
     assert "frame MSE for 8 epochs, then MGE" in table and "conf/dnn/default.yaml" not in table
 
 
+def test_the_lookahead_report_sets_each_lookahead_against_offline(tmp_path):
+    lines = [_network(tmp_path, "D", "dump", "offline", [0.9, 0.8], 0.780, 0.770, study="")]
+    for ms, dev, test in ((40, 0.70, 0.69), (160, 0.776, 0.766), (320, 0.774, 0.768)):
+        lines.append(_network(tmp_path, "D_stream", "dump", ms, [0.9, 0.8], dev, test, study="l"))
+    _, out, table = _report(tmp_path, "lookahead", lines)
+    assert "| D | - | offline (whole utterance) | 0.780 |" in table
+    assert "| D_stream | - | 160 **(best on dev)** | 0.776 |" in table
+    gap = table.split("## Against offline synthesis")[1]
+    assert "| 40 | -0.0800 | -0.0800 |" in gap and "| 160 | -0.0040 | -0.0040 |" in gap
+    assert "Websdale" in table and (out / "lookahead.png").stat().st_size > 5000
+
+
 def test_the_study_scripts_refuse_to_run_before_the_build(recipe):
     for script in ("local/study_window.sh", "local/study_rate.sh", "local/study_dvs.sh", "local/study_layers.sh",
-                   "local/study_data.sh", "local/study_seeds.sh"):
+                   "local/study_data.sh", "local/study_seeds.sh", "local/study_lookahead.sh"):
         proc = run([script], recipe, check=False)
         assert proc.returncode == 1 and "expected file" in proc.stderr and "run ./run.sh" in proc.stderr, proc.stderr
 

@@ -513,11 +513,11 @@ class Stream:
         self._end = 0.0  # where the phones so far end, as given
         self.warnings: list[str] = []
         std = ts.stats["outputs_std"]
-        self.mlpg = StreamingMLPG(std**2, ts.system.mlpg_ahead(ts.rate))
+        self.mlpg = StreamingMLPG(std**2, **ts.system.mlpg(ts.rate))
 
     @property
     def emitted(self) -> int:
-        return len(self.mlpg.out)
+        return self.mlpg.emitted
 
     @property
     def end(self) -> float:

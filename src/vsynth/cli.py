@@ -83,6 +83,11 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-file", help="structured (JSON lines) request log (default: stderr)")
     p.add_argument("--live-system", help="the streaming system of /v1/live and the live page (default: the "
                    "package's first; 'none': no live synthesis)")
+    p.add_argument("--live-streams", type=int, default=16, help="live streams at once (more are refused, 1013)")
+    p.add_argument("--live-idle-s", type=float, default=30.0, help="seconds a live client may stay silent between "
+                   "utterances before it is closed")
+    p.add_argument("--live-send-timeout-s", type=float, default=10.0, help="seconds a live client may leave a "
+                   "message unread before it is closed")
     return parser
 
 
@@ -285,7 +290,10 @@ def _serve(args) -> int:
         live = _live(synth, args.live_system)
     except (PackageError, ValueError, OSError) as e:
         return _fail(str(e))
-    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file, live)
+    from vsynth.live import LiveLimits
+
+    limits = LiveLimits(idle_s=args.live_idle_s, send_timeout_s=args.live_send_timeout_s, max_streams=args.live_streams)
+    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file, live, limits)
 
 
 def _live(synth, name: str | None):

@@ -52,6 +52,10 @@ class LiveLimits:
     send_timeout_s: float = 10.0  # seconds a message may wait for a slow reader
     prebuffer_s: float = 0.3  # how far ahead of the clock paced frames go out
     max_streams: int = 16  # connections at once
+    # bytes the kernel may hold for a reader (vsynth.service's WebSocket protocol sets the socket's
+    # SO_SNDBUF): frames a reader has not taken then wait here, a few hundred ms of them, and
+    # back-pressure reaches the synthesis at once, not seconds later with megabytes in the kernel
+    socket_buffer: int = 64 * 1024
 
 
 def _b64(a: np.ndarray, dtype) -> str:
@@ -227,6 +231,7 @@ class LiveSession:
                     msg["latency_ms"] = round(1000 * (time.perf_counter() - t0), 1)
                 await self.send(msg)
                 stream_sent[0] += len(block)
+                self.sent_frames += len(block)
 
         stream_sent = [0]
 
@@ -276,7 +281,6 @@ class LiveSession:
                 warnings = stream.warnings
         except InputError as e:
             raise _Close(1007, str(e)) from None
-        self.sent_frames += stream_sent[0]
         await self.send({"type": "end", "frames": stream_sent[0], "warnings": warnings,
                          "seconds": round(time.perf_counter() - t0, 3)})
         return True
@@ -324,9 +328,9 @@ async def serve_live(ws, synth, limits: LiveLimits, run_sync, log, counter: dict
     finally:
         counter["open"] -= 1
         if ws.client_state == WebSocketState.CONNECTED:
-            try:
-                await ws.close(code, reason[:120])
-            except Exception:  # noqa: BLE001
+            try:  # a reader that takes nothing takes no close either: the server lets go after 2 s
+                await asyncio.wait_for(ws.close(code, reason[:120]), 2.0)
+            except Exception:  # noqa: BLE001 - gone, or not reading
                 pass
         log(json.dumps({"time": round(time.time(), 3), "path": "/v1/live", "close": code, "reason": reason,
                         "frames": session.sent_frames if session else 0,

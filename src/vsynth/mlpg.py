@@ -163,79 +163,108 @@ def mlpg_gv(
 
 
 class StreamingMLPG:
-    """Sliding-window MLPG for streaming synthesis: frame t is generated from the network's outputs
-    of frames t - ``past`` .. t + ``ahead`` alone, the ``past`` frames pinned to the statics already
-    given out (variance ``pin`` times theirs), so the trajectory is continuous in value, velocity
-    and acceleration across frames and needs ``ahead`` frames of look-ahead, never the utterance.
-    :meth:`push` takes outputs as they come and returns the frames it can give; :meth:`finish`
-    the rest at the utterance's end. The offline scoring of a streaming system (stage 9) runs the
-    same object over the whole utterance (:meth:`run`), so its figures are the stream's.
+    """Sliding-window MLPG for streaming synthesis: frames are given out ``block`` at a time, each
+    block from the network's outputs of its frames, ``ahead`` frames after them and ``past`` frames
+    before them, the past frames pinned to the statics already given out (variance ``pin`` times
+    theirs: the trajectory stays continuous in value, velocity and acceleration from block to
+    block). The unknown future past the window is not left free: ``hold`` frames are appended that
+    hold the window's last prediction (its static mean, zero velocity and acceleration, the
+    training variances), a prior that the mouth stays where it was last seen to go rather than
+    anywhere; without it, the window's free end costs the trajectory its accuracy for several frames
+    (tests/test_stream.py). A frame thus needs ``ahead`` + ``block`` - 1 frames of look-ahead at
+    most, never the utterance. :meth:`push` takes outputs as they come and returns the frames it can
+    give; :meth:`finish` the rest at the utterance's end (no hold there: the utterance ends). The
+    offline scoring of a streaming system (stage 9) runs the same object over the whole utterance
+    (:meth:`run`), so its figures are the stream's.
 
-    Each frame is one small MLPG (at most past + 1 + ahead frames) per dimension, solved for all
-    dimensions at once as dense normal equations; the delta windows that run off the window are
-    dropped there as :func:`mlpg` drops them at the utterance's ends."""
+    Each block is one small MLPG per dimension (past + block + ahead + hold frames), its normal
+    equations built as :func:`banded_normal_equations` builds them and solved for every dimension
+    at once; the delta windows that run off its ends are dropped as :func:`mlpg` drops them at the
+    utterance's."""
 
-    def __init__(self, variances: np.ndarray, ahead: int, past: int = 2, pin: float = 1e-8):
-        if ahead < 0 or past < 0:
-            raise ValueError(f"a streaming MLPG needs ahead, past >= 0, got {ahead}, {past}")
+    def __init__(self, variances: np.ndarray, ahead: int, past: int = 2, pin: float = 1e-8, block: int = 1,
+                 hold: int = 0):
+        if ahead < 0 or past < 0 or block < 1 or hold < 0:
+            raise ValueError(f"a streaming MLPG needs ahead, past, hold >= 0 and block >= 1, got {ahead}, {past}, "
+                             f"{hold}, {block}")
         self.var = np.asarray(variances, np.float64)
         self.d = len(self.var) // 3
-        self.ahead, self.past, self.pin = ahead, past, pin
+        self.ahead, self.past, self.pin, self.block, self.hold = ahead, past, pin, block, hold
         self.means = np.zeros((0, 3 * self.d))
-        self.out = np.zeros((0, self.d))
-        self._windows: dict[int, np.ndarray] = {}
+        self._parts: list[np.ndarray] = []  # the statics given out, block by block
+        self.emitted = 0
+        self._final = False
 
-    def _w(self, t: int) -> np.ndarray:
-        """(3, t, t) the static, delta and delta-delta windows over ``t`` frames."""
-        if t not in self._windows:
-            w = np.zeros((3, t, t))
-            for k, taps in enumerate(DELTA_WINDOWS):
-                for o in (-1, 0, 1):
-                    if taps[o + 1] != 0:
-                        rows = np.arange(max(0, -o), min(t, t - o))
-                        w[k, rows, rows + o] = taps[o + 1]
-            self._windows[t] = w
-        return self._windows[t]
+    @property
+    def out(self) -> np.ndarray:
+        """The statics given out so far (emitted, D)."""
+        if len(self._parts) > 1:
+            self._parts = [np.vstack(self._parts)]
+        return self._parts[0] if self._parts else np.zeros((0, self.d))
 
-    def _frame(self, t: int, end: int) -> np.ndarray:
-        s, e = max(0, t - self.past), min(end, t + self.ahead + 1)
-        n, d = e - s, self.d
-        mu = self.means[s:e].reshape(n, 3, d).copy()
-        var = np.broadcast_to(self.var.reshape(3, d), (n, 3, d)).copy()
+    def _tail(self, s: int, t: int) -> np.ndarray:
+        """The statics given out for frames s .. t - 1 (the last few)."""
+        rows, need = [], t - s
+        for part in reversed(self._parts):
+            rows.insert(0, part[-need:])
+            need -= len(rows[0])
+            if need <= 0:
+                break
+        return np.vstack(rows)[-(t - s):] if t > s else np.zeros((0, self.d))
+
+    def _solve(self, t: int, stop: int, end: int) -> np.ndarray:
+        """The statics of frames t .. stop - 1, from the window around them (``end``: the frames in)."""
+        s, e = max(0, t - self.past), min(end, stop + self.ahead)
+        d = self.d
+        mu = self.means[s:e].copy()
+        var = np.broadcast_to(self.var, mu.shape).copy()
         pinned = t - s
-        mu[:pinned, 0] = self.out[s:t]
-        var[:pinned, 0] *= self.pin
-        var[[0, -1], 1:] = np.inf  # the delta windows run off the window
-        prec = 1.0 / var
-        w = self._w(n)
-        a = np.einsum("kts,tkj,ktu->jsu", w, prec, w)
-        b = np.einsum("kts,tkj->js", w, prec * mu)
-        return np.linalg.solve(a, b[..., None])[:, pinned, 0]
+        mu[:pinned, :d] = self._tail(s, t)
+        var[:pinned, :d] *= self.pin
+        if self.hold and not self._final:
+            held = np.zeros((self.hold, 3 * d))
+            held[:, :d] = mu[-1, :d]
+            mu = np.vstack([mu, held])
+            var = np.vstack([var, np.broadcast_to(self.var, held.shape)])
+        bands, b = banded_normal_equations(mu, var)
+        n = len(mu)
+        a = np.zeros((d, n, n))
+        idx = np.arange(n)
+        a[:, idx, idx] = bands[:, 2]
+        for m in (1, 2):
+            if m < n:
+                a[:, idx[:-m], idx[m:]] = bands[:, 2 - m, m:]
+                a[:, idx[m:], idx[:-m]] = bands[:, 2 - m, m:]
+        return np.linalg.solve(a, b.T[..., None])[:, pinned : pinned + stop - t, 0].T
 
     def push(self, means: np.ndarray) -> np.ndarray:
-        """Takes the next frames' means (k, 3D); returns the statics (m, D) of every frame whose
+        """Takes the next frames' means (k, 3D); returns the statics (m, D) of every block whose
         look-ahead is now in."""
         self.means = np.vstack([self.means, np.asarray(means, np.float64).reshape(-1, 3 * self.d)])
-        return self._emit(len(self.means) - self.ahead)
+        self._final = False
+        return self._emit(len(self.means) - self.ahead, whole_blocks=True)
 
     def finish(self) -> np.ndarray:
         """The statics of the frames left, at the utterance's end."""
-        return self._emit(len(self.means))
+        self._final = True
+        return self._emit(len(self.means), whole_blocks=False)
 
-    def _emit(self, upto: int) -> np.ndarray:
-        start = len(self.out)
-        if upto <= start:
-            return self.out[start:]
-        out = np.zeros((len(self.means), self.d))
-        out[:start] = self.out
-        for t in range(start, upto):
-            self.out = out[:t]  # the frames given out so far, which frame t's window pins
-            out[t] = self._frame(t, len(self.means))
-        self.out = out[:upto]
-        return self.out[start:]
+    def _emit(self, upto: int, whole_blocks: bool) -> np.ndarray:
+        new = []
+        t = self.emitted
+        while t < upto:
+            stop = t + self.block
+            if stop > upto:
+                if whole_blocks:
+                    break
+                stop = upto
+            new.append(self._solve(t, stop, len(self.means)))
+            self._parts.append(new[-1])
+            self.emitted = t = stop
+        return np.vstack(new) if new else np.zeros((0, self.d))
 
     def run(self, means: np.ndarray) -> np.ndarray:
-        """The statics (T, D) of a whole utterance's means, frame by frame as a stream makes them."""
+        """The statics (T, D) of a whole utterance's means, block by block as a stream makes them."""
         self.push(means)
         self.finish()
         return self.out

@@ -38,7 +38,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Literal
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, ConfigDict, Field
@@ -187,7 +187,6 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
     """The ASGI app serving ``synth`` (a loaded :class:`vsynth.api.Synthesizer`); ``live``: the
     synthesizer of a streaming system for ``/v1/live`` and the live page (none: they answer that
     the package has no streaming system)."""
-    from fastapi import WebSocket
     from fastapi.responses import HTMLResponse
 
     from vsynth.api import InputError
@@ -218,9 +217,10 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
         t0 = time.perf_counter()
         request.state.kind = "-"
         if api_key is not None and request.url.path not in ("/healthz", "/live", "/live.js"):
-            given = request.headers.get("x-api-key", "")
+            # the header, or ?key= (what a page's <img> and WebSocket can send)
+            given = request.headers.get("x-api-key") or request.query_params.get("key", "")
             if not secrets.compare_digest(given.encode(), api_key.encode()):
-                response = _error(401, "missing or wrong API key (header X-API-Key)")
+                response = _error(401, "missing or wrong API key (header X-API-Key, or ?key=)")
                 _log(rid, request, response, t0)
                 return response
         response = await call_next(request)
@@ -375,11 +375,13 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
 
 
 def serve(synth, host: str, port: int, api_key: str | None = None, workers: int = 1, queue: int = 8,
-          log_file: str | None = None, live=None) -> int:
+          log_file: str | None = None, live=None, live_limits=None) -> int:
     """Serve until SIGINT/SIGTERM. ``port`` 0 takes a free one; the line 'listening on <url>' names it."""
     import socket
 
     import uvicorn
+
+    from vsynth.live import LiveLimits
 
     handler = logging.FileHandler(log_file) if log_file else logging.StreamHandler()
     handler.setFormatter(logging.Formatter("%(message)s"))
@@ -389,10 +391,11 @@ def serve(synth, host: str, port: int, api_key: str | None = None, workers: int 
     with tempfile.TemporaryDirectory(prefix="vsynth-warm-") as d:  # every model loaded before the first request
         synth.from_text("Hello.", "warm-up").render(os.path.join(d, "warm.mp4"))
     if live is not None:
-        for _ in live.stream_text("Hello.", "warm-up"):
-            pass
+        for frames in live.stream_text("Hello.", "warm-up"):
+            if len(frames):
+                live._to_points(frames)
     warm = time.perf_counter() - t0
-    app = create_app(synth, api_key, workers, queue, live=live)
+    app = create_app(synth, api_key, workers, queue, live=live, live_limits=live_limits)
     sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind((host, port))
@@ -401,7 +404,8 @@ def serve(synth, host: str, port: int, api_key: str | None = None, workers: int 
     live_note = f", live {live.system} ({url}/live)" if live is not None else ", no live system"
     print(f"vsynth serve: {synth.package.path}, system {synth.system}{live_note}; warm in {warm:.1f} s; "
           f"listening on {url}", flush=True)
-    config = uvicorn.Config(app, log_config=None, access_log=False, timeout_graceful_shutdown=5)
+    config = uvicorn.Config(app, log_config=None, access_log=False, timeout_graceful_shutdown=5,
+                            ws=_ws_protocol((live_limits or LiveLimits()).socket_buffer))
 
     def stopped(sig, frame):  # uvicorn shuts down gracefully on SIGINT/SIGTERM, then raises it again here
         raise _Stopped
@@ -417,4 +421,22 @@ def serve(synth, host: str, port: int, api_key: str | None = None, workers: int 
 
 class _Stopped(Exception):
     pass
+
+
+def _ws_protocol(send_buffer: int):
+    """uvicorn's WebSocket protocol (wsproto) with the connection's kernel send buffer capped at
+    ``send_buffer`` bytes (:class:`vsynth.live.LiveLimits`): a live reader that falls behind holds
+    the synthesis within a few hundred ms of frames."""
+    import socket
+
+    from uvicorn.protocols.websockets.wsproto_impl import WSProtocol
+
+    class BoundedWSProtocol(WSProtocol):
+        def connection_made(self, transport):
+            sock = transport.get_extra_info("socket")
+            if sock is not None:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, send_buffer)
+            super().connection_made(transport)
+
+    return BoundedWSProtocol
 

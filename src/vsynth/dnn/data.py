@@ -112,17 +112,17 @@ def frame_set(
     for utt, ids, nums, y in items:
         utts.append(utt)
         raw = np.asarray(nums, np.float64)
-        ids = np.asarray(ids)
+        ids, known = np.asarray(ids), None
         if ahead is not None:
-            ids, raw = bound_lookahead(ids, raw, ahead)
+            ids, raw, known = bound_lookahead(ids, raw, ahead, window)
         inside, rows = numeric_range.clip(raw)
         if rows.any():
             clipped[utt] = int(rows.sum())
             outside[utt] = numeric_range.outside(raw, NUMERIC_NAMES)
         raw = inside
-        c = Compact(np.asarray(ids).astype(np.int32), (raw - num_mean) / num_std)
+        c = Compact(np.asarray(ids).astype(np.int32), (raw - num_mean) / num_std, known)
         dvs.append(c.ids[:, ID_COLUMNS.index("dv")].astype(np.int64))
-        act, dense, _ = active_indices(c, groups, num_dvs, window, ahead)
+        act, dense, _ = active_indices(c, groups, num_dvs, window)
         actives.append(act)
         denses.append(dense)
         have_outputs = y is not None

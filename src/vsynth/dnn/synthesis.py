@@ -117,7 +117,7 @@ def trajectories(
         s, e = frames.offsets[k], frames.offsets[k + 1]
         pred = ts.model(frames.active[s:e], frames.dense[s:e])
         if streaming:
-            traj = StreamingMLPG(std**2, ts.system.mlpg_ahead(ts.rate)).run(pred * std + mean)
+            traj = StreamingMLPG(std**2, **ts.system.mlpg(ts.rate)).run(pred * std + mean)
         elif gv:
             traj = mlpg_gv(pred * std + mean, std**2, stats["gv_mean"], stats["gv_var"], gv_weight)
         else:

@@ -25,14 +25,18 @@ class FeatureSystem:
 
     A streaming system (``lookahead_ms`` set) makes each frame from the input up to that far ahead
     of it, and is trained on inputs bounded so (:func:`vsynth.features.frames.bound_lookahead`):
-    of its look-ahead, ``mlpg_lookahead_ms`` goes to the sliding-window MLPG
-    (:class:`vsynth.mlpg.StreamingMLPG`: frames smoothed with that many frames of the network's
-    outputs ahead), the rest to the inputs (which must then be known that much further on)."""
+    of its look-ahead, the sliding-window MLPG (:class:`vsynth.mlpg.StreamingMLPG`) takes
+    ``mlpg_lookahead_ms`` of the network's outputs ahead of each block of ``mlpg_block_ms`` it gives
+    out (a block's first frame waits for the block's last: ahead + block - 1 frames), with
+    ``mlpg_hold_ms`` of the last prediction held past its window; the rest goes to the inputs
+    (which must then be known that much further on)."""
 
     groups: list[str]
     window_ms: float = WINDOW_MS
     lookahead_ms: float | None = None
     mlpg_lookahead_ms: float = 40.0
+    mlpg_block_ms: float = 40.0
+    mlpg_hold_ms: float = 200.0
 
     def window(self, rate: float) -> int:
         """Frames each side of the window at ``rate`` fps (16 at 100 fps for the seed's 160 ms)."""
@@ -42,10 +46,16 @@ class FeatureSystem:
     def streaming(self) -> bool:
         return self.lookahead_ms is not None
 
+    def mlpg(self, rate: float) -> dict:
+        """The streaming MLPG's settings in frames: ahead, block, hold (:class:`vsynth.mlpg.StreamingMLPG`)."""
+        return {"ahead": window_frames(self.mlpg_lookahead_ms, rate),
+                "block": max(1, window_frames(self.mlpg_block_ms, rate)),
+                "hold": window_frames(self.mlpg_hold_ms, rate)}
+
     def mlpg_ahead(self, rate: float) -> int:
-        """Frames of network outputs the streaming MLPG looks ahead (at most the look-ahead)."""
-        total = window_frames(self.lookahead_ms, rate)
-        return min(window_frames(self.mlpg_lookahead_ms, rate), total)
+        """Frames the streaming MLPG makes a frame wait for at most: its look-ahead and its block's."""
+        m = self.mlpg(rate)
+        return m["ahead"] + m["block"] - 1
 
     def input_ahead(self, rate: float) -> int | None:
         """Frames ahead of a frame whose arrival units its inputs may read (None: offline, all)."""
@@ -63,11 +73,13 @@ def read_system(path) -> FeatureSystem:
     if not path.is_file():
         raise ConfigError(f"{path}: no such feature system")
     values = read_settings(path, ConfigError)
-    unknown = sorted(set(values) - {"groups", "window_ms", "lookahead_ms", "mlpg_lookahead_ms"})
+    streaming_keys = ("mlpg_lookahead_ms", "mlpg_block_ms", "mlpg_hold_ms")
+    unknown = sorted(set(values) - {"groups", "window_ms", "lookahead_ms", *streaming_keys})
     if unknown:
         raise ConfigError(f"{path}: unknown setting(s) {', '.join(unknown)}")
     ms = {}
-    for key, default in (("window_ms", WINDOW_MS), ("lookahead_ms", None), ("mlpg_lookahead_ms", 40.0)):
+    for key, default in (("window_ms", WINDOW_MS), ("lookahead_ms", None), ("mlpg_lookahead_ms", 40.0),
+                         ("mlpg_block_ms", 40.0), ("mlpg_hold_ms", 200.0)):
         v = values.get(key, default)
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0):
             raise ConfigError(f"{path}: setting '{key}' must be a number of ms >= 0, got {v!r}")
@@ -84,9 +96,16 @@ def read_system(path) -> FeatureSystem:
         dv = [g for g in groups if g in DV_GROUPS]
         if dv:  # the DV predictor decodes whole utterances
             raise ConfigError(f"{path}: a streaming system (lookahead_ms) cannot read the DV tier ({', '.join(dv)})")
-    elif "mlpg_lookahead_ms" in values:
-        raise ConfigError(f"{path}: setting 'mlpg_lookahead_ms' goes with 'lookahead_ms' (a streaming system)")
-    return FeatureSystem(groups, ms["window_ms"], ms["lookahead_ms"], ms["mlpg_lookahead_ms"])
+    elif set(streaming_keys) & set(values):
+        raise ConfigError(f"{path}: settings {', '.join(k for k in streaming_keys if k in values)} go with "
+                          "'lookahead_ms' (a streaming system)")
+    fs = FeatureSystem(groups, ms["window_ms"], ms["lookahead_ms"], ms["mlpg_lookahead_ms"], ms["mlpg_block_ms"],
+                       ms["mlpg_hold_ms"])
+    if fs.streaming and fs.input_ahead(100.0) < 0:
+        raise ConfigError(f"{path}: the MLPG's look-ahead and block ({fs.mlpg_lookahead_ms:g} + "
+                          f"{fs.mlpg_block_ms:g} ms) leave the inputs less than nothing of lookahead_ms "
+                          f"{fs.lookahead_ms:g}")
+    return fs
 
 
 def system_groups(features_dir: str, name: str) -> FeatureSystem:

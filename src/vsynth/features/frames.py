@@ -60,11 +60,11 @@ NUMERIC_NAMES = (
     "utt_syl_pos",
     "utt_word_pos",
     "utt_phrase_pos",
-    *("ahead_r", "ahead_rr", "ahead_phrase", "ahead_utt"),
+    *("ahead_r", "ahead_rr", "ahead_phrase", "ahead_utt", "unit_start"),
 )
 # When each frame's inputs become known to a streaming synthesis (frames from the frame to the start
 # of the arrival unit that completes them; :func:`bound_lookahead`): no feature group reads them.
-AHEAD_NAMES = NUMERIC_NAMES[-4:]
+AHEAD_NAMES = NUMERIC_NAMES[-5:]
 NUM_INDEX = {n: i for i, n in enumerate(NUMERIC_NAMES)}
 _SYL_POSITION = [NUM_INDEX[n] for n in ("syl_start", "syl_middle", "syl_end")]
 _SYL_DV_POSITION = [NUM_INDEX[n] for n in ("syl_dv_start", "syl_dv_middle", "syl_dv_end")]
@@ -122,6 +122,7 @@ def uses_dvs(groups: list[str]) -> bool:
 class Compact:
     ids: np.ndarray  # (T, 12) int32
     numerics: np.ndarray  # (T, N) float32
+    known: np.ndarray | None = None  # (T, W) a stream's: which of the window's W frames ahead it knows
 
 
 def segments_per_frame(segs: list[Segment], num_frames: int, rate: float) -> np.ndarray:
@@ -194,6 +195,7 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
         for s in range(len(word.syllables)):
             syl_index[(w, s)] = k
             k += 1
+    in_phrase: dict[int, tuple[list, list]] = {}
     for i, loc in enumerate(st.phone_syllable):
         if loc is None:
             continue
@@ -206,8 +208,9 @@ def compact_features(st: Structure, num_frames: int, dv_index: dict[str, int], r
         row[NUM_INDEX["syl_phones"]] = len(syl.phones)
         if dvs:
             row[NUM_INDEX["syl_dvs"]] = len(st.dvs_in_syllable(w, s))
-        sylls = st.syllables_in_phrase(word.phrase)
-        words = st.words_in_phrase(word.phrase)
+        if word.phrase not in in_phrase:  # once per phrase
+            in_phrase[word.phrase] = (st.syllables_in_phrase(word.phrase), st.words_in_phrase(word.phrase))
+        sylls, words = in_phrase[word.phrase]
         row[NUM_INDEX["word_syl_rel"]] = relative_position(s + 1, len(word.syllables))
         row[NUM_INDEX["phrase_syl_rel"]] = relative_position(sylls.index((w, s)) + 1, len(sylls))
         row[NUM_INDEX["phrase_word_rel"]] = relative_position(words.index(w) + 1, len(words))
@@ -242,8 +245,9 @@ UNKNOWN = 1e9  # frames until what an utterance still to come makes known: never
 
 
 def _ahead(st: Structure, pf: np.ndarray, num_frames: int, rate: float, final: bool = True) -> np.ndarray:
-    """(T, 4): for each frame t, the frames from t to the start of the arrival unit that makes its
-    next phone (R), the one after (RR), its phrase's extent and the utterance's extent known.
+    """(T, 5): for each frame t, the frames from t to the start of the arrival unit that makes its
+    next phone (R), the one after (RR), its phrase's extent and the utterance's extent known; and
+    the frame at which its own unit starts (a frame number, not a distance).
 
     A streaming synthesis is given its input as *arrival units*, in time order, each whole with its
     timings when it starts: a word with its phones, or a phone outside words (a pause). A unit
@@ -276,18 +280,21 @@ def _ahead(st: Structure, pf: np.ndarray, num_frames: int, rate: float, final: b
     r, rr = after(1), after(2)
     phrase = np.where(np.array([ph is not None for ph in st.phone_phrase])[pf], phrase_at[pf], -1)
     out = np.stack([np.maximum(r - t, 0) * (r >= 0), np.maximum(rr - t, 0) * (rr >= 0),
-                    np.maximum(phrase - t, 0) * (phrase >= 0), np.maximum(last_unit - t, 0)], 1)
+                    np.maximum(phrase - t, 0) * (phrase >= 0), np.maximum(last_unit - t, 0), unit_start[pf]], 1)
     return out.astype(np.float32)
 
 
-def bound_lookahead(ids: np.ndarray, numerics: np.ndarray, ahead: int) -> tuple[np.ndarray, np.ndarray]:
+def bound_lookahead(ids: np.ndarray, numerics: np.ndarray, ahead: int,
+                    window: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The compact inputs (raw numerics) as a synthesis sees them when frame t is made with the
-    arrival units up to frame t + ``ahead`` (:func:`_ahead`): the next phones not yet known are
-    silence (the context's padding), the phrase's and the utterance's counts and positions not yet
-    known are 0 (as a silence frame has them). The unit window's frames past ``ahead`` are cut at
-    expansion (``ahead`` of :func:`active_indices`). Every value left is one the known units fix,
-    so the inputs of frame t are the same whether made from the whole utterance or from its units
-    up to t + ``ahead`` (tests/test_stream.py)."""
+    arrival units that start by frame t + ``ahead`` (:func:`_ahead`): the next phones not yet known
+    are silence (the context's padding), the phrase's and the utterance's counts and positions not
+    yet known are 0 (as a silence frame has them). Returns (ids, numerics, known): ``known`` (T,
+    ``window``) says which of the unit window's frames t + 1 .. t + ``window`` the units so far
+    cover (a unit comes whole: a word begun gives all its phones), the rest padding at expansion
+    (:func:`active_indices`). Every value left is one the known units fix, so the inputs of frame t
+    are the same whether made from the whole utterance or from its units up to t + ``ahead``
+    (tests/test_stream.py)."""
     ids, numerics = ids.copy(), numerics.copy()
     a = numerics[:, [NUM_INDEX[n] for n in AHEAD_NAMES]]
     sil = PHONE_TO_ID[SILENCE]
@@ -295,7 +302,12 @@ def bound_lookahead(ids: np.ndarray, numerics: np.ndarray, ahead: int) -> tuple[
     ids[a[:, 1] > ahead, ID_COLUMNS.index("ph_rr")] = sil
     for k, group in ((2, "phrase"), (3, "utterance")):
         numerics[np.ix_(a[:, k] > ahead, [NUM_INDEX[n] for n in NUMERIC_GROUPS[group]])] = 0.0
-    return ids, numerics
+    n = len(ids)
+    unit_start = a[:, 4]
+    t = np.arange(n)[:, None]
+    f = t + np.arange(1, window + 1)[None, :]  # the window's frames ahead
+    known = (f >= n) | (unit_start[np.minimum(f, n - 1)] <= t + ahead)  # past the end: padding either way
+    return ids, numerics, known
 
 
 def _unit_count(kind: str, num_dvs: int) -> int:
@@ -317,45 +329,44 @@ def dimension(groups: list[str], num_dvs: int, window: int) -> int:
     return d
 
 
-def _window_ids(column: np.ndarray, pad: int, window: int, ahead: int | None = None) -> np.ndarray:
-    """(T, 2 * window + 1) unit ids at frame offsets -window..+window, padded; offsets past
-    ``ahead`` (a streaming system's look-ahead) are padding too."""
+def _window_ids(column: np.ndarray, pad: int, window: int, known: np.ndarray | None = None) -> np.ndarray:
+    """(T, 2 * window + 1) unit ids at frame offsets -window..+window, padded; the frames ahead
+    that ``known`` (T, window) leaves out (a stream's, :func:`bound_lookahead`) are padding too."""
     padded = np.r_[np.full(window, pad), column, np.full(window, pad)]
     idx = np.arange(len(column))[:, None] + np.arange(2 * window + 1)[None, :]
     out = padded[idx]
-    if ahead is not None and ahead < window:
-        out[:, window + ahead + 1 :] = pad
+    if known is not None and window:
+        out[:, window + 1 :][~known[:, :window]] = pad
     return out
 
 
-def _one_hot_ids(c: Compact, group: str, window: int, ahead: int | None = None) -> np.ndarray:
+def _one_hot_ids(c: Compact, group: str, window: int) -> np.ndarray:
     """(T, width) unit ids whose one-hot blocks make up a one-hot group."""
     if group == "ph_centre":
         return c.ids[:, :1]
     if group == "dv_centre":
         return c.ids[:, 6:7]
     if group == "ph_window":
-        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE], window, ahead)
+        return _window_ids(c.ids[:, 0], PHONE_TO_ID[SILENCE], window, c.known)
     if group == "dv_window":
-        return _window_ids(c.ids[:, 6], 0, window, ahead)
+        return _window_ids(c.ids[:, 6], 0, window, c.known)
     if group == "ph_context":
         return c.ids[:, 1:6]
     return c.ids[:, 7:12]
 
 
 def active_indices(
-    c: Compact, groups: list[str], num_dvs: int, window: int, ahead: int | None = None
+    c: Compact, groups: list[str], num_dvs: int, window: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(T, n_active) positions of the ones of the one-hot groups in the dense vector, (T, n_dense)
     the dense part (acoustic classes and numerics), and the dense part's positions, laid out as
-    :func:`expand` lays them out; ``ahead``: a streaming system's look-ahead in frames (the unit
-    windows cut past it, :func:`bound_lookahead`)."""
+    :func:`expand` lays them out (a stream's unit windows as ``c.known`` bounds them)."""
     offset = 0
     active, dense_cols, dense_pos = [], [], []
     for g in groups:
         if g in ONE_HOT_GROUPS:
             width, n = _width(g, window), _unit_count(ONE_HOT_GROUPS[g][0], num_dvs)
-            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g, window, ahead))
+            active.append(offset + np.arange(width)[None, :] * n + _one_hot_ids(c, g, window))
             offset += width * n
         elif g in CLASS_TABLES:
             table = CLASS_TABLES[g]
@@ -374,9 +385,9 @@ def active_indices(
     return act.astype(np.int64), dense.astype(np.float32), pos
 
 
-def expand(c: Compact, groups: list[str], num_dvs: int, window: int, ahead: int | None = None) -> np.ndarray:
+def expand(c: Compact, groups: list[str], num_dvs: int, window: int) -> np.ndarray:
     """The exact dense input vectors (T, dimension) of a system."""
-    act, dense, pos = active_indices(c, groups, num_dvs, window, ahead)
+    act, dense, pos = active_indices(c, groups, num_dvs, window)
     out = np.zeros((len(c.ids), dimension(groups, num_dvs, window)), np.float32)
     np.put_along_axis(out, act, 1.0, axis=1)
     out[:, pos] = dense

@@ -30,6 +30,7 @@ the DV, its two neighbours each side and the number of phones it overlaps.
 
 from __future__ import annotations
 
+import bisect
 import os
 import re
 from dataclasses import dataclass, field
@@ -137,21 +138,27 @@ def build_structure(
             f"utterance {utt}: word alignment '{' '.join(w.symbol for w in spoken)}' does not match "
             f"the transcript '{' '.join(text)}'"
         )
+    def distance(i: int, mid: float) -> float:
+        w = spoken[i]
+        return 0.0 if w.start <= mid < w.end else min(abs(mid - w.start), abs(mid - w.end))
+
+    # Each phone goes to the word its centre falls in, else the nearest (the first of equals). Words
+    # in time order, none overlapping (an aligner's): only the words either side of the centre can be
+    # nearest, found by bisection; otherwise every word is looked at.
+    ordered = all(a.end <= b.start + 1e-9 and a.start <= a.end for a, b in zip(spoken, spoken[1:]))
+    starts = [w.start for w in spoken]
     phone_word: list[int | None] = []
     for p in phones:
         if p.symbol in NON_SPEECH:
             phone_word.append(None)
             continue
         mid = (p.start + p.end) / 2
-        best = min(
-            range(len(spoken)),
-            key=lambda i: (
-                0.0
-                if spoken[i].start <= mid < spoken[i].end
-                else min(abs(mid - spoken[i].start), abs(mid - spoken[i].end))
-            ),
-        )
-        phone_word.append(best)
+        if ordered and spoken:
+            j = bisect.bisect_right(starts, mid) - 1
+            candidates = range(max(0, j - 1), min(len(spoken), j + 3))
+        else:
+            candidates = range(len(spoken))
+        phone_word.append(min(candidates, key=lambda i: distance(i, mid)))
     # Words keep the order of their phones; a word that got no phone is an alignment error.
     word_phones: list[list[int]] = [[] for _ in spoken]
     for i, w in enumerate(phone_word):
@@ -227,6 +234,7 @@ def full_context_labels(st: Structure) -> list[str]:
     ph = [p.symbol for p in st.phones]
     syl_count = st.num_syllables
     lines = []
+    in_phrase: dict[int, tuple[list, list]] = {}
     for i, p in enumerate(st.phones):
         quin = _quin(ph, i)
         if st.dvs:
@@ -246,10 +254,11 @@ def full_context_labels(st: Structure) -> list[str]:
             syl = word.syllables[s]
             j = syl.phones.index(i)
             pos = f"{j + 1}_{len(syl.phones) - j}"
-            sylls = st.syllables_in_phrase(word.phrase)
+            if word.phrase not in in_phrase:  # once per phrase
+                in_phrase[word.phrase] = (st.syllables_in_phrase(word.phrase), st.words_in_phrase(word.phrase))
+            sylls, words = in_phrase[word.phrase]
             sp = sylls.index((w, s))
             b = f"{syl.stress}-{len(syl.phones)}@{s + 1}-{len(word.syllables) - s}&{sp + 1}-{len(sylls) - sp}"
-            words = st.words_in_phrase(word.phrase)
             wp = words.index(w)
             c = f"{len(word.syllables)}@{wp + 1}-{len(words) - wp}"
             dfield = f"{len(sylls)}-{len(words)}@{word.phrase + 1}-{st.num_phrases - word.phrase}"

@@ -273,8 +273,9 @@ STUDIES = {
         "Each streaming network is the shipped streaming system (conf/features/D_stream.yaml, system D's inputs) "
         "with only its look-ahead changed, trained afresh with the same DNN config and seed on its inputs as a "
         "stream bounded by that look-ahead (vsynth.features.frames.bound_lookahead), and synthesised with the "
-        "sliding-window MLPG of its stream (vsynth.mlpg.StreamingMLPG): the frames its stream gives. Of each "
-        "look-ahead, a quarter (at most 40 ms) goes to the MLPG, the rest to the inputs. The offline row is system D "
+        "sliding-window MLPG of its stream (vsynth.mlpg.StreamingMLPG): the frames its stream gives. The MLPG "
+        "gives out blocks of a quarter of the look-ahead (at most 40 ms) with as much again of outputs ahead, its "
+        "window's future held at its last prediction; the inputs get the rest. The offline row is system D "
         "(the same inputs and network, the whole utterance known, MLPG over the utterance), trained afresh the same "
         "way. Phone timings are the aligned ones. " + _COMMON,
         ["look-ahead (ms)"],
@@ -404,7 +405,7 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in selected:
             cells = study.cells(r)
-            if study.choose and chosen[_group(r)] is r:
+            if study.choose and chosen[_group(r)] is r and not _reference(r):
                 cells[0] += " **(best on dev)**"
             lines.append(
                 f"| {r['system']} | {r['dvs']} | {' | '.join(cells)} | {r['dev_correlation']:.3f} | "
@@ -428,6 +429,8 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
     if study.choose:  # the seeds study's spread is its extra table; a seed is not chosen
         for g in groups:
             by_x = sorted((r for r in rows if _group(r) == g), key=lambda r: r["x"])
+            if all(_reference(r) for r in by_x):  # a reference without a setting: nothing chosen
+                continue
             spread = max(r["dev_correlation"] for r in by_x) - min(r["dev_correlation"] for r in by_x)
             lines.append(
                 f"- {_label(g)}: dev correlation "
@@ -440,6 +443,11 @@ def write_report(name: str, rows: list[dict], out: Path, rate: float) -> None:
         f.write("\n".join(lines))
     write_json({"frame_rate": rate, "rows": rows}, out / "results.json")
     _plot(rows, groups, out / study.png, study.xlabel.format(rate=rate), study.seed_x(rate), study.seed_label)
+
+
+def _reference(r: dict) -> bool:
+    """A row without a setting, shown for reference (the look-ahead study's offline system)."""
+    return isinstance(r["x"], float) and np.isnan(r["x"])
 
 
 def _group(r: dict) -> tuple[str, str, str]:
@@ -462,7 +470,7 @@ def _plot(rows: list[dict], groups: list, png: Path, xlabel: str, seed_x: float,
         by_x = sorted((r for r in rows if _group(r) == g), key=lambda r: r["x"])
         xs = [r["x"] for r in by_x]
         label = _label(g)
-        if all(np.isnan(xs)):  # a reference without a setting (the look-ahead study's offline system)
+        if all(_reference(r) for r in by_x):  # a reference without a setting (the look-ahead study's offline system)
             line = ax.axhline(by_x[0]["dev_correlation"], lw=1, label=f"{label}, dev")
             ax.axhline(by_x[0]["test_correlation"], ls="--", lw=1, color=line.get_color(), label=f"{label}, test")
             continue

@@ -348,7 +348,9 @@ async function play(textOverride) {
   let source = null;
   if (wav) {  // a recording: aligned to its transcript by POST /v1/animate, its phones then streamed
     const bytes = await wav.arrayBuffer();
-    const res = await fetch(`v1/animate?format=json&transcript=${encodeURIComponent(text)}`, {
+    const key = new URLSearchParams(window.location.search).get("key");
+    const keyArg = key ? `&key=${encodeURIComponent(key)}` : "";
+    const res = await fetch(`v1/animate?format=json&transcript=${encodeURIComponent(text)}${keyArg}`, {
       method: "POST", headers: { "Content-Type": "audio/wav" }, body: bytes });
     const js = await res.json();
     if (!res.ok) { page.error = js.error; finishPlay(); return; }
@@ -400,7 +402,7 @@ async function load() {
   if (!res.ok) { document.getElementById("about").textContent = (await res.json()).error; return; }
   const face = await res.json();
   const img = new Image();
-  img.src = "v1/face/background.png";
+  img.src = "v1/face/background.png" + window.location.search;
   await img.decode();
   page.face = face;
   page.rate = face.rate;
