@@ -145,6 +145,8 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
              1007, "in no word"),
             ("an unknown phone", json.dumps({"type": "phones", "phones": [[0, 0.2, "xx"]]}), 1007, "xx"),
             ("phones not as rows", json.dumps({"type": "phones", "phones": "sil"}), 1007, "[start, end, symbol]"),
+            ("an utterance of no phones", json.dumps({"type": "phones", "phones": [], "final": True}), 1007,
+             "no phones"),
         ]
         for name, raw, want, words in bad:
             ws = connect(url)

@@ -786,7 +786,7 @@ def _live(recipe: Path, away: Path) -> None:
         # unit's (the final silence's) first frame
         first = int(np.ceil(pieces[-1][0][0][0] * RATE - 0.5))
         block = synth.trained.system.mlpg(RATE)["block"]
-        assert before_end == (first - 8) // block * block, (utt, before_end, first)
+        assert before_end == -(-(first - 8) // block) * block, (utt, before_end, first)
     with pytest.raises(InputError, match="not a streaming system"):
         Synthesizer.load(away / "pkg", "D").stream()
     timed = {k: [[s.start, s.end, s.symbol] for s in x[utt]] for k, x in (("phones", phones), ("words", words))}

@@ -569,6 +569,8 @@ class Stream:
         self.final = final
         self._end = t
         if not self.phones:
+            if final:
+                raise InputError(f"stream {self.utt}: the utterance ended with no phones")
             return np.zeros((0, self.mlpg.d), np.float32)
         return self._advance()
 

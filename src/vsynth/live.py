@@ -47,7 +47,7 @@ WEB = "vsynth.web"  # the page and its script (package data)
 class LiveLimits:
     max_message: int = 64 * 1024  # bytes of one client message
     max_text: int = 1000  # characters of typed text
-    max_phones: int = 4000  # phones of one utterance
+    max_phones: int = 1000  # phones of one utterance (about 100 s of speech)
     idle_s: float = 30.0  # seconds a client may say nothing while no utterance is playing
     send_timeout_s: float = 10.0  # seconds a message may wait for a slow reader
     prebuffer_s: float = 0.3  # how far ahead of the clock paced frames go out

@@ -10,7 +10,7 @@
 3. with --browser: the live page in headless Chromium playing a ~20 s sentence: frames drawn per
    second and the audio-mouth offset measured in the page against its audio clock.
 
-  .venv/bin/python tests/bench/live_speed.py exp/package [--streams "1 5 10 20 30"] [--browser]
+  .venv/bin/python tests/bench/live_speed.py exp/package [--streams "1 5 10 20 30"] [--browser [--still x.png]]
 """
 
 import argparse
@@ -131,18 +131,46 @@ def concurrent(url: str, n: int) -> dict:
             "first_frame_ms_max": round(1000 * max(firsts), 1) if firsts else None}
 
 
-def browser(url: str) -> dict:
-    from vsynth.abtest.simulate import chromium
+def browser(url: str, package: str, still: str | None) -> dict:
+    """The page's drawing against the Python renderer's (PSNR over the frame and over the painted
+    region, on 8 frames of a sentence), then a ~20 s sentence played: its summary."""
+    import base64
 
+    import cv2
+    import numpy as np
+
+    from vsynth.abtest.simulate import chromium
+    from vsynth.api import Synthesizer
+
+    synth = Synthesizer.load(package, "D_stream")
+    renderer, background, info = synth._renderer
     d = chromium(800, 720)
     try:
         d.get(url + "/live")
         while not d.execute_script("return !!(window.vsynthLive && vsynthLive.ready)"):
             time.sleep(0.1)
+        anim = synth.from_text(SHORT)
+        psnr, region = [], []
+        for k in np.linspace(0, len(anim.aam) - 1, 8).astype(int):
+            c = anim.aam[k].astype(float)
+            data = d.execute_script("return vsynthDraw(arguments[0])", c.tolist())
+            img = cv2.imdecode(np.frombuffer(base64.b64decode(data.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
+            ref = renderer.paint(c, np.asarray(info["pose"], float), background)
+            diff = img.astype(float) - ref
+            psnr.append(10 * np.log10(255**2 / max((diff**2).mean(), 1e-12)))
+            ys, xs = np.nonzero(np.abs(ref.astype(int) - background.astype(int)).sum(2) > 0)
+            box = diff[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
+            region.append(10 * np.log10(255**2 / max((box**2).mean(), 1e-12)))
         d.execute_script("vsynthPlay(arguments[0])", LONG)
+        time.sleep(3)
+        if still:
+            d.save_screenshot(still)
         while not d.execute_script("return !!vsynthLive.done"):
             time.sleep(0.5)
-        return d.execute_script("return vsynthLive.summary")
+        out = d.execute_script("return vsynthLive.summary")
+        out.update({"psnr_db_min": round(min(psnr), 1), "psnr_db_mean": round(float(np.mean(psnr)), 1),
+                    "region_psnr_db_min": round(min(region), 1)})
+        return out
     finally:
         d.quit()
 
@@ -152,6 +180,7 @@ def main() -> int:
     ap.add_argument("package")
     ap.add_argument("--streams", default="1 5 10 20 30")
     ap.add_argument("--browser", action="store_true")
+    ap.add_argument("--still", help="with --browser: a screenshot of the page while it plays")
     args = ap.parse_args()
     result = {"in_process_one_core": in_process(args.package)}
     print(json.dumps(result, indent=1), flush=True)
@@ -161,7 +190,7 @@ def main() -> int:
         for r in result["concurrent"]:
             print(json.dumps(r), flush=True)
         if args.browser:
-            result["browser"] = browser(url)
+            result["browser"] = browser(url, args.package, args.still)
             print(json.dumps(result["browser"]), flush=True)
     finally:
         proc.terminate()

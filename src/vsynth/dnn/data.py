@@ -68,7 +68,11 @@ def load_frames(
 
     d = Path(dump_dir)
     ids = load_scp(d / "ids.scp", dim=len(ID_COLUMNS))
-    nums = load_scp(d / "numerics.scp", dim=len(NUMERIC_NAMES))
+    try:
+        nums = load_scp(d / "numerics.scp", dim=len(NUMERIC_NAMES))
+    except ValueError as e:  # another vsynth's layout (the numerics grew with the streaming system's columns)
+        raise type(e)(f"{e}: written by another version of vsynth (the numerics grew); rerun the stage that "
+                      "wrote it (stage 7 for dump/)") from None
     if outputs and not (d / "outputs.scp").is_file():
         raise FileNotFoundError(f"{d}/outputs.scp: this dump holds inputs only (stage 7 without AAM features)")
     outs = load_scp(d / "outputs.scp", dim=len(stats["outputs_mean"])) if outputs else None

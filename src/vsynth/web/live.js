@@ -411,7 +411,8 @@ async function load() {
   page.renderer.drawn = 0;
   document.getElementById("about").textContent = `Speaker ${face.speaker}: the AAM drawn in this page at the ` +
     `display's rate from the stream of /v1/live (${face.dim} parameters a frame at ${face.rate} fps). Type a sentence ` +
-    "and press Play; with a recording chosen, its phones are aligned and streamed and the recording plays.";
+    "and press Play (typed text plays silent: vsynth has no voice yet); with a recording chosen, the text is its " +
+    "transcript: its phones are aligned and streamed and the recording plays.";
   document.getElementById("play").disabled = false;
   document.getElementById("play").onclick = () => play();
   document.getElementById("stop").onclick = stop;
