@@ -14,7 +14,7 @@ import numpy as np
 
 from vsynth.dnn.data import FrameSet
 from vsynth.dnn.train import DnnConfig, train
-from vsynth.features.frames import NUMERIC_NAMES, Compact, active_indices, dimension, expand
+from vsynth.features.frames import AHEAD_NAMES, NUMERIC_NAMES, Compact, active_indices, dimension, expand
 
 GROUPS = ["ph_window", "ph_context", "ph_acoustic", "ph_position", "syl_ph", "word"]
 WINDOW = 16  # frames each side at 100 fps
@@ -34,7 +34,8 @@ def frame_sets() -> tuple[FrameSet, FrameSet, np.ndarray]:
         ids = np.zeros((n, 12), np.int32)
         ids[:, 0] = np.repeat(rng.integers(0, 41, n // 5 + 1), 5)[:n]
         ids[:, 1:6] = rng.integers(0, 41, (n, 5))
-        c = Compact(ids, rng.normal(size=(n, len(NUMERIC_NAMES))).astype(np.float32))
+        nums = rng.normal(size=(n, len(NUMERIC_NAMES) - len(AHEAD_NAMES)))  # the columns a feature group reads
+        c = Compact(ids, np.hstack([nums, np.zeros((n, len(AHEAD_NAMES)))]).astype(np.float32))
         act, dense, pos = active_indices(c, GROUPS, 0, WINDOW)
         y = np.tanh(expand(c, GROUPS, 0, WINDOW) @ w).astype(np.float32)
         return FrameSet(["u"], np.array([0, n]), act, dense, y, dimension(GROUPS, 0, WINDOW), WINDOW), pos

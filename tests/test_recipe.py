@@ -766,7 +766,9 @@ def _live(recipe: Path, away: Path) -> None:
     from vsynth.data.ctm import read_ctm
 
     synth = Synthesizer.load(away / "pkg", "D_stream")
-    phones, words = read_ctm(recipe / "exp/align/test/phones.ctm"), read_ctm(recipe / "exp/align/test/words.ctm")
+    timings = recipe / "exp/align/test"  # stage 1's alignment, where the corpus has audio (else the corpus' own)
+    timings = timings if (timings / "phones.ctm").is_file() else recipe / "data/test"
+    phones, words = read_ctm(timings / "phones.ctm"), read_ctm(timings / "words.ctm")
     stage9 = dict(kaldiio.load_scp(str(recipe / "exp/dnn_D_stream_dnn_tiny/synth/test/feats.scp")))
     std = np.load(recipe / "exp/dnn_D_stream_dnn_tiny/stats.npz")["outputs_std"][:10]
     from live_cases import TEXT, check_live, units
