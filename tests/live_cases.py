@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import base64
 import json
-import signal
 import socket
-import subprocess
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
-from service_cases import KEY, request, start
+from service_cases import KEY, request, start, stop
 
 TEXT = "bin blue at f two now please, and place red by g nine soon."
 
@@ -44,13 +42,18 @@ def closed_with(ws) -> tuple[int | None, str, list[dict]]:
             msgs.append(json.loads(data))
 
 
-def utterance(ws, first: dict) -> tuple[np.ndarray, dict, list[float]]:
-    """Sends ``first``, reads frames to the end: (frames, the end message, arrival times)."""
+def utterance(ws, first: dict, timing: dict | None = None) -> tuple[np.ndarray, dict, list[float]]:
+    """Sends ``first``, reads frames to the end: (frames, the end message, arrival times); a typed
+    text's timing message into ``timing``."""
     ws.send(json.dumps(first))
     frames, times = [], []
     while True:
         msg = json.loads(ws.recv())
-        if msg["type"] == "frames":
+        if msg["type"] == "timing":
+            assert not frames, "the timings come before the frames"
+            if timing is not None:
+                timing.update(msg)
+        elif msg["type"] == "frames":
             assert msg["start"] == len(frames), (msg["start"], len(frames))  # contiguous: none dropped
             frames += msg["aam"]
             times += [time.perf_counter()] * len(msg["aam"])
@@ -77,10 +80,13 @@ def units(phones: list, words: list) -> list[tuple[list, list]]:
     return out
 
 
-def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndarray, expected: dict) -> dict:
+def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndarray, expected: dict,
+               recording: tuple[Path, str] | None = None) -> dict:
     """``timed``: an utterance's aligned phones and words ([start, end, symbol] rows); ``expected``:
-    the streaming system's offline synthesis of it (stage 9's) and of TEXT (the API's), to compare
-    the streams with. Returns figures for the caller's report."""
+    ``timed`` (the streaming system's offline synthesis of it, stage 9's), ``from_timing`` (the
+    API's offline synthesis of given timings), ``long`` (the frames of the slow reader's sentence),
+    to compare the streams with; ``recording``: a WAV and its transcript for the page to align and
+    play. Returns figures for the caller's report."""
     proc, url = start(vsynth, package, work, "--live-idle-s", "3", "--live-send-timeout-s", "3",
                       "--live-streams", "12")
     figures = {}
@@ -93,12 +99,16 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
         ws = connect(url)
         ready = json.loads(ws.recv())
         assert ready["type"] == "ready" and ready["system"] == "D_stream" and ready["lookahead_ms"] == 160
-        # Typed text, as fast as it is made: the API's frames, contiguous.
+        # Typed text, as fast as it is made: its timings first, then the frames, contiguous: those the
+        # API's offline synthesis gives for the same timings.
         t0 = time.perf_counter()
-        frames, end, times = utterance(ws, {"type": "text", "text": TEXT, "send": ["aam", "landmarks"]})
+        timing: dict = {}
+        frames, end, times = utterance(ws, {"type": "text", "text": TEXT, "send": ["aam", "landmarks"]}, timing)
         figures["text_first_frame_ms"] = 1000 * (times[0] - t0)
-        assert end["frames"] == len(frames) == len(expected["text"])
-        assert np.abs((frames - expected["text"]) / std).max() < 1e-3
+        assert [w[2] for w in timing["words"] if w[2] not in ("sil", "sp")][:3] == ["bin", "blue", "at"], timing
+        offline = expected["from_timing"](timing["phones"], timing["words"])
+        assert end["frames"] == len(frames) == len(offline)
+        assert np.abs((frames - offline) / std).max() < 1e-3
         # Phone timings in pieces (one arrival unit a message): frames leave before the utterance
         # ends, and they are the offline synthesis of the whole utterance (stage 9's).
         pieces = units(timed["phones"], timed["words"])
@@ -128,7 +138,7 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
         assert got.shape == expected["timed"].shape and np.abs((got - expected["timed"]) / std).max() < 1e-3
         # The client closes mid-sentence (paced): the server stops, the service goes on.
         ws.send(json.dumps({"type": "text", "text": TEXT, "pace": True}))
-        assert json.loads(ws.recv())["type"] == "frames"
+        assert [json.loads(ws.recv())["type"] for _ in range(2)] == ["timing", "frames"]
         ws.close()
         # Bad input: an error message naming it, and a close with the code the protocol gives it.
         bad = [
@@ -201,7 +211,7 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
         for th in threads:
             th.join()
         assert not errors and len(results) == 10, errors
-        assert all(n == e == len(expected["text"]) for n, e, _, _ in results), results
+        assert all(n == e == len(frames) for n, e, _, _ in results), results
         figures["concurrent_10_max_late_s"] = max(r[2] for r in results)
         figures["concurrent_10_first_frame_ms"] = 1000 * max(r[3] for r in results)
         assert figures["concurrent_10_max_late_s"] < 0.25, results  # within the player's 300 ms prebuffer
@@ -214,18 +224,12 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
         for c in held:
             c.close()
         time.sleep(0.5)
-        figures.update(_browser(url, package, work))
+        figures.update(_browser(url, package, work, recording))
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            raise AssertionError("vsynth serve did not stop on SIGTERM")
-    assert proc.returncode == 0, proc.stderr.read()[-2000:]
+        stop(proc)
     closes = [e for e in _log(work) if e.get("path") == "/v1/live"]
     assert {1001, 1007, 1008, 1009, 1013} <= {e["close"] for e in closes}, closes
-    gone = [e for e in closes if e["close"] == 1001 and 0 < e["frames"] < len(expected["text"]) * 2]
+    gone = [e for e in closes if e["close"] == 1001 and 0 < e["frames"] < 2 * len(frames)]
     assert gone, "the mid-sentence close"
     return figures
 
@@ -234,9 +238,10 @@ def _log(work: Path) -> list[dict]:
     return [json.loads(line) for line in (work / "requests.log").read_text().splitlines() if line.strip()]
 
 
-def _browser(url: str, package: Path, work: Path) -> dict:
+def _browser(url: str, package: Path, work: Path, recording: tuple[Path, str] | None) -> dict:
     """The live page in headless Chromium: it loads, draws what the Python renderer draws (PSNR on
-    six frames), plays a typed sentence with frames drawn against the audio clock, and stops."""
+    six frames), plays a typed sentence with frames drawn against the audio clock, and stops; with a
+    recording, chosen in the page with its transcript typed: aligned, streamed and played."""
     import cv2
 
     from vsynth.abtest.simulate import browser_available, chromium
@@ -281,6 +286,22 @@ def _browser(url: str, package: Path, work: Path) -> dict:
         figures.update({f"page_{k}": v for k, v in s.items() if isinstance(v, (int, float))})
         driver.save_screenshot(str(work / "live.png"))
         assert (work / "live.png").stat().st_size > 10000
+        if recording is not None:  # a recording chosen in the page, its transcript typed
+            wav, transcript = recording
+            driver.find_element("id", "wav").send_keys(str(wav))
+            box = driver.find_element("id", "text")
+            box.clear()
+            box.send_keys(transcript)
+            driver.find_element("id", "play").click()
+            deadline = time.time() + 60
+            while not driver.execute_script("return !!vsynthLive.done"):
+                assert time.time() < deadline, driver.execute_script("return vsynthLive.summary")
+                time.sleep(0.2)
+            r = driver.execute_script("return vsynthLive.summary")
+            assert r["error"] is None and r["ended"] and r["drawn"] > 20 and r["offset_ms_max"] <= 40, r
+            assert abs(r["frames"] / synth.rate - 3.0) < 0.2, r  # the GRID clip's 3 s
+            figures["page_recording_frames"] = r["frames"]
+            driver.find_element("id", "wav").clear()
         # Stopped mid-sentence by the page (the client closes its socket).
         driver.execute_script("vsynthPlay(arguments[0])", TEXT)
         time.sleep(1.0)

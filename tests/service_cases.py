@@ -59,6 +59,17 @@ def start(vsynth: str, package: Path, work: Path, *extra: str) -> tuple[subproce
     raise AssertionError("vsynth serve did not start in 120 s")
 
 
+def stop(proc: subprocess.Popen) -> None:
+    """SIGTERM, and the service must exit 0 within 20 s."""
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("vsynth serve did not stop on SIGTERM") from None
+    assert proc.returncode == 0, proc.stderr.read()[-2000:]
+
+
 def check_service(vsynth: str, package: Path, work: Path, grid_wav: tuple[Path, str] | None = None) -> None:
     proc, url = start(vsynth, package, work, "--workers", "1", "--queue", "0")
     try:
@@ -124,13 +135,7 @@ def check_service(vsynth: str, package: Path, work: Path, grid_wav: tuple[Path, 
         assert slow[0][0] == 200, slow[0][:2]
         assert request(animate, text, "application/json")[0] == 200  # served again once free
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            raise AssertionError("vsynth serve did not stop on SIGTERM")
-    assert proc.returncode == 0, proc.stderr.read()[-2000:]
+        stop(proc)
     log = [json.loads(line) for line in (work / "requests.log").read_text().splitlines()]
     statuses = [e["status"] for e in log if e["path"] == "/v1/animate"]
     assert {200, 401, 413, 415, 422, 503} <= set(statuses) and all("ms" in e and "id" in e for e in log)

@@ -771,7 +771,7 @@ def _live(recipe: Path, away: Path) -> None:
     phones, words = read_ctm(timings / "phones.ctm"), read_ctm(timings / "words.ctm")
     stage9 = dict(kaldiio.load_scp(str(recipe / "exp/dnn_D_stream_dnn_tiny/synth/test/feats.scp")))
     std = np.load(recipe / "exp/dnn_D_stream_dnn_tiny/stats.npz")["outputs_std"][:10]
-    from live_cases import TEXT, check_live, units
+    from live_cases import check_live, units
 
     for utt in sorted(phones)[:3]:
         rows = {k: [[s.start, s.end, s.symbol] for s in x[utt]] for k, x in (("phones", phones), ("words", words))}
@@ -793,9 +793,11 @@ def _live(recipe: Path, away: Path) -> None:
         Synthesizer.load(away / "pkg", "D").stream()
     timed = {k: [[s.start, s.end, s.symbol] for s in x[utt]] for k, x in (("phones", phones), ("words", words))}
     long = "and then the green bird sat by the old blue bin at nine " * 17  # live_cases' slow reader's sentence
-    expected = {"timed": stage9[utt], "text": synth.from_text(TEXT, "live").aam,
-                "long": len(synth.from_text(long, "live").aam)}
-    figures = check_live(str(ROOT / ".venv/bin/vsynth"), away / "pkg", away, timed, std, expected)
+    expected = {"timed": stage9[utt], "long": len(synth.from_text(long, "live").aam),
+                "from_timing": lambda p, w: synth.from_phones(p, w, utt="live").aam}
+    grid = away / "grid.wav"  # a GRID clip, where the corpus is here: the page aligns and plays it
+    recording = (grid, "bin blue at f two now") if grid.is_file() else None
+    figures = check_live(str(ROOT / ".venv/bin/vsynth"), away / "pkg", away, timed, std, expected, recording)
     print("live figures:", figures)
 
 

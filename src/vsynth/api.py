@@ -335,13 +335,17 @@ class Synthesizer:
         streaming one (its feature system has a ``lookahead_ms``)."""
         return Stream(self, utt, lexicon)
 
-    def stream_text(self, text: str, utt: str = "say") -> Iterator[np.ndarray]:
+    def stream_text(self, text: str, utt: str = "say", on_timing=None) -> Iterator[np.ndarray]:
         """Typed text as a stream: timed whole (the duration model reads the sentence), then given
         to a :class:`Stream` one arrival unit (a word with its phones, or a pause) at a time, the
-        frames yielded as they come: (k, dim) static AAM vectors, k >= 0."""
+        frames yielded as they come: (k, dim) static AAM vectors, k >= 0. ``on_timing(phones,
+        words)``: called with the timed phones and words before the first frames (what a player
+        of the sentence's speech, or a caption, needs)."""
         from vsynth.labels.context import NON_SPEECH
 
         utt, _, phones, words, lexicon, warnings = self._timed_text(text, utt)
+        if on_timing is not None:
+            on_timing(phones, words)
         st = Stream(self, utt)
         st.lexicon, st.warnings = lexicon, warnings
         spoken = iter([w for w in words if w.symbol not in NON_SPEECH])

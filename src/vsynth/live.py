@@ -12,8 +12,10 @@ The client starts an utterance with typed text, or with phone timings that come 
     {"type": "phones", "phones": [[0, 0.2, "sil"], [0.2, 0.3, "k"], ...], "words": [[0.2, 0.6, "call"]],
      "final": false, "pace": false}          (more "phones" messages; the last one "final": true)
 
-and the server answers with frames as they become final, then the utterance's end::
+and the server answers (for typed text, first the timings the duration model gave it) with frames
+as they become final, then the utterance's end::
 
+    {"type": "timing", "phones": [[0, 0.25, "sil"], ...], "words": [[0.25, 0.61, "call"], ...]}
     {"type": "frames", "start": 0, "aam": [[30 floats], ...], "landmarks": [[[x, y] * 34], ...]}
     {"type": "end", "frames": 312, "warnings": []}
 
@@ -252,11 +254,17 @@ class LiveSession:
                     raise _Close(1007, "text: a non-empty string")
                 if len(text) > self.limits.max_text:
                     raise _Close(1009, f"text: {len(text)} characters; at most {self.limits.max_text}")
-                gen = self.synth.stream_text(text, "live")
+                timing: dict = {}
+                gen = self.synth.stream_text(text, "live", lambda p, w: timing.update(phones=p, words=w))
                 while True:
                     frames = await self.run_sync(lambda: next(gen, None))
                     if frames is None:
                         break
+                    if timing.get("phones") is not None:  # once, before the first frames
+                        rows = lambda xs: [[round(x.start, 3), round(x.end, 3), x.symbol] for x in xs]  # noqa: E731
+                        await self.send({"type": "timing", "phones": rows(timing["phones"]),
+                                         "words": rows(timing["words"])})
+                        timing["phones"] = None
                     await emit(frames)
                     if not self.inbox.empty() and interrupted(self.inbox.get_nowait()):
                         break
