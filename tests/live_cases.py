@@ -275,6 +275,15 @@ def _browser(url: str, package: Path, work: Path, recording: tuple[Path, str] | 
             psnrs.append(10 * np.log10(255**2 / max(mse, 1e-12)))
         figures["browser_psnr_db_min"] = min(psnrs)
         assert min(psnrs) >= 35, psnrs
+        # A screenshot of the page, its canvas cut out: what the viewer sees is the renderer's last frame.
+        shot = cv2.imdecode(np.frombuffer(driver.get_screenshot_as_png(), np.uint8), cv2.IMREAD_COLOR)
+        box = driver.execute_script("const r = document.getElementById('face').getBoundingClientRect(); "
+                                    "return [r.left + 1, r.top + 1, window.devicePixelRatio];")  # inside its border
+        x, y, ratio = int(box[0]), int(box[1]), box[2]
+        assert ratio == 1, ratio
+        seen = shot[y : y + ref.shape[0], x : x + ref.shape[1]].astype(float)
+        figures["screenshot_psnr_db"] = 10 * np.log10(255**2 / max(((seen - ref) ** 2).mean(), 1e-12))
+        assert seen.shape == ref.shape and figures["screenshot_psnr_db"] >= 35, figures
         driver.execute_script("vsynthPlay(arguments[0])", TEXT)
         deadline = time.time() + 60
         while not driver.execute_script("return !!vsynthLive.done"):

@@ -598,7 +598,7 @@ class Stream:
             w = self.words[-1]
             while k > 0 and self.phones[k - 1].symbol not in NON_SPEECH and self.phones[k - 1].start >= w.start - 1e-6:
                 k -= 1
-        start = self.phones[k].start
+        start = round(self.phones[k].start * 1e7) / 1e7  # on the labels' time grid, as the inputs see it
         first = int(np.searchsorted((np.arange(num_frames + 1) + 0.5) / self.rate, start, side="left"))
         return max(0, first - self.input_ahead)
 
@@ -608,14 +608,12 @@ class Stream:
         from vsynth.labels.context import LabelError, build_structure, full_context_labels, parse_labels
 
         synth, ts, utt = self.synth, self.synth.trained, self.utt
-        end = self.end
-        if self.final:
-            num_frames = int(round(end * self.rate))
-        else:  # the frames whose centres the phones so far cover
-            num_frames = int(np.sum((np.arange(int(end * self.rate) + 2) + 0.5) / self.rate < end))
-        ready = min(self._ready(num_frames), num_frames)
+        end = round(self.end * 1e7) / 1e7  # on the labels' time grid (HTK's 100 ns), as the inputs see it
+        # the frames whose centres the phones so far cover (at the end: as offline synthesis counts them, below)
+        num_frames = int(np.sum((np.arange(int(end * self.rate) + 2) + 0.5) / self.rate < end))
+        ready = num_frames if self.final else min(self._ready(num_frames), num_frames)
         out = []
-        if ready > self.done:
+        if self.final or ready > self.done:
             text = [w.symbol for w in self.words]
             try:
                 st = build_structure(utt, self.phones, self.words, text, self.lexicon,
@@ -623,6 +621,8 @@ class Stream:
                 st = parse_labels(utt, full_context_labels(st))
             except LabelError as e:
                 raise InputError(f"stream {utt}: {e}") from None
+            if self.final:  # the utterance's frames from its labels' end, as stage 7 and Synthesizer._animate
+                num_frames = ready = int(round(st.phones[-1].end * self.rate))
             c = compact_features(st, num_frames, synth.dv_index, self.rate, final=self.final)
             frames = frame_set([(utt, c.ids.astype(np.float32), c.numerics.astype(np.float32), None)], ts.system,
                                ts.num_dvs, ts.stats, ts.window, f"stream {utt}", ahead=self.input_ahead)
