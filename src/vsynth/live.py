@@ -210,7 +210,6 @@ class LiveSession:
             raise _Close(1007, "send: a list of aam, landmarks")
         pace = bool(first.get("pace", False))
         t0 = time.perf_counter()
-        stream = self.synth.stream("live")
         clock = {"start": None}
 
         async def emit(frames: np.ndarray) -> None:
@@ -220,7 +219,7 @@ class LiveSession:
                 if pace:
                     if clock["start"] is None:
                         clock["start"] = time.perf_counter()
-                    due = clock["start"] + start / stream.rate - self.limits.prebuffer_s
+                    due = clock["start"] + start / self.synth.rate - self.limits.prebuffer_s
                     wait = due - time.perf_counter()
                     if wait > 0:
                         await asyncio.sleep(wait)
@@ -269,6 +268,7 @@ class LiveSession:
                     if not self.inbox.empty() and interrupted(self.inbox.get_nowait()):
                         break
             else:
+                stream = self.synth.stream("live")
                 msg = first
                 phones_seen = 0
                 while True:
