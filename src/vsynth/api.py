@@ -341,26 +341,13 @@ class Synthesizer:
         frames yielded as they come: (k, dim) static AAM vectors, k >= 0. ``on_timing(phones,
         words)``: called with the timed phones and words before the first frames (what a player
         of the sentence's speech, or a caption, needs)."""
-        from vsynth.labels.context import NON_SPEECH
-
         utt, _, phones, words, lexicon, warnings = self._timed_text(text, utt)
         if on_timing is not None:
             on_timing(phones, words)
         st = Stream(self, utt)
         st.lexicon, st.warnings = lexicon, warnings
-        spoken = iter([w for w in words if w.symbol not in NON_SPEECH])
-        i = 0
-        while i < len(phones):
-            if phones[i].symbol in NON_SPEECH:
-                yield st.push(phones[i : i + 1], [])
-                i += 1
-                continue
-            w = next(spoken)
-            j = i
-            while j < len(phones) and phones[j].symbol not in NON_SPEECH and phones[j].start < w.end - 1e-6:
-                j += 1
-            yield st.push(phones[i:j], [w])
-            i = j
+        for unit_phones, unit_words in arrival_units(phones, words):
+            yield st.push(unit_phones, unit_words)
         yield st.finish()
 
     def _front_end(self, utt: str, text: str):
@@ -640,6 +627,26 @@ class Stream:
         if not out:
             return np.zeros((0, self.mlpg.d), np.float32)
         return np.vstack(out).astype(np.float32)
+
+
+def arrival_units(phones: list[Segment], words: list[Segment]) -> list[tuple[list[Segment], list[Segment]]]:
+    """An utterance's timed phones and words as a :class:`Stream` takes them: (phones, words) of each
+    arrival unit in time order, a word with its phones, or a pause (sil, sp) alone."""
+    from vsynth.labels.context import NON_SPEECH
+
+    spoken = iter([w for w in words if w.symbol not in NON_SPEECH])
+    units, i = [], 0
+    while i < len(phones):
+        if phones[i].symbol in NON_SPEECH:
+            units.append((phones[i : i + 1], []))
+            i += 1
+            continue
+        w, j = next(spoken), i
+        while j < len(phones) and phones[j].symbol not in NON_SPEECH and phones[j].start < w.end - 1e-6:
+            j += 1
+        units.append((phones[i:j], [w]))
+        i = j
+    return units
 
 
 def _warning(model: str, line: str) -> str:

@@ -210,16 +210,18 @@ class LiveSession:
             raise _Close(1007, "send: a list of aam, landmarks")
         pace = bool(first.get("pace", False))
         t0 = time.perf_counter()
-        clock = {"start": None}
+        clock_start = None  # when the first frame went out (the paced stream's clock)
+        sent = 0  # the utterance's frames sent
 
         async def emit(frames: np.ndarray) -> None:
+            nonlocal clock_start, sent
             for k in range(0, len(frames), 10):  # 10 frames a message: 100 ms at 100 fps
                 block = frames[k : k + 10]
-                start = stream_sent[0]
+                start = sent
                 if pace:
-                    if clock["start"] is None:
-                        clock["start"] = time.perf_counter()
-                    due = clock["start"] + start / self.synth.rate - self.limits.prebuffer_s
+                    if clock_start is None:
+                        clock_start = time.perf_counter()
+                    due = clock_start + start / self.synth.rate - self.limits.prebuffer_s
                     wait = due - time.perf_counter()
                     if wait > 0:
                         await asyncio.sleep(wait)
@@ -231,10 +233,8 @@ class LiveSession:
                 if start == 0:
                     msg["latency_ms"] = round(1000 * (time.perf_counter() - t0), 1)
                 await self.send(msg)
-                stream_sent[0] += len(block)
+                sent += len(block)
                 self.sent_frames += len(block)
-
-        stream_sent = [0]
 
         def interrupted(msg) -> bool:
             """What the client said mid-utterance: True to stop it (stop); raises for anything else."""
@@ -289,9 +289,8 @@ class LiveSession:
                 warnings = stream.warnings
         except InputError as e:
             raise _Close(1007, str(e)) from None
-        await self.send({"type": "end", "frames": stream_sent[0], "warnings": warnings,
+        await self.send({"type": "end", "frames": sent, "warnings": warnings,
                          "seconds": round(time.perf_counter() - t0, 3)})
-        return True
 
 
 def _checked(msg):

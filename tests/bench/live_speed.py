@@ -33,7 +33,7 @@ LONG = ("And then the green bird sat by the old blue bin at nine, while the chil
 def in_process(package: str) -> dict:
     import numpy as np
 
-    from vsynth.api import Synthesizer
+    from vsynth.api import Synthesizer, arrival_units
 
     os.sched_setaffinity(0, {0})
     s = Synthesizer.load(package, "D_stream")
@@ -57,21 +57,7 @@ def in_process(package: str) -> dict:
                      "rtf": round(float(np.median(totals)) / dur, 4)}
     # phone timings pushed a unit at a time (what a live aligner or TTS would give)
     anim = s.from_text(LONG)
-    from vsynth.labels.context import NON_SPEECH
-
-    spoken = [w for w in anim.words if w.symbol not in NON_SPEECH]
-    units, i, k = [], 0, 0
-    ph = anim.phones
-    while i < len(ph):
-        if ph[i].symbol in NON_SPEECH:
-            units.append((ph[i : i + 1], []))
-            i += 1
-            continue
-        j = i
-        while j < len(ph) and ph[j].symbol not in NON_SPEECH and ph[j].start < spoken[k].end - 1e-6:
-            j += 1
-        units.append((ph[i:j], [spoken[k]]))
-        i, k = j, k + 1
+    units = arrival_units(anim.phones, anim.words)
     times = []
     for _ in range(5):
         st = s.stream("bench")
