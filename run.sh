@@ -123,6 +123,7 @@ fi
 # One run at a time in a recipe dir: a second ./run.sh refuses, naming the first (exp/.lock).
 . utils/lock.sh exp
 utils/setup_env.sh
+utils/setup_tools.sh   # eSpeak NG, the voice of vsynth say --speak espeak
 . ./path.sh
 . ./cmd.sh
 . ./db.sh

@@ -35,6 +35,12 @@ duration=exp/duration # phone duration model (stage 10)
 nj=1                  # rendering jobs
 face_motion=exp/aam/face_motion/face_motion.json  # the speaker's head motion and blinks over the video
                       # (stage 2; "" for a still head, as the A/B test's videos)
+speak=                # espeak: eSpeak NG speaks each sentence (Debian's espeak-ng); the animation is timed
+                      # to its audio, which the mp4 carries
+voice=en-us           # eSpeak NG's voice (espeak-ng --voices: en-us, en-gb, en-gb-scotland, en-us+f3, ...)
+speak_rate=175        # eSpeak NG's rate, words a minute (80-450)
+pitch=50              # eSpeak NG's pitch (0-99)
+speak_timing=events   # events: the phones as eSpeak timed them; align: its audio force-aligned (stage 1)
 
 cmdline="$0 $*"
 . ./path.sh
@@ -49,6 +55,7 @@ usage() {
   echo "Options: --system <name> (default $system) --dvs predicted|none|auto --sentences <file> --ids true|false"
   echo "         --speaker <id> --utt <id> --wav <file> --wav-scp <scp> --timed <data-dir> --g2p <npz> --duration <dir>"
   echo "         --audio-scp <scp> --nj <n> --face-motion <json>|\"\""
+  echo "         --speak espeak [--voice en-us] [--speak-rate 175] [--pitch 50] [--speak-timing events|align]"
   exit 1
 }
 if [ -n "$sentences" ] || [ -n "$timed" ]; then
@@ -85,6 +92,18 @@ fi
 
 mode=text   # where the phone timings come from; each has its own work dir, so that switching redoes it
 if [ -n "$wav" ] || [ -n "$wav_scp" ]; then mode=audio; fi
+if [ -n "$speak" ]; then
+  if [ "$speak" != espeak ]; then
+    echo "$0: ERROR: --speak $speak: the voice is espeak (eSpeak NG)" >&2
+    exit 1
+  fi
+  if [ "$mode" = audio ] || [ -n "$timed" ]; then
+    echo "$0: ERROR: --speak gives the sentences a voice; it goes with typed text, not --wav, --wav-scp or --timed" >&2
+    exit 1
+  fi
+  case $speak_timing in events|align) ;; *) echo "$0: ERROR: --speak-timing events or align, not $speak_timing" >&2; exit 1 ;; esac
+  mode=speak_$speak_timing
+fi
 if [ -n "$timed" ]; then
   mode=timed
   for f in "$timed/text" "$timed/phones.ctm" "$timed/words.ctm"; do
@@ -122,10 +141,12 @@ else
   [ -f "$g2p" ] && deps+=("$g2p")
 fi
 [ "$mode" = text ] && deps+=("$duration/duration.pt")
+[ -n "$speak" ] && deps+=("$(command -v espeak-ng || echo /usr/bin/espeak-ng)")
 [ -n "$wav" ] && deps+=("$wav")
 for f in "$wav_scp" "$audio_scp"; do [ -n "$f" ] && deps+=("$f"); done
 [ "$dvs" = predicted ] && deps+=(exp/dvpred/predictor.pt exp/dv/dv_model.npz)
 request="$system $dvs $mode $ids $speaker $utt"
+[ -n "$speak" ] && request+=" $voice $speak_rate $pitch"
 if [ -f "$out/.done" ] && up_to_date --options "$request" "$out/.request" "${deps[@]}"; then
   echo "$0: $out is up to date; nothing to do"
   while read -r u _; do echo "  $out/$u.mp4"; done < "$out/text"
@@ -138,6 +159,7 @@ log=$out/log/animate.log
 touch "$out/log/.start"   # the logs this run writes (nested ones too) are newer: fail() reads them
 num_steps=4   # front end, phone timings, synthesis (labels, DVs, network, MLPG), rendering
 [ "$mode" = timed ] && num_steps=2
+[ "$mode" = speak_align ] && num_steps=5   # front end, speech, alignment, synthesis, rendering
 n=0
 step() {  # run one stage script into the log, with its progress lines; on failure show its errors
   local what=$1
@@ -145,7 +167,9 @@ step() {  # run one stage script into the log, with its progress lines; on failu
   echo "### $*" >> "$log"
   n=$((n + 1))
   echo "animate: [$n/$num_steps] $what"
-  "$@" >> "$log" 2>&1 || fail "$1"
+  local name=$1
+  [ "$1" = python3 ] && name=$3   # python3 -m <module>
+  "$@" >> "$log" 2>&1 || fail "$name"
 }
 fail() {  # the cause, from this run's logs (the nested logs of the step too), then where to look
   local logs
@@ -197,6 +221,18 @@ if [ "$mode" = audio ]; then
 elif [ "$mode" = text ]; then
   timing="predicted from the text"
   step "phone timings: duration model" steps/time_text.sh "$d" "$duration" "$w/align"
+elif [ -n "$speak" ]; then
+  mkdir -p "$w/align"
+  what="speech: eSpeak NG $voice"
+  [ "$speak_timing" = events ] && what+=", its phone timings"
+  step "$what" python3 -m vsynth.bin.speak_data --voice "$voice" --rate "$speak_rate" --pitch "$pitch" \
+    --timing "$speak_timing" "$d" "$w/speech" "$w/align"
+  if [ "$speak_timing" = align ]; then
+    timing="eSpeak NG's speech ($voice), aligned to its audio"
+    step "phone timings: forced alignment" steps/align_phones.sh --nj 1 --retry-wide-beams true "$d" "$w/align"
+  else
+    timing="eSpeak NG's own ($voice)"
+  fi
 fi
 motion=()
 if [ -n "$face_motion" ] && [ -f "$face_motion" ]; then

@@ -10,6 +10,8 @@ set -euo pipefail
 nj=4
 cmd=utils/run_local.sh
 min_fraction=0.95
+retry_wide_beams=false   # true: search again with wide beams where the default ones find nothing (eSpeak NG's
+                         # speech, whose transcript is right; a wrong transcript would be forced onto a recording)
 
 cmdline="$0 $*"  # recorded in the output dir, with the number of jobs
 echo "$cmdline"
@@ -59,7 +61,7 @@ sdata=$data/split$nj
 extra=()  # the front end's pronunciations (words neither dictionary has), where the data dir has them
 [ -f "$data/lexicon.txt" ] && extra+=(--lexicon "$data/lexicon.txt")
 $cmd JOB=1:"$nj" "$dir/log/align.JOB.log" \
-  python3 -m vsynth.bin.align_phones "${extra[@]}" "$sdata/JOB/wav.scp" "$sdata/JOB/text" \
+  python3 -m vsynth.bin.align_phones --retry-wide-beams "$retry_wide_beams" "${extra[@]}" "$sdata/JOB/wav.scp" "$sdata/JOB/text" \
     "$dir/phones.JOB.ctm" "$dir/words.JOB.ctm" "$dir/bad_utts.JOB"
 
 # Jobs hold contiguous runs of the sorted utterances, so concatenating in job order stays sorted.

@@ -46,7 +46,7 @@ fi
 for f in "${inputs[@]}"; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
-options="$fps $min_cue $name $reference_scp $plot_utt"
+options="$fps $min_cue $name $reference_scp $plot_utt mouth-model-2"  # 2: with the ARKit map and OpenXR visemes
 . utils/lock.sh "$out"
 if up_to_date --options "$options" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out is up to date; nothing to do"

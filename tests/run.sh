@@ -6,6 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 utils/setup_env.sh
 utils/setup_browser.sh   # headless Chromium for the A/B test's browser tests
+utils/setup_tools.sh --exports true   # eSpeak NG; Blender and the glTF-Validator for the export tests
 utils/setup_slurm.sh --install || echo "tests/run.sh: no Slurm: its tests will skip"  # the Slurm backend's tests
 . ./path.sh
 . ./db.sh

@@ -91,6 +91,15 @@ def check_service(vsynth: str, package: Path, work: Path, grid_wav: tuple[Path, 
         mp4 = json.dumps({"text": "Good morning.", "format": "mp4"}).encode()
         status, headers, body = request(animate, mp4, "application/json")
         assert status == 200 and headers["content-type"] == "video/mp4" and body[4:8] == b"ftyp"
+        import ctypes.util
+
+        if ctypes.util.find_library("espeak-ng"):  # spoken by eSpeak NG: the mp4 carries its voice
+            spoken = json.dumps({"text": "Good morning.", "format": "mp4", "speak": "espeak", "voice": "en-gb"})
+            status, headers, body = request(animate, spoken.encode(), "application/json")
+            assert status == 200 and body[4:8] == b"ftyp" and b"mp4a" in body, body[:300]
+            spoken = json.dumps({"text": "Good morning.", "speak": "espeak", "voice": "xx-none"})
+            status, _, body = request(animate, spoken.encode(), "application/json")
+            assert status == 422 and b"no voice" in body, body[:300]
         # Bad input: a clear 4xx each, the reason named.
         cases = [
             ("no API key", dict(body=text, ctype="application/json", key=None), 401, "API key"),
@@ -100,7 +109,11 @@ def check_service(vsynth: str, package: Path, work: Path, grid_wav: tuple[Path, 
              "at most 1000"),
             ("emoji only", dict(body=json.dumps({"text": "\U0001F600\U0001F389"}).encode(), ctype="application/json"),
              422, "unsupported character"),
-            ("unknown fields", dict(body=b'{"text": "hi", "voice": "loud"}', ctype="application/json"), 422, "voice"),
+            ("unknown fields", dict(body=b'{"text": "hi", "volume": "loud"}', ctype="application/json"), 422, "volume"),
+            ("a voice that is no name", dict(body=b'{"text": "hi", "speak": "espeak", "voice": "en us; rm"}',
+                                             ctype="application/json"), 422, "voice"),
+            ("an unknown TTS", dict(body=b'{"text": "hi", "speak": "festival"}', ctype="application/json"), 422,
+             "speak"),
             ("not JSON", dict(body=b'{"text": ', ctype="application/json"), 422, "JSON"),
             ("fps out of range", dict(body=b'{"text": "hi", "fps": 1000}', ctype="application/json"), 422, "fps"),
             ("wrong content type", dict(body=b"hello", ctype="text/plain"), 415, "text/plain"),

@@ -41,7 +41,8 @@ def test_help_lists_every_stage():
     table = [line.split()[0] for line in lines[lines.index(next(x for x in lines if x.startswith("Stages"))) + 1 :]]
     assert [n for n in table if n.isdigit()] == [str(n) for n in range(16)]  # numbered in the order they run
     assert "--stop-stage <n>" in proc.stderr and "(100)" in proc.stderr
-    assert f"parallel jobs ({len(os.sched_getaffinity(0))}: the cores)" in proc.stderr  # nproc
+    cores = run(["nproc"], ROOT).stdout.strip()  # as run.sh sees them (nproc heeds OMP_NUM_THREADS, which
+    assert f"parallel jobs ({cores}: the cores)" in proc.stderr  # importing vsynth.api sets in a test's process)
 
 
 RATE = 50.0  # the modelling rate of test_synthetic_recipe_stages (tests/data/aam_tiny_50fps.yaml)
@@ -597,6 +598,20 @@ def _animate(recipe: Path, env: dict) -> None:
     assert no_dvs.returncode != 0 and "trained without DV inputs" in no_dvs.stderr
     # A system without DV inputs, and a sentence whose inputs all lie in the training range (a
     # training sentence's own text): both once ended in a silent exit 1 after rendering.
+    # Spoken by eSpeak NG and timed by its events (where the setup installed it): the audio is in the mp4
+    if _espeak():
+        spoken = run(["local/animate.sh", *system, "--speak", "espeak", "--utt", "synth-speak", SPOKEN,
+                      str(recipe / "out/speak")], recipe, env=env)
+        assert "speech: eSpeak NG en-us, its phone timings" in spoken.stdout, spoken.stdout
+        assert "phone timings eSpeak NG's own (en-us)" in spoken.stdout
+        info = probe_video(recipe / "out/speak/synth-speak.mp4")
+        wav = recipe / "out/speak/work/speak_events/speech/synth-speak.wav"
+        assert info.has_audio and wav.is_file(), info
+        speech_s = len(read_audio(wav, 16000)) / 16000
+        assert abs(info.num_frames / info.frame_rate - speech_s) < 0.1, (info, speech_s)
+        again = run(["local/animate.sh", *system, "--speak", "espeak", "--utt", "synth-speak", SPOKEN,
+                     str(recipe / "out/speak")], recipe, env=env)
+        assert "up to date; nothing to do" in again.stdout
     seen = (recipe / "data/train/text").read_text().splitlines()[0].split(maxsplit=1)[1]
     for sys_args, out_dir in ((["--system", "D_dnn_tiny"], "out/d"), (system, "out/seen")):
         ok = run(["local/animate.sh", *sys_args, seen, out_dir], recipe, env=env)
@@ -619,6 +634,15 @@ def _animate(recipe: Path, env: dict) -> None:
     assert info.has_audio and abs(info.num_frames / info.frame_rate - 3.0) <= 0.12, info  # GRID's 3 s
 
 
+SPOKEN = "Bob will buy a map, then fly home."
+
+
+def _espeak() -> bool:
+    import ctypes.util
+
+    return ctypes.util.find_library("espeak-ng") is not None
+
+
 # A fresh process that loads a package with the recipe dir out of sight: the API's trajectories of
 # local/animate.sh's sentence (from the text, and from animate's own timings), an mp4, the JSON.
 _API_PROBE = """
@@ -636,6 +660,9 @@ doc = text.to_dict(fps=25)
 import os
 if os.path.exists("grid.wav"):  # a GRID clip's audio and transcript: forced alignment, as animate.sh --wav
     np.save("audio.npy", synth.from_audio("grid.wav", "bin blue at f two now", "synth-bbaf2n").aam)
+import ctypes.util
+if ctypes.util.find_library("espeak-ng"):  # spoken by eSpeak NG, as local/animate.sh --speak espeak
+    np.save("speak.npy", synth.speak("Bob will buy a map, then fly home.", "synth-speak").aam)
 json.dump({"phones": [[p.start, p.end, p.symbol] for p in text.phones], "frames": len(frames),
            "doc_frames": len(doc["landmarks"]), "keys": sorted(doc)}, open("out.json", "w"))
 """
@@ -700,6 +727,10 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
             aligned = dict(kaldiio.load_scp(str(recipe / "out/bbaf2n/aam.scp")))["synth-bbaf2n"]
             got = np.load(away / "audio.npy")
             assert got.shape == aligned.shape and np.abs((got - aligned) / std).max() < 1e-3
+        if _espeak():  # the API's eSpeak synthesis is the recipe's
+            spoken = dict(kaldiio.load_scp(str(recipe / "out/speak/aam.scp")))["synth-speak"]
+            got = np.load(away / "speak.npy")
+            assert got.shape == spoken.shape and np.abs((got - spoken) / std).max() < 1e-3
         out = json.loads((away / "out.json").read_text())
         ctm = [ln.split() for ln in (recipe / "out/say/phones.ctm").read_text().splitlines()]
         assert [p[2] for p in out["phones"]] == [c[4] for c in ctm]
@@ -737,6 +768,7 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
 
         check_service(vsynth, away / "pkg", away, (grid_wav, "bin blue at f two now") if grid_wav.is_file() else None)
         _live(recipe, away)
+        _exports(away)
         # Refused: a tampered file (named), another format version, both before any work.
         stats = away / "pkg/systems/PHDV_matched/stats.npz"
         stats.write_bytes(stats.read_bytes()[:-1] + bytes([stats.read_bytes()[-1] ^ 1]))
@@ -753,6 +785,80 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         assert old.returncode == 1 and "format version 99" in old.stderr
     finally:
         shutil.rmtree(away, ignore_errors=True)
+
+
+def _exports(away: Path) -> None:
+    """Issue 44 through the command on the package: every export format, the glTF passed by the
+    Khronos validator and imported by Blender (where the setup installed them), eSpeak NG's speech muxed,
+    a TTS's wav with its text to the animation document and that document exported; bad input refused."""
+    import json
+
+    from test_exports import VALIDATOR, _read_papagayo, _validate
+
+    from vsynth.exports import ARKIT_MOUTH, FORMATS, LIVE_LINK_COLUMNS
+    from vsynth.media import probe_video
+
+    vsynth, pkg = str(ROOT / ".venv/bin/vsynth"), str(away / "pkg")
+    ex = away / "exports"
+    names = {"openxr": "a.openxr.json", "arkit": "a.csv", "gltf": "a.glb", "moho": "a.dat", "papagayo": "a.pg2",
+             "rhubarb": "a.rhubarb.json", "rhubarb-tsv": "a.tsv", "json": "a.json"}
+    assert set(names) == set(FORMATS)
+    for fmt, name in names.items():
+        out = run([vsynth, "export", "--format", fmt, "--fps", "30", "-o", str(ex / name), "--model", pkg, SPOKEN],
+                  away)
+        assert f"-> {ex / name} ({fmt})" in out.stdout, out.stdout
+    header = (ex / "a.csv").read_text().splitlines()[0].split(",")
+    assert header == ["Timecode", "BlendShapeCount", *LIVE_LINK_COLUMNS]
+    assert json.loads((ex / "a.rhubarb.json").read_text())["mouthCues"][0]["start"] == 0
+    assert (ex / "a.dat").read_text().startswith("MohoSwitch1\n1 ")
+    _read_papagayo(json.loads((ex / "a.pg2").read_text()))
+    doc = json.loads((ex / "a.json").read_text())
+    assert doc["schema"] == {"name": "vsynth.animation", "version": 1} and doc["fps"] == 30
+    if shutil.which("node") and VALIDATOR.is_dir():
+        issues = _validate(ex / "a.glb")
+        assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+    if shutil.which("blender"):
+        from vsynth.bin.export_examples import blender
+
+        got = blender(ex / "a.glb", ex / "blender.json")
+        assert got["meshes"][0]["shape_keys"] == list(ARKIT_MOUTH)
+        assert got["meshes"][0]["keyframes"] == int(len(doc["aam"]) / doc["rate"] * 30 + 1e-9) + 1
+    # the animation document back, to another format: the same cues as from the sentence
+    back = run([vsynth, "export", "--animation", str(ex / "a.json"), "-o", str(ex / "b.tsv"), "--model", pkg], away)
+    assert "(rhubarb-tsv)" in back.stdout and (ex / "b.tsv").read_text() == (ex / "a.tsv").read_text()
+    for bad, msg in ((["--format", "fbx", "-o", str(ex / "x.fbx")], "unknown export format 'fbx'"),
+                     (["--format", "arkit", "--fps", "0", "-o", str(ex / "x.csv")], "fps must be above 0"),
+                     (["-o", str(ex / "x.glb"), "--targets", "jawOpen,mouthGrin"], "'mouthGrin' is not one of"),
+                     (["-o", str(ex / "x.csv")], "give the format")):
+        proc = run([vsynth, "export", *bad, "--model", pkg, SPOKEN], away, check=False)
+        assert proc.returncode == 1 and msg in proc.stderr, (bad, proc.stderr[-500:])
+    assert not list(ex.glob("x.*"))
+    if not _espeak():
+        proc = run([vsynth, "say", "--speak", "espeak", "-o", str(ex / "s.mp4"), "--model", pkg, SPOKEN], away,
+                   check=False)
+        assert proc.returncode == 1 and "espeak-ng" in proc.stderr
+        return
+    for timing in ("events", "align"):  # eSpeak NG's voice, muxed; its own timings or its audio aligned
+        run([vsynth, "say", "--speak", "espeak", "--voice", "en-gb", "--speak-timing", timing, "-o",
+             str(ex / f"s_{timing}.mp4"), "--json", "--model", pkg, SPOKEN], away)
+        assert probe_video(ex / f"s_{timing}.mp4").has_audio
+        assert json.loads((ex / f"s_{timing}.json").read_text())["timing"].startswith("espeak en-gb")
+    # a TTS's wav and its text -> phone, word and viseme timings and the curves in one document
+    from vsynth.speak import Voice, speak, write_wav
+
+    sp = speak(["bob", "will", "buy", "a", "map"], voice=Voice("en-us"))
+    write_wav(ex / "tts.wav", sp.samples, sp.rate)
+    run([vsynth, "lipsync", str(ex / "tts.wav"), "--transcript", "Bob will buy a map.", "--tts", "-o",
+         str(ex / "tts.json"), "--model", pkg], away)
+    tts = json.loads((ex / "tts.json").read_text())
+    assert tts["schema"]["name"] == "vsynth.animation" and [w["symbol"] for w in tts["words"]] == [
+        "bob", "will", "buy", "a", "map"]
+    assert tts["openxr_visemes"][0]["symbol"].startswith("XR_FACE_TRACKING_VISEME_") and tts["visemes"]["cues"]
+    bob = next(w for w in tts["words"] if w["symbol"] == "bob")
+    assert abs(bob["start"] - sp.words[0].start) < 0.1  # the aligned word is where eSpeak said it
+    bad = run([vsynth, "say", "--speak", "espeak", "--voice", "xx-none", "-o", str(ex / "n.mp4"), "--model", pkg,
+               SPOKEN], away, check=False)
+    assert bad.returncode == 1 and "no voice 'xx-none'" in bad.stderr and not (ex / "n.mp4").exists()
 
 
 def _live(recipe: Path, away: Path) -> None:

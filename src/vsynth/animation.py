@@ -97,11 +97,14 @@ def mouth_curves(points: np.ndarray, neutral: np.ndarray, iod: float) -> dict[st
     }
 
 
-def build_prototypes(points_at_centres: dict[str, list[np.ndarray]]) -> dict:
+def build_prototypes(points_at_centres: dict[str, list[np.ndarray]], phones: dict[str, tuple[str, ...]] = RHUBARB,
+                     name: str = "rhubarb") -> dict:
     """Shape -> mean (34, 2) landmarks over its centre frames; sigma: the pooled deviation (px) of those
-    frames' lip and jaw coordinates from their own shape's mean, per coordinate (29, 2), floored."""
+    frames' lip and jaw coordinates from their own shape's mean, per coordinate (29, 2), floored.
+    ``phones``: the set's shapes (in order) and their phones (Rhubarb's by default)."""
+    order = tuple(phones)
     protos, sq, n = {}, np.zeros((len(MOUTH_POINTS), 2)), 0
-    for shape in SHAPES:
+    for shape in order:
         frames = points_at_centres.get(shape, [])
         if not frames:
             continue
@@ -112,23 +115,24 @@ def build_prototypes(points_at_centres: dict[str, list[np.ndarray]]) -> dict:
         n += len(frames)
     if not protos:
         raise AnimationError("no training frames at the centre of any phone: no mouth shape can be learnt")
-    missing = [s for s in SHAPES if s not in protos]
-    return {"set": "rhubarb", "phones": {s: list(RHUBARB[s]) for s in SHAPES}, "shapes": protos,
+    missing = [s for s in order if s not in protos]
+    return {"set": name, "order": list(order), "phones": {s: list(phones[s]) for s in order}, "shapes": protos,
             "missing": missing, "sigma_px": np.maximum(np.sqrt(sq / n), SIGMA_FLOOR_PX).tolist()}
 
 
 def viseme_weights(points: np.ndarray, prototypes: dict) -> np.ndarray:
-    """(T, 9) weights over SHAPES (rows sum to 1) of (T, 34, 2) landmarks; a shape the training set
-    never showed (``prototypes["missing"]``) has weight 0."""
+    """(T, shapes) weights over the set's shapes (SHAPES for Rhubarb's; rows sum to 1) of (T, 34, 2)
+    landmarks; a shape the training set never showed (``prototypes["missing"]``) has weight 0."""
+    order = prototypes.get("order", SHAPES)
     p = np.asarray(points, float)[:, MOUTH_POINTS]
-    known = [s for s in SHAPES if s in prototypes["shapes"]]
+    known = [s for s in order if s in prototypes["shapes"]]
     protos = np.stack([np.asarray(prototypes["shapes"][s]["points"], float)[MOUTH_POINTS] for s in known])
     sigma = np.asarray(prototypes["sigma_px"], float)
     z2 = (((p[:, None] - protos[None]) / sigma) ** 2).sum((-1, -2))  # (T, known)
     logits = -0.5 * z2
     logits -= logits.max(1, keepdims=True)
-    w = np.zeros((len(p), len(SHAPES)))
-    w[:, [SHAPES.index(s) for s in known]] = np.exp(logits)
+    w = np.zeros((len(p), len(order)))
+    w[:, [order.index(s) for s in known]] = np.exp(logits)
     return w / w.sum(1, keepdims=True)
 
 

@@ -36,6 +36,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from vsynth.data.ctm import Segment, as_written, parse_ctm_lines
+from vsynth.media import resample_int16
 from vsynth.package import Package, PackageError, open_package
 
 
@@ -84,7 +85,8 @@ class Animation:
     system: str
     timing: str
     warnings: list[str] = field(default_factory=list)
-    audio: tuple[np.ndarray, int] | None = None  # the recording it was aligned to (samples, rate)
+    audio: tuple[np.ndarray, int] | None = None  # the recording it was aligned to, or its speech (samples, rate)
+    speech: object | None = None  # eSpeak NG's speech it was timed to (vsynth.speak.Speech), for speak()
     _synth: Synthesizer | None = field(default=None, repr=False)
 
     @property
@@ -114,12 +116,21 @@ class Animation:
         return export_utterance(self.utt, self.aam, self.rate, fps, s._to_points, s._neutral, iod, s.mouth_shapes,
                                 min_cue, unit)
 
-    def to_dict(self, fps: float = 30.0, landmarks: bool = True, curves: bool = True) -> dict:
-        """JSON-ready: text, phones, words, DVs, and at ``fps`` the landmarks and curves."""
+    def to_dict(self, fps: float = 30.0, landmarks: bool = True, curves: bool = True, aam: bool = True) -> dict:
+        """The animation document (schema ``vsynth.animation`` version 1, docs/exports.md): text,
+        phones, words, DVs (times in s), the viseme timings (Rhubarb's cues, OpenXR's visemes of
+        the phones), the AAM trajectory at the model's rate (``aam``: what ``vsynth export
+        --animation`` reads back), and at ``fps`` the landmarks, curves and viseme weights."""
+        from vsynth.exports import SCHEMA
+
         seg = lambda xs: [{"start": round(s.start, 3), "end": round(s.end, 3), "symbol": s.symbol} for s in xs]  # noqa: E731
-        out = {"utterance": self.utt, "system": self.system, "timing": self.timing, "words": seg(self.words),
-               "phones": seg(self.phones), "dvs": seg(self.dvs or []), "duration": round(self.duration, 3),
-               "fps": fps, "warnings": self.warnings}
+        out = {"schema": dict(SCHEMA), "utterance": self.utt, "text": self.text, "system": self.system,
+               "timing": self.timing, "words": seg(self.words), "phones": seg(self.phones), "dvs": seg(self.dvs or []),
+               "openxr_visemes": self._openxr_segments(), "duration": round(self.duration, 3), "fps": fps,
+               "warnings": self.warnings}
+        if aam:
+            out["rate"] = self.rate
+            out["aam"] = np.round(np.asarray(self.aam, float), 4).tolist()
         if curves and self._synth.mouth_shapes is not None:
             doc = self.curves(fps)
             out["curves"] = doc["curves"]
@@ -131,6 +142,49 @@ class Animation:
         elif landmarks:
             out["landmarks"] = np.round(self.landmarks(fps), 3).tolist()
         return out
+
+    def _openxr_segments(self) -> list[dict]:
+        """The phones as OpenXR visemes (XrFaceTrackingVisemeMETA names), runs of one merged."""
+        from vsynth.exports import OPENXR_PHONES, OPENXR_VISEMES
+
+        of = {p: v for v in OPENXR_VISEMES for p in OPENXR_PHONES[v.split("_")[4]]}
+        out: list[dict] = []
+        for p in self.phones:
+            v = of.get(p.symbol, OPENXR_VISEMES[0])
+            if out and out[-1]["symbol"] == v and abs(out[-1]["end"] - p.start) < 1e-6:
+                out[-1]["end"] = round(p.end, 3)
+            else:
+                out.append({"start": round(p.start, 3), "end": round(p.end, 3), "symbol": v})
+        return out
+
+    def track(self, fps: float = 60.0, sound_file: str = "", document: bool = False):
+        """The animation ready to export at ``fps`` (:class:`vsynth.exports.Track`): landmarks, the
+        ARKit and OpenXR weights and Rhubarb's cues, from the package's mouth model (and with
+        ``document``, the animation document of :meth:`to_dict`)."""
+        from vsynth.exports import ExportError, check_fps, make_track
+
+        mouth = self._synth.mouth_model
+        try:
+            doc = self.to_dict(check_fps(fps)) if document else None
+            return make_track(self.utt, self.aam, self.rate, fps, self._synth._to_points, mouth, self.phones,
+                              self.words, self.text, sound_file, doc=doc)
+        except ExportError as e:
+            raise InputError(str(e)) from None
+
+    def export(self, path: str | os.PathLike, fmt: str | None = None, fps: float = 60.0, sound_file: str = "",
+               **options) -> Path:
+        """Writes the animation in an animation tool's format (:mod:`vsynth.exports`: openxr, arkit,
+        gltf, moho, papagayo, rhubarb, rhubarb-tsv, json), by default the one its suffix names
+        (.glb/.gltf: gltf, .dat: moho, .pg2: papagayo, .tsv: rhubarb-tsv); ``options``:
+        ``weight_scale`` (100 for Unity), ``targets`` (glTF's morph targets, OpenXR's columns),
+        ``preston_blair`` (Moho's shape names)."""
+        from vsynth.exports import ExportError, check_format, export, format_of
+
+        try:
+            fmt = check_format(fmt or format_of(path))
+            return export(self.track(fps, sound_file, fmt == "json"), fmt, path, **options)
+        except ExportError as e:
+            raise InputError(str(e)) from None
 
     def frames(self, fps: float | None = None, face_motion: bool = True, block: int = 25) -> Iterator[np.ndarray]:
         """The video's BGR frames one at a time (painted ``block`` at a time), at ``fps`` (default:
@@ -278,6 +332,51 @@ class Synthesizer:
         name = "curves/mouth_shapes.json"
         return json.loads(self.package.file(name).read_text()) if self.package.has(name) else None
 
+    @cached_property
+    def mouth_model(self) -> dict:
+        """The mouth shapes with the rest shape and length unit of the speaker (the exports' model)."""
+        shapes = self.mouth_shapes
+        if shapes is None:
+            raise PackageError(f"{self.package.path}: the package has no mouth shapes (curves/mouth_shapes.json)")
+        out = dict(shapes)
+        out.setdefault("neutral", self._neutral.tolist())
+        out.setdefault("unit_px", self._unit[0])
+        return out
+
+    def from_document(self, doc: dict | str | os.PathLike) -> Animation:
+        """An animation back from its document (:meth:`Animation.to_dict`, or a .json file of it)."""
+        from vsynth.exports import SCHEMA
+
+        where = "the animation document"
+        if not isinstance(doc, dict):
+            where = str(doc)
+            try:
+                doc = json.loads(Path(doc).read_text(encoding="utf-8"))
+            except (OSError, ValueError) as e:
+                raise InputError(f"{where}: {e}") from None
+        schema = doc.get("schema") if isinstance(doc, dict) else None
+        if not isinstance(schema, dict) or schema.get("name") != SCHEMA["name"]:
+            raise InputError(f"{where}: not a vsynth animation document (no schema {SCHEMA['name']!r})")
+        if schema.get("version") != SCHEMA["version"]:
+            raise InputError(f"{where}: schema version {schema.get('version')}, this vsynth reads {SCHEMA['version']}")
+        if "aam" not in doc or "rate" not in doc:
+            raise InputError(f"{where}: it holds no AAM trajectory (written with aam=False)")
+        aam = np.asarray(doc["aam"], float)
+        if aam.ndim != 2 or len(aam) == 0:
+            raise InputError(f"{where}: an empty animation (no AAM frames)")
+        model, _, _ = self._aam
+        dim = model.combined_modes.shape[0]
+        if aam.shape[1] != dim:
+            raise InputError(f"{where}: {aam.shape[1]} AAM parameters a frame, the package's AAM has {dim}")
+        seg = lambda xs: [Segment(float(x["start"]), float(x["end"]), str(x["symbol"])) for x in xs]  # noqa: E731
+        try:
+            phones, words = seg(doc["phones"]), seg(doc["words"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise InputError(f"{where}: bad phones or words ({e})") from None
+        return Animation(str(doc.get("utterance", "doc")), list(doc.get("text") or [w.symbol for w in words]), phones,
+                         words, seg(doc.get("dvs") or []) or None, aam, float(doc["rate"]), str(doc.get("system", "")),
+                         str(doc.get("timing", "given")), list(doc.get("warnings", [])), _synth=self)
+
     def _to_points(self, frames: np.ndarray) -> np.ndarray:
         from vsynth.scoring.score import landmarks
 
@@ -303,6 +402,38 @@ class Synthesizer:
         punctuation and timed by the duration model."""
         utt, text_words, phones, words, lexicon, warnings = self._timed_text(text, utt)
         return self._animate(utt, text_words, phones, words, lexicon, "text", warnings)
+
+    def speak(self, text: str, utt: str = "say", voice=None, timing: str = "events") -> Animation:
+        """Typed text spoken by eSpeak NG (:mod:`vsynth.speak`; ``voice``: a :class:`vsynth.speak.Voice`,
+        its name, rate and pitch) and animated to that audio, which the render muxes. The sentence is
+        normalised and phrased by the front end once, and eSpeak reads those words. ``timing``:
+        ``events``, the phones and their times as eSpeak made them (its own phoneme events);
+        ``align``, the front end's pronunciations force-aligned to eSpeak's audio (stage 1's aligner,
+        as :meth:`from_audio`)."""
+        from vsynth.labels.context import StressLexicon
+        from vsynth.speak import SpeakError, Voice, speak
+
+        if timing not in ("events", "align"):
+            raise InputError(f"timing {timing!r}: 'events' (eSpeak's own) or 'align' (forced alignment)")
+        if not isinstance(text, str) or not text.strip():
+            raise InputError("the text is empty")
+        sent, _, _, prons = self._front_end(utt, text)
+        voice = voice if isinstance(voice, Voice) else Voice(voice) if voice else Voice()
+        try:
+            speech = speak(sent.words, sent.breaks, voice, [len(prons[w][0]) for w in sent.words])
+        except SpeakError as e:
+            raise InputError(str(e)) from None
+        audio = (speech.samples, speech.rate)
+        if timing == "align":
+            anim = self._from_audio(audio, " ".join(sent.words), utt, retry_wide=True)
+            anim.timing = f"espeak {voice.name}, aligned"
+        else:
+            lexicon = StressLexicon({w: p for w, (p, _) in prons.items()})
+            anim = self._animate(utt, sent.words, as_written(utt, speech.phones), as_written(utt, speech.words),
+                                 lexicon, f"espeak {voice.name}, its events", [])
+            anim.audio = audio
+        anim.speech = speech
+        return anim
 
     def _timed_text(self, text: str, utt: str):
         """(utt, words of the text, timed phones, timed words, lexicon, warnings) of typed text (stage
@@ -378,11 +509,17 @@ class Synthesizer:
         text = list(text) if text is not None else [w.symbol for w in words if w.symbol not in ("sil", "sp")]
         return self._animate(utt, text, phones, words, StressLexicon(lexicon), "given", [])
 
-    def from_audio(self, wav, transcript: str | None = None, utt: str = "audio") -> Animation:
+    def from_audio(self, wav, transcript: str | None = None, utt: str = "audio", synthetic: bool = False) -> Animation:
         """A recording (a file, or ``(samples, rate)``) with its transcript: the transcript through the
         front end, the phones force-aligned to the audio (stage 1's pocketsphinx aligner); the
         recording is muxed into the render. Without a transcript, the phones are recognised from the
-        audio (the general English language model, as ``local/lipsync.sh``'s default)."""
+        audio (the general English language model, as ``local/lipsync.sh``'s default).
+        ``synthetic``: the audio is a TTS engine's speech of exactly the transcript; where the
+        aligner's default search finds no alignment it searches with wide beams (which on a
+        recording would force a wrong transcript onto it instead of refusing it)."""
+        return self._from_audio(wav, transcript, utt, synthetic)
+
+    def _from_audio(self, wav, transcript: str | None, utt: str, retry_wide: bool = False) -> Animation:
         from vsynth.align.sphinx import SAMPLE_RATE, AlignError, PhoneAligner
         from vsynth.labels.context import StressLexicon
         from vsynth.media import MediaError, read_audio, read_audio_native
@@ -394,7 +531,7 @@ class Synthesizer:
             else:
                 samples, sr = wav
                 native = (np.asarray(samples), int(sr))
-                samples16 = _resample(np.asarray(samples), int(sr), SAMPLE_RATE)
+                samples16 = resample_int16(np.asarray(samples), int(sr), SAMPLE_RATE)
         except MediaError as e:
             raise InputError(f"audio: {e}") from None
         if len(samples16) < SAMPLE_RATE // 10:
@@ -406,7 +543,7 @@ class Synthesizer:
         sent, _, _, prons = self._front_end(utt, transcript)
         extra = {w: p for w, (p, _) in prons.items()}
         try:
-            alignment = PhoneAligner(extra).align(utt, samples16, sent.words)
+            alignment = PhoneAligner(extra, retry_wide).align(utt, samples16, sent.words)
         except AlignError as e:
             raise InputError(f"audio: {e}") from None
         anim = self._animate(utt, sent.words, as_written(utt, alignment.phones), as_written(utt, alignment.words),
@@ -653,18 +790,3 @@ def _warning(model: str, line: str) -> str:
     """A tool's warning line as the API's: '<model>: <what>' (the tool's name and utterance dropped)."""
     what = line.split("WARNING: ", 1)[-1]
     return f"{model}: {what.split(': ', 1)[-1]}"
-
-
-def _resample(samples: np.ndarray, rate: int, to: int) -> np.ndarray:
-    """int16 mono samples at ``to`` Hz (polyphase, as vsynth.media's decoder does)."""
-    from math import gcd
-
-    from scipy.signal import resample_poly
-
-    x = np.asarray(samples, np.float64)
-    if x.ndim > 1:
-        x = x.mean(axis=1)
-    if rate != to:
-        g = gcd(rate, to)
-        x = resample_poly(x, to // g, rate // g)
-    return np.clip(np.round(x), -32768, 32767).astype(np.int16)

@@ -2,10 +2,15 @@
 
   vsynth say "<text>" -o out.mp4 --model <package>       typed text -> mp4 (or .json: the timings,
                                                            landmarks, visemes and mouth curves)
+  vsynth say "<text>" --speak espeak -o out.mp4 ...       ... spoken by eSpeak NG, timed to its audio
   vsynth say --sentences list.txt -o <dir> --model <package> [--nj N]
                                                            one sentence a line -> <dir>/<id>.mp4
   vsynth lipsync speech.wav -o out.mp4 --model <package> [--transcript "<text>"]
-  vsynth export <recipe-dir> <package-dir> [--tar]        a trained recipe dir -> its package
+                                                           (-o out.json beside any TTS's wav: its phone,
+                                                           word and viseme timings and the curves)
+  vsynth export --format arkit -o out.csv --model <package> "<text>"   (or --audio a.wav, --animation a.json)
+                                                           an animation tool's format (vsynth.exports)
+  vsynth package <recipe-dir> <package-dir> [--tar]       a trained recipe dir -> its package
   vsynth info <package>                                   what a package holds, and its scores
   vsynth serve --model <package> [--host 127.0.0.1] [--port 8080]   the HTTP service (vsynth.service)
 
@@ -38,6 +43,17 @@ def _output_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="also write <out>.json (timings, landmarks, visemes, curves)")
 
 
+def _speak_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--speak", choices=["espeak"], help="speak the text with eSpeak NG (Debian's espeak-ng) and time "
+                   "the animation to its audio, which the video carries")
+    p.add_argument("--voice", default="en-us", help="eSpeak NG's voice (espeak-ng --voices: en-us, en-gb, "
+                   "en-gb-scotland, en-us+f3, ...)")
+    p.add_argument("--speak-rate", type=int, default=175, help="eSpeak NG's rate, words a minute (80-450)")
+    p.add_argument("--pitch", type=int, default=50, help="eSpeak NG's pitch (0-99)")
+    p.add_argument("--speak-timing", choices=["events", "align"], default="events",
+                   help="the phones' times: eSpeak's own events (default), or its audio force-aligned by stage 1")
+
+
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vsynth", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -50,6 +66,7 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("--utt", help="the sentence's id (names its head motion and blinks; default 'say')")
     p.add_argument("-o", "--output", required=True, help="the mp4 or .json to write (a dir with --sentences)")
     p.add_argument("--nj", type=int, default=1, help="jobs for --sentences, each loading the package once")
+    _speak_args(p)
     p.add_argument("--cmd", help="the job runner for --nj (default: $decode_cmd of a recipe's cmd.sh, else "
                    "utils/run_local.sh; utils/slurm.sh puts the jobs on a Slurm cluster)")
     _model_arg(p)
@@ -58,11 +75,43 @@ def get_parser() -> argparse.ArgumentParser:
                        "force-aligned to its transcript (or recognised without one), the audio muxed.")
     p.add_argument("audio", help="a recording (wav, or any format FFmpeg reads)")
     p.add_argument("--transcript", help="what is said (default: recognised from the audio)")
+    p.add_argument("--tts", action="store_true", help="the audio is a TTS engine's speech of exactly --transcript: "
+                   "align with wide beams where the default search finds nothing")
     p.add_argument("--utt", default="audio", help="the recording's id")
     p.add_argument("-o", "--output", required=True, help="the mp4 or .json to write")
     _model_arg(p)
     _output_args(p)
-    p = sub.add_parser("export", help="package a trained recipe dir",
+    p = sub.add_parser("export", help="an animation in an animation tool's format",
+                       description="Animate typed text, a recording or an animation document and write it in an "
+                       "animation tool's format (vsynth.exports): " + ", ".join(
+                           f"{k} ({v})" for k, v in {"openxr": "OpenXR's 15 visemes, .json or .csv",
+                                                      "arkit": "ARKit blend shapes, Live Link Face CSV",
+                                                      "gltf": "glTF 2.0 mouth mesh with morph targets, .glb or .gltf",
+                                                      "moho": "Moho switch file", "papagayo": "Papagayo-NG .pg2",
+                                                      "rhubarb": "Rhubarb's JSON", "rhubarb-tsv": "Rhubarb's TSV",
+                                                      "json": "vsynth's animation document"}.items()) + ".")
+    p.add_argument("text", nargs="*", help="the sentence to animate")
+    p.add_argument("--format", "-f", help="the format (default: the one the output's suffix names: .glb/.gltf, "
+                   ".dat, .pg2, .tsv)")
+    p.add_argument("-o", "--output", required=True, help="the file to write")
+    p.add_argument("--audio", help="animate this recording instead (with --transcript, force-aligned)")
+    p.add_argument("--transcript", help="what --audio says")
+    p.add_argument("--tts", action="store_true", help="--audio is a TTS engine's speech of exactly --transcript "
+                   "(wide beams where the aligner's default search finds nothing)")
+    p.add_argument("--animation", help="export this animation document (a .json of vsynth say/lipsync/export)")
+    p.add_argument("--utt", default="say", help="the utterance's id")
+    p.add_argument("--fps", type=float, default=60.0, help="frames a second of the exported curves (Moho: 24-100)")
+    p.add_argument("--targets", help="gltf: the morph targets, 'arkit' (default), 'openxr', or names of one of "
+                   "them; openxr: the visemes written (default all 15)")
+    p.add_argument("--weight-scale", type=float, default=1.0, help="the weights' full scale: 1 (ARKit, OpenXR, "
+                   "glTF), 100 for Unity's blend shapes (arkit, openxr)")
+    p.add_argument("--preston-blair", action="store_true", help="moho: Preston Blair's shape names (MBP, etc, "
+                   "E, AI, O, U, FV, L, rest) instead of Rhubarb's A-H and X")
+    p.add_argument("--sound-file", default="", help="the audio file the document names (Rhubarb's soundFile, "
+                   "Papagayo's sound_path; default: --audio's)")
+    _model_arg(p)
+    _speak_args(p)
+    p = sub.add_parser("package", help="package a trained recipe dir",
                        description="Write the model package of a recipe dir that ./run.sh trained.")
     p.add_argument("recipe_dir")
     p.add_argument("package_dir")
@@ -128,11 +177,24 @@ def _say(args) -> int:
         return _say_list(args)
     if not args.text:
         return _fail("no text (vsynth say \"<sentence>\" -o out.mp4)")
-    anim = _one(args, lambda synth: synth.from_text(" ".join(args.text), args.utt or "say"))
+    anim = _one(args, lambda synth: _from_text(synth, args, " ".join(args.text), args.utt or "say"))
     if anim is None:
         return 1
     print(f"vsynth: {' '.join(anim.text)}: {anim.duration:.2f} s, {len(anim.phones)} phones -> {args.output}")
     return 0
+
+
+def _from_text(synth, args, text: str, utt: str):
+    """Typed text animated, timed by the duration model or (--speak espeak) spoken by eSpeak NG."""
+    if getattr(args, "speak", None) == "espeak":
+        from vsynth.speak import SpeakError, Voice
+
+        try:
+            voice = Voice(args.voice, args.speak_rate, args.pitch).check()
+        except SpeakError as e:
+            raise ValueError(str(e)) from None
+        return synth.speak(text, utt, voice, args.speak_timing)
+    return synth.from_text(text, utt)
 
 
 def _one(args, animate):
@@ -181,7 +243,7 @@ def _say_list(args) -> int:
     failed = 0
     for utt, text, where in tqdm(rows, desc="vsynth say", disable=len(rows) < 5, file=sys.stderr):
         try:
-            _write(synth.from_text(text, utt), out / f"{utt}.mp4", args, args.json)
+            _write(_from_text(synth, args, text, utt), out / f"{utt}.mp4", args, args.json)
         except (InputError, ValueError) as e:
             print(f"vsynth: ERROR: {where}: {e}", file=sys.stderr)
             failed += 1
@@ -214,6 +276,9 @@ def _say_jobs(args, rows, out: Path) -> int:
         if value is not None:
             cmd += [flag, str(value)]
     cmd += ["--still"] * args.still + ["--json"] * args.json
+    if args.speak:
+        cmd += ["--speak", args.speak, "--voice", args.voice, "--speak-rate", str(args.speak_rate), "--pitch",
+                str(args.pitch), "--speak-timing", args.speak_timing]
     (out / "log").mkdir(exist_ok=True)
     try:
         runner = _runner(args.cmd)
@@ -228,7 +293,7 @@ def _say_jobs(args, rows, out: Path) -> int:
 def _lipsync(args) -> int:
     if not Path(args.audio).is_file():
         return _fail(f"{args.audio}: no such file")
-    anim = _one(args, lambda synth: synth.from_audio(args.audio, args.transcript, args.utt))
+    anim = _one(args, lambda synth: synth.from_audio(args.audio, args.transcript, args.utt, args.tts))
     if anim is None:
         return 1
     print(f"vsynth: {args.audio}: '{' '.join(anim.text)}' ({anim.timing}), {anim.duration:.2f} s -> {args.output}")
@@ -236,6 +301,41 @@ def _lipsync(args) -> int:
 
 
 def _export(args) -> int:
+    """An animation (typed text, a recording, or an animation document) in an animation tool's format."""
+    from vsynth.api import InputError
+    from vsynth.exports import ExportError, check_format, check_fps, format_of
+    from vsynth.package import PackageError
+
+    given = [bool(args.text), bool(args.audio), bool(args.animation)]
+    if sum(given) != 1:
+        return _fail("give one of: the text, --audio <file>, --animation <json>")
+    try:
+        fmt = check_format(args.format or format_of(args.output))
+        check_fps(args.fps, fmt)
+    except ExportError as e:
+        return _fail(str(e))
+    if args.audio and not Path(args.audio).is_file():
+        return _fail(f"{args.audio}: no such file")
+    try:
+        synth = _load(args)
+        if args.animation:
+            anim = synth.from_document(args.animation)
+        elif args.audio:
+            anim = synth.from_audio(args.audio, args.transcript, args.utt, args.tts)
+        else:
+            anim = _from_text(synth, args, " ".join(args.text), args.utt)
+        sound = args.sound_file or (str(Path(args.audio).resolve()) if args.audio else "")
+        options = {"weight_scale": args.weight_scale, "targets": args.targets, "preston_blair": args.preston_blair}
+        anim.export(args.output, fmt, args.fps, sound, **options)
+    except (InputError, PackageError, ValueError, OSError) as e:
+        return _fail(str(e))
+    for w in anim.warnings:
+        print(f"vsynth: WARNING: {w}", file=sys.stderr)
+    print(f"vsynth: {' '.join(anim.text)}: {anim.duration:.2f} s at {args.fps:g} fps -> {args.output} ({fmt})")
+    return 0
+
+
+def _package(args) -> int:
     from vsynth.package import PackageError, export, write_tar
 
     try:
@@ -315,7 +415,8 @@ def _live(synth, name: str | None):
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
-    return {"say": _say, "lipsync": _lipsync, "export": _export, "info": _info, "serve": _serve}[args.command](args)
+    return {"say": _say, "lipsync": _lipsync, "export": _export, "package": _package, "info": _info,
+            "serve": _serve}[args.command](args)
 
 
 if __name__ == "__main__":

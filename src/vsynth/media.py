@@ -228,3 +228,19 @@ def tile_grid(tiles: list[np.ndarray], columns: int, fill: int = 0) -> np.ndarra
     while len(tiles) % columns:
         tiles.append(np.full_like(tiles[0], fill))
     return np.vstack([np.hstack(tiles[i : i + columns]) for i in range(0, len(tiles), columns)])
+
+
+def resample_int16(samples: np.ndarray, rate: int, to: int) -> np.ndarray:
+    """int16 mono samples at ``to`` Hz (polyphase, as this module's decoder does); more channels are
+    mixed down."""
+    from math import gcd
+
+    from scipy.signal import resample_poly
+
+    x = np.asarray(samples, np.float64)
+    if x.ndim > 1:
+        x = x.mean(axis=1)
+    if rate != to:
+        g = gcd(rate, to)
+        x = resample_poly(x, to // g, rate // g)
+    return np.clip(np.round(x), -32768, 32767).astype(np.int16)

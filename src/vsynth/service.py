@@ -65,6 +65,11 @@ class AnimateText(BaseModel):
                               "speaker's)")
     landmarks: bool = Field(True, description="include the 34 landmarks per frame (json)")
     curves: bool = Field(True, description="include the mouth curves and the viseme track (json)")
+    speak: Literal["espeak"] | None = Field(None, description="espeak: spoken by eSpeak NG, the mouth timed to its "
+                                            "audio (muxed into the mp4)")
+    voice: str = Field("en-us", pattern=r"^[A-Za-z0-9_+-]{1,40}$", description="eSpeak NG's voice (with speak)")
+    speak_rate: int = Field(175, ge=80, le=450, description="eSpeak NG's rate, words a minute (with speak)")
+    pitch: int = Field(50, ge=0, le=99, description="eSpeak NG's pitch (with speak)")
 
 
 class Overload(Exception):
@@ -340,7 +345,13 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
 
             def work():
                 check_fps(req.fps)
-                return respond(synth.from_text(req.text, "say"), req.format, req.fps, req.landmarks, req.curves)
+                if req.speak:
+                    from vsynth.speak import Voice
+
+                    anim = synth.speak(req.text, "say", Voice(req.voice, req.speak_rate, req.pitch))
+                else:
+                    anim = synth.from_text(req.text, "say")
+                return respond(anim, req.format, req.fps, req.landmarks, req.curves)
 
             return await run(request, work)
         if ctype in ("audio/wav", "audio/x-wav", "audio/wave", "audio/vnd.wave"):

@@ -22,6 +22,8 @@ from vsynth.text.lexicon import cmudict
 FRAMES_PER_SECOND = 100  # pocketsphinx frames of 10 ms
 SAMPLE_RATE = 16000
 _VARIANT = re.compile(r"\(\d+\)$")
+# the second search's beams, where the default ones (1e-48 and so on) find no alignment
+WIDE_BEAMS = {"beam": 1e-120, "wbeam": 1e-100, "pbeam": 1e-120, "lpbeam": 1e-100, "lponlybeam": 1e-100}
 
 
 class AlignError(RuntimeError):
@@ -45,10 +47,15 @@ class PhoneAligner:
     does not depend on which utterances came before: alignments are the same whatever the split.
     """
 
-    def __init__(self, extra_pronunciations: dict[str, list[str]] | None = None):
+    def __init__(self, extra_pronunciations: dict[str, list[str]] | None = None, retry_wide: bool = False):
+        """``retry_wide``: where the default beams find no alignment, search again with WIDE_BEAMS
+        (for synthetic speech, eSpeak NG's, whose transcript is known to be right: the wide search
+        also forces a wrong transcript onto a recording, which the default one refuses)."""
         from pocketsphinx import Decoder
 
         self.decoder = Decoder(samprate=SAMPLE_RATE, bestpath=False, loglevel="FATAL")
+        self._wide = None
+        self.retry_wide = retry_wide
         self._cmudict = None
         self._extra = extra_pronunciations or {}
 
@@ -70,28 +77,46 @@ class PhoneAligner:
         phones = [normalise_phone(p).upper() for p in pron]
         decoder.add_word(word, " ".join(phones), True)
 
-    def _run(self, audio: bytes) -> None:
-        self.decoder.start_utt()
-        self.decoder.process_raw(audio, full_utt=True)
-        self.decoder.end_utt()
+    @staticmethod
+    def _run(decoder, audio: bytes) -> None:
+        decoder.start_utt()
+        decoder.process_raw(audio, full_utt=True)
+        decoder.end_utt()
+
+    def _decode(self, decoder, words: list[str], audio: bytes, utt: str):
+        for w in words:
+            self.ensure_word(w, decoder, utt)
+        decoder.reinit_feat()
+        decoder.set_align_text(" ".join(words))
+        self._run(decoder, audio)
+        decoder.set_alignment()
+        self._run(decoder, audio)
+        return decoder.get_alignment()
 
     def align(self, utt: str, samples: np.ndarray, words: list[str]) -> Alignment:
+        """The transcript's words and phones aligned to 16 kHz int16 ``samples``. With ``retry_wide``,
+        where the search with pocketsphinx's default beams finds no alignment (it prunes the only
+        path: 7 of 20 eSpeak NG sentences, no GRID recording), it is searched again with WIDE_BEAMS."""
         if not words:
             raise AlignError(f"utterance {utt}: empty transcript")
         words = [w.lower() for w in words]
-        for w in words:
-            self.ensure_word(w, utt=utt)
         audio = np.asarray(samples, dtype=np.int16).tobytes()
         num_frames = len(samples) // (SAMPLE_RATE // FRAMES_PER_SECOND)
-        self.decoder.reinit_feat()
         try:
-            self.decoder.set_align_text(" ".join(words))
-            self._run(audio)
-            self.decoder.set_alignment()
-            self._run(audio)
-            aligned = self.decoder.get_alignment()
+            aligned = self._decode(self.decoder, words, audio, utt)
         except RuntimeError as e:
-            raise AlignError(f"utterance {utt}: pocketsphinx found no alignment ({e})") from e
+            if not self.retry_wide:
+                raise AlignError(f"utterance {utt}: pocketsphinx found no alignment ({e})") from e
+            aligned = None
+        if aligned is None and self.retry_wide:
+            if self._wide is None:
+                from pocketsphinx import Decoder
+
+                self._wide = Decoder(samprate=SAMPLE_RATE, bestpath=False, loglevel="FATAL", **WIDE_BEAMS)
+            try:
+                aligned = self._decode(self._wide, words, audio, utt)
+            except RuntimeError as e:
+                raise AlignError(f"utterance {utt}: pocketsphinx found no alignment ({e})") from e
         if aligned is None:
             raise AlignError(f"utterance {utt}: pocketsphinx found no alignment")
         entries = [(w.name, w.start, w.duration, [(p.name, p.start, p.duration) for p in w]) for w in aligned]

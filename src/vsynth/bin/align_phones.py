@@ -19,6 +19,9 @@ from vsynth.utils.fileio import atomic_write, read_dict, read_table
 def get_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--lexicon", help="pronunciations of words the dictionaries lack (the front end's lexicon.txt)")
+    parser.add_argument("--retry-wide-beams", choices=("true", "false"), default="false",
+                        help="search again with wide beams where the default ones find no alignment (synthetic "
+                        "speech whose transcript is right; it would force a wrong transcript onto a recording)")
     parser.add_argument("wav_scp")
     parser.add_argument("text")
     parser.add_argument("phones_ctm_out")
@@ -35,7 +38,7 @@ def main(argv=None) -> int:
         from vsynth.text.frontend import read_lexicon
 
         extra = read_lexicon(args.lexicon)
-    aligner = PhoneAligner(extra)
+    aligner = PhoneAligner(extra, retry_wide=args.retry_wide_beams == "true")
     phone_lines, word_lines, bad = [], [], []
     wavs = read_table(args.wav_scp)
     for utt, wav in tqdm(wavs, desc="align_phones", mininterval=5):

@@ -18,9 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from vsynth.animation import RHUBARB, AnimationError, build_prototypes, export_utterance, plot_opening, write_exports
+from vsynth.animation import RHUBARB, AnimationError, export_utterance, plot_opening, write_exports
 from vsynth.data.ctm import read_ctm
 from vsynth.data.datadir import read_frame_rate, stream_rate
+from vsynth.exports import mouth_model
 from vsynth.scoring.score import landmarks
 from vsynth.utils.fileio import atomic_write
 from vsynth.utils.kaldi_io import iter_scp, load_scp
@@ -77,27 +78,24 @@ def cmd_shapes(args) -> int:
 def build_shapes(data_dir: str, aam_dir: str, shapes_json: str, rate: float) -> None:
     """The mouth-shape prototypes of a training set (its tracked frames at its phones' centres)."""
 
-    to_points, _, _ = _decoder(aam_dir)
+    to_points, neutral, (iod, _) = _decoder(aam_dir)
     phones = read_ctm(Path(data_dir) / "phones.ctm")
-    shape_of = {p: s for s, ps in RHUBARB.items() for p in ps}
-    picked: dict[str, list[np.ndarray]] = {}
-    for utt, feats in iter_scp(Path(data_dir) / "feats.scp"):
-        frames, shapes = [], []
-        for seg in phones.get(utt, []):
-            k = int(np.floor(0.5 * (seg.start + seg.end) * rate))  # as vsynth.aam.articulation
-            if seg.symbol in shape_of and 0 <= k < len(feats):
-                frames.append(k)
-                shapes.append(shape_of[seg.symbol])
-        if frames:
-            for s, pts in zip(shapes, to_points(np.asarray(feats)[frames])):
-                picked.setdefault(s, []).append(pts)
-    protos = build_prototypes(picked)
+    utterances = [(to_points(np.asarray(feats)), phones.get(utt, [])) for utt, feats in
+                  iter_scp(Path(data_dir) / "feats.scp")]
+    protos = mouth_model(utterances, neutral, iod, rate)
     protos["source"] = {"data_dir": data_dir, "aam_dir": aam_dir}
     with atomic_write(shapes_json) as f:
         json.dump(protos, f, indent=1)
     counts = ", ".join(f"{s} {v['count']}" for s, v in protos["shapes"].items())
     sigma = np.mean(protos["sigma_px"])
     print(f"export_curves: mouth shapes from {data_dir} ({counts}); sigma {sigma:.2f} px on average")
+    err = protos["arkit"]["error"]
+    if err["held_back"]:
+        h = err["held_back"]
+        print(f"export_curves: ARKit map: landmarks back from the weights {100 * h['mean_iod']:.2f}% IOD "
+              f"({h['mean_px']:.2f} px; 95th percentile {100 * h['p95_iod']:.2f}%) on {h['frames']} frames of "
+              f"{err['held_back_utterances']} held-back utterances (the rest shape alone: "
+              f"{100 * h['rest_shape_iod']:.2f}%)")
     for s in protos["missing"]:
         print(f"export_curves: WARNING: no training phone of mouth shape {s} ({' '.join(RHUBARB[s])}): "
               "its weight is 0 in every frame", file=sys.stderr)

@@ -12,9 +12,9 @@ import numpy as np
 
 from vsynth.data.datadir import read_frame_rate
 from vsynth.features.frames import (
-    AHEAD_NAMES,
     ID_COLUMNS,
     NUM_INDEX,
+    NUMERIC_GROUPS,
     NUMERIC_NAMES,
     Compact,
     active_indices,
@@ -107,8 +107,11 @@ def frame_set(
     if "numerics_min" not in stats or "numerics_max" not in stats:
         raise ValueError(f"{where}: statistics written by an older vsynth (no numerics range); rerun stage 7")
     low, high = np.array(stats["numerics_min"], np.float64), np.array(stats["numerics_max"], np.float64)
-    ahead_cols = [NUM_INDEX[n] for n in AHEAD_NAMES]  # when inputs become known: read by no group, never clipped
-    low[ahead_cols], high[ahead_cols] = -np.inf, np.inf
+    # Only the columns the system's groups read are clipped and counted: the others (the look-ahead
+    # columns, the DV tier's of a system without DV inputs) are read by nothing, so never out of range.
+    read = {NUM_INDEX[n] for g in groups if g in NUMERIC_GROUPS for n in NUMERIC_GROUPS[g]}
+    unread = [k for k in range(len(NUMERIC_NAMES)) if k not in read]
+    low[unread], high[unread] = -np.inf, np.inf
     numeric_range = InputRange(low, high)
     out_mean, out_std = stats["outputs_mean"], stats["outputs_std"]
     utts, actives, denses, targets, offsets, clipped, outside, dvs = [], [], [], [], [0], {}, {}, []
