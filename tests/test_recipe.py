@@ -612,6 +612,10 @@ def _animate(recipe: Path, env: dict) -> None:
         again = run(["local/animate.sh", *system, "--speak", "espeak", "--utt", "synth-speak", SPOKEN,
                      str(recipe / "out/speak")], recipe, env=env)
         assert "up to date; nothing to do" in again.stdout
+        aligned = run(["local/animate.sh", *system, "--speak", "espeak", "--speak-timing", "align", "--utt",
+                       "synth-speak", SPOKEN, str(recipe / "out/speak_align")], recipe, env=env)
+        assert "[3/5] phone timings: forced alignment" in aligned.stdout and "aligned to its audio" in aligned.stdout
+        assert probe_video(recipe / "out/speak_align/synth-speak.mp4").has_audio
     seen = (recipe / "data/train/text").read_text().splitlines()[0].split(maxsplit=1)[1]
     for sys_args, out_dir in ((["--system", "D_dnn_tiny"], "out/d"), (system, "out/seen")):
         ok = run(["local/animate.sh", *sys_args, seen, out_dir], recipe, env=env)

@@ -1,6 +1,7 @@
 """eSpeak NG speaks each sentence of a text-only data dir (the text front end's: text, lexicon.txt,
 untimed/phones.ctm with its phrase breaks) for local/animate.sh --speak espeak: <speech-dir>/<utt>.wav
-(16-bit, 22,050 Hz) and <data-dir>/wav.scp; with --timing events also the phones as eSpeak timed them,
+(16-bit, 22,050 Hz: <data-dir>/audio.scp, muxed into the videos) and <utt>.16k.wav (<data-dir>/wav.scp,
+for stage 1's aligner); with --timing events also the phones as eSpeak timed them,
 <data-dir>/phones.ctm and <align-dir>/{phones,words}.ctm (with --timing align, stage 1 aligns the
 audio instead). eSpeak reads the front end's normalised words, a comma at each minor break and a full
 stop at each major one (a pause of at least --pause-major s in untimed/phones.ctm). A sentence that
@@ -11,6 +12,7 @@ import sys
 from pathlib import Path
 
 from vsynth.data.ctm import as_written, format_ctm_lines, read_ctm
+from vsynth.media import resample_int16
 from vsynth.speak import SpeakError, Voice, speak, write_wav
 from vsynth.text.frontend import read_lexicon
 from vsynth.utils.fileio import atomic_write
@@ -57,10 +59,12 @@ def main(argv=None) -> int:
                 print(f"speak_data: ERROR: {utt}: {e}", file=sys.stderr)
                 return 1
     speech = Path(args.speech_dir)
-    scp = []
-    for utt, sp in results:
+    scp, audio_scp = [], []
+    for utt, sp in results:  # the voice as eSpeak made it (muxed), and at 16 kHz for the aligner
         write_wav(speech / f"{utt}.wav", sp.samples, sp.rate)
-        scp.append(f"{utt} {(speech / f'{utt}.wav').resolve()}\n")
+        write_wav(speech / f"{utt}.16k.wav", resample_int16(sp.samples, sp.rate, 16000), 16000)
+        audio_scp.append(f"{utt} {(speech / f'{utt}.wav').resolve()}\n")
+        scp.append(f"{utt} {(speech / f'{utt}.16k.wav').resolve()}\n")
     if args.timing == "events":
         phones = [x for utt, sp in results for x in format_ctm_lines(utt, as_written(utt, sp.phones))]
         words = [x for utt, sp in results for x in format_ctm_lines(utt, as_written(utt, sp.words))]
@@ -70,6 +74,8 @@ def main(argv=None) -> int:
                 f.writelines(lines)
     with atomic_write(d / "wav.scp") as f:
         f.writelines(scp)
+    with atomic_write(d / "audio.scp") as f:
+        f.writelines(audio_scp)
     total = sum(sp.duration for _, sp in results)
     print(f"speak_data: eSpeak NG {voice.name} (rate {voice.rate}, pitch {voice.pitch}) spoke {len(results)} "
           f"sentence(s), {total:.1f} s -> {speech}; phone timings: "
