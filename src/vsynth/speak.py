@@ -54,10 +54,16 @@ IPA_ARPABET: dict[str, tuple[str, ...]] = {
 _MARKS = "ˈˌ'ː̩̃"
 # eSpeak's phoneme events come this much after the sound they start: against stage 1's forced
 # alignment of its speech of 38 GRID s1 training transcripts (every 20th; none of the test set's),
-# the events' phone boundaries were +17.3 ms late on average with en-us, +14.8 ms with en-gb
-# (median +10 ms both; local/speak_timing.sh --calibrate), and the first sound after a pause rose
-# ~17 ms before its event. The phones' times are moved this much earlier.
+# the events' phone boundaries were +17.7 ms late on average with en-us, +13.9 ms with en-gb
+# (median +10 ms both; local/speak_timing.sh --calibrate true), and the first sound after a pause
+# rose ~17 ms before its event. The phones' times are moved this much earlier.
 EVENT_LAG_S = 0.015
+# ... and a voiceless stop's event later still: eSpeak puts it at the burst, after the closure, which
+# the aligner (and the lips: a /p/ closes them) count as the stop's. On the same 38 transcripts p, t
+# and k began +50 ms after the aligner's (median of 68, both voices), +30 ms once EVENT_LAG_S was
+# taken off, the other phones within 15 ms: their starts are moved this much earlier again.
+STOP_CLOSURE_S = 0.03
+VOICELESS_STOPS = ("p", "t", "k")
 
 WORKER = Path(__file__).with_name("espeak_worker.py")
 EV_WORD, EV_END, EV_PHONEME = 1, 5, 7  # espeak_EVENT_TYPE
@@ -153,7 +159,8 @@ def timings(events: list[tuple], num_samples: int, rate: int, starts: list[int],
             lengths: list[int] | None = None) -> tuple[list[Segment], list[Segment]]:
     """Phones and words (s, 10 ms grid) from eSpeak's events. Pauses (phonemes without a name, and
     the audio before the first phoneme and after the last) are ``sil`` at the ends and ``sp``
-    inside; every time is EVENT_LAG_S earlier than the event's. Each phoneme belongs to the word
+    inside; every time is EVENT_LAG_S earlier than the event's, a voiceless stop's start STOP_CLOSURE_S
+    earlier again (at least 10 ms after the phone before). Each phoneme belongs to the word
     whose WORD event came last before it, the word found
     by its character position among ``starts`` (words in order). eSpeak says some pairs of words
     as one ("on the"): their phonemes are shared out in order, in proportion to ``lengths`` (each
@@ -197,8 +204,9 @@ def timings(events: list[tuple], num_samples: int, rate: int, starts: list[int],
         for m in range(k, j + 1):
             rows.append([units[k][0] + (m - k) * span, units[m][1], units[m][2]])
         k = j + 1
-    lag = EVENT_LAG_S
-    bounds = [max(r[0] / rate - lag, 0.0) for r in rows] + [end / rate]
+    lag, closure = EVENT_LAG_S, STOP_CLOSURE_S
+    bounds = [max(r[0] / rate - lag - (closure if r[1] in VOICELESS_STOPS else 0.0), 0.0) for r in rows]
+    bounds.append(end / rate)
     if bounds[0] > 0:
         rows.insert(0, [0, "", None])
         bounds.insert(0, 0.0)

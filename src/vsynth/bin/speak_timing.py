@@ -27,6 +27,9 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--tolerance-ms", type=float, default=40.0)
     parser.add_argument("--lag-ms", type=float, help="the events' lag taken off their times (default: "
                         "vsynth.speak.EVENT_LAG_S; 0 measures it)")
+    parser.add_argument("--closure-ms", type=float, help="a voiceless stop's further lag (default: "
+                        "vsynth.speak.STOP_CLOSURE_S; 0 measures it)")
+    parser.add_argument("--by-phone", action="store_true", help="also the signed start differences by phone")
     parser.add_argument("--reference-data", default="", help="a data dir with tracked feats.scp and phones.ctm: "
                         "the real speaker's closure timing against its own aligned phones, for comparison")
     parser.add_argument("package")
@@ -45,11 +48,12 @@ def compare(events_phones, events_words, aligned_phones, aligned_words) -> dict:
     e, a = _speech(events_phones), _speech(aligned_phones)
     _, hits = edit_alignment([s.symbol for s in a], [s.symbol for s in e])
     phone_d = [x for i, j in hits for x in (e[j].start - a[i].start, e[j].end - a[i].end)]
+    starts = [(e[j].symbol, e[j].start - a[i].start) for i, j in hits]
     ew, aw = _speech(events_words), _speech(aligned_words)
     word_d = []
     if [w.symbol for w in ew] == [w.symbol for w in aw]:
         word_d = [x for p, q in zip(ew, aw) for x in (p.start - q.start, p.end - q.end)]
-    return {"phones": len(a), "matched": len(hits), "phone_diffs": phone_d, "word_diffs": word_d}
+    return {"phones": len(a), "matched": len(hits), "phone_diffs": phone_d, "word_diffs": word_d, "starts": starts}
 
 
 BILABIALS = ("p", "b", "m")
@@ -95,16 +99,19 @@ def main(argv=None) -> int:
 
     if args.lag_ms is not None:
         vsynth.speak.EVENT_LAG_S = args.lag_ms / 1000
+    if args.closure_ms is not None:
+        vsynth.speak.STOP_CLOSURE_S = args.closure_ms / 1000
     sentences = [line.strip() for line in open(args.sentences, encoding="utf-8") if line.strip()]
     if args.text:
         with open(args.text, encoding="utf-8") as f:
             sentences += [" ".join(line.split()[1:]) for line in f if line.strip()][: args.num_text]
     synth = Synthesizer.load(args.package)
     out = {"sentences": len(sentences), "tolerance_ms": args.tolerance_ms,
-           "event_lag_ms": 1000 * vsynth.speak.EVENT_LAG_S, "voices": {}}
+           "event_lag_ms": 1000 * vsynth.speak.EVENT_LAG_S, "stop_closure_ms": 1000 * vsynth.speak.STOP_CLOSURE_S,
+           "voices": {}}
     for name in args.voices.split(","):
         voice = Voice(name)
-        rows, matched, total, failed, closures = [], 0, 0, [], []
+        rows, matched, total, failed, closures, by_phone = [], 0, 0, [], [], {}
         pd, wd = [], []
         for k, text in enumerate(sentences):
             utt = f"s{k:02d}"
@@ -126,11 +133,14 @@ def main(argv=None) -> int:
             total += c["phones"]
             pd += c["phone_diffs"]
             wd += c["word_diffs"]
+            for ph, d in c["starts"]:
+                by_phone.setdefault(ph, []).append(d)
             rows.append({"utt": utt, "text": text, "espeak_text": speech.text, "duration_s": speech.duration,
                          **summary(c["phone_diffs"], tol)})
         out["voices"][name] = {"phones": summary(pd, tol), "words": summary(wd, tol),
                                "phones_matched": matched / total if total else float("nan"), "sentences": rows,
                                "mouth_closure": summary(closures, tol),
+                               "starts_by_phone": {ph: summary(d, tol) for ph, d in sorted(by_phone.items())},
                                "not_aligned": failed}
         p, w = out["voices"][name]["phones"], out["voices"][name]["words"]
         print(f"speak_timing: {name}: {len(rows)} of {len(sentences)} sentences aligned; phone boundaries "
@@ -139,6 +149,14 @@ def main(argv=None) -> int:
               f"{p['median_signed_ms']:+.1f}), {100 * p['within']:.1f}% within {args.tolerance_ms:.0f} ms; word "
               f"boundaries: mean |diff| {w.get('mean_abs_ms', float('nan')):.1f} ms, "
               f"{100 * w.get('within', float('nan')):.1f}% within", file=sys.stderr)
+        if args.by_phone:
+            for ph, d in sorted(by_phone.items(), key=lambda x: -len(x[1])):
+                print(f"speak_timing: {name}: {ph:3s} starts: {len(d):3d}, signed median "
+                      f"{1000 * np.median(d):+.0f} ms, mean {1000 * np.mean(d):+.1f} ms", file=sys.stderr)
+            stops = [x for ph in vsynth.speak.VOICELESS_STOPS for x in by_phone.get(ph, [])]
+            if stops:
+                print(f"speak_timing: {name}: voiceless stops' starts ({len(stops)}): signed median "
+                      f"{1000 * np.median(stops):+.0f} ms, mean {1000 * np.mean(stops):+.1f} ms", file=sys.stderr)
         c = out["voices"][name]["mouth_closure"]
         print(f"speak_timing: {name}: the animated lips' closure at {c['boundaries']} bilabials of the aligned "
               f"phones: {c['mean_signed_ms']:+.1f} ms from the phone's centre on average (mean |diff| "
