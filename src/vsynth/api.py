@@ -145,12 +145,11 @@ class Animation:
 
     def _openxr_segments(self) -> list[dict]:
         """The phones as OpenXR visemes (XrFaceTrackingVisemeMETA names), runs of one merged."""
-        from vsynth.exports import OPENXR_PHONES, OPENXR_VISEMES
+        from vsynth.exports import OPENXR_OF_PHONE, OPENXR_VISEMES
 
-        of = {p: v for v in OPENXR_VISEMES for p in OPENXR_PHONES[v.split("_")[4]]}
         out: list[dict] = []
         for p in self.phones:
-            v = of.get(p.symbol, OPENXR_VISEMES[0])
+            v = OPENXR_OF_PHONE.get(p.symbol, OPENXR_VISEMES[0])
             if out and out[-1]["symbol"] == v and abs(out[-1]["end"] - p.start) < 1e-6:
                 out[-1]["end"] = round(p.end, 3)
             else:

@@ -77,6 +77,7 @@ OPENXR_PHONES: dict[str, tuple[str, ...]] = {  # after Oculus' viseme reference 
     "OH": ("ao", "ow", "oy"),
     "OU": ("uw", "uh", "w"),
 }
+OPENXR_OF_PHONE: dict[str, str] = {p: v for v in OPENXR_VISEMES for p in OPENXR_PHONES[v.split("_")[4]]}
 
 # The jaw and mouth blend shapes of ARKit (ARFaceAnchor.BlendShapeLocation) that vsynth measures.
 ARKIT_MOUTH: tuple[str, ...] = (
@@ -277,7 +278,6 @@ def mouth_model(utterances: list, neutral: np.ndarray, unit: float, rate: float)
     from vsynth.animation import RHUBARB, build_prototypes
 
     shape_of = {p: s for s, ps in RHUBARB.items() for p in ps}
-    openxr_of = {p: v for v in OPENXR_VISEMES for p in OPENXR_PHONES[v.split("_")[4]]}
     picked: dict[str, list[np.ndarray]] = {}
     picked_xr: dict[str, list[np.ndarray]] = {}
     tracks = []
@@ -289,8 +289,8 @@ def mouth_model(utterances: list, neutral: np.ndarray, unit: float, rate: float)
             if 0 <= k < len(points):
                 if seg.symbol in shape_of:
                     picked.setdefault(shape_of[seg.symbol], []).append(points[k])
-                if seg.symbol in openxr_of:
-                    picked_xr.setdefault(openxr_of[seg.symbol], []).append(points[k])
+                if seg.symbol in OPENXR_OF_PHONE:
+                    picked_xr.setdefault(OPENXR_OF_PHONE[seg.symbol], []).append(points[k])
     model = build_prototypes(picked)
     model["neutral"] = np.asarray(neutral, float).round(3).tolist()
     model["unit_px"] = float(unit)
@@ -324,14 +324,13 @@ def openxr_weights(points: np.ndarray, times: np.ndarray, phones, model: dict, c
 def phone_track(times: np.ndarray, phones, crossfade: float = 0.04) -> np.ndarray:
     """(T, 15) one-hot OpenXR viseme of the phone at each time, cross-faded linearly over
     ``crossfade`` s about each phone boundary; silence outside the phones."""
-    of = {ph: i for i, v in enumerate(OPENXR_PHONES) for ph in OPENXR_PHONES[v]}
     t = np.asarray(times, float)
     out = np.zeros((len(t), len(OPENXR_VISEMES)))
     if not phones:
         out[:, 0] = 1.0
         return out
     starts = np.array([p.start for p in phones])
-    ids = np.array([of.get(p.symbol, 0) for p in phones])
+    ids = np.array([OPENXR_VISEMES.index(OPENXR_OF_PHONE.get(p.symbol, OPENXR_VISEMES[0])) for p in phones])
     k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phones) - 1)
     cur = np.where((t >= phones[0].start) & (t < phones[-1].end), ids[k], 0)
     out[np.arange(len(t)), cur] = 1.0
