@@ -77,7 +77,9 @@ OPENXR_PHONES: dict[str, tuple[str, ...]] = {  # after Oculus' viseme reference 
     "OH": ("ao", "ow", "oy"),
     "OU": ("uw", "uh", "w"),
 }
-OPENXR_OF_PHONE: dict[str, str] = {p: v for v in OPENXR_VISEMES for p in OPENXR_PHONES[v.split("_")[4]]}
+OPENXR_SHORT: dict[str, str] = {v.removeprefix("XR_FACE_TRACKING_VISEME_").removesuffix("_META"): v
+                                 for v in OPENXR_VISEMES}  # PP -> XR_FACE_TRACKING_VISEME_PP_META
+OPENXR_OF_PHONE: dict[str, str] = {p: OPENXR_SHORT[s] for s, ps in OPENXR_PHONES.items() for p in ps}
 
 # The jaw and mouth blend shapes of ARKit (ARFaceAnchor.BlendShapeLocation) that vsynth measures.
 ARKIT_MOUTH: tuple[str, ...] = (
@@ -148,11 +150,10 @@ def check_targets(names, kind: str = "arkit") -> tuple[str, ...]:
         return vocab
     if isinstance(names, str):
         names = [n for n in names.split(",") if n.strip()]
-    short = {v.removeprefix("XR_FACE_TRACKING_VISEME_").removesuffix("_META"): v for v in OPENXR_VISEMES}
     out = []
     for n in names:
         n = n.strip()
-        full = short.get(n, n) if kind == "openxr" else n
+        full = OPENXR_SHORT.get(n, n) if kind == "openxr" else n
         if full not in vocab:
             raise ExportError(f"target {n!r} is not one of the {kind} names ({', '.join(vocab)})")
         out.append(full)
@@ -166,8 +167,7 @@ def target_kind(targets) -> str:
     if targets is None or targets in TARGET_SETS:
         return targets or "arkit"
     names = [n.strip() for n in (targets.split(",") if isinstance(targets, str) else targets) if n.strip()]
-    short = {v.removeprefix("XR_FACE_TRACKING_VISEME_").removesuffix("_META") for v in OPENXR_VISEMES}
-    return "openxr" if names and all(n in short or n in OPENXR_VISEMES for n in names) else "arkit"
+    return "openxr" if names and all(n in OPENXR_SHORT or n in OPENXR_VISEMES for n in names) else "arkit"
 
 
 # -- the ARKit map ---------------------------------------------------------------------------------
@@ -294,7 +294,7 @@ def mouth_model(utterances: list, neutral: np.ndarray, unit: float, rate: float)
     model = build_prototypes(picked)
     model["neutral"] = np.asarray(neutral, float).round(3).tolist()
     model["unit_px"] = float(unit)
-    model["openxr"] = build_prototypes(picked_xr, {v: OPENXR_PHONES[v.split("_")[4]] for v in OPENXR_VISEMES},
+    model["openxr"] = build_prototypes(picked_xr, {OPENXR_SHORT[s]: ps for s, ps in OPENXR_PHONES.items()},
                                        "openxr")
     model["openxr"]["prior"] = OPENXR_PRIOR
     model["arkit"] = fit_arkit(tracks, neutral, unit)
