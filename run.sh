@@ -32,6 +32,9 @@ dnn_systems="A B C D E DV PHDV D_stream"  # feature systems of the DNNs (conf/fe
                      # seed's PH; D_stream its streaming variant, 160 ms of look-ahead, issue 43)
 seq_confs=conf/dnn/blstm_mge.yaml  # stage 8: sequence models (conf/dnn/*.yaml with a model: key; docs/fidelity.md)
 seq_systems="D PHDV"  # the feature systems each is trained on (DV systems on predicted DVs only)
+acoustic_confs="conf/acoustic/blstm.yaml conf/acoustic/live.yaml"  # stage 8: acoustic models, the sound to
+                     # the face with no phones (issue 45; "" for none); stage 11 animates the test audio
+acoustic_voices=true  # stage 11: the acoustic models on other voices (eSpeak NG, shifted audio; local/acoustic_voices.sh)
 hsmm_conf=conf/hsmm.yaml         # the HSMM baseline (stages 8-9)
 dominance_conf=conf/dominance.yaml  # the dominance model (stages 8-9)
 mlpg_gv=false        # stage 9: MLPG with global variance (Toda & Tokuda 2007) for the DNNs
@@ -74,6 +77,9 @@ Options (defaults as set now):
   --seq-confs <list>    sequence models beside the DNNs ($seq_confs; "" for none): each a config
                         of conf/dnn with a model: key (blstm, transformer, window, ffn_mge...)
   --seq-systems <list>  the feature systems each sequence model is trained on ($seq_systems)
+  --acoustic-confs <list>  acoustic models ($acoustic_confs; "" for none): the speaker's
+                        mouth from the sound itself (conf/acoustic/*.yaml; docs/acoustic.md)
+  --acoustic-voices true|false  stage 11: score them on voices not the speaker's ($acoustic_voices)
   --hsmm-conf <file>    the HSMM baseline ($hsmm_conf)
   --dominance-conf <file>  the Cohen-Massaro dominance model ($dominance_conf)
   --mlpg-gv true|false  MLPG with global variance for the DNNs ($mlpg_gv; docs/fidelity.md)
@@ -97,11 +103,13 @@ Stages (in the order they run; every system is a row of exp/systems.tsv, the tab
   4  dynamic visemes       data/*/feats.scp, phones             -> exp/dv, data/*/dv.ctm (oracle DVs)
   5  DV prediction         phone-only labels, data/*/dv.ctm     -> exp/labels_ph/*, exp/dvpred/* (predicted DVs)
   6  contextual labels     phones, words, DVs                   -> exp/labels/* (oracle), exp/labels_dvpred/*
-  7  feature archives      labels, data/{train,dev}/feats.scp   -> dump/*, dump_dvpred/* (+ stats.npz)
+  7  feature archives      labels, data/{train,dev}/feats.scp   -> dump/*, dump_dvpred/* (+ stats.npz),
+                           data/{train,dev}/wav.scp             -> dump_acoustic/<key>/* (filterbank, copies)
   8  model training        dump*, exp/labels_ph/train, data/train -> the table's models: exp/dnn_*, exp/hsmm, exp/dominance
   9  synthesis             the models, the test set's inputs    -> each row's synth dir (feats.scp), aligned timings
   10 text only             data/test/text                       -> exp/g2p, exp/duration, exp/tts, synth/test_text*
-  11 audio only            data/test/wav.scp                    -> exp/asr/test/<mode>, synth/test_asr_<mode>
+  11 audio only            data/test/wav.scp                    -> exp/asr/test/<mode>, synth/test_asr_<mode>,
+                           (acoustic models: no phones)         -> exp/acoustic_*/synth/test, exp/acoustic_voices
   12 scoring               the syntheses, data/test/feats.scp   -> exp/results/{RESULTS.md,*.json,words.json,figure1.png}, RESULTS.md;
                            no-video networks on data/dev        -> exp/results/dev, exp/default_system (chosen on dev)
   13 rendering, exports    the best no-video system, baselines  -> exp/results/video, exp/{hsmm,dominance}/video, exp/curves,
@@ -130,6 +138,10 @@ utils/setup_tools.sh   # eSpeak NG, the voice of vsynth say --speak espeak
 
 corpus=$(local/corpus.sh --speaker "$speaker" --corpus-dir "$corpus_dir" --stage "$stage" "$corpus" data)
 log "corpus: $corpus"
+if [ "$corpus" = synthetic ] && [ -n "$acoustic_confs" ]; then
+  log "the synthetic corpus has no audio: no acoustic models (--acoustic-confs)"
+  acoustic_confs=
+fi
 modes=local/$corpus/asr_modes
 [ -n "$asr_modes" ] || asr_modes=$(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs)
 sets="train dev test"
@@ -143,15 +155,17 @@ for opt in corpus_dir test_list dev_list landmark_overrides synthetic_conf aam_c
   esac
 done
 for c in $seq_confs; do [ -f "$c" ] || { echo "$0: ERROR: --seq-confs: $c is not a file (a path with a space is split into words: not supported)" >&2; exit 1; }; done
+for c in $acoustic_confs; do [ -f "$c" ] || { echo "$0: ERROR: --acoustic-confs: $c is not a file (a path with a space is split into words: not supported)" >&2; exit 1; }; done
 # Every settings file given, checked before any work (keys, types, ranges; one line naming file and key).
 configs=(aam="$aam_conf" dv="$dv_conf" dvpred="$dvpred_conf" dnn="$dnn_conf" hsmm="$hsmm_conf"
   dominance="$dominance_conf" g2p="$g2p_conf" duration="$duration_conf")
 for c in $seq_confs; do configs+=(dnn="$c"); done
+for c in $acoustic_confs; do configs+=(acoustic="$c"); done
 python3 -m vsynth.bin.show_config --check "${configs[@]}"
 
 python3 -m vsynth.bin.systems write --dnn-systems "$dnn_systems" --dnn-conf "$dnn_conf" --hsmm-conf "$hsmm_conf" \
   --dominance-conf "$dominance_conf" --asr-modes "$asr_modes" --seq-confs "$seq_confs" --seq-systems "$seq_systems" \
-  "$systems"
+  --acoustic-confs "$acoustic_confs" "$systems"
 
 if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
   export VSYNTH_STAGE=0   # recorded in each marker of the stage (a refusal names the stage to rerun)
@@ -233,6 +247,12 @@ if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
     done
     steps/feature_stats.sh "$d/train" exp/dv "$d/stats.npz" "exp/features${d#dump}"
   done
+  # the acoustic models' filterbank (one dump per features and augmentation; training copies augmented)
+  for c in $acoustic_confs; do
+    key=$(python3 -m vsynth.bin.acoustic_key "$c")
+    steps/dump_acoustic.sh --acoustic-config "$c" --augment true data/train "dump_acoustic/$key/train"
+    steps/dump_acoustic.sh --acoustic-config "$c" data/dev "dump_acoustic/$key/dev"
+  done
 fi
 
 if [ "$stage" -le 8 ] && [ "$stop_stage" -ge 8 ]; then
@@ -261,6 +281,16 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
     log "Stage 11: audio-only lip sync of the test set ($asr_modes): data/test/wav.scp -> exp/asr/test"
     local/run_asr.sh --nj "$nj" --cmd "$decode_cmd" --gv "$mlpg_gv" --gv-weight "$gv_weight" \
       "$systems" "$modes" data/test exp/asr/test
+    # the acoustic models: the sound itself, no phones; then on voices not the speaker's
+    mapfile -t acoustic < <(python3 -m vsynth.bin.systems select --family acoustic --columns model_dir,synth_dir "$systems")
+    for row in "${acoustic[@]}"; do
+      [ -n "$row" ] || continue
+      read -r model out <<< "$row"
+      steps/synth_acoustic.sh "$model" data/test "$out"
+    done
+    if [ "$acoustic_voices" = true ] && [ -n "${acoustic[*]}" ]; then
+      local/acoustic_voices.sh --nj "$nj" "$systems" data/test exp/acoustic_voices
+    fi
   else
     log "Stage 11: skipped: the test set has no audio (data/test/wav.scp)"
   fi
@@ -271,11 +301,14 @@ if [ "$stage" -le 12 ] && [ "$stop_stage" -ge 12 ]; then
   log "Stage 12: scoring: the syntheses vs data/test/feats.scp -> exp/results/{RESULTS.md,*.json,figure1.png}"
   # the default of local/animate.sh and local/lipsync.sh: the no-video network best on dev, never on test
   steps/choose_system.sh --gv "$mlpg_gv" --gv-weight "$gv_weight" "$systems" data/dev exp/results/dev
+  # the default of local/lipsync.sh without a transcript: an acoustic model, or recognition (on dev)
+  steps/choose_lipsync.sh --nj "$nj" --cmd "$decode_cmd" "$systems" data/dev exp/results/dev_lipsync
   word_classes=local/$corpus/word_classes.txt   # the word classifier's classes, where the corpus names them
   [ -f "$word_classes" ] || word_classes=
   steps/score.sh --systems "$systems" --figure-systems B,C,PHDV_matched,HSMM,Dominance --aam-dir exp/aam/model \
     --asr-dir exp/asr/test --corpus "$corpus" --dnn-conf "$dnn_conf" --gv "$mlpg_gv" --gv-weight "$gv_weight" \
-    --word-train data/train --word-dev data/dev --word-classes "$word_classes" data/test exp/results
+    --word-train data/train --word-dev data/dev --word-classes "$word_classes" --voices exp/acoustic_voices/voices.json \
+    data/test exp/results
   cp exp/results/RESULTS.md RESULTS.md
 fi
 

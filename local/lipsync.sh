@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Lip sync from audio alone: a recording in, the speaker's animation out, with no transcript and no
-# video. Each recording (any format FFmpeg reads, any sample rate; resampled to 16 kHz mono for
-# recognition, muxed into the mp4 as it is) is
+# video. --mode acoustic: an acoustic model of stage 8 maps the sound itself to the face (no phones;
+# src/vsynth/acoustic, issue 45). Otherwise each recording (any format FFmpeg reads, any sample rate;
+# resampled to 16 kHz mono for recognition, muxed into the mp4 as it is) is
 # recognised with pocketsphinx's bundled en-us models (steps/recognise.sh: the general language model,
 # a JSGF grammar or a word list, or the phone loop, which also takes over where the words are
 # unreliable), long recordings cut at pauses into pieces; then the same synthesis as local/animate.sh
@@ -19,7 +20,9 @@
 #      local/lipsync.sh --mode grammar --grammar local/grid/grid.jsgf bbaf2n.wav exp/lipsync/grid
 set -euo pipefail
 
-mode=lm               # lm | grammar | allphone (see steps/recognise.sh)
+mode=auto             # acoustic (the sound itself) | lm | grammar | allphone (recognition: steps/recognise.sh);
+                      # auto: stage 12's choice on dev (exp/default_lipsync), else lm
+acoustic_model=       # --mode acoustic: exp/acoustic_<name> (default: the one chosen on dev, else blstm)
 grammar=              # JSGF grammar of the grammar mode (local/grid/grid.jsgf: GRID's)
 words=                # word list of the grammar mode (local/grid/grid_words.txt: GRID's 51 words)
 fallback=true         # the phone loop where the words are unreliable
@@ -44,7 +47,8 @@ usage() {
   echo "Usage: $0 [options] <audio>... <out-dir>"
   echo "       $0 [options] --list <file> <out-dir>"
   echo "e.g.: $0 --mode grammar --grammar local/grid/grid.jsgf bbaf2n.wav exp/lipsync/grid"
-  echo "Options: --mode lm|grammar|allphone --grammar <jsgf> --words <file> --fallback true|false"
+  echo "Options: --mode auto|acoustic|lm|grammar|allphone --acoustic-model <name> --grammar <jsgf> --words <file>"
+  echo "         --fallback true|false"
   echo "         --min-confidence <p> --list <file> --transcript <text> --text <file> --system <name>"
   echo "         --speaker <id> --max-piece <s> --max-duration <s> --nj <n> --face-motion <json>|\"\""
   exit 1
@@ -64,6 +68,19 @@ if [ -n "$transcript" ] && { [ -n "$list" ] || [ ${#inputs[@]} -ne 1 ]; }; then
 fi
 [ -n "$text" ] && [ -z "$list" ] && { echo "$0: ERROR: --text goes with --list" >&2; exit 1; }
 [ "$system" = auto ] && system=$(utils/default_system.sh)
+if [ "$mode" = auto ]; then
+  chosen=recognise
+  [ -f exp/default_lipsync ] && [ -z "$transcript$text" ] && chosen=$(cat exp/default_lipsync)
+  case $chosen in
+    acoustic:*) mode=acoustic; [ -n "$acoustic_model" ] || acoustic_model=${chosen#acoustic:} ;;
+    *) mode=lm ;;
+  esac
+fi
+if [ "$mode" = acoustic ]; then
+  [ -n "$transcript$text" ] && { echo "$0: ERROR: --mode acoustic animates the sound itself; a transcript goes with recognition's forced alignment (another --mode)" >&2; exit 1; }
+  [ -n "$acoustic_model" ] || acoustic_model=blstm
+  [ -f "exp/acoustic_$acoustic_model/.done" ] || { echo "$0: expected exp/acoustic_$acoustic_model to be trained (stage 8: ./run.sh --acoustic-confs)" >&2; exit 1; }
+fi
 for f in exp/dnn_$system/best.pt exp/aam/model/background.json; do
   [ -f "$f" ] || { echo "$0: expected file $f to exist (run ./run.sh first)" >&2; exit 1; }
 done
@@ -103,10 +120,13 @@ rm -f "$w/src/audio.list.tmp"
 deps=("$w/src/audio.list" "exp/dnn_$system/best.pt" exp/aam/model/aam.npz exp/aam/model/background.json)
 while read -r _ path; do deps+=("$path"); done < "$w/src/audio.list"
 for f in "$grammar" "$words" "$text"; do [ -n "$f" ] && deps+=("$f"); done
-request="$mode $fallback $min_confidence $system $speaker $max_piece $max_duration $transcript"
+[ "$mode" = acoustic ] && deps+=("exp/acoustic_$acoustic_model/best.pt" "exp/acoustic_$acoustic_model/stats.npz")
+request="$mode $fallback $min_confidence $system $speaker $max_piece $max_duration $transcript $acoustic_model"
 if [ -f "$out/.done" ] && up_to_date --options "$request" "$out/.lipsync" "${deps[@]}"; then
   echo "$0: $out is up to date; nothing to do"
-  while read -r u _; do echo "  $out/$u.mp4"; done < "$out/text"
+  listing=$out/text
+  [ "$mode" = acoustic ] && listing=$out/recordings
+  while read -r u _; do echo "  $out/$u.mp4"; done < "$listing"
   exit 0
 fi
 finish() { utils/mark_done.sh --options "$request" "$out/.lipsync" "${deps[@]}"; }
@@ -128,6 +148,25 @@ if ! up_to_date --options "$max_duration" "$w/src/.done" "$w/src/audio.list"; th
   rm -f "$w/src/wav.scp.tmp"
   awk -v s="$speaker" '{print $1, s}' "$w/src/wav.scp" | put "$w/src/utt2spk"
   utils/mark_done.sh --options "$max_duration" --output "$w/src/wav.scp" "$w/src/.done" "$w/src/audio.list"
+fi
+
+if [ "$mode" = acoustic ]; then
+  echo "lipsync: [2/2] the acoustic model $acoustic_model: the mouth from the sound itself (no recognition)"
+  rm -f "$out/.lipsync" "$out/text" "$out/phones.ctm" "$out/words.ctm" "$out/recognition.tsv"
+  python3 -m vsynth.bin.lipsync_sound --nj "$nj" --face-motion "$([ -f "$face_motion" ] && echo "$face_motion")" \
+    --model "$acoustic_model" "exp/dnn_$system" "$w/src/wav.scp" "$w/src/audio.list" "$w/sound" 2>&1 | tee -a "$log" |
+    grep "^lipsync" || true
+  [ -f "$w/sound/aam.scp" ] || { grep -h "ERROR" "$log" >&2 || tail -n 20 "$log" >&2; echo "$0: ERROR: see $log" >&2; exit 1; }
+  for f in aam landmarks; do
+    cp "$w/sound/$f.ark" "$out/$f.ark"
+    utils/atomic_write.sh "$out/$f.scp" sed "s#$(cd "$w/sound" && pwd)/$f.ark#$(cd "$out" && pwd)/$f.ark#" "$w/sound/$f.scp"
+  done
+  for f in "$w/sound"/*.mp4; do cp "$f" "$out/$(basename "$f").tmp"; mv "$out/$(basename "$f").tmp" "$out/$(basename "$f")"; done
+  cut -d' ' -f1 "$w/src/wav.scp" | put "$out/recordings"
+  finish
+  echo "$0: animated from the sound (acoustic model $acoustic_model):"
+  while read -r u; do echo "  $out/$u.mp4"; done < "$out/recordings"
+  exit 0
 fi
 
 if [ -n "$transcript" ] || [ -n "$text" ]; then

@@ -17,6 +17,7 @@ dnn_conf=                 # train, dev) and the DNN config
 word_train=               # data dir whose real tracks (feats.scp, words.ctm) train the word classifier ...
 word_dev=                 # ... and the one that chooses its shrinkage (RESULTS.md's word accuracy)
 word_classes=             # <class> <word> ... per line: its accuracy per word class (local/grid/word_classes.txt)
+voices=                   # the acoustic models on other voices (local/acoustic_voices.sh's voices.json), where made
 gv=false                  # the DNNs' MLPG with global variance, for the protocol
 gv_weight=1
 
@@ -32,7 +33,7 @@ if [ $# -lt 2 ] || { [ $# -eq 2 ] && [ -z "$systems" ]; }; then
   echo "e.g.: $0 data/test exp/results D=exp/dnn_D/synth/test/feats.scp DV=exp/dnn_DV/synth/test/feats.scp"
   echo "Options: --systems <tsv> --figure-systems <a,b,...> --aam-dir <dir> --asr-dir <dir> --protocol <json>"
   echo "         --corpus <name> --dnn-conf <yaml> --gv true|false --gv-weight <w>"
-  echo "         --word-train <data-dir> --word-dev <data-dir> --word-classes <file>"
+  echo "         --word-train <data-dir> --word-dev <data-dir> --word-classes <file> --voices <json>"
   exit 1
 fi
 data=$1
@@ -68,6 +69,7 @@ if [ -n "$corpus" ]; then
   rm -f "$protocol.tmp"
 fi
 [ -n "$protocol" ] && extra+=(--protocol "$protocol") && inputs+=("$protocol")
+[ -n "$voices" ] && [ -f "$voices" ] && extra+=(--voices "$voices") && inputs+=("$voices")
 if [ -n "$word_train" ]; then
   extra+=(--word-train "$word_train" --word-dev "${word_dev:-$word_train}")
   inputs+=("$data/words.ctm")

@@ -11,6 +11,7 @@ cmd=utils/run_local.sh
 num_procs=1                   # processes per DNN (>1: data-parallel, torchrun; each job takes that many cores)
 dump=dump                     # feature archives with oracle DVs
 dump_predicted=dump_dvpred    # with predicted (jackknife) DVs
+dump_acoustic=dump_acoustic   # the acoustic models' filterbank dumps (<dump-acoustic>/<key>/{train,dev})
 log_dir=exp/log
 
 echo "$0 $*"
@@ -20,7 +21,8 @@ echo "$0 $*"
 if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <systems.tsv> <train-data-dir> <phone-label-dir> <dv-exp-dir>"
   echo "e.g.: $0 --nj 2 exp/systems.tsv data/train exp/labels_ph/train exp/dv"
-  echo "Options: --nj <n> --cmd <runner> --num-procs <n> --dump <dir> --dump-predicted <dir> --log-dir <dir>"
+  echo "Options: --nj <n> --cmd <runner> --num-procs <n> --dump <dir> --dump-predicted <dir> --dump-acoustic <dir>"
+  echo "         --log-dir <dir>"
   exit 1
 fi
 table=$1
@@ -30,12 +32,17 @@ dv=$4
 [ -f "$table" ] || { echo "$0: expected file $table to exist" >&2; exit 1; }
 [[ "$num_procs" =~ ^[1-9][0-9]*$ ]] || { echo "$0: --num-procs $num_procs: must be a positive integer" >&2; exit 1; }
 
-# One line per model: the command that trains it, longest first: the sequence models (one process
-# each), dominance (its sampler), the DNNs with DV inputs, the other DNNs, the HSMM.
+# One line per model: the command that trains it, longest first: the acoustic models and the
+# sequence models (one process each), dominance (its sampler), the DNNs with DV inputs, the other
+# DNNs, the HSMM.
 mkdir -p "$log_dir"
 list=$log_dir/train_systems.list
 dnn_rows=$(python3 -m vsynth.bin.systems select --family dnn --timing aligned --columns model,features,dvs,config,model_dir "$table")
 {
+  python3 -m vsynth.bin.systems select --family acoustic --columns config,model_dir "$table" | sort -u |
+    while read -r config dir; do
+      echo "steps/train_acoustic.sh $config $dump_acoustic/$(python3 -m vsynth.bin.acoustic_key "$config") $dir"
+    done
   while read -r model features dvs config dir; do
     [ -n "$model" ] && [ "$model" != dnn ] || continue
     d=$dump
@@ -64,6 +71,6 @@ echo "$0: training $n models, $at_once at a time (the list: $list)"
 $cmd --max-jobs-run "$at_once" --num-threads "$num_procs" JOB=1:"$n" "$log_dir/train_systems.JOB.log" \
   "\$(sed -n JOBp $list)"
 for ((i = 1; i <= n; i++)); do
-  grep -h "^dnn_train:\|^hsmm: trained\|^dominance: trained\|nothing to do" "$log_dir/train_systems.$i.log" | tail -n 1 |
+  grep -h "^dnn_train:\|^acoustic_train:\|^hsmm: trained\|^dominance: trained\|nothing to do" "$log_dir/train_systems.$i.log" | tail -n 1 |
     sed "s#^#$(sed -n "${i}p" "$list" | awk '{print $NF}'): #"
 done

@@ -89,6 +89,7 @@ CONFIGS = {
     "DurationConfig": ("vsynth.duration.model", "load_duration_config", "conf/duration.yaml"),
     "G2PConfig": ("vsynth.text.g2p", "load_g2p_config", "conf/g2p.yaml"),
     "SyntheticConfig": ("vsynth.synthetic.corpus", "load_config", "conf/synthetic.yaml"),
+    "AcousticConfig": ("vsynth.acoustic.model", "load_acoustic_config", "conf/acoustic/blstm.yaml"),
 }
 
 

@@ -349,8 +349,11 @@ def test_bad_input(track, tmp_path):
         make_track("e", np.zeros((0, 68)), RATE, 60, lambda x: x, track.mouth, track.phones, track.words)
     empty = make_track("e", np.zeros((3, 68)), RATE, 60, lambda x: np.asarray(x).reshape(len(x), 34, 2), track.mouth,
                        [], [])
-    with pytest.raises(ExportError, match="utterance e: an empty animation"):
-        export(empty, "rhubarb", tmp_path / "e.json")
+    # no phones (an animation from the sound itself, issue 45): the lips' formats export, those of
+    # timed words and phonemes refuse, saying which to use
+    assert export(empty, "rhubarb", tmp_path / "lips.json").is_file()
+    with pytest.raises(ExportError, match="utterance e: papagayo holds timed words and phonemes.*acoustic model"):
+        export(empty, "papagayo", tmp_path / "e.pg2")
     with pytest.raises(ExportError, match="give the format"):
         format_of("out.csv")
     assert format_of("a.GLB") == "gltf" and set(FORMATS) >= {"openxr", "arkit", "gltf", "moho", "papagayo"}

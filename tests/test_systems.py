@@ -58,7 +58,7 @@ def test_the_table_round_trips_and_names_bad_lines(tmp_path):
             read_systems(path)
     with pytest.raises(ValueError, match="a recognition mode goes with timing 'recognised'"):
         write_systems([System(*(["x"] * 5), "-", "aligned", "lm", "units", "m", "s")], path)
-    with pytest.raises(ValueError, match="a DNN-family row names its model"):
+    with pytest.raises(ValueError, match="a DNN-family or acoustic row names its model"):
         write_systems([System("x", "x", "dnn", "D", "c", "-", "aligned", "-", "units", "m", "s")], path)
     with pytest.raises(ValueError, match="no table of syntheses"):
         read_systems(tmp_path / "missing.tsv")

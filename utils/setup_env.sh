@@ -31,7 +31,7 @@ echo "$0: setting up $venv (this takes a few minutes the first time)" >&2
 [ -x "$venv/bin/python" ] || "$python" -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$req" 2> >(grep -v "^WARNING: Location" >&2)
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e "$root" 2> >(grep -v "^WARNING: Location" >&2)
-"$venv/bin/python" -c "import torch, cv2, av, kaldiio, pocketsphinx, num2words, flask, waitress, selenium, fastapi, uvicorn, vsynth" \
+"$venv/bin/python" -c "import torch, cv2, av, kaldiio, kaldi_native_fbank, pocketsphinx, num2words, flask, waitress, selenium, fastapi, uvicorn, vsynth" \
   || { echo "$0: the environment in $venv does not import; see the errors above" >&2; exit 1; }
 echo "$key" > "$stamp"
 echo "$0: $venv is ready" >&2

@@ -36,7 +36,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from vsynth.data.ctm import Segment, as_written, parse_ctm_lines
-from vsynth.media import resample_int16
+from vsynth.media import MediaError, resample_int16
 from vsynth.package import Package, PackageError, open_package
 
 
@@ -508,29 +508,115 @@ class Synthesizer:
         text = list(text) if text is not None else [w.symbol for w in words if w.symbol not in ("sil", "sp")]
         return self._animate(utt, text, phones, words, StressLexicon(lexicon), "given", [])
 
-    def from_audio(self, wav, transcript: str | None = None, utt: str = "audio", synthetic: bool = False) -> Animation:
+    def from_audio(self, wav, transcript: str | None = None, utt: str = "audio", synthetic: bool = False,
+                   mode: str | None = None) -> Animation:
         """A recording (a file, or ``(samples, rate)``) with its transcript: the transcript through the
         front end, the phones force-aligned to the audio (stage 1's pocketsphinx aligner); the
-        recording is muxed into the render. Without a transcript, the phones are recognised from the
-        audio (the general English language model, as ``local/lipsync.sh``'s default).
-        ``synthetic``: the audio is a TTS engine's speech of exactly the transcript; where the
-        aligner's default search finds no alignment it searches with wide beams (which on a
-        recording would force a wrong transcript onto it instead of refusing it)."""
+        recording is muxed into the render. Without a transcript, ``mode`` says how (default: the
+        package's ``default_lipsync``, chosen on dev by stage 12): ``recognise`` (the phones
+        recognised, the general English language model, then the synthesis network), or
+        ``acoustic`` / ``acoustic:<name>`` (:meth:`from_sound`: an acoustic model maps the sound
+        itself to the face, no phones). ``synthetic``: the audio is a TTS engine's speech of exactly
+        the transcript; where the aligner's default search finds no alignment it searches with wide
+        beams (which on a recording would force a wrong transcript onto it instead of refusing it)."""
+        if transcript is not None and mode not in (None, "align"):
+            raise InputError(f"mode {mode!r}: a transcript is force-aligned (mode align); give one or the other")
+        if transcript is None:
+            mode = mode or self.package.manifest.get("default_lipsync", "recognise")
+            if mode.split(":")[0] == "acoustic":
+                return self.from_sound(wav, utt, mode.partition(":")[2] or None)
+            if mode != "recognise":
+                raise InputError(f"mode {mode!r}: one of recognise, acoustic, acoustic:<name> (without a transcript)")
         return self._from_audio(wav, transcript, utt, synthetic)
+
+    @property
+    def acoustic_models(self) -> list[str]:
+        """The package's acoustic models (``blstm``, ``live``, ...; :mod:`vsynth.acoustic`)."""
+        return list(self.package.manifest.get("acoustic", {}))
+
+    def acoustic(self, name: str | None = None, live: bool = False):
+        """An acoustic model of the package (:class:`vsynth.acoustic.model.AcousticModel`), loaded
+        once: ``name``, else the one stage 12 chose on dev (``live``: the first live one)."""
+        from vsynth.acoustic.model import AcousticModel
+
+        names = self.acoustic_models
+        if not names:
+            raise PackageError(f"{self.package.path}: the package has no acoustic model (stage 8 trains them where the "
+                               "corpus has audio: ./run.sh --acoustic-confs)")
+        if name is None:
+            info = self.package.manifest.get("acoustic", {})
+            if live:
+                name = next((n for n in names if info[n].get("live")), None)
+                if name is None:
+                    raise PackageError(f"{self.package.path}: the package has no live acoustic model")
+            else:
+                chosen = self.package.manifest.get("default_lipsync", "")
+                name = chosen.partition(":")[2] if chosen.startswith("acoustic:") else \
+                    next((n for n in names if not info[n].get("live")), names[0])
+        if name not in names:
+            raise InputError(f"no acoustic model {name!r} (the package has {', '.join(names)})")
+        cache = self.__dict__.setdefault("_acoustic_cache", {})
+        if name not in cache:
+            files = [self.package.file(f"acoustic/{name}/{f}") for f in ("acoustic.json", "stats.npz", "best.pt")]
+            model = AcousticModel(files[0].parent)
+            if abs(model.rate - self.rate) > 1e-6:
+                raise PackageError(f"{files[0]}: an acoustic model at {model.rate:g} fps, the package's frame rate "
+                                   f"is {self.rate:g}")
+            model.name = name
+            cache[name] = model
+        return cache[name]
+
+    def from_sound(self, wav, utt: str = "audio", model: str | None = None) -> Animation:
+        """A recording (a file, or ``(samples, rate)``) animated from its sound alone by an acoustic
+        model (default: the one chosen on dev): no transcript, no recognition, no phones; the
+        animation's ``phones`` and ``words`` are empty and its timing ``sound``. The recording is
+        muxed into the render. A silent recording, one longer than the model's ``max_seconds``
+        (stream it: :meth:`listen`), or one that cannot be decoded is an InputError naming it."""
+        from vsynth.acoustic.features import AudioInputError
+        from vsynth.acoustic.model import SAMPLE_RATE, check_duration
+
+        m = self.acoustic(model)
+        warnings: list[str] = []
+        try:
+            if isinstance(wav, (str, os.PathLike)):
+                check_duration(wav, m.acoustic)
+            samples16, native = self._read_audio(wav, SAMPLE_RATE)
+            aam = m.trajectory(samples16, where=f"audio {wav if isinstance(wav, (str, os.PathLike)) else utt}",
+                               log=warnings.append)
+        except AudioInputError as e:
+            raise InputError(f"audio: {e}") from None
+        except MediaError as e:
+            raise InputError(f"audio: {e}") from None
+        anim = Animation(utt, [], [], [], None, aam, self.rate, f"acoustic:{m.name}", "sound", warnings, _synth=self)
+        anim.audio = native
+        return anim
+
+    def listen(self, model: str | None = None):
+        """The live acoustic model on a stream (:class:`vsynth.acoustic.stream.AcousticStream`):
+        ``push(samples16)`` returns the AAM frames decided so far, ``finish()`` the rest; frame t
+        comes out once the audio to t plus the model's look-ahead (at most 100 ms) is in.
+        ``self.frame(aam_row)`` or :meth:`_to_points` turn them into landmarks."""
+        from vsynth.acoustic.stream import AcousticStream
+
+        return AcousticStream(self.acoustic(model, live=model is None))
+
+    @staticmethod
+    def _read_audio(wav, rate: int):
+        """(samples at ``rate``, the recording as it is) of a file or ``(samples, rate)``."""
+        from vsynth.media import read_audio, read_audio_native
+
+        if isinstance(wav, (str, os.PathLike)):
+            return read_audio(wav, rate), read_audio_native(wav)
+        samples, sr = wav
+        return resample_int16(np.asarray(samples), int(sr), rate), (np.asarray(samples), int(sr))
 
     def _from_audio(self, wav, transcript: str | None, utt: str, retry_wide: bool = False) -> Animation:
         from vsynth.align.sphinx import SAMPLE_RATE, AlignError, PhoneAligner
         from vsynth.labels.context import StressLexicon
-        from vsynth.media import MediaError, read_audio, read_audio_native
+
 
         try:
-            if isinstance(wav, (str, os.PathLike)):
-                samples16 = read_audio(wav, SAMPLE_RATE)
-                native = read_audio_native(wav)
-            else:
-                samples, sr = wav
-                native = (np.asarray(samples), int(sr))
-                samples16 = resample_int16(np.asarray(samples), int(sr), SAMPLE_RATE)
+            samples16, native = self._read_audio(wav, SAMPLE_RATE)
         except MediaError as e:
             raise InputError(f"audio: {e}") from None
         if len(samples16) < SAMPLE_RATE // 10:

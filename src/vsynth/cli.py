@@ -72,9 +72,15 @@ def get_parser() -> argparse.ArgumentParser:
     _model_arg(p)
     _output_args(p)
     p = sub.add_parser("lipsync", help="animate a recording", description="Animate a recording: the phones "
-                       "force-aligned to its transcript (or recognised without one), the audio muxed.")
+                       "force-aligned to its transcript; without one, the sound itself through an acoustic model, "
+                       "or the phones recognised (--mode; default: the package's choice on dev); the audio muxed.")
     p.add_argument("audio", help="a recording (wav, or any format FFmpeg reads)")
-    p.add_argument("--transcript", help="what is said (default: recognised from the audio)")
+    p.add_argument("--transcript", help="what is said (default: none, see --mode)")
+    p.add_argument("--mode", help="without a transcript: acoustic (the sound itself; acoustic:<name> for one of "
+                   "the package's models), recognise (the phones recognised, then the network); default: the "
+                   "package's default_lipsync, chosen on dev")
+    p.add_argument("--live", action="store_true", help="the live acoustic model, the recording fed to its stream "
+                   "in 20 ms chunks as it would arrive (at most 100 ms of look-ahead); prints its real-time factor")
     p.add_argument("--tts", action="store_true", help="the audio is a TTS engine's speech of exactly --transcript: "
                    "align with wide beams where the default search finds nothing")
     p.add_argument("--utt", default="audio", help="the recording's id")
@@ -290,13 +296,47 @@ def _say_jobs(args, rows, out: Path) -> int:
     return proc.returncode
 
 
+def _live_lipsync(synth, args):
+    """The recording through the live acoustic model's stream, 20 ms at a time (vsynth lipsync --live)."""
+    import time
+
+    import numpy as np
+
+    from vsynth.acoustic.model import SAMPLE_RATE
+    from vsynth.acoustic.stream import stream_file
+    from vsynth.api import Animation, InputError
+    from vsynth.media import MediaError
+
+    model = synth.acoustic(None, live=True)
+    try:
+        samples, native = synth._read_audio(args.audio, SAMPLE_RATE)
+    except MediaError as e:
+        raise InputError(f"audio: {e}") from None
+    t0 = time.perf_counter()
+    frames = [f for _, f in stream_file(model, samples, 20.0)]
+    took = time.perf_counter() - t0
+    aam = np.vstack(frames)
+    print(f"vsynth: live acoustic model {model.name}: {len(aam)} frames in {took:.2f} s for "
+          f"{len(samples) / SAMPLE_RATE:.2f} s of audio (real-time factor {took / (len(samples) / SAMPLE_RATE):.3f}; "
+          f"look-ahead {model.acoustic.total_lookahead_ms(model.net_config, model.rate):g} ms)", file=sys.stderr)
+    anim = Animation(args.utt, [], [], [], None, aam, synth.rate, f"acoustic:{model.name}", "sound", [], _synth=synth)
+    anim.audio = native
+    return anim
+
+
 def _lipsync(args) -> int:
     if not Path(args.audio).is_file():
         return _fail(f"{args.audio}: no such file")
-    anim = _one(args, lambda synth: synth.from_audio(args.audio, args.transcript, args.utt, args.tts))
+    if args.live:
+        if args.transcript or args.mode:
+            return _fail("--live streams the sound itself: no --transcript or --mode")
+        anim = _one(args, lambda synth: _live_lipsync(synth, args))
+    else:
+        anim = _one(args, lambda synth: synth.from_audio(args.audio, args.transcript, args.utt, args.tts, args.mode))
     if anim is None:
         return 1
-    print(f"vsynth: {args.audio}: '{' '.join(anim.text)}' ({anim.timing}), {anim.duration:.2f} s -> {args.output}")
+    said = f"'{' '.join(anim.text)}'" if anim.text else f"the sound itself, {anim.system}"
+    print(f"vsynth: {args.audio}: {said} ({anim.timing}), {anim.duration:.2f} s -> {args.output}")
     return 0
 
 

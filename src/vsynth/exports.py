@@ -314,6 +314,8 @@ def openxr_weights(points: np.ndarray, times: np.ndarray, phones, model: dict, c
     from vsynth.animation import viseme_weights
 
     like = viseme_weights(points, model)  # (T, 15) in the model's order, which is OPENXR_VISEMES'
+    if not phones:  # an animation from the sound itself (no phones): the lips alone
+        return like / np.maximum(like.sum(1, keepdims=True), 1e-12)
     track = phone_track(times, phones, crossfade)
     p = float(model.get("prior", OPENXR_PRIOR))
     prior = p * track + (1 - p) * (1 - track) / (len(OPENXR_VISEMES) - 1)
@@ -391,13 +393,20 @@ def sample(stream: np.ndarray, rate: float, times: np.ndarray) -> np.ndarray:
     return not_a_knot_spline(t_in, x.reshape(len(x), -1), t).reshape((len(t),) + x.shape[1:])
 
 
+PHONE_FORMATS = ("moho", "papagayo")  # the formats of timed words and phonemes
+
+
 def export(track: Track, fmt: str, path: str | os.PathLike, weight_scale: float = 1.0, targets=None,
            preston_blair: bool = False) -> Path:
     """Writes ``track`` as ``fmt`` to ``path`` (atomically)."""
     check_format(fmt)
     check_fps(track.fps, fmt)
-    if len(track.times) == 0 or track.duration <= 0 or not track.phones:
-        raise ExportError(f"utterance {track.utt}: an empty animation (no frames or no phones) cannot be exported")
+    if len(track.times) == 0 or track.duration <= 0:
+        raise ExportError(f"utterance {track.utt}: an empty animation (no frames) cannot be exported")
+    if not track.phones and fmt in PHONE_FORMATS:
+        raise ExportError(f"utterance {track.utt}: {fmt} holds timed words and phonemes, and this animation has "
+                          "none (made from the sound itself, the acoustic model): export openxr, arkit, gltf, "
+                          "rhubarb or json, or animate with the transcript or with recognition")
     if weight_scale <= 0 or not np.isfinite(weight_scale):
         raise ExportError(f"weight_scale must be positive, got {weight_scale}")
     if fmt == "gltf" and weight_scale != 1:

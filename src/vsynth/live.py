@@ -12,6 +12,11 @@ The client starts an utterance with typed text, or with phone timings that come 
     {"type": "phones", "phones": [[0, 0.2, "sil"], [0.2, 0.3, "k"], ...], "words": [[0.2, 0.6, "call"]],
      "final": false, "pace": false}          (more "phones" messages; the last one "final": true)
 
+or with the sound itself, for the package's live acoustic model (issue 45: no phones; at most 100 ms of
+look-ahead), 16 kHz mono int16 little-endian samples in base64, in chunks of any size::
+
+    {"type": "audio", "samples": "<base64>", "final": false}     (more "audio"; the last "final": true)
+
 and the server answers (for typed text, first the timings the duration model gave it) with frames
 as they become final, then the utterance's end::
 
@@ -50,6 +55,7 @@ class LiveLimits:
     max_message: int = 64 * 1024  # bytes of one client message
     max_text: int = 1000  # characters of typed text
     max_phones: int = 1000  # phones of one utterance (about 100 s of speech)
+    max_audio_s: float = 600.0  # seconds of audio of one utterance
     idle_s: float = 30.0  # seconds a client may say nothing while no utterance is playing
     send_timeout_s: float = 10.0  # seconds a message may wait for a slow reader
     prebuffer_s: float = 0.3  # how far ahead of the clock paced frames go out
@@ -115,9 +121,32 @@ def _parse(raw: str, limits: LiveLimits) -> dict:
         msg = json.loads(raw)
     except ValueError as e:
         raise _Close(1007, f"not JSON: {e}") from None
-    if not isinstance(msg, dict) or msg.get("type") not in ("text", "phones", "stop"):
-        raise _Close(1007, "expected a JSON object with type text, phones or stop")
+    if not isinstance(msg, dict) or msg.get("type") not in ("text", "phones", "audio", "stop"):
+        raise _Close(1007, "expected a JSON object with type text, phones, audio or stop")
     return msg
+
+
+def _live_acoustic(synth) -> dict | None:
+    """What the ready message says of the package's live acoustic model (None: no audio messages)."""
+    info = synth.package.manifest.get("acoustic", {})
+    live = [n for n, v in info.items() if v.get("live")]
+    if not live:
+        return None
+    return {"model": live[0], "sample_rate": 16000, "lookahead_ms": info[live[0]].get("lookahead_ms")}
+
+
+def _samples(msg: dict) -> np.ndarray:
+    """The int16 samples of an audio message (base64 of 16 kHz mono int16 little-endian)."""
+    data = msg.get("samples", "")
+    if not isinstance(data, str):
+        raise _Close(1007, "samples: base64 of 16 kHz mono int16 little-endian audio")
+    try:
+        raw = base64.b64decode(data, validate=True)
+    except ValueError:
+        raise _Close(1007, "samples: not base64") from None
+    if len(raw) % 2:
+        raise _Close(1007, "samples: an odd number of bytes (int16 samples expected)")
+    return np.frombuffer(raw, "<i2").astype(np.int16)
 
 
 def _rows(x, what: str) -> list:
@@ -195,7 +224,8 @@ class LiveSession:
         await self.send({"type": "ready", "system": s.system, "rate": s.rate, "dim": int(s.trained.stats[
             "outputs_mean"].shape[0] // 3), "lookahead_ms": s.trained.system.lookahead_ms,
             "speaker": s.package.manifest["speaker"], "limits": {"max_text": self.limits.max_text,
-                                                                  "max_message": self.limits.max_message}})
+                                                                  "max_message": self.limits.max_message},
+            "audio": _live_acoustic(s)})
         while True:
             msg = await self.receive(self.limits.idle_s)
             if msg["type"] != "stop":  # a stop between utterances: nothing to stop
@@ -241,7 +271,7 @@ class LiveSession:
             msg = _checked(msg)
             if msg["type"] == "stop":
                 return True
-            if msg["type"] == "text" or first["type"] == "text":
+            if msg["type"] == "text" or first["type"] == "text" or msg["type"] != first["type"]:
                 raise _Close(1007, f"a {msg['type']} message in the middle of an utterance (one at a time)")
             return False
 
@@ -267,6 +297,31 @@ class LiveSession:
                     await emit(frames)
                     if not self.inbox.empty() and interrupted(self.inbox.get_nowait()):
                         break
+            elif first["type"] == "audio":
+                from vsynth.acoustic.features import AudioInputError
+                from vsynth.package import PackageError
+
+                try:
+                    stream = self.synth.listen()
+                except PackageError as e:
+                    raise _Close(1007, f"audio: {e}") from None
+                msg, heard = first, 0
+                while True:
+                    samples = _samples(msg)
+                    heard += len(samples)
+                    if heard > self.limits.max_audio_s * 16000:
+                        raise _Close(1009, f"over {self.limits.max_audio_s:g} s of audio in one utterance")
+                    final = bool(msg.get("final", False))
+                    await emit(await self.run_sync(lambda: stream.push(samples)))
+                    if final:
+                        break
+                    msg = await self.receive(self.limits.idle_s)
+                    if interrupted(msg):
+                        break
+                try:
+                    await emit(await self.run_sync(stream.finish))
+                except AudioInputError as e:
+                    raise _Close(1007, f"audio: {e}") from None
             else:
                 stream = self.synth.stream("live")
                 msg = first

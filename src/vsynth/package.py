@@ -17,6 +17,8 @@ Layout of a package dir (``steps/export_model.sh`` writes it, stage 15 of ``run.
     curves/mouth_shapes.json  the mouth-shape prototypes of the viseme track (stage 13), where made
     systems/<name>/         best.pt, input.json, stats.npz and features.yaml of each synthesis
                             network (stage 8): the no-video DNN-family systems
+    acoustic/<name>/        best.pt, stats.npz and acoustic.json of each acoustic model (stage 8:
+                            the mouth from the sound itself, issue 45), where trained
 
 :func:`open_package` refuses a package of another format version, and one whose files do not match
 the manifest's hashes (a file changed, missing, or added to a listed dir), naming the file. A
@@ -208,17 +210,48 @@ def recipe_view(recipe: str | os.PathLike, model_dir: str | os.PathLike, g2p: st
     for f in ("best.pt", "input.json", "stats.npz"):
         paths[f"systems/{name}/{f}"] = model_dir / f
     paths[f"systems/{name}/features.yaml"] = recipe / "conf/features" / f"{info['features']}.yaml"
+    acoustic = acoustic_models(recipe)
+    for a, d in acoustic.items():
+        for f in ACOUSTIC_FILES:
+            paths[f"acoustic/{a}/{f}"] = d / f
     paths = {k: v for k, v in paths.items() if v.is_file()}
     manifest = {
         "format": FORMAT, "format_version": FORMAT_VERSION, "vsynth_version": vsynth_version(), "corpus": {},
         "speaker": "", "licence": "", "frame_rate": _modelling_rate(recipe),
         "frontend": dict(FRONTEND),
         "default_system": name, "systems": {name: {}}, "files": {k: "" for k in paths},
+        "acoustic": {a: {} for a in acoustic}, "default_lipsync": default_lipsync(recipe),
     }
     return Package(recipe, manifest, paths)
 
 
 # -- export ---------------------------------------------------------------------------------------
+
+
+ACOUSTIC_FILES = ("best.pt", "stats.npz", "acoustic.json")
+
+
+def acoustic_models(recipe: Path) -> dict[str, Path]:
+    """The recipe's trained acoustic models (the table's acoustic rows whose training finished),
+    name (the config's stem: ``blstm``, ``live``) -> model dir."""
+    from vsynth.systems import read_systems
+
+    table = recipe / "exp/systems.tsv"
+    if not table.is_file():
+        return {}
+    out = {}
+    for s in read_systems(table):
+        d = recipe / s.model_dir
+        if s.family == "acoustic" and (d / ".done").is_file():
+            out[d.name.removeprefix("acoustic_")] = d
+    return out
+
+
+def default_lipsync(recipe: Path) -> str:
+    """Stage 12's choice on dev of how to animate a recording without its transcript
+    (exp/default_lipsync: ``acoustic:<name>`` or ``recognise``); ``recognise`` where none was made."""
+    f = recipe / "exp/default_lipsync"
+    return f.read_text().strip() if f.is_file() else "recognise"
 
 
 def _scores(results: Path, name: str) -> dict | None:
@@ -313,6 +346,14 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
             "test_scores": {"aligned": _scores(recipe / "exp/results", name),
                             "text": _scores(recipe / "exp/results", f"{name}_text")},
         }
+    manifest_acoustic = {}
+    for a, d in acoustic_models(recipe).items():
+        info = json.loads((d / "acoustic.json").read_text())
+        for f in ACOUSTIC_FILES:
+            copies[f"acoustic/{a}/{f}"] = d / f
+        manifest_acoustic[a] = {"network": info.get("describe"), "live": info["acoustic"]["normalisation"] == "causal",
+                                "lookahead_ms": info.get("lookahead_ms"),
+                                "test_scores": _scores(recipe / "exp/results", f"Acoustic_{a}")}
     for name, src in list(copies.items()) + [(n, p) for n, p in optional.items() if p.is_file()]:
         if not src.is_file():
             raise PackageError(f"{src}: expected to exist (the package's {name}; run ./run.sh)")
@@ -330,6 +371,8 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
         "frontend": dict(FRONTEND),
         "default_system": default,
         "systems": manifest_systems,
+        "acoustic": manifest_acoustic,  # the mouth from the sound itself (Synthesizer.from_sound)
+        "default_lipsync": default_lipsync(recipe) if manifest_acoustic else "recognise",
     }
     return copies, manifest
 

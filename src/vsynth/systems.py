@@ -7,7 +7,8 @@ One row a synthesis of the test set:
   systems (``--abtest-systems``); unique.
 - ``label``: how the seed's tables name it (system D is the seed's "PH" of Table 5).
 - ``family``: the model family, which decides how it is trained and synthesised (``dnn``, ``hsmm``,
-  ``dominance``, ``dvdecode``; a new family adds its rows and its steps).
+  ``dominance``, ``dvdecode``, ``acoustic``: the sound to the face, src/vsynth/acoustic; a new
+  family adds its rows and its steps).
 - ``features``: the feature system (``conf/features/<features>.yaml``) of a DNN, else ``-``.
 - ``config``: the model's config file (``-`` where there is none).
 - ``dvs``: where its DVs come from: ``-`` (no DV inputs), ``oracle`` (read off each video, in
@@ -16,7 +17,7 @@ One row a synthesis of the test set:
 - ``timing``: where the test utterance's phone timings come from: ``aligned`` (forced alignment of
   the audio), ``text`` (predicted from text, warped through the aligned phone boundaries to be
   scored), ``text_ends`` (predicted, stretched end to end), ``recognised`` (phones recognised from
-  the audio alone).
+  the audio alone), ``sound`` (no phones: an acoustic model maps the sound itself to the face).
 - ``recognition``: the recognition mode of a ``recognised`` row, else ``-``.
 - ``tables``: the tables of the results report the row goes in, comma-separated (``units``: the
   seed's Table 5, synthesis without video; ``features``: Table 3; ``oracle``; ``text``; ``audio``).
@@ -24,7 +25,8 @@ One row a synthesis of the test set:
   (``<synth_dir>/feats.scp``) live.
 - ``model``: the network class and its loss of a DNN-family row: ``dnn`` (the seed's feed-forward
   network, frame MSE) or a sequence model of :mod:`vsynth.dnn.seq` (``blstm+mge``, ``transformer``,
-  ``window``, ...), else ``-``. Which inputs it reads is its feature system's (``features``): PH
+  ``window``, ...); of an acoustic row its network (``blstm``, ``live-lstm-100ms``); else ``-``.
+  Which inputs it reads is its feature system's (``features``): PH
   systems (D) read the phone columns of stage 7's archives and none of the DV tier.
 """
 
@@ -48,6 +50,7 @@ TIMINGS = {  # timing column -> how the report describes it
     "text": "text only, warped through the phone boundaries",
     "text_ends": "text only, stretched end to end",
     "recognised": "recognised",
+    "sound": "the sound itself, no phones",
 }
 RECOGNITION = {  # recognition mode -> how the report describes it
     "lm": "general English LM",
@@ -121,8 +124,9 @@ def check_row(s: System, where: str) -> None:
         raise ValueError(f"{where}: unknown table(s) {', '.join(bad)} (known: {', '.join(TABLES)})")
     if any(not v or any(c.isspace() for c in v) for v in astuple(s)):
         raise ValueError(f"{where}: empty value or whitespace in a value")
-    if (s.family == "dnn") == (s.model == "-"):
-        raise ValueError(f"{where}: a DNN-family row names its model (dnn or a sequence model), and only such a row")
+    if (s.family in ("dnn", "acoustic")) == (s.model == "-"):
+        raise ValueError(f"{where}: a DNN-family or acoustic row names its model (dnn or a sequence model; the "
+                         "acoustic network's class), and only such a row")
 
 
 def read_systems(path) -> list[System]:
@@ -169,6 +173,7 @@ def recipe_systems(
     exp: str = "exp",
     seq_confs: list[tuple[str, str]] = (),
     seq_features: list[tuple[str, bool]] = (),
+    acoustic_confs: list[tuple[str, str]] = (),
 ) -> list[System]:
     """The systems of the recipe: each DNN feature system (``(name, uses DVs)``) of stage 8, those
     with DV inputs on oracle, predicted and matched DVs; the DV decoder on oracle and predicted DVs;
@@ -179,7 +184,10 @@ def recipe_systems(
     Each sequence model (``seq_confs``: (config file, model tag)) is trained on each of
     ``seq_features`` ((name, uses DVs)): a PH system on its phones, a DV system on predicted
     (jackknife) DVs only (the conditions a user has), ``exp/dnn_<row name>``; each row also
-    synthesises from text alone and from recognised phones."""
+    synthesises from text alone and from recognised phones.
+
+    Each acoustic model (``acoustic_confs``: (config file, model tag)) is a row of the audio table,
+    ``exp/acoustic_<config name>``, synthesising the test recordings from their sound (stage 11)."""
     stem = Path(dnn_config).stem
     suffix = "" if stem == "default" else f"_{stem}"
 
@@ -230,4 +238,8 @@ def recipe_systems(
             table.append(System(f"{best.name}_asr_{mode}", best.label, best.family, best.features, best.config,
                                 best.dvs, "recognised", mode, "audio", best.model_dir,
                                 f"{best.model_dir}/synth/test_asr_{mode}", best.model))
+    for config, tag in acoustic_confs:
+        d = f"{exp}/acoustic_{Path(config).stem}"
+        table.append(System(f"Acoustic_{Path(config).stem}", "Acoustic", "acoustic", "-", config, "-", "sound", "-",
+                            "audio", d, f"{d}/synth/test", tag))
     return table

@@ -7,6 +7,7 @@
 
 import argparse
 import sys
+from pathlib import Path
 
 from vsynth.package import PackageError, export, plan, write_tar
 
@@ -28,7 +29,9 @@ def main(argv=None) -> int:
     try:
         if args.list_inputs:
             copies, _ = plan(args.recipe_dir, systems, args.licence)
-            print("\n".join(sorted({str(p) for p in copies.values()})))
+            # and the choices on dev the manifest records (stage 12)
+            chosen = [Path(args.recipe_dir) / "exp" / f for f in ("default_system", "default_lipsync")]
+            print("\n".join(sorted({str(p) for p in copies.values()} | {str(p) for p in chosen if p.is_file()})))
             return 0
         export(args.recipe_dir, args.package_dir, systems, args.licence)
         if args.tar:

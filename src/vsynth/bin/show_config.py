@@ -38,6 +38,7 @@ def _loader(kind: str):
         "g2p": ("vsynth.text.g2p", "load_g2p_config"),
         "duration": ("vsynth.duration.model", "load_duration_config"),
         "synthetic": ("vsynth.synthetic.corpus", "load_config"),
+        "acoustic": ("vsynth.acoustic.model", "load_acoustic_config"),
     }
     if kind == "dnn":
         return _dnn
@@ -49,7 +50,7 @@ def _loader(kind: str):
     return getattr(importlib.import_module(module), name)
 
 
-KINDS = ("aam", "dv", "dvpred", "dnn", "hsmm", "dominance", "g2p", "duration", "synthetic")
+KINDS = ("aam", "dv", "dvpred", "dnn", "hsmm", "dominance", "g2p", "duration", "synthetic", "acoustic")
 
 
 def get_parser() -> argparse.ArgumentParser:

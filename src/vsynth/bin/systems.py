@@ -27,6 +27,8 @@ def get_parser() -> argparse.ArgumentParser:
     w.add_argument("--asr-modes", default="", help="recognition modes of the audio-only rows, space-separated")
     w.add_argument("--seq-confs", default="", help="sequence models' configs (conf/dnn/*.yaml), space-separated")
     w.add_argument("--seq-systems", default="D PHDV", help="the feature systems each sequence model is trained on")
+    w.add_argument("--acoustic-confs", default="",
+                   help="acoustic models' configs (conf/acoustic/*.yaml), space-separated")
     w.add_argument("--exp", default="exp")
     w.add_argument("table")
     s = sub.add_parser("select", help="print columns of the rows")
@@ -45,6 +47,7 @@ def get_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
     if args.command == "write":
+        from vsynth.acoustic.model import acoustic_label, load_acoustic_config
         from vsynth.dnn.seqconfig import load_seq_config, model_tag
         from vsynth.dnn.systems import system_groups
         from vsynth.features.frames import uses_dvs
@@ -56,12 +59,13 @@ def main(argv=None) -> int:
                     out.append((name, uses_dvs(system_groups(args.features_dir, name).groups)))
             for config in args.seq_confs.split():
                 seq_confs.append((config, model_tag(load_seq_config(config))))
+            acoustic = [(c, acoustic_label(load_acoustic_config(c))) for c in args.acoustic_confs.split()]
         except ValueError as e:
             print(f"systems: ERROR: {e}", file=sys.stderr)
             return 1
         modes = args.asr_modes.split()
         table = recipe_systems(dnn, args.dnn_conf, args.hsmm_conf, args.dominance_conf, modes, args.exp,
-                               seq_confs, seq_features)
+                               seq_confs, seq_features, acoustic)
         changed = write_systems(table, args.table)
         print(f"systems: {args.table}: {len(table)} systems" + ("" if changed else " (unchanged)"))
         return 0

@@ -82,14 +82,15 @@ def is_seq_config(path) -> bool:
     return values.get("model", "dnn") != "dnn"
 
 
-def load_seq_config(path: str | os.PathLike) -> SeqConfig:
+def load_seq_config(path: str | os.PathLike, values: dict | None = None) -> SeqConfig:
     """A sequence model's config; an unknown model, loss or cell, or a setting the model does not
-    have, is a ConfigError naming the file and the key."""
-    values = read_settings(path, ConfigError)
+    have, is a ConfigError naming the file and the key. ``values``: the network's settings already
+    read from ``path`` (the acoustic model's file holds its features' settings beside them)."""
+    values = read_settings(path, ConfigError) if values is None else values
     model = values.get("model")
     if model not in MODELS:
         raise ConfigError(f"{path}: setting 'model' must be one of dnn, {', '.join(MODELS)}, got {model!r}")
-    config = load_dataclass(SeqConfig, path)  # types and ranges first, of every key given
+    config = load_dataclass(SeqConfig, path, values=values)  # types and ranges first, of every key given
     stray = sorted(k for k in values if k in SPECIFIC and k not in MODEL_SETTINGS[model])
     if stray:
         raise ConfigError(f"{path}: setting(s) {', '.join(stray)} do not apply to model '{model}'")

@@ -159,6 +159,17 @@ def _audio_section(
         return f"{_cell(s, 'correlation')} | {_cell(s, 'rmse')} | {_cell(s, 'landmark_px', '.2f')} | {iod}"
 
     shown_twins = set()
+    acoustic = [s for s in recognised if s.family == "acoustic"]
+    recognised = [s for s in recognised if s.family != "acoustic"]
+    if acoustic:  # the sound itself, beside the seed's PH network on the transcript's aligned phones
+        ph = next((t for t in table if t.family == "dnn" and t.features == "D" and t.model == "dnn"
+                   and t.timing == "aligned" and t.name in scores), None)
+        if ph is not None:
+            rows.append(f"| {ph.shown} | the transcript, forced-aligned (stage 1) |" + " - |" * 6
+                        + f" {visual(scores[ph.name])} |")
+        for s in acoustic:
+            rows.append(f"| {s.shown} | none: the sound itself (acoustic model) |" + " - |" * 6
+                        + f" {visual(scores[s.name])} |")
     for s in recognised:
         twin = s.aligned_twin(table)
         if s.dvs == "-":
@@ -181,9 +192,17 @@ def _audio_section(
             f"{_pct(b.get('matched_share'))} | {mad} | {_pct(b.get('within_tolerance'))} | "
             f"{_pct(r.get('fallback_share'))} | {visual(scores[s.name])} |"
         )
+    heard = ""
+    if acoustic:
+        heard = (
+            " The acoustic rows recognise nothing: a sequence model maps each frame's log-mel filterbank straight "
+            "to the AAM trajectory (src/vsynth/acoustic; trained on the speaker's recordings and augmented copies "
+            "of them; the live one causal, with the look-ahead its name says), no phones, no transcript; they "
+            "stand beside the seed's PH network on the transcript's aligned phones."
+        )
     return (
         [
-            "## From audio alone: phones recognised, no transcript, no video",
+            "## From audio alone: no transcript, no video",
             "",
             "Each test recording's phones recognised by pocketsphinx (its bundled en-us acoustic model; stage 11), "
             "then the same synthesis as the rows above, next to the same network on the phones force-aligned to the "
@@ -193,7 +212,7 @@ def _audio_section(
             "(mean absolute difference, share within 40 ms; phones matched: the share of the aligned phones found). "
             "The synthesis keeps the recording's own time axis, so "
             "it is scored as it is. The GRID grammar and word list know the corpus' sentences; the general LM and "
-            "the phone loop do not.",
+            "the phone loop do not." + heard,
             "",
         ]
         + rows
@@ -349,6 +368,7 @@ def write_results(
     articulation: dict | None = None,
     table: list[System] | None = None,
     words: dict | None = None,
+    voices: dict | None = None,
 ) -> None:
     """RESULTS.md of the scored systems (``scores``: name -> system_scores), each placed by its row of
     the table of syntheses (``table``; default: the seed's systems, seed_systems()): the seed's Table 5
@@ -399,6 +419,10 @@ def write_results(
             + [""]
         )
     lines += _audio_section(scores, scored("audio"), table, recognition or {})
+    if voices:
+        from vsynth.acoustic.report import voices_section
+
+        lines += voices_section(voices)
     table3 = [_row(s.name, scores[s.name], s, s.features) for s in scored("features")]
     if table3:
         lines += [f"## Frame-level feature combinations, no DVs, no video ({PAPER}, Table 3)", ""] + header + table3

@@ -177,11 +177,14 @@ def in_range(value, spec: str) -> bool:
 
 
 def load_dataclass(
-    cls: type[T], path: str | os.PathLike | None, error: type[Exception] = ConfigError, **overrides
+    cls: type[T], path: str | os.PathLike | None, error: type[Exception] = ConfigError, values: dict | None = None,
+    **overrides,
 ) -> T:
     """``cls(**settings of path, **overrides)``; overrides that are None are ignored. Types and the
-    class's ``RANGES`` are checked, the first offence raising ``error`` naming file and key."""
-    values = read_settings(path, error) if path else {}
+    class's ``RANGES`` are checked, the first offence raising ``error`` naming file and key.
+    ``values``: the settings already read from ``path`` (a part of a file that holds several
+    classes' settings), checked as the file's."""
+    values = dict(values) if values is not None else read_settings(path, error) if path else {}
     where = path or cls.__name__
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(values) - known)
