@@ -99,6 +99,12 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
         ws = connect(url)
         ready = json.loads(ws.recv())
         assert ready["type"] == "ready" and ready["system"] == "D_stream" and ready["lookahead_ms"] == 160
+        assert ready["audio"] is None  # no live acoustic model in this package: audio messages are refused
+        deaf = connect(url)
+        json.loads(deaf.recv())
+        deaf.send(json.dumps({"type": "audio", "samples": "", "final": True}))
+        code, _, msgs = closed_with(deaf)
+        assert code == 1007 and "no acoustic model" in msgs[-1]["error"], (code, msgs)
         # Typed text, as fast as it is made: its timings first, then the frames, contiguous: those the
         # API's offline synthesis gives for the same timings.
         t0 = time.perf_counter()
@@ -319,4 +325,55 @@ def _browser(url: str, package: Path, work: Path, recording: tuple[Path, str] | 
         assert driver.execute_script("return vsynthLive.playing") is False
     finally:
         driver.quit()
+    return figures
+
+
+def check_live_audio(vsynth: str, package: Path, work: Path, samples: np.ndarray, expected: np.ndarray,
+                     std: np.ndarray) -> dict:
+    """The sound itself over /v1/live (issue 45): a package with a live acoustic model, a recording
+    sent in 100 ms audio messages; the frames that come back, contiguous, before the last message
+    for all but the look-ahead's, equal the model's offline synthesis of the whole recording
+    (``expected``); then a bad message is refused (1007)."""
+    proc, url = start(vsynth, package, work, "--live-idle-s", "5")
+    figures = {}
+    try:
+        ws = connect(url)
+        ready = json.loads(ws.recv())
+        assert ready["type"] == "ready" and ready["audio"]["model"] == "live", ready
+        assert ready["audio"]["sample_rate"] == 16000 and ready["audio"]["lookahead_ms"] <= 100
+        step = 1600
+        chunks = [samples[i : i + step] for i in range(0, len(samples), step)]
+        frames, early = [], 0
+        for k, c in enumerate(chunks):
+            final = k == len(chunks) - 1
+            ws.send(json.dumps({"type": "audio", "samples": base64.b64encode(c.astype("<i2").tobytes()).decode(),
+                                "final": final, "send": ["aam"]}))
+            if final:
+                early = len(frames)
+                break
+            ws.settimeout(0.5)
+            try:  # what has come back so far (the stream answers each chunk with the frames it decided)
+                while True:
+                    msg = json.loads(ws.recv())
+                    assert msg["type"] == "frames" and msg["start"] == len(frames), msg
+                    frames += msg["aam"]
+            except Exception as e:  # noqa: BLE001 (the read timing out: nothing more yet)
+                if "timed out" not in str(e).lower():
+                    raise
+            ws.settimeout(60)
+        while True:
+            msg = json.loads(ws.recv())
+            if msg["type"] == "end":
+                break
+            assert msg["type"] == "frames" and msg["start"] == len(frames), msg
+            frames += msg["aam"]
+        got = np.array(frames)
+        assert got.shape == expected.shape and np.abs((got - expected) / std).max() < 1e-3, got.shape
+        figures["audio_frames_before_final"] = early
+        assert early > 0.5 * len(expected), (early, len(expected))  # frames left while the audio came
+        ws.send(json.dumps({"type": "audio", "samples": "not base64!"}))
+        code, reason, msgs = closed_with(ws)
+        assert code == 1007 and "base64" in msgs[-1]["error"], (code, msgs)
+    finally:
+        stop(proc)
     return figures

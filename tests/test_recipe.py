@@ -909,6 +909,48 @@ def _live(recipe: Path, away: Path) -> None:
     recording = (grid, "bin blue at f two now") if grid.is_file() else None
     figures = check_live(str(ROOT / ".venv/bin/vsynth"), away / "pkg", away, timed, std, expected, recording)
     print("live figures:", figures)
+    _live_audio(away)
+
+
+def _live_audio(away: Path) -> None:
+    """The sound itself over the live WebSocket (issue 45). The synthetic corpus has no audio, so a
+    tiny live acoustic model is trained at its rate on the sounds tests/test_acoustic.py makes (by
+    the recipe's own steps), added to a copy of the package with its hashes, and served for real."""
+    import hashlib
+    import json
+    import shutil
+
+    import numpy as np
+    import test_acoustic as ta
+    from live_cases import check_live_audio
+
+    from vsynth.acoustic.model import AcousticModel
+    from vsynth.media import read_audio
+
+    work = away / "acoustic"
+    for name in ("steps", "utils", "local", "conf", "path.sh", "cmd.sh"):
+        (work / name).parent.mkdir(parents=True, exist_ok=True)
+        if not (work / name).exists():
+            (work / name).symlink_to(ROOT / name)
+    ta._made_corpus(work, frame_rate=RATE, sizes=(16, 3, 1))
+    ta._steps(work, ta.LIVE, "live")
+    model_dir = work / "exp/acoustic_live"
+    pkg = away / "pkg_audio"
+    shutil.rmtree(pkg, ignore_errors=True)
+    shutil.copytree(away / "pkg", pkg)
+    manifest = json.loads((pkg / "manifest.json").read_text())
+    (pkg / "acoustic/live").mkdir(parents=True)
+    for f in ("best.pt", "stats.npz", "acoustic.json"):
+        shutil.copyfile(model_dir / f, pkg / "acoustic/live" / f)
+        manifest["files"][f"acoustic/live/{f}"] = hashlib.sha256((pkg / "acoustic/live" / f).read_bytes()).hexdigest()
+    model = AcousticModel(model_dir)
+    manifest["acoustic"] = {"live": {"live": True, "lookahead_ms": model.acoustic.total_lookahead_ms(
+        model.net_config, model.rate)}}
+    (pkg / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    samples = read_audio(sorted((work / "data/test/wav").glob("*.wav"))[0])
+    std = np.sqrt(model.variances[: len(model.variances) // 3])
+    figures = check_live_audio(str(ROOT / ".venv/bin/vsynth"), pkg, away, samples, model.trajectory(samples), std)
+    print("live audio figures:", figures)
 
 
 def _no_video_path(recipe: Path, env: dict) -> None:

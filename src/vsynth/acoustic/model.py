@@ -157,6 +157,22 @@ def load_acoustic_config(path: str | os.PathLike) -> AcousticSettings:
     return AcousticSettings(str(path), acoustic, network)
 
 
+def describe_acoustic(path) -> str:
+    """One line of the results protocol: an acoustic model's features, augmentation and network."""
+    from vsynth.dnn.seqconfig import describe
+
+    s = load_acoustic_config(path)
+    a = s.acoustic
+    norm = ("per-utterance mean and variance" if a.normalisation == "utterance" else
+            f"causal mean and variance (from the training set's, as {a.prior_frames:g} frames)")
+    feats = f"{a.num_bins} log-mel bins" + (f" with {'deltas' if a.deltas == 1 else 'deltas and delta-deltas'}"
+                                             if a.deltas else "") + f", {norm}"
+    aug = f"{a.copies} augmented cop{'y' if a.copies == 1 else 'ies'} of each training recording" if a.copies else \
+        "no augmentation"
+    ahead = f", {a.total_lookahead_ms(s.network):g} ms of look-ahead" if s.live else ""
+    return f"{feats}; {aug}; {describe(s.network)}{ahead}"
+
+
 def acoustic_label(settings: AcousticSettings) -> str:
     """An acoustic model's network as the table of syntheses names it: ``blstm``, or the live
     variant's ``live-lstm-100ms`` (its look-ahead)."""
@@ -256,6 +272,7 @@ class AcousticModel:
             if not (d / f).is_file():
                 raise FileNotFoundError(f"{d}/{f}: not a trained acoustic model (stage 8 writes it)")
         self.exp = d
+        self.name = d.name.removeprefix("acoustic_")  # exp/acoustic_<name>, or a package's acoustic/<name>
         self.info = json.loads((d / "acoustic.json").read_text())
         self.acoustic = AcousticConfig(**self.info["acoustic"])
         with np.load(d / "stats.npz") as z:

@@ -49,15 +49,21 @@ def main(argv=None) -> int:
         ),
     }
     if args.systems:
+        from vsynth.acoustic.model import describe_acoustic
         from vsynth.dnn.seqconfig import describe, load_seq_config
         from vsynth.systems import read_systems
 
-        seq = {}
+        seq, acoustic = {}, {}
         for row in read_systems(args.systems):
-            if not row.is_seed_model and row.config not in seq:
+            if row.family == "acoustic":
+                if row.config not in acoustic:
+                    acoustic[row.config] = f"{row.model}: {describe_acoustic(row.config)}; {row.config}"
+            elif not row.is_seed_model and row.config not in seq:
                 seq[row.config] = f"{row.model}: {describe(load_seq_config(row.config))}; {row.config}"
         if seq:
             protocol["sequence_models"] = list(seq.values())
+        if acoustic:
+            protocol["acoustic_models"] = list(acoustic.values())
     info = load(args.corpus_info) if args.corpus_info else None
     if info:
         protocol.update(root=info.get("root", ""), split=info.get("split", ""), video=info["video"])

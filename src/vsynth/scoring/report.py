@@ -100,6 +100,8 @@ def _protocol(protocol: dict | None, num_utts: int) -> list[str]:
         lines.append(f"- Network: {p['network']}.")
     for line in p.get("sequence_models", []):
         lines.append(f"- Sequence model {line} (src/vsynth/dnn/seq.py; the same MLPG).")
+    for line in p.get("acoustic_models", []):
+        lines.append(f"- Acoustic model {line} (src/vsynth/acoustic; no phones: the sound itself).")
     if p.get("generation"):
         lines.append(f"- Parameter generation of the DNNs: {p['generation']}.")
     lines.append(
