@@ -138,10 +138,17 @@ utils/setup_tools.sh   # eSpeak NG, the voice of vsynth say --speak espeak
 
 corpus=$(local/corpus.sh --speaker "$speaker" --corpus-dir "$corpus_dir" --stage "$stage" "$corpus" data)
 log "corpus: $corpus"
-if [ "$corpus" = synthetic ] && [ -n "$acoustic_confs" ]; then
-  log "the synthetic corpus has no audio: no acoustic models (--acoustic-confs)"
-  acoustic_confs=
-fi
+# The acoustic models learn from the corpus' audio: none where it has none (the synthetic corpus; a
+# generic corpus of silent videos, known once stage 0 has made data/train)
+no_audio() {
+  if [ -n "$acoustic_confs" ] && { [ "$corpus" = synthetic ] || { [ -d data/train ] && [ ! -f data/train/wav.scp ]; }; }; then
+    log "the corpus has no audio: no acoustic models (--acoustic-confs)"
+    acoustic_confs=
+    return 0
+  fi
+  return 1
+}
+no_audio || true
 modes=local/$corpus/asr_modes
 [ -n "$asr_modes" ] || asr_modes=$(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs)
 sets="train dev test"
@@ -163,9 +170,12 @@ for c in $seq_confs; do configs+=(dnn="$c"); done
 for c in $acoustic_confs; do configs+=(acoustic="$c"); done
 python3 -m vsynth.bin.show_config --check "${configs[@]}"
 
-python3 -m vsynth.bin.systems write --dnn-systems "$dnn_systems" --dnn-conf "$dnn_conf" --hsmm-conf "$hsmm_conf" \
-  --dominance-conf "$dominance_conf" --asr-modes "$asr_modes" --seq-confs "$seq_confs" --seq-systems "$seq_systems" \
-  --acoustic-confs "$acoustic_confs" "$systems"
+write_table() {
+  python3 -m vsynth.bin.systems write --dnn-systems "$dnn_systems" --dnn-conf "$dnn_conf" --hsmm-conf "$hsmm_conf" \
+    --dominance-conf "$dominance_conf" --asr-modes "$asr_modes" --seq-confs "$seq_confs" --seq-systems "$seq_systems" \
+    --acoustic-confs "$acoustic_confs" "$systems"
+}
+write_table
 
 if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
   export VSYNTH_STAGE=0   # recorded in each marker of the stage (a refusal names the stage to rerun)
@@ -175,6 +185,8 @@ if [ "$stage" -le 0 ] && [ "$stop_stage" -ge 0 ]; then
     --split-seed "$split_seed" --synthetic-num-utts "$synthetic_num_utts" \
     --synthetic-seed "$synthetic_seed" --synthetic-conf "$synthetic_conf" "$corpus" data
 fi
+
+if no_audio; then write_table; fi   # stage 0 found no audio: the table without the acoustic rows
 
 if [ "$stage" -le 1 ] && [ "$stop_stage" -ge 1 ]; then
   export VSYNTH_STAGE=1   # recorded in each marker of the stage (a refusal names the stage to rerun)

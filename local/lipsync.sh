@@ -163,6 +163,7 @@ if [ "$mode" = acoustic ]; then
   done
   for f in "$w/sound"/*.mp4; do cp "$f" "$out/$(basename "$f").tmp"; mv "$out/$(basename "$f").tmp" "$out/$(basename "$f")"; done
   cut -d' ' -f1 "$w/src/wav.scp" | put "$out/recordings"
+  utils/mark_done.sh --options "acoustic $acoustic_model" --output "$out/aam.scp" "$out/.done" "$w/src/wav.scp"
   finish
   echo "$0: animated from the sound (acoustic model $acoustic_model):"
   while read -r u; do echo "  $out/$u.mp4"; done < "$out/recordings"

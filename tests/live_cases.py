@@ -149,7 +149,7 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
         # Bad input: an error message naming it, and a close with the code the protocol gives it.
         bad = [
             ("not JSON", "{oops", 1007, "not JSON"),
-            ("an unknown type", json.dumps({"type": "sing"}), 1007, "type text, phones or stop"),
+            ("an unknown type", json.dumps({"type": "sing"}), 1007, "type text, phones, audio or stop"),
             ("text over the limit", json.dumps({"type": "text", "text": "word " * 300}), 1009, "at most 1000"),
             ("empty text", json.dumps({"type": "text", "text": " "}), 1007, "non-empty"),
             ("a message over 64 KiB", json.dumps({"type": "text", "text": "x" * 70000}), 1009, "over 65536 bytes"),

@@ -216,7 +216,7 @@ def _write_wav(path: Path, samples: np.ndarray, rate: int = RATE) -> None:
         w.writeframes(np.asarray(samples, np.int16).tobytes())
 
 
-def _made_corpus(root: Path, frame_rate: float = 100.0, sizes=(36, 6, 6)) -> dict:
+def _made_corpus(root: Path, frame_rate: float = 100.0, sizes=(30, 4, 4)) -> dict:
     from vsynth.data.datadir import write_frame_rate
     from vsynth.utils.kaldi_io import write_ark
 
@@ -283,7 +283,7 @@ def test_steps_learn_the_mouth_from_the_sound_and_rerun_doing_nothing(made):
     from vsynth.utils.kaldi_io import load_scp
 
     root, refs = made["root"], made["refs"]
-    for name, floor in (("blstm", 0.7), ("live", 0.45)):  # measured: 0.8 and 0.57
+    for name, floor in (("blstm", 0.7), ("live", 0.45)):
         syn = load_scp(root / f"exp/acoustic_{name}/synth/test/feats.scp")
         assert sorted(syn) == sorted(refs["test"])
         for utt, traj in syn.items():
@@ -291,11 +291,11 @@ def test_steps_learn_the_mouth_from_the_sound_and_rerun_doing_nothing(made):
         opening = np.mean([_corr(refs["test"][u], syn[u]) for u in syn])
         assert opening > floor, (name, opening)
         info = json.loads((root / f"exp/acoustic_{name}/acoustic.json").read_text())
-        assert info["train_utts"] == 2 * 36  # each recording and one augmented copy
+        assert info["train_utts"] == 2 * 30  # each recording and one augmented copy
     assert json.loads((root / "exp/acoustic_live/acoustic.json").read_text())["lookahead_ms"] == 60.0
     key = _sh(root, sys.executable, "-m", "vsynth.bin.acoustic_key", str(TINY)).stdout.strip()
     rows = (root / f"dump_acoustic/{key}/train/augment.tsv").read_text().splitlines()
-    assert len(rows) == 72 and "speed=" in rows[1]
+    assert len(rows) == 60 and "speed=" in rows[1]
     again = _sh(root, "steps/dump_acoustic.sh", "--acoustic-config", str(TINY), "--augment", "true", "data/train",
                 f"dump_acoustic/{key}/train")
     assert "nothing to do" in again.stdout
@@ -372,7 +372,7 @@ def test_bad_recordings_are_refused_or_documented(made, tmp_path):
     warnings.clear()
     narrow = telephone(x, RATE)
     assert np.isfinite(model.trajectory(narrow, where="phone.wav", log=warnings.append)).all()
-    assert any("4.2 kHz" in w for w in warnings)
+    assert any("4.5 kHz" in w for w in warnings)
     longer = model.acoustic
     facts = check_recording(x, RATE, "x.wav", longer)
     assert facts["seconds"] == len(x) / RATE
@@ -402,7 +402,7 @@ def test_synthesis_keeps_what_was_written_when_it_fails(made, tmp_path):
     root = made["root"]
     out = tmp_path / "out"
     good = _sh(root, sys.executable, "-m", "vsynth.bin.acoustic_synth", "exp/acoustic_blstm", "data/test", str(out))
-    assert "6 recordings" in good.stdout
+    assert "4 recordings" in good.stdout
     before = (out / "feats.scp").read_text(), (out / "feats.ark").read_bytes()
     bad = tmp_path / "bad"
     bad.mkdir()

@@ -371,7 +371,8 @@ def _export(args) -> int:
         return _fail(str(e))
     for w in anim.warnings:
         print(f"vsynth: WARNING: {w}", file=sys.stderr)
-    print(f"vsynth: {' '.join(anim.text)}: {anim.duration:.2f} s at {args.fps:g} fps -> {args.output} ({fmt})")
+    said = " ".join(anim.text) if anim.text else f"the sound itself ({anim.system})"
+    print(f"vsynth: {said}: {anim.duration:.2f} s at {args.fps:g} fps -> {args.output} ({fmt})")
     return 0
 
 

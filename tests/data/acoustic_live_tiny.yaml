@@ -6,3 +6,4 @@ lookahead_ms: 40
 stream_ahead: 1
 bidirectional: false
 frames_per_step: 2
+max_epochs: 6

@@ -249,13 +249,15 @@ def check_recording(samples: np.ndarray, rate: int, where: str, acoustic: Acoust
     clipped = float(np.mean(np.abs(x.astype(np.int32)) >= 32767))
     spec = np.abs(np.fft.rfft(x[: min(len(x), 30 * rate)].astype(np.float64))) ** 2
     freqs = np.fft.rfftfreq(min(len(x), 30 * rate), 1.0 / rate)
-    above = float(spec[freqs > 4200].sum() / max(spec.sum(), 1e-12))
-    facts = {"seconds": seconds, "peak_dbfs": peak, "clipped_share": clipped, "energy_above_4k2": above}
+    # a band that stops at 4 kHz: 8 kHz audio resampled to 16 (the resampler's transition band leaves
+    # about 1e-6 of the energy above 4.5 kHz; GRID's wideband recordings hold 2.6e-4 to 1e-2 there)
+    above = float(spec[freqs > 4500].sum() / max(spec.sum(), 1e-12))
+    facts = {"seconds": seconds, "peak_dbfs": peak, "clipped_share": clipped, "energy_above_4k5": above}
     if log is not None:
         if clipped > 0.001:
             log(f"{where}: {100 * clipped:.1f}% of the samples are clipped (at full scale): animated as it is")
-        if above < 1e-4:
-            log(f"{where}: no energy above 4.2 kHz (telephone or 8 kHz audio): animated; the model trained on "
+        if above < 2e-5:
+            log(f"{where}: no energy above 4.5 kHz (telephone or 8 kHz audio): animated; the model trained on "
                 "telephone-band copies too, but it is less accurate there (docs/acoustic.md)")
     return facts
 
