@@ -40,6 +40,20 @@ def _render(k: int) -> None:
     anim.render(path, audio=audio)
 
 
+def render_all(jobs: list, nj: int) -> None:
+    """Render (animation, mp4 path, audio or None) jobs, ``nj`` processes at once (forked: the
+    models loaded once are shared)."""
+    _ANIMS[:] = jobs
+    if nj > 1 and len(jobs) > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("fork").Pool(min(nj, len(jobs))) as pool:
+            pool.map(_render, range(len(jobs)))
+    else:
+        for k in range(len(jobs)):
+            _render(k)
+
+
 def main(argv=None) -> int:
     import cv2
 
@@ -95,15 +109,7 @@ def main(argv=None) -> int:
     sheet = ["--text", args.text] if args.text else []
     sentence_sheet.main([*sheet, aam_dir, str(out / "aam.scp"), str(data / "phones.ctm"), args.words_ctm, str(out)])
     progress("rendering")
-    _ANIMS[:] = [(a, out / f"{a.utt}.mp4", audio.get(a.utt)) for a in anims]
-    if args.nj > 1 and len(anims) > 1:
-        import multiprocessing
-
-        with multiprocessing.get_context("fork").Pool(min(args.nj, len(anims))) as pool:
-            pool.map(_render, range(len(anims)))
-    else:
-        for k in range(len(anims)):
-            _render(k)
+    render_all([(a, out / f"{a.utt}.mp4", audio.get(a.utt)) for a in anims], args.nj)
     print(f"animate_synth: {len(anims)} sentence(s) -> {out}/<utt>.mp4 (system {synth.system})")
     return 0
 

@@ -27,14 +27,6 @@ def get_parser() -> argparse.ArgumentParser:
     return p
 
 
-_JOBS: list = []
-
-
-def _render(k: int) -> None:
-    anim, path, audio = _JOBS[k]
-    anim.render(path, audio=audio)
-
-
 def main(argv=None) -> int:
     import cv2
 
@@ -70,15 +62,9 @@ def main(argv=None) -> int:
     from vsynth.bin import aam_landmarks
 
     aam_landmarks.main([str(synth.package.file("aam/aam.npz").parent), str(out / "aam.scp"), str(out / "landmarks")])
-    _JOBS[:] = [(a, out / f"{a.utt}.mp4", audio.get(a.utt, wavs[a.utt])) for a in anims]
-    if args.nj > 1 and len(anims) > 1:
-        import multiprocessing
+    from vsynth.bin.animate_synth import render_all
 
-        with multiprocessing.get_context("fork").Pool(min(args.nj, len(anims))) as pool:
-            pool.map(_render, range(len(anims)))
-    else:
-        for k in range(len(anims)):
-            _render(k)
+    render_all([(a, out / f"{a.utt}.mp4", audio.get(a.utt, wavs[a.utt])) for a in anims], args.nj)
     print(f"lipsync_sound: {len(anims)} recording(s) -> {out}/<utt>.mp4 (acoustic model {model.name})")
     return 0
 
