@@ -742,7 +742,10 @@ def test_a_network_retrained_refuses_the_old_synthesis_to_its_readers(r6):
 def test_synthesis_refuses_a_training_killed_mid_run(r6, sig):
     """The probe's case: a half-trained best.pt was synthesised and marked done."""
     exp = r6 / "exp/dnn_k"
-    cmd = ["steps/train_dnn.sh", "D", "my/dnn.yaml", "dump", "exp/dv", str(exp)]
+    # epochs to spare after the kill point: the tiny network's 4 epochs could all end, and the step
+    # mark itself done, before a SIGINT sent at epoch 2 was handled on a loaded machine
+    (r6 / "my/dnn_long.yaml").write_text(f"base: {r6}/my/dnn.yaml\nmax_epochs: 60\npatience: 60\n")
+    cmd = ["steps/train_dnn.sh", "D", "my/dnn_long.yaml", "dump", "exp/dv", str(exp)]
     _kill_when(_start(r6, cmd), lambda: (exp / "epoch-2.pt").is_file(), sig=sig)
     assert (exp / "best.pt").is_file() and not (exp / ".done").exists()
     out = refused(sh(r6, ["steps/synth_dnn.sh", str(exp), "dump", "test", "exp/dv"]), "exp/dnn_k/.done",
