@@ -583,9 +583,7 @@ class Synthesizer:
             samples16, native = self._read_audio(wav, SAMPLE_RATE)
             aam = m.trajectory(samples16, where=f"audio {wav if isinstance(wav, (str, os.PathLike)) else utt}",
                                log=warnings.append)
-        except AudioInputError as e:
-            raise InputError(f"audio: {e}") from None
-        except MediaError as e:
+        except (AudioInputError, MediaError) as e:
             raise InputError(f"audio: {e}") from None
         anim = Animation(utt, [], [], [], None, aam, self.rate, f"acoustic:{m.name}", "sound", warnings, _synth=self)
         anim.audio = native

@@ -94,6 +94,12 @@ def frame_starts(num_frames: int, config: FbankConfig, hop_scale: float = 1.0, f
     return np.round((n + 0.5) * config.hop * hop_scale - config.window / 2).astype(np.int64)
 
 
+def _windows(x: np.ndarray, num_frames: int, config: FbankConfig, hop_scale: float = 1.0) -> np.ndarray:
+    """The (num_frames, window) raw windows of a whole signal, its ends reflected."""
+    starts = frame_starts(num_frames, config, hop_scale)
+    return _reflect(x, starts[:, None] + np.arange(config.window)[None, :])
+
+
 def power_frames(frames: np.ndarray, config: FbankConfig) -> np.ndarray:
     """Kaldi's per-frame processing of (T, window) raw frames to power spectra (T, fft / 2 + 1)."""
     x = frames.astype(np.float64)
@@ -123,8 +129,7 @@ def fbank(
     t = config.num_frames(len(x), hop_scale) if num_frames is None else int(num_frames)
     if t <= 0:
         raise AudioInputError(f"{len(x)} samples: shorter than one {config.frame_shift_ms:g} ms frame")
-    starts = frame_starts(t, config, hop_scale)
-    frames = _reflect(x, starts[:, None] + np.arange(config.window)[None, :])
+    frames = _windows(x, t, config, hop_scale)
     out = np.empty((t, config.num_bins), np.float32)
     for i in range(0, t, 4096):  # bounded memory on long files
         out[i : i + 4096] = log_mel(power_frames(frames[i : i + 4096], config), config, warp)
@@ -134,9 +139,7 @@ def fbank(
 def frame_levels_dbfs(samples: np.ndarray, config: FbankConfig = FbankConfig()) -> np.ndarray:
     """Each frame's RMS level in dB relative to int16 full scale (dBFS)."""
     x = np.asarray(samples, np.float64).reshape(-1)
-    t = config.num_frames(len(x))
-    starts = frame_starts(t, config)
-    frames = _reflect(x, starts[:, None] + np.arange(config.window)[None, :])
+    frames = _windows(x, config.num_frames(len(x)), config)
     rms = np.sqrt(np.mean(frames**2, axis=1)) / 32768.0
     return 20 * np.log10(np.maximum(rms, 1e-10))
 
