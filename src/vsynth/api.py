@@ -562,7 +562,6 @@ class Synthesizer:
             if abs(model.rate - self.rate) > 1e-6:
                 raise PackageError(f"{files[0]}: an acoustic model at {model.rate:g} fps, the package's frame rate "
                                    f"is {self.rate:g}")
-            model.name = name
             cache[name] = model
         return cache[name]
 

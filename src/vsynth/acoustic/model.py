@@ -204,6 +204,14 @@ def model_inputs(logmel: np.ndarray, acoustic: AcousticConfig, stats: dict, rate
     return shifted(x, acoustic.shift_frames(rate)).astype(np.float32)
 
 
+def _refuse_long(where: str, seconds: float, acoustic: AcousticConfig) -> None:
+    if seconds > acoustic.max_seconds:
+        raise AudioInputError(
+            f"{where}: {seconds / 60:.1f} minutes of audio; the offline acoustic model takes at most "
+            f"{acoustic.max_seconds:g} s (max_seconds) in one piece: split it, or stream it through the live "
+            "variant (vsynth lipsync --live), which takes any length")
+
+
 def check_duration(path: str | os.PathLike, acoustic: AcousticConfig) -> float:
     """A recording's duration from its container (nothing decoded): one longer than the offline
     model's ``max_seconds`` is refused here, before hours of audio are read into memory."""
@@ -219,11 +227,7 @@ def check_duration(path: str | os.PathLike, acoustic: AcousticConfig) -> float:
             seconds = (float(s.duration * s.time_base) if s.duration else c.duration / 1e6 if c.duration else 0.0)
     except av.error.FFmpegError as e:
         raise MediaError(f"{path}: cannot read audio: {e}") from None
-    if seconds > acoustic.max_seconds:
-        raise AudioInputError(
-            f"{path}: {seconds / 60:.1f} minutes of audio; the offline acoustic model takes at most "
-            f"{acoustic.max_seconds:g} s (max_seconds) in one piece: split it, or stream it through the live "
-            "variant (vsynth lipsync --live), which takes any length")
+    _refuse_long(str(path), seconds, acoustic)
     return seconds
 
 
@@ -236,11 +240,7 @@ def check_recording(samples: np.ndarray, rate: int, where: str, acoustic: Acoust
     if len(x) == 0:
         raise AudioInputError(f"{where}: no audio samples")
     seconds = len(x) / rate
-    if seconds > acoustic.max_seconds:
-        raise AudioInputError(
-            f"{where}: {seconds / 60:.1f} minutes of audio; the offline acoustic model takes at most "
-            f"{acoustic.max_seconds:g} s (max_seconds) in one piece: split it, or stream it through the live "
-            "variant (vsynth lipsync --live), which takes any length")
+    _refuse_long(where, seconds, acoustic)
     levels = frame_levels_dbfs(x, FbankConfig(sample_rate=rate)) if len(x) >= rate // 100 else np.array([-200.0])
     peak = float(levels.max())
     if peak < SILENCE_DBFS:

@@ -11,18 +11,18 @@ DESCRIBE = {
 
 
 def describe(name: str) -> str:
+    """How the table names a voice condition (vsynth.acoustic.voices.parse_conditions's names)."""
+    from vsynth.acoustic.voices import parse_conditions
+
     if name in DESCRIBE:
         return DESCRIBE[name]
-    if name.startswith("shift-"):
-        return f"the speaker, pitch and formants x {name[6:]} (FFmpeg)"
-    if name.startswith("espeak-"):
-        voice = name[7:]
-        pitch = ""
-        if "-p" in voice and voice.rsplit("-p", 1)[1].isdigit():
-            voice, p = voice.rsplit("-p", 1)
-            pitch = f", pitch {p}"
-        return f"eSpeak NG {voice}{pitch}"
-    return name
+    try:
+        c = next(c for c in parse_conditions(name) if c.name == name)
+    except ValueError:
+        return name
+    if c.kind == "shift":
+        return f"the speaker, pitch and formants x {c.factor:g} (FFmpeg)"
+    return f"eSpeak NG {c.voice}" + (f", pitch {c.pitch}" if c.pitch != 50 else "")
 
 
 def _cell(entry: dict, own: dict, cls: str) -> str:

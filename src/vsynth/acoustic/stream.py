@@ -15,10 +15,7 @@ import numpy as np
 
 from vsynth.acoustic.features import CausalCmvn, OnlineFbank
 from vsynth.acoustic.model import SAMPLE_RATE, STREAM_HOLD, AcousticModel
-
-
-def _sigmoid(x):
-    return 0.5 * (1.0 + np.tanh(0.5 * x))
+from vsynth.dnn.seqinfer import _sigmoid
 
 
 class AcousticStream:

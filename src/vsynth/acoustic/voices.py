@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsynth.aam.articulation import aperture_width
 from vsynth.data.ctm import Segment
 
 VOWELS = {"aa", "ae", "ah", "ao", "aw", "ay", "eh", "er", "ey", "ih", "iy", "ow", "oy", "uh", "uw"}
@@ -161,6 +160,3 @@ def onset_summary(offsets: list[float]) -> dict:
     return {"count": int(d.size), "mean_abs_ms": float(np.abs(d).mean() * 1000),
             "mean_signed_ms": float(d.mean() * 1000), "median_signed_ms": float(np.median(d) * 1000)}
 
-
-def mouth(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return aperture_width(points)

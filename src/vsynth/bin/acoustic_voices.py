@@ -88,8 +88,8 @@ _CTX: dict = {}
 def _condition(cond: Condition) -> tuple[str, dict, dict | None, dict]:
     """One condition's audio, then every model on it: (name, facts, the tracked reference's figures
     on the speaker's own recordings or None, model -> figures)."""
+    from vsynth.aam.articulation import aperture_width as mouth
     from vsynth.aam.articulation import articulation
-    from vsynth.acoustic.voices import mouth
 
     c = _CTX
     log = lambda m: print(f"acoustic_voices: {m}", file=sys.stderr, flush=True)  # noqa: E731
