@@ -45,6 +45,10 @@ asr_modes=           # recognition modes of stage 11 (default: every mode of loc
 curve_fps=30         # stage 13: frame rate of the exported animation curves (24, 25, 30, 60...)
 face_motion=true     # stage 13's videos with the speaker's head motion and blinks (stage 2's model); false: a still head
 abtest_systems="PHDV_matched HSMM"  # stage 14's A/B test (the seed's: DNN PH+DV against the HMM)
+mos_systems="PHDV_matched HSMM"     # stage 14's MOS test with hidden reference (ITU-T P.910 ACR-HR)
+intel_systems="PHDV_matched HSMM"   # stage 14's speech-in-noise intelligibility test (GRID's keywords)
+intel_sentences=24   # its sentences (each viewer sees each once; 12 cells of 4 conditions x 3 SNRs)
+viewing_tests="ab mos intelligibility"  # the viewing tests stage 14 packages
 package_dir=exp/package  # stage 15: the model package (vsynth say/serve --model, vsynth.api)
 package_licence=     # stage 15: the data's licence in the package (default: the corpus recipe's)
 
@@ -92,6 +96,10 @@ Options (defaults as set now):
   --face-motion true|false  stage 13's videos with the speaker's own head motion and blinks ($face_motion;
                         the A/B test's stay still: they compare lips)
   --abtest-systems <list>  systems of the A/B test ($abtest_systems), fixed in advance
+  --mos-systems <list>  systems of the MOS test with hidden reference ($mos_systems)
+  --intel-systems <list>  systems of the speech-in-noise intelligibility test ($intel_systems)
+  --intel-sentences <n>  its test sentences ($intel_sentences; 0: all)
+  --viewing-tests <list>  the tests stage 14 packages ($viewing_tests; docs/abtest.md)
   --package-dir <dir>   stage 15's model package ($package_dir)
   --package-licence <text>  the data licence its manifest states (default: the corpus recipe's; a generic
                         corpus must give one)
@@ -114,7 +122,8 @@ Stages (in the order they run; every system is a row of exp/systems.tsv, the tab
                            no-video networks on data/dev        -> exp/results/dev, exp/default_system (chosen on dev)
   13 rendering, exports    the best no-video system, baselines  -> exp/results/video, exp/{hsmm,dominance}/video, exp/curves,
                            dlib on the renders and the real video -> exp/results/renders/RESULTS.md
-  14 A/B test              --abtest-systems' syntheses          -> exp/abtest/{test.json,video}
+  14 viewing tests         the systems named for each test      -> exp/abtest, exp/mos, exp/intelligibility
+                                                                   (test.json, stimuli/; served by vsynth.bin.abtest_serve)
   15 model package         the no-video networks and their models -> exp/package (manifest.json; vsynth say,
                                                                    vsynth serve, vsynth.api)
 (Stage numbers before this table's release meant other stages; they are not accepted as the old ones.)
@@ -353,8 +362,9 @@ fi
 
 if [ "$stage" -le 14 ] && [ "$stop_stage" -ge 14 ]; then
   export VSYNTH_STAGE=14   # recorded in each marker of the stage (a refusal names the stage to rerun)
-  log "Stage 14: the viewers' A/B test of $abtest_systems -> exp/abtest"
-  local/run_abtest.sh --nj "$nj" --systems "$abtest_systems" "$systems" data/test exp/aam/model exp/abtest
+  log "Stage 14: the viewing tests ($viewing_tests) -> exp/abtest, exp/mos, exp/intelligibility"
+  local/run_abtest.sh --nj "$nj" --tests "$viewing_tests" --systems "$abtest_systems" --mos-systems "$mos_systems" \
+    --intel-systems "$intel_systems" --intel-sentences "$intel_sentences" "$systems" data/test exp/aam/model exp
 fi
 if [ "$stage" -le 15 ] && [ "$stop_stage" -ge 15 ]; then
   export VSYNTH_STAGE=15   # recorded in each marker of the stage (a refusal names the stage to rerun)

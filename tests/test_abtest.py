@@ -100,7 +100,8 @@ def test_analysis_matches_hand_computed_majority_wins_and_binomial():
 
 
 def _definition(root: Path, n: int, with_reference: bool = True, video: bool = False) -> Path:
-    """A definition over n sentences of systems A and B (tiny mp4s where ``video``, else bytes)."""
+    """A definition over n sentences of systems A and B (tiny mp4s where ``video``, else bytes,
+    with no durations)."""
     files = {}
     for i, s in enumerate(("A", "B") + (("reference",) if with_reference else ())):
         files[s] = {}
@@ -113,7 +114,9 @@ def _definition(root: Path, n: int, with_reference: bool = True, video: bool = F
                 p.write_bytes(f"{s}{k}".encode())
             files[s][f"u{k:02d}"] = p
     ref = files.pop("reference", None)
-    definition.build(root / "test.json", files, {u: f"sentence {u}" for u in files["A"]}, reference=ref, seed=7)
+    definition.build(
+        root / "test.json", files, {u: f"sentence {u}" for u in files["A"]}, reference=ref, seed=7, durations=video
+    )
     return root / "test.json"
 
 
@@ -182,10 +185,67 @@ def test_definition_whose_hashes_do_not_match_is_refused(tmp_path):
         Store(tmp_path / "w.sqlite", definition.load(_definition(tmp_path / "third", 5)))
 
 
+LETTERS = "bcdfgjklmnpqrstuvxyz"
+DIGITS = ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine"]
+
+
+def _mouth_video(path: Path, seconds: float, seed: int, texture: float) -> None:
+    """A tiny talking "mouth" (an ellipse opening and closing on a grey face) with ``texture``
+    levels of noise (a render: little; a camera: more), a 220 Hz voice, as the renderer writes."""
+    import cv2
+    import numpy as np
+
+    from vsynth.aam.render import write_video
+
+    rng = np.random.default_rng(seed)
+    n = int(seconds * 25)
+    frames = []
+    for k in range(n):
+        f = np.full((64, 96, 3), 150, np.uint8)
+        opening = int(4 + 10 * abs(np.sin(2 * np.pi * (k / 25) * (2 + seed % 3))))
+        cv2.ellipse(f, (48, 40), (18, opening), 0, 0, 360, (40, 20, 90), -1)
+        f = np.clip(f + rng.normal(0, texture, f.shape), 0, 255).astype(np.uint8)
+        frames.append(f)
+    t = np.arange(int(seconds * 16000)) / 16000
+    voice = (6000 * np.sin(2 * np.pi * 220 * t) * (np.sin(2 * np.pi * 4 * t) > 0)).astype(np.int16)
+    write_video(path, frames, 25, voice, 16000)
+
+
+def _renders(root: Path, n: int, seconds: float = 0.4) -> dict:
+    """Tiny "renders" of systems A and B and "real recordings" of n GRID-like sentences (each its
+    own movement), with a video.scp and a text."""
+    root.mkdir(parents=True, exist_ok=True)
+    dirs = {}
+    scp, text = [], []
+    for i, s in enumerate(("A", "B", "real")):
+        dirs[s] = root / s
+        dirs[s].mkdir(parents=True, exist_ok=True)
+        for k in range(n):
+            utt = f"u{k:02d}"
+            _mouth_video(dirs[s] / f"{utt}.mp4", seconds, 100 * i + k, texture=12.0 if s == "real" else 1.0)
+            if s == "real":
+                scp.append(f"{utt} {dirs[s] / f'{utt}.mp4'}")
+                text.append(f"{utt} bin blue at {LETTERS[k % len(LETTERS)]} {DIGITS[(3 * k) % 10]} please")
+    (root / "video.scp").write_text("\n".join(scp) + "\n")
+    (root / "text").write_text("\n".join(text) + "\n")
+    return dirs
+
+
+def _package(root: Path, mode: str, n: int, extra: list[str] = (), seconds: float = 0.4) -> Path:
+    """A test of the tiny renders packaged by the real packager (every stimulus re-encoded)."""
+    from vsynth.bin import abtest_package
+
+    dirs = _renders(root / "renders", n, seconds)
+    out = root / mode / "test.json"
+    args = ["--mode", mode, "--video-scp", str(root / "renders/video.scp"), "--text", str(root / "renders/text")]
+    abtest_package.main([*args, "--seed", "7", *extra, str(out), f"A={dirs['A']}", f"B={dirs['B']}"])
+    return out
+
+
 @pytest.fixture(scope="module")
 def package(tmp_path_factory) -> Path:
-    """Six sentences of two systems and the real recordings, as small mp4s."""
-    return _definition(tmp_path_factory.mktemp("abtest"), 6, video=True)
+    """Six sentences of two systems and the real recordings, packaged as stage 14 does."""
+    return _package(tmp_path_factory.mktemp("abtest"), "ab", 6)
 
 
 def _votes(db: Path) -> int:
@@ -204,33 +264,65 @@ def _raw(url: str, method: str, path: str, body: bytes | None = None, headers: d
     return out
 
 
+def _raw_socket(url: str, data: bytes, read: int = 4096) -> bytes:
+    import socket
+
+    host, port = url.rsplit("/", 1)[-1].split(":")
+    with socket.create_connection((host, int(port)), timeout=30) as sock:
+        sock.sendall(data)
+        return sock.recv(read)
+
+
 def test_server_refuses_bad_votes_and_forged_ids_and_keeps_votes_over_a_restart(package, tmp_path):
+    import os
+
     db = tmp_path / "votes.sqlite"
     d = definition.load(package)
     with Server(package, db, ["--pairs", "4", "--attention", "1"], log=tmp_path / "server.log") as srv:
         v = HttpViewer(srv.url)
         v.start()
-        token = next(c.value for c in v.jar if c.name == "vsynth_viewer")
+        token = v.cookies["vsynth_viewer"]
         first = v.next()
         assert first["total"] == 5 and first["done"] == 0
         pos = first["trial"]["position"]
+        # the play-through rule, on the server's clock: a vote before it, an end too soon, an end
+        # without a start are refused; a start, the stimulus's duration, an end open the vote
+        assert v.vote(pos, "left") == (409, {"error": f"trial {pos} has not been played through yet"})
+        assert v.played(pos, "end")[0] == 409
+        assert v.played(pos, "start")[0] == 200
+        status, out = v.played(pos, "end")
+        assert status == 409 and "not played through" in out["error"], out
+        v.watch(first["trial"])
         assert v.vote(pos, "left")[0] == 200
         stored = _votes(db)
         assert stored == 1
-        js = {"Content-Type": "application/json", "Cookie": f"vsynth_viewer={token}"}
+        with sqlite3.connect(db) as c:
+            assert c.execute("SELECT plays FROM votes").fetchone()[0] == 2  # the server's count of starts
+        second = v.next()["trial"]  # shown, not played
+        jar = f"vsynth_viewer={token}; vsynth_csrf={v.csrf}"
+        js = {"Content-Type": "application/json", "Cookie": jar, "X-CSRF-Token": v.csrf}
+        vote = json.dumps({"position": second["position"], "choice": "left"})
         cases = {
             "a second vote for the same pair": (409, json.dumps({"position": pos, "choice": "right"}), js),
+            "a pair not played through": (409, vote, js),
             "a pair not assigned to the viewer": (404, json.dumps({"position": 99, "choice": "left"}), js),
             "an assigned pair not shown yet": (409, json.dumps({"position": 4, "choice": "left"}), js),
             "a forged viewer id": (
                 403,
-                json.dumps({"position": 1, "choice": "left"}),
-                {**js, "Cookie": "vsynth_viewer=forged-0123456789abcdef"},
+                vote,
+                {**js, "Cookie": f"vsynth_viewer=forged-0123456789abcdef; vsynth_csrf={v.csrf}"},
             ),
-            "no viewer id": (401, json.dumps({"position": 1, "choice": "left"}), {"Content-Type": "application/json"}),
+            "no viewer id": (401, vote, {**js, "Cookie": f"vsynth_csrf={v.csrf}"}),
+            "no CSRF token": (403, vote, {k: x for k, x in js.items() if k != "X-CSRF-Token"}),
+            "a wrong CSRF token": (403, vote, {**js, "X-CSRF-Token": "x" * 43}),
+            "a cross-site Origin": (403, vote, {**js, "Origin": "http://evil.example"}),
+            "a cross-site fetch": (403, vote, {**js, "Sec-Fetch-Site": "cross-site"}),
             "no preference, not offered": (400, json.dumps({"position": 1, "choice": "none"}), js),
             "a position that is not an integer": (400, json.dumps({"position": "1", "choice": "left"}), js),
             "a boolean position": (400, json.dumps({"position": True, "choice": "left"}), js),
+            "an oversized position": (400, json.dumps({"position": 10**30, "choice": "left"}), js),
+            "a negative position": (400, json.dumps({"position": -1, "choice": "left"}), js),
+            "deeply nested JSON": (400, "[" * 1010 + "]" * 1010, js),
             "malformed JSON": (400, '{"position": 1, "choice": ', js),
             "a JSON list": (400, "[1, 2]", js),
             "not JSON at all": (
@@ -238,14 +330,61 @@ def test_server_refuses_bad_votes_and_forged_ids_and_keeps_votes_over_a_restart(
                 "position=1&choice=left",
                 {**js, "Content-Type": "application/x-www-form-urlencoded"},
             ),
-            "an oversized body": (413, json.dumps({"position": 1, "choice": "left", "pad": "x" * 100_000}), js),
+            "a body over the vote's limit": (
+                413,
+                json.dumps({"position": 1, "choice": "left", "pad": "x" * 10_000}),
+                js,
+            ),
+            "a body over the server's limit": (
+                413,
+                json.dumps({"position": 1, "choice": "left", "pad": "x" * 100_000}),
+                js,
+            ),
         }
         for what, (status, body, headers) in cases.items():
-            got, out = _raw(srv.url, "POST", "/api/vote", body.encode(), headers)
-            assert got == status, (what, got, out)
-            if got != 413:
-                assert "error" in json.loads(out), (what, out)
-            assert _votes(db) == stored, what
+            for path in ("/api/vote", "/api/played"):
+                if path == "/api/played" and status not in (401, 403, 413, 415):
+                    continue
+                got, out = _raw(srv.url, "POST", path, body.encode(), headers)
+                assert got == status, (what, path, got, out)
+                if len(body) < 60_000:  # the app's errors are JSON; waitress refuses the largest itself
+                    assert "error" in json.loads(out), (what, out)
+                assert b"Traceback" not in out, what
+                assert _votes(db) == stored, what
+        # a body of 1 GiB is refused on its Content-Length, with only its first kilobyte sent
+        answer = _raw_socket(
+            srv.url,
+            b"POST /api/vote HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+            b"Content-Length: 1073741824\r\n\r\n" + b"x" * 1024,
+        )
+        assert answer.startswith(b"HTTP/1.1 413"), answer[:200]
+        # starting and resuming are state changes: they need the page's token, and a resume link
+        # only offers to continue (a cross-site link cannot swap the viewer)
+        assert _raw(srv.url, "POST", "/start", b"", {"Content-Type": "application/x-www-form-urlencoded"})[0] == 403
+        stranger = HttpViewer(srv.url)
+        status, page = stranger.request(f"/resume/{token}")
+        assert status == 200 and b'id="resume"' in page and "vsynth_viewer" not in stranger.cookies
+        assert stranger.request("/resume", f"token={token}".encode(), method="POST")[0] == 403  # no token
+        status, _ = stranger.request(
+            "/resume",
+            f"token={token}&csrf={stranger.csrf}".encode(),
+            {"Content-Type": "application/x-www-form-urlencoded"},
+        )
+        assert status == 200 and stranger.cookies["vsynth_viewer"] == token
+        # headers: no framing, no inline script, no sniffing; cookies HttpOnly and SameSite
+        c = http.client.HTTPConnection(*srv.url.rsplit("/", 1)[-1].split(":"), timeout=30)
+        c.request("GET", "/")
+        r = c.getresponse()
+        r.read()
+        assert r.getheader("X-Frame-Options") == "DENY" and "frame-ancestors 'none'" in r.getheader(
+            "Content-Security-Policy"
+        )
+        assert "script-src 'self'" in r.getheader("Content-Security-Policy")
+        assert r.getheader("X-Content-Type-Options") == "nosniff"
+        cookie = r.getheader("Set-Cookie")
+        assert "vsynth_csrf=" in cookie and "HttpOnly" in cookie and "SameSite=Strict" in cookie
+        assert "Secure" not in cookie  # plain HTTP without --secure-cookies
+        c.close()
         # only the definition's files are served, by their hash
         sha = d.sentences[0].videos["A"].sha256
         assert _raw(srv.url, "GET", f"/video/{sha}.mp4")[0] == 200
@@ -265,16 +404,21 @@ def test_server_refuses_bad_votes_and_forged_ids_and_keeps_votes_over_a_restart(
             assert status in (400, 404), (path, status)
             assert b"root:" not in body and b'"sentences"' not in body, path
         assert _raw(srv.url, "GET", "/resume/forged-token")[0] == 403
-        # a video changed after the server started is not served
-        victim = d.sentences[1].videos["B"]
-        saved = victim.path.read_bytes()
-        victim.path.write_bytes(saved + b"\0")
+        # a video changed after packaging (same size, its mtime put back) is not served, and the
+        # viewer's page says which trial is unavailable
+        victim = d.by_hash[second["left"].rsplit("/", 1)[1][:64]].path
+        saved, st = victim.read_bytes(), victim.stat()
+        victim.write_bytes(saved[:-100] + bytes(b ^ 1 for b in saved[-100:]))
+        os.utime(victim, ns=(st.st_atime_ns, st.st_mtime_ns))
         try:
-            assert _raw(srv.url, "GET", f"/video/{victim.sha256}.mp4")[0] == 410
+            assert victim.stat().st_size == st.st_size and victim.stat().st_mtime_ns == st.st_mtime_ns
+            assert _raw(srv.url, "GET", second["left"])[0] == 410
+            status, page = v.request("/trial")
+            assert status == 503 and b"Trial 2 of 5 (sentence " in page and b"cannot be shown" in page, page
         finally:
-            victim.path.write_bytes(saved)
-        second = v.next()["trial"]["position"]
-        assert v.vote(second, "right")[0] == 200
+            victim.write_bytes(saved)
+        v.watch(second)
+        assert v.vote(second["position"], "right")[0] == 200
     # the server is gone; its votes are not
     assert _votes(db) == 2
     with Server(package, db, ["--pairs", "4", "--attention", "1"], log=tmp_path / "server.log") as srv:
@@ -287,6 +431,38 @@ def test_server_refuses_bad_votes_and_forged_ids_and_keeps_votes_over_a_restart(
         assert status == 200 and b"Majority wins" in page
     log = (tmp_path / "server.log").read_text()
     assert "Traceback" not in log, log[-3000:]
+    assert "WARNING: no admin key" in log
+
+
+def test_server_refuses_unsafe_admin_settings_and_serves_results_behind_a_key(package, tmp_path):
+    def serve(*args: str) -> subprocess.CompletedProcess:
+        cmd = [sys.executable, "-m", "vsynth.bin.abtest_serve", "--db", str(tmp_path / "v.sqlite"), *args, str(package)]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+
+    for args, says in (
+        (["--admin-key", ""], "an empty admin key is refused"),
+        (["--admin-key", "abc&def#ghijklmnop"], "URL-safe characters"),
+        (["--admin-key", "short"], "16 to 128"),
+        (["--host", "0.0.0.0"], "open to anyone on a public address"),
+    ):
+        proc = serve(*args, "--port", "1")
+        assert proc.returncode == 1 and says in proc.stderr, (args, proc.stderr[-1500:])
+    assert not (tmp_path / "v.sqlite").exists()  # refused before anything was stored
+    log = tmp_path / "auto.log"
+    with Server(package, tmp_path / "k.sqlite", ["--admin-key", "auto", "--secure-cookies"], log=log) as srv:
+        key = log.read_text().split("/results?key=", 1)[1].split()[0]
+        v = HttpViewer(srv.url)
+        assert v.request("/results")[0] == 403 and v.request("/export.csv")[0] == 403
+        assert v.request(f"/results?key={key}x")[0] == 403
+        status, page = v.request(f"/results?key={key}")
+        assert status == 200 and f"/export.csv?key={key}".encode() in page
+        assert v.request("/export.csv", headers={"X-Admin-Key": key})[0] == 200
+        c = http.client.HTTPConnection(*srv.url.rsplit("/", 1)[-1].split(":"), timeout=30)
+        c.request("GET", "/")
+        r = c.getresponse()
+        r.read()
+        assert "Secure" in r.getheader("Set-Cookie")
+        c.close()
 
 
 def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
@@ -294,13 +470,22 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     d = definition.load(package)
     systems_of = systems_by_hash(d)
     results, errors = {}, []
-    with Server(package, db, ["--pairs", "5", "--attention", "1", "--threads", "16"], log=tmp_path / "s.log") as srv:
+    args = ["--pairs", "5", "--attention", "1", "--threads", "16", "--viewers-per-minute", "0"]
+    with Server(package, db, args, log=tmp_path / "s.log") as srv:
         barrier = threading.Barrier(50, timeout=60)
 
         def viewer(k: int) -> None:
             try:
                 barrier.wait()
-                results[k] = http_panel_viewer(srv.url, systems_of, Preference("A", 0.8), seed=k, max_trials=20)
+                results[k] = http_panel_viewer(
+                    srv.url,
+                    systems_of,
+                    Preference("A", 0.8),
+                    seed=k,
+                    max_trials=20,
+                    source=f"127.0.1.{k + 1}",
+                    think=(0.3, 0.6),
+                )
             except Exception as e:  # noqa: BLE001 - reported below
                 errors.append(f"viewer {k}: {e!r}")
 
@@ -345,6 +530,7 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     )
     r = json.loads((out / "results.json").read_text())
     assert r["attention"]["checks"] == r["attention"]["passed"] == 50
+    assert r["quality"]["flagged"] == 0, r["quality"]  # fifty attentive viewers from fifty clients
     assert r["pairs"][0]["pooled"]["n"] == 250 and (out / "preference.png").stat().st_size > 5000
     assert "## Majority wins" in (out / "RESULTS.md").read_text()
     # the CSV export analyses to the same figures
@@ -414,29 +600,40 @@ def test_no_preference_setting_admin_key_and_results_without_votes(tmp_path):
     from vsynth.abtest.app import Settings, create_app
 
     d = definition.load(_definition(tmp_path / "pkg", 4))
-    app = create_app(d, tmp_path / "votes.sqlite", Settings(n_pairs=2, allow_none=True, admin_key="s3cret"))
+    settings = Settings(n_pairs=2, allow_none=True, admin_key="s3cret-0123456789", require_play=False)
+    app = create_app(d, tmp_path / "votes.sqlite", settings)
     c = app.test_client()
     # the results exist before any vote, behind the key
     assert c.get("/results").status_code == 403 and c.get("/export.csv").status_code == 403
-    page = c.get("/results?key=s3cret")
+    page = c.get("/results?key=s3cret-0123456789")
     assert page.status_code == 200 and b"0 votes from 0 viewers" in page.data
-    assert c.get("/results/plot.png?key=s3cret").data[:4] == b"\x89PNG"
+    assert c.get("/results/plot.png?key=s3cret-0123456789").data[:4] == b"\x89PNG"
     empty = analysis.analyse([], d.pairs)
     assert empty["pairs"][0]["pooled"]["share"] is None and "| A | B | 0 | 0 | 0 | 0 | - | - |" in analysis.markdown(
         empty
     )
     # "no preference" is an answer where the setting offers it, and is stored as no system
-    assert b"You will see 2 pairs" in c.get("/").data
-    many = create_app(d, tmp_path / "many.sqlite", Settings(n_pairs=20)).test_client()
+    start = c.get("/").data
+    assert b"You will see 2 pairs" in start and b"Turn your sound on" in start and b'id="minutes"' in start
+    assert b"In which video do the lips match the voice better?" in start  # one question
+    many = create_app(d, tmp_path / "many.sqlite", Settings(n_pairs=20, require_play=False)).test_client()
     assert b"You will see 4 pairs" in many.get("/").data  # no more pairs than the test has sentences
-    assert c.post("/start").status_code == 303
+    csrf = c.get_cookie("vsynth_csrf").value
+    assert c.post("/start").status_code == 403  # no token
+    assert c.post("/start", data={"csrf": csrf}).status_code == 303
     page = c.get("/trial").data.decode()
-    assert 'id="vote-none"' in page and "1 of 2" in page
+    assert 'id="vote-none"' in page and "1 of 2" in page and "<script>" not in page  # no inline script
     first = c.get("/api/next").get_json()["trial"]["position"]
-    assert c.post("/api/vote", json={"position": first, "choice": "none"}).status_code == 200
+    h = {"X-CSRF-Token": csrf}
+    assert c.post("/api/vote", json={"position": first, "choice": "none"}, headers=h).status_code == 200
     second = c.get("/api/next").get_json()
     assert second["done"] == 1 and second["trial"]["position"] == first + 1
     rows = Store(tmp_path / "votes.sqlite", d).rows()
     assert [(r["choice"], r["chosen"]) for r in rows] == [("none", None)]
-    r = analysis.analyse(rows, d.pairs)["pairs"][0]
+    full = analysis.analyse(rows, d.pairs)
+    assert full["quality"]["per_viewer"] == {"1": ["too-fast"]}  # answered at once, without playing
+    r = analysis.analyse(rows, d.pairs, exclude_failed=False)["pairs"][0]
     assert r["no_preference"] == 1 and r["pooled"]["n"] == 0
+    # a video without a duration cannot be held to the play-through rule
+    with pytest.raises(ValueError, match="no duration"):
+        create_app(d, tmp_path / "x.sqlite", Settings())

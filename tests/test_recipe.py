@@ -315,13 +315,17 @@ def test_synthetic_recipe_stages(recipe):
 
 
 def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
-    """Stage 14: the A/B test of PHDV_matched against the HSMM, packaged and verified; a rerun does
-    nothing; the analysis runs once votes exist."""
+    """Stage 14: the A/B test of PHDV_matched against the HSMM and the MOS test with hidden
+    reference, packaged from the table of syntheses and verified (the intelligibility test needs
+    GRID's sentences: skipped here, with the reason); a rerun does nothing; the analysis runs once
+    votes exist."""
     from vsynth.abtest import definition
     from vsynth.abtest.store import Store
 
     proc = run(["./run.sh", "--stage", "14", "--stop-stage", "14", *args, *dnn], recipe, env=env)
-    assert "packaging the A/B test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
+    assert "packaging the ab test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
+    assert "packaging the mos test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
+    assert "no intelligibility test to package: its sentences are not GRID's" in proc.stdout, proc.stdout[-3000:]
     assert "vsynth.bin.abtest_serve" in proc.stdout
     d = definition.load(recipe / "exp/abtest/test.json")  # every hash checked against its file
     utts = [k for k, _ in read_table(recipe / "data/test/utt2spk")]
@@ -329,9 +333,17 @@ def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) ->
     assert d.utts == sorted(utts) and all(s.text for s in d.sentences)
     for s in d.sentences:
         assert len({v.sha256 for v in s.videos.values()}) == 3  # three different videos
-        assert s.videos["HSMM"].path == recipe / "exp/abtest/video/HSMM" / f"{s.utt}.mp4"
+        assert len({v.path.stat().st_size for v in s.videos.values()}) == 1  # of one size
+        assert s.videos["HSMM"].path.parent == recipe / "exp/abtest/stimuli/HSMM"
+        assert all(v.duration and v.duration > 0.3 for v in s.videos.values())
+    mos = definition.load(recipe / "exp/mos/test.json")
+    assert mos.mode == "mos" and mos.systems == ["PHDV_matched", "HSMM"] and mos.has_reference
+    # the MOS test reuses the A/B test's renders
+    assert sorted(p.name for p in (recipe / "exp/abtest/video").iterdir()) == ["HSMM", "PHDV_matched"]
+    assert not (recipe / "exp/mos/video").exists()
     again = run(["./run.sh", "--stage", "14", "--stop-stage", "14", *args, *dnn], recipe, env=env)
     assert "exp/abtest/test.json is up to date; nothing to do" in again.stdout, again.stdout[-2000:]
+    assert "exp/mos/test.json is up to date; nothing to do" in again.stdout, again.stdout[-2000:]
     store = Store(recipe / "exp/abtest/votes.sqlite", d, n_pairs=2)
     cast = 0
     for choice in ("left", "right"):

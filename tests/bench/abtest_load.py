@@ -1,9 +1,12 @@
-"""Load on the A/B test server: --viewers concurrent scripted viewers (plain HTTP clients on
-127.0.0.1, one thread each, released together) each start the test and vote every pair at once,
-as fast as the server answers. Bounded: --pairs votes per viewer and a --deadline in seconds.
-Checks that every vote was stored exactly once and that no request failed; prints the figures.
+"""Load on the A/B test server: --viewers concurrent scripted viewers (plain HTTP clients, one
+thread each, each from its own loopback address, released together) each start the test and vote
+every pair: with --watch after reporting a play-through that takes the pair's duration (the
+server's rule, as the page does), or with --no-require-play at once, as fast as the server answers.
+Bounded: --pairs votes per viewer and a --deadline in seconds. Checks that every vote was stored
+exactly once and that no request failed; prints the figures.
 
-  python tests/bench/abtest_load.py --viewers 50 --pairs 20 exp/abtest/test.json /tmp/abtest_load"""
+  python tests/bench/abtest_load.py --viewers 50 --pairs 20 --watch exp/abtest/test.json /tmp/abtest_load
+  python tests/bench/abtest_load.py --viewers 50 --pairs 20 --no-require-play exp/abtest/test.json /tmp/abtest_load"""
 
 from __future__ import annotations
 
@@ -25,6 +28,10 @@ def main() -> int:
     parser.add_argument("--pairs", type=int, default=20)
     parser.add_argument("--attention", type=int, default=1)
     parser.add_argument("--threads", type=int, default=16, help="server threads")
+    parser.add_argument(
+        "--watch", action="store_true", help="play each pair through (its duration) before voting, as the page does"
+    )
+    parser.add_argument("--no-require-play", action="store_true", help="serve without the play-through rule")
     parser.add_argument("--deadline", type=float, default=300, help="seconds before the run gives up")
     parser.add_argument("definition")
     parser.add_argument("out")
@@ -40,7 +47,17 @@ def main() -> int:
     with Server(
         args.definition,
         db,
-        ["--pairs", str(args.pairs), "--attention", str(args.attention), "--threads", str(args.threads)],
+        [
+            "--pairs",
+            str(args.pairs),
+            "--attention",
+            str(args.attention),
+            "--threads",
+            str(args.threads),
+            "--viewers-per-minute",
+            "0",
+            *(["--no-require-play"] if args.no_require_play else []),
+        ],
         log=out / "server.log",
     ) as srv:
         barrier = threading.Barrier(args.viewers, timeout=60)
@@ -55,6 +72,8 @@ def main() -> int:
                     Preference(d.systems[0], 0.8),
                     seed=k,
                     max_trials=args.pairs + args.attention + 1,
+                    watch=args.watch,
+                    source=f"127.0.{1 + k // 250}.{1 + k % 250}",  # a client each
                 )
                 spans[k] = time.monotonic() - t
             except Exception as e:  # noqa: BLE001 - counted and reported

@@ -1,17 +1,29 @@
-"""The A/B test definition (``test.json``): the systems, the pairs to compare, and for every test
-sentence the video of each system, each named by a path relative to the definition and its SHA-256.
-A vote stores the hashes of the two videos it was cast on, so it always refers to exactly the
-videos that were shown; the server refuses a definition whose files no longer match.
+"""A viewing test's definition (``test.json``): its mode, the systems, and for every test sentence
+each stimulus video, named by a path relative to the definition, its SHA-256 and its duration. A
+vote stores the hashes of the videos it was cast on, so it always refers to exactly the videos that
+were shown; the server refuses a definition whose files no longer match.
 
-Layout (version 1)::
+Modes:
 
-    {"version": 1, "name": "...", "seed": 0, "systems": ["PHDV", "HSMM"],
+- ``ab``: pairs of systems side by side, the viewer picks one (the seed's test); ``pairs``;
+- ``mos``: absolute category rating with a hidden reference (ITU-T P.910/P.913 ACR-HR): each
+  stimulus alone, rated 1-5, the real recording (``reference``) among them;
+- ``intelligibility``: speech in noise under a face: stimuli ``<condition>@<snr>`` for each
+  condition (the systems, the real face ``reference`` and ``audio`` alone: a still face) and SNR in
+  dB, plus ``reference@clean`` (no noise) for the attention check; each sentence's GRID
+  ``keywords`` (the letter and the digit) are the answers.
+
+Layout (version 2; version 1 is an ``ab`` test whose durations are read from its videos)::
+
+    {"version": 2, "mode": "ab", "name": "...", "seed": 0, "systems": ["PHDV", "HSMM"],
      "pairs": [["PHDV", "HSMM"]], "reference": "reference" | null,
-     "sentences": [{"utt": "s1-bbaz6p", "text": "bin blue at z six please",
-                    "videos": {"PHDV": {"path": "video/PHDV/s1-bbaz6p.mp4", "sha256": "..."}, ...}}]}
+     "conditions": [], "snrs": [], "noise": null,
+     "sentences": [{"utt": "s1-bbaz6p", "text": "bin blue at z six please", "keywords": null,
+                    "videos": {"PHDV": {"path": "video/PHDV/s1-bbaz6p.mp4", "sha256": "...",
+                                        "duration": 3.0}, ...}}]}
 
-``reference`` names the entry of ``videos`` that holds the real recording (the attention check's
-obvious answer); it is not one of ``systems``.
+``reference`` names the entry of ``videos`` that holds the real recording; it is not one of
+``systems``.
 """
 
 from __future__ import annotations
@@ -24,14 +36,21 @@ from pathlib import Path
 
 from vsynth.utils.fileio import sha256_file
 
-VERSION = 1
+VERSION = 2
 REFERENCE = "reference"
+AUDIO = "audio"  # the intelligibility test's audio-alone condition (a still face)
+CLEAN = "clean"  # the intelligibility test's SNR label of the noiseless attention check
+MODES = ("ab", "mos", "intelligibility")
+# GRID's grammar: command colour preposition LETTER DIGIT adverb; the letters leave out w
+GRID_LETTERS = tuple("abcdefghijklmnopqrstuvxyz")
+GRID_DIGITS = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine")
 
 
 @dataclass
 class Video:
     path: Path  # absolute
     sha256: str
+    duration: float | None = None  # seconds
 
 
 @dataclass
@@ -39,6 +58,21 @@ class Sentence:
     utt: str
     text: str
     videos: dict[str, Video]
+    keywords: dict[str, str] | None = None  # intelligibility: {"letter": "z", "digit": "6"}
+
+
+def stimulus(condition: str, snr: float | str) -> str:
+    """The name of an intelligibility stimulus: ``<condition>@<snr>`` (``-6``, ``clean``)."""
+    return f"{condition}@{snr if isinstance(snr, str) else format(float(snr), 'g')}"
+
+
+def grid_keywords(text: str) -> dict[str, str] | None:
+    """The letter and digit of a GRID sentence (``bin blue at z six please`` -> z, 6), or None
+    for a sentence that does not follow GRID's grammar."""
+    words = text.lower().split()
+    if len(words) != 6 or words[3] not in GRID_LETTERS or words[4] not in GRID_DIGITS:
+        return None
+    return {"letter": words[3], "digit": str(GRID_DIGITS.index(words[4]))}
 
 
 @dataclass
@@ -52,6 +86,10 @@ class Definition:
     pairs: list[tuple[str, str]]
     reference: str | None
     sentences: list[Sentence]
+    mode: str = "ab"
+    conditions: list[str] = field(default_factory=list)
+    snrs: list[float] = field(default_factory=list)
+    noise: str | None = None
     by_hash: dict[str, Video] = field(default_factory=dict)
     by_utt: dict[str, Sentence] = field(default_factory=dict)
 
@@ -61,7 +99,20 @@ class Definition:
 
     @property
     def has_reference(self) -> bool:
-        return self.reference is not None and all(self.reference in s.videos for s in self.sentences)
+        if self.reference is None:
+            return False
+        key = stimulus(self.reference, CLEAN) if self.mode == "intelligibility" else self.reference
+        return all(key in s.videos for s in self.sentences)
+
+
+def video_duration(path: str | os.PathLike) -> float:
+    """A video's duration in seconds: its frames over its rate (the error names the file)."""
+    from vsynth.media import probe_video
+
+    info = probe_video(path, decode=False)
+    if not info.num_frames or not info.frame_rate:
+        raise ValueError(f"{path}: cannot tell the video's duration (no frame count or rate)")
+    return info.num_frames / info.frame_rate
 
 
 def build(
@@ -72,29 +123,60 @@ def build(
     reference: dict[str, str | os.PathLike] | None = None,
     name: str = "A/B test",
     seed: int = 0,
+    mode: str = "ab",
+    systems: list[str] | None = None,
+    conditions: list[str] | None = None,
+    snrs: list[float] | None = None,
+    noise: str | None = None,
+    durations: bool = True,
 ) -> dict:
-    """The definition of the videos of each system (``{system: {utt: file}}``), over the sentences
-    every system has, hashed now; written atomically to ``out``. Paths are stored relative to
-    ``out``'s directory, so the package can be moved. ``pairs`` defaults to every pair of systems."""
+    """The definition of the stimuli (``{name: {utt: file}}``; the systems' names, or for the
+    intelligibility mode ``<condition>@<snr>``), over the sentences every stimulus has, hashed now;
+    written atomically to ``out``. Paths are stored relative to ``out``'s directory, so the package
+    can be moved. ``pairs`` (the A/B mode) defaults to every pair of systems; ``durations`` reads
+    each video's duration (off only for tests on placeholder files)."""
     from vsynth.utils.fileio import write_json
 
     out = Path(out)
-    systems = list(videos)
-    if len(systems) < 2:
+    if mode not in MODES:
+        raise ValueError(f"{out}: unknown test mode {mode!r} (one of {', '.join(MODES)})")
+    systems = list(systems or videos)
+    if mode == "ab" and len(systems) < 2:
         raise ValueError(f"{out}: an A/B test needs two or more systems, got {systems}")
-    if REFERENCE in systems:
-        raise ValueError(f"{out}: '{REFERENCE}' is the real recording's name, not a system's")
-    pairs = [tuple(p) for p in (pairs or itertools.combinations(systems, 2))]
+    if not systems:
+        raise ValueError(f"{out}: a viewing test needs at least one system")
+    for reserved in (REFERENCE, AUDIO):
+        if reserved in systems:
+            raise ValueError(f"{out}: '{reserved}' is a reserved condition's name, not a system's")
+    pairs = [tuple(p) for p in (pairs or itertools.combinations(systems, 2))] if mode == "ab" else []
     for p in pairs:
         if len(p) != 2 or p[0] == p[1] or not set(p) <= set(systems):
             raise ValueError(f"{out}: pair {list(p)} is not two of the systems {systems}")
+    if mode == "mos" and reference is None:
+        raise ValueError(f"{out}: a MOS test with a hidden reference needs the real recordings")
+    if mode == "intelligibility":
+        conditions = list(conditions or [*systems, REFERENCE, AUDIO])
+        snrs = [float(x) for x in (snrs or [])]
+        if not snrs:
+            raise ValueError(f"{out}: an intelligibility test needs one or more SNRs")
+        wanted = [stimulus(c, x) for c in conditions for x in snrs] + [stimulus(REFERENCE, CLEAN)]
+        missing = [k for k in wanted if k not in videos]
+        if missing:
+            raise ValueError(f"{out}: no videos of stimulus {missing[0]}")
     utts = sorted(set.intersection(*(set(v) for v in videos.values())))
     if reference is not None:
         utts = [u for u in utts if u in reference]
-    if not utts:
-        raise ValueError(f"{out}: no sentence has a video of every system")
-    base = out.parent.resolve()
     texts = texts or {}
+    keywords = {}
+    if mode == "intelligibility":
+        keywords = {u: grid_keywords(texts.get(u, "")) for u in utts}
+        utts = [u for u in utts if keywords[u]]
+    if not utts:
+        raise ValueError(
+            f"{out}: no sentence has a video of every stimulus"
+            + (" and GRID's letter and digit in its transcript" if mode == "intelligibility" else "")
+        )
+    base = out.parent.resolve()
 
     def entry(path) -> dict:
         p = Path(path).resolve()
@@ -104,7 +186,7 @@ def build(
 
     sentences = []
     for utt in utts:
-        vids = {s: entry(videos[s][utt]) for s in systems}
+        vids = {s: entry(videos[s][utt]) for s in videos}
         if reference is not None:
             vids[REFERENCE] = entry(reference[utt])
         by_sha: dict[str, str] = {}
@@ -115,14 +197,21 @@ def build(
                     "viewers could not tell them apart"
                 )
             by_sha[v["sha256"]] = k
-        sentences.append({"utt": utt, "text": texts.get(utt, ""), "videos": vids})
+        if durations:
+            for v in vids.values():
+                v["duration"] = round(video_duration(base / v["path"]), 4)
+        sentences.append({"utt": utt, "text": texts.get(utt, ""), "keywords": keywords.get(utt), "videos": vids})
     obj = {
         "version": VERSION,
+        "mode": mode,
         "name": name,
         "seed": int(seed),
         "systems": systems,
         "pairs": [list(p) for p in pairs],
-        "reference": REFERENCE if reference is not None else None,
+        "reference": REFERENCE if reference is not None or mode == "intelligibility" else None,
+        "conditions": conditions or [],
+        "snrs": snrs or [],
+        "noise": noise,
         "sentences": sentences,
     }
     write_json(obj, out)
@@ -137,20 +226,32 @@ def load(path: str | os.PathLike, verify: bool = True) -> Definition:
         obj = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not a test definition (invalid JSON: {e})") from None
-    if not isinstance(obj, dict) or obj.get("version") != VERSION:
-        raise ValueError(f"{path}: not a version-{VERSION} test definition")
+    if not isinstance(obj, dict) or obj.get("version") not in (1, VERSION):
+        raise ValueError(f"{path}: not a version-1 or version-{VERSION} test definition")
     try:
+        mode = str(obj.get("mode", "ab"))
+        if mode not in MODES:
+            raise ValueError(f"{path}: unknown test mode {mode!r} (one of {', '.join(MODES)})")
         systems = [str(s) for s in obj["systems"]]
-        pairs = [(str(a), str(b)) for a, b in obj["pairs"]]
+        pairs = [(str(a), str(b)) for a, b in obj.get("pairs", [])]
         reference = obj.get("reference")
+        conditions = [str(c) for c in obj.get("conditions", [])]
+        snrs = [float(x) for x in obj.get("snrs", [])]
         base = path.parent.resolve()
         sentences = []
         for s in obj["sentences"]:
-            vids = {k: Video((base / v["path"]).resolve(), str(v["sha256"])) for k, v in s["videos"].items()}
-            missing = [k for k in systems if k not in vids]
+            vids = {
+                k: Video((base / v["path"]).resolve(), str(v["sha256"]), v.get("duration"))
+                for k, v in s["videos"].items()
+            }
+            wanted = systems if mode != "intelligibility" else [stimulus(c, x) for c in conditions for x in snrs]
+            missing = [k for k in wanted if k not in vids]
             if missing:
                 raise ValueError(f"{path}: sentence {s['utt']} has no video of {missing}")
-            sentences.append(Sentence(str(s["utt"]), str(s.get("text", "")), vids))
+            kw = s.get("keywords")
+            if mode == "intelligibility" and not (isinstance(kw, dict) and {"letter", "digit"} <= set(kw)):
+                raise ValueError(f"{path}: sentence {s['utt']} has no keywords (letter and digit)")
+            sentences.append(Sentence(str(s["utt"]), str(s.get("text", "")), vids, kw))
     except (KeyError, TypeError, ValueError) as e:
         if isinstance(e, ValueError) and str(e).startswith(str(path)):
             raise
@@ -158,10 +259,20 @@ def load(path: str | os.PathLike, verify: bool = True) -> Definition:
     for a, b in pairs:
         if a not in systems or b not in systems or a == b:
             raise ValueError(f"{path}: pair {[a, b]} is not two of the systems {systems}")
-    if len(pairs) == 0 or not sentences:
+    if (mode == "ab" and len(pairs) == 0) or not sentences:
         raise ValueError(f"{path}: a test definition needs at least one pair and one sentence")
     d = Definition(
-        path.resolve(), str(obj.get("name", "A/B test")), int(obj.get("seed", 0)), systems, pairs, reference, sentences
+        path.resolve(),
+        str(obj.get("name", "A/B test")),
+        int(obj.get("seed", 0)),
+        systems,
+        pairs,
+        reference,
+        sentences,
+        mode,
+        conditions,
+        snrs,
+        obj.get("noise"),
     )
     for s in sentences:
         d.by_utt[s.utt] = s
@@ -179,4 +290,9 @@ def load(path: str | os.PathLike, verify: bool = True) -> Definition:
                         f"not the {v.sha256[:12]}... the definition records: it changed after packaging "
                         "(package the test again)"
                     )
+                if v.duration is None:  # a version-1 definition
+                    try:
+                        v.duration = video_duration(v.path)
+                    except Exception:  # noqa: BLE001 - a placeholder file: no duration, no play-through rule
+                        v.duration = None
     return d
