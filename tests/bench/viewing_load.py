@@ -1,10 +1,11 @@
 """A viewing test's server under the load of a public panel (issue 47), measured: the server as its
-own command with its default limits, then at once --slow slowloris clients (each on its own
-loopback address, a header line every 2 s, never finishing), --keepalive browser-equivalent
-clients (two HTTP/1.1 keep-alive connections each, the start page and a video fetched, then held
-idle, as Chromium holds them), --browsers real headless Chromium viewers left on their first
-trial; and then --new-viewers new viewers, one after another, each timed from the start page
-through Start to their first trial (plain HTTP), and one more in a fresh Chromium (the page's own
+own command with its default limits; --browsers real headless Chromium viewers left on their
+first trial; then at once --slow slowloris clients (each on its own loopback address, a header line
+every 2 s, never finishing, reconnecting whenever the server closes them) and --keepalive
+browser-equivalent clients (two HTTP/1.1 keep-alive connections each, the start page and a video
+fetched, then held idle, as Chromium holds them); and while all of them are connected,
+--new-viewers new viewers, one after another, each timed from the start page through Start to
+their first trial and its video (plain HTTP), and one more in a fresh Chromium (the page's own
 navigation timing). Prints and writes <out>/viewing_load.json.
 
   python tests/bench/viewing_load.py --slow 150 --keepalive 100 --browsers 10 exp/abtest/test.json /tmp/viewing_load"""
@@ -58,20 +59,6 @@ def main() -> int:
     result: dict = {"slow": args.slow, "keepalive": args.keepalive, "browsers": args.browsers}
     drivers = []
     with Server(args.definition, db, [], log=out / "server.log") as srv:
-        until = time.monotonic() + args.hold
-        spans: list = []
-        slow = [
-            threading.Thread(
-                target=slow_client, args=(srv.url, f"127.0.{2 + k // 250}.{1 + k % 250}", 2.0, until, spans)
-            )
-            for k in range(args.slow)
-        ]
-        for t in slow:
-            t.start()
-        time.sleep(1)
-        held = [
-            KeepAliveBrowser(srv.url, video, source=f"127.1.{k // 250}.{1 + k % 250}") for k in range(args.keepalive)
-        ]
         why = browser_available()
         if args.browsers and why:
             print(f"viewing_load: no real browsers: {why}")
@@ -81,7 +68,23 @@ def main() -> int:
                 dr.get(srv.url + "/")
                 dr.find_element("id", "start").click()
                 drivers.append(dr)
-        time.sleep(2)
+        result["connections_of_browsers"] = established(srv.port)
+        until = time.monotonic() + args.hold
+        spans: list = []
+
+        def persistent(source: str) -> None:
+            while time.monotonic() < until:
+                slow_client(srv.url, source, 2.0, until, spans)
+
+        slow = [
+            threading.Thread(target=persistent, args=(f"127.0.{2 + k // 250}.{1 + k % 250}",)) for k in range(args.slow)
+        ]
+        for t in slow:
+            t.start()
+        time.sleep(1)
+        held = [
+            KeepAliveBrowser(srv.url, video, source=f"127.1.{k // 250}.{1 + k % 250}") for k in range(args.keepalive)
+        ]
         result["connections_open"] = established(srv.port)
         times = []
         for k in range(args.new_viewers):
@@ -101,6 +104,7 @@ def main() -> int:
             "max": round(max(x[1] for x in times), 3),
         }
         result["new_viewer_statuses"] = sorted({x[2] for x in times})
+        result["connections_open_after"] = established(srv.port)
         if not why:
             dr = chromium()
             try:
@@ -113,10 +117,13 @@ def main() -> int:
                 dr.quit()
         for dr in drivers:
             dr.quit()
+        time.sleep(20)  # the keep-alive clients idle past the server's idle timeout
+        result["keepalive_still_open_after_20s"] = sum(b.alive() for b in held)
         for t in slow:
             t.join(args.hold + 30)
-        result["slow_closed_by_server_s"] = {
-            "max": round(max((x for x in spans if x is not None), default=0), 2),
+        result["slow_connections"] = {
+            "made": len(spans),
+            "longest_s": round(max((x for x in spans if x is not None), default=0), 2),
             "refused": sum(x is None for x in spans),
         }
         for b in held:
