@@ -463,6 +463,26 @@ def test_server_refuses_unsafe_admin_settings_and_serves_results_behind_a_key(pa
         r.read()
         assert "Secure" in r.getheader("Set-Cookie")
         c.close()
+    # behind a TLS proxy: the scheme and the client's address from its headers; new viewers limited
+    args = ["--trusted-proxy", "127.0.0.1", "--viewers-per-minute", "3", "--client-viewers", "0"]
+    with Server(package, tmp_path / "p.sqlite", args, log=tmp_path / "p.log") as srv:
+        c = http.client.HTTPConnection(*srv.url.rsplit("/", 1)[-1].split(":"), timeout=30)
+        c.request("GET", "/", headers={"X-Forwarded-Proto": "https", "X-Forwarded-For": "203.0.113.7"})
+        r = c.getresponse()
+        r.read()
+        assert "Secure" in r.getheader("Set-Cookie") and r.getheader("Strict-Transport-Security")
+        c.close()
+        got = []
+        for k in range(4):
+            v = HttpViewer(srv.url)
+            v.request("/")
+            status, page = v.request(
+                "/start", f"csrf={v.csrf}".encode(), {"Content-Type": "application/x-www-form-urlencoded"}, "POST"
+            )
+            got.append(status)
+        assert got == [200, 200, 200, 429], got  # 3 a minute overall
+    with sqlite3.connect(tmp_path / "p.sqlite") as db:
+        assert db.execute("SELECT COUNT(*) FROM viewers").fetchone()[0] == 3
 
 
 def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
@@ -484,7 +504,7 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
                     seed=k,
                     max_trials=20,
                     source=f"127.0.1.{k + 1}",
-                    think=(0.3, 0.6),
+                    think=(0.3, 0.4),
                 )
             except Exception as e:  # noqa: BLE001 - reported below
                 errors.append(f"viewer {k}: {e!r}")
@@ -531,7 +551,9 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     r = json.loads((out / "results.json").read_text())
     assert r["attention"]["checks"] == r["attention"]["passed"] == 50
     assert r["quality"]["flagged"] == 0, r["quality"]  # fifty attentive viewers from fifty clients
-    assert r["pairs"][0]["pooled"]["n"] == 250 and (out / "preference.png").stat().st_size > 5000
+    pooled = r["pairs"][0]["pooled"]
+    assert pooled["n"] == 250 and (out / "preference.png").stat().st_size > 5000
+    assert pooled["ci95"][0] < 0.8 < pooled["ci95"][1]  # the planted 80% recovered
     assert "## Majority wins" in (out / "RESULTS.md").read_text()
     # the CSV export analyses to the same figures
     again = tmp_path / "again"

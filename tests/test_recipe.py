@@ -325,7 +325,7 @@ def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) ->
     proc = run(["./run.sh", "--stage", "14", "--stop-stage", "14", *args, *dnn], recipe, env=env)
     assert "packaging the ab test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
     assert "packaging the mos test of PHDV_matched HSMM" in proc.stdout, proc.stdout[-3000:]
-    assert "no intelligibility test to package: its sentences are not GRID's" in proc.stdout, proc.stdout[-3000:]
+    assert "no intelligibility test to package: it needs the recordings' audio" in proc.stdout, proc.stdout[-3000:]
     assert "vsynth.bin.abtest_serve" in proc.stdout
     d = definition.load(recipe / "exp/abtest/test.json")  # every hash checked against its file
     utts = [k for k, _ in read_table(recipe / "data/test/utt2spk")]

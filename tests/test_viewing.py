@@ -482,7 +482,7 @@ def _one_viewer(v: HttpViewer, answer, seed: int) -> None:
     rng = random.Random(seed)
     while (t := v.next()["trial"]) is not None:
         v.watch(t)
-        time.sleep(rng.uniform(0.35, 0.6))
+        time.sleep(rng.uniform(0.32, 0.45))
         status, out = v.vote(t["position"], **answer(t, rng))
         if status != 200:
             raise RuntimeError(f"{v.source}: vote on {t['position']}: {status} {out}")
@@ -490,7 +490,7 @@ def _one_viewer(v: HttpViewer, answer, seed: int) -> None:
 
 def test_simulated_panels_of_the_mos_and_intelligibility_modes_recover_their_planted_effects(tmp_path):
     # MOS: ratings from planted qualities, each viewer with a bias
-    pkg = _package(tmp_path / "mos", "mos", 3)
+    pkg = _package(tmp_path / "mos", "mos", 3, seconds=0.24)
     d = definition.load(pkg)
     assert d.mode == "mos" and d.reference == "reference"
     systems_of = systems_by_hash(d)
@@ -529,7 +529,7 @@ def test_simulated_panels_of_the_mos_and_intelligibility_modes_recover_their_pla
     assert r["mos"]["reference"]["mean"] > r["mos"]["A"]["mean"] > r["mos"]["B"]["mean"]
 
     # intelligibility: keyword accuracy planted per condition
-    pkg = _package(tmp_path / "intel", "intelligibility", 6, ["--snrs=-6,-3"])
+    pkg = _package(tmp_path / "intel", "intelligibility", 6, ["--snrs=-6,-3"], seconds=0.24)
     d = definition.load(pkg)
     assert d.conditions == ["A", "B", "reference", "audio"] and d.snrs == [-6.0, -3.0]
     assert all(s.keywords for s in d.sentences)
@@ -590,7 +590,7 @@ def test_each_mode_through_the_real_page_in_headless_chromium(tmp_path):
             ("mos", [], ["--pairs", "1"]),
             ("intelligibility", ["--snrs=-6"], ["--pairs", "2", "--attention", "1"]),
         ):
-            pkg = _package(tmp_path / mode, mode, 3, extra)
+            pkg = _package(tmp_path / mode, mode, 3, extra, seconds=0.24)
             d = definition.load(pkg)
             (shots / mode).mkdir(parents=True)
             with Server(pkg, tmp_path / f"{mode}.sqlite", serve, log=tmp_path / f"{mode}.log") as srv:

@@ -175,10 +175,14 @@ def write_video(
     audio: np.ndarray | None = None,
     sample_rate: int = 16000,
     crf: int = 18,
+    constant_kbps: int | None = None,
+    audio_kbps: int | None = None,
 ) -> None:
     """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional int16 audio as AAC:
     ``audio`` of shape (samples,) or (samples, channels), one or two channels, at ``sample_rate``.
-    The index (moov) comes first ("fast start"), so that a browser plays the file while it loads."""
+    The index (moov) comes first ("fast start"), so that a browser plays the file while it loads.
+    The video is at constant quality ``crf``, or with ``constant_kbps`` at a constant bitrate
+    (x264's CBR with filler, a 0.1 s buffer: the viewing tests' stimuli); ``audio_kbps`` sets AAC's."""
     import av
 
     h, w = frames[0].shape[:2]
@@ -188,6 +192,16 @@ def write_video(
             vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
             vs.width, vs.height, vs.pix_fmt = w2, h2, "yuv420p"
             vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": "mbtree=0"}
+            if constant_kbps:
+                bits = constant_kbps * 1000
+                vs.bit_rate = bits
+                vs.options = {
+                    "preset": "veryfast",
+                    "maxrate": str(bits),
+                    "minrate": str(bits),
+                    "bufsize": str(bits // 10),
+                    "x264-params": "nal-hrd=cbr:force-cfr=1:mbtree=0",
+                }
             astream = None
             if audio is not None:
                 samples = np.asarray(audio, np.int16)
@@ -197,6 +211,8 @@ def write_video(
                 layout = "mono" if samples.shape[1] == 1 else "stereo"
                 astream = container.add_stream("aac", rate=sample_rate)
                 astream.layout = layout
+                if audio_kbps:
+                    astream.bit_rate = audio_kbps * 1000
             for k, f in enumerate(frames):
                 if (h2, w2) != (h, w):
                     f = cv2.copyMakeBorder(f, 0, h2 - h, 0, w2 - w, cv2.BORDER_REPLICATE)

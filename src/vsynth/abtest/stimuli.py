@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -95,42 +94,19 @@ def fit_audio(audio: np.ndarray | None, rate: int, seconds: float, to_rate: int)
 
 
 def encode(path: str | os.PathLike, frames: list[np.ndarray], audio: np.ndarray, profile: Profile) -> None:
-    """One stimulus (frames already of the profile's size), written atomically."""
-    import av
-    import cv2
+    """One stimulus (frames already of the profile's size), written atomically by the renderer's
+    writer at the profile's constant bitrates."""
+    from vsynth.aam.render import write_video
 
-    bits = profile.video_kbps * 1000
-    with atomic_path(path) as tmp:
-        with av.open(str(tmp), "w", format="mp4", container_options={"movflags": "+faststart"}) as c:
-            vs = c.add_stream("libx264", rate=Fraction(profile.frame_rate).limit_denominator(1001))
-            vs.width, vs.height, vs.pix_fmt = profile.width, profile.height, "yuv420p"
-            vs.bit_rate = bits
-            vs.options = {
-                "preset": "veryfast",
-                "maxrate": str(bits),
-                "minrate": str(bits),
-                "bufsize": str(bits // 10),
-                "x264-params": "nal-hrd=cbr:force-cfr=1:mbtree=0",
-            }
-            a = c.add_stream("aac", rate=profile.sample_rate)
-            a.layout = "mono"
-            a.bit_rate = profile.audio_kbps * 1000
-            for k, f in enumerate(frames):
-                vf = av.VideoFrame.from_ndarray(cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420), format="yuv420p")
-                vf.pts = k
-                for p in vs.encode(vf):
-                    c.mux(p)
-            for p in vs.encode():
-                c.mux(p)
-            s = np.asarray(audio, np.int16).reshape(1, -1)
-            for i in range(0, s.shape[1], 1024):
-                af = av.AudioFrame.from_ndarray(np.ascontiguousarray(s[:, i : i + 1024]), format="s16", layout="mono")
-                af.sample_rate = profile.sample_rate
-                af.pts = i
-                for p in a.encode(af):
-                    c.mux(p)
-            for p in a.encode():
-                c.mux(p)
+    write_video(
+        path,
+        frames,
+        profile.frame_rate,
+        np.asarray(audio, np.int16),
+        profile.sample_rate,
+        constant_kbps=profile.video_kbps,
+        audio_kbps=profile.audio_kbps,
+    )
 
 
 def pad_to_same_size(paths: list[Path], block: int = 512) -> int:

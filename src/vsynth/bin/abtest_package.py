@@ -167,10 +167,12 @@ def main(argv=None) -> int:
     profile = stimuli.profile_of([first], args.video_kbps)
     # what a stimulus's file name depends on besides its inputs (A/B and MOS stimuli are alike)
     settings = [profile, definition.VERSION] + ([snrs, args.noise, args.seed] if args.mode == "intelligibility" else [])
-    speech = {}
+    from vsynth.media import probe_video
+
+    speech = {}  # the voice of every stimulus: the recording's audio, else the real video's, else the render's
     for u in utts:
         src = wavs.get(u)
-        if src is None and u in videos:
+        if src is None and u in videos and probe_video(videos[u], decode=False).has_audio:
             src = videos[u]
         speech[u] = src
     spectrum = None
