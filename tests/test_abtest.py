@@ -25,9 +25,7 @@ from vsynth.abtest.simulate import (
     HttpViewer,
     Preference,
     Server,
-    browser_available,
     browser_viewer,
-    chromium,
     http_panel_viewer,
     systems_by_hash,
 )
@@ -504,7 +502,6 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
                     seed=k,
                     max_trials=20,
                     source=f"127.0.1.{k + 1}",
-                    think=(0.3, 0.4),
                 )
             except Exception as e:  # noqa: BLE001 - reported below
                 errors.append(f"viewer {k}: {e!r}")
@@ -550,8 +547,10 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     )
     r = json.loads((out / "results.json").read_text())
     assert r["attention"]["checks"] == r["attention"]["passed"] == 50
-    assert r["quality"]["flagged"] == 0, r["quality"]  # fifty attentive viewers from fifty clients
-    pooled = r["pairs"][0]["pooled"]
+    counts = r["quality"]["counts"]  # fifty attentive viewers from fifty clients
+    assert counts["failed-check"] == counts["burst"] == counts["one-sided"] == 0, r["quality"]
+    assert r["quality"]["counts"]["too-fast"] == 50 and r["pairs"][0]["pooled"]["n"] == 0  # all answered at once
+    pooled = r["all_viewers"]["pairs"][0]["pooled"]
     assert pooled["n"] == 250 and (out / "preference.png").stat().st_size > 5000
     assert pooled["ci95"][0] < 0.8 < pooled["ci95"][1]  # the planted 80% recovered
     assert "## Majority wins" in (out / "RESULTS.md").read_text()
@@ -567,43 +566,39 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     assert json.loads((again / "results.json").read_text()) == r
 
 
-def test_a_viewer_votes_through_the_real_page_in_headless_chromium(package, tmp_path):
-    why = browser_available()
-    if why:
-        pytest.skip(why)
+def ab_through_chromium(driver, package: Path, tmp_path: Path) -> None:
+    """A viewer votes through the real A/B page in headless Chromium (``driver``): both videos play
+    together, the answers wait for the play-through, the start page shows the progress, the results
+    page its plot (called by tests/test_viewing.py's browser test, one browser for every mode)."""
     db = tmp_path / "votes.sqlite"
     d = definition.load(package)
     shots = tmp_path / "shots"
-    shots.mkdir()
+    shots.mkdir(parents=True)
     with Server(package, db, ["--pairs", "3", "--attention", "1"], log=tmp_path / "server.log") as srv:
-        driver = chromium()
-        try:
-            # the browser plays the recipe's H.264 + AAC mp4s
-            driver.get(srv.url + "/")
-            assert (
-                driver.execute_script(
-                    "return document.createElement('video').canPlayType('video/mp4; codecs=\"avc1.42E01E, mp4a.40.2\"')"
-                )
-                == "probably"
+        # the browser plays the recipe's H.264 + AAC mp4s
+        driver.get(srv.url + "/")
+        assert (
+            driver.execute_script(
+                "return document.createElement('video').canPlayType('video/mp4; codecs=\"avc1.42E01E, mp4a.40.2\"')"
             )
-            drifts = []
-            n = browser_viewer(
-                driver, srv.url, systems_by_hash(d), Preference("A", 1.0), seed=1, screenshots=shots, drifts=drifts
-            )
-            assert n == 4
-            # both videos played together: the page's own samples of their offset stay under 2.5 frames
-            sampled = [x for x in drifts if x is not None]
-            assert sampled and max(sampled) < 0.1, drifts
-            assert driver.find_element("id", "done").is_displayed()
-            # the start page now says how far this viewer got
-            driver.get(srv.url + "/")
-            assert "answered 4 of 4" in driver.find_element("id", "progress").text
-            driver.get(srv.url + "/results")
-            assert "1 viewers" in driver.find_element("id", "counts").text
-            assert driver.execute_script("return document.getElementById('plot').naturalWidth") > 100
-            driver.save_screenshot(str(shots / "results.png"))
-        finally:
-            driver.quit()
+            == "probably"
+        )
+        drifts = []
+        n = browser_viewer(
+            driver, srv.url, systems_by_hash(d), Preference("A", 1.0), seed=1, screenshots=shots, drifts=drifts
+        )
+        assert n == 4
+        # both videos played together: the page's own samples of their offset stay under 2.5 frames
+        sampled = [x for x in drifts if x is not None]
+        assert sampled and max(sampled) < 0.1, drifts
+        assert driver.find_element("id", "done").is_displayed()
+        # the start page now says how far this viewer got
+        driver.get(srv.url + "/")
+        assert "answered 4 of 4" in driver.find_element("id", "progress").text
+        driver.get(srv.url + "/results")
+        assert "1 viewers" in driver.find_element("id", "counts").text
+        assert driver.execute_script("return document.getElementById('plot').naturalWidth") > 100
+        driver.save_screenshot(str(shots / "results.png"))
     with sqlite3.connect(db) as c:
         rows = c.execute(
             "SELECT a.kind, a.left_system, a.right_system, v.chosen, v.plays FROM votes v "

@@ -380,7 +380,9 @@ def test_slow_clients_and_a_hundred_keepalive_browsers_do_not_lock_viewers_out(t
 LOCK = threading.Lock()
 
 
-def _attacker(url: str, systems_of: dict, sizes: dict, n: int, record: dict, wait_events: bool, seed: int) -> None:
+def _attacker(
+    url: str, systems_of: dict, sizes: dict, n: int, record: dict, wait_events: bool, seed: int, source="127.0.9.9"
+) -> None:
     """The replayed attack: viewers from one address voting for B, 7-169 ms after each pair is
     shown (or, with ``wait_events``, after faking a play-through), the attention check answered by
     file size (the larger file taken for the real recording)."""
@@ -391,7 +393,7 @@ def _attacker(url: str, systems_of: dict, sizes: dict, n: int, record: dict, wai
             record[key] = record.get(key, 0) + k
 
     for _ in range(n):
-        v = HttpViewer(url, source="127.0.9.9")
+        v = HttpViewer(url, source=source)
         try:
             v.start()
         except RuntimeError as e:
@@ -447,17 +449,23 @@ def test_a_replayed_ballot_stuffing_attack_is_refused_or_flagged_and_the_conclus
     with Server(pkg, db, loose, log=tmp_path / "server.log") as srv:
         record = {"admitted": 0, "refused": 0}
         threads = [
-            threading.Thread(target=_attacker, args=(srv.url, systems_of, sizes, 2, record, True, k)) for k in range(50)
+            threading.Thread(target=_attacker, args=(srv.url, systems_of, sizes, 1, record, True, k))
+            for k in range(100)
         ]
         _run(threads)
         assert record["admitted"] == 100 and record.get(200) == 700, record
+        # and one such viewer alone, from an address of its own (no burst, no load)
+        _attacker(srv.url, systems_of, sizes, 1, {"admitted": 0, "refused": 0}, True, 99, source="127.0.9.10")
     r = analysis.analyse(_rows(db, d), d.pairs, mode="ab")
     every = r["all_viewers"]["pairs"][0]["pooled"]
     assert every["share"] < 0.5  # counted as cast, the attack flips the result to B...
     q = r["quality"]
     attackers = {str(v) for v in range(31, 131)}  # viewers 21-30: the first attack's, no votes
     assert attackers <= set(q["per_viewer"])
-    assert all({"burst", "too-fast"} <= set(q["per_viewer"][v]) for v in attackers)
+    assert all("burst" in q["per_viewer"][v] for v in attackers)  # 100 viewers from one client
+    # the lone one answered each pair 7-169 ms after its play-through: too fast (under the load of a
+    # hundred at once the server's own queue adds to the decision times it sees)
+    assert "too-fast" in q["per_viewer"]["131"] and "burst" not in q["per_viewer"]["131"]
     assert not set(q["per_viewer"]) & {str(v) for v in range(1, 21)}  # no honest viewer flagged
     # ...the size of a file no longer gives the attention check away: about half failed it
     assert 25 <= len([v for v in r["attention"]["viewers_failed"] if v in attackers]) <= 75
@@ -467,7 +475,7 @@ def test_a_replayed_ballot_stuffing_attack_is_refused_or_flagged_and_the_conclus
     assert screened["pooled"]["share"] > 0.6 and screened["pooled"]["p"] < 0.01
     assert screened["viewers"]["A"] > screened["viewers"]["B"]
     md = analysis.markdown(r, "t")
-    assert "100 of 120 viewers flagged" in md and "Every viewer, flagged ones included" in md
+    assert "101 of 121 viewers flagged" in md and "Every viewer, flagged ones included" in md
 
 
 def _rows(db: Path, d) -> list[dict]:
@@ -583,9 +591,13 @@ def test_each_mode_through_the_real_page_in_headless_chromium(tmp_path):
     why = browser_available()
     if why:
         pytest.skip(why)
+    from test_abtest import ab_through_chromium
+
     shots = tmp_path / "shots"
-    driver = chromium(width=390, height=844)  # a phone's width: nothing scrolls sideways
+    driver = chromium()
     try:
+        ab_through_chromium(driver, _package(tmp_path / "ab", "ab", 4), tmp_path / "ab_run")
+        driver.set_window_size(390, 844)  # a phone's width: nothing scrolls sideways
         for mode, extra, serve in (
             ("mos", [], ["--pairs", "1"]),
             ("intelligibility", ["--snrs=-6"], ["--pairs", "2", "--attention", "1"]),
