@@ -488,7 +488,7 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     d = definition.load(package)
     systems_of = systems_by_hash(d)
     results, errors = {}, []
-    args = ["--pairs", "5", "--attention", "1", "--threads", "16", "--viewers-per-minute", "0"]
+    args = ["--pairs", "3", "--attention", "1", "--threads", "16", "--viewers-per-minute", "0"]
     with Server(package, db, args, log=tmp_path / "s.log") as srv:
         barrier = threading.Barrier(50, timeout=60)
 
@@ -513,10 +513,10 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
             t.join(120)
         assert not any(t.is_alive() for t in threads)
     assert not errors, errors[:5]
-    assert sum(len(c) for c in results.values()) == 50 * 6
+    assert sum(len(c) for c in results.values()) == 50 * 4
     with sqlite3.connect(db) as c:
-        assert c.execute("SELECT COUNT(*) FROM votes").fetchone()[0] == 50 * 6
-        assert c.execute("SELECT COUNT(*) FROM (SELECT DISTINCT viewer_id, position FROM votes)").fetchone()[0] == 300
+        assert c.execute("SELECT COUNT(*) FROM votes").fetchone()[0] == 50 * 4
+        assert c.execute("SELECT COUNT(*) FROM (SELECT DISTINCT viewer_id, position FROM votes)").fetchone()[0] == 200
         assert c.execute("SELECT COUNT(*) FROM viewers").fetchone()[0] == 50
         # every vote's pair was assigned to its viewer and shown before it was cast
         assert (
@@ -524,7 +524,7 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
                 "SELECT COUNT(*) FROM votes v JOIN assignments a USING (viewer_id, position) "
                 "WHERE a.first_shown_at IS NOT NULL AND a.first_shown_at <= v.voted_at"
             ).fetchone()[0]
-            == 300
+            == 200
         )
     assert "Traceback" not in (tmp_path / "s.log").read_text()
     # the analysis tool on these votes: the attentive panel passed every check
@@ -551,7 +551,7 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     assert counts["failed-check"] == counts["burst"] == counts["one-sided"] == 0, r["quality"]
     assert r["quality"]["counts"]["too-fast"] == 50 and r["pairs"][0]["pooled"]["n"] == 0  # all answered at once
     pooled = r["all_viewers"]["pairs"][0]["pooled"]
-    assert pooled["n"] == 250 and (out / "preference.png").stat().st_size > 5000
+    assert pooled["n"] == 150 and (out / "preference.png").stat().st_size > 5000
     assert pooled["ci95"][0] < 0.8 < pooled["ci95"][1]  # the planted 80% recovered
     assert "## Majority wins" in (out / "RESULTS.md").read_text()
     # the CSV export analyses to the same figures

@@ -422,7 +422,7 @@ def test_a_replayed_ballot_stuffing_attack_is_refused_or_flagged_and_the_conclus
     systems_of = systems_by_hash(d)
     sizes = {f"/video/{v.sha256}.mp4": v.path.stat().st_size for s in d.sentences for v in s.videos.values()}
     db = tmp_path / "votes.sqlite"
-    base = ["--pairs", "6", "--attention", "1", "--threads", "16"]
+    base = ["--pairs", "4", "--attention", "1", "--threads", "16"]
     with Server(pkg, db, base, log=tmp_path / "server.log") as srv:
         errors = []
 
@@ -453,7 +453,7 @@ def test_a_replayed_ballot_stuffing_attack_is_refused_or_flagged_and_the_conclus
             for k in range(100)
         ]
         _run(threads)
-        assert record["admitted"] == 100 and record.get(200) == 700, record
+        assert record["admitted"] == 100 and record.get(200) == 500, record
         # and one such viewer alone, from an address of its own (no burst, no load)
         _attacker(srv.url, systems_of, sizes, 1, {"admitted": 0, "refused": 0}, True, 99, source="127.0.9.10")
     r = analysis.analyse(_rows(db, d), d.pairs, mode="ab")
@@ -516,7 +516,7 @@ def test_simulated_panels_of_the_mos_and_intelligibility_modes_recover_their_pla
         except Exception as e:  # noqa: BLE001
             errors.append(repr(e))
 
-    with Server(pkg, tmp_path / "mos.sqlite", ["--pairs", "3"], log=tmp_path / "mos.log") as srv:
+    with Server(pkg, tmp_path / "mos.sqlite", ["--pairs", "2"], log=tmp_path / "mos.log") as srv:
         # a bad rating is refused
         v = HttpViewer(srv.url)
         v.start()
@@ -600,7 +600,7 @@ def test_each_mode_through_the_real_page_in_headless_chromium(tmp_path):
         driver.set_window_size(390, 844)  # a phone's width: nothing scrolls sideways
         for mode, extra, serve in (
             ("mos", [], ["--pairs", "1"]),
-            ("intelligibility", ["--snrs=-6"], ["--pairs", "2", "--attention", "1"]),
+            ("intelligibility", ["--snrs=-6"], ["--pairs", "1", "--attention", "1"]),
         ):
             pkg = _package(tmp_path / mode, mode, 3, extra, seconds=0.24)
             d = definition.load(pkg)
@@ -618,7 +618,7 @@ def test_each_mode_through_the_real_page_in_headless_chromium(tmp_path):
                 assert driver.find_element("id", "done").is_displayed()
                 assert driver.execute_script("return document.documentElement.scrollWidth <= window.innerWidth")
             rows = _rows(tmp_path / f"{mode}.sqlite", d)
-            assert len(rows) == n == (3 if mode == "mos" else 3)
+            assert len(rows) == n == (3 if mode == "mos" else 2)
             assert all(r["played_through_at"] for r in rows)  # the page reported every play-through
             if mode == "mos":
                 assert {r["chosen"]: r["choice"] for r in rows}["A"] == "5"

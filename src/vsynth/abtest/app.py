@@ -233,7 +233,7 @@ def create_app(definition: Definition, db_path: str | os.PathLike, settings: Set
 
     @app.errorhandler(Exception)
     def internal_error(e: Exception):
-        log.error("internal error on %s %s: %s: %s", request.method, request.path, type(e).__name__, e)
+        log.exception("internal error on %s %s", request.method, request.path)  # the traceback: the log only
         return error(500, "internal error (logged on the server)", "Server error")
 
     @app.after_request
