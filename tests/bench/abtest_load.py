@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from vsynth.abtest import definition
-from vsynth.abtest.simulate import Preference, Server, http_panel_viewer, systems_by_hash
+from vsynth.abtest.simulate import Preference, Server, fresh_database, http_panel_viewer, systems_by_hash
 
 
 def main() -> int:
@@ -37,10 +37,7 @@ def main() -> int:
     parser.add_argument("out")
     args = parser.parse_args()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    db = out / "votes.sqlite"
-    for f in (db, db.with_suffix(".sqlite-wal"), db.with_suffix(".sqlite-shm")):
-        f.unlink(missing_ok=True)
+    db = fresh_database(out)
     d = definition.load(args.definition)
     systems_of = systems_by_hash(d)
     cast, errors, spans = {}, [], {}

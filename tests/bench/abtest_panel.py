@@ -26,7 +26,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from vsynth.abtest import definition
-from vsynth.abtest.simulate import Preference, Server, browser_available, browser_viewer, chromium, systems_by_hash
+from vsynth.abtest.simulate import (
+    Preference,
+    Server,
+    browser_available,
+    browser_viewer,
+    chromium,
+    fresh_database,
+    systems_by_hash,
+)
 
 
 def main() -> int:
@@ -36,9 +44,13 @@ def main() -> int:
     parser.add_argument("--pairs", type=int, default=20)
     parser.add_argument("--attention", type=int, default=1)
     parser.add_argument("--p", type=float, default=0.8, help="planted probability of choosing --system")
-    parser.add_argument("--viewer-share", type=float, default=1.0,
-                        help="share of the viewers with the planted taste; the others prefer the other system "
-                             "with the same --p (1: every viewer; 0.8 plants the seed's 80%% of viewers)")
+    parser.add_argument(
+        "--viewer-share",
+        type=float,
+        default=1.0,
+        help="share of the viewers with the planted taste; the others prefer the other system "
+        "with the same --p (1: every viewer; 0.8 plants the seed's 80%% of viewers)",
+    )
     parser.add_argument("--parallel", type=int, default=3, help="browsers at once")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("definition")
@@ -49,21 +61,20 @@ def main() -> int:
         print(f"abtest_panel: cannot run: {why}", file=sys.stderr)
         return 1
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    db = fresh_database(out)
     shots = out / "screenshots"
     shots.mkdir(exist_ok=True)
-    db = out / "votes.sqlite"
-    for f in (db, db.with_suffix(".sqlite-wal"), db.with_suffix(".sqlite-shm")):
-        f.unlink(missing_ok=True)
     d = definition.load(args.definition)
     if args.system not in d.systems:
         raise SystemExit(f"abtest_panel: {args.system} is not a system of {args.definition} ({d.systems})")
     systems_of = systems_by_hash(d)
     t0 = time.monotonic()
     with Server(
-        args.definition, db, ["--pairs", str(args.pairs), "--attention", str(args.attention)], log=out / "server.log"
+        args.definition,
+        db,
+        ["--pairs", str(args.pairs), "--attention", str(args.attention), "--client-viewers", "0"],  # all on loopback
+        log=out / "server.log",
     ) as srv:
-
         n_planted = round(args.viewer_share * args.viewers)
         other = next(s for p in d.pairs if args.system in p for s in p if s != args.system)
 
@@ -81,6 +92,7 @@ def main() -> int:
                     max_trials=args.pairs + args.attention + 1,
                     timeout=120,
                     screenshots=shots if k == 0 else None,
+                    think=(0.5, 1.5),  # a person's pause: answering at once is flagged too-fast
                 )
                 return n, time.monotonic() - t
             finally:

@@ -25,6 +25,7 @@ from vsynth.abtest.simulate import (
     Server,
     browser_available,
     chromium,
+    fresh_database,
     slow_client,
 )
 
@@ -50,10 +51,7 @@ def main() -> int:
     parser.add_argument("out")
     args = parser.parse_args()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    db = out / "votes.sqlite"
-    for f in (db, db.with_suffix(".sqlite-wal"), db.with_suffix(".sqlite-shm")):
-        f.unlink(missing_ok=True)
+    db = fresh_database(out)
     d = definition.load(args.definition)
     video = f"/video/{next(iter(d.sentences[0].videos.values())).sha256}.mp4"
     result: dict = {"slow": args.slow, "keepalive": args.keepalive, "browsers": args.browsers}

@@ -310,7 +310,13 @@ def quality_lines(result: dict) -> list[str]:
         "## Viewers' quality flags",
         "",
         f"{q['flagged']} of {q['viewers']} viewers flagged"
-        + (" and left out of the figures above the 'every viewer' rows" if result["excluded"] else " (kept)")
+        + (
+            " and left out of the figures above the 'every viewer' rows"
+            if result["excluded"]
+            else " (kept in every figure: --keep-failed)"
+            if q["flagged"]
+            else ""
+        )
         + ": "
         + ", ".join(f"{k} {n}" for k, n in q["counts"].items())
         + " (src/vsynth/abtest/quality.py: failed-check, too-fast, one-sided, burst = five or more viewers "

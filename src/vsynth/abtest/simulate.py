@@ -24,6 +24,17 @@ CHROMIUM = ("/usr/bin/chromium", "/usr/bin/chromium-browser")
 CHROMEDRIVER = ("/usr/bin/chromedriver", "/usr/lib/chromium/chromedriver")
 
 
+def fresh_database(out: str | os.PathLike) -> Path:
+    """``<out>/votes.sqlite`` with no votes: the directory made, an earlier run's database and its
+    WAL files removed (a pilot or benchmark starts from nothing)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    db = out / "votes.sqlite"
+    for f in (db, db.with_suffix(".sqlite-wal"), db.with_suffix(".sqlite-shm")):
+        f.unlink(missing_ok=True)
+    return db
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -164,14 +175,16 @@ def browser_viewer(
     screenshots: Path | None = None,
     drifts: list | None = None,
     keywords: dict[str, dict] | None = None,
+    think: tuple[float, float] = (0.0, 0.0),
 ) -> int:
     """One viewer through the real page of any mode: start, then for each trial press Play, wait
     until the answers open (the server saw the play-through), answer (A/B: by ``pref``; MOS: 5 for
     ``pref.system`` and the real recording, 2 or 3 for the others; intelligibility: the sentence's
-    ``keywords`` where given), until the thanks page. ``systems_of`` maps a
-    video's SHA-256 to its system (the viewer's script reads the page's video URLs; the page does not
-    say which is which). Returns the number of votes cast; ``drifts`` gets, per pair, the largest
-    offset in seconds between the two videos while both played (None where none was sampled)."""
+    ``keywords`` where given; each after ``think`` seconds drawn uniformly), until the thanks page.
+    ``systems_of`` maps a video's SHA-256 to its system (the viewer's script reads the page's video
+    URLs; the page does not say which is which). Returns the number of votes cast; ``drifts`` gets,
+    per pair, the largest offset in seconds between the two videos while both played (None where
+    none was sampled)."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as EC
     from selenium.webdriver.support.ui import WebDriverWait
@@ -203,6 +216,7 @@ def browser_viewer(
         drifts.append(sync["maxDrift"] if sync and sync["samples"] else None)
         if screenshots and votes == 0:
             driver.save_screenshot(str(screenshots / "pair.png"))
+        time.sleep(rng.uniform(*think))  # a person's pause before answering
         if mode == "ab":
             driver.find_element(By.ID, f"vote-{choose(pref, shown[0], shown[1], rng)}").click()
         elif mode == "mos":
