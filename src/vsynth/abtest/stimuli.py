@@ -127,10 +127,13 @@ def pad_to_same_size(paths: list[Path], block: int = 512) -> int:
     return target
 
 
-def profile_of(clips: list[Clip], video_kbps: int = 600) -> Profile:
-    """The profile of a test: the first synthesis's frame size (even) and rate."""
-    h, w = clips[0].frames[0].shape[:2]
-    return Profile(w + w % 2, h + h % 2, clips[0].frame_rate, video_kbps)
+def profile_of(render: str | os.PathLike, video_kbps: int = 600) -> Profile:
+    """The profile of a test: a render's frame size (made even) and rate, read from its header."""
+    from vsynth.media import probe_video
+
+    info = probe_video(render, decode=False)
+    w, h = info.width, info.height
+    return Profile(w + w % 2, h + h % 2, info.frame_rate, video_kbps)
 
 
 # noise

@@ -162,9 +162,8 @@ def main(argv=None) -> int:
     root = out.parent / "stimuli"
     snrs = [float(x) for x in args.snrs.split(",") if x.strip()] if args.mode == "intelligibility" else []
 
-    # the profile: the first system's first render
-    first = stimuli.read_clip(renders[systems[0]][utts[0]])
-    profile = stimuli.profile_of([first], args.video_kbps)
+    # the profile: the first system's first render's size and rate
+    profile = stimuli.profile_of(renders[systems[0]][utts[0]], args.video_kbps)
     # what a stimulus's file name depends on besides its inputs (A/B and MOS stimuli are alike)
     settings = [profile, definition.VERSION] + ([snrs, args.noise, args.seed] if args.mode == "intelligibility" else [])
     from vsynth.media import probe_video
