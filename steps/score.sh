@@ -90,6 +90,14 @@ if up_to_date --options "$options" "$dir/.done" "${inputs[@]}"; then
 fi
 rm -f "$dir/.done"
 echo "$cmdline" > "$dir/cmdline"
+scored=$(cd "$data" && pwd -P)
+if [ "$scored" != "$(pwd -P)/data/test" ]; then  # not the recipe's test set: the header names the set
+  case "$scored" in
+    "$(pwd -P)"/data/train|"$(pwd -P)"/data/dev) whose="the recipe's $(basename "$data") set" ;;
+    *) whose="not in the recipe's split" ;;
+  esac
+  extra+=(--scored "$(basename "$data"): $(wc -l < "$data/feats.scp") utterances, $data ($whose)")
+fi
 python3 -m vsynth.bin.score --phones-ctm "$data/phones.ctm" --figure-systems "$figure_systems" "${extra[@]}" \
   "$data/feats.scp" "$dir" "${items[@]}" 2>&1 | tee "$dir/log/score.log"
 utils/mark_done.sh --options "$options" --output "$dir/RESULTS.md" "$dir/.done" "${inputs[@]}"

@@ -6,7 +6,9 @@
 # word CTM (words.ctm) that goes with them. Writes <work>/{labels_ph,dvpred,labels,dump/<name>} (with
 # --dvs none the inputs go to <work>/dump_ph/<name>, so that a phone-only and a DV system of the same
 # recognised or typed phones keep their inputs side by side and a rerun of either does nothing) and
-# each system's trajectories in <dnn-exp>/synth/<name>/feats.scp (or --synth-dir, with one system).
+# each system's trajectories in <dnn-exp>/synth/<name>/feats.scp, or (new data scored with trained
+# models, leaving their dirs as they were) <synth-root>/<system>/feats.scp with --synth-root
+# (<system>: the exp dir's name less "dnn_"), or --synth-dir with one system.
 # Each step prints a progress line "synth_from_phones: [k/n] <what>"; a rerun does nothing.
 set -euo pipefail
 
@@ -15,6 +17,7 @@ dvpred=exp/dvpred    # the DV predictor (stage 5)
 dv_dir=exp/dv        # the DV model (stage 4): input layout and DV classes
 name="test"          # the set's name under <work>/dump and <dnn-exp>/synth
 synth_dir=           # with one system: its trajectories go here instead of <dnn-exp>/synth/<name>
+synth_root=          # each system's trajectories under <synth-root>/<system> instead of <dnn-exp>/synth/<name>
 features_dir=conf/features
 gv=false             # MLPG with global variance (steps/synth_dnn.sh --gv)
 gv_weight=1
@@ -27,7 +30,8 @@ echo "$cmdline"
 if [ $# -lt 4 ]; then
   echo "Usage: $0 [options] <data-dir> <align-dir> <work-dir> <dnn-exp-dir>..."
   echo "e.g.: $0 --name test_asr data/test_asr exp/asr/test exp/asr/test/synth exp/dnn_PHDV_matched"
-  echo "Options: --dvs predicted|none --dvpred <dir> --dv-dir <dir> --name <set> --synth-dir <dir> --features-dir <dir>"
+  echo "Options: --dvs predicted|none --dvpred <dir> --dv-dir <dir> --name <set> --synth-dir <dir> --synth-root <dir>"
+  echo "         --features-dir <dir>"
   echo "         --gv true|false --gv-weight <w>"
   exit 1
 fi
@@ -38,6 +42,10 @@ shift 3
 exps=("$@")
 if [ -n "$synth_dir" ] && [ ${#exps[@]} -ne 1 ]; then
   echo "$0: --synth-dir goes with one system, got ${#exps[@]}" >&2
+  exit 1
+fi
+if [ -n "$synth_dir" ] && [ -n "$synth_root" ]; then
+  echo "$0: --synth-dir and --synth-root: give one" >&2
   exit 1
 fi
 [ "$dvs" = predicted ] || [ "$dvs" = none ] || { echo "$0: --dvs is predicted or none, got '$dvs'" >&2; exit 1; }
@@ -70,6 +78,8 @@ for e in "${exps[@]}"; do
   progress "AAM trajectories (DNN + MLPG): $(basename "$e")"
   out=()
   [ -n "$synth_dir" ] && out=(--out-dir "$synth_dir")
+  system=$(basename "$e")
+  [ -n "$synth_root" ] && out=(--out-dir "$synth_root/${system#dnn_}")
   steps/synth_dnn.sh --gv "$gv" --gv-weight "$gv_weight" --require-dvs "$require" --features-dir "$features_dir" "${out[@]}" --name "$name" \
     "$e" "$dump" "$name" "$dv_dir"
 done

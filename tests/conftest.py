@@ -14,6 +14,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# The longest test files, run first: tests/run.sh spreads the files over two processes
+# (pytest-xdist, --dist loadfile), each file's tests in one of them, in this order, so that the
+# two longest start at once instead of one of them last. The rest keep their order.
+FIRST = ["test_recipe.py", "test_reliability.py", "test_porting.py", "test_viewing.py", "test_ddp.py",
+         "test_acoustic.py", "test_abtest.py", "test_aam.py", "test_asr.py"]
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: k for k, name in enumerate(FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(FIRST)))
+
 
 def grid_root() -> Path | None:
     """GRID s1 as the recipe finds it: $GRID, else the mirror db.sh names."""

@@ -88,7 +88,7 @@ def check_live(vsynth: str, package: Path, work: Path, timed: dict, std: np.ndar
     to compare the streams with; ``recording``: a WAV and its transcript for the page to align and
     play. Returns figures for the caller's report."""
     proc, url = start(vsynth, package, work, "--live-idle-s", "3", "--live-send-timeout-s", "3",
-                      "--live-streams", "12")
+                      "--live-streams", "12", "--request-timeout", "2")  # a WebSocket outlives the HTTP deadline
     figures = {}
     try:
         health = json.loads(request(f"{url}/healthz", key=None)[2])

@@ -14,6 +14,7 @@ import urllib.request
 from pathlib import Path
 
 KEY = "test-key-0123456789"
+SLOW_S = 4  # the service's --request-timeout in check_service: seconds to send a whole request
 
 
 def _wav(seconds: float, rate: int = 16000, bits: int = 16, fill: int = 0) -> bytes:
@@ -71,7 +72,7 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 def check_service(vsynth: str, package: Path, work: Path, grid_wav: tuple[Path, str] | None = None) -> None:
-    proc, url = start(vsynth, package, work, "--workers", "1", "--queue", "0")
+    proc, url = start(vsynth, package, work, "--workers", "1", "--queue", "0", "--request-timeout", str(SLOW_S))
     try:
         assert url.startswith("http://127.0.0.1:"), url
         status, _, body = request(f"{url}/healthz", key=None)  # no key needed to see it is up
@@ -147,8 +148,64 @@ def check_service(vsynth: str, package: Path, work: Path, grid_wav: tuple[Path, 
         t.join()
         assert slow[0][0] == 200, slow[0][:2]
         assert request(animate, text, "application/json")[0] == 200  # served again once free
+        _slow_clients(url)
     finally:
         stop(proc)
     log = [json.loads(line) for line in (work / "requests.log").read_text().splitlines()]
-    statuses = [e["status"] for e in log if e["path"] == "/v1/animate"]
-    assert {200, 401, 413, 415, 422, 503} <= set(statuses) and all("ms" in e and "id" in e for e in log)
+    requests = [e for e in log if "event" not in e]
+    statuses = [e["status"] for e in requests if e["path"] == "/v1/animate"]
+    assert {200, 401, 413, 415, 422, 503} <= set(statuses) and all("ms" in e and "id" in e for e in requests)
+    assert sum(e.get("event") == "request_timeout" for e in log) >= 4, log[-6:]
+
+
+def _slow_clients(url: str) -> None:
+    """Slow clients, the slow-loris attack (uvicorn alone keeps them for ever, resetting its timeout
+    on every byte): headers trickled a line every 0.5 s, a body that stalls, and a connection that
+    sends nothing are each closed once the request deadline has passed, while the service answers
+    others; a request delivered within it is served."""
+    import socket
+    from urllib.parse import urlsplit
+
+    from vsynth.abtest.simulate import slow_client
+
+    u = urlsplit(url)
+    spans: list = []
+    until = time.monotonic() + 5 * SLOW_S
+    trickles = [threading.Thread(target=slow_client, args=(url, None, 0.5, until, spans)) for _ in range(2)]
+
+    def held(first: bytes) -> float:
+        """Seconds until the service closes a connection that sent ``first`` and then nothing."""
+        t0 = time.monotonic()
+        with socket.create_connection((u.hostname, u.port), timeout=5 * SLOW_S) as s:
+            s.sendall(first)
+            try:
+                while s.recv(4096):
+                    pass
+            except (socket.timeout, ConnectionError):
+                return float("inf")
+        return time.monotonic() - t0
+
+    stalled: list = []
+    others = [threading.Thread(target=lambda f=f: stalled.append(held(f)))
+              for f in (b"", b"POST /v1/animate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                        b"X-API-Key: " + KEY.encode() + b"\r\nContent-Length: 100\r\n\r\n{\"text\": ")]
+    for t in trickles + others:
+        t.start()
+    time.sleep(1)
+    assert request(f"{url}/healthz", key=None)[0] == 200  # served while they hang on
+    slow = json.dumps({"text": "Good morning."}).encode()
+    with socket.create_connection((u.hostname, u.port), timeout=30) as s:  # within the deadline: served
+        s.sendall(b"POST /v1/animate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nX-API-Key: " +
+                  KEY.encode() + f"\r\nContent-Length: {len(slow)}\r\nConnection: close\r\n".encode())
+        time.sleep(SLOW_S / 4)
+        s.sendall(b"\r\n" + slow[:5])
+        time.sleep(SLOW_S / 4)
+        s.sendall(slow[5:])
+        answer = b""
+        while chunk := s.recv(65536):
+            answer += chunk
+    assert answer.startswith(b"HTTP/1.1 200"), answer[:300]
+    for t in trickles + others:
+        t.join()
+    for span in spans + stalled:
+        assert span is not None and SLOW_S - 0.5 <= span <= 2 * SLOW_S + 1, (spans, stalled)

@@ -292,6 +292,9 @@ def test_synthetic_recipe_stages(recipe):
     dev_scores = {p.stem for p in (recipe / "exp/results/dev").glob("*.json")}
     assert dev_scores == {"D", "DV_matched", "PHDV_matched", "D_stream", "D_seq_tiny", "PHDV_matched_seq_tiny"}, \
         dev_scores
+    dev_results = (recipe / "exp/results/dev/RESULTS.md").read_text()  # the header names the set it scores
+    assert "Scored here: dev: " in dev_results and "data/dev (the recipe's dev set)." in dev_results
+    assert "Scored here" not in results and "Models trained on" not in results
     assert (recipe / f"exp/dnn_{chosen}/best.pt").is_file() and "has the highest correlation" in proc.stdout
     assert (recipe / "exp/dnn_PHDV_dnn_tiny/stats.npz").is_file()
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000
@@ -474,6 +477,20 @@ def _text_only(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None
     again = run(["./run.sh", "--stage", "10", "--stop-stage", "10", *args, *dnn], recipe, env=env)
     assert "| without stress" in again.stdout and "| test | duration DNN |" in again.stdout
     assert again.stdout.count("nothing to do") >= 12, again.stdout
+    # A set scored by the trained duration model (issue 46's item 6): the report beside it, naming the
+    # set, and the model's dir left as it was, its own report included.
+    model = {p: p.read_bytes() for p in sorted((recipe / "exp/duration").rglob("*")) if p.is_file()}
+    score = ["steps/score_duration.sh", "exp/duration", "exp/duration_new", "new=exp/labels_ph/test"]
+    run(score, recipe, env=env)
+    report = (recipe / "exp/duration_new/report.md").read_text()
+    assert "| new | duration DNN |" in report and "Models trained on: Corpus:" in report, report
+    assert "Scored here: new: " in report and "labels exp/labels_ph/test" in report
+    assert json.loads((recipe / "exp/duration_new/scores.json").read_text())["new"] == durations["test"]
+    assert "nothing to do" in run(score, recipe, env=env).stdout
+    assert {p: p.read_bytes() for p in sorted((recipe / "exp/duration").rglob("*")) if p.is_file()} == model
+    into_model = run(["steps/score_duration.sh", "exp/duration", "exp/duration", "new=exp/labels_ph/test"], recipe,
+                     env=env, check=False)
+    assert into_model.returncode != 0 and "is the model's own dir" in into_model.stderr
     results = (recipe / "RESULTS.md").read_text()
     assert "## From text alone" in results and "text only, warped through the phone boundaries" in results
     dominance = json.loads((recipe / "exp/results/Dominance.json").read_text())
@@ -1023,6 +1040,19 @@ def _no_video_path(recipe: Path, env: dict) -> None:
             again = run(cmd, recipe, env=env).stdout
             assert "redoing" not in again and "up to date" in again, (cmd, again[-1500:])
         assert (recipe / "exp/nv/sfp/dump_ph/nv/.done").is_file() and (recipe / "exp/nv/sfp/dump/nv/.done").is_file()
+        # New data synthesised by trained systems with their trajectories kept apart (--synth-root):
+        # each system under its own name there, nothing written into the systems' dirs.
+        systems = ["exp/dnn_PHDV_matched_dnn_tiny", "exp/dnn_D_dnn_tiny"]
+        before = {p for e in systems for p in (recipe / e).rglob("*")}
+        run(f"{sfp.replace('--name nv ', '--synth-root exp/nv/systems --name nv2 ', 1)} {' '.join(systems)}", recipe,
+            env=env)
+        for e in systems:
+            kept = dict(kaldiio.load_scp(str(recipe / f"exp/nv/systems/{e[8:]}/feats.scp")))
+            there = dict(kaldiio.load_scp(str(recipe / f"{e}/synth/novideo/feats.scp")))
+            std = np.load(recipe / f"{e}/stats.npz")["outputs_std"][:10]
+            assert sorted(kept) == sorted(there), e
+            assert max((np.abs(np.asarray(kept[u]) - there[u]).max(0) / std).max() for u in kept) <= 1e-3, e
+        assert {p for e in systems for p in (recipe / e).rglob("*")} == before
         # A system trained without DVs asked for predicted DVs: a clear error, nothing written.
         bad = run(
             "steps/synth_dnn.sh --require-dvs true --name x exp/dnn_D_dnn_tiny exp/nv/dump novideo exp/dv",

@@ -891,5 +891,6 @@ def test_a_new_set_is_labelled_and_scored_by_the_trained_models_leaving_them_unc
     item = "new=data/new/dv.ctm,exp/dvpred/dev/dv.ctm,exp/labels_ph/dev"
     sh(r6, ["steps/score_dvs.sh", "--out-dir", "exp/dvpred_new", "exp/dvpred", item], check=True)
     report = (r6 / "exp/dvpred_new/report.md").read_text()
-    assert "| new |" in report
+    assert "| new |" in report and "Models trained on: Corpus:" in report, report
+    assert "Scored here: new: " in report and "labels exp/labels_ph/dev" in report
     assert _bytes(models) == models  # the trained models and their reports by digest

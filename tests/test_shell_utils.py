@@ -126,3 +126,42 @@ def test_up_to_date_marker_records_what_the_outputs_were_made_from(tmp_path):
     # A marker of an older vsynth (an empty file) is not trusted.
     marker.write_text("")
     assert run([check, *args], tmp_path, check=False).returncode == 1
+
+
+def test_digest_cache_keeps_one_entry_per_file_and_survives_damaged_entries(tmp_path):
+    """The cache behind the checks (exp/.digests/): an entry per file digested or signed, written
+    by the step that computed it; a changed file is read again, a damaged or foreign entry is
+    ignored (never a wrong answer), and the one-file cache of before goes."""
+    import json
+    import os
+
+    check, mark = str(ROOT / "utils" / "up_to_date.sh"), str(ROOT / "utils" / "mark_done.sh")
+    (tmp_path / "exp").mkdir()
+    old = tmp_path / "exp/.digests.json"
+    old.write_text("{}")
+    inp, table, out = tmp_path / "input.bin", tmp_path / "feats.scp", tmp_path / "out"
+    inp.write_bytes(b"x" * 1000)
+    table.write_text(f"u1 {inp}\n")
+    out.write_text("y")
+    marker = tmp_path / ".done"
+    args = [str(marker), str(inp), str(table)]
+    run([mark, "--output", str(out), *args], tmp_path)
+    entries = sorted((tmp_path / "exp/.digests").rglob("*.json"))
+    kinds = {p.relative_to(tmp_path / "exp/.digests").parts[0] for p in entries}
+    assert kinds == {"d", "s"} and not old.exists(), entries
+    keys = {json.loads(p.read_text())["key"] for p in entries}
+    assert {str(inp.resolve()), str(table)} <= keys, keys
+    assert run([check, *args], tmp_path).returncode == 0
+    for p in entries:  # every entry cut short, or another file's: ignored, the files read again
+        p.write_text(p.read_text()[:10])
+    assert run([check, *args], tmp_path).returncode == 0
+    for p in sorted((tmp_path / "exp/.digests").rglob("*.json")):
+        e = json.loads(p.read_text())
+        e["key"] = "/somewhere/else"
+        p.write_text(json.dumps(e))
+    assert run([check, *args], tmp_path).returncode == 0
+    # The content changed under the same size (a new time): the cached digest is not used.
+    inp.write_bytes(b"z" * 1000)
+    os.utime(inp, ns=(inp.stat().st_mtime_ns + 10**9,) * 2)
+    proc = run([check, *args], tmp_path, check=False)
+    assert proc.returncode == 1 and f"input {table} changed" in proc.stdout, proc.stdout  # the scp names its file

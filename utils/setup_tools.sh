@@ -17,7 +17,9 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 . "$root/utils/parse_options.sh"
 
 packages=()
-command -v espeak-ng >/dev/null && ldconfig -p 2>/dev/null | grep -q libespeak-ng.so.1 || packages+=(espeak-ng)
+# grep reads the whole list (no -q): under pipefail, grep -q's early exit made ldconfig's write
+# fail (SIGPIPE), so the installed library read as missing and every run called apt-get
+command -v espeak-ng >/dev/null && ldconfig -p 2>/dev/null | grep libespeak-ng.so.1 >/dev/null || packages+=(espeak-ng)
 if [ "$exports" = true ]; then
   command -v blender >/dev/null || packages+=(blender)
   [ -f /usr/lib/python3/dist-packages/numpy/__init__.py ] || packages+=(python3-numpy)

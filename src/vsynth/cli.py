@@ -136,6 +136,8 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="synthesis threads")
     p.add_argument("--queue", type=int, default=32, help="requests waiting beyond the running ones before 503")
     p.add_argument("--log-file", help="structured (JSON lines) request log (default: stderr)")
+    p.add_argument("--request-timeout", type=float, default=30.0, help="seconds a connection has to send a whole "
+                   "request from its first byte (or from connecting) before it is closed: slow clients")
     p.add_argument("--live-system", help="the streaming system of /v1/live and the live page (default: the "
                    "package's first; 'none': no live synthesis)")
     p.add_argument("--live-streams", type=int, default=16, help="live streams at once (more are refused, 1013)")
@@ -434,7 +436,10 @@ def _serve(args) -> int:
     from vsynth.live import LiveLimits
 
     limits = LiveLimits(idle_s=args.live_idle_s, send_timeout_s=args.live_send_timeout_s, max_streams=args.live_streams)
-    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file, live, limits)
+    if not args.request_timeout > 0:
+        return _fail(f"--request-timeout must be > 0 seconds, got {args.request_timeout}")
+    return serve(synth, args.host, args.port, key, args.workers, args.queue, args.log_file, live, limits,
+                 args.request_timeout)
 
 
 def _live(synth, name: str | None):

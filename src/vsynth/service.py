@@ -386,8 +386,10 @@ def create_app(synth, api_key: str | None = None, workers: int = 1, queue: int =
 
 
 def serve(synth, host: str, port: int, api_key: str | None = None, workers: int = 1, queue: int = 8,
-          log_file: str | None = None, live=None, live_limits=None) -> int:
-    """Serve until SIGINT/SIGTERM. ``port`` 0 takes a free one; the line 'listening on <url>' names it."""
+          log_file: str | None = None, live=None, live_limits=None, request_timeout: float = 30.0) -> int:
+    """Serve until SIGINT/SIGTERM. ``port`` 0 takes a free one; the line 'listening on <url>' names it.
+    ``request_timeout``: seconds a connection has to deliver a whole request (headers and body) from
+    its first byte, or from connecting (the slow-client defence uvicorn lacks: :func:`_http_protocol`)."""
     import socket
 
     import uvicorn
@@ -416,6 +418,7 @@ def serve(synth, host: str, port: int, api_key: str | None = None, workers: int 
     print(f"vsynth serve: {synth.package.path}, system {synth.system}{live_note}; warm in {warm:.1f} s; "
           f"listening on {url}", flush=True)
     config = uvicorn.Config(app, log_config=None, access_log=False, timeout_graceful_shutdown=5,
+                            http=_http_protocol(request_timeout),
                             ws=_ws_protocol((live_limits or LiveLimits()).socket_buffer))
 
     def stopped(sig, frame):  # uvicorn shuts down gracefully on SIGINT/SIGTERM, then raises it again here
@@ -432,6 +435,47 @@ def serve(synth, host: str, port: int, api_key: str | None = None, workers: int 
 
 class _Stopped(Exception):
     pass
+
+
+def _http_protocol(timeout: float):
+    """uvicorn's HTTP/1.1 protocol (h11) with a deadline on receiving each request: a connection
+    must deliver a whole request, headers and body, within ``timeout`` seconds of its first byte
+    (the first request: of connecting), else it is closed. uvicorn's own keep-alive timeout runs only
+    between requests and restarts on every byte, so one byte every few seconds held a connection
+    for ever (a slow-loris client; uvicorn issue 157); ``tests/bench/slow_clients.py`` measures it. A
+    response being written, and a WebSocket once upgraded, are not timed."""
+    import h11
+    from uvicorn.protocols.http.h11_impl import H11Protocol
+
+    class DeadlineH11Protocol(H11Protocol):
+        def connection_made(self, transport):
+            super().connection_made(transport)
+            self._receipt = self.loop.call_later(timeout, self._receipt_expired)
+
+        def data_received(self, data: bytes) -> None:
+            if self._receipt is None and self.conn.their_state is h11.IDLE:  # a next request's first byte
+                self._receipt = self.loop.call_later(timeout, self._receipt_expired)
+            super().data_received(data)
+            if self.transport.get_protocol() is not self or self.conn.their_state not in (h11.IDLE, h11.SEND_BODY):
+                self._disarm()  # upgraded to a WebSocket, or received whole (DONE, MUST_CLOSE) or failed
+
+        def connection_lost(self, exc):
+            self._disarm()
+            super().connection_lost(exc)
+
+        def _disarm(self) -> None:
+            if self._receipt is not None:
+                self._receipt.cancel()
+                self._receipt = None
+
+        def _receipt_expired(self) -> None:
+            self._receipt = None
+            if self.conn.their_state in (h11.IDLE, h11.SEND_BODY) and not self.transport.is_closing():
+                log.info(json.dumps({"time": round(time.time(), 3), "event": "request_timeout", "seconds": timeout,
+                                     "client": self.client[0] if self.client else None}))
+                self.transport.close()
+
+    return DeadlineH11Protocol
 
 
 def _ws_protocol(send_buffer: int):

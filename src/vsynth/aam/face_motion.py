@@ -304,8 +304,15 @@ def close_eyes(frame: np.ndarray, shut: np.ndarray, weight: np.ndarray, closure:
     """The frame with its eyes blended towards the shut-eyes patch by ``closure`` under ``weight``."""
     if closure <= 0:
         return frame
-    a = (closure * weight)[..., None]
-    return (frame.astype(np.float32) * (1 - a) + shut.astype(np.float32) * a + 0.5).astype(np.uint8)
+    rows, cols = np.flatnonzero(weight.any(1)), np.flatnonzero(weight.any(0))
+    out = frame.copy()
+    if not len(rows):
+        return out
+    # only the weight's bounding box is blended: outside it every pixel stays as it is (the same bytes)
+    box = np.s_[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
+    a = (closure * weight[box])[..., None]
+    out[box] = (frame[box].astype(np.float32) * (1 - a) + shut[box].astype(np.float32) * a + 0.5).astype(np.uint8)
+    return out
 
 
 def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray) -> np.ndarray:

@@ -3,7 +3,8 @@
 train <train-labels> <dev-labels> <out>     the network (<out>/duration.pt), early-stopped on dev
 score <out> name=<label-dir> ...            RMSE, correlation and total-duration error against the
                                             labels' (forced-alignment) durations, with the per-phone
-                                            mean baseline: <out>/scores.json, <out>/report.md
+                                            mean baseline: <out>/scores.json, <out>/report.md, or with
+                                            --out-dir <dir> (a new set) there, the model's left as is
 predict <out> <untimed-dir> <untimed-labels> <align-out>
                                             times the text front end's phone sequence: writes
                                             <align-out>/{phones,words}.ctm (a pause keeps at least its
@@ -43,6 +44,8 @@ def get_parser() -> argparse.ArgumentParser:
     p.add_argument("dev_labels")
     p.add_argument("out_dir")
     p = sub.add_parser("score")
+    p.add_argument("--out-dir", dest="report_dir", default="",
+                   help="where report.md and scores.json go (default: the model's dir)")
     p.add_argument("out_dir")
     p.add_argument("sets", nargs="+", help="name=<label dir>")
     p = sub.add_parser("predict")
@@ -71,11 +74,15 @@ def _train(args) -> int:
 def _score(args) -> int:
     out = Path(args.out_dir)
     model = load_duration_model(out / "duration.pt", out)
-    scores = {}
+    scores, scored = {}, []
     for item in args.sets:
         name, _, path = item.partition("=")
-        scores[name] = evaluate(model, read_label_dir(path))
-    write_json(scores, out / "scores.json")
+        utts = read_label_dir(path)
+        scores[name] = evaluate(model, utts)
+        scored.append(f"{name}: {len(utts)} utterances, labels {path}")
+    report = Path(args.report_dir) if args.report_dir else out
+    report.mkdir(parents=True, exist_ok=True)
+    write_json(scores, report / "scores.json")
     rows = []
     for name, s in scores.items():
         for system, label in (("dnn", "duration DNN"), ("baseline", "per-phone mean")):
@@ -88,7 +95,7 @@ def _score(args) -> int:
     lines = [
         "# Phone durations predicted from the text's labels, against the forced alignment",
         "",
-        *header_lines(),
+        *header_lines(scored=scored if args.report_dir else None),
         "Every phone of each utterance's aligned phone sequence, silences and pauses included; 'speech' leaves out "
         "sil and sp. Total: the mean absolute error of each utterance's summed duration (and in % of it), and the "
         "mean signed error (+: too long).",
@@ -99,7 +106,7 @@ def _score(args) -> int:
         *rows,
         "",
     ]
-    with atomic_write(out / "report.md") as f:
+    with atomic_write(report / "report.md") as f:
         f.write("\n".join(lines))
     for name, s in scores.items():
         print(

@@ -157,13 +157,14 @@ def _score(args, log) -> int:
     exp = Path(args.exp_dir)
     table = json.loads((exp / "baseline.json").read_text())
     rate = P.load_predictor(exp / "predictor.pt").rate
-    figures = {}
+    figures, scored = {}, []
     for item in args.sets:
         name, _, rest = item.partition("=")
         oracle_path, pred_path, label_dir = rest.split(",")
         oracle, pred = read_ctm(oracle_path), read_ctm(pred_path)
         structures = P.phone_structures(label_dir)
         base = {u: P.baseline_segments(st, table) for u, st in structures.items() if u in oracle}
+        scored.append(f"{name}: {len(base)} utterances, DVs {oracle_path}, labels {label_dir}")
         figures[name] = {"predictor": P.compare(oracle, pred, rate), "phone baseline": P.compare(oracle, base, rate)}
         f = figures[name]["predictor"]
         log(
@@ -177,7 +178,7 @@ def _score(args, log) -> int:
     out = Path(args.out_dir) if args.out_dir else exp
     out.mkdir(parents=True, exist_ok=True)
     write_json(figures, out / "scores.json")
-    P.write_report(figures, out / "report.md", trials, timings)
+    P.write_report(figures, out / "report.md", trials, timings, scored if args.out_dir else None)
     return 0
 
 def main(argv=None) -> int:

@@ -39,6 +39,7 @@ def get_parser() -> argparse.ArgumentParser:
     parser.add_argument("--word-classes", help="<class> <word> ... per line: word accuracy per class")
     parser.add_argument("--systems", dest="table", help="the table of syntheses (default: the seed's systems)")
     parser.add_argument("--voices", help="the acoustic models on other voices (local/acoustic_voices.sh's voices.json)")
+    parser.add_argument("--scored", help="the scored set's description, where it is not the recipe's own test set")
     parser.add_argument("ref_scp")
     parser.add_argument("out_dir")
     parser.add_argument("systems", nargs="+", help="name=feats.scp")
@@ -164,7 +165,8 @@ def main(argv=None) -> int:
             with atomic_write(out / "words.json") as f:
                 json.dump(words, f, indent=1)
     voices = json.loads(Path(args.voices).read_text()) if args.voices else None
-    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation, table, words, voices)
+    write_results(scores, out / "RESULTS.md", len(refs), protocol, recognition, articulation, table, words, voices,
+                  args.scored)
     if phones is not None:
         utt = args.figure_utt or sorted(refs)[0]
         shown = {n: syns[n] for n in args.figure_systems.split(",") if n in syns} or syns

@@ -71,8 +71,13 @@ def load(path: str | os.PathLike = DEFAULT) -> dict | None:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
-def header_lines(path: str | os.PathLike = DEFAULT) -> list[str]:
+def header_lines(path: str | os.PathLike = DEFAULT, scored: list[str] | None = None) -> list[str]:
     """The lines a report opens with under its title (the corpus line and a blank line), or none
-    where stage 0 left no record."""
+    where stage 0 left no record. ``scored``: a report on sets other than the recipe's own split
+    (new clips scored by trained models) names them, one description each (e.g. "new: 85
+    utterances, exp/labels_ph/new"), and the corpus line then says what the models were trained on."""
     info = load(path)
-    return [describe(info), ""] if info else []
+    if not scored:
+        return [describe(info), ""] if info else []
+    lines = [f"Models trained on: {describe(info)}", ""] if info else []
+    return lines + [f"Scored here: {'; '.join(scored)}.", ""]

@@ -641,11 +641,13 @@ def jackknife(
     return out, bad
 
 
-def write_report(figures: dict, path, trials: list[dict], timings: dict) -> None:
+def write_report(figures: dict, path, trials: list[dict], timings: dict, scored: list[str] | None = None) -> None:
+    """``scored``: the sets' descriptions where they are not the recipe's split (a new set scored with
+    ``--out-dir``; :func:`vsynth.corpus.info.header_lines`)."""
     lines = [
         "# DV prediction from phones (stage 5)",
         "",
-        *header_lines(),
+        *header_lines(scored=scored),
         "Predicted DV sequences against the oracle DVs (stage 4, read off each utterance's own video), "
         f"boundaries within ±{next(iter(figures.values()))['predictor']['tolerance_ms']:.0f} ms. "
         "The baseline names each phone "

@@ -371,15 +371,18 @@ def write_results(
     table: list[System] | None = None,
     words: dict | None = None,
     voices: dict | None = None,
+    scored: str | None = None,
 ) -> None:
     """RESULTS.md of the scored systems (``scores``: name -> system_scores), each placed by its row of
     the table of syntheses (``table``; default: the seed's systems, seed_systems()): the seed's Table 5
     (synthesis without video, the baselines), text-only and audio-only syntheses beside their
-    aligned-timing rows, Table 3, the oracle conditions, then any system the table does not place."""
+    aligned-timing rows, Table 3, the oracle conditions, then any system the table does not place.
+    ``scored``: the scored set's description where it is not the recipe's own test set (new clips
+    scored with trained models), for the header to name."""
     table = seed_systems() if table is None else table
     by_name = {s.name: s for s in table}
     header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines = ["# Results", "", *header_lines()] + _protocol(protocol, num_utts)
+    lines = ["# Results", "", *header_lines(scored=[scored] if scored else None)] + _protocol(protocol, num_utts)
 
     def scored(name_of_table: str) -> list[System]:
         return [s for s in table if name_of_table in s.in_tables and s.name in scores]

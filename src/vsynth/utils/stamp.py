@@ -29,7 +29,7 @@ Signatures are what an output depends on, never when a file was touched:
 - an utterance-indexed table (``text``, ``utt2*``, ``*.scp``, ``*.ctm``): a hash of each
   utterance's lines and, in an scp, of the content of the file the utterance points at;
 - any other file: its content (SHA-256). Digests of large files are kept in a cache keyed by the
-  file's inode, size and modification time (``exp/.digests.json``), so a check reads a file again
+  file's inode, size and modification time (``exp/.digests/``), so a check reads a file again
   only after it changed, and a copied or restored corpus with new times is not a change;
 - a directory: the signature of every file under it (logs, locks, backups, temporary files aside).
 
@@ -79,48 +79,69 @@ def _stat_key(path: str) -> list | None:
 
 
 class _DigestCache:
-    """What is kept across processes, in ``$VSYNTH_DIGESTS`` or ``exp/.digests.json`` where the
+    """What is kept across processes, under ``$VSYNTH_DIGESTS`` or ``exp/.digests/`` where the
     working directory has an ``exp``: the SHA-256 of each file read, and the signature of each
     file signed, each valid while the files it was made from keep their inode, size and
     modification time (as git's index trusts a file's stat). A no-op rerun then reads no file's
-    content twice."""
+    content twice.
+
+    One small JSON file per entry (``d/`` digests, ``s/`` signatures, named by the SHA-1 of the
+    entry's path), read only when a check asks for that entry and written atomically: a check reads
+    the few entries of what it checks, not the whole cache (a GRID build has 7,500 entries, 2.8 MB
+    that each of the recipe's ~200 checks of a rerun read whole when they were one file), and
+    concurrent steps need no lock (two writers of one entry write the same facts)."""
 
     def __init__(self):
-        self.path: Path | None = None
-        self.digests: dict[str, list] | None = None
-        self.signatures: dict[str, dict] = {}
-        self.dirty = False
+        self.root: Path | None = None
+        self._resolved = False
+        self.digests: dict[str, list | None] = {}
+        self.signatures: dict[str, dict | None] = {}
+        self.new: dict[tuple[str, str], object] = {}
 
-    def _load(self) -> None:
-        if self.digests is not None:
-            return
-        env = os.environ.get("VSYNTH_DIGESTS")
-        self.path = Path(env) if env else (Path("exp/.digests.json") if Path("exp").is_dir() else None)
-        self.digests, self.signatures = {}, {}
-        if self.path is not None:
-            with contextlib.suppress(OSError, ValueError):
-                table = json.loads(self.path.read_text(encoding="utf-8"))
-                if isinstance(table, dict) and table.get("version") == VERSION:
-                    self.digests = table.get("digests", {})
-                    self.signatures = table.get("signatures", {})
+    def _dir(self) -> Path | None:
+        if not self._resolved:
+            env = os.environ.get("VSYNTH_DIGESTS")
+            self.root = Path(env) if env else (Path("exp/.digests") if Path("exp").is_dir() else None)
+            self._resolved = True
+        return self.root
+
+    def _entry(self, kind: str, key: str) -> Path | None:
+        root = self._dir()
+        if root is None:
+            return None
+        h = hashlib.sha1(key.encode("utf-8", "surrogateescape")).hexdigest()
+        return root / kind / h[:2] / f"{h}.json"
+
+    def _read(self, kind: str, key: str):
+        path = self._entry(kind, key)
+        if path is None:
+            return None
+        try:
+            entry = json.loads(path.read_bytes())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(entry, dict) or entry.get("version") != VERSION or entry.get("key") != key:
+            return None
+        return entry.get("value")
 
     def digest(self, path: str, st: os.stat_result) -> str:
-        self._load()
         key = os.path.realpath(path)
         stamp = [st.st_ino, st.st_size, st.st_mtime_ns]
-        hit = self.digests.get(key)
-        if hit is not None and hit[:3] == stamp:
+        if key not in self.digests:
+            self.digests[key] = self._read("d", key)
+        hit = self.digests[key]
+        if isinstance(hit, list) and hit[:3] == stamp:
             return hit[3]
         digest = _hash_bytes(path)
-        self.digests[key] = stamp + [digest]
-        self.dirty = True
+        self.digests[key] = self.new["d", key] = stamp + [digest]
         return digest
 
     def signature(self, key: str):
         """The cached signature of ``key`` while every file it was made from is as it was, else None."""
-        self._load()
-        hit = self.signatures.get(key)
-        if hit is None:
+        if key not in self.signatures:
+            self.signatures[key] = self._read("s", key)
+        hit = self.signatures[key]
+        if not isinstance(hit, dict):
             return None
         for dep, stamp in hit["deps"]:
             if _stat_key(dep) != stamp:
@@ -128,31 +149,26 @@ class _DigestCache:
         return hit["sig"]
 
     def keep(self, key: str, sig, deps: list[str]) -> None:
-        self._load()
-        self.signatures[key] = {"sig": sig, "deps": [[d, _stat_key(d)] for d in deps]}
-        self.dirty = True
+        self.signatures[key] = self.new["s", key] = {"sig": sig, "deps": [[d, _stat_key(d)] for d in deps]}
 
     def save(self) -> None:
-        if not self.dirty or self.path is None:
+        if not self.new or self._dir() is None:
+            self.new = {}
             return
-        from vsynth.utils.fileio import write_text
-
         with contextlib.suppress(OSError):
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            with open(str(self.path) + ".lock", "a") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)
-                merged = {"digests": {}, "signatures": {}}
-                with contextlib.suppress(OSError, ValueError):
-                    old = json.loads(self.path.read_text(encoding="utf-8"))
-                    if isinstance(old, dict) and old.get("version") == VERSION:
-                        merged = old
-                merged["digests"].update(self.digests)
-                merged["signatures"].update(self.signatures)
-                merged["digests"] = {k: v for k, v in merged["digests"].items() if os.path.exists(k)}
-                merged["signatures"] = {k: v for k, v in merged["signatures"].items() if os.path.exists(k)}
-                merged["version"] = VERSION
-                write_text(self.path, json.dumps(merged, sort_keys=True) + "\n")
-        self.dirty = False
+            for (kind, key), value in self.new.items():
+                path = self._entry(kind, key)
+                path.parent.mkdir(parents=True, exist_ok=True)
+                # renamed into place, not synced: a cache entry lost or cut short in a crash reads as
+                # absent (the file is read again), never as a wrong digest
+                tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+                tmp.write_text(json.dumps({"version": VERSION, "key": key, "value": value}, sort_keys=True))
+                os.replace(tmp, path)
+            old = self.root.with_name(".digests.json")  # the one-file cache of vsynth before this layout
+            if old.is_file():
+                old.unlink()
+                Path(str(old) + ".lock").unlink(missing_ok=True)
+        self.new = {}
 
 
 DIGESTS = _DigestCache()
