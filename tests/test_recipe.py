@@ -295,6 +295,20 @@ def test_synthetic_recipe_stages(recipe):
     dev_results = (recipe / "exp/results/dev/RESULTS.md").read_text()  # the header names the set it scores
     assert "Scored here: dev: " in dev_results and "data/dev (the recipe's dev set)." in dev_results
     assert "Scored here" not in results and "Models trained on" not in results
+    # New clips scored by stage 12's own step beside them (issue 46's item 6; here the test clips
+    # under a new name): the report names the set, and no model's or system's file changes.
+    exp = {p: p.read_bytes() for p in sorted((recipe / "exp").glob("dnn_D_dnn_tiny/**/*")) if p.is_file()}
+    run(["utils/copy_data_dir.sh", "data/test", "data/new"], recipe)
+    for name in ("feats.scp", "phones.ctm", "words.ctm"):
+        shutil.copy(recipe / "data/test" / name, recipe / "data/new" / name)
+    run(["steps/score.sh", "--aam-dir", "exp/aam/model", "data/new", "exp/results_new",
+         "D=exp/dnn_D_dnn_tiny/synth/test/feats.scp"], recipe)
+    new = (recipe / "exp/results_new/RESULTS.md").read_text()
+    n_new = len(read_table(recipe / "data/new/utt2spk"))
+    assert f"Scored here: new: {n_new} utterances, data/new (not in the recipe's split)." in new, new[:1500]
+    scored = [json.loads((recipe / f"exp/{d}/D.json").read_text()) for d in ("results_new", "results")]
+    assert all(scored[0][k] == scored[1][k] for k in ("correlation", "rmse", "landmark_iod"))  # the same clips
+    assert {p: p.read_bytes() for p in sorted((recipe / "exp").glob("dnn_D_dnn_tiny/**/*")) if p.is_file()} == exp
     assert (recipe / f"exp/dnn_{chosen}/best.pt").is_file() and "has the highest correlation" in proc.stdout
     assert (recipe / "exp/dnn_PHDV_dnn_tiny/stats.npz").is_file()
     assert (recipe / "exp/results/figure1.png").stat().st_size > 10000

@@ -116,3 +116,22 @@ def test_sequence_models_are_registered_on_the_inputs_a_user_has(tmp_path):
     proc = run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "D", "--seq-confs", str(bad), *confs,
                 str(path)], ROOT, check=False)
     assert proc.returncode == 1 and "setting 'model' must be one of" in proc.stderr and str(bad) in proc.stderr
+
+
+def test_two_configs_of_one_sequence_class_are_told_apart_in_the_report():
+    """Issue 41's finding: blstm_mge.yaml and blstm_mge_gv.yaml both showed as "PH, blstm+mge"."""
+    from vsynth.scoring.report import distinct_labels
+
+    dnn = [("D", False)]
+    seq = [("conf/dnn/blstm_mge.yaml", "blstm+mge"), ("conf/dnn/blstm_mge_gv.yaml", "blstm+mge")]
+    table = recipe_systems(dnn, "conf/dnn/default.yaml", "conf/hsmm.yaml", "conf/dominance.yaml", ["lm"],
+                           seq_confs=seq, seq_features=dnn)
+    shown = {s.name: s.shown for s in distinct_labels(table)}
+    assert shown["D_blstm_mge"] == "PH, blstm+mge (blstm_mge)"
+    assert shown["D_blstm_mge_gv"] == "PH, blstm+mge (blstm_mge_gv)"
+    assert shown["D_blstm_mge_gv_text"] == "PH, blstm+mge (blstm_mge_gv)"  # its text row, beside its aligned one
+    assert shown["D"] == "PH" and shown["HSMM"] == "HSMM"
+    # one config of a class: named as before
+    one = recipe_systems(dnn, "conf/dnn/default.yaml", "conf/hsmm.yaml", "conf/dominance.yaml", ["lm"],
+                         seq_confs=seq[:1], seq_features=dnn)
+    assert {s.shown for s in distinct_labels(one) if s.name.startswith("D_blstm")} == {"PH, blstm+mge"}

@@ -91,6 +91,13 @@ class System:
         """How the report names the row: its label, and a sequence model's class (``PH, blstm+mge``)."""
         return self.label if self.is_seed_model else f"{self.label}, {self.model}"
 
+    def named_by_config(self) -> "System":
+        """The row with its config's name added to its model class (``PH, blstm+mge (blstm_mge_gv)``):
+        for two rows of one class and label that differ only in their configs."""
+        from dataclasses import replace
+
+        return replace(self, model=f"{self.model} ({Path(self.config).stem})")
+
     @property
     def is_seed_model(self) -> bool:
         """Whether the row is one of the seed's systems (its scores stand beside the paper's)."""

@@ -361,6 +361,18 @@ def _viewer_section(scores: dict, articulation: dict | None, words: dict | None,
     return lines + [""]
 
 
+def distinct_labels(table: list[System]) -> list[System]:
+    """The table with every row the report would name like another of its kind (two configs of one
+    sequence model class on the same inputs and timings) named by its config as well."""
+    from collections import Counter
+
+    def kind(s: System) -> tuple:
+        return s.shown, s.dvs, s.timing, s.recognition
+
+    seen = Counter(kind(s) for s in table)
+    return [s.named_by_config() if seen[kind(s)] > 1 and not s.is_seed_model else s for s in table]
+
+
 def write_results(
     scores: dict,
     path: Path,
@@ -379,7 +391,7 @@ def write_results(
     aligned-timing rows, Table 3, the oracle conditions, then any system the table does not place.
     ``scored``: the scored set's description where it is not the recipe's own test set (new clips
     scored with trained models), for the header to name."""
-    table = seed_systems() if table is None else table
+    table = distinct_labels(seed_systems() if table is None else table)
     by_name = {s.name: s for s in table}
     header = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines = ["# Results", "", *header_lines(scored=[scored] if scored else None)] + _protocol(protocol, num_utts)
