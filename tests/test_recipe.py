@@ -299,8 +299,9 @@ def test_synthetic_recipe_stages(recipe):
     # under a new name): the report names the set, and no model's or system's file changes.
     exp = {p: p.read_bytes() for p in sorted((recipe / "exp").glob("dnn_D_dnn_tiny/**/*")) if p.is_file()}
     run(["utils/copy_data_dir.sh", "data/test", "data/new"], recipe)
-    for name in ("feats.scp", "phones.ctm", "words.ctm"):
-        shutil.copy(recipe / "data/test" / name, recipe / "data/new" / name)
+    for name in ("feats.scp", "frame_rate", "feat_dim", "utt2num_frames", "phones.ctm", "words.ctm"):
+        if (recipe / "data/test" / name).is_file():
+            shutil.copy(recipe / "data/test" / name, recipe / "data/new" / name)
     run(["steps/score.sh", "--aam-dir", "exp/aam/model", "data/new", "exp/results_new",
          "D=exp/dnn_D_dnn_tiny/synth/test/feats.scp"], recipe)
     new = (recipe / "exp/results_new/RESULTS.md").read_text()
