@@ -164,8 +164,8 @@ class _DigestCache:
                 tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
                 tmp.write_text(json.dumps({"version": VERSION, "key": key, "value": value}, sort_keys=True))
                 os.replace(tmp, path)
-            old = self.root.with_name(".digests.json")  # the one-file cache of vsynth before this layout
-            if old.is_file():
+            old = Path("exp/.digests.json")  # the one-file cache of vsynth before this layout, where it was
+            if not os.environ.get("VSYNTH_DIGESTS") and old.is_file():
                 old.unlink()
                 Path(str(old) + ".lock").unlink(missing_ok=True)
         self.new = {}
