@@ -91,9 +91,10 @@ fi
 rm -f "$dir/.done"
 echo "$cmdline" > "$dir/cmdline"
 scored=$(cd "$data" && pwd -P)
-if [ "$scored" != "$(pwd -P)/data/test" ]; then  # not the recipe's test set: the header names the set
+here=$(pwd -P)
+if [ "$scored" != "$here/data/test" ]; then  # not the recipe's test set: the header names the set
   case "$scored" in
-    "$(pwd -P)"/data/train|"$(pwd -P)"/data/dev) whose="the recipe's $(basename "$data") set" ;;
+    "$here"/data/train|"$here"/data/dev) whose="the recipe's $(basename "$data") set" ;;
     *) whose="not in the recipe's split" ;;
   esac
   extra+=(--scored "$(basename "$data"): $(wc -l < "$data/feats.scp") utterances, $data ($whose)")

@@ -19,7 +19,9 @@ fi
 dir=$1
 out=$2
 shift 2
-[ "$(cd "$dir" 2>/dev/null && pwd -P)" != "$(mkdir -p "$out" && cd "$out" && pwd -P)" ] \
+[ -f "$dir/.done" ] || { echo "$0: expected file $dir/.done to exist (a finished duration model, stage 10)" >&2; exit 1; }
+mkdir -p "$out"
+[ "$(cd "$dir" && pwd -P)" != "$(cd "$out" && pwd -P)" ] \
   || { echo "$0: <out-dir> is the model's own dir $dir: give another (steps/train_duration.sh scores there)" >&2; exit 1; }
 inputs=("$dir/.done")  # the model, finished
 for item in "$@"; do
@@ -27,7 +29,6 @@ for item in "$@"; do
   [ -f "${item#*=}/.done" ] || { echo "$0: expected file ${item#*=}/.done to exist (labels of stage 6)" >&2; exit 1; }
   inputs+=("${item#*=}/.done")
 done
-[ -f "$dir/.done" ] || { echo "$0: expected file $dir/.done to exist (a finished duration model, stage 10)" >&2; exit 1; }
 . utils/lock.sh "$out"
 if up_to_date --options "$*" "$out/.done" "${inputs[@]}"; then
   echo "$0: $out/report.md is up to date; nothing to do"

@@ -33,7 +33,7 @@ One row a synthesis of the test set:
 from __future__ import annotations
 
 import csv
-from dataclasses import astuple, dataclass, fields
+from dataclasses import astuple, dataclass, fields, replace
 from pathlib import Path
 
 from vsynth.utils.fileio import atomic_write
@@ -94,8 +94,6 @@ class System:
     def named_by_config(self) -> "System":
         """The row with its config's name added to its model class (``PH, blstm+mge (blstm_mge_gv)``):
         for two rows of one class and label that differ only in their configs."""
-        from dataclasses import replace
-
         return replace(self, model=f"{self.model} ({Path(self.config).stem})")
 
     @property
