@@ -191,7 +191,10 @@ def write_video(
         with av.open(str(tmp), "w", format="mp4", container_options={"movflags": "+faststart"}) as container:
             vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
             vs.width, vs.height, vs.pix_fmt = w2, h2, "yuv420p"
-            vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": "mbtree=0"}
+            # veryfast without its partition search and adaptive B-frame decision: 39% less encoding
+            # time on one core for the same quality and size on rendered GRID frames (PSNR -0.01 dB,
+            # SSIM -0.0004, size -0.1%; docs/speed.md). The viewing tests' constant bitrate keeps veryfast.
+            vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": "mbtree=0:partitions=none:b-adapt=0"}
             if constant_kbps:
                 bits = constant_kbps * 1000
                 vs.bit_rate = bits
@@ -219,7 +222,8 @@ def write_video(
                 # OpenCV's BGR -> I420 (BT.601, studio range, 2 x 2 chroma means), the matrix every
                 # decoder assumes; faster than the encoder's own conversion, and closer to the frames
                 # once decoded (44.1 against 41.4 dB PSNR on rendered GRID frames).
-                vf = av.VideoFrame.from_ndarray(cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420), format="yuv420p")
+                # (the encoder reads the planes in place: no copy into a frame of the library's own)
+                vf = av.VideoFrame.from_numpy_buffer(cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420), format="yuv420p")
                 vf.pts = k
                 for packet in vs.encode(vf):
                     container.mux(packet)
