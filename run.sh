@@ -79,7 +79,8 @@ Options (defaults as set now):
   --dnn-systems <list>  the DNNs' feature systems ($dnn_systems); those with DV inputs are
                         also trained and tested on predicted DVs
   --seq-confs <list>    sequence models beside the DNNs ($seq_confs; "" for none): each a config
-                        of conf/dnn with a model: key (blstm, transformer, window, ffn_mge...)
+                        of conf/dnn with a model: key (blstm, transformer, window, ffn_mge...); lists
+                        split as the shell splits words: quote an item with a space ("'my confs/a.yaml' b.yaml")
   --seq-systems <list>  the feature systems each sequence model is trained on ($seq_systems)
   --acoustic-confs <list>  acoustic models ($acoustic_confs; "" for none): the speaker's
                         mouth from the sound itself (conf/acoustic/*.yaml; docs/acoustic.md)
@@ -145,6 +146,24 @@ utils/setup_tools.sh   # eSpeak NG, the voice of vsynth say --speak espeak
 . ./cmd.sh
 . ./db.sh
 
+# The lists of config files, split as the shell splits words: quote an item with a space inside the
+# list (--seq-confs "'my confs/a.yaml' conf/dnn/b.yaml"); one existing path is that path.
+list_items() {
+  python3 -c '
+import sys
+from vsynth.utils.cli import split_list
+try:
+    print("\n".join(split_list(*sys.argv[2:])))
+except ValueError as e:
+    sys.exit(f"{sys.argv[1]}: ERROR: {e}")' "$0" "$@"
+}
+seq_conf_items=$(list_items "$seq_confs" --seq-confs)
+acoustic_conf_items=$(list_items "$acoustic_confs" --acoustic-confs)
+mapfile -t seq_conf_list < <([ -z "$seq_conf_items" ] || echo "$seq_conf_items")
+mapfile -t acoustic_conf_list < <([ -z "$acoustic_conf_items" ] || echo "$acoustic_conf_items")
+for c in "${seq_conf_list[@]}"; do [ -f "$c" ] || { echo "$0: ERROR: --seq-confs: '$c' is not a file (quote an item with a space inside the list)" >&2; exit 1; }; done
+for c in "${acoustic_conf_list[@]}"; do [ -f "$c" ] || { echo "$0: ERROR: --acoustic-confs: '$c' is not a file (quote an item with a space inside the list)" >&2; exit 1; }; done
+
 corpus=$(local/corpus.sh --speaker "$speaker" --corpus-dir "$corpus_dir" --stage "$stage" "$corpus" data)
 log "corpus: $corpus"
 # The acoustic models learn from the corpus' audio: none where it has none (the synthetic corpus; a
@@ -152,7 +171,7 @@ log "corpus: $corpus"
 no_audio() {
   if [ -n "$acoustic_confs" ] && { [ "$corpus" = synthetic ] || { [ -d data/train ] && [ ! -f data/train/wav.scp ]; }; }; then
     log "the corpus has no audio: no acoustic models (--acoustic-confs)"
-    acoustic_confs=
+    acoustic_confs='' acoustic_conf_list=()
     return 0
   fi
   return 1
@@ -162,21 +181,11 @@ modes=local/$corpus/asr_modes
 [ -n "$asr_modes" ] || asr_modes=$(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs)
 sets="train dev test"
 systems=exp/systems.tsv
-# Paths travel through the table of syntheses and job lists as space-separated words: one with a
-# space or tab is refused here, naming the option, rather than split somewhere later.
-for opt in corpus_dir test_list dev_list landmark_overrides synthetic_conf aam_conf dv_conf dvpred_conf dnn_conf \
-  hsmm_conf dominance_conf g2p_conf duration_conf package_dir; do
-  case "${!opt}" in
-    *[[:space:]]*) echo "$0: ERROR: --${opt//_/-} '${!opt}': paths with spaces or tabs are not supported (the table of syntheses and the job lists are space-separated); move or link it to a path without" >&2; exit 1 ;;
-  esac
-done
-for c in $seq_confs; do [ -f "$c" ] || { echo "$0: ERROR: --seq-confs: $c is not a file (a path with a space is split into words: not supported)" >&2; exit 1; }; done
-for c in $acoustic_confs; do [ -f "$c" ] || { echo "$0: ERROR: --acoustic-confs: $c is not a file (a path with a space is split into words: not supported)" >&2; exit 1; }; done
 # Every settings file given, checked before any work (keys, types, ranges; one line naming file and key).
 configs=(aam="$aam_conf" dv="$dv_conf" dvpred="$dvpred_conf" dnn="$dnn_conf" hsmm="$hsmm_conf"
   dominance="$dominance_conf" g2p="$g2p_conf" duration="$duration_conf")
-for c in $seq_confs; do configs+=(dnn="$c"); done
-for c in $acoustic_confs; do configs+=(acoustic="$c"); done
+for c in "${seq_conf_list[@]}"; do configs+=(dnn="$c"); done
+for c in "${acoustic_conf_list[@]}"; do configs+=(acoustic="$c"); done
 python3 -m vsynth.bin.show_config --check "${configs[@]}"
 
 write_table() {
@@ -269,7 +278,7 @@ if [ "$stage" -le 7 ] && [ "$stop_stage" -ge 7 ]; then
     steps/feature_stats.sh "$d/train" exp/dv "$d/stats.npz" "exp/features${d#dump}"
   done
   # the acoustic models' filterbank (one dump per features and augmentation; training copies augmented)
-  for c in $acoustic_confs; do
+  for c in "${acoustic_conf_list[@]}"; do
     key=$(python3 -m vsynth.bin.acoustic_key "$c")
     steps/dump_acoustic.sh --acoustic-config "$c" --augment true data/train "dump_acoustic/$key/train"
     steps/dump_acoustic.sh --acoustic-config "$c" data/dev "dump_acoustic/$key/dev"
@@ -306,7 +315,7 @@ if [ "$stage" -le 11 ] && [ "$stop_stage" -ge 11 ]; then
     mapfile -t acoustic < <(python3 -m vsynth.bin.systems select --family acoustic --columns model_dir,synth_dir "$systems")
     for row in "${acoustic[@]}"; do
       [ -n "$row" ] || continue
-      read -r model out <<< "$row"
+      IFS=$'\t' read -r model out <<< "$row"
       steps/synth_acoustic.sh "$model" data/test "$out"
     done
     if [ "$acoustic_voices" = true ] && [ -n "${acoustic[*]}" ]; then
@@ -354,7 +363,8 @@ if [ "$stage" -le 13 ] && [ "$stop_stage" -ge 13 ]; then
   for family in hsmm dominance; do
     mapfile -t baselines < <(python3 -m vsynth.bin.systems select --family "$family" --done true --columns name,model_dir "$systems")
     for row in "${baselines[@]}"; do
-      if [ -n "$row" ] && [ -f "${row#* }/video/.done" ]; then renders+=("${row% *}=${row#* }/video"); fi
+      IFS=$'\t' read -r name dir <<< "$row"
+      if [ -n "$row" ] && [ -f "$dir/video/.done" ]; then renders+=("$name=$dir/video"); fi
     done
   done
   steps/score_renders.sh --nj "$nj" --ceiling reconstruction data/test exp/results/renders "${renders[@]}"

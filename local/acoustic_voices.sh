@@ -30,7 +30,7 @@ done
 listed=$(python3 -m vsynth.bin.systems select --family acoustic --columns name,model_dir "$table")
 models=()
 inputs=("$data/wav.scp" "$data/text" "$data/phones.ctm" "$data/feats.scp" "$aam_dir/aam.npz")
-while read -r name dir; do
+while IFS=$'\t' read -r name dir; do
   [ -n "$name" ] || continue
   [ -f "$dir/.done" ] || { echo "$0: $dir is not trained (stage 8)" >&2; exit 1; }
   models+=("$name=$dir")

@@ -33,7 +33,7 @@ listed=$(python3 -m vsynth.bin.systems select --timing recognised --columns reco
 mapfile -t rows <<< "$listed"   # read first: the steps below must not read the rows as their input
 for row in "${rows[@]}"; do
   [ -n "$row" ] || continue
-  read -r mode dvs model out <<< "$row"
+  IFS=$'\t' read -r mode dvs model out <<< "$row"
   opts=$(awk -v m="$mode" '$1 == m { $1 = ""; print; found = 1 } END { exit !found }' "$modes") ||
     { echo "$0: $modes has no recognition mode '$mode' (its modes: $(grep -v '^#' "$modes" | cut -d' ' -f1 | xargs))" >&2; exit 1; }
   read -r -a opts <<< "$opts"

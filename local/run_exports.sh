@@ -32,7 +32,7 @@ for family in hsmm dominance; do
   mapfile -t rows <<< "$listed"   # read first: the renderer must not read the rows as its input
   for row in "${rows[@]}"; do
     [ -n "$row" ] || continue
-    read -r label dir out <<< "$row"
+    IFS=$'\t' read -r label dir out <<< "$row"
     steps/render.sh --nj "$nj" --caption "$label (no video)" --side-by-side true --face-motion "$face_motion" \
       "$test_data" "$out/feats.scp" "$model" "$dir/video"
   done

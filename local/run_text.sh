@@ -32,11 +32,14 @@ for f in "$table" "$data/text" "$data/spk2utt" exp/labels_ph/train/.done exp/lab
 done
 
 mkdir -p "$w/log"
-cat > "$w/log/text_models.list" <<EOM
-steps/train_g2p.sh --nj 1 --g2p-config $g2p_conf exp/g2p
-steps/train_duration.sh --duration-config $duration_conf exp/labels_ph/train exp/labels_ph/dev exp/duration dev=exp/labels_ph/dev test=exp/labels_ph/test
-EOM
-$cmd --max-jobs-run "$nj" JOB=1:2 "$w/log/text_models.JOB.log" "\$(sed -n JOBp $w/log/text_models.list)"
+# one job a line, its words quoted for the shell (a config's path may hold a space), run through eval
+{
+  printf '%q ' steps/train_g2p.sh --nj 1 --g2p-config "$g2p_conf" exp/g2p; echo
+  printf '%q ' steps/train_duration.sh --duration-config "$duration_conf" exp/labels_ph/train exp/labels_ph/dev \
+    exp/duration dev=exp/labels_ph/dev test=exp/labels_ph/test; echo
+} > "$w/log/text_models.list"
+$cmd --max-jobs-run "$nj" JOB=1:2 "$w/log/text_models.JOB.log" \
+  "eval \"\$(sed -n JOBp $(printf %q "$w/log/text_models.list"))\""
 grep "^|" exp/g2p/report.md | tail -n 2
 grep "^| test" exp/duration/report.md
 
@@ -54,7 +57,7 @@ for timing in text text_ends; do
   listed=$(python3 -m vsynth.bin.systems select --timing "$timing" --columns model_dir,synth_dir "$table")
   mapfile -t rows <<< "$listed"
   for row in "${rows[@]}"; do
-    read -r model out <<< "$row"
+    IFS=$'\t' read -r model out <<< "$row"
     steps/warp_to_reference.sh --anchors "$anchors" "$data" "$w/align/phones.ctm" \
       "$model/synth/$(basename "$text_data")/feats.scp" "$out"
   done

@@ -41,7 +41,7 @@ fi
 items=() names=()
 declare -A choice_of
 for row in "${rows[@]}"; do
-  read -r name model <<< "$row"
+  IFS=$'\t' read -r name model <<< "$row"
   [ -f "$model/.done" ] || { echo "$0: $name: $model is not trained (stage 8); left out"; continue; }
   steps/synth_acoustic.sh "$model" "$data" "$model/synth/$x" | grep -v "^steps/synth_acoustic.sh " || true
   items+=("$name=$model/synth/$x/feats.scp")

@@ -39,7 +39,7 @@ mapfile -t rows <<< "$listed"
 items=() names=()
 declare -A model_of
 for row in "${rows[@]}"; do
-  read -r name dvs model <<< "$row"
+  IFS=$'\t' read -r name dvs model <<< "$row"
   [ -f "$model/.done" ] || { echo "$0: $name: $model is not trained (stage 8); left out"; continue; }
   d=$dump require=false
   [ "$dvs" = matched ] && d=$dump_predicted require=true

@@ -224,13 +224,13 @@ def _made_corpus(root: Path, frame_rate: float = 100.0, sizes=(30, 4, 4)) -> dic
     sets = {}
     for x, n in zip(("train", "dev", "test"), sizes):
         d = root / "data" / x
-        (d / "wav").mkdir(parents=True, exist_ok=True)
+        (d / "my wavs").mkdir(parents=True, exist_ok=True)
         feats, rows, lens, ctm = [], [], [], []
         for i in range(n):
             utt = f"made-{x}{i:02d}"
             audio, track, phones = _utterance(rng, frame_rate)
-            _write_wav(d / "wav" / f"{utt}.wav", audio)
-            rows.append(f"{utt} {d / 'wav' / (utt + '.wav')}\n")
+            _write_wav(d / "my wavs" / f"{utt}.wav", audio)
+            rows.append(f"{utt} {d / 'my wavs' / (utt + '.wav')}\n")
             feats.append((utt, track))
             lens.append(f"{utt} {len(track)}\n")
             ctm += [f"{utt} 1 {s:.3f} {e - s:.3f} {sym}\n" for sym, s, e in phones]
@@ -252,7 +252,13 @@ def made(tmp_path_factory):
         (root / name).symlink_to(ROOT / name)
     refs = _made_corpus(root)
     out = {"root": root, "refs": refs}
-    for conf, name in ((TINY, "blstm"), (LIVE, "live")):
+    # the live model's config in a folder with a space, based on a file beside it (issue 46: paths
+    # with spaces), as the recordings are (data/*/my wavs)
+    confs = root / "my confs"
+    confs.mkdir()
+    (confs / "acoustic_tiny.yaml").write_text(TINY.read_text().replace("base: ../../", f"base: {ROOT}/"))
+    (confs / "live tiny.yaml").write_text(LIVE.read_text())
+    for conf, name in ((TINY, "blstm"), (confs / "live tiny.yaml", "live")):
         _steps(root, conf, name)
     return out
 
@@ -362,7 +368,7 @@ def test_bad_recordings_are_refused_or_documented(made, tmp_path):
     _write_wav(silent, np.zeros(RATE, np.int16))
     with pytest.raises(AudioInputError, match="silent.*no speech"):
         model.trajectory(read_audio(silent), where=str(silent))
-    x = read_audio(sorted((root / "data/test/wav").glob("*.wav"))[0])
+    x = read_audio(sorted((root / "data/test/my wavs").glob("*.wav"))[0])
     warnings = []
     clipped = np.clip(x.astype(np.int32) * 20, -32768, 32767).astype(np.int16)
     traj = model.trajectory(clipped, where="clipped.wav", log=warnings.append)

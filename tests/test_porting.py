@@ -48,7 +48,7 @@ def test_generic_corpus_30fps_textgrid_stages_0_7_override_and_two_speakers(tmp_
         maker,
         env=env,
     )
-    corpus = tmp_path / "corpus"
+    corpus = tmp_path / "my corpus"  # a path with a space (issue 46): in video.scp, wav.scp, corpus.json
     for x in ("train", "dev", "test"):
         run([PY, "-m", "vsynth.bin.export_generic", "--textgrid", f"data/{x}", str(corpus)], maker)
     assert len(list(corpus.glob("*.TextGrid"))) == len(list(corpus.glob("*.txt"))) == 10

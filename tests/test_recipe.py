@@ -3,6 +3,7 @@
 import atexit
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -51,6 +52,21 @@ RATE = 50.0  # the modelling rate of test_synthetic_recipe_stages (tests/data/aa
 # generation takes about 10 s. (The reliability tests, which change corpus files, keep their own.)
 SYNTHETIC_CACHE = Path(tempfile.mkdtemp(prefix="vsynth-test-synthetic-"))
 atexit.register(shutil.rmtree, SYNTHETIC_CACHE, True)
+# The tiny configs of the synthetic build, copied to a folder with a space (issue 46: paths with spaces
+# in every option), each base made absolute; "dnn tiny.yaml" bases on the file beside it.
+CONFS = Path(tempfile.mkdtemp(prefix="vsynth-test-confs-")) / "my confs"
+atexit.register(shutil.rmtree, CONFS.parent, True)
+
+
+def _conf(name: str) -> str:
+    if not CONFS.is_dir():
+        CONFS.mkdir()
+        for f in sorted((ROOT / "tests/data").glob("*.yaml")):
+            text = re.sub(r"^base: (?!/)(.*)$", lambda m: f"base: {(f.parent / m.group(1)).resolve()}",
+                          f.read_text(), flags=re.M)
+            (CONFS / f.name).write_text(text)
+        (CONFS / "dnn tiny.yaml").write_text("base: dnn_tiny.yaml\n")
+    return str(CONFS / name)
 
 
 def _no_grid(recipe: Path) -> dict:
@@ -160,18 +176,18 @@ def test_synthetic_recipe_stages(recipe):
     import numpy as np
 
     env = _no_grid(recipe)
-    corpus_args = ["--synthetic-num-utts", "12", "--synthetic-conf", str(ROOT / "tests/data/synthetic_50fps.yaml")]
-    _aam_stages(recipe, env, str(ROOT / "tests/data/aam_tiny_50fps.yaml"), corpus_args, RATE)
+    corpus_args = ["--synthetic-num-utts", "12", "--synthetic-conf", _conf("synthetic_50fps.yaml")]
+    _aam_stages(recipe, env, _conf("aam_tiny_50fps.yaml"), corpus_args, RATE)
     args = [
         "--nj",
         "2",
         *corpus_args,
         "--aam-conf",
-        str(ROOT / "tests/data/aam_tiny_50fps.yaml"),
+        _conf("aam_tiny_50fps.yaml"),
         "--dv-conf",
-        str(ROOT / "tests/data/dv_tiny.yaml"),
+        _conf("dv_tiny.yaml"),
         "--dvpred-conf",
-        str(ROOT / "tests/data/dvpred_tiny.yaml"),
+        _conf("dvpred_tiny.yaml"),
     ]
     first = run(["./run.sh", "--stop-stage", "7", *args], recipe, env=env)
     assert "| test | predictor |" in first.stdout  # stage 5's report
@@ -218,15 +234,15 @@ def test_synthetic_recipe_stages(recipe):
     # model), synthesis (aligned, from text; no audio here), scores, figure, videos, curves.
     dnn = [
         "--dnn-conf",
-        str(ROOT / "tests/data/dnn_tiny.yaml"),
+        _conf("dnn tiny.yaml"),
         "--dnn-systems",
         "D DV PHDV D_stream",
         "--seq-confs",
-        str(ROOT / "tests/data/seq_tiny.yaml"),
+        shlex.quote(_conf("seq_tiny.yaml")),  # an item of a list, quoted
         "--dominance-conf",
-        str(ROOT / "tests/data/dominance_tiny.yaml"),
+        _conf("dominance_tiny.yaml"),
         "--g2p-conf",
-        str(ROOT / "tests/data/g2p_tiny.yaml"),
+        _conf("g2p_tiny.yaml"),
         "--curve-fps",
         "25",
     ]
@@ -329,7 +345,7 @@ def test_synthetic_recipe_stages(recipe):
     _animate(recipe, env)
     _lipsync(recipe, env)
     _package(recipe, env, args, dnn)
-    _aam_settings_invalidate_tracks(recipe, env, str(ROOT / "tests/data/aam_tiny_50fps.yaml"))
+    _aam_settings_invalidate_tracks(recipe, env, _conf("aam_tiny_50fps.yaml"))
 
 
 def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
@@ -541,7 +557,7 @@ def _dominance(recipe: Path) -> None:
         assert doc["fps"] == 25 and doc["num_frames"] == round(len(syn[utts[0]]) * 25 / RATE)
         assert len(doc["visemes"]["shape"]) == doc["num_frames"] and (out / f"{utts[0]}.rhubarb.tsv").is_file()
         assert (out / f"{utts[0]}_lip_opening.png").is_file() and (out / "reference" / f"{utts[0]}.csv").is_file()
-    conf = str(ROOT / "tests/data/dominance_tiny.yaml")
+    conf = _conf("dominance_tiny.yaml")
     again = run(["steps/train_dominance.sh", "--dominance-config", conf, "data/train", "exp/dominance"], recipe)
     assert "exp/dominance is up to date; nothing to do" in again.stdout  # (the run.sh rerun costs 4 s)
     again = run(["steps/synth_dominance.sh", "exp/dominance", "data/test", "exp/dominance/synth/test"], recipe)
@@ -991,7 +1007,7 @@ def _live_audio(away: Path) -> None:
     manifest["acoustic"] = {"live": {"live": True, "lookahead_ms": model.acoustic.total_lookahead_ms(
         model.net_config, model.rate)}}
     (pkg / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-    samples = read_audio(sorted((work / "data/test/wav").glob("*.wav"))[0])
+    samples = read_audio(sorted((work / "data/test/my wavs").glob("*.wav"))[0])
     std = np.sqrt(model.variances[: len(model.variances) // 3])
     figures = check_live_audio(str(ROOT / ".venv/bin/vsynth"), pkg, away, samples, model.trajectory(samples), std)
     print("live audio figures:", figures)

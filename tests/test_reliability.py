@@ -854,12 +854,24 @@ def test_labels_with_dvs_and_no_dv_model_are_named(r6):
     assert "KeyError" not in proc.stdout + proc.stderr
 
 
-def test_a_path_with_a_space_is_refused_naming_the_option(r6):
+def test_a_list_item_with_a_space_unquoted_is_named_before_any_work(r6):
+    """Paths with spaces work in every option (the synthetic build of tests/test_recipe.py runs every
+    config from a folder with a space, tests/test_porting.py a corpus in one); in a list option an
+    item with a space is quoted, and one left unquoted, or an unbalanced quote, is named in one line
+    before any stage runs."""
     spaced = r6 / "my confs"
     spaced.mkdir()
-    shutil.copy(r6 / "my/dnn.yaml", spaced / "dnn.yaml")
-    proc = sh(r6, ["./run.sh", "--stage", "8", "--dnn-conf", str(spaced / "dnn.yaml"), *_stage_args()])
-    one_line_error(proc, "--dnn-conf", "paths with spaces or tabs are not supported")
+    seq = spaced / "seq.yaml"
+    shutil.copy(ROOT / "conf/dnn/blstm_mge.yaml", seq)
+    seq.write_text(seq.read_text().replace("base: ", f"base: {ROOT}/conf/dnn/"))
+    before = _bytes(sorted(p for p in (r6 / "exp").rglob("*") if p.is_file() and p.name != ".lock"))
+    stage_7 = ["./run.sh", "--stage", "7", "--stop-stage", "7"]
+    unquoted = sh(r6, [*stage_7, "--seq-confs", f"{seq} conf/dnn/blstm_mge.yaml", *_stage_args()])
+    one_line_error(unquoted, f"--seq-confs: '{r6}/my' is not a file (quote an item with a space inside the list)")
+    unbalanced = sh(r6, [*stage_7, "--acoustic-confs", f"'{seq}", *_stage_args()])  # checked, audio or not
+    one_line_error(unbalanced, "--acoustic-confs", "No closing quotation", "quote an item with a space")
+    assert "Stage 7" not in unquoted.stdout + unbalanced.stdout
+    assert _bytes(sorted(p for p in (r6 / "exp").rglob("*") if p.is_file() and p.name != ".lock")) == before
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])

@@ -73,7 +73,7 @@ def test_the_tool_writes_the_table_and_selects_rows(tmp_path):
     assert read_systems(path)[3].name == "DV_matched"  # DV has DV inputs: conf/features/DV.yaml says so
     select = [PY, "-m", "vsynth.bin.systems", "select"]
     rows = run([*select, "--family", "dnn", "--dvs", "- pred", "--columns", "name,dvs", str(path)], ROOT).stdout
-    assert rows.splitlines() == ["D -", "DV_pred pred", "D_text -", "D_text_ends -"]
+    assert rows.splitlines() == ["D\t-", "DV_pred\tpred", "D_text\t-", "D_text_ends\t-"]  # tab-separated
     (tmp_path / "exp/hsmm/synth/test").mkdir(parents=True)
     (tmp_path / "exp/hsmm/synth/test/.done").write_text("")
     done = run([*select, "--names", "HSMM Dominance", "--done", "true", "--scp", str(path)], ROOT).stdout
@@ -135,3 +135,38 @@ def test_two_configs_of_one_sequence_class_are_told_apart_in_the_report():
     one = recipe_systems(dnn, "conf/dnn/default.yaml", "conf/hsmm.yaml", "conf/dominance.yaml", ["lm"],
                          seq_confs=seq[:1], seq_features=dnn)
     assert {s.shown for s in distinct_labels(one) if s.name.startswith("D_blstm")} == {"PH, blstm+mge"}
+
+
+def test_config_paths_with_spaces_are_listed_quoted_and_kept_whole(tmp_path):
+    """Issue 46: a config in a folder with a space. Lists of configs split as the shell splits words
+    (quote an item with a space; one existing path is that path), the path kept whole in the table's
+    config column and in select's tab-separated rows, the systems and dirs named without the space."""
+    from vsynth.systems import config_tag
+    from vsynth.utils.cli import split_list
+
+    confs = tmp_path / "my confs"
+    confs.mkdir()
+    seq = confs / "blstm mge.yaml"
+    seq.write_text(f"base: {ROOT}/conf/dnn/blstm_mge.yaml\n")
+    dnn = confs / "dnn small.yaml"
+    dnn.write_text(f"base: {ROOT}/conf/dnn/default.yaml\nhidden_units: 64\n")
+    assert split_list(f"'{seq}' conf/dnn/blstm_mge.yaml") == [str(seq), "conf/dnn/blstm_mge.yaml"]
+    assert split_list(str(seq)) == [str(seq)] and split_list("  ") == [] and split_list("a  b") == ["a", "b"]
+    with pytest.raises(ValueError, match="--seq-confs .*quote an item with a space"):
+        split_list("'a b.yaml c.yaml", "--seq-confs")
+    assert config_tag("my confs/dnn small.yaml") == "dnn_small" and config_tag("conf/a+b.yaml") == "a+b"
+    path = tmp_path / "systems.tsv"
+    confs_args = ["--dnn-conf", str(dnn), "--hsmm-conf", str(confs / "h m.yaml"), "--dominance-conf", "d.yaml"]
+    run([PY, "-m", "vsynth.bin.systems", "write", "--dnn-systems", "D", "--seq-confs", f"'{seq}'", "--seq-systems",
+         "D", *confs_args, str(path)], ROOT)
+    table = {s.name: s for s in read_systems(path)}
+    assert table["D"].model_dir == "exp/dnn_D_dnn_small" and table["D"].config == str(dnn)
+    assert table["D_blstm_mge"].config == str(seq) and table["HSMM"].config == str(confs / "h m.yaml")
+    rows = run([PY, "-m", "vsynth.bin.systems", "select", "--family", "dnn", "--timing", "aligned", "--columns",
+                "name,config,model_dir", str(path)], ROOT).stdout.splitlines()
+    assert rows == [f"D\t{dnn}\texp/dnn_D_dnn_small", f"D_blstm_mge\t{seq}\texp/dnn_D_blstm_mge"]
+    # a space anywhere but in a path column, or a tab even there, is refused
+    with pytest.raises(ValueError, match="model_dir: empty value or whitespace"):
+        write_systems([System("x", "x", "hsmm", "-", "c", "-", "aligned", "-", "units", "exp/a b", "s")], path)
+    with pytest.raises(ValueError, match="config: empty value or whitespace"):
+        write_systems([System("x", "x", "hsmm", "-", "a\tb", "-", "aligned", "-", "units", "m", "s")], path)

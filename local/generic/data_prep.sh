@@ -38,8 +38,8 @@ local_dir=$data/local/generic
 
 [ -d "$root" ] || { echo "$0: the corpus directory $root does not exist" >&2; exit 1; }
 [ -n "$speaker" ] || speaker=$(basename "$(cd "$root" && pwd)")
-for f in $test_list $dev_list; do
-  [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
+for f in "$test_list" "$dev_list"; do
+  [ -z "$f" ] || [ -f "$f" ] || { echo "$0: expected file $f to exist" >&2; exit 1; }
 done
 inputs=("$root")
 [ -n "$test_list" ] && inputs+=("$test_list")

@@ -33,6 +33,7 @@ One row a synthesis of the test set:
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import astuple, dataclass, fields, replace
 from pathlib import Path
 
@@ -60,6 +61,7 @@ RECOGNITION = {  # recognition mode -> how the report describes it
     "allphone": "phone loop (allphone)",
 }
 TABLES = ("units", "features", "oracle", "text", "audio")
+PATH_COLUMNS = ("config",)  # the columns that hold a path given by an option: they may hold spaces
 TEXT_SUFFIXES = {"text": "_text", "text_ends": "_text_ends"}  # text rows are named <aligned row><suffix>
 
 
@@ -94,7 +96,7 @@ class System:
     def named_by_config(self) -> "System":
         """The row with its config's name added to its model class (``PH, blstm+mge (blstm_mge_gv)``):
         for two rows of one class and label that differ only in their configs."""
-        return replace(self, model=f"{self.model} ({Path(self.config).stem})")
+        return replace(self, model=f"{self.model} ({config_tag(self.config)})")
 
     @property
     def is_seed_model(self) -> bool:
@@ -127,8 +129,10 @@ def check_row(s: System, where: str) -> None:
     bad = [t for t in s.in_tables if t not in TABLES]
     if bad:
         raise ValueError(f"{where}: unknown table(s) {', '.join(bad)} (known: {', '.join(TABLES)})")
-    if any(not v or any(c.isspace() for c in v) for v in astuple(s)):
-        raise ValueError(f"{where}: empty value or whitespace in a value")
+    for column, v in zip(COLUMNS, astuple(s)):
+        if not v or any(c in "\t\n\r" for c in v) or column not in PATH_COLUMNS and any(c.isspace() for c in v):
+            raise ValueError(f"{where}: {column}: empty value or whitespace in a value ({v!r}; only a path "
+                             f"column, {', '.join(PATH_COLUMNS)}, may hold a space, never a tab or a line break)")
     if (s.family in ("dnn", "acoustic")) == (s.model == "-"):
         raise ValueError(f"{where}: a DNN-family or acoustic row names its model (dnn or a sequence model; the "
                          "acoustic network's class), and only such a row")
@@ -169,6 +173,13 @@ def write_systems(table: list[System], path) -> bool:
     return True
 
 
+def config_tag(config: str) -> str:
+    """The name a config file gives the systems and dirs it trains (``conf/dnn/blstm_mge.yaml``:
+    ``blstm_mge``): its file name without ``.yaml``, each run of characters other than letters,
+    digits and ``_.+-`` (a space) as one ``_`` (``my confs/dnn tiny.yaml``: ``dnn_tiny``)."""
+    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", Path(config).stem)
+
+
 def recipe_systems(
     dnn_systems: list[tuple[str, bool]],
     dnn_config: str,
@@ -193,7 +204,7 @@ def recipe_systems(
 
     Each acoustic model (``acoustic_confs``: (config file, model tag)) is a row of the audio table,
     ``exp/acoustic_<config name>``, synthesising the test recordings from their sound (stage 11)."""
-    stem = Path(dnn_config).stem
+    stem = config_tag(dnn_config)
     suffix = "" if stem == "default" else f"_{stem}"
 
     def dnn(name, features, dvs, tables, model, synth="test"):
@@ -220,7 +231,7 @@ def recipe_systems(
         table.append(System(name, name, family, "-", config, "-", "aligned", "-", "units", d, f"{d}/synth/test"))
     seq_rows = []
     for config, tag in seq_confs:
-        stem = Path(config).stem
+        stem = config_tag(config)
         for features, has_dvs in seq_features:
             name = f"{features}_matched_{stem}" if has_dvs else f"{features}_{stem}"
             d = f"{exp}/dnn_{name}"
@@ -244,7 +255,7 @@ def recipe_systems(
                                 best.dvs, "recognised", mode, "audio", best.model_dir,
                                 f"{best.model_dir}/synth/test_asr_{mode}", best.model))
     for config, tag in acoustic_confs:
-        d = f"{exp}/acoustic_{Path(config).stem}"
-        table.append(System(f"Acoustic_{Path(config).stem}", "Acoustic", "acoustic", "-", config, "-", "sound", "-",
+        d = f"{exp}/acoustic_{config_tag(config)}"
+        table.append(System(f"Acoustic_{config_tag(config)}", "Acoustic", "acoustic", "-", config, "-", "sound", "-",
                             "audio", d, f"{d}/synth/test", tag))
     return table

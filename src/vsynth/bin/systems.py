@@ -4,15 +4,16 @@ of its rows that a stage needs.
   systems write [options] <systems.tsv>
   systems select [--family F] [--timing T] [--dvs "a b"] [--names "a b"] [--done true]
                  [--columns c1,c2 | --scp] <systems.tsv>
-"select" prints one line per row, the columns separated by spaces (no value holds one), in the
-table's order, or in the order of --names; --done true keeps the rows whose synthesis is finished
-(<synth_dir>/.done)."""
+"select" prints one line per row, the columns separated by tabs (a config's path may hold a space;
+read a row with IFS=$'\t' read -r ...), in the table's order, or in the order of --names; --done
+true keeps the rows whose synthesis is finished (<synth_dir>/.done)."""
 
 import argparse
 import sys
 from pathlib import Path
 
 from vsynth.systems import COLUMNS, read_systems, recipe_systems, write_systems
+from vsynth.utils.cli import split_list
 
 
 def get_parser() -> argparse.ArgumentParser:
@@ -25,10 +26,11 @@ def get_parser() -> argparse.ArgumentParser:
     w.add_argument("--hsmm-conf", required=True)
     w.add_argument("--dominance-conf", required=True)
     w.add_argument("--asr-modes", default="", help="recognition modes of the audio-only rows, space-separated")
-    w.add_argument("--seq-confs", default="", help="sequence models' configs (conf/dnn/*.yaml), space-separated")
+    w.add_argument("--seq-confs", default="",
+                   help="sequence models' configs (conf/dnn/*.yaml), space-separated (quote a path with a space)")
     w.add_argument("--seq-systems", default="D PHDV", help="the feature systems each sequence model is trained on")
     w.add_argument("--acoustic-confs", default="",
-                   help="acoustic models' configs (conf/acoustic/*.yaml), space-separated")
+                   help="acoustic models' configs (conf/acoustic/*.yaml), space-separated (quote a path with a space)")
     w.add_argument("--exp", default="exp")
     w.add_argument("table")
     s = sub.add_parser("select", help="print columns of the rows")
@@ -57,9 +59,10 @@ def main(argv=None) -> int:
             for names, out in ((args.dnn_systems, dnn), (args.seq_systems, seq_features)):
                 for name in names.split():
                     out.append((name, uses_dvs(system_groups(args.features_dir, name).groups)))
-            for config in args.seq_confs.split():
+            for config in split_list(args.seq_confs, "--seq-confs"):
                 seq_confs.append((config, model_tag(load_seq_config(config))))
-            acoustic = [(c, acoustic_label(load_acoustic_config(c))) for c in args.acoustic_confs.split()]
+            acoustic = [(c, acoustic_label(load_acoustic_config(c)))
+                        for c in split_list(args.acoustic_confs, "--acoustic-confs")]
         except ValueError as e:
             print(f"systems: ERROR: {e}", file=sys.stderr)
             return 1
@@ -97,7 +100,7 @@ def main(argv=None) -> int:
             continue
         if args.done == "true" and not (Path(s.synth_dir) / ".done").is_file():
             continue
-        print(f"{s.name}={s.synth_dir}/feats.scp" if args.scp else " ".join(getattr(s, c) for c in columns))
+        print(f"{s.name}={s.synth_dir}/feats.scp" if args.scp else "\t".join(getattr(s, c) for c in columns))
     return 0
 
 

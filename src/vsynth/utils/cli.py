@@ -39,6 +39,22 @@ def _keep_traceback(tool: str, text: str) -> str:
         return ""
 
 
+def split_list(value: str, what: str = "list") -> list[str]:
+    """The items of an option's list (``--seq-confs "a.yaml b.yaml"``): split as the shell splits
+    words, so that an item with a space is quoted inside the list (``"'my confs/a.yaml' b.yaml"``);
+    a value that is one existing path is that path, spaces and all. Unbalanced quotes: ValueError
+    naming ``what``."""
+    import shlex
+
+    value = value.strip()
+    if value and os.path.exists(value):
+        return [value]
+    try:
+        return shlex.split(value)
+    except ValueError as e:
+        raise ValueError(f"{what} {value!r}: {e} (quote an item with a space: \"'my dir/a.yaml' b.yaml\")") from None
+
+
 def run_main(main: Callable[..., int | None], argv=None) -> NoReturn:
     """``sys.exit(main(argv))``, turning expected failures into one line on stderr."""
     tool = main.__module__.rsplit(".", 1)[-1]
