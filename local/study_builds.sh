@@ -34,6 +34,14 @@ git rev-parse --verify -q HEAD > /dev/null || { echo "$0: run it in the recipe's
   echo "$0: note: uncommitted changes are not in the builds (each is a clone of HEAD, $(git rev-parse --short HEAD))"
 mkdir -p "$root"
 src=$(pwd)
+# --run-opts split as the shell splits words (a path with a space quoted inside it)
+opts_list=$(python3 -c '
+import shlex, sys
+try:
+    print("\n".join(shlex.split(sys.argv[1])))
+except ValueError as e:
+    sys.exit(f"{sys.argv[2]}: --run-opts {sys.argv[1]!r}: {e}")' "$run_opts" "$0")
+mapfile -t opts < <([ -z "$opts_list" ] || echo "$opts_list")
 builds=()
 [ -n "$with_build" ] && builds+=("seed0=$(realpath "$with_build")")
 for s in $seeds; do
@@ -52,9 +60,8 @@ for s in $seeds; do
     printf 'base: ../%s.yaml\nseed: %s\n' "$c" "$s" > "$b/conf/upstream/$c.yaml"
   done
   echo "$0: building seed $s in $b (log: $b/build.log)"
-  # shellcheck disable=SC2086 # --run-opts is a list of options
   (cd "$b" && ./run.sh --aam-conf conf/upstream/aam.yaml --dv-conf conf/upstream/dv.yaml \
-    --dvpred-conf conf/upstream/dvpred.yaml $run_opts > build.log 2>&1) ||
+    --dvpred-conf conf/upstream/dvpred.yaml "${opts[@]}" > build.log 2>&1) ||
     { tail -n 20 "$b/build.log" >&2; echo "$0: the build of seed $s failed ($b/build.log)" >&2; exit 1; }
   grep "Successfully finished" "$b/build.log" | tail -n 1
   touch "$b/.study_builds_done"

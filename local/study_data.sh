@@ -57,7 +57,7 @@ for s in $shares; do
     [ -f "conf/features/$sys.yaml" ] || { echo "$0: no feature system conf/features/$sys.yaml" >&2; exit 1; }
     [ "$(python3 -m vsynth.bin.uses_dvs "conf/features/$sys.yaml")" = false ] \
       || { echo "$0: $sys has DV inputs: this study takes systems without (the DVs' predictor is the build's)" >&2; exit 1; }
-    echo "$sys $w/dump conf/features exp/dv $w/dnn_$sys ${sys}_s$s $s" >> "$dir/networks.list"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$sys" "$w/dump" conf/features exp/dv "$w/dnn_$sys" "${sys}_s$s" "$s" >> "$dir/networks.list"
   done
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($systems on $shares of $total training utterances) on $nj cores -> $dir"

@@ -59,8 +59,8 @@ for n in $num_dvs; do
   } > "$dir/log/prepare_n$n.log" 2>&1 || { echo "$0: preparing N = $n failed: $dir/log/prepare_n$n.log" >&2; exit 1; }
   echo "$0: N = $n: $(grep -h '^dv_learn: ' "$dir/log/prepare_n$n.log" | head -n 1)"
   for s in $systems; do
-    echo "$s $w/dump conf/features $w/dv $w/dnn_${s}_oracle ${s}_oracle_n$n $n" >> "$dir/networks.list"
-    echo "$s $w/dump_dvpred conf/features $w/dv $w/dnn_${s}_matched ${s}_matched_n$n $n" >> "$dir/networks.list"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$s" "$w/dump" conf/features "$w/dv" "$w/dnn_${s}_oracle" "${s}_oracle_n$n" "$n" >> "$dir/networks.list"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$s" "$w/dump_dvpred" conf/features "$w/dv" "$w/dnn_${s}_matched" "${s}_matched_n$n" "$n" >> "$dir/networks.list"
   done
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($systems, oracle and matched, at N = $num_dvs) on $nj cores -> $dir"

@@ -56,9 +56,10 @@ for l in $layers; do
     conf=$dir/conf/${l}x$u.yaml
     printf 'base: %s\nhidden_layers: %s\nhidden_units: %s\nmax_epochs: %s\n' "$base" "$l" "$u" "$n" \
       | utils/atomic_write.sh "$conf"
-    echo "$((l * u * u + 300 * u)) $system $d conf/features exp/dv $dir/dnn_${system}_${l}x$u ${system}_${l}x$u ${l}x$u $conf"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$((l * u * u + 300 * u))" "$system" "$d" conf/features exp/dv \
+      "$dir/dnn_${system}_${l}x$u" "${system}_${l}x$u" "${l}x$u" "$conf"
   done
-done | sort -k1,1nr | cut -d' ' -f2- > "$dir/networks.list.tmp"
+done | sort -t $'\t' -k1,1nr | cut -f2- > "$dir/networks.list.tmp"
 mv "$dir/networks.list.tmp" "$dir/networks.list"
 echo "$0: $(wc -l < "$dir/networks.list") networks ($system, $layers layers x $units units; epochs $epochs) on $nj cores -> $dir"
 local/study_networks.sh --nj "$nj" --report layers --frame-rate "$(cat dump/train/frame_rate)" "$dir/networks.list" \

@@ -27,7 +27,7 @@ mkdir -p "$dir/log" "$dir/conf/offline"
 rate=$(cat dump/train/frame_rate)
 utils/atomic_write.sh "$dir/conf/offline/D.yaml" < conf/features/D.yaml
 : > "$dir/networks.list"
-echo "D dump $dir/conf/offline exp/dv $dir/dnn_D_offline D_offline offline" >> "$dir/networks.list"
+printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' D dump "$dir/conf/offline" exp/dv "$dir/dnn_D_offline" D_offline offline >> "$dir/networks.list"
 for ms in $lookaheads; do
   conf=$dir/conf/l$ms
   mkdir -p "$conf"
@@ -35,7 +35,7 @@ for ms in $lookaheads; do
   { grep -v -e '^lookahead_ms:' -e '^mlpg_lookahead_ms:' -e '^mlpg_block_ms:' conf/features/D_stream.yaml
     echo "lookahead_ms: $ms"; echo "mlpg_lookahead_ms: $mlpg"; echo "mlpg_block_ms: $mlpg"
   } | utils/atomic_write.sh "$conf/D_stream.yaml"
-  echo "D_stream dump $conf exp/dv $dir/dnn_D_stream_l$ms D_stream_l$ms $ms" >> "$dir/networks.list"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' D_stream dump "$conf" exp/dv "$dir/dnn_D_stream_l$ms" "D_stream_l$ms" "$ms" >> "$dir/networks.list"
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks (D offline, D_stream at $lookaheads ms, $rate fps) on $nj cores -> $dir"
 local/study_networks.sh --nj "$nj" --report lookahead --frame-rate "$rate" "$dir/networks.list" "$dnn_conf" "$dir"

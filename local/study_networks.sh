@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The part every study (local/study_*.sh) shares: train the networks of its list, synthesise dev
-# and test from their labels, and score them. The list has one line per network:
+# and test from their labels, and score them. The list has one line per network, its fields
+# separated by tabs (a path may hold a space; a line without a tab is split on spaces):
 #   <system> <dump-dir> <features-dir> <dv-exp-dir> <exp-dir> <name> <setting> [<dnn-config>]
 # (a network without a DNN config of its own takes <dnn-config> of the command line).
 # Each is trained by steps/train_dnn.sh (--nj at once, through $train_cmd of cmd.sh), synthesised from
@@ -31,13 +32,24 @@ if [ -n "$report" ] && [ -z "$frame_rate" ]; then
   echo "$0: --report $report needs --frame-rate" >&2
   exit 1
 fi
+fields() {  # a line of the list into the array f
+  if [[ "$1" == *$'\t'* ]]; then IFS=$'\t' read -r -a f <<< "$1"; else read -r -a f <<< "$1"; fi
+}
 n=$(wc -l < "$list")
 mkdir -p "$dir/log"
+# one training a line, its words quoted for the shell, run through eval
+while IFS= read -r line; do
+  fields "$line"
+  printf '%q ' steps/train_dnn.sh --features-dir "${f[2]}" "${f[0]}" "${f[7]:-$dnn_conf}" "${f[1]}" "${f[3]}" "${f[4]}"
+  echo
+done < "$list" > "$dir/log/train.list"
 $train_cmd --max-jobs-run "$nj" JOB=1:"$n" "$dir/log/train.JOB.log" \
-  "set -- \$(sed -n JOBp $list); steps/train_dnn.sh --features-dir \$3 \$1 \${8:-$dnn_conf} \$2 \$4 \$5"
+  "eval \"\$(sed -n JOBp $(printf %q "$dir/log/train.list"))\""
 for x in dev test; do
   scored=()
-  while read -r _ d conf dv e name _; do
+  while IFS= read -r line; do
+    fields "$line"
+    d=${f[1]} conf=${f[2]} dv=${f[3]} e=${f[4]} name=${f[5]}
     steps/synth_dnn.sh --features-dir "$conf" --name "$x" "$e" "$d" "$x" "$dv" > "$e/log/synth_$x.log"
     feats=$e/synth/$x/feats.scp
     if [ "$resample" = true ]; then

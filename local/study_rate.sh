@@ -45,7 +45,7 @@ for r in $rates; do
       "$w/dump/$x" > "$w/dump_$x.log"
   done
   steps/feature_stats.sh "$w/dump/train" "$nodv" "$w/dump/stats.npz" "$w/features" > "$w/stats.log"
-  echo "$system $w/dump conf/features $nodv $w/dnn_$system ${system}_r$r $r" >> "$dir/networks.list"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$system" "$w/dump" conf/features "$nodv" "$w/dnn_$system" "${system}_r$r" "$r" >> "$dir/networks.list"
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($system at $rates fps) on $nj cores -> $dir"
 local/study_networks.sh --nj "$nj" --resample true --report rate --frame-rate "$ref_rate" "$dir/networks.list" \

@@ -45,7 +45,7 @@ for spec in $systems; do
   name=$system
   [ "$d" = dump_dvpred ] && name=${system}_matched
   for s in $seeds; do
-    echo "$system $d conf/features exp/dv $dir/dnn_${name}_seed$s ${name}_seed$s $s $dir/conf/seed$s.yaml"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$system" "$d" conf/features exp/dv "$dir/dnn_${name}_seed$s" "${name}_seed$s" "$s" "$dir/conf/seed$s.yaml"
   done
 done > "$dir/networks.list.tmp"
 mv "$dir/networks.list.tmp" "$dir/networks.list"

@@ -37,7 +37,7 @@ for w in $windows; do
     d=dump
     [ "$(python3 -m vsynth.bin.uses_dvs "$conf/$s.yaml")" = true ] && d=dump_dvpred
     [ -f "$d/stats.npz" ] || { echo "$0: $s needs $d (./run.sh stages 5 and 7)" >&2; exit 1; }
-    echo "$s $d $conf exp/dv $dir/dnn_${s}_w$w ${s}_w$w $w" >> "$dir/networks.list"
+    printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$s" "$d" "$conf" exp/dv "$dir/dnn_${s}_w$w" "${s}_w$w" "$w" >> "$dir/networks.list"
   done
 done
 echo "$0: $(wc -l < "$dir/networks.list") networks ($systems at windows of $windows ms, $rate fps) on $nj cores -> $dir"

@@ -40,8 +40,9 @@ def test_resampling_to_another_rate_and_back_to_the_reference_frames(tmp_path):
 
 
 def _network(tmp_path, system, dump, setting, dev_curve, dev_corr, test_corr, study="w"):
-    """A trained network's history and its dev and test scores; its line of a study's list."""
-    exp = tmp_path / f"dnn_{system}_{study}{setting}"
+    """A trained network's history and its dev and test scores; its line of a study's list (tab-separated:
+    the network's dir lies in a folder with a space)."""
+    exp = tmp_path / "my study" / f"dnn_{system}_{study}{setting}"
     exp.mkdir(parents=True)
     history = {"train": dev_curve, "dev": dev_curve, "seconds": [1] * len(dev_curve)}
     (exp / "history.json").write_text(json.dumps(history))
@@ -50,7 +51,7 @@ def _network(tmp_path, system, dump, setting, dev_curve, dev_corr, test_corr, st
         d.mkdir(exist_ok=True)
         scores = {"correlation": {"mean": corr}, "rmse": {"mean": 300 - 100 * corr}, "landmark_iod": {"mean": 1.9}}
         (d / f"{system}_{study}{setting}.json").write_text(json.dumps(scores))
-    return f"{system} {dump} conf/features exp/dv {exp} {system}_{study}{setting} {setting}"
+    return "\t".join(map(str, (system, dump, "conf/features", "exp/dv", exp, f"{system}_{study}{setting}", setting)))
 
 
 def _report(tmp_path, study, lines):
@@ -131,7 +132,7 @@ def test_the_seeds_report_gives_each_systems_spread_and_chooses_no_seed(tmp_path
                         mge_learning_rate=1e-4, cell="lstm", frames_per_step=4)
     config = "".join(f"{k}: {v}\n" for k, v in asdict(shipped).items())
     for line in lines:
-        Path(line.split()[4], "config.yaml").write_text(config)
+        Path(line.split("\t")[4], "config.yaml").write_text(config)
     _, _, table = _report(tmp_path, "seeds", lines)
     assert "(a sequence model: 2 x 128 LSTM each way over 4-frame steps" in table
     assert "frame MSE for 8 epochs, then MGE" in table and "conf/dnn/default.yaml" not in table
@@ -162,8 +163,8 @@ def test_the_size_report_lays_the_grid_out_as_the_seeds_table_4_with_each_budget
                                             (3, 512, [0.92, 0.85], 0.71, 0.79)):
         line = _network(tmp_path, "PHDV", "dump_dvpred", f"{layers}x{units}", curve, dev, test, study="")
         config = f"hidden_layers: {layers}\nhidden_units: {units}\nmax_epochs: {len(curve)}\n"
-        (tmp_path / f"dnn_PHDV_{layers}x{units}/config.yaml").write_text(config)
-        lines.append(f"{line} {tmp_path}/conf/{layers}x{units}.yaml")
+        (tmp_path / f"my study/dnn_PHDV_{layers}x{units}/config.yaml").write_text(config)
+        lines.append(f"{line}\t{tmp_path}/my study/conf/{layers}x{units}.yaml")
     args, out, table = _report(tmp_path, "layers", lines)
     # One network is chosen over all sizes, on dev (test would have chosen 3 x 512); its epoch
     # budget, its dev loss after epoch 1 and its best are shown.
@@ -176,7 +177,7 @@ def test_the_size_report_lays_the_grid_out_as_the_seeds_table_4_with_each_budget
     rows = json.loads((out / "results.json").read_text())["rows"]
     assert [(r["x"], r["units"]) for r in rows] == [(1, 512), (3, 512), (5, 1024)]  # by size
     assert (out / "layers.png").is_file()
-    (tmp_path / "dnn_PHDV_3x512/config.yaml").unlink()
+    (tmp_path / "my study/dnn_PHDV_3x512/config.yaml").unlink()
     with pytest.raises(ValueError, match="dnn_PHDV_3x512/config.yaml"):
         study_report.main(args)
 

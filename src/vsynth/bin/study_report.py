@@ -4,7 +4,7 @@ scored on dev (where a choice is made) and on test (reported beside it, never us
   study_report window|rate|dvs|layers|data|seeds --frame-rate R <networks.list> <dev-scores-dir>
                <test-scores-dir> <out-dir>
 
-networks.list is local/study_networks.sh's: one line per network, <system> <dump dir> <features dir>
+networks.list is local/study_networks.sh's: one line per network, tab-separated, <system> <dump dir> <features dir>
 <dv exp dir> <exp dir> <name> <setting> [<dnn config>] (the window in ms each side, the modelling
 rate in fps, the number of DVs, the network's <layers>x<units>, the share of the training
 utterances, or the training seed; a dump dir named dump holds
@@ -33,7 +33,9 @@ def get_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = get_parser().parse_args(argv)
-    networks = [line.split() for line in Path(args.networks).read_text().splitlines() if line.strip()]
+    # tab-separated fields (a path may hold a space); a line without a tab: space-separated
+    networks = [line.split("\t") if "\t" in line else line.split()
+                for line in Path(args.networks).read_text().splitlines() if line.strip()]
     bad = [" ".join(n) for n in networks if len(n) not in (7, 8)]
     if bad:
         print(f"study_report: ERROR: {args.networks}: expected 7 or 8 fields per line, got: {bad[0]}", file=sys.stderr)
