@@ -23,7 +23,7 @@ SENTENCES = ["bin blue at f two now", "lay green by z nine again", "place red in
              "place white in u four soon", "set green with b five now"]
 SETTINGS = {  # name -> x264-params on top of preset veryfast, CRF 18
     "veryfast (before)": "mbtree=0",
-    "veryfast, partitions=none:b-adapt=0 (write_video)": "mbtree=0:partitions=none:b-adapt=0",
+    "veryfast, partitions=none:b-adapt=0 (write_video's)": "mbtree=0:partitions=none:b-adapt=0",
     "+ me=dia": "mbtree=0:partitions=none:b-adapt=0:me=dia",
     "+ bframes=2": "mbtree=0:partitions=none:b-adapt=0:bframes=2",
     "+ aq-mode=0": "mbtree=0:partitions=none:b-adapt=0:aq-mode=0",
@@ -31,23 +31,12 @@ SETTINGS = {  # name -> x264-params on top of preset veryfast, CRF 18
 
 
 def encode(frames, params: str, path: Path) -> float:
-    """Seconds of CPU to encode ``frames`` (BGR) to ``path`` at CRF 18."""
-    import av
-    import cv2
+    """Seconds of CPU that ``write_video`` takes to encode ``frames`` (BGR) to ``path`` at CRF 18 with
+    x264's ``params``."""
+    from vsynth.aam.render import write_video
 
     t = time.process_time()
-    with av.open(str(path), "w", format="mp4") as c:
-        vs = c.add_stream("libx264", rate=25)
-        vs.height, vs.width = frames[0].shape[:2]
-        vs.pix_fmt = "yuv420p"
-        vs.options = {"crf": "18", "preset": "veryfast", "x264-params": params}
-        for k, f in enumerate(frames):
-            vf = av.VideoFrame.from_numpy_buffer(cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420), format="yuv420p")
-            vf.pts = k
-            for p in vs.encode(vf):
-                c.mux(p)
-        for p in vs.encode():
-            c.mux(p)
+    write_video(path, frames, 25, x264_params=params)
     return time.process_time() - t
 
 

@@ -168,6 +168,13 @@ def caption(frame: np.ndarray, text: str) -> np.ndarray:
     return out
 
 
+# x264 at constant quality: veryfast without its partition search and adaptive B-frame decision, 39%
+# less encoding time on one core for the same quality and size on rendered GRID frames (PSNR -0.01
+# dB, SSIM -0.0004, size -0.1%; docs/speed.md, tests/bench/x264_settings.py). The viewing tests'
+# constant bitrate keeps plain veryfast.
+X264_PARAMS = "mbtree=0:partitions=none:b-adapt=0"
+
+
 def write_video(
     path: str | os.PathLike,
     frames: list[np.ndarray],
@@ -177,12 +184,14 @@ def write_video(
     crf: int = 18,
     constant_kbps: int | None = None,
     audio_kbps: int | None = None,
+    x264_params: str = X264_PARAMS,
 ) -> None:
     """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional int16 audio as AAC:
     ``audio`` of shape (samples,) or (samples, channels), one or two channels, at ``sample_rate``.
     The index (moov) comes first ("fast start"), so that a browser plays the file while it loads.
     The video is at constant quality ``crf``, or with ``constant_kbps`` at a constant bitrate
-    (x264's CBR with filler, a 0.1 s buffer: the viewing tests' stimuli); ``audio_kbps`` sets AAC's."""
+    (x264's CBR with filler, a 0.1 s buffer: the viewing tests' stimuli); ``audio_kbps`` sets AAC's;
+    ``x264_params``: x264's own settings on top of its ``veryfast`` preset at constant quality."""
     import av
 
     h, w = frames[0].shape[:2]
@@ -191,10 +200,7 @@ def write_video(
         with av.open(str(tmp), "w", format="mp4", container_options={"movflags": "+faststart"}) as container:
             vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
             vs.width, vs.height, vs.pix_fmt = w2, h2, "yuv420p"
-            # veryfast without its partition search and adaptive B-frame decision: 39% less encoding
-            # time on one core for the same quality and size on rendered GRID frames (PSNR -0.01 dB,
-            # SSIM -0.0004, size -0.1%; docs/speed.md). The viewing tests' constant bitrate keeps veryfast.
-            vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": "mbtree=0:partitions=none:b-adapt=0"}
+            vs.options = {"crf": str(crf), "preset": "veryfast", "x264-params": x264_params}
             if constant_kbps:
                 bits = constant_kbps * 1000
                 vs.bit_rate = bits
