@@ -26,7 +26,7 @@ sentences=            # a file of sentences, one a line, instead of the sentence
 ids=false             # true: each line of --sentences is "<id> <sentence>"
 speaker=              # speaker id prefixing the utterance ids (default: the training set's)
 utt=                  # id of the sentence argument (default: <speaker>-say-<hash of the text>)
-wav=                  # the sentence argument's audio: phone timings by forced alignment, audio muxed
+wav=                  # the sentence argument's audio (any rate or format): phone timings by forced alignment, audio muxed
 wav_scp=              # audio of --sentences: "<id> <wav>" lines (with --ids true)
 timed=                # a data dir with text, phones.ctm and words.ctm (and wav.scp or audio.scp, muxed): no front end
 audio_scp=            # "<id> <file>": the recordings muxed into the mp4s as they are (default: the --wav audio)
@@ -206,16 +206,27 @@ fi
 if [ "$mode" = audio ]; then
   if [ -n "$wav" ]; then
     [ -f "$wav" ] || { echo "$0: expected file $wav to exist" >&2; exit 1; }
-    echo "$utt $(cd "$(dirname "$wav")" && pwd)/$(basename "$wav")" | put "$d/wav.scp"
+    echo "$utt $(cd "$(dirname "$wav")" && pwd)/$(basename "$wav")" | put "$d/audio.list"
   else
     [ -f "$wav_scp" ] || { echo "$0: expected file $wav_scp to exist" >&2; exit 1; }
-    utils/filter_scp.sh "$d/text" "$wav_scp" | put "$d/wav.scp"
-    if [ "$(wc -l < "$d/wav.scp")" -ne "$(wc -l < "$d/text")" ]; then
-      echo "$0: ERROR: $wav_scp lacks the audio of: $(cut -d' ' -f1 "$d/text" | grep -vxFf <(cut -d' ' -f1 "$d/wav.scp") | tr '\n' ' ')" >&2
+    utils/filter_scp.sh "$d/text" "$wav_scp" | put "$d/audio.list"
+    if [ "$(wc -l < "$d/audio.list")" -ne "$(wc -l < "$d/text")" ]; then
+      echo "$0: ERROR: $wav_scp lacks the audio of: $(cut -d' ' -f1 "$d/text" | grep -vxFf <(cut -d' ' -f1 "$d/audio.list") | tr '\n' ' ')" >&2
       exit 1
     fi
   fi
-  if [ -n "$audio_scp" ]; then utils/filter_scp.sh "$d/text" "$audio_scp" | put "$d/audio.scp"; else rm -f "$d/audio.scp"; fi
+  # The recordings as given are muxed (unless --audio-scp names others); the aligner reads them at
+  # 16 kHz mono (any rate, channels or format FFmpeg reads: vsynth.bin.prepare_audio, as lip sync does).
+  if [ -n "$audio_scp" ]; then utils/filter_scp.sh "$d/text" "$audio_scp" | put "$d/audio.scp"; else put "$d/audio.scp" < "$d/audio.list"; fi
+  python3 -m vsynth.bin.prepare_audio --wav-dir "$w/wav" "$d/audio.list" "$w/wav.scp.converted" "$w/bad_audio" >> "$log" 2>&1 ||
+    fail vsynth.bin.prepare_audio
+  if [ -s "$w/bad_audio" ]; then
+    while read -r u reason; do echo "$0: ERROR: $u: $reason" >&2; done < "$w/bad_audio"
+    rm -f "$w/wav.scp.converted"
+    exit 1
+  fi
+  put "$d/wav.scp" < "$w/wav.scp.converted"
+  rm -f "$w/wav.scp.converted"
   timing="aligned to the audio"
   step "phone timings: forced alignment" steps/align_phones.sh --nj 1 "$d" "$w/align"
 elif [ "$mode" = text ]; then

@@ -647,8 +647,8 @@ def _animate(recipe: Path, env: dict) -> None:
         env=env,
         check=False,
     )
-    assert mismatch.returncode != 0 and "pocketsphinx found no alignment" in mismatch.stderr
-    assert "failed in steps/align_phones.sh" in mismatch.stderr and not list((recipe / "out/m").glob("*.mp4"))
+    assert mismatch.returncode != 0 and f"{noise}: no speech found" in mismatch.stderr, mismatch.stderr
+    assert not list((recipe / "out/m").glob("*.mp4"))
     no_dvs = run(
         ["local/animate.sh", "--system", "D_dnn_tiny", "--dvs", "predicted", "bin", "out/o"],
         recipe,
@@ -687,8 +687,18 @@ def _animate(recipe: Path, env: dict) -> None:
     clip = "bbaf2n"
     words = [w.split()[2] for w in (root / "align" / f"{clip}.align").read_text().splitlines() if w.strip()]
     text = " ".join(w for w in words if w not in ("sil", "sp"))
+    # the recording as a user has one, at 44.1 kHz in stereo: aligned at 16 kHz mono, muxed as it is
+    import wave
+
+    from scipy.signal import resample_poly
+
     wav = recipe / f"{clip}.wav"
-    write_wav(wav, read_audio(root / "video" / f"{clip}.mp4"), 16000)
+    mono = resample_poly(read_audio(root / "video" / f"{clip}.mp4").astype(float), 441, 160)
+    with wave.open(str(wav), "wb") as w:
+        w.setnchannels(2)
+        w.setsampwidth(2)
+        w.setframerate(44100)
+        w.writeframes(np.repeat(np.clip(mono, -32768, 32767).astype(np.int16)[:, None], 2, 1).tobytes())
     out = recipe / "out" / clip
     proc = run(
         ["local/animate.sh", *system, "--utt", f"synth-{clip}", "--wav", str(wav), text, str(out)], recipe, env=env
@@ -696,6 +706,7 @@ def _animate(recipe: Path, env: dict) -> None:
     assert "DVs predicted" in proc.stdout and "aligned to the audio" in proc.stdout
     info = probe_video(out / f"synth-{clip}.mp4")
     assert info.has_audio and abs(info.num_frames / info.frame_rate - 3.0) <= 0.12, info  # GRID's 3 s
+    assert info.audio_rate == 44100, info  # the recording muxed as given
 
 
 SPOKEN = "Bob will buy a map, then fly home."
