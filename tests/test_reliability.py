@@ -396,8 +396,10 @@ def test_synthesis_depends_on_the_statistics_and_dv_model_it_reads(r6):
 def _start(recipe: Path, cmd: list[str]) -> subprocess.Popen:
     env = dict(os.environ, **_env(recipe))
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env["PATH"]
+    # SIGINT as from a terminal: a suite run in the background (nohup, &) has it ignored, which its
+    # children inherit (Python then installs no handler for it, and a shell cannot trap it)
     return subprocess.Popen(cmd, cwd=recipe, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _kill_when(proc: subprocess.Popen, ready, timeout: float = 120, poll: float = 0.05, may_finish=False,
@@ -743,9 +745,8 @@ def test_synthesis_refuses_a_training_killed_mid_run(r6, sig):
     """The probe's case: a half-trained best.pt was synthesised and marked done."""
     exp = r6 / "exp/dnn_k"
     # epochs to spare after the kill point: the tiny network's 4 epochs could all end, and the step
-    # mark itself done, before a SIGINT sent at epoch 2 was handled on a loaded machine; and 60 could
-    # too (a tiny epoch takes milliseconds, and the poller was once starved that long)
-    (r6 / "my/dnn_long.yaml").write_text(f"base: {r6}/my/dnn.yaml\nmax_epochs: 2000\npatience: 2000\n")
+    # mark itself done, before a SIGINT sent at epoch 2 was handled on a loaded machine
+    (r6 / "my/dnn_long.yaml").write_text(f"base: {r6}/my/dnn.yaml\nmax_epochs: 60\npatience: 60\n")
     cmd = ["steps/train_dnn.sh", "D", "my/dnn_long.yaml", "dump", "exp/dv", str(exp)]
     _kill_when(_start(r6, cmd), lambda: (exp / "epoch-2.pt").is_file(), sig=sig)
     assert (exp / "best.pt").is_file() and not (exp / ".done").exists()
