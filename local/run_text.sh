@@ -32,14 +32,13 @@ for f in "$table" "$data/text" "$data/spk2utt" exp/labels_ph/train/.done exp/lab
 done
 
 mkdir -p "$w/log"
-# one job a line, its words quoted for the shell (a config's path may hold a space), run through eval
+. utils/job_list.sh   # job_line, job_list_cmd
 {
-  printf '%q ' steps/train_g2p.sh --nj 1 --g2p-config "$g2p_conf" exp/g2p; echo
-  printf '%q ' steps/train_duration.sh --duration-config "$duration_conf" exp/labels_ph/train exp/labels_ph/dev \
-    exp/duration dev=exp/labels_ph/dev test=exp/labels_ph/test; echo
+  job_line steps/train_g2p.sh --nj 1 --g2p-config "$g2p_conf" exp/g2p
+  job_line steps/train_duration.sh --duration-config "$duration_conf" exp/labels_ph/train exp/labels_ph/dev \
+    exp/duration dev=exp/labels_ph/dev test=exp/labels_ph/test
 } > "$w/log/text_models.list"
-$cmd --max-jobs-run "$nj" JOB=1:2 "$w/log/text_models.JOB.log" \
-  "eval \"\$(sed -n JOBp $(printf %q "$w/log/text_models.list"))\""
+$cmd --max-jobs-run "$nj" JOB=1:2 "$w/log/text_models.JOB.log" "$(job_list_cmd "$w/log/text_models.list")"
 grep "^|" exp/g2p/report.md | tail -n 2
 grep "^| test" exp/duration/report.md
 

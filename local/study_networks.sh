@@ -37,14 +37,12 @@ fields() {  # a line of the list into the array f
 }
 n=$(wc -l < "$list")
 mkdir -p "$dir/log"
-# one training a line, its words quoted for the shell, run through eval
+. utils/job_list.sh   # job_line, job_list_cmd
 while IFS= read -r line; do
   fields "$line"
-  printf '%q ' steps/train_dnn.sh --features-dir "${f[2]}" "${f[0]}" "${f[7]:-$dnn_conf}" "${f[1]}" "${f[3]}" "${f[4]}"
-  echo
+  job_line steps/train_dnn.sh --features-dir "${f[2]}" "${f[0]}" "${f[7]:-$dnn_conf}" "${f[1]}" "${f[3]}" "${f[4]}"
 done < "$list" > "$dir/log/train.list"
-$train_cmd --max-jobs-run "$nj" JOB=1:"$n" "$dir/log/train.JOB.log" \
-  "eval \"\$(sed -n JOBp $(printf %q "$dir/log/train.list"))\""
+$train_cmd --max-jobs-run "$nj" JOB=1:"$n" "$dir/log/train.JOB.log" "$(job_list_cmd "$dir/log/train.list")"
 for x in dev test; do
   scored=()
   while IFS= read -r line; do

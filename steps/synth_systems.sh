@@ -37,8 +37,7 @@ x=$(basename "$data")
 
 mkdir -p "$log_dir"
 list=$log_dir/synth_systems.list
-# a job line: its words quoted for the shell (paths may hold a space), run through eval
-job() { printf '%q ' "$@"; echo; }
+. utils/job_list.sh   # job_line, job_list_cmd
 python3 -m vsynth.bin.systems select --timing aligned --columns family,dvs,model_dir,synth_dir "$table" |
   while IFS=$'\t' read -r family dvs model out; do
     case $family in
@@ -46,21 +45,21 @@ python3 -m vsynth.bin.systems select --timing aligned --columns family,dvs,model
         d=$dump require=false
         [ "$dvs" != - ] && require=true
         [ "$dvs" = pred ] || [ "$dvs" = matched ] && d=$dump_predicted
-        job steps/synth_dnn.sh --gv "$gv" --gv-weight "$gv_weight" --require-dvs "$require" --out-dir "$out" "$model" \
+        job_line steps/synth_dnn.sh --gv "$gv" --gv-weight "$gv_weight" --require-dvs "$require" --out-dir "$out" "$model" \
           "$d" "$x" "$dv_dir" ;;
-      hsmm) job steps/synth_hsmm.sh "$model" "$phone_labels/$x" "$out" ;;
-      dominance) job steps/synth_dominance.sh "$model" "$data" "$out" ;;
+      hsmm) job_line steps/synth_hsmm.sh "$model" "$phone_labels/$x" "$out" ;;
+      dominance) job_line steps/synth_dominance.sh "$model" "$data" "$out" ;;
       dvdecode)
         ctm=$data/dv.ctm
         [ "$dvs" = pred ] && ctm=$predicted_dvs/$x/dv.ctm
-        job steps/dv_decode.sh "$dv_dir" "$ctm" "$aam_dir" "$out" ;;
+        job_line steps/dv_decode.sh "$dv_dir" "$ctm" "$aam_dir" "$out" ;;
       *) echo "$0: $table: no synthesis for model family '$family'" >&2; exit 1 ;;
     esac
   done > "$list"
 n=$(wc -l < "$list")
 [ "$n" -gt 0 ] || { echo "$0: $table lists no system to synthesise" >&2; exit 1; }
 echo "$0: $n syntheses of $data, $nj at a time (the list: $list)"
-$cmd --max-jobs-run "$nj" JOB=1:"$n" "$log_dir/synth_systems.JOB.log" "eval \"\$(sed -n JOBp $(printf %q "$list"))\""
+$cmd --max-jobs-run "$nj" JOB=1:"$n" "$log_dir/synth_systems.JOB.log" "$(job_list_cmd "$list")"
 for ((i = 1; i <= n; i++)); do   # each synthesis' summary, or why it had nothing to do
   grep -h "^dnn_synth: \(synthesised\|wrote\)\|^hsmm: synthesised\|^dominance: synthesised\|^dv_decode:\|nothing to do" \
     "$log_dir/synth_systems.$i.log" | tail -n 1

@@ -37,33 +37,32 @@ dv=$4
 # DNNs, the HSMM.
 mkdir -p "$log_dir"
 list=$log_dir/train_systems.list
-# a job line: its words quoted for the shell (a config's path may hold a space), run through eval
-job() { printf '%q ' "$@"; echo; }
+. utils/job_list.sh   # job_line, job_list_cmd
 dnn_rows=$(python3 -m vsynth.bin.systems select --family dnn --timing aligned --columns model,features,dvs,config,model_dir "$table")
 {
   python3 -m vsynth.bin.systems select --family acoustic --columns config,model_dir "$table" | sort -u |
     while IFS=$'\t' read -r config dir; do
-      job steps/train_acoustic.sh "$config" "$dump_acoustic/$(python3 -m vsynth.bin.acoustic_key "$config")" "$dir"
+      job_line steps/train_acoustic.sh "$config" "$dump_acoustic/$(python3 -m vsynth.bin.acoustic_key "$config")" "$dir"
     done
   while IFS=$'\t' read -r model features dvs config dir; do
     [ -n "$model" ] && [ "$model" != dnn ] || continue
     d=$dump
     [ "$dvs" = matched ] && d=$dump_predicted
-    job steps/train_dnn.sh "$features" "$config" "$d" "$dv" "$dir"
+    job_line steps/train_dnn.sh "$features" "$config" "$d" "$dv" "$dir"
   done <<< "$dnn_rows" | awk '!seen[$NF]++'
   python3 -m vsynth.bin.systems select --family dominance --columns config,model_dir "$table" | sort -u |
-    while IFS=$'\t' read -r config dir; do job steps/train_dominance.sh --dominance-config "$config" "$data" "$dir"; done
+    while IFS=$'\t' read -r config dir; do job_line steps/train_dominance.sh --dominance-config "$config" "$data" "$dir"; done
   for with_dvs in true false; do
     while IFS=$'\t' read -r model features dvs config dir; do
       [ "$model" = dnn ] || continue
       { [ "$dvs" = - ] && [ "$with_dvs" = true ]; } || { [ "$dvs" != - ] && [ "$with_dvs" = false ]; } && continue
       d=$dump
       [ "$dvs" = matched ] && d=$dump_predicted
-      job steps/train_dnn.sh --num-procs "$num_procs" "$features" "$config" "$d" "$dv" "$dir"
+      job_line steps/train_dnn.sh --num-procs "$num_procs" "$features" "$config" "$d" "$dv" "$dir"
     done <<< "$dnn_rows" | awk '!seen[$NF]++'   # a model dir once (oracle and pred rows share their network)
   done
   python3 -m vsynth.bin.systems select --family hsmm --columns config,model_dir "$table" | sort -u |
-    while IFS=$'\t' read -r config dir; do job steps/train_hsmm.sh --hsmm-config "$config" "$labels" "$data" "$dir"; done
+    while IFS=$'\t' read -r config dir; do job_line steps/train_hsmm.sh --hsmm-config "$config" "$labels" "$data" "$dir"; done
 } > "$list"
 n=$(wc -l < "$list")
 [ "$n" -gt 0 ] || { echo "$0: $table lists no model to train" >&2; exit 1; }
@@ -71,7 +70,7 @@ at_once=$(( nj / num_procs ))
 [ "$at_once" -ge 1 ] || at_once=1
 echo "$0: training $n models, $at_once at a time (the list: $list)"
 $cmd --max-jobs-run "$at_once" --num-threads "$num_procs" JOB=1:"$n" "$log_dir/train_systems.JOB.log" \
-  "eval \"\$(sed -n JOBp $(printf %q "$list"))\""
+  "$(job_list_cmd "$list")"
 for ((i = 1; i <= n; i++)); do
   grep -h "^dnn_train:\|^acoustic_train:\|^hsmm: trained\|^dominance: trained\|nothing to do" "$log_dir/train_systems.$i.log" | tail -n 1 |
     sed "s#^#$(sed -n "${i}p" "$list" | awk '{print $NF}'): #"
