@@ -198,6 +198,66 @@ def test_rendering_in_one_pass_is_remap_and_blend_and_batches_agree(model, synth
     assert len(in_blocks) == 12 and np.abs(in_blocks.astype(int) - one_by_one).max() <= 1
 
 
+def test_the_triangle_map_gives_each_pixel_centre_the_triangle_that_holds_it(model):
+    """The mesh's raster: a pixel is marked with a triangle whose closed interior holds its centre
+    (the vertices at 1/16 pixel), the last such triangle where several share it, and -1 exactly
+    where no triangle holds it; a mesh off the image's edge is cut at it."""
+    w = model.warp
+    rng = np.random.default_rng(3)
+    for k in range(3):
+        c = rng.normal(size=model.dim) * np.sqrt(model.combined_eigenvalues) * 0.7
+        verts = model.vertices(model.shape_from_params(model.decode(c)[0], np.zeros(4)))
+        local = verts - verts.min(0) + (4.3, -6.0 if k == 2 else 2.7)
+        shape_hw = (int(np.ceil(local[:, 1].max())) + 3, int(np.ceil(local[:, 0].max())) + 3)
+        tri_map = w.triangle_map(local, shape_hw)
+        q = np.round(local * 16) / 16
+        yy, xx = np.mgrid[0 : shape_hw[0], 0 : shape_hw[1]]
+        inside = np.zeros((len(w.triangles),) + shape_hw, bool)
+        for t, (a, b, d) in enumerate(w.triangles):
+            e1, e2 = q[b] - q[a], q[d] - q[a]
+            det = e1[0] * e2[1] - e1[1] * e2[0]
+            if det == 0:
+                continue
+            px, py = xx - q[a, 0], yy - q[a, 1]
+            u, v = (px * e2[1] - py * e2[0]) / det, (py * e1[0] - px * e1[1]) / det
+            inside[t] = (u >= -1e-9) & (v >= -1e-9) & (u + v <= 1 + 1e-9)
+        last = np.where(inside.any(0), len(w.triangles) - 1 - np.argmax(inside[::-1], 0), -1)
+        assert np.array_equal(tri_map, last)
+        assert (tri_map >= 0).sum() > 1000
+
+
+def test_head_motion_on_the_encoder_planes_is_the_frame_moved(synthetic_clips, tmp_path):
+    """write_video's ``warps`` move the I420 planes as cv2.warpAffine moves the BGR frame: no motion
+    changes nothing, a shift by 2 px is the planes shifted by 2 and 1 samples, and a small turn and
+    shift decode to what the moved BGR frames decode to (within the chroma's rounding); a warp per
+    frame or the file is refused."""
+    import cv2
+
+    from vsynth.aam.face_motion import head_matrix, warp_frame
+    from vsynth.aam.render import i420_planes, warp_i420, write_video
+    from vsynth.media import read_video
+
+    frames = [f[:-2] for f in synthetic_clips[2][0][:12]]
+    h, w = frames[0].shape[:2]
+    yuv = cv2.cvtColor(frames[0], cv2.COLOR_BGR2YUV_I420)
+    assert np.array_equal(warp_i420(yuv, head_matrix(np.zeros(4), (w / 2, h / 2)), h, w), yuv)
+    moved = warp_i420(yuv, head_matrix(np.array([0.0, 0.0, 2.0, 0.0]), (w / 2, h / 2)), h, w)
+    for a, b, s in zip(i420_planes(yuv, h, w), i420_planes(moved, h, w), (2, 1, 1)):
+        assert np.array_equal(b[:, s:], a[:, :-s]) and np.array_equal(b[:, :s], np.repeat(a[:, :1], s, 1))
+    rng = np.random.default_rng(5)
+    moves = np.stack([head_matrix(np.array([0.01, 0.02, 1.5, -0.8]) * rng.uniform(0.5, 1.5), (w / 2, h / 2))
+                      for _ in frames])
+    write_video(tmp_path / "planes.mp4", frames, 25.0, warps=moves)
+    write_video(tmp_path / "bgr.mp4", [warp_frame(f, m) for f, m in zip(frames, moves)], 25.0)
+    a, b = (np.stack(read_video(tmp_path / f)).astype(float) for f in ("planes.mp4", "bgr.mp4"))
+    truth = np.stack([warp_frame(f, m) for f, m in zip(frames, moves)]).astype(float)
+    assert a.shape == truth.shape and 10 * np.log10(255**2 / ((a - b) ** 2).mean()) > 38
+    assert 10 * np.log10(255**2 / ((a - truth) ** 2).mean()) > 35
+    with pytest.raises(ValueError, match="few.mp4: 11 head motions for 12 frames"):
+        write_video(tmp_path / "few.mp4", frames, 25.0, warps=moves[:11])
+    assert not (tmp_path / "few.mp4").exists()
+
+
 def test_written_video_decodes_to_its_frames(synthetic_clips, tmp_path):
     """write_video's H.264 (yuv420p converted by OpenCV, BT.601 studio range) decodes to the frames
     it was given: no channel shifted by 1.5 grey levels or more on average (the encoder's own

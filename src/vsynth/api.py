@@ -189,6 +189,15 @@ class Animation:
         """The video's BGR frames one at a time (painted ``block`` at a time), at ``fps`` (default:
         the speaker background's frame rate), with the speaker's head motion and blinks where the
         package has them (drawn from the utterance id, as ``local/animate.sh`` does)."""
+        from vsynth.aam.face_motion import warp_frame
+
+        for frame, move in self._frames(fps, face_motion, block):
+            yield frame if move is None else warp_frame(frame, move)
+
+    def _frames(self, fps: float | None, face_motion: bool,
+                block: int = 25) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+        """:meth:`frames` before the head's motion: each frame with its blinks, and the 2 x 3 affine
+        that moves it (None for a still head)."""
         from vsynth.aam.track import downsample
 
         s = self._synth
@@ -198,15 +207,17 @@ class Animation:
         c = downsample(self.aam, self.rate, rate, n) if len(self.aam) > 1 else np.repeat(self.aam, n, 0)
         motion = s._motion if face_motion else None
         if motion is not None:
-            from vsynth.aam.face_motion import apply_tracks, tracks
+            from vsynth.aam.face_motion import blink_tracks, tracks
 
             head, closure = tracks(motion[0], n, self.utt)
         pose = np.asarray(info["pose"], float)
         for i in range(0, n, block):
             painted = renderer.paint_frames(c[i : i + block], pose, background)
-            if motion is not None:
-                painted = apply_tracks(motion[0], painted, head[i : i + block], closure[i : i + block], motion[1])
-            yield from painted
+            if motion is None:
+                yield from ((f, None) for f in painted)
+            else:
+                yield from zip(*blink_tracks(motion[0], painted, head[i : i + block], closure[i : i + block],
+                                             motion[1]))
 
     def render(self, path: str | os.PathLike, fps: float | None = None, audio=None, face_motion: bool = True,
                crf: int = 18, progress: bool = False) -> Path:
@@ -226,12 +237,16 @@ class Animation:
                 samples, sr = read_audio_native(audio)
             else:
                 samples, sr = audio
-        frames = self.frames(rate, face_motion)
+        frames = self._frames(rate, face_motion)
         if progress:
             from tqdm import tqdm
 
             frames = tqdm(frames, total=max(1, int(round(self.duration * rate))), desc="render", unit="frame")
-        write_video(path, list(frames), rate, samples, sr if samples is not None else 16000, crf=crf)
+        frames, moves = zip(*frames)
+        # the head's motion moves the encoder's planes (write_video's warps): half the work of
+        # moving each BGR frame (docs/speed.md)
+        write_video(path, list(frames), rate, samples, sr if samples is not None else 16000, crf=crf,
+                    warps=None if moves[0] is None else np.stack(moves))
         return Path(path)
 
 

@@ -315,16 +315,25 @@ def close_eyes(frame: np.ndarray, shut: np.ndarray, weight: np.ndarray, closure:
     return out
 
 
-def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """The whole frame moved by one head similarity (log scale, angle, shift) about ``origin``."""
-    import cv2
-
+def head_matrix(head: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """The 2 x 3 affine of one head similarity (log scale, angle, shift) about ``origin``."""
     s, th, dx, dy = np.exp(head[0]), head[1], head[2], head[3]
     rot = s * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
     o = np.asarray(origin, float)
-    m = np.hstack([rot, (o + [dx, dy] - rot @ o)[:, None]])
+    return np.hstack([rot, (o + [dx, dy] - rot @ o)[:, None]])
+
+
+def warp_frame(frame: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """The frame moved by the 2 x 3 affine ``m`` (bilinear, the border replicated)."""
+    import cv2
+
     return cv2.warpAffine(frame, m, (frame.shape[1], frame.shape[0]), flags=cv2.INTER_LINEAR,
                           borderMode=cv2.BORDER_REPLICATE)
+
+
+def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """The whole frame moved by one head similarity (log scale, angle, shift) about ``origin``."""
+    return warp_frame(frame, head_matrix(head, origin))
 
 
 def apply(model: FaceMotion, frames: list[np.ndarray], utt: str, shut: np.ndarray | None = None) -> list[np.ndarray]:
@@ -345,8 +354,26 @@ def tracks(model: FaceMotion, num_frames: int, utt: str) -> tuple[np.ndarray, np
 def apply_tracks(model: FaceMotion, frames: list[np.ndarray], head: np.ndarray, closure: np.ndarray,
                  shut: np.ndarray | None = None) -> list[np.ndarray]:
     """:func:`apply` of frames given their rows of :func:`tracks` (a video drawn a few frames at a time)."""
+    frames, moves = blink_tracks(model, frames, head, closure, shut)
+    return [warp_frame(f, m) for f, m in zip(frames, moves)]
+
+
+def blink_tracks(model: FaceMotion, frames: list[np.ndarray], head: np.ndarray, closure: np.ndarray,
+                 shut: np.ndarray | None = None) -> tuple[list[np.ndarray], np.ndarray]:
+    """:func:`apply_tracks` in two halves: the frames with their blinks, and each frame's head motion
+    as the 2 x 3 affine that moves the whole frame (:func:`warp_frame`, or ``write_video``'s
+    ``warps``, which moves the encoder's planes for half the work)."""
     origin = np.asarray(model.origin, float)
+    moves = np.array([head_matrix(h, origin) for h in head]).reshape(-1, 2, 3)
     if shut is None or not len(frames):
-        return [move_head(f, h, origin) for f, h in zip(frames, head)]
+        return list(frames), moves
     weight = eye_boxes(np.asarray(model.eyes, float), frames[0].shape[:2])
-    return [move_head(close_eyes(f, shut, weight, c), h, origin) for f, c, h in zip(frames, closure, head)]
+    return [close_eyes(f, shut, weight, c) for f, c in zip(frames, closure)], moves
+
+
+def blinks(model: FaceMotion, frames: list[np.ndarray], utt: str,
+           shut: np.ndarray | None = None) -> tuple[list[np.ndarray], np.ndarray]:
+    """:func:`apply` in two halves (:func:`blink_tracks`): a video's frames with their blinks, and
+    the head motion's affine of each."""
+    head, closure = tracks(model, len(frames), utt)
+    return blink_tracks(model, frames, head, closure, shut)

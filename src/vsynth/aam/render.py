@@ -55,6 +55,15 @@ def _paint_region(region, tri_map, table, ref, mask):
                 region[y, x, k] = np.uint8(min(max(v, zero), top))
 
 
+@njit(cache=True, boundscheck=False)
+def _scatter(ref, flat, tex):
+    """ref[flat[i], :] = tex[i, :] for every mesh pixel i (``ref`` the texture image, flattened to
+    (pixels, C)), rounded to float32 as numpy's assignment rounds."""
+    for i in range(flat.shape[0]):
+        for ch in range(tex.shape[1]):
+            ref[flat[i], ch] = np.float32(tex[i, ch])
+
+
 class Renderer:
     """Paints AAM vectors into frames. With a ``reference`` (a frame and its 34-point shape, e.g. the
     speaker background), the rendered texture gets the per-channel gain and offset that map the
@@ -76,6 +85,8 @@ class Renderer:
         self.base = w.texture_image(model.texture_mean.reshape(w.num_pixels, model.channels)).astype(np.float32)
         if self.base.ndim == 2:
             self.base = self.base[:, :, None]
+        self.base = np.ascontiguousarray(self.base)
+        self._flat = (w.pixel_rows * w.width + w.pixel_cols).astype(np.intp)  # the mesh's pixels in base, flat
 
     def paint(
         self, c: np.ndarray, pose: np.ndarray, background: np.ndarray, photometric: np.ndarray | None = None
@@ -129,6 +140,9 @@ class Renderer:
         local = verts - lo[:, None, :]
         tables = w.affine_tables(local)
         frames = []
+        # the texture image: outside the mesh the mean texture, which no frame changes, so one copy
+        # serves the block (each frame overwrites every mesh pixel)
+        ref = self.base.copy()
         for t in range(len(c)):
             out = background.copy()
             (x0, y0), (x1, y1) = lo[t], hi[t]
@@ -140,8 +154,7 @@ class Renderer:
             if self.feather > 0:
                 mask = cv2.erode(mask, np.ones((k, k), np.uint8))
                 mask = cv2.GaussianBlur(mask, (0, 0), self.feather / 2)
-            ref = self.base.copy()
-            ref[w.pixel_rows, w.pixel_cols] = tex[t]
+            _scatter(ref.reshape(-1, ref.shape[2]), self._flat, tex[t])
             region = out[y0:y1, x0:x1] if out.ndim == 3 else out[y0:y1, x0:x1, None]
             _paint_region(region, tri_map, tables[t], ref, mask)
             frames.append(out)
@@ -175,6 +188,31 @@ def caption(frame: np.ndarray, text: str) -> np.ndarray:
 X264_PARAMS = "mbtree=0:partitions=none:b-adapt=0"
 
 
+def i420_planes(yuv: np.ndarray, height: int, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Views of the Y, U and V planes of an I420 frame (OpenCV's (3 H / 2, W) layout, H and W even)."""
+    flat = yuv.reshape(-1)
+    n, c = height * width, (height // 2) * (width // 2)
+    return (flat[:n].reshape(height, width), flat[n : n + c].reshape(height // 2, width // 2),
+            flat[n + c : n + 2 * c].reshape(height // 2, width // 2))
+
+
+def warp_i420(yuv: np.ndarray, m: np.ndarray, height: int, width: int) -> np.ndarray:
+    """An I420 frame moved by the 2 x 3 affine ``m`` of its luma coordinates (bilinear, the border
+    replicated): the luma plane by ``m``, each chroma plane by the same motion at half resolution (a
+    chroma sample of OpenCV's conversion, the mean of 2 x 2 pixels, sits at luma 2 q + 1/2). Half
+    the work of moving the BGR frame before its conversion; the two differ by the rounding of the
+    chroma (50 dB or better on rendered GRID frames)."""
+    import cv2
+
+    m = np.asarray(m, float)
+    out = np.empty_like(yuv)
+    chroma = np.hstack([m[:, :2], ((m[:, 2] + (m[:, :2] - np.eye(2)) @ [0.5, 0.5]) / 2)[:, None]])
+    for src, dst, a in zip(i420_planes(yuv, height, width), i420_planes(out, height, width), (m, chroma, chroma)):
+        cv2.warpAffine(src, a, (src.shape[1], src.shape[0]), dst=dst, flags=cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_REPLICATE)
+    return out
+
+
 def write_video(
     path: str | os.PathLike,
     frames: list[np.ndarray],
@@ -185,17 +223,22 @@ def write_video(
     constant_kbps: int | None = None,
     audio_kbps: int | None = None,
     x264_params: str = X264_PARAMS,
+    warps: np.ndarray | None = None,
 ) -> None:
     """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional int16 audio as AAC:
     ``audio`` of shape (samples,) or (samples, channels), one or two channels, at ``sample_rate``.
     The index (moov) comes first ("fast start"), so that a browser plays the file while it loads.
     The video is at constant quality ``crf``, or with ``constant_kbps`` at a constant bitrate
     (x264's CBR with filler, a 0.1 s buffer: the viewing tests' stimuli); ``audio_kbps`` sets AAC's;
-    ``x264_params``: x264's own settings on top of its ``veryfast`` preset at constant quality."""
+    ``x264_params``: x264's own settings on top of its ``veryfast`` preset at constant quality.
+    ``warps``: a 2 x 3 affine per frame (the head's motion) that moves the frame as
+    cv2.warpAffine would, done on its encoder planes (:func:`warp_i420`)."""
     import av
 
     h, w = frames[0].shape[:2]
     h2, w2 = h + h % 2, w + w % 2
+    if warps is not None and len(warps) != len(frames):
+        raise ValueError(f"{path}: {len(warps)} head motions for {len(frames)} frames")
     with atomic_path(path) as tmp:
         with av.open(str(tmp), "w", format="mp4", container_options={"movflags": "+faststart"}) as container:
             vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
@@ -229,7 +272,10 @@ def write_video(
                 # decoder assumes; faster than the encoder's own conversion, and closer to the frames
                 # once decoded (44.1 against 41.4 dB PSNR on rendered GRID frames).
                 # (the encoder reads the planes in place: no copy into a frame of the library's own)
-                vf = av.VideoFrame.from_numpy_buffer(cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420), format="yuv420p")
+                yuv = cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420)
+                if warps is not None:
+                    yuv = warp_i420(yuv, warps[k], h2, w2)
+                vf = av.VideoFrame.from_numpy_buffer(yuv, format="yuv420p")
                 vf.pts = k
                 for packet in vs.encode(vf):
                     container.mux(packet)

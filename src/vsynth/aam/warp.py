@@ -29,6 +29,36 @@ def _affine_maps(tri_map, table, map_x, map_y):
             map_y[y, x] = c[3] * x + c[4] * y + c[5]
 
 
+@njit(cache=True, boundscheck=False)
+def _raster_triangles(tri_map, corners):
+    """Writes t into every pixel of ``tri_map`` whose centre (x, y) lies inside or on triangle t of
+    ``corners`` (T, 3, 2), integer vertex coordinates in 1/16 pixel, for t = 0 .. T - 1 in turn (a
+    later triangle over an earlier one where they share an edge). The edge tests are exact integer
+    arithmetic, so triangles that share vertices leave no pixel of their union out; triangles of
+    no area are skipped. (It replaced one cv2.fillConvexPoly per triangle, whose outline reaches
+    about half a pixel beyond each edge, at a tenth of the time: the renderer's mask then covers
+    a pixel less at the mesh's rim.)"""
+    h, w = tri_map.shape
+    for t in range(corners.shape[0]):
+        ax, ay = corners[t, 0, 0], corners[t, 0, 1]
+        bx, by = corners[t, 1, 0], corners[t, 1, 1]
+        cx, cy = corners[t, 2, 0], corners[t, 2, 1]
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        if area == 0:
+            continue
+        s = 1 if area > 0 else -1
+        x0, x1 = max(0, (min(ax, bx, cx) + 15) // 16), min(w - 1, max(ax, bx, cx) // 16)
+        y0, y1 = max(0, (min(ay, by, cy) + 15) // 16), min(h - 1, max(ay, by, cy) // 16)
+        for y in range(y0, y1 + 1):
+            py = 16 * y
+            for x in range(x0, x1 + 1):
+                px = 16 * x
+                if (s * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0
+                        and s * ((cx - bx) * (py - by) - (cy - by) * (px - bx)) >= 0
+                        and s * ((ax - cx) * (py - cy) - (ay - cy) * (px - cx)) >= 0):
+                    tri_map[y, x] = t
+
+
 def margin_operator(shape: np.ndarray, margin: float) -> np.ndarray:
     """Matrix L (V, 34) with L @ s = mesh vertices (the 34 points, then the margin points) of shape s."""
     from scipy.spatial import ConvexHull
@@ -140,11 +170,12 @@ class PiecewiseAffineWarp:
 
     def triangle_map(self, vertices: np.ndarray, shape_hw: tuple[int, int]) -> np.ndarray:
         """The triangle covering each pixel of an image of size ``shape_hw`` under the mesh at
-        ``vertices`` (cv2.fillConvexPoly's raster, 4 fractional bits), -1 outside the mesh."""
+        ``vertices``, -1 outside the mesh: the triangle whose closed interior holds the pixel's centre,
+        the vertices rounded to 1/16 pixel (:func:`_raster_triangles`; a later triangle over an
+        earlier one on their shared edge)."""
         tri_map = np.full(shape_hw, -1, np.int32)
-        corners = np.round(vertices * 16).astype(np.int32)[self.triangles]  # 4 fractional bits: the shift below
-        for t in range(len(corners)):
-            cv2.fillConvexPoly(tri_map, corners[t], t, cv2.LINE_8, 4)
+        corners = np.round(np.asarray(vertices, float) * 16).astype(np.int64)[self.triangles]
+        _raster_triangles(tri_map, corners)
         return tri_map
 
     def affine_tables(self, vertices: np.ndarray) -> np.ndarray:

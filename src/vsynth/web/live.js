@@ -122,7 +122,7 @@ class FaceRenderer {
     const f = this.f, T = f.num_triangles, tris = this.tris;
     const local = new Float64Array(verts.length);
     for (let i = 0; i < verts.length; i += 2) { local[i] = verts[i] - x0; local[i + 1] = verts[i + 1] - y0; }
-    // the triangle map: cv2.fillConvexPoly's raster of the vertices at 4 fractional bits, later triangles over earlier
+    // the triangle map: the renderer's raster (vsynth.aam.warp._raster_triangles), vertices at 1/16 pixel, later triangles over earlier
     const triMap = new Int32Array(rw * rh).fill(-1);
     const table = new Float64Array((T + 1) * 6);
     table[2] = -1; table[5] = -1;
@@ -195,8 +195,8 @@ class FaceRenderer {
     }
   }
 
-  // cv2.fillConvexPoly(tri_map, round(16 v), t, LINE_8, shift=4) of one triangle: the pixels whose
-  // centres lie inside or on it (a pixel centre is the integer coordinate).
+  // vsynth.aam.warp._raster_triangles of one triangle, its vertices rounded to 1/16 pixel: the pixels
+  // whose centres lie inside or on it (a pixel centre is the integer coordinate).
   fillTriangle(map, rw, rh, local, ia, ib, ic, t) {
     const q = (v) => Math.round(v * 16) / 16;
     const ax = q(local[2 * ia]), ay = q(local[2 * ia + 1]);
