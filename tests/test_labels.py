@@ -58,6 +58,33 @@ def test_question_file_is_current_and_parses():
     assert not by_name["C-b"](label) and not by_name["L-sil"](label)
 
 
+def test_a_question_answers_as_its_anchored_regular_expression():
+    """Questions whose patterns are all ``*text*`` are answered by substring tests, the others by the
+    regular expression; both answer every label as the anchored expression of the HTK wildcards does,
+    over the question file and labels with their fields changed."""
+    import random
+
+    from vsynth.labels.questions import parse_question_text
+
+    questions = parse_questions(ROOT / "conf/questions/questions_vsynth.hed")
+    questions += parse_question_text(
+        'QS "p" {*-aa+*}\nQS "q" {*x*,*-b+*}\nQS "r" {sil^*}\nQS "s" {*/B:?-1@*}\nQS "t" {*}\nQS "u" {x*y,*2_2*}\n'
+        'QS "v" {*E:6-6-1}\nQS "w" {*a?*}\n')
+    assert sum(q.literals is not None for q in questions) >= 480 and questions[-8].literals == ("-aa+",)
+    assert questions[-7].literals == ("x", "-b+") and all(q.literals is None for q in questions[-6:-1])
+    rng = random.Random(0)
+    base = "sil^b-ih+n=sp@2_2/A:x^x-dv003+dv007=x@2/B:1-3@1-1&1-6/C:1@1-6/D:6-6@1-1/E:6-6-1"
+    labels = [base, "xy", "x-aa+y", "", "sil^", "/B:3-1@"]
+    for _ in range(300):
+        lab = list(base)
+        for _ in range(4):
+            lab[rng.randrange(len(lab))] = rng.choice("abxy0123456789-+^=@_/:&sil")
+        labels.append("".join(lab))
+    for q in questions:
+        for lab in labels:
+            assert q(lab) == (q.regex.match(lab) is not None), (q.name, lab)
+
+
 @pytest.mark.parametrize(
     "line, message",
     [

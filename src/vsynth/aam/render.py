@@ -22,14 +22,19 @@ def _lerp(t, a, b):
 
 
 @njit(cache=True, boundscheck=False)
-def _paint_region(region, tri_map, table, ref, mask):
-    """Paint the reference-frame texture ``ref`` (h, w, C) float32 into ``region`` (uint8, in place)
-    through each pixel's triangle's affine map (row tri_map + 1 of ``table``), blended with ``mask``:
+def _paint_region(region, tri_map, table, ref, mask, rows, cols, tex):
+    """Lay the texture ``tex`` (P, C) into the reference image ``ref`` (h, w, C) float32 at its mesh
+    pixels (``rows``, ``cols``; float32 as numpy's assignment rounds), then paint ``ref`` into
+    ``region`` (uint8, in place) through each pixel's triangle's affine map (row tri_map + 1 of
+    ``table``), blended with ``mask``:
     region = uint8(clip(region * (1 - mask) + painted * mask + 0.5, 0, 255)), a one-channel texture
     into every channel. The sampling is cv2.remap's for a float32 image (float32 coordinates, the
     border replicated, bilinear as two fused lerps along x and one along y) and the blend is float32,
     so that the result is what the maps, cv2.remap and the blend gave one after another; pixels the
     mask leaves out are skipped (the blend leaves them as they are)."""
+    for i in range(rows.shape[0]):
+        for ch in range(tex.shape[1]):
+            ref[rows[i], cols[i], ch] = np.float32(tex[i, ch])
     rh, rw, cn = ref.shape
     grey = cn == 1
     one, half, zero, top = np.float32(1.0), np.float32(0.5), np.float32(0.0), np.float32(255.0)
@@ -55,15 +60,6 @@ def _paint_region(region, tri_map, table, ref, mask):
                 region[y, x, k] = np.uint8(min(max(v, zero), top))
 
 
-@njit(cache=True, boundscheck=False)
-def _scatter(ref, flat, tex):
-    """ref[flat[i], :] = tex[i, :] for every mesh pixel i (``ref`` the texture image, flattened to
-    (pixels, C)), rounded to float32 as numpy's assignment rounds."""
-    for i in range(flat.shape[0]):
-        for ch in range(tex.shape[1]):
-            ref[flat[i], ch] = np.float32(tex[i, ch])
-
-
 class Renderer:
     """Paints AAM vectors into frames. With a ``reference`` (a frame and its 34-point shape, e.g. the
     speaker background), the rendered texture gets the per-channel gain and offset that map the
@@ -86,7 +82,7 @@ class Renderer:
         if self.base.ndim == 2:
             self.base = self.base[:, :, None]
         self.base = np.ascontiguousarray(self.base)
-        self._flat = (w.pixel_rows * w.width + w.pixel_cols).astype(np.intp)  # the mesh's pixels in base, flat
+        self._rows, self._cols = w.pixel_rows.astype(np.intp), w.pixel_cols.astype(np.intp)  # the mesh's pixels
 
     def paint(
         self, c: np.ndarray, pose: np.ndarray, background: np.ndarray, photometric: np.ndarray | None = None
@@ -154,9 +150,8 @@ class Renderer:
             if self.feather > 0:
                 mask = cv2.erode(mask, np.ones((k, k), np.uint8))
                 mask = cv2.GaussianBlur(mask, (0, 0), self.feather / 2)
-            _scatter(ref.reshape(-1, ref.shape[2]), self._flat, tex[t])
             region = out[y0:y1, x0:x1] if out.ndim == 3 else out[y0:y1, x0:x1, None]
-            _paint_region(region, tri_map, tables[t], ref, mask)
+            _paint_region(region, tri_map, tables[t], ref, mask, self._rows, self._cols, tex[t])
             frames.append(out)
         return frames
 
