@@ -18,13 +18,17 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from closure_targets import BILABIALS, RATE, closure_target  # noqa: E402
+from closure_targets import (  # noqa: E402
+    BILABIALS,
+    RATE,
+    bilabial_minima,
+    closure_target,
+    score_cells,
+    shape_model,
+)
 
-from vsynth.aam.articulation import CLOSURE_RATIO, aperture_width, articulation  # noqa: E402
-from vsynth.aam.background import load_background  # noqa: E402
-from vsynth.aam.model import AAM  # noqa: E402
+from vsynth.aam.articulation import CLOSURE_RATIO, articulation  # noqa: E402
 from vsynth.data.ctm import read_ctm  # noqa: E402
-from vsynth.scoring.score import landmarks, system_scores  # noqa: E402
 from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 VOWELS = set("aa ae ah ao aw ay eh er ey ih iy ow oy uh uw".split())
@@ -60,17 +64,14 @@ def tokens(phones: dict, words: dict) -> dict:
 
 
 def closed_labels(feats: dict, phones: dict, toks: dict, to_points) -> tuple[np.ndarray, np.ndarray]:
+    """Each bilabial's inputs and whether the track closes the lips inside it."""
+    closed = {(utt, i): r < CLOSURE_RATIO for utt, i, r, _ in bilabial_minima(feats, phones, to_points)}
     x, y = [], []
-    for utt, m in feats.items():
-        ph = phones.get(utt, [])
+    for utt in feats:
         for i, f in toks.get(utt, []):
-            a = int(ph[i].start * RATE)
-            seg = m[a : max(int(ph[i].end * RATE), a + 1)]
-            if not len(seg):
-                continue
-            ap, width = aperture_width(to_points(seg))
-            x.append(f)
-            y.append(float((ap / width).min() < CLOSURE_RATIO))
+            if (utt, i) in closed:
+                x.append(f)
+                y.append(float(closed[(utt, i)]))
     return np.array(x), np.array(y)
 
 
@@ -95,21 +96,9 @@ def fit_logistic(x: np.ndarray, y: np.ndarray, l2: float = 1.0, iters: int = 50)
 def relative_target(feats: dict, phones: dict, to_points) -> np.ndarray:
     """The training bilabials' closed frames as an offset from their utterance's mean AAM vector (the
     level a synthesis cannot know: head position, session), to be added to the synthesis' own mean."""
-    offsets = []
-    for utt, m in feats.items():
-        mean = m.mean(0)
-        for s in phones.get(utt, []):
-            if s.symbol not in BILABIALS:
-                continue
-            a = int(s.start * RATE)
-            seg = m[a : max(int(s.end * RATE), a + 1)]
-            if not len(seg):
-                continue
-            ap, width = aperture_width(to_points(seg))
-            k = int(np.argmin(ap / width))
-            if ap[k] / width[k] < CLOSURE_RATIO:
-                offsets.append(seg[k] - mean)
-    return np.mean(offsets, 0)
+    means = {utt: m.mean(0) for utt, m in feats.items()}
+    return np.mean([v - means[utt] for utt, _, r, v in bilabial_minima(feats, phones, to_points)
+                    if r < CLOSURE_RATIO], 0)
 
 
 def open_target(feats: dict, phones: dict, toks: dict, prob, threshold: float) -> np.ndarray:
@@ -161,13 +150,7 @@ def main() -> None:
     parser.add_argument("--relative", action="store_true",
                         help="the target as an offset from the utterance's mean, added to the synthesis' own mean")
     args = parser.parse_args()
-    model = AAM.load("exp/aam/model/aam.npz")
-    _, info = load_background("exp/aam/model")
-    pose = np.array(info["pose"])
-
-    def to_points(c):
-        return landmarks(model, c, pose)
-
+    model, pose, to_points = shape_model()
     data = {}
     for name in ("train", "dev", "test"):
         ph, wd = read_ctm(f"data/{name}/phones.ctm"), read_ctm(f"data/{name}/words.ctm")
@@ -187,9 +170,9 @@ def main() -> None:
             precision, recall = yd[sel].mean() if sel.any() else 0.0, yd[sel].sum() / max(yd.sum(), 1)
             print(f"{name}: threshold {th:g}: {sel.sum()} of {len(yd)} chosen, {int(yd[sel].sum())} of them close "
                   f"(precision {precision:.2f}, recall {recall:.2f})")
-    print("| set | threshold | weight | width | open weight | correlation | RMSE, means removed | "
+    print("| set | threshold | weight | width | open weight | correlation | RMSE, means removed | landmarks (px) | "
           "bilabials: ratio / reference's | closed / reference's |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in ("dev", "test"):
         ref, phones, tk = data[name]
         syn = load_scp(f"{args.system}/synth/{name}/feats.scp")
@@ -199,11 +182,8 @@ def main() -> None:
         for th, weight, width, ow in settings:
             opened = open_target(feats, ph, toks, prob, th) if ow else None
             out = blend_gated(syn, phones, tk, prob, target, th, weight, width, args.relative, opened, ow)
-            s = system_scores(ref, out, shape_model=(model, pose))
-            a = articulation(out, phones, RATE, to_points)["bilabials"]
             print(f"| {name} | {'none' if th > 1 else f'{th:g}'} | {weight:g} | {width:g} | {ow:g} | "
-                  f"{s['correlation']['mean']:.4f} | {s['rmse_centred']['mean']:.1f} | {a['ratio']:.3f} / "
-                  f"{r['ratio']:.3f} | {100 * a['closed_share']:.1f}% / {100 * r['closed_share']:.1f}% |")
+                  f"{score_cells(ref, out, phones, r, model, pose, to_points)}")
 
 
 if __name__ == "__main__":

@@ -24,11 +24,12 @@ BILABIALS = set(PHONE_CLASSES["bilabials"])
 RATE = 100.0
 
 
-def closure_target(feats: dict, phones: dict, to_points) -> tuple[np.ndarray, int, float]:
-    """The mean closed AAM vector, how many training bilabials gave it, and their closed share."""
-    ratios, vectors = [], []
+def bilabial_minima(feats: dict, phones: dict, to_points) -> list[tuple[str, int, float, np.ndarray]]:
+    """Each bilabial of the tracks ``feats`` (utterance, its phone index, the smallest aperture/width
+    inside it, the AAM vector of that frame)."""
+    out = []
     for utt, m in feats.items():
-        for s in phones.get(utt, []):
+        for i, s in enumerate(phones.get(utt, [])):
             if s.symbol not in BILABIALS:
                 continue
             a = int(s.start * RATE)
@@ -37,9 +38,14 @@ def closure_target(feats: dict, phones: dict, to_points) -> tuple[np.ndarray, in
                 continue
             ap, width = aperture_width(to_points(seg))
             k = int(np.argmin(ap / width))
-            ratios.append(ap[k] / width[k])
-            vectors.append(seg[k])
-    ratios, vectors = np.array(ratios), np.array(vectors)
+            out.append((utt, i, float(ap[k] / width[k]), seg[k]))
+    return out
+
+
+def closure_target(feats: dict, phones: dict, to_points) -> tuple[np.ndarray, int, float]:
+    """The mean closed AAM vector, how many training bilabials gave it, and their closed share."""
+    minima = bilabial_minima(feats, phones, to_points)
+    ratios, vectors = np.array([r for _, _, r, _ in minima]), np.array([v for *_, v in minima])
     closed = ratios < CLOSURE_RATIO
     return vectors[closed].mean(0), int(closed.sum()), float(closed.mean())
 
@@ -58,6 +64,24 @@ def blend(syn: dict, phones: dict, target: np.ndarray, weight: float, width: flo
     return out
 
 
+def score_cells(ref: dict, out: dict, phones: dict, reference: dict, model, pose, to_points) -> str:
+    """The table's cells of a synthesis ``out``: correlation, RMSE with means removed, landmark
+    error (px), the bilabials' aperture ratio and closed share against the ``reference``'s."""
+    s = system_scores(ref, out, shape_model=(model, pose))
+    a = articulation(out, phones, RATE, to_points)["bilabials"]
+    return (f"{s['correlation']['mean']:.4f} | {s['rmse_centred']['mean']:.1f} | {s['landmark_px']['mean']:.3f} | "
+            f"{a['ratio']:.3f} / {reference['ratio']:.3f} | {100 * a['closed_share']:.1f}% / "
+            f"{100 * reference['closed_share']:.1f}% |")
+
+
+def shape_model():
+    """The recipe dir's AAM, the speaker background's pose, and AAM vectors -> their 34 landmarks."""
+    model = AAM.load("exp/aam/model/aam.npz")
+    _, info = load_background("exp/aam/model")
+    pose = np.array(info["pose"])
+    return model, pose, lambda c: landmarks(model, c, pose)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--system", default="exp/dnn_D_blstm_mge", help="a model dir with synth/<set>/feats.scp")
@@ -65,13 +89,7 @@ def main() -> None:
     parser.add_argument("--weights", nargs="+", type=float, default=[0.0, 0.3, 0.5, 0.7, 1.0])
     parser.add_argument("--widths", nargs="+", type=float, default=[0.3, 0.5])
     args = parser.parse_args()
-    model = AAM.load("exp/aam/model/aam.npz")
-    _, info = load_background("exp/aam/model")
-    pose = np.array(info["pose"])
-
-    def to_points(c):
-        return landmarks(model, c, pose)
-
+    model, pose, to_points = shape_model()
     train = load_scp("data/train/feats.scp"), read_ctm("data/train/phones.ctm")
     target, count, share = closure_target(*train, to_points)
     print(f"target: the mean of {count} closed frames ({100 * share:.1f}% of the training bilabials close)")
@@ -85,11 +103,7 @@ def main() -> None:
         for weight in args.weights:
             for width in args.widths if weight else args.widths[:1]:
                 out = blend(syn, phones, target, weight, width)
-                s = system_scores(ref, out, shape_model=(model, pose))
-                a = articulation(out, phones, RATE, to_points)["bilabials"]
-                print(f"| {name} | {weight:g} | {width:g} | {s['correlation']['mean']:.4f} | "
-                      f"{s['rmse_centred']['mean']:.1f} | {s['landmark_px']['mean']:.3f} | {a['ratio']:.3f} / "
-                      f"{r['ratio']:.3f} | {100 * a['closed_share']:.1f}% / {100 * r['closed_share']:.1f}% |")
+                print(f"| {name} | {weight:g} | {width:g} | {score_cells(ref, out, phones, r, model, pose, to_points)}")
 
 
 if __name__ == "__main__":
