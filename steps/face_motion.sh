@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Stage 2: the speaker's head motion and blinks, learnt from dlib's points on a seeded subset of the
-# training videos (src/vsynth/aam/face_motion.py): <dir>/face_motion.json and the speaker's shut eyes
-# mapped onto the AAM's background, <dir>/face_motion_shut_eyes.png. steps/render.sh --face-motion
-# lays them over the videos it renders.
+# training videos, and the speaker's outline on the AAM's background (src/vsynth/aam/face_motion.py):
+# <dir>/face_motion.json and the speaker's shut eyes mapped onto the background,
+# <dir>/face_motion_shut_eyes.png. steps/render.sh --face-motion lays them over the videos it renders.
 set -euo pipefail
 
 max_videos=100   # training videos read

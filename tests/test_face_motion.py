@@ -87,6 +87,76 @@ def test_laying_motion_over_frames():
     assert all(np.array_equal(x, frame) for x in still)
 
 
+def _portrait():
+    """A speaker on a plain backdrop: a face (an ellipse of skin under a cap of hair) on a neck and
+    shoulders reaching the frame's bottom, with 68 points laid on the face as dlib's lie."""
+    import cv2
+
+    rng = np.random.default_rng(4)
+    img = np.empty((220, 300, 3), np.uint8)
+    img[:] = (200, 160, 40)  # BGR: a blue backdrop
+    cv2.rectangle(img, (128, 130), (172, 220), (100, 130, 190), -1)  # the neck
+    cv2.fillConvexPoly(img, np.array([[40, 220], [110, 175], [190, 175], [260, 220]], np.int32), (60, 70, 110))
+    cv2.ellipse(img, (150, 78), (46, 44), 0, 180, 360, (30, 40, 60), -1)  # hair
+    cv2.ellipse(img, (150, 100), (40, 52), 0, 0, 360, (140, 170, 220), -1)  # skin
+    img = np.clip(img.astype(int) + rng.integers(-6, 7, img.shape), 0, 255).astype(np.uint8)
+    t = np.linspace(np.pi, 0, 17)
+    pts = np.zeros((68, 2))
+    pts[:17] = np.c_[150 - 38 * np.cos(t), 100 + 50 * np.sin(t)]  # the jaw, chin at 8
+    pts[17:27] = np.c_[np.linspace(118, 182, 10), np.full(10, 72.0)]  # brows
+    pts[27:36] = np.c_[np.full(9, 150.0), np.linspace(82, 112, 9)]
+    pts[36:48] = np.c_[np.r_[np.linspace(122, 138, 6), np.linspace(162, 178, 6)], np.full(12, 88.0)]
+    pts[48:68] = np.c_[np.linspace(132, 168, 20), 128 + 4 * np.sin(np.linspace(0, 2 * np.pi, 20))]
+    return img, pts
+
+
+def test_the_speakers_outline_moves_and_the_backdrop_stays(tmp_path):
+    """Stage 2 outlines the speaker on the background (GrabCut from the face's points): the face, hair
+    and shoulders inside, the backdrop's corners outside, [] for a frame with no backdrop. The head's
+    motion then moves what the mask covers and leaves the backdrop as it is, on BGR frames and on the
+    encoder's planes alike; a model saved before outlines existed moves the whole frame."""
+    import cv2
+
+    from vsynth.aam.face_motion import person_mask, person_polygon, warp_frame
+    from vsynth.aam.render import write_video
+    from vsynth.media import read_video
+
+    img, pts = _portrait()
+    outline = person_polygon(img, pts)
+    region = np.zeros(img.shape[:2], np.uint8)
+    cv2.fillPoly(region, [np.array(outline, np.int32)], 1)
+    face = np.zeros_like(region)
+    cv2.ellipse(face, (150, 100), (36, 48), 0, 0, 360, 1, -1)
+    assert region[face > 0].mean() > 0.97 and region[60:75, 120:180].mean() > 0.9  # face and hair
+    assert region[205:215, 80:220].mean() > 0.9 and region[:40, :60].max() == 0 and region[:40, -60:].max() == 0
+    assert person_polygon(np.full_like(img, 128), pts) == []
+    model = _model(person=outline)
+    mask = person_mask(model, img.shape[:2])
+    assert mask.max() == 1.0 and mask[0, 0] == 0.0 and person_mask(_model(), img.shape[:2]) is None
+    m = np.array([[1.0, 0.01, 1.5], [-0.01, 1.0, -1.0]])
+    moved = warp_frame(img, m, mask)
+    whole = warp_frame(img, m)
+    still = mask == 0
+    assert np.array_equal(moved[still], img[still]) and np.array_equal(moved[mask == 1], whole[mask == 1])
+    frames = [img] * 6
+    write_video(tmp_path / "planes.mp4", frames, 25.0, warps=np.stack([m] * 6), warp_mask=mask)
+    write_video(tmp_path / "bgr.mp4", [moved] * 6, 25.0)
+    a, b = (np.stack(read_video(tmp_path / f)).astype(float) for f in ("planes.mp4", "bgr.mp4"))
+
+    def psnr(x, y):
+        return 10 * np.log10(255**2 / ((x - y) ** 2).mean())
+
+    assert psnr(a[:, still], b[:, still]) > 45  # the backdrop: the same in both
+    truth = np.stack([moved] * 6).astype(float)  # as close to the moved frames as the BGR path (noisy chroma)
+    assert psnr(a, truth) > psnr(b, truth) - 1.0
+    with pytest.raises(ValueError, match="a motion mask of"):
+        write_video(tmp_path / "x.mp4", frames, 25.0, warps=np.stack([m] * 6), warp_mask=mask[:-1])
+    saved = tmp_path / "old.json"
+    old = {k: v for k, v in _model().__dict__.items() if k != "person"}
+    saved.write_text(json.dumps(old))
+    assert FaceMotion.load(saved).person == []
+
+
 def test_face_motion_tool_on_synthetic_videos(tmp_path):
     """Stage 2's tool learns from videos and the renderer lays the motion over its frames; a model file
     that is not one is refused, naming it."""

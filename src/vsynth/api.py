@@ -189,10 +189,13 @@ class Animation:
         """The video's BGR frames one at a time (painted ``block`` at a time), at ``fps`` (default:
         the speaker background's frame rate), with the speaker's head motion and blinks where the
         package has them (drawn from the utterance id, as ``local/animate.sh`` does)."""
-        from vsynth.aam.face_motion import warp_frame
+        from vsynth.aam.face_motion import person_mask, warp_frame
 
+        mask = None
         for frame, move in self._frames(fps, face_motion, block):
-            yield frame if move is None else warp_frame(frame, move)
+            if move is not None and mask is None:
+                mask = person_mask(self._synth._motion[0], frame.shape[:2])
+            yield frame if move is None else warp_frame(frame, move, mask)
 
     def _frames(self, fps: float | None, face_motion: bool,
                 block: int = 25) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
@@ -243,10 +246,15 @@ class Animation:
 
             frames = tqdm(frames, total=max(1, int(round(self.duration * rate))), desc="render", unit="frame")
         frames, moves = zip(*frames)
-        # the head's motion moves the encoder's planes (write_video's warps): half the work of
-        # moving each BGR frame (docs/speed.md)
+        # the head's motion moves the encoder's planes (write_video's warps), the speaker only where
+        # the model has the speaker's outline: less work than moving each BGR frame (docs/speed.md)
+        mask = None
+        if moves[0] is not None:
+            from vsynth.aam.face_motion import person_mask
+
+            mask = person_mask(self._synth._motion[0], frames[0].shape[:2])
         write_video(path, list(frames), rate, samples, sr if samples is not None else 16000, crf=crf,
-                    warps=None if moves[0] is None else np.stack(moves))
+                    warps=None if moves[0] is None else np.stack(moves), warp_mask=mask)
         return Path(path)
 
 

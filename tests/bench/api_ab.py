@@ -6,10 +6,11 @@ package, and each sentence is synthesised and rendered by one and then the other
 order. Prints each revision's real-time factor (median, mean, best) and the paired difference.
 
   taskset -c 0 .venv/bin/python tests/bench/api_ab.py exp/package HEAD [--rounds 4] [--system NAME]
-      [--trajectory]
+      [--trajectory] [--old-package DIR]
 
 ``--trajectory``: time text -> AAM trajectory only (ms), and give the largest difference between the
-two revisions' trajectories. Run from the repository root (the working tree is the newer revision).
+two revisions' trajectories. ``--old-package``: a package of the older revision's format for
+it. Run from the repository root (the working tree is the newer revision).
 """
 
 import os
@@ -52,6 +53,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("package")
     ap.add_argument("rev", help="the older revision (git)")
+    ap.add_argument("--old-package", help="the package the older revision loads (default: the same)")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--system", help="one of the package's systems (default: its default)")
     ap.add_argument("--trajectory", action="store_true", help="text -> AAM trajectory only")
@@ -62,7 +64,8 @@ def main() -> int:
 
     from vsynth.api import Synthesizer as New
 
-    synth = {args.rev: Old.load(args.package, args.system), "working tree": New.load(args.package, args.system)}
+    synth = {args.rev: Old.load(args.old_package or args.package, args.system),
+             "working tree": New.load(args.package, args.system)}
     out = Path(tempfile.mkdtemp(prefix="vsynth-ab-out-"))
     for k, s in enumerate(synth.values()):  # warm-up: models loaded, kernels compiled or read from numba's cache
         s.from_text(SENTENCES[0]).render(out / f"warm{k}.mp4", fps=25)

@@ -15,19 +15,25 @@ Learnt (:func:`learn`) from dlib's 68 points on every frame of a seeded subset o
   process of that rate (no two closer than the shortest gap), each of a duration drawn from those
   seen, the lids shutting over its first quarter, shut over the second, opening over the second half.
 
+- **The speaker's outline** on the background frame (:func:`person_polygon`): GrabCut seeded by
+  the face's 68 points (the face sure, the head, hair, neck and shoulders likely, the rest likely
+  backdrop), kept as a polygon. Where the camera is still the backdrop does not move with the head.
+
 Laid over (:func:`apply`) a video's frames rendered at the speaker background's pose: each blink
 warps the background's eyes (the skin above each upper lid stretched down over the eye, column by
-column, to the lower lid), then each frame is moved as a whole (the face and the mouth painted on it
-together) by its head similarity about the background's nose and eye corners. The motion of a video
-is drawn from a generator seeded by its utterance id and the model's seed: the same video again is
-the same bytes."""
+column, to the lower lid), then the speaker (the face and the mouth painted on it together) is moved
+by the frame's head similarity about the background's nose and eye corners, inside the outline
+widened and feathered into the backdrop (:func:`person_mask`; the whole frame for a model without
+an outline). The motion of a video is drawn from a generator seeded by its utterance id and the
+model's seed: the same video again is the same bytes."""
 
 from __future__ import annotations
 
 import json
 import os
 import zlib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +72,9 @@ class FaceMotion:
     videos: int  # the videos it was learnt from
     seconds: float
     shut_eyes_cost: float  # how far the chosen blink's open eyes were from the background's (grey levels; -1: none)
+    # the speaker's outline on the background (x, y) px, which the head's motion moves; [] (a model of
+    # before, or a frame the segmentation failed on): the whole frame moves
+    person: list = field(default_factory=list)
 
     def save(self, path: str | os.PathLike) -> None:
         from vsynth.utils.fileio import atomic_write
@@ -202,13 +211,83 @@ def learn(
         durations = []
         if log:
             print("face_motion: WARNING: no blink seen in the training videos: the renders will not blink", file=log)
+    person = person_polygon(background, background_points)
+    if not person and log:
+        print("face_motion: WARNING: the speaker's outline was not found on the background: the head's motion "
+              "moves the whole frame", file=log)
     return FaceMotion(
         fps=float(fps), ar=ar, noise=noise, within_std=within, blink_rate=len(durations) / seconds,
         blink_frames=sorted(durations) or [4], blink_gap=float(min(gaps)) if gaps else 1.0,
         eyes=eyes.tolist(), origin=np.asarray(background_points, float)[STABLE].mean(0).tolist(),
         seed=int(seed), videos=len(motions), seconds=float(seconds),
-        shut_eyes_cost=float(cost) if np.isfinite(cost) else -1.0,
+        shut_eyes_cost=float(cost) if np.isfinite(cost) else -1.0, person=person,
     ), shut
+
+
+def person_polygon(background: np.ndarray, points: np.ndarray) -> list[list[int]]:
+    """The speaker's outline on the background frame (BGR) given dlib's 68 points on its face: GrabCut
+    (5 iterations) from the face's hull as sure foreground, an ellipse over the head and hair and a
+    trapezoid from the chin widening to the frame's bottom (neck and shoulders) as likely foreground,
+    a band around them as likely backdrop and the rest as backdrop; the region that holds the chin,
+    its outer contour simplified to 1 px. [] where it covers over 90% of the frame (no backdrop to keep
+    still) or under 1.5 times the face's hull (no head, hair or shoulders told from the backdrop: a
+    flat frame), where the whole frame moves."""
+    import cv2
+
+    h, w = background.shape[:2]
+    pts = np.asarray(points, float)
+    face_w = float(np.linalg.norm(pts[16] - pts[0]))
+    top, chin = float(pts[17:27, 1].min()), pts[8]
+    face_h = max(float(chin[1]) - top, 1.0)
+    cx = float(pts[[0, 16], 0].mean())
+    mask = np.full((h, w), cv2.GC_BGD, np.uint8)
+    cv2.ellipse(mask, (int(round(cx)), int(round(top + 0.35 * face_h))),
+                (max(int(0.85 * face_w), 1), max(int(1.05 * face_h), 1)), 0, 0, 360, int(cv2.GC_PR_FGD), -1)
+    body = np.array([[cx - 0.6 * face_w, chin[1]], [cx + 0.6 * face_w, chin[1]], [cx + 2.2 * face_w, h],
+                     [cx - 2.2 * face_w, h]]).round().astype(np.int32)
+    cv2.fillConvexPoly(mask, body, int(cv2.GC_PR_FGD))
+    reach = max(int(0.5 * face_w), 1) | 1
+    band = cv2.dilate((mask == cv2.GC_PR_FGD).astype(np.uint8), np.ones((reach, reach), np.uint8))
+    mask[(band > 0) & (mask == cv2.GC_BGD)] = cv2.GC_PR_BGD
+    hull = cv2.convexHull(pts.round().astype(np.int32))
+    cv2.fillConvexPoly(mask, hull, int(cv2.GC_FGD))
+    try:
+        cv2.grabCut(background, mask, None, np.zeros((1, 65)), np.zeros((1, 65)), 5, cv2.GC_INIT_WITH_MASK)
+    except cv2.error:  # a flat frame: no colour model to fit
+        return []
+    fg = ((mask == cv2.GC_FGD) | (mask == cv2.GC_PR_FGD)).astype(np.uint8)
+    _, labels = cv2.connectedComponents(fg)
+    cy, cx_ = min(max(int(chin[1]) - 2, 0), h - 1), min(max(int(chin[0]), 0), w - 1)
+    if labels[cy, cx_] == 0:
+        return []
+    region = (labels == labels[cy, cx_]).astype(np.uint8)
+    if region.mean() > 0.9 or region.sum() < 1.5 * cv2.contourArea(hull):
+        return []
+    contours, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    outline = cv2.approxPolyDP(max(contours, key=cv2.contourArea), 1.0, True)[:, 0]
+    return outline.astype(int).tolist()
+
+
+def person_mask(model: FaceMotion, shape_hw: tuple[int, int]) -> np.ndarray | None:
+    """The weight (H, W) float32 of the head's motion for frames of ``shape_hw``: 1 over the speaker's
+    outline widened by 6 px, falling linearly to 0 over the next 6 px of backdrop, so that the
+    speaker's edge moves whole and only backdrop is blended; None for a model without an outline (the
+    whole frame moves)."""
+    if not model.person:
+        return None
+    return _person_mask(tuple(map(tuple, model.person)), tuple(shape_hw))
+
+
+@lru_cache(maxsize=8)
+def _person_mask(outline: tuple, shape_hw: tuple[int, int]) -> np.ndarray:
+    import cv2
+
+    region = np.zeros(shape_hw, np.uint8)
+    cv2.fillPoly(region, [np.array(outline, np.int32)], 1)
+    outside = cv2.distanceTransform((region == 0).astype(np.uint8), cv2.DIST_L2, 5)  # px from the outline
+    mask = np.clip((12.0 - outside) / 6.0, 0.0, 1.0).astype(np.float32)
+    mask.flags.writeable = False
+    return mask
 
 
 def _rng(model: FaceMotion, utt: str) -> np.random.Generator:
@@ -323,17 +402,51 @@ def head_matrix(head: np.ndarray, origin: np.ndarray) -> np.ndarray:
     return np.hstack([rot, (o + [dx, dy] - rot @ o)[:, None]])
 
 
-def warp_frame(frame: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """The frame moved by the 2 x 3 affine ``m`` (bilinear, the border replicated)."""
+def warp_frame(frame: np.ndarray, m: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """The frame moved by the 2 x 3 affine ``m`` (bilinear, the border replicated); with a ``mask``
+    (:func:`person_mask`), moved where it is 1, as it was where it is 0, blended between."""
     import cv2
 
-    return cv2.warpAffine(frame, m, (frame.shape[1], frame.shape[0]), flags=cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_REPLICATE)
+    if mask is None:
+        return cv2.warpAffine(frame, m, (frame.shape[1], frame.shape[0]), flags=cv2.INTER_LINEAR,
+                              borderMode=cv2.BORDER_REPLICATE)
+    return moved_inside(frame, m, mask)
 
 
-def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """The whole frame moved by one head similarity (log scale, angle, shift) about ``origin``."""
-    return warp_frame(frame, head_matrix(head, origin))
+def mask_box(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """(y0, y1, x0, x1) of the mask's non-zero weights."""
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    if not len(rows):
+        return 0, 0, 0, 0
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+
+
+def moved_inside(image: np.ndarray, m: np.ndarray, mask: np.ndarray, box=None,
+                 out: np.ndarray | None = None) -> np.ndarray:
+    """``image`` (H, W[, C] uint8) moved by the affine ``m`` under ``mask`` (H, W) weights: only the
+    mask's box is warped (the affine shifted to it) and blended (cv2.blendLinear); outside it the
+    image is as it was. Written into ``out`` where given."""
+    import cv2
+
+    y0, y1, x0, x1 = box or mask_box(mask)
+    if out is None:
+        out = image.copy()
+    else:
+        out[:] = image
+    if y1 <= y0 or x1 <= x0:
+        return out
+    shifted = np.array(m, float)
+    shifted[:, 2] -= (x0, y0)
+    moved = cv2.warpAffine(image, shifted, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    weight = np.ascontiguousarray(mask[y0:y1, x0:x1])
+    out[y0:y1, x0:x1] = cv2.blendLinear(moved, np.ascontiguousarray(image[y0:y1, x0:x1]), weight, 1.0 - weight)
+    return out
+
+
+def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """The frame moved by one head similarity (log scale, angle, shift) about ``origin``: the whole
+    frame, or under ``mask`` (:func:`person_mask`)."""
+    return warp_frame(frame, head_matrix(head, origin), mask)
 
 
 def apply(model: FaceMotion, frames: list[np.ndarray], utt: str, shut: np.ndarray | None = None) -> list[np.ndarray]:
@@ -355,14 +468,15 @@ def apply_tracks(model: FaceMotion, frames: list[np.ndarray], head: np.ndarray, 
                  shut: np.ndarray | None = None) -> list[np.ndarray]:
     """:func:`apply` of frames given their rows of :func:`tracks` (a video drawn a few frames at a time)."""
     frames, moves = blink_tracks(model, frames, head, closure, shut)
-    return [warp_frame(f, m) for f, m in zip(frames, moves)]
+    mask = person_mask(model, frames[0].shape[:2]) if len(frames) else None
+    return [warp_frame(f, m, mask) for f, m in zip(frames, moves)]
 
 
 def blink_tracks(model: FaceMotion, frames: list[np.ndarray], head: np.ndarray, closure: np.ndarray,
                  shut: np.ndarray | None = None) -> tuple[list[np.ndarray], np.ndarray]:
     """:func:`apply_tracks` in two halves: the frames with their blinks, and each frame's head motion
-    as the 2 x 3 affine that moves the whole frame (:func:`warp_frame`, or ``write_video``'s
-    ``warps``, which moves the encoder's planes for half the work)."""
+    as the 2 x 3 affine that moves the speaker (:func:`warp_frame` under :func:`person_mask`, or
+    ``write_video``'s ``warps`` and ``warp_mask``, which move the encoder's planes for less work)."""
     origin = np.asarray(model.origin, float)
     moves = np.array([head_matrix(h, origin) for h in head]).reshape(-1, 2, 3)
     if shut is None or not len(frames):

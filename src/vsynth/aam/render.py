@@ -191,20 +191,39 @@ def i420_planes(yuv: np.ndarray, height: int, width: int) -> tuple[np.ndarray, n
             flat[n + c : n + 2 * c].reshape(height // 2, width // 2))
 
 
-def warp_i420(yuv: np.ndarray, m: np.ndarray, height: int, width: int) -> np.ndarray:
+def i420_masks(mask: np.ndarray, height: int, width: int) -> list[tuple[np.ndarray, tuple[int, int, int, int]]]:
+    """A frame's (H, W) motion weights (face_motion.person_mask) for each I420 plane, with the box of
+    its non-zero weights: the weights themselves for Y, their 2 x 2 means for U and V."""
+    import cv2
+
+    from vsynth.aam.face_motion import mask_box
+
+    chroma = cv2.resize(np.asarray(mask, np.float32), (width // 2, height // 2), interpolation=cv2.INTER_AREA)
+    return [(np.asarray(mask, np.float32), mask_box(mask))] + [(chroma, mask_box(chroma))] * 2
+
+
+def warp_i420(yuv: np.ndarray, m: np.ndarray, height: int, width: int, masks=None) -> np.ndarray:
     """An I420 frame moved by the 2 x 3 affine ``m`` of its luma coordinates (bilinear, the border
     replicated): the luma plane by ``m``, each chroma plane by the same motion at half resolution (a
     chroma sample of OpenCV's conversion, the mean of 2 x 2 pixels, sits at luma 2 q + 1/2). Half
     the work of moving the BGR frame before its conversion; the two differ by the rounding of the
-    chroma (50 dB or better on rendered GRID frames)."""
+    chroma (50 dB or better on rendered GRID frames). ``masks`` (:func:`i420_masks`): each plane
+    moved only under its weights (face_motion.moved_inside), the rest as it was."""
     import cv2
+
+    from vsynth.aam.face_motion import moved_inside
 
     m = np.asarray(m, float)
     out = np.empty_like(yuv)
     chroma = np.hstack([m[:, :2], ((m[:, 2] + (m[:, :2] - np.eye(2)) @ [0.5, 0.5]) / 2)[:, None]])
-    for src, dst, a in zip(i420_planes(yuv, height, width), i420_planes(out, height, width), (m, chroma, chroma)):
-        cv2.warpAffine(src, a, (src.shape[1], src.shape[0]), dst=dst, flags=cv2.INTER_LINEAR,
-                       borderMode=cv2.BORDER_REPLICATE)
+    planes = zip(i420_planes(yuv, height, width), i420_planes(out, height, width), (m, chroma, chroma),
+                 masks or [None] * 3)
+    for src, dst, a, weights in planes:
+        if weights is None:
+            cv2.warpAffine(src, a, (src.shape[1], src.shape[0]), dst=dst, flags=cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_REPLICATE)
+        else:
+            moved_inside(src, a, *weights, out=dst)
     return out
 
 
@@ -219,6 +238,7 @@ def write_video(
     audio_kbps: int | None = None,
     x264_params: str = X264_PARAMS,
     warps: np.ndarray | None = None,
+    warp_mask: np.ndarray | None = None,
 ) -> None:
     """H.264 mp4 (even width and height; yuv420p) of BGR frames, with optional int16 audio as AAC:
     ``audio`` of shape (samples,) or (samples, channels), one or two channels, at ``sample_rate``.
@@ -227,13 +247,20 @@ def write_video(
     (x264's CBR with filler, a 0.1 s buffer: the viewing tests' stimuli); ``audio_kbps`` sets AAC's;
     ``x264_params``: x264's own settings on top of its ``veryfast`` preset at constant quality.
     ``warps``: a 2 x 3 affine per frame (the head's motion) that moves the frame as
-    cv2.warpAffine would, done on its encoder planes (:func:`warp_i420`)."""
+    cv2.warpAffine would, done on its encoder planes (:func:`warp_i420`); ``warp_mask``: (H, W)
+    weights of that motion (face_motion.person_mask: the speaker moves, the backdrop stays)."""
     import av
 
     h, w = frames[0].shape[:2]
     h2, w2 = h + h % 2, w + w % 2
     if warps is not None and len(warps) != len(frames):
         raise ValueError(f"{path}: {len(warps)} head motions for {len(frames)} frames")
+    masks = None
+    if warps is not None and warp_mask is not None:
+        if warp_mask.shape != (h, w):
+            raise ValueError(f"{path}: a motion mask of {warp_mask.shape} for frames of {(h, w)}")
+        padded = cv2.copyMakeBorder(np.asarray(warp_mask, np.float32), 0, h2 - h, 0, w2 - w, cv2.BORDER_REPLICATE)
+        masks = i420_masks(padded, h2, w2)
     with atomic_path(path) as tmp:
         with av.open(str(tmp), "w", format="mp4", container_options={"movflags": "+faststart"}) as container:
             vs = container.add_stream("libx264", rate=Fraction(frame_rate).limit_denominator(1001))
@@ -269,7 +296,7 @@ def write_video(
                 # (the encoder reads the planes in place: no copy into a frame of the library's own)
                 yuv = cv2.cvtColor(f, cv2.COLOR_BGR2YUV_I420)
                 if warps is not None:
-                    yuv = warp_i420(yuv, warps[k], h2, w2)
+                    yuv = warp_i420(yuv, warps[k], h2, w2, masks)
                 vf = av.VideoFrame.from_numpy_buffer(yuv, format="yuv420p")
                 vf.pts = k
                 for packet in vs.encode(vf):

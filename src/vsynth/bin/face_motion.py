@@ -51,10 +51,11 @@ def main(argv=None) -> int:
         write_png(shut_eyes_path(args.out_json), shut)
     model.save(args.out_json)
     median = sorted(model.blink_frames)[len(model.blink_frames) // 2] if model.blink_frames else 0
+    outline = f"{len(model.person)} points" if model.person else "not found (the whole frame moves)"
     print(f"face_motion: {model.videos} videos, {model.seconds:.0f} s: {60 * model.blink_rate:.1f} blinks a minute "
           f"({len(model.blink_frames)} seen, median {median} frames); head within-video std: scale "
           f"{100 * model.within_std[0]:.2f}%, angle {model.within_std[1]:.4f} rad, shift {model.within_std[2]:.2f} / "
-          f"{model.within_std[3]:.2f} px -> {args.out_json}")
+          f"{model.within_std[3]:.2f} px; the speaker's outline: {outline} -> {args.out_json}")
     return 0
 
 

@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     renderer = background_renderer(model, background, info)
     motion = None
     if args.face_motion:
-        from vsynth.aam.face_motion import FaceMotionError, apply, blinks, load_model
+        from vsynth.aam.face_motion import FaceMotionError, apply, blinks, load_model, person_mask
 
         try:
             motion, shut = load_model(args.face_motion)
@@ -76,11 +76,12 @@ def main(argv=None) -> int:
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
         mat = feats[utt]
         rendered = render_stream(renderer, mat, background, info, args.feats_rate)
-        moves = None
+        moves = mask = None
         if motion is not None and utt in videos:  # side by side: the rendered half moves alone
             rendered = apply(motion, rendered, utt, shut)
         elif motion is not None:  # the head's motion moves the encoder's planes, as the API's render does
             rendered, moves = blinks(motion, rendered, utt, shut)
+            mask = person_mask(motion, rendered[0].shape[:2])
         if utt in videos:
             try:
                 real = read_video(videos[utt])
@@ -96,7 +97,7 @@ def main(argv=None) -> int:
             except MediaError as e:
                 print(f"render_video: ERROR: utterance {utt}: {e}", file=sys.stderr)
                 return 1
-        write_video(out / f"{utt}.mp4", rendered, info["frame_rate"], audio, sample_rate, warps=moves)
+        write_video(out / f"{utt}.mp4", rendered, info["frame_rate"], audio, sample_rate, warps=moves, warp_mask=mask)
     print(f"render_video: wrote {len(feats)} videos to {out}")
     return 0
 
