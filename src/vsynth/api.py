@@ -189,13 +189,21 @@ class Animation:
         """The video's BGR frames one at a time (painted ``block`` at a time), at ``fps`` (default:
         the speaker background's frame rate), with the speaker's head motion and blinks where the
         package has them (drawn from the utterance id, as ``local/animate.sh`` does)."""
-        from vsynth.aam.face_motion import person_mask, warp_frame
+        from vsynth.aam.face_motion import warp_frame
 
-        mask = None
+        mask = self._motion_mask(face_motion)
         for frame, move in self._frames(fps, face_motion, block):
-            if move is not None and mask is None:
-                mask = person_mask(self._synth._motion[0], frame.shape[:2])
             yield frame if move is None else warp_frame(frame, move, mask)
+
+    def _motion_mask(self, face_motion: bool) -> np.ndarray | None:
+        """The weights of the head's motion over the frame (face_motion.person_mask: the speaker
+        moves, the backdrop stays); None where the whole frame moves or the head is still."""
+        motion = self._synth._motion if face_motion else None
+        if motion is None:
+            return None
+        from vsynth.aam.face_motion import person_mask
+
+        return person_mask(motion[0], self._synth._renderer[1].shape[:2])
 
     def _frames(self, fps: float | None, face_motion: bool,
                 block: int = 25) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
@@ -248,13 +256,8 @@ class Animation:
         frames, moves = zip(*frames)
         # the head's motion moves the encoder's planes (write_video's warps), the speaker only where
         # the model has the speaker's outline: less work than moving each BGR frame (docs/speed.md)
-        mask = None
-        if moves[0] is not None:
-            from vsynth.aam.face_motion import person_mask
-
-            mask = person_mask(self._synth._motion[0], frames[0].shape[:2])
         write_video(path, list(frames), rate, samples, sr if samples is not None else 16000, crf=crf,
-                    warps=None if moves[0] is None else np.stack(moves), warp_mask=mask)
+                    warps=None if moves[0] is None else np.stack(moves), warp_mask=self._motion_mask(face_motion))
         return Path(path)
 
 
