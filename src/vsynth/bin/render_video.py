@@ -57,7 +57,7 @@ def main(argv=None) -> int:
         print(f"render_video: ERROR: {e}", file=sys.stderr)
         return 1
     renderer = background_renderer(model, background, info)
-    motion = None
+    motion = moving = None
     if args.face_motion:
         from vsynth.aam.face_motion import FaceMotionError, apply, blinks, load_model, person_mask
 
@@ -66,6 +66,7 @@ def main(argv=None) -> int:
         except FaceMotionError as e:
             print(f"render_video: ERROR: {e}", file=sys.stderr)
             return 1
+        moving = person_mask(motion, background.shape[:2])  # the motion's weights over every frame
     videos = read_dict(args.video_scp) if args.video_scp else {}
     wavs = read_dict(args.wav_scp) if args.wav_scp else {}
     out = Path(args.out_dir)
@@ -76,12 +77,11 @@ def main(argv=None) -> int:
     for utt in tqdm(sorted(feats.keys()), desc="render", mininterval=5):
         mat = feats[utt]
         rendered = render_stream(renderer, mat, background, info, args.feats_rate)
-        moves = mask = None
+        moves = None
         if motion is not None and utt in videos:  # side by side: the rendered half moves alone
             rendered = apply(motion, rendered, utt, shut)
         elif motion is not None:  # the head's motion moves the encoder's planes, as the API's render does
             rendered, moves = blinks(motion, rendered, utt, shut)
-            mask = person_mask(motion, rendered[0].shape[:2])
         if utt in videos:
             try:
                 real = read_video(videos[utt])
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
             except MediaError as e:
                 print(f"render_video: ERROR: utterance {utt}: {e}", file=sys.stderr)
                 return 1
-        write_video(out / f"{utt}.mp4", rendered, info["frame_rate"], audio, sample_rate, warps=moves, warp_mask=mask)
+        write_video(out / f"{utt}.mp4", rendered, info["frame_rate"], audio, sample_rate, warps=moves, warp_mask=moving)
     print(f"render_video: wrote {len(feats)} videos to {out}")
     return 0
 
