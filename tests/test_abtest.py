@@ -13,13 +13,14 @@ import sqlite3
 import subprocess
 import sys
 import threading
+from datetime import datetime
 from pathlib import Path
 
 import pytest
 from conftest import make_video
 from scipy.stats import beta
 
-from vsynth.abtest import analysis, definition
+from vsynth.abtest import analysis, definition, quality
 from vsynth.abtest.assign import assign, viewer_seed
 from vsynth.abtest.simulate import (
     HttpViewer,
@@ -549,7 +550,22 @@ def test_fifty_concurrent_viewers_each_vote_stored_once(package, tmp_path):
     assert r["attention"]["checks"] == r["attention"]["passed"] == 50
     counts = r["quality"]["counts"]  # fifty attentive viewers from fifty clients
     assert counts["failed-check"] == counts["burst"] == counts["one-sided"] == 0, r["quality"]
-    assert r["quality"]["counts"]["too-fast"] == 50 and r["pairs"][0]["pooled"]["n"] == 0  # all answered at once
+    # they answered the moment each play-through ended, so the server's own latency is what the store
+    # timed; a loaded machine may stretch it past FAST_S for some viewers. The flags must agree with
+    # the stored times, whatever they are, and the headline must leave out exactly the flagged viewers
+    with sqlite3.connect(db) as c:
+        gaps: dict[str, list[float]] = {}
+        for v, through, voted in c.execute(
+            "SELECT v.viewer_id, a.played_through_at, v.voted_at "
+            "FROM votes v JOIN assignments a USING (viewer_id, position)"
+        ):
+            gaps.setdefault(str(v), []).append(
+                datetime.fromisoformat(voted).timestamp() - datetime.fromisoformat(through).timestamp()
+            )
+    fast = {v for v, g in gaps.items() if sorted(g)[len(g) // 2] < quality.FAST_S}
+    assert min(min(g) for g in gaps.values()) >= 0  # every vote came after its play-through
+    assert {v for v, f in r["quality"]["per_viewer"].items() if "too-fast" in f} == fast
+    assert counts["too-fast"] == len(fast) and r["pairs"][0]["pooled"]["n"] == 3 * (50 - len(fast))
     pooled = r["all_viewers"]["pairs"][0]["pooled"]
     assert pooled["n"] == 150 and (out / "preference.png").stat().st_size > 5000
     assert pooled["ci95"][0] < 0.8 < pooled["ci95"][1]  # the planted 80% recovered
