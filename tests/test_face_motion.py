@@ -16,10 +16,11 @@ from vsynth.aam.face_motion import (
     close_eyes,
     eye_boxes,
     fit_ar,
+    head_matrix,
     head_track,
     load_model,
-    move_head,
     simulate_ar,
+    warp_frame,
 )
 
 
@@ -75,8 +76,8 @@ def test_laying_motion_over_frames():
     assert close_eyes(frame, shut, weight, 0.0) is frame
     closed = close_eyes(frame, shut, weight, 1.0)
     assert abs(int(closed[100, 127, 0]) - 200) <= 3 and np.array_equal(closed[10:30, 10:30], frame[10:30, 10:30])
-    assert np.array_equal(move_head(frame, np.zeros(4), [150, 110]), frame)  # no motion: the frame itself
-    moved = move_head(frame, np.array([0.0, 0.0, 3.0, 0.0]), [150, 110])
+    assert np.array_equal(warp_frame(frame, head_matrix(np.zeros(4), [150, 110])), frame)  # no motion: the frame
+    moved = warp_frame(frame, head_matrix(np.array([0.0, 0.0, 3.0, 0.0]), [150, 110]))
     assert np.array_equal(moved[:, 10:290], frame[:, 7:287])  # a 3 px shift right
     frames = [frame] * 30
     once, again = apply(_model(), frames, "u1", shut), apply(_model(), frames, "u1", shut)

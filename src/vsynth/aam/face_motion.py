@@ -443,12 +443,6 @@ def moved_inside(image: np.ndarray, m: np.ndarray, mask: np.ndarray, box=None,
     return out
 
 
-def move_head(frame: np.ndarray, head: np.ndarray, origin: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """The frame moved by one head similarity (log scale, angle, shift) about ``origin``: the whole
-    frame, or under ``mask`` (:func:`person_mask`)."""
-    return warp_frame(frame, head_matrix(head, origin), mask)
-
-
 def apply(model: FaceMotion, frames: list[np.ndarray], utt: str, shut: np.ndarray | None = None) -> list[np.ndarray]:
     """A video's frames (rendered at the background's pose) with the model's blinks (given the shut-eyes
     patch, :meth:`FaceMotion.shut_eyes`) and head motion."""
