@@ -4,9 +4,10 @@
 # claim about two systems holds beyond what a rebuild moves, not only beyond the networks' own seeds
 # (local/study_seeds.sh). Each seed of --seeds is a fresh clone of this recipe's committed code in
 # <root>/seed<s> (its own .venv), configs that take the shipped ones as their base and change the seed
-# (<root>/seed<s>/conf/upstream/), and a default ./run.sh with them (--run-opts are added; the corpus
-# through db.sh as usual). Seed 0 is the shipped configs: give --with-build <dir> to use a finished
-# default build as its row. A build that finished is not run again. Then the report over the builds:
+# (<root>/seed<s>/conf/upstream/), and a default ./run.sh with them and with PH+DV's sequence model
+# (--seq-systems "D PHDV", which the default no longer trains; --run-opts are added; the corpus through
+# db.sh as usual). Seed 0 is the shipped configs: give --with-build <dir> to use a finished default
+# build as its row (one built with --seq-systems "D PHDV" for PHDV_matched_blstm_mge's row). A build that finished is not run again. Then the report over the builds:
 # per system of --systems, its test (and dev, where scored) correlation, RMSE and RMSE with means
 # removed in each build, their mean, standard deviation and range, and each system's paired difference
 # from --against (default D) build by build: <root>/RESULTS.md, results.json.
@@ -61,7 +62,7 @@ for s in $seeds; do
   done
   echo "$0: building seed $s in $b (log: $b/build.log)"
   (cd "$b" && ./run.sh --aam-conf conf/upstream/aam.yaml --dv-conf conf/upstream/dv.yaml \
-    --dvpred-conf conf/upstream/dvpred.yaml "${opts[@]}" > build.log 2>&1) ||
+    --dvpred-conf conf/upstream/dvpred.yaml --seq-systems "D PHDV" "${opts[@]}" > build.log 2>&1) ||
     { tail -n 20 "$b/build.log" >&2; echo "$0: the build of seed $s failed ($b/build.log)" >&2; exit 1; }
   grep "Successfully finished" "$b/build.log" | tail -n 1
   touch "$b/.study_builds_done"

@@ -21,7 +21,7 @@ def test_every_shipped_config_loads_with_every_value_stated():
     paper = load_dnn_config(ROOT / "conf/dnn/paper_5x3000.yaml")
     assert (paper.hidden_layers, paper.hidden_units, paper.max_epochs) == (5, 3000, 100)
     # The variant changes only what it states.
-    assert dataclasses.replace(paper, hidden_layers=3, hidden_units=256, max_epochs=12, patience=3) == default
+    assert dataclasses.replace(paper, hidden_layers=3, hidden_units=256, max_epochs=10, patience=3) == default
     assert [p.name for p in settings_files(ROOT / "conf/dnn/paper_5x3000.yaml")] == [
         "paper_5x3000.yaml",
         "paper_3x3000.yaml",

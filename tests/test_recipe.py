@@ -239,6 +239,8 @@ def test_synthetic_recipe_stages(recipe):
         "D DV PHDV D_stream",
         "--seq-confs",
         shlex.quote(_conf("seq_tiny.yaml")),  # an item of a list, quoted
+        "--seq-systems",
+        "D PHDV",  # the default trains PH only; PH+DV on predicted DVs is the option's
         "--dominance-conf",
         _conf("dominance_tiny.yaml"),
         "--g2p-conf",

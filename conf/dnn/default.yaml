@@ -10,8 +10,9 @@ dropout: 0.5          # the paper's
 learning_rate: 0.1    # SGD, the paper's
 momentum: 0.9         # the paper's
 batch_size: 100       # the paper's
-max_epochs: 12        # with 9 networks (A-E, DV, PH+DV, and DV, PH+DV on predicted DVs) the default
-                      # run stays under 30 min on 2 cores; best dev losses at 12 and 15 epochs differ by < 0.2%
+max_epochs: 10        # ten networks of this config train in the default run (A-E, DV, PH+DV, DV and PH+DV on
+                      # predicted DVs, PH-stream), which must stay under 30 min on 2 cores; the best dev losses
+                      # after 10 and 12 epochs differ by 0.00-0.23% (PH 0.05%; docs/speed.md), after 12 and 15 < 0.2%
 patience: 3           # epochs without a better dev loss before stopping
 min_delta: 0.0001     # what counts as better
 seed: 0               # initial weights, shuffles and dropout masks

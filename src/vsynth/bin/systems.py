@@ -28,7 +28,7 @@ def get_parser() -> argparse.ArgumentParser:
     w.add_argument("--asr-modes", default="", help="recognition modes of the audio-only rows, space-separated")
     w.add_argument("--seq-confs", default="",
                    help="sequence models' configs (conf/dnn/*.yaml), space-separated (quote a path with a space)")
-    w.add_argument("--seq-systems", default="D PHDV", help="the feature systems each sequence model is trained on")
+    w.add_argument("--seq-systems", default="D", help="the feature systems each sequence model is trained on")
     w.add_argument("--acoustic-confs", default="",
                    help="acoustic models' configs (conf/acoustic/*.yaml), space-separated (quote a path with a space)")
     w.add_argument("--exp", default="exp")
