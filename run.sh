@@ -32,7 +32,7 @@ dnn_systems="A B C D E DV PHDV D_stream"  # feature systems of the DNNs (conf/fe
                      # seed's PH; D_stream its streaming variant, 160 ms of look-ahead, issue 43)
 seq_confs=conf/dnn/blstm_mge.yaml  # stage 8: sequence models (conf/dnn/*.yaml with a model: key; docs/fidelity.md)
 seq_systems="D"      # the feature systems each is trained on (DV systems on predicted DVs only; "D PHDV" adds
-                     # PH+DV on predicted DVs, below PH on dev: about 2.5 min more, docs/speed.md)
+                     # PH+DV on predicted DVs, below PH on dev: about 1.5 min more, docs/speed.md)
 acoustic_confs="conf/acoustic/blstm.yaml conf/acoustic/live.yaml"  # stage 8: acoustic models, the sound to
                      # the face with no phones (issue 45; "" for none); stage 11 animates the test audio
 acoustic_voices=true  # stage 11: the acoustic models on other voices (eSpeak NG, shifted audio; local/acoustic_voices.sh)
