@@ -62,7 +62,7 @@ def train_once(out: Path, world, resume: bool = False, die_after: int = 0) -> di
 
 
 def main() -> int:
-    from vsynth.dnn.distributed import init_from_env, shutdown
+    from vsynth.dnn.distributed import init_from_env, leave, shutdown
 
     parser = argparse.ArgumentParser()
     parser.add_argument("out")
@@ -76,7 +76,7 @@ def main() -> int:
         finished = True
     finally:
         shutdown(finished)
-    return 0
+    return leave(0, world)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ import yaml
 
 from vsynth.data.datadir import read_frame_rate
 from vsynth.dnn.data import load_frames, load_stats
-from vsynth.dnn.distributed import init_from_env, shutdown
+from vsynth.dnn.distributed import init_from_env, leave, shutdown
 from vsynth.dnn.seqconfig import SeqConfig
 from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups
 from vsynth.dnn.train import load_network_config, train
@@ -41,9 +41,9 @@ def main(argv=None) -> int:
     rc = None
     try:
         rc = _train(args, world)
-        return rc
     finally:
         shutdown(finished=rc == 0)
+    return leave(rc, world)  # a torchrun process exits here (vsynth.dnn.distributed.leave says why)
 
 
 def _train(args, world) -> int:

@@ -21,6 +21,7 @@ numba loops over numpy arrays), so the backend is gloo.
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,6 +102,23 @@ def shutdown(finished: bool = False) -> None:
         if finished:
             dist.barrier()
         dist.destroy_process_group()
+
+
+def leave(rc: int, world: World | None) -> int:
+    """The end of a process: a plain run returns ``rc``; a torchrun process that finished its run
+    and left the group exits here with ``rc``, its output flushed, without the interpreter's
+    finalisation. There gloo's worker threads may still hold DDP's last work objects, whose tensors
+    need the interpreter being torn down: one process in about twelve two-process runs of
+    tests/ddp_worker.py under load aborted at exit ("terminate called without an active
+    exception", SIGABRT) after every file of the run was written, even after the barrier and
+    ``destroy_process_group`` of :func:`shutdown`; torchrun then failed the run. Every output is
+    written and closed (atomic replaces) before this point; only buffered stdout and stderr are
+    left, and they are flushed."""
+    if world is None:
+        return rc
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
 
 
 def _sum_hook(_state, bucket):
