@@ -7,11 +7,12 @@
 # (<root>/seed<s>/conf/upstream/), and a default ./run.sh with them and with PH+DV's sequence model
 # (--seq-systems "D PHDV", which the default no longer trains; --run-opts are added; the corpus through
 # db.sh as usual). Seed 0 is the shipped configs: give --with-build <dir> to use a finished default
-# build as its row (one built with --seq-systems "D PHDV" for PHDV_matched_blstm_mge's row). A build that finished is not run again. Then the report over the builds:
-# per system of --systems, its test (and dev, where scored) correlation, RMSE and RMSE with means
-# removed in each build, their mean, standard deviation and range, and each system's paired difference
-# from --against (default D) build by build: <root>/RESULTS.md, results.json.
-# About 25 minutes a build on 2 cores (docs/speed.md).
+# build as its row (one built with --seq-systems "D PHDV" for PHDV_matched_blstm_mge's row). A build
+# that finished is not run again. Then the report over the builds: per system of --systems, its test
+# (and dev, where scored) correlation, RMSE and RMSE with means removed in each build, their mean,
+# standard deviation and range, and each system's paired difference from --against (default D) build
+# by build: <root>/RESULTS.md, results.json.
+# About 30 minutes a build on 2 cores (docs/speed.md).
 #   local/study_builds.sh [--seeds "1 2"] [--with-build <dir>] [--systems "D PHDV_matched HSMM ..."]
 #                         [--against D] [--run-opts "..."] <root>
 set -euo pipefail
