@@ -38,15 +38,22 @@ from vsynth.dnn.systems import dense_positions, num_dvs_of, system_groups  # noq
 from vsynth.utils.kaldi_io import load_scp  # noqa: E402
 
 
-def flag_frames(frames: FrameSet, phones: dict, chosen: set) -> np.ndarray:
-    """(N,) 1.0 inside the bilabials ``chosen`` ((utterance, phone index) pairs), 0 elsewhere."""
-    out = np.zeros(len(frames), np.float32)
+def chosen_phones(frames: FrameSet, phones: dict, chosen: set):
+    """(utterance, its first frame in ``frames``, its frame count, phone) of each bilabial ``chosen``
+    ((utterance, phone index) pairs), in the frames' order."""
     for k, utt in enumerate(frames.utts):
         s, e = frames.offsets[k], frames.offsets[k + 1]
         for i, p in enumerate(phones.get(utt, [])):
             if (utt, i) in chosen:
-                a, b = int(round(p.start * RATE)), max(int(round(p.end * RATE)), int(round(p.start * RATE)) + 1)
-                out[s + min(a, e - s):s + min(b, e - s)] = 1.0
+                yield utt, s, e - s, p
+
+
+def flag_frames(frames: FrameSet, phones: dict, chosen: set) -> np.ndarray:
+    """(N,) 1.0 inside the bilabials ``chosen`` ((utterance, phone index) pairs), 0 elsewhere."""
+    out = np.zeros(len(frames), np.float32)
+    for _, s, n, p in chosen_phones(frames, phones, chosen):
+        a, b = int(round(p.start * RATE)), max(int(round(p.end * RATE)), int(round(p.start * RATE)) + 1)
+        out[s + min(a, n):s + min(b, n)] = 1.0
     return out
 
 
@@ -55,17 +62,13 @@ def closed_frames(frames: FrameSet, feats: dict, phones: dict, chosen: set, to_p
     (aperture/width under CLOSURE_RATIO), and the mean length of those closures in frames."""
     out = np.zeros(len(frames), np.float32)
     runs = []
-    for k, utt in enumerate(frames.utts):
-        s, e = frames.offsets[k], frames.offsets[k + 1]
-        for i, p in enumerate(phones.get(utt, [])):
-            if (utt, i) not in chosen:
-                continue
-            a = int(p.start * RATE)
-            b = min(max(int(p.end * RATE), a + 1), e - s)
-            ap, width = aperture_width(to_points(feats[utt][a:b]))
-            shut = ap / width < CLOSURE_RATIO
-            out[s + a:s + b] = shut
-            runs.append(int(shut.sum()))
+    for utt, s, n, p in chosen_phones(frames, phones, chosen):
+        a = int(p.start * RATE)
+        b = min(max(int(p.end * RATE), a + 1), n)
+        ap, width = aperture_width(to_points(feats[utt][a:b]))
+        shut = ap / width < CLOSURE_RATIO
+        out[s + a:s + b] = shut
+        runs.append(int(shut.sum()))
     return out, float(np.mean(runs)) if runs else 0.0
 
 
@@ -74,13 +77,10 @@ def centre_frames(frames: FrameSet, phones: dict, chosen: set, length: float) ->
     which does not know when inside the phone the lips meet, puts the closure."""
     out = np.zeros(len(frames), np.float32)
     half = max(length / 2.0, 0.5)
-    for k, utt in enumerate(frames.utts):
-        s, e = frames.offsets[k], frames.offsets[k + 1]
-        for i, p in enumerate(phones.get(utt, [])):
-            if (utt, i) in chosen:
-                c = 0.5 * (p.start + p.end) * RATE
-                a, b = int(round(c - half)), int(round(c + half))
-                out[s + max(a, 0):s + min(max(b, a + 1), e - s)] = 1.0
+    for _, s, n, p in chosen_phones(frames, phones, chosen):
+        c = 0.5 * (p.start + p.end) * RATE
+        a, b = int(round(c - half)), int(round(c + half))
+        out[s + max(a, 0):s + min(max(b, a + 1), n)] = 1.0
     return out
 
 
