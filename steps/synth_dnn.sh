@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Stage 9: synthesis of a dumped set with a trained system (forward pass + MLPG):
 # <exp>/synth/<name>/feats.scp (name: the set's, or --name), static AAM trajectories at the dump's frame rate (and its frame_rate beside them).
-# Reads the dump's inputs only; dimensions and normalisation come from the trained system.
+# Reads the dump's inputs only; dimensions and normalisation come from the trained system, and so does
+# its closure filter (<exp>/closures.npz, where its config names one): applied after MLPG.
 set -euo pipefail
 
 features_dir=conf/features
@@ -38,6 +39,7 @@ out=${out_dir:-$dir/synth/${name:-$set_name}}
 # What the synthesis reads: the model, its statistics and inputs, the DV model, the test inputs.
 inputs=("$dir/best.pt" "$dir/input.json" "$dump/$set_name/ids.scp" "$dump/$set_name/numerics.scp")
 [ -f "$dir/stats.npz" ] && inputs+=("$dir/stats.npz")
+[ -f "$dir/closures.npz" ] && inputs+=("$dir/closures.npz")   # the system's closure filter (steps/train_dnn.sh)
 [ "$dv_model" != none ] && inputs+=("$dv_model")
 opts=$require_dvs   # what else the output depends on (as before GV existed, where it is off)
 [ "$gv" = true ] && opts="$opts gv=$gv_weight"
@@ -48,6 +50,7 @@ fi
 extra=()
 [ "$require_dvs" = true ] && extra+=(--require-dvs)
 [ "$gv" = true ] && extra+=(--gv --gv-weight "$gv_weight")
+[ -f "$dir/closures.npz" ] && extra+=(--closures "$dir/closures.npz")
 rm -f "$out/.done"
 mkdir -p "$out/log"
 echo "$cmdline" > "$out/cmdline"

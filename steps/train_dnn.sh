@@ -6,11 +6,16 @@
 # --num-procs N > 1 trains data-parallel in N processes on this machine (torchrun, DistributedDataParallel
 # over gloo): the config's batch_size is the global batch, split among them; the same network as one
 # process learns, rounding aside (src/vsynth/dnn/distributed.py). Give the job N cores.
+# A sequence model's config that names a closure filter (closures: conf/closures.yaml) has it fitted
+# on <train-data>'s track and phones into <exp>/closures.npz (src/vsynth/aam/closures.py), which every
+# synthesis of the system then applies; a change of the filter's settings refits it, not the network.
 set -euo pipefail
 
 resume=true
 features_dir=conf/features
 num_procs=1
+train_data=data/train    # the closure filter's training set: its track (feats.scp) and phones.ctm
+aam_dir=exp/aam/model    # the AAM that maps the track to landmarks (the filter's apertures)
 
 cmdline="$0 $*"
 echo "$cmdline"
@@ -21,7 +26,7 @@ echo "$cmdline"
 if [ $# -ne 5 ]; then
   echo "Usage: $0 [options] <system> <dnn-config> <dump-dir> <dv-exp-dir> <exp-dir>"
   echo "e.g.: $0 PHDV conf/dnn/default.yaml dump exp/dv exp/dnn_PHDV"
-  echo "Options: --resume true|false --features-dir <dir> --num-procs <n>"
+  echo "Options: --resume true|false --features-dir <dir> --num-procs <n> --train-data <dir> --aam-dir <dir>"
   exit 1
 fi
 system=$1
@@ -44,8 +49,29 @@ for x in train dev; do
   for name in ids numerics outputs; do inputs+=("$dump/$x/$name.scp"); done
 done
 [ "$dv_model" != none ] && inputs+=("$dv_model")
+closures=$(python3 -c 'import sys
+from vsynth.dnn.config import load_network_config
+print(getattr(load_network_config(sys.argv[1]), "closures", ""))' "$config")
+[ -z "$closures" ] || [ -f "$closures" ] || { echo "$0: $config: closures: expected file $closures to exist" >&2; exit 1; }
+
+fit_closures() {
+  # The closure filter beside the network: refitted where its settings or training data change.
+  local cl_inputs=("$closures" "$train_data/feats.scp" "$train_data/phones.ctm" "$train_data/frame_rate"
+                   "$aam_dir/aam.npz" "$aam_dir/background.json")
+  if up_to_date "$dir/.closures_done" "${cl_inputs[@]}"; then
+    echo "$0: $dir/closures.npz is up to date"
+    return 0
+  fi
+  rm -f "$dir/.closures_done"
+  python3 -m vsynth.bin.closures_fit --config "$closures" "$train_data" "$aam_dir" "$dir/closures.npz" \
+    > "$dir/log/closures.log" 2>&1 || { cat "$dir/log/closures.log" >&2; exit 1; }
+  grep -E "^closures_fit: [^{]" "$dir/log/closures.log"
+  utils/mark_done.sh --output "$dir/closures.npz" "$dir/.closures_done" "${cl_inputs[@]}"
+}
+
 if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is trained; nothing to do"
+  if [ -n "$closures" ]; then fit_closures; else rm -f "$dir/closures.npz" "$dir/.closures_done"; fi
   exit 0
 fi
 rm -f "$dir/.done"
@@ -67,3 +93,4 @@ utils/atomic_write.sh "$dir/stats.npz" < "$dump/stats.npz"
 grep -E "^dnn_train:" "$dir/log/train.log"
 utils/mark_done.sh --output "$dir/best.pt" --output "$dir/input.json" --output "$dir/stats.npz" \
   "$dir/.done" "${inputs[@]}"
+if [ -n "$closures" ]; then fit_closures; else rm -f "$dir/closures.npz" "$dir/.closures_done"; fi

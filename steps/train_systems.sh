@@ -13,6 +13,7 @@ dump=dump                     # feature archives with oracle DVs
 dump_predicted=dump_dvpred    # with predicted (jackknife) DVs
 dump_acoustic=dump_acoustic   # the acoustic models' filterbank dumps (<dump-acoustic>/<key>/{train,dev})
 log_dir=exp/log
+aam_dir=exp/aam/model         # the AAM, for a sequence model's closure filter (steps/train_dnn.sh)
 
 echo "$0 $*"
 . ./path.sh
@@ -22,7 +23,7 @@ if [ $# -ne 4 ]; then
   echo "Usage: $0 [options] <systems.tsv> <train-data-dir> <phone-label-dir> <dv-exp-dir>"
   echo "e.g.: $0 --nj 2 exp/systems.tsv data/train exp/labels_ph/train exp/dv"
   echo "Options: --nj <n> --cmd <runner> --num-procs <n> --dump <dir> --dump-predicted <dir> --dump-acoustic <dir>"
-  echo "         --log-dir <dir>"
+  echo "         --log-dir <dir> --aam-dir <dir>"
   exit 1
 fi
 table=$1
@@ -48,7 +49,7 @@ dnn_rows=$(python3 -m vsynth.bin.systems select --family dnn --timing aligned --
     [ -n "$model" ] && [ "$model" != dnn ] || continue
     d=$dump
     [ "$dvs" = matched ] && d=$dump_predicted
-    job_line steps/train_dnn.sh "$features" "$config" "$d" "$dv" "$dir"
+    job_line steps/train_dnn.sh --train-data "$data" --aam-dir "$aam_dir" "$features" "$config" "$d" "$dv" "$dir"
   done <<< "$dnn_rows" | awk '!seen[$NF]++'
   python3 -m vsynth.bin.systems select --family dominance --columns config,model_dir "$table" | sort -u |
     while IFS=$'\t' read -r config dir; do job_line steps/train_dominance.sh --dominance-config "$config" "$data" "$dir"; done

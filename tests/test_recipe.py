@@ -267,6 +267,8 @@ def test_synthetic_recipe_stages(recipe):
         "exp/dnn_PHDV_dnn_tiny/synth/test_dvpred is up to date",
     ):
         assert what in rerun.stdout, (what, rerun.stdout[-2000:])
+    jobs = "".join(p.read_text() for p in (recipe / "exp/log").glob("train_systems.*.log"))
+    assert "exp/dnn_D_seq_tiny/closures.npz is up to date" in jobs  # the closure filter, as its network
     # The networks learnt the mapping: each follows the reference far better than the training mean does.
     refs = dict(kaldiio.load_scp(str(recipe / "data/test/feats.scp")))
     mean_rmse = np.mean(
@@ -305,6 +307,7 @@ def test_synthetic_recipe_stages(recipe):
     assert "| PH-stream | - | - | " in results  # the streaming system, scored as its stream gives its frames
     assert "| PHDV, blstm+mge | predicted | predicted (jackknife) |" in results
     assert json.loads((recipe / "exp/dnn_D_seq_tiny/input.json").read_text())["model"] == "rnn"
+    _closures(recipe)
     # the default of animate.sh and lipsync.sh, chosen on dev among the no-video networks
     chosen = (recipe / "exp/default_system").read_text().strip()
     dev_scores = {p.stem for p in (recipe / "exp/results/dev").glob("*.json")}
@@ -348,6 +351,37 @@ def test_synthetic_recipe_stages(recipe):
     _lipsync(recipe, env)
     _package(recipe, env, args, dnn)
     _aam_settings_invalidate_tracks(recipe, env, _conf("aam_tiny_50fps.yaml"))
+
+
+def _closures(recipe: Path) -> None:
+    """Issue 41: the sequence model's closure filter (its config's, through seq_tiny.yaml's base), fitted
+    beside the network and applied to its syntheses: the recipe's trajectories are the network's raw
+    ones with the filter applied, the phones read off the dump's inputs."""
+    import kaldiio
+    import numpy as np
+
+    from vsynth.aam.closures import Closures, phones_from_compact
+
+    d = recipe / "exp/dnn_D_seq_tiny"
+    closures = Closures.load(d / "closures.npz")
+    # every synthetic bilabial shuts the lips: the gate is the prior, and every one closes
+    assert closures.enabled and closures.summary["closed"] == closures.summary["bilabials"] > 0, closures.summary
+    assert "training bilabials close; the gate picks" in (d / "log/closures.log").read_text()
+    assert "bilabial closures committed" in (d / "synth/test/log/synth.log").read_text()
+    raw = recipe / "exp/raw_seq"
+    run(["python3", "-m", "vsynth.bin.dnn_synth", str(d.relative_to(recipe)), "dump", "test", "exp/dv/dv_model.npz",
+         str(raw.relative_to(recipe))], recipe)
+    a = dict(kaldiio.load_scp(str(raw / "feats.scp")))
+    b = dict(kaldiio.load_scp(str(d / "synth/test/feats.scp")))
+    ids, num = (dict(kaldiio.load_scp(str(recipe / f"dump/test/{f}.scp"))) for f in ("ids", "numerics"))
+    rate = float((recipe / "dump/test/frame_rate").read_text())
+    moved = 0
+    for utt in b:
+        phones = phones_from_compact(ids[utt], num[utt], rate)
+        assert np.allclose(closures.apply(np.asarray(a[utt]), phones, rate), b[utt], atol=1e-5), utt
+        moved += not np.allclose(a[utt], b[utt])
+    assert moved, "the filter changed no utterance"
+    shutil.rmtree(raw)
 
 
 def _abtest_package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
@@ -740,6 +774,11 @@ if os.path.exists("grid.wav"):  # a GRID clip's audio and transcript: forced ali
 import ctypes.util
 if ctypes.util.find_library("espeak-ng"):  # spoken by eSpeak NG, as local/animate.sh --speak espeak
     np.save("speak.npy", synth.speak("Bob will buy a map, then fly home.", "synth-speak").aam)
+seq = Synthesizer.load(sys.argv[1], "D_seq_tiny")  # a system with a closure filter: applied, and only by it
+assert seq.closures is not None and seq.closures.enabled and synth.closures is None
+np.save("seq.npy", seq.from_phones(open("phones.ctm").read(), open("words.ctm").read(), utt="synth-call").aam)
+seq.closures = None
+np.save("seq_raw.npy", seq.from_phones(open("phones.ctm").read(), open("words.ctm").read(), utt="synth-call").aam)
 json.dump({"phones": [[p.start, p.end, p.symbol] for p in text.phones], "frames": len(frames),
            "doc_frames": len(doc["landmarks"]), "keys": sorted(doc)}, open("out.json", "w"))
 """
@@ -777,7 +816,9 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
     assert m["systems"]["PHDV_matched"]["test_scores"]["aligned"]["correlation"] == round(
         json.loads((recipe / "exp/results/PHDV_matched.json").read_text())["correlation"]["mean"], 4)
     assert {"aam/aam.npz", "dvpred/predictor.pt", "duration/duration.pt", "g2p/g2p.npz", "curves/mouth_shapes.json",
-            "systems/PHDV_matched/best.pt", "systems/D_seq_tiny/features.yaml"} <= set(m["files"])
+            "systems/PHDV_matched/best.pt", "systems/D_seq_tiny/features.yaml", "systems/D_seq_tiny/closures.npz"} \
+        <= set(m["files"])
+    assert "systems/D/closures.npz" not in m["files"]  # the seed's DNN has no closure filter
     # A copy elsewhere, the recipe dir renamed away while a fresh process uses it.
     away = Path(tempfile.mkdtemp(prefix="vsynth-package-"))
     try:
@@ -800,6 +841,8 @@ def _package(recipe: Path, env: dict, args: list[str], dnn: list[str]) -> None:
         for name in ("text", "timed"):  # the recipe's trajectories, to 1e-3 of the training deviation
             got = np.load(away / f"{name}.npy")
             assert got.shape == ref.shape and np.abs((got - ref) / std).max() < 1e-3, (name, np.abs(got - ref).max())
+        seq, seq_raw = np.load(away / "seq.npy"), np.load(away / "seq_raw.npy")  # "me", "pm", "May": bilabials
+        assert seq.shape == seq_raw.shape and not np.allclose(seq, seq_raw) and np.isfinite(seq).all()
         if grid_wav.is_file():
             aligned = dict(kaldiio.load_scp(str(recipe / "out/bbaf2n/aam.scp")))["synth-bbaf2n"]
             got = np.load(away / "audio.npy")

@@ -14,3 +14,7 @@ loss: mge
 mse_epochs: 8
 mge_learning_rate: 0.0001
 variance_weight: 0.02
+# After MLPG, each bilabial is committed to a closure or an opening (conf/closures.yaml,
+# src/vsynth/aam/closures.py; issue 41): 0% -> 6.5% of dev's bilabials closed (the track's 6.5%) at
+# -0.0035 of dev correlation. The network is the same with or without it.
+closures: conf/closures.yaml

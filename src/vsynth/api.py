@@ -286,6 +286,11 @@ class Synthesizer:
         d = package.file(f"systems/{self.system}/input.json").parent
         self.trained = load_system(d, package.file(f"systems/{self.system}/features.yaml"), num_dvs, self.rate)
         self.uses_dvs = uses_dvs(self.trained.system.groups)
+        self.closures = None  # the system's closure filter (vsynth.aam.closures), applied to whole utterances
+        if package.has(f"systems/{self.system}/closures.npz"):
+            from vsynth.aam.closures import Closures
+
+            self.closures = Closures.load(package.file(f"systems/{self.system}/closures.npz"))
         self.predictor = None
         if self.uses_dvs:
             from vsynth.dv.predict import load_predictor
@@ -711,6 +716,10 @@ class Synthesizer:
             warnings.append(_warning("AAM network", clip_warning("dnn_synth", utt, frames.clipped[utt], len(frames),
                                                                   "frames", frames.outside[utt])))
         aam = trajectories(ts, frames)[0][1]
+        if self.closures is not None:
+            from vsynth.aam.closures import phones_from_compact
+
+            aam = self.closures.apply(aam, phones_from_compact(c.ids, c.numerics, self.rate), self.rate)
         return Animation(utt, list(text), phones, words, dvs, aam, self.rate, self.system, timing, warnings,
                          _synth=self)
 

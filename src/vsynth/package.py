@@ -16,7 +16,8 @@ Layout of a package dir (``steps/export_model.sh`` writes it, stage 15 of ``run.
     g2p/g2p.npz             letter to sound for words CMUdict lacks (stage 10), where trained
     curves/mouth_shapes.json  the mouth-shape prototypes of the viseme track (stage 13), where made
     systems/<name>/         best.pt, input.json, stats.npz and features.yaml of each synthesis
-                            network (stage 8): the no-video DNN-family systems
+                            network (stage 8): the no-video DNN-family systems; closures.npz, the
+                            closure filter of a system whose config names one (issue 41)
     acoustic/<name>/        best.pt, stats.npz and acoustic.json of each acoustic model (stage 8:
                             the mouth from the sound itself, issue 45), where trained
 
@@ -207,7 +208,7 @@ def recipe_view(recipe: str | os.PathLike, model_dir: str | os.PathLike, g2p: st
         "curves/mouth_shapes.json": next(iter(sorted((recipe / "exp/curves").glob("*/mouth_shapes.json"))),
                                          Path("/nonexistent")),
     }
-    for f in ("best.pt", "input.json", "stats.npz"):
+    for f in ("best.pt", "input.json", "stats.npz", "closures.npz"):
         paths[f"systems/{name}/{f}"] = model_dir / f
     paths[f"systems/{name}/features.yaml"] = recipe / "conf/features" / f"{info['features']}.yaml"
     acoustic = acoustic_models(recipe)
@@ -331,6 +332,7 @@ def plan(recipe: str | os.PathLike, systems: list[str] | None = None,
         features = recipe / "conf/features" / f"{info['features']}.yaml"
         for f in ("best.pt", "input.json", "stats.npz"):
             copies[f"systems/{name}/{f}"] = d / f
+        optional[f"systems/{name}/closures.npz"] = d / "closures.npz"  # the system's closure filter, where fitted
         copies[f"systems/{name}/features.yaml"] = features
         fs = read_system(features)
         dvs = uses_dvs(fs.groups)

@@ -75,21 +75,11 @@ def closed_labels(feats: dict, phones: dict, toks: dict, to_points) -> tuple[np.
     return np.array(x), np.array(y)
 
 
-def fit_logistic(x: np.ndarray, y: np.ndarray, l2: float = 1.0, iters: int = 50):
-    """Newton's method on the L2-penalised log-likelihood; inputs standardised on the training set."""
-    mu, sd = x.mean(0), x.std(0) + 1e-9
-    z = np.column_stack([np.ones(len(x)), (x - mu) / sd])
-    beta = np.zeros(z.shape[1])
-    pen = np.full(z.shape[1], l2)
-    pen[0] = 0.0
-    for _ in range(iters):
-        p = 1 / (1 + np.exp(-z @ beta))
-        grad = z.T @ (p - y) + pen * beta
-        hess = (z * (p * (1 - p))[:, None]).T @ z + np.diag(pen)
-        step = np.linalg.solve(hess, grad)
-        beta -= step
-        if np.abs(step).max() < 1e-8:
-            break
+def fit_logistic(x: np.ndarray, y: np.ndarray, l2: float = 1.0):
+    """The gate's probabilities as a function: vsynth.aam.closures.fit_logistic's regression."""
+    from vsynth.aam.closures import fit_logistic as fit
+
+    mu, sd, beta = fit(x, y, l2)
     return lambda q: 1 / (1 + np.exp(-np.column_stack([np.ones(len(q)), (q - mu) / sd]) @ beta))
 
 

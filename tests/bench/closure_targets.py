@@ -13,7 +13,7 @@ import argparse
 
 import numpy as np
 
-from vsynth.aam.articulation import CLOSURE_RATIO, PHONE_CLASSES, aperture_width, articulation
+from vsynth.aam.articulation import CLOSURE_RATIO, PHONE_CLASSES, articulation
 from vsynth.aam.background import load_background
 from vsynth.aam.model import AAM
 from vsynth.data.ctm import read_ctm
@@ -26,20 +26,10 @@ RATE = 100.0
 
 def bilabial_minima(feats: dict, phones: dict, to_points) -> list[tuple[str, int, float, np.ndarray]]:
     """Each bilabial of the tracks ``feats`` (utterance, its phone index, the smallest aperture/width
-    inside it, the AAM vector of that frame)."""
-    out = []
-    for utt, m in feats.items():
-        for i, s in enumerate(phones.get(utt, [])):
-            if s.symbol not in BILABIALS:
-                continue
-            a = int(s.start * RATE)
-            seg = m[a:max(int(s.end * RATE), a + 1)]
-            if not len(seg):
-                continue
-            ap, width = aperture_width(to_points(seg))
-            k = int(np.argmin(ap / width))
-            out.append((utt, i, float(ap[k] / width[k]), seg[k]))
-    return out
+    inside it, the AAM vector of that frame): the shipped filter's (vsynth.aam.closures)."""
+    from vsynth.aam.closures import bilabial_minima as minima
+
+    return minima(feats, phones, to_points, RATE)
 
 
 def closure_target(feats: dict, phones: dict, to_points) -> tuple[np.ndarray, int, float]:

@@ -33,12 +33,29 @@ def get_parser() -> argparse.ArgumentParser:
         "--gv", action="store_true", help="MLPG with global variance (the GV statistics of the training set)"
     )
     parser.add_argument("--gv-weight", type=float, default=1.0, help="weight of the GV term (HTS's default 1)")
+    parser.add_argument("--closures", help="a closure filter (closures.npz, steps/train_dnn.sh) applied after MLPG")
     parser.add_argument("exp_dir", help="trained system (best.pt, input.json)")
     parser.add_argument("dump_dir", help="a dump dir with <set>/{ids,numerics}.scp")
     parser.add_argument("set_name", help="e.g. test")
     parser.add_argument("dv_model")
     parser.add_argument("out_dir")
     return parser
+
+
+def commit_closures(path, items, dump: Path, rate: float):
+    """The trajectories with the closure filter at ``path`` applied, each utterance's phones read off
+    the dump's inputs (the network's)."""
+    from vsynth.aam.closures import Closures, phones_from_compact
+    from vsynth.utils.kaldi_io import load_scp
+
+    closures = Closures.load(path)
+    if not closures.enabled:
+        print(f"dnn_synth: the closure filter {path} is off ({closures.summary.get('off')})", file=sys.stderr)
+        return items
+    ids, numerics = load_scp(dump / "ids.scp"), load_scp(dump / "numerics.scp")
+    out = [(utt, closures.apply(traj, phones_from_compact(ids[utt], numerics[utt], rate), rate)) for utt, traj in items]
+    print(f"dnn_synth: bilabial closures committed ({path})")
+    return out
 
 
 def main(argv=None) -> int:
@@ -70,6 +87,8 @@ def main(argv=None) -> int:
             warning = clip_warning("dnn_synth", utt, data.clipped[utt], frames, "frames", data.outside[utt])
             print(warning, file=sys.stderr)
     items = trajectories(ts, data, args.gv, args.gv_weight)
+    if args.closures:
+        items = commit_closures(args.closures, items, dump, rate)
     write_ark(Path(args.out_dir) / "feats", items)
     write_frame_rate(args.out_dir, rate)
     how = f" (MLPG with GV, weight {args.gv_weight:g})" if args.gv else ""

@@ -69,6 +69,8 @@ class SeqConfig:
     ff_units: int = 512
     causal: bool = False
     frames_per_step: int = 1  # frames each step of the sequence reads and writes (Tacotron's reduction factor)
+    closures: str = ""  # a closure filter's settings (conf/closures.yaml): fitted beside the network, applied
+    # to its every synthesis (src/vsynth/aam/closures.py); "" for none. Not the network's: training ignores it
 
     def arch(self) -> dict:
         """What the checkpoint must match to be read as this model (the shapes' settings)."""
@@ -189,6 +191,7 @@ def describe(config: SeqConfig) -> str:
         f", {name} {value:g}" for name, value in (("variance weight", c.variance_weight), ("DV weight", c.dv_weight))
         if value
     )
+    closures = f"; bilabial closures committed after MLPG ({c.closures})" if c.closures else ""
     return (f"{net}{steps}, a {c.input_units}-unit tanh input layer, dropout {c.dropout:g}; {loss}{extra}; Adam lr "
             f"{c.learning_rate:g}, {c.batch_utts} utterances a batch, at most {c.max_epochs} epochs with early "
-            f"stopping on dev (patience {c.patience})")
+            f"stopping on dev (patience {c.patience}){closures}")
