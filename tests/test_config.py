@@ -90,6 +90,7 @@ CONFIGS = {
     "G2PConfig": ("vsynth.text.g2p", "load_g2p_config", "conf/g2p.yaml"),
     "SyntheticConfig": ("vsynth.synthetic.corpus", "load_config", "conf/synthetic.yaml"),
     "AcousticConfig": ("vsynth.acoustic.model", "load_acoustic_config", "conf/acoustic/blstm.yaml"),
+    "ClosureSettings": ("vsynth.aam.closures", "load_settings", "conf/closures.yaml"),
 }
 
 
