@@ -9,3 +9,7 @@ weight: 1.0      # how far a closing bilabial's centre goes to the closure targe
 width: 0.3       # the blend's Gaussian: its standard deviation as a share of the phone's duration
 commit: 1.0      # the others moved by commit * p / (1 - p) away from the closure (0: left as they are)
 l2: 1.0          # the gate's L2 penalty (standardised inputs)
+position: centre # where the blend is centred: the phone's centre, or "learnt": where in such a phone the
+                 # training closures' most closed frame lies (15% into a clip's first bilabial on GRID s1).
+                 # learnt costs no correlation but closes none at the centres the articulation table
+                 # reads (docs/fidelity.md, "Which bilabials close")

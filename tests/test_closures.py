@@ -108,6 +108,7 @@ def test_fit_on_toy_tracks_closes_the_p_and_leaves_the_b(monkeypatch):
     model = fit(tracks, phones, lambda c: np.asarray(c)[:, None, :2], RATE, ClosureSettings(0.5, 1.0, 0.3, 1.0))
     assert model.enabled and model.summary["bilabials"] == 40 and model.summary["closed"] == 20
     assert model.summary["precision"] == 1.0 and model.summary["recall"] == 1.0
+    assert model.positions[1] == pytest.approx(2.5 / 10)  # shut from frame 12 in 10-20: the first minimum
     # the target: the closed frames' offset from their utterance's mean
     assert model.target[0] == pytest.approx(0.0 - np.mean([t[:, 0].mean() for u, t in tracks.items()
                                                            if phones[u][1].symbol == "p"]))
@@ -123,12 +124,30 @@ def test_fit_on_toy_tracks_closes_the_p_and_leaves_the_b(monkeypatch):
     assert every.apply(syn, phones["u00"], RATE)[15, 0] < 0.05  # every bilabial closes, the /b/ too
 
 
+def test_learnt_position_centres_the_blend_where_training_closed(tmp_path):
+    from vsynth.aam.closures import load_settings
+    from vsynth.utils.config import ConfigError
+
+    aam = np.column_stack([np.full(50, 2.0), np.arange(50) / 10.0])
+    f = _filter(beta0=2.0)
+    f.settings.position, f.positions = "learnt", (0.2, 0.8)
+    ph = [Segment(0.0, 0.30, "p"), Segment(0.30, 0.40, "aa"), Segment(0.40, 0.50, "sil")]  # a first phone
+    out = f.apply(aam, ph, RATE)
+    goal = np.array([-1.0, 0.0]) + aam.mean(0)
+    assert np.allclose(out[6], goal)  # 0.2 of the way into 0-30: frame 6, all the way to the target
+    assert f.centre(_phones(), 1) == pytest.approx(0.10 + 0.8 * 0.10)  # not a first phone: the other share
+    (tmp_path / "c.yaml").write_text("threshold: 0.3\nweight: 1\nwidth: 0.3\ncommit: 1\nposition: middle\n")
+    with pytest.raises(ConfigError, match="c.yaml: setting 'position'"):
+        load_settings(tmp_path / "c.yaml")
+
+
 def test_saved_and_loaded_the_filter_is_the_same(tmp_path):
     model = _filter(beta0=0.7, threshold=0.4)
-    model.summary = {"closed": 3}
+    model.summary, model.positions = {"closed": 3}, (0.15, 0.4)
     model.save(tmp_path / "closures.npz")
     back = Closures.load(tmp_path / "closures.npz")
     assert back.settings == model.settings and back.summary == {"closed": 3} and back.enabled
+    assert back.positions == (0.15, 0.4)
     aam = np.random.default_rng(2).normal(size=(50, 2))
     assert np.array_equal(back.apply(aam, _phones(), RATE), model.apply(aam, _phones(), RATE))
 

@@ -5,10 +5,11 @@ is applied to the raw syntheses (``--raw``: a synth dir written without the filt
 ``python -m vsynth.bin.dnn_synth`` without --closures) and scored against the track. Run in a
 finished recipe dir:
   python tests/bench/closure_commit.py --raw <dir with dev/feats.scp and test/feats.scp>
-Prints per setting the correlation, the RMSE with means removed, the GV ratio and the bilabials'
-aperture ratio and closed share against the reference's; the rule (conf/closures.yaml): the highest
-dev correlation among the settings that close >= 80% of the reference's share and keep the aperture
-within 5% of the reference's."""
+Prints per setting (``--positions centre learnt``: the blend at the phone's centre, or where in such
+a phone the training closures lie) the correlation, the RMSE with means removed, the GV ratio, the DTW
+cost and the bilabials' aperture ratio and closed share against the reference's; the rule
+(conf/closures.yaml): the highest dev correlation among the settings that close >= 80% of the
+reference's share and keep the aperture within 5% of the reference's."""
 
 import argparse
 import itertools
@@ -37,6 +38,7 @@ def main() -> int:
     parser.add_argument("--weights", nargs="+", type=float, default=[0.8, 1.0])
     parser.add_argument("--widths", nargs="+", type=float, default=[0.3, 0.5])
     parser.add_argument("--commits", nargs="+", type=float, default=[0.0, 0.5, 1.0])
+    parser.add_argument("--positions", nargs="+", default=["centre"], choices=["centre", "learnt"])
     args = parser.parse_args()
     model = AAM.load("exp/aam/model/aam.npz")
     _, info = load_background("exp/aam/model")
@@ -49,10 +51,12 @@ def main() -> int:
     closures = fit(load_scp("data/train/feats.scp"), read_ctm("data/train/phones.ctm"), to_points, rate,
                    load_settings(args.config))
     print(f"gate: {closures.summary}")
-    print("| set | threshold | weight | width | commit | correlation | RMSE, means removed | GV | bilabials: "
+    print("| set | threshold | weight | width | commit | position | correlation | RMSE, means removed | GV | DTW | "
+          "bilabials: "
           "aperture / the reference's | closed / the reference's | meets |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    settings = [None] + list(itertools.product(args.thresholds, args.weights, args.widths, args.commits))
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    settings = [None] + list(itertools.product(args.thresholds, args.weights, args.widths, args.commits,
+                                               args.positions))
     for name in ("dev", "test"):
         ref, phones = load_scp(f"data/{name}/feats.scp"), read_ctm(f"data/{name}/phones.ctm")
         raw = load_scp(Path(args.raw) / name / "feats.scp")
@@ -61,17 +65,20 @@ def main() -> int:
         r = articulation(ref, phones, rate, to_points)["bilabials"]
         for setting in settings:
             if setting is None:
-                out, cells = raw, "none | | | "
+                out, cells = raw, "none | | | | "
             else:
-                th, w, d, c = setting
-                f = replace(closures, settings=replace(closures.settings, threshold=th, weight=w, width=d, commit=c))
-                out, cells = {u: f.apply(m, units[u], rate) for u, m in raw.items()}, f"{th:g} | {w:g} | {d:g} | {c:g}"
+                th, w, d, c, pos = setting
+                f = replace(closures, settings=replace(closures.settings, threshold=th, weight=w, width=d, commit=c,
+                                                       position=pos))
+                out = {u: f.apply(m, units[u], rate) for u, m in raw.items()}
+                cells = f"{th:g} | {w:g} | {d:g} | {c:g} | {pos}"
             s = system_scores(ref, out, shape_model=(model, pose))
             a = articulation(out, phones, rate, to_points)["bilabials"]
             ratio, closed = a["ratio"] / r["ratio"], a["closed_share"] / max(r["closed_share"], 1e-9)
             meets = "yes" if closed >= 0.8 and abs(ratio - 1) <= 0.05 else ""
             print(f"| {name} | {cells} | {s['correlation']['mean']:.4f} | {s['rmse_centred']['mean']:.1f} | "
-                  f"{s['gv_ratio']['mean']:.2f} | {a['ratio']:.4f} / {r['ratio']:.4f} ({ratio:.3f}) | "
+                  f"{s['gv_ratio']['mean']:.2f} | {s['dtw']['mean']:.1f} | "
+                  f"{a['ratio']:.4f} / {r['ratio']:.4f} ({ratio:.3f}) | "
                   f"{100 * a['closed_share']:.1f}% / {100 * r['closed_share']:.1f}% ({closed:.2f}) | {meets} |")
     return 0
 

@@ -46,18 +46,24 @@ class ClosureSettings:
     """conf/closures.yaml: the gate and the blend (documented there)."""
 
     RANGES = {"threshold": "(0, 1)", "weight": "[0, 1]", "width": "(0, inf)", "commit": "[0, inf)", "l2": "(0, inf)"}
+    POSITIONS = ("centre", "learnt")
 
     threshold: float
     weight: float
     width: float
     commit: float
     l2: float = 1.0
+    position: str = "centre"  # where in the phone the blend is centred: its centre, or where training closed
 
 
 def load_settings(path: str | os.PathLike) -> ClosureSettings:
-    from vsynth.utils.config import load_dataclass
+    from vsynth.utils.config import ConfigError, load_dataclass
 
-    return load_dataclass(ClosureSettings, path)
+    settings = load_dataclass(ClosureSettings, path)
+    if settings.position not in ClosureSettings.POSITIONS:
+        raise ConfigError(f"{path}: setting 'position' must be one of {', '.join(ClosureSettings.POSITIONS)}, "
+                          f"got {settings.position!r}")
+    return settings
 
 
 def _kind(symbol: str | None) -> str:
@@ -127,6 +133,17 @@ class Closures:
     target: np.ndarray  # the closure target: the training closures' offset from their utterance's mean
     enabled: bool
     summary: dict  # what training showed (counts, the gate on the training set)
+    # where inside the phone the training closures' most closed frame lies (a share of its duration,
+    # the median): at an utterance's first phone, and at the others
+    positions: tuple[float, float] = (0.5, 0.5)
+
+    def centre(self, phones: list[Segment], i: int) -> float:
+        """Where the blend of ``phones[i]`` is centred (seconds): the phone's centre, or with
+        ``position: learnt`` where the training closures lie in such a phone."""
+        s = phones[i]
+        if self.settings.position == "centre":
+            return 0.5 * (s.start + s.end)
+        return s.start + self.positions[0 if i == 0 else 1] * (s.end - s.start)
 
     def probability(self, x: np.ndarray) -> np.ndarray:
         x = np.atleast_2d(np.asarray(x, float))
@@ -146,7 +163,7 @@ class Closures:
         probs = self.probability(np.array([token_features(phones, i) for i in idx]))
         for i, p in zip(idx, probs):
             s = phones[i]
-            c = 0.5 * (s.start + s.end) * rate
+            c = self.centre(phones, i) * rate
             g = np.exp(-0.5 * ((t - c) / max(st.width * (s.end - s.start) * rate, 1.0)) ** 2)[:, None]
             here = m[min(int(c), len(m) - 1)]
             if p >= st.threshold:
@@ -159,7 +176,7 @@ class Closures:
         from vsynth.utils.fileio import atomic_path
 
         info = {"settings": asdict(self.settings), "enabled": self.enabled, "summary": self.summary,
-                "features": list(FEATURE_NAMES)}
+                "features": list(FEATURE_NAMES), "positions": list(self.positions)}
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.savez(f, mean=self.mean, scale=self.scale, beta=self.beta, target=self.target,
                      info=np.array(json.dumps(info, sort_keys=True)))
@@ -171,7 +188,20 @@ class Closures:
             if info.get("features") != list(FEATURE_NAMES):
                 raise ValueError(f"{path}: a closure filter of other gate inputs ({info.get('features')})")
             return cls(ClosureSettings(**info["settings"]), z["mean"], z["scale"], z["beta"], z["target"],
-                       bool(info["enabled"]), info["summary"])
+                       bool(info["enabled"]), info["summary"], tuple(info.get("positions", (0.5, 0.5))))
+
+
+def _minimum_frames(tracks, phones, minima, to_points, rate: float) -> list[float]:
+    """For each of ``minima`` (:func:`bilabial_minima`), where its most closed frame lies in the phone:
+    the frame's centre as a share of the phone's frames."""
+    out = []
+    for utt, i, _, _ in minima:
+        s = phones[utt][i]
+        a = int(s.start * rate)
+        seg = tracks[utt][a:max(int(s.end * rate), a + 1)]
+        ap, width = aperture_width(to_points(seg))
+        out.append((int(np.argmin(ap / width)) + 0.5) / len(seg))
+    return out
 
 
 def fit(tracks: dict[str, np.ndarray], phones: dict[str, list[Segment]], to_points, rate: float,
@@ -190,13 +220,19 @@ def fit(tracks: dict[str, np.ndarray], phones: dict[str, list[Segment]], to_poin
         return Closures(settings, np.zeros(n), np.ones(n), np.zeros(n + 1), np.zeros(dim), False, summary)
     means = {utt: np.asarray(m, float).mean(0) for utt, m in tracks.items()}
     target = np.mean([v - means[utt] for (utt, _, _, v), c in zip(minima, y) if c], 0)
+    where = {True: [], False: []}  # the most closed frame's place in its phone, first phones apart
+    for (utt, i, _, _), c, k in zip(minima, y, _minimum_frames(tracks, phones, minima, to_points, rate)):
+        if c:
+            where[i == 0].append(k)
+    positions = tuple(float(np.median(where[first])) if where[first] else 0.5 for first in (True, False))
+    summary["positions"] = [round(p, 3) for p in positions]
     if closed == len(y):  # one class: the gate is the prior, every bilabial closes
         share = (closed + 0.5) / (len(y) + 1)
         mu, sd, beta = np.zeros(n), np.ones(n), np.r_[np.log(share / (1 - share)), np.zeros(n)]
         summary["gate"] = "constant: every training bilabial closes"
     else:
         mu, sd, beta = fit_logistic(x, y, settings.l2)
-    model = Closures(settings, mu, sd, beta, target, True, summary)
+    model = Closures(settings, mu, sd, beta, target, True, summary, positions)
     chosen = model.probability(x) >= settings.threshold
     summary.update(gated=int(chosen.sum()), gated_closed=int(y[chosen].sum()),
                    precision=float(y[chosen].mean()) if chosen.any() else 0.0,
