@@ -89,6 +89,12 @@ def bilabial_minima(tracks: dict[str, np.ndarray], phones: dict[str, list[Segmen
                     rate: float) -> list[tuple[str, int, float, np.ndarray]]:
     """Each bilabial of the tracks (utterance, its phone index, the smallest aperture/width inside
     it, the AAM vector of that frame); ``to_points`` maps AAM vectors to their 34 landmarks."""
+    return [m[:4] for m in _minima(tracks, phones, to_points, rate)]
+
+
+def _minima(tracks, phones, to_points, rate: float) -> list[tuple[str, int, float, np.ndarray, float]]:
+    """:func:`bilabial_minima`, each with where its most closed frame lies in the phone (the frame's
+    centre as a share of the phone's frames)."""
     out = []
     for utt, m in tracks.items():
         for i in bilabials(phones.get(utt, [])):
@@ -99,7 +105,7 @@ def bilabial_minima(tracks: dict[str, np.ndarray], phones: dict[str, list[Segmen
                 continue
             ap, width = aperture_width(to_points(seg))
             k = int(np.argmin(ap / width))
-            out.append((utt, i, float(ap[k] / width[k]), np.asarray(seg[k], float)))
+            out.append((utt, i, float(ap[k] / width[k]), np.asarray(seg[k], float), (k + 0.5) / len(seg)))
     return out
 
 
@@ -191,26 +197,13 @@ class Closures:
                        bool(info["enabled"]), info["summary"], tuple(info.get("positions", (0.5, 0.5))))
 
 
-def _minimum_frames(tracks, phones, minima, to_points, rate: float) -> list[float]:
-    """For each of ``minima`` (:func:`bilabial_minima`), where its most closed frame lies in the phone:
-    the frame's centre as a share of the phone's frames."""
-    out = []
-    for utt, i, _, _ in minima:
-        s = phones[utt][i]
-        a = int(s.start * rate)
-        seg = tracks[utt][a:max(int(s.end * rate), a + 1)]
-        ap, width = aperture_width(to_points(seg))
-        out.append((int(np.argmin(ap / width)) + 0.5) / len(seg))
-    return out
-
-
 def fit(tracks: dict[str, np.ndarray], phones: dict[str, list[Segment]], to_points, rate: float,
         settings: ClosureSettings) -> Closures:
     """The filter of a training set: its tracks (static AAM vectors at ``rate``), their phones."""
-    minima = bilabial_minima(tracks, phones, to_points, rate)
+    minima = _minima(tracks, phones, to_points, rate)
     dim = next(iter(tracks.values())).shape[1] if tracks else 0
-    x = np.array([token_features(phones[utt], i) for utt, i, _, _ in minima]).reshape(-1, len(FEATURE_NAMES))
-    y = np.array([r < CLOSURE_RATIO for _, _, r, _ in minima], float)
+    x = np.array([token_features(phones[utt], i) for utt, i, *_ in minima]).reshape(-1, len(FEATURE_NAMES))
+    y = np.array([r < CLOSURE_RATIO for _, _, r, _, _ in minima], float)
     closed = int(y.sum())
     summary = {"bilabials": len(y), "closed": closed}
     n = len(FEATURE_NAMES)
@@ -219,9 +212,9 @@ def fit(tracks: dict[str, np.ndarray], phones: dict[str, list[Segment]], to_poin
                           f"{MIN_CLOSURES} are needed)")
         return Closures(settings, np.zeros(n), np.ones(n), np.zeros(n + 1), np.zeros(dim), False, summary)
     means = {utt: np.asarray(m, float).mean(0) for utt, m in tracks.items()}
-    target = np.mean([v - means[utt] for (utt, _, _, v), c in zip(minima, y) if c], 0)
+    target = np.mean([v - means[utt] for (utt, _, _, v, _), c in zip(minima, y) if c], 0)
     where = {True: [], False: []}  # the most closed frame's place in its phone, first phones apart
-    for (utt, i, _, _), c, k in zip(minima, y, _minimum_frames(tracks, phones, minima, to_points, rate)):
+    for (_, i, _, _, k), c in zip(minima, y):
         if c:
             where[i == 0].append(k)
     positions = tuple(float(np.median(where[first])) if where[first] else 0.5 for first in (True, False))
