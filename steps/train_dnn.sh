@@ -54,8 +54,13 @@ from vsynth.dnn.config import load_network_config
 print(getattr(load_network_config(sys.argv[1]), "closures", ""))' "$config")
 [ -z "$closures" ] || [ -f "$closures" ] || { echo "$0: $config: closures: expected file $closures to exist" >&2; exit 1; }
 
-fit_closures() {
-  # The closure filter beside the network: refitted where its settings or training data change.
+closure_filter() {
+  # The closure filter beside the network: refitted where its settings or training data change;
+  # removed where the config names none.
+  if [ -z "$closures" ]; then
+    rm -f "$dir/closures.npz" "$dir/.closures_done"
+    return 0
+  fi
   local cl_inputs=("$closures" "$train_data/feats.scp" "$train_data/phones.ctm" "$train_data/frame_rate"
                    "$aam_dir/aam.npz" "$aam_dir/background.json")
   if up_to_date "$dir/.closures_done" "${cl_inputs[@]}"; then
@@ -71,7 +76,7 @@ fit_closures() {
 
 if up_to_date "$dir/.done" "${inputs[@]}"; then
   echo "$0: $dir is trained; nothing to do"
-  if [ -n "$closures" ]; then fit_closures; else rm -f "$dir/closures.npz" "$dir/.closures_done"; fi
+  closure_filter
   exit 0
 fi
 rm -f "$dir/.done"
@@ -93,4 +98,4 @@ utils/atomic_write.sh "$dir/stats.npz" < "$dump/stats.npz"
 grep -E "^dnn_train:" "$dir/log/train.log"
 utils/mark_done.sh --output "$dir/best.pt" --output "$dir/input.json" --output "$dir/stats.npz" \
   "$dir/.done" "${inputs[@]}"
-if [ -n "$closures" ]; then fit_closures; else rm -f "$dir/closures.npz" "$dir/.closures_done"; fi
+closure_filter

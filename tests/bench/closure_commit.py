@@ -17,16 +17,15 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from vsynth.aam.articulation import articulation
-from vsynth.aam.background import load_background
 from vsynth.aam.closures import fit, load_settings, phones_from_compact
-from vsynth.aam.model import AAM
 from vsynth.data.ctm import read_ctm
 from vsynth.data.datadir import read_frame_rate
-from vsynth.scoring.score import landmarks, system_scores
+from vsynth.scoring.score import system_scores
 from vsynth.utils.kaldi_io import load_scp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from closure_targets import shape_model  # noqa: E402  (the recipe dir's AAM, pose and landmarks)
 
 
 def main() -> int:
@@ -40,13 +39,7 @@ def main() -> int:
     parser.add_argument("--commits", nargs="+", type=float, default=[0.0, 0.5, 1.0])
     parser.add_argument("--positions", nargs="+", default=["centre"], choices=["centre", "learnt"])
     args = parser.parse_args()
-    model = AAM.load("exp/aam/model/aam.npz")
-    _, info = load_background("exp/aam/model")
-    pose = np.array(info["pose"])
-
-    def to_points(c):
-        return landmarks(model, c, pose)
-
+    model, pose, to_points = shape_model()
     rate = read_frame_rate("data/train")
     closures = fit(load_scp("data/train/feats.scp"), read_ctm("data/train/phones.ctm"), to_points, rate,
                    load_settings(args.config))
